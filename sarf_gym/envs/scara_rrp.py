@@ -1,0 +1,366 @@
+"""``ScaraRRP-v0``: trajectory tracking with the paper's 3-DOF RRP SCARA arm.
+
+The arm follows :mod:`sarf_gym.plant` (the paper's model, corrected), integrated by RK4 with the torque
+held over each control period. The task is to track a reference (the paper's ``1 + sin(pi t)`` on every
+joint) despite friction, the disturbance Gamma_d = 5 sin(2t) and a mass error that the nominal model does
+not know.
+
+## Action
+
+``Box(-1, 1, (3,), float32)``: normalised joint torques. ``action * torque_limit`` is applied (N m for
+joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
+saturates); ``info["torque"]`` is what was applied. NaN/inf or a shape other than ``(3,)`` raises.
+
+## Observation
+
+``Box((15,), float32)``, what a real controller measures plus the reference the paper's controller uses:
+
+=======  ===============  =====================================  ===============================
+index    symbol           meaning                                unit
+=======  ===============  =====================================  ===============================
+0-2      q                joint positions (with position_noise)  rad, rad, m
+3-5      q'               joint velocities (with velocity_noise) rad/s, rad/s, m/s
+6-8      q_d              reference position                     rad, rad, m
+9-11     q_d'             reference velocity                     rad/s, rad/s, m/s
+12-14    q_d''            reference acceleration                 rad/s^2, rad/s^2, m/s^2
+=======  ===============  =====================================  ===============================
+
+Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit``; the reference entries are bounded by the
+reference's amplitudes.
+
+## Reward
+
+A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
+clipped to [-1, 1] and the weights ``reward_weights``::
+
+    r = -(w_position * |e|^2 + w_velocity * |e'|^2 + w_torque * |u|^2)
+
+Default weights 1, 0.01, 0.001. The reward uses the true state, not the noisy observation.
+
+## Termination and truncation
+
+=============  ===============================================================================
+terminated     the state left the box ``|q| <= position_limit``, ``|q'| <= velocity_limit`` or
+               became non-finite: ``info["diverged"] = True``, the observation holds the last
+               finite state clipped to the box, and the reward is that step's cost times the steps
+               left in the episode (so ending early never pays)
+truncated      after ``horizon / dt`` steps (5000 by default). ``gym.make`` also wraps a TimeLimit
+               of 5000 steps from the registration: with a longer horizon or a shorter dt, pass
+               ``max_episode_steps=round(horizon / dt)`` to ``gym.make`` as well.
+=============  ===============================================================================
+
+## Start state (``reset(seed, options)``)
+
+The paper gives none. ``start="rest"`` (the default) is q = 0, q' = 0; ``"reference"`` puts the arm on the
+reference at t = 0 (``q = q_d(0)``, ``q' = q_d'(0)``); ``"random"`` draws q uniformly within the
+reference's range widened by 0.5 and q' within +-the reference's peak speed. ``start_noise`` adds uniform
+noise of that half-width to q and q'. ``options`` may carry ``start``, ``start_noise``, and explicit
+``q0`` and ``qd0`` (3 numbers each; they replace the start state and take no noise).
+
+## Options
+
+Every field of :class:`sarf_gym.scenarios.ScaraRRPConfig` is a keyword of ``gym.make``, plus ``scenario``
+(one of :data:`sarf_gym.scenarios.SCENARIOS`; explicit options override it) and ``render_mode``
+(``"rgb_array"`` or ``"human"``).
+
+## Info
+
+``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
+``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``, and
+``privileged``: a read-only mapping with the true ``M``, ``C``, ``G``, ``F`` and the ``disturbance``
+torque (Gamma_d as it enters the left-hand side) at the reported state. It is computed only when read,
+and it is never part of the observation: only simulation has it.
+
+The true plant is ``env.unwrapped.plant``; the model a controller may know is
+``env.unwrapped.nominal_plant`` (nominal masses, no disturbance terms). The current state is
+``env.unwrapped.q``, ``env.unwrapped.qd`` and ``env.unwrapped.t``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sarf_gym.integrator import make_scalar_stepper
+from sarf_gym.plant import ScaraPlant
+from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
+from sarf_gym.trajectories import make_reference
+
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS"]
+
+RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
+
+
+class PrivilegedTerms(Mapping):
+    """The true ``M``, ``C``, ``G``, ``F`` and ``disturbance`` of one state, computed on first read.
+
+    Computing them eagerly would double the cost of a step for every user who never reads them.
+    """
+
+    __slots__ = ("_plant", "_q", "_qd", "_t", "_cache")
+    _KEYS = ("M", "C", "G", "F", "disturbance")
+
+    def __init__(self, plant: ScaraPlant, q: np.ndarray, qd: np.ndarray, t: float):
+        self._plant, self._q, self._qd, self._t = plant, q, qd, t
+        self._cache = {}
+
+    def __getitem__(self, key):
+        if key not in self._cache:
+            if key == "M":
+                value = self._plant.mass_matrix(self._q)
+            elif key == "C":
+                value = self._plant.coriolis_matrix(self._q, self._qd)
+            elif key == "G":
+                value = self._plant.gravity(self._q)
+            elif key == "F":
+                value = self._plant.friction(self._qd, self._t)
+            elif key == "disturbance":
+                value = self._plant.disturbance(self._t)
+            else:
+                raise KeyError(f"{key!r}: privileged terms are {list(self._KEYS)}")
+            self._cache[key] = value
+        return self._cache[key]
+
+    def __iter__(self):
+        return iter(self._KEYS)
+
+    def __len__(self):
+        return len(self._KEYS)
+
+    def __eq__(self, other):
+        # the terms are a function of the plant and the state: compare those (dict equality of the
+        # arrays would be ambiguous)
+        if not isinstance(other, PrivilegedTerms):
+            return NotImplemented
+        return (self._plant == other._plant and self._t == other._t
+                and np.array_equal(self._q, other._q) and np.array_equal(self._qd, other._qd))
+
+    __hash__ = None
+
+    def __repr__(self):
+        return f"PrivilegedTerms(t={self._t!r}, keys={list(self._KEYS)})"
+
+
+def _three_finite(name: str, value) -> tuple[float, float, float]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"reset option {name} must be 3 finite numbers, got {value!r}")
+    return float(arr[0]), float(arr[1]), float(arr[2])
+
+
+class ScaraRRPEnv(gym.Env):
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(self, render_mode: str | None = None, scenario: str | None = None, **options):
+        self.config: ScaraRRPConfig = make_config(scenario, **options)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.scenario = scenario
+        cfg = self.config
+        self.dt = cfg.dt
+        self.max_episode_steps = cfg.max_episode_steps
+        self.plant = cfg.true_plant()
+        self.nominal_plant = cfg.nominal_plant()
+        self.reference = make_reference(cfg.reference)
+        self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps)
+        self._torque_limit = cfg.torque_limit
+        self._w_pos = cfg.reward_weights["position"]
+        self._w_vel = cfg.reward_weights["velocity"]
+        self._w_tau = cfg.reward_weights["torque"]
+        self._q_lim = cfg.position_limit
+        self._v_lim = cfg.velocity_limit
+        self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        pos_amp, vel_amp, acc_amp = self.reference.bounds()
+        offsets = np.asarray(self.reference.offsets)
+        pad = 1e-6
+        high = np.concatenate([
+            np.full(3, self._q_lim), np.full(3, self._v_lim),
+            offsets + pos_amp + pad, vel_amp + pad, acc_amp + pad,
+        ])
+        low = np.concatenate([-high[:6], offsets - pos_amp - pad, -high[9:]])
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self._obs_low = low
+        self._obs_high = high
+
+        self._state: tuple[float, ...] | None = None
+        self._k = 0
+        self._renderer = None
+        self._last_q_des = (0.0, 0.0, 0.0)
+
+    # --- state access ------------------------------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        self._require_reset("q")
+        return np.array(self._state[:3])
+
+    @property
+    def qd(self) -> np.ndarray:
+        self._require_reset("qd")
+        return np.array(self._state[3:])
+
+    @property
+    def t(self) -> float:
+        return self._k * self.dt
+
+    def _require_reset(self, what: str) -> None:
+        if self._state is None:
+            raise gym.error.ResetNeeded(f"ScaraRRP-v0: call reset() before {what}")
+
+    # --- gymnasium API -----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(RESET_OPTIONS)}")
+        start = options.get("start", self.config.start)
+        if start not in START_MODES:
+            raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {start!r}")
+        noise = options.get("start_noise", self.config.start_noise)
+        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not (math.isfinite(noise) and noise >= 0):
+            raise ValueError(f"reset option start_noise must be a finite number >= 0, got {noise!r}")
+
+        ref0 = self.reference.at(0.0)
+        if start == "rest":
+            q0, qd0 = np.zeros(3), np.zeros(3)
+        elif start == "reference":
+            q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
+        else:  # random: within the reference's range, widened
+            pos_amp, vel_amp, _ = self.reference.bounds()
+            offsets = np.asarray(self.reference.offsets)
+            q0 = self.np_random.uniform(offsets - pos_amp - 0.5, offsets + pos_amp + 0.5)
+            qd0 = self.np_random.uniform(-vel_amp, vel_amp)
+        if noise > 0:
+            q0 = q0 + self.np_random.uniform(-noise, noise, size=3)
+            qd0 = qd0 + self.np_random.uniform(-noise, noise, size=3)
+        q0 = _three_finite("q0", options["q0"]) if "q0" in options else tuple(float(v) for v in q0)
+        qd0 = _three_finite("qd0", options["qd0"]) if "qd0" in options else tuple(float(v) for v in qd0)
+        if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:
+            raise ValueError(
+                f"initial state q0={q0}, qd0={qd0} lies outside |q| <= position_limit={self._q_lim}, "
+                f"|q'| <= velocity_limit={self._v_lim}"
+            )
+        self._state = q0 + qd0
+        self._k = 0
+        obs, info = self._observe(ref0, (0.0, 0.0, 0.0), False)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action):
+        if self._state is None:
+            raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
+        a1, a2, a3 = self._check_action(action)
+        # the actuator saturates: clip, then scale
+        a1 = -1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1)
+        a2 = -1.0 if a2 < -1.0 else (1.0 if a2 > 1.0 else a2)
+        a3 = -1.0 if a3 < -1.0 else (1.0 if a3 > 1.0 else a3)
+        lim = self._torque_limit
+        torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
+        previous = self._state
+        new = self._step_fn(*previous, torque[0], torque[1], torque[2], self._k * self.dt)
+        self._k += 1
+        t = self._k * self.dt
+        ql, vl = self._q_lim, self._v_lim
+        # written so that NaN fails the test
+        inside = (
+            -ql <= new[0] <= ql and -ql <= new[1] <= ql and -ql <= new[2] <= ql
+            and -vl <= new[3] <= vl and -vl <= new[4] <= vl and -vl <= new[5] <= vl
+        )
+        if inside:
+            self._state = new
+        else:
+            finite = all(math.isfinite(v) for v in new)
+            src = new if finite else previous
+            self._state = tuple(
+                min(max(v, -lim_), lim_) for v, lim_ in zip(src, (ql, ql, ql, vl, vl, vl))
+            )
+        ref = self.reference.at(t)
+        saturated = a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
+        obs, info = self._observe(ref, torque, saturated)
+
+        q1, q2, q3, v1, v2, v3 = self._state
+        e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
+        f1, f2, f3 = v1 - ref[3], v2 - ref[4], v3 - ref[5]
+        cost = (
+            self._w_pos * (e1 * e1 + e2 * e2 + e3 * e3)
+            + self._w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
+            + self._w_tau * (a1 * a1 + a2 * a2 + a3 * a3)
+        )
+        terminated = not inside
+        if terminated:
+            info["diverged"] = True
+            cost *= 1 + max(self.max_episode_steps - self._k, 0)
+        truncated = self._k >= self.max_episode_steps and not terminated
+        if self.render_mode == "human" and self._k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
+            self.render()
+        return obs, -cost, terminated, truncated, info
+
+    def _check_action(self, action) -> tuple[float, float, float]:
+        shape = getattr(action, "shape", None)
+        if shape is not None and shape != (3,):
+            raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {shape}")
+        try:
+            a1, a2, a3 = action
+            a1, a2, a3 = float(a1), float(a2), float(a3)
+        except (TypeError, ValueError):
+            raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (shape (3,)), got {action!r}") from None
+        if not (math.isfinite(a1) and math.isfinite(a2) and math.isfinite(a3)):
+            raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
+        return a1, a2, a3
+
+    def _observe(self, ref, torque, saturated: bool):
+        # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
+        s = self._state
+        buf = np.fromiter(s + ref + (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2]) + torque, float, 21)
+        q = buf[0:3]
+        qd = buf[3:6]
+        if self._noisy:
+            obs64 = buf[:15].copy()
+            obs64[0:3] += self.np_random.normal(0.0, self.config.position_noise, 3)
+            obs64[3:6] += self.np_random.normal(0.0, self.config.velocity_noise, 3)
+            np.clip(obs64, self._obs_low, self._obs_high, out=obs64)
+            obs = obs64.astype(np.float32)
+        else:
+            obs = buf[:15].astype(np.float32)
+        t = self._k * self.dt
+        self._last_q_des = ref[:3]
+        info = {
+            "t": t,
+            "q": q,
+            "qd": qd,
+            "q_des": buf[6:9],
+            "qd_des": buf[9:12],
+            "qdd_des": buf[12:15],
+            "tracking_error": buf[15:18],
+            "torque": buf[18:21],
+            "saturated": saturated,
+            "diverged": False,
+            "privileged": PrivilegedTerms(self.plant, q, qd, t),
+        }
+        return obs, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("ScaraRRP-v0: render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        self._require_reset("render()")
+        if self._renderer is None:
+            from sarf_gym.rendering import ArmRenderer
+
+            lo = min(0.0, self.reference.offsets[2] - self.reference.bounds()[0][2])
+            hi = self.reference.offsets[2] + self.reference.bounds()[0][2]
+            self._renderer = ArmRenderer(self.plant, self.render_mode, self.metadata["render_fps"], (lo, hi + 0.2))
+        return self._renderer.draw(self._state[:3], self._last_q_des)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

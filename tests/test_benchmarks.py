@@ -1,0 +1,19 @@
+"""Benchmarks are not tests: this only runs each once with a tiny size so that they keep working."""
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_env_step_benchmark_runs(capsys):
+    result = load("bench_env_step").main(["--steps", "200", "--repeats", "1"])
+    assert result["scara"] > 0 and result["pendulum"] > 0
+    assert "ratio" in capsys.readouterr().out
