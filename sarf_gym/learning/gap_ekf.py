@@ -1,0 +1,241 @@
+"""A sequential RBF network grown and pruned online and trained by an extended Kalman filter (GAP-EKF).
+
+This is the learner of the paper's Section III (the MRAN / GAP-RBF / SAFIS family: Li, Sundararajan &
+Saratchandran 2000; Huang et al. 2004; Rong et al. 2006) with its typos corrected. One sample ``(x, y)``:
+
+0. no neuron yet: add one (``a = y``, ``mu = x``, ``sigma = kappa eps_max``).
+1. ``e = y - yhat(x)``; ``eps_n = max(eps_max gamma^n, eps_min)``; ``r`` = nearest neuron, ``d = |x - mu_r|``.
+2. grow if ``d > eps_n`` and ``|e| (1.8 kappa d)^Nx / (sum_k (1.8 sigma_k)^Nx + (1.8 kappa d)^Nx) > e_growth``:
+   add ``(a = e, mu = x, sigma = kappa d)`` with covariance block ``p0 I``.
+3. else one EKF step on the parameters ``w = [a_r, mu_r, sigma_r]`` of neuron r alone::
+
+       K = P_r B (R I + B^T P_r B)^-1;   w += K e;   P_r = (I - K B^T) P_r + q0 I
+
+4. prune r if its influence ``|a_r| (1.8 sigma_r)^Nx / sum_k (1.8 sigma_k)^Nx < e_prune``.
+
+Output: ``yhat(x) = sum_k a_k exp(-|x - mu_k|^2 / sigma_k^2)``.
+
+Corrections to the printed equations (``shared/design/algorithms.md``):
+
+=========  =============================================  ============================================
+eq.        printed                                        here
+=========  =============================================  ============================================
+(16)       ``1.8 sigma_j^Nx``                             ``(1.8 sigma_j)^Nx``
+(25)       ``P = (I - K B^T B) P + q0 I``                 ``P = (I - K B^T) P + q0 I``
+(26)       new block ``q0 I``                             ``p0 I`` (q0 is the random-walk term)
+(27)       prune if influence ``> e_p``                   prune if ``< e_p`` (``pruning="printed"``
+                                                          keeps the paper's rule, for comparison)
+=========  =============================================  ============================================
+
+Safeguards of our own (departures, documented): ``sigma`` is kept ``>= sigma_min``; ``P`` blocks are
+symmetrised after each update; the Kalman gain uses ``np.linalg.solve``, never an inverse; an optional
+``max_neurons`` stops growth (the sample then trains the nearest neuron). Because only the nearest neuron
+is adjusted, the covariance is block-diagonal (one ``z x z`` block per neuron, ``z = Ny + Nx + 1``), so an
+update costs the same however large the network is, apart from the O(N) distance search.
+
+The defaults suit inputs normalised to about [0, 1] per dimension and outputs of order 1. At a 1 kHz
+sample rate ``n`` grows by 1000 a second, so ``gamma`` must be close to 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sarf_gym.learning.gap_ekf_step import GROW, PRUNE, select_backend
+
+__all__ = ["GapEkfRBF", "GapEkfEvent"]
+
+
+@dataclass(frozen=True)
+class GapEkfEvent:
+    """One structural change: ``kind`` is "grow" or "prune", at sample ``sample`` (1-based)."""
+
+    sample: int
+    kind: str
+    n_neurons: int
+
+
+class GapEkfRBF:
+    """Growing-and-pruning RBF network trained sample by sample with a block-diagonal EKF.
+
+    ==============  ========  ===========================================================
+    parameter       default   meaning
+    ==============  ========  ===========================================================
+    eps_max         1.0       initial distance threshold for growth (input units)
+    eps_min         0.1       final distance threshold
+    gamma           0.999     per-sample decay of the threshold
+    kappa           0.87      overlap factor: width of a new neuron = kappa * distance
+    p0              1.0       initial covariance of a new neuron's parameters
+    q0              1e-4      random-walk term added to P at each update
+    r               0.5       measurement-noise variance R
+    e_growth        1e-3      growth threshold on the new neuron's influence
+    e_prune         1e-4      pruning threshold on a neuron's influence
+    sigma_min       1e-3      floor on the widths (safeguard)
+    max_neurons     None      optional cap on the network size
+    pruning         corrected "corrected" (prune if influence < e_prune) or "printed" (the
+                              paper's eq. 27, prune if > e_prune)
+    backend         auto      "numpy" (the reference), "numba" (compiled, same arithmetic),
+                              or "auto" (numba when importable)
+    ==============  ========  ===========================================================
+    """
+
+    def __init__(self, n_inputs: int, n_outputs: int, *, eps_max: float = 1.0, eps_min: float = 0.1,
+                 gamma: float = 0.999, kappa: float = 0.87, p0: float = 1.0, q0: float = 1e-4,
+                 r: float = 0.5, e_growth: float = 1e-3, e_prune: float = 1e-4, sigma_min: float = 1e-3,
+                 max_neurons: int | None = None, pruning: str = "corrected", backend: str = "auto"):
+        for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        positive = dict(eps_max=eps_max, eps_min=eps_min, kappa=kappa, p0=p0, r=r, sigma_min=sigma_min)
+        for name, value in positive.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name, value in dict(q0=q0, e_growth=e_growth, e_prune=e_prune).items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not (0 < gamma <= 1):
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma!r}")
+        if eps_min > eps_max:
+            raise ValueError(f"eps_min ({eps_min!r}) must not exceed eps_max ({eps_max!r})")
+        if pruning not in ("corrected", "printed"):
+            raise ValueError(f"pruning must be 'corrected' or 'printed', got {pruning!r}")
+        if max_neurons is not None and (not isinstance(max_neurons, int) or max_neurons < 1):
+            raise ValueError(f"max_neurons must be None or an integer >= 1, got {max_neurons!r}")
+        self.n_inputs = int(n_inputs)
+        self.n_outputs = int(n_outputs)
+        self.eps_max, self.eps_min, self.gamma, self.kappa = float(eps_max), float(eps_min), float(gamma), float(kappa)
+        self.p0, self.q0, self.r = float(p0), float(q0), float(r)
+        self.e_growth, self.e_prune, self.sigma_min = float(e_growth), float(e_prune), float(sigma_min)
+        self.max_neurons = max_neurons
+        self.pruning = pruning
+        self.backend, self._step = select_backend(backend)
+        self.z = self.n_outputs + self.n_inputs + 1
+        self._log_eps_decay = math.log(self.gamma)
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget everything: no neurons, sample counter at zero."""
+        cap = 16
+        self._mu = np.empty((cap, self.n_inputs))
+        self._sigma = np.empty(cap)
+        self._a = np.empty((cap, self.n_outputs))
+        self._p = np.empty((cap, self.z, self.z))
+        self._n = 0
+        self.n_samples = 0
+        self.n_grown = 0
+        self.n_pruned = 0
+        self.events: list[GapEkfEvent] = []
+        self.last_error = np.zeros(self.n_outputs)  # a-priori error of the last update
+
+    @property
+    def n_neurons(self) -> int:
+        return self._n
+
+    @property
+    def centres(self) -> np.ndarray:
+        return self._mu[: self._n].copy()
+
+    @property
+    def widths(self) -> np.ndarray:
+        return self._sigma[: self._n].copy()
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self._a[: self._n].copy()
+
+    def influences(self) -> np.ndarray:
+        """``|a_j| (1.8 sigma_j)^Nx / sum_k (1.8 sigma_k)^Nx`` of every neuron (eq. 16, corrected)."""
+        n = self._n
+        vol = (1.8 * self._sigma[:n]) ** self.n_inputs
+        return np.linalg.norm(self._a[:n], axis=1) * vol / vol.sum() if n else np.zeros(0)
+
+    # --- prediction -----------------------------------------------------------------------------------
+    def _check(self, x, name, size):
+        x = np.asarray(x, dtype=float)
+        if x.shape != (size,):
+            raise ValueError(f"{name} must have shape ({size},), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} must be finite, got {x}")
+        return x
+
+    def predict(self, x) -> np.ndarray:
+        """Network output at one input ``x`` of shape ``(n_inputs,)``; zeros before the first sample."""
+        x = self._check(x, "x", self.n_inputs)
+        n = self._n
+        if n == 0:
+            return np.zeros(self.n_outputs)
+        diff = self._mu[:n] - x
+        phi = np.exp(-np.einsum("ij,ij->i", diff, diff) / (self._sigma[:n] ** 2))
+        return phi @ self._a[:n]
+
+    def predict_batch(self, x) -> np.ndarray:
+        """Outputs at many inputs, shape ``(m, n_outputs)`` for ``x`` of shape ``(m, n_inputs)``."""
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.n_inputs:
+            raise ValueError(f"x must have shape (m, {self.n_inputs}), got {x.shape}")
+        n = self._n
+        if n == 0:
+            return np.zeros((x.shape[0], self.n_outputs))
+        d2 = ((x[:, None, :] - self._mu[None, :n, :]) ** 2).sum(axis=-1)
+        return np.exp(-d2 / self._sigma[:n] ** 2) @ self._a[:n]
+
+    # --- learning -------------------------------------------------------------------------------------
+    def update(self, x, y) -> np.ndarray:
+        """Learn one sample; return the a-posteriori output at ``x`` (the a-priori error is ``last_error``)."""
+        return self.update_unchecked(self._check(x, "x", self.n_inputs), self._check(y, "y", self.n_outputs))
+
+    def update_unchecked(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """:meth:`update` without input validation, for callers that pass finite float64 arrays of the
+        right shapes (the controller's hot path)."""
+        self.n_samples += 1
+        n = self._n
+        posterior = np.empty(self.n_outputs)
+        if n == 0:
+            self.last_error = y.copy()
+            self._add(x, y, self.kappa * self.eps_max)
+            posterior[:] = y
+            return posterior
+        error = np.empty(self.n_outputs)
+        eps_n = max(self.eps_max * math.exp(self._log_eps_decay * self.n_samples), self.eps_min)
+        can_grow = self.max_neurons is None or n < self.max_neurons
+        code, r, d = self._step(
+            self._mu, self._sigma, self._a, self._p, n, x, y, eps_n, self.kappa, self.r, self.q0,
+            self.e_growth, self.e_prune, self.sigma_min, can_grow, self.pruning == "printed", posterior, error,
+        )
+        self.last_error = error
+        if code == GROW:
+            self._add(x, error, max(self.kappa * d, self.sigma_min))
+        elif code == PRUNE:
+            self._remove(r)
+        return posterior
+
+    def _add(self, x, a, sigma) -> None:
+        n = self._n
+        if n == self._sigma.shape[0]:
+            grow = 2 * n
+            self._mu = np.concatenate([self._mu, np.empty((grow - n, self.n_inputs))])
+            self._sigma = np.concatenate([self._sigma, np.empty(grow - n)])
+            self._a = np.concatenate([self._a, np.empty((grow - n, self.n_outputs))])
+            self._p = np.concatenate([self._p, np.empty((grow - n, self.z, self.z))])
+        self._mu[n] = x
+        self._sigma[n] = sigma
+        self._a[n] = a
+        self._p[n] = self.p0 * np.eye(self.z)
+        self._n = n + 1
+        self.n_grown += 1
+        self.events.append(GapEkfEvent(self.n_samples, "grow", self._n))
+
+    def _remove(self, r: int) -> None:
+        last = self._n - 1
+        if r != last:  # move the last neuron into the hole: O(1), deterministic
+            self._mu[r] = self._mu[last]
+            self._sigma[r] = self._sigma[last]
+            self._a[r] = self._a[last]
+            self._p[r] = self._p[last]
+        self._n = last
+        self.n_pruned += 1
+        self.events.append(GapEkfEvent(self.n_samples, "prune", self._n))

@@ -1,0 +1,226 @@
+"""One GAP-EKF sample step on a network's arrays, in two transcriptions of the same arithmetic.
+
+:func:`step_numpy` is the reference, written with numpy array operations. :func:`step_numba` is the same
+algorithm as explicit loops compiled by numba: a step of the reference costs ~40 numpy calls (~40 us),
+the compiled one about 1 us, which is what lets the controller run its three networks at 1 kHz many
+times faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
+
+Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``)
+and the live size ``n >= 1``; they adjust neuron ``r`` in place when that is the decision, write the
+a-priori ``error`` and the a-posteriori output ``posterior`` at ``x``, and return ``(code, r, d)``:
+``ADJUST`` (EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
+``error`` and width ``kappa d``; the output at x then equals y) or ``PRUNE`` (EKF done, then the caller
+removes r; ``posterior`` already excludes it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+ADJUST, GROW, PRUNE = 0, 1, 2
+
+
+def step_numpy(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
+               can_grow, prune_printed, posterior, error):
+    nx = x.shape[0]
+    ny = y.shape[0]
+    diff = x - mu[:n]
+    d2 = np.einsum("ij,ij->i", diff, diff)
+    phi = np.exp(-d2 / sigma[:n] ** 2)
+    yhat = phi @ a[:n]
+    error[:] = y - yhat
+    r = int(np.argmin(d2))
+    d = math.sqrt(d2[r])
+    vol_sum = float(((1.8 * sigma[:n]) ** nx).sum())
+    if can_grow and d > eps_n:
+        new_vol = (1.8 * kappa * d) ** nx
+        if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
+            posterior[:] = y
+            return GROW, r, d
+
+    a_r = a[r].copy()
+    s_r = float(sigma[r])
+    phi_r = float(phi[r])
+    z = ny + nx + 1
+    bt = np.zeros((ny, z))  # B^T = d yhat / d w, w = [a_r, mu_r, sigma_r]
+    bt[np.arange(ny), np.arange(ny)] = phi_r
+    g = 2.0 * phi_r / (s_r * s_r)
+    bt[:, ny:ny + nx] = np.outer(a_r, g * diff[r])
+    bt[:, z - 1] = a_r * (g * d2[r] / s_r)
+    pr = p[r]
+    pb = pr @ bt.T
+    innov = bt @ pb + r_noise * np.eye(ny)
+    gain = np.linalg.solve(innov, pb.T).T  # P B (R I + B^T P B)^-1
+    dw = gain @ error
+    a[r] += dw[:ny]
+    mu[r] += dw[ny:ny + nx]
+    sigma[r] = max(s_r + dw[z - 1], sigma_min)
+    p_new = pr - gain @ pb.T + q0 * np.eye(z)
+    p[r] = 0.5 * (p_new + p_new.T)
+
+    du = x - mu[r]
+    phi_new = math.exp(-float(du @ du) / (sigma[r] * sigma[r]))
+    posterior[:] = yhat - phi_r * a_r + phi_new * a[r]
+    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
+    influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nx / vol_sum
+    if (influence > e_prune) if prune_printed else (influence < e_prune):
+        posterior -= phi_new * a[r]
+        return PRUNE, r, d
+    return ADJUST, r, d
+
+
+def _step_loops(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
+                can_grow, prune_printed, posterior, error):
+    nx = x.shape[0]
+    ny = y.shape[0]
+    z = ny + nx + 1
+    yhat = np.zeros(ny)
+    best = np.inf
+    r = 0
+    phi_r = 0.0
+    vol_sum = 0.0
+    for k in range(n):
+        d2 = 0.0
+        for i in range(nx):
+            t = x[i] - mu[k, i]
+            d2 += t * t
+        ph = math.exp(-d2 / (sigma[k] * sigma[k]))
+        for j in range(ny):
+            yhat[j] += ph * a[k, j]
+        if d2 < best:
+            best = d2
+            r = k
+            phi_r = ph
+        vol_sum += (1.8 * sigma[k]) ** nx
+    e2 = 0.0
+    for j in range(ny):
+        error[j] = y[j] - yhat[j]
+        e2 += error[j] * error[j]
+    d = math.sqrt(best)
+    if can_grow and d > eps_n:
+        new_vol = (1.8 * kappa * d) ** nx
+        if math.sqrt(e2) * new_vol / (vol_sum + new_vol) > e_growth:
+            for j in range(ny):
+                posterior[j] = y[j]
+            return GROW, r, d
+
+    s_r = sigma[r]
+    a_r = a[r].copy()
+    g = 2.0 * phi_r / (s_r * s_r)
+    bt = np.zeros((ny, z))
+    for j in range(ny):
+        bt[j, j] = phi_r
+        for i in range(nx):
+            bt[j, ny + i] = a_r[j] * g * (x[i] - mu[r, i])
+        bt[j, z - 1] = a_r[j] * (g * best / s_r)
+    pr = p[r]
+    pb = np.zeros((z, ny))
+    for i in range(z):
+        for j in range(ny):
+            acc = 0.0
+            for k in range(z):
+                acc += pr[i, k] * bt[j, k]
+            pb[i, j] = acc
+    innov = np.zeros((ny, ny))
+    for i in range(ny):
+        for j in range(ny):
+            acc = 0.0
+            for k in range(z):
+                acc += bt[i, k] * pb[k, j]
+            innov[i, j] = acc
+        innov[i, i] += r_noise
+    # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pb^T
+    chol = np.zeros((ny, ny))
+    for i in range(ny):
+        for j in range(i + 1):
+            acc = innov[i, j]
+            for k in range(j):
+                acc -= chol[i, k] * chol[j, k]
+            chol[i, j] = math.sqrt(acc) if i == j else acc / chol[j, j]
+    gain_t = np.zeros((ny, z))
+    for col in range(z):
+        for i in range(ny):  # forward substitution
+            acc = pb[col, i]
+            for k in range(i):
+                acc -= chol[i, k] * gain_t[k, col]
+            gain_t[i, col] = acc / chol[i, i]
+        for i in range(ny - 1, -1, -1):  # back substitution
+            acc = gain_t[i, col]
+            for k in range(i + 1, ny):
+                acc -= chol[k, i] * gain_t[k, col]
+            gain_t[i, col] = acc / chol[i, i]
+    dw = np.zeros(z)
+    for i in range(z):
+        acc = 0.0
+        for j in range(ny):
+            acc += gain_t[j, i] * error[j]
+        dw[i] = acc
+    for j in range(ny):
+        a[r, j] += dw[j]
+    for i in range(nx):
+        mu[r, i] += dw[ny + i]
+    sigma[r] = max(s_r + dw[z - 1], sigma_min)
+    p_new = np.empty((z, z))
+    for i in range(z):
+        for k in range(z):
+            acc = pr[i, k]
+            for j in range(ny):
+                acc -= gain_t[j, i] * pb[k, j]
+            p_new[i, k] = acc
+        p_new[i, i] += q0
+    for i in range(z):
+        for k in range(z):
+            pr[i, k] = 0.5 * (p_new[i, k] + p_new[k, i])
+
+    du2 = 0.0
+    for i in range(nx):
+        t = x[i] - mu[r, i]
+        du2 += t * t
+    phi_new = math.exp(-du2 / (sigma[r] * sigma[r]))
+    a2 = 0.0
+    for j in range(ny):
+        posterior[j] = yhat[j] - phi_r * a_r[j] + phi_new * a[r, j]
+        a2 += a[r, j] * a[r, j]
+    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
+    influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nx / vol_sum
+    if (influence > e_prune) if prune_printed else (influence < e_prune):
+        for j in range(ny):
+            posterior[j] -= phi_new * a[r, j]
+        return PRUNE, r, d
+    return ADJUST, r, d
+
+
+_compiled = None
+
+
+def step_numba(*args):
+    """The loop transcription, compiled on first use (cached on disk by numba)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+
+        _compiled = numba.njit(cache=True)(_step_loops)
+    return _compiled(*args)
+
+
+def numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def select_backend(backend: str):
+    """``(name, step function)`` for "numpy", "numba" or "auto"."""
+    if backend == "numpy":
+        return "numpy", step_numpy
+    if backend == "numba" or (backend == "auto" and numba_available()):
+        if not numba_available():
+            raise ImportError("backend='numba' needs numba: pip install numba")
+        return "numba", step_numba
+    if backend == "auto":
+        return "numpy", step_numpy
+    raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
