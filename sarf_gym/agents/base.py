@@ -1,0 +1,77 @@
+"""The one agent interface the evaluation runs, for classical controllers and RL policies alike.
+
+An agent is built for one environment (it reads the torque limits, the control period and, if it uses
+a model, ``env.unwrapped.nominal_plant``), then::
+
+    agent.reset(seed=None)           # at each episode start
+    action = agent.act(obs, info)    # each step: an action of the env's action space
+
+``info`` is what the env returned with ``obs``; only agents marked ``uses_privileged_info`` read
+``info["privileged"]`` (simulation-only truth). Agents that need no ``info`` also offer SB3's
+``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``.
+``agent.telemetry`` holds what the agent exposes about its last step (sliding variables, gains, network
+outputs) for the evaluation's figures; it is a dict of floats or small arrays, replaced every step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["Agent", "split_observation"]
+
+OBS_SIZE = 15
+
+
+def split_observation(obs) -> list[float]:
+    """The 15 observation entries as Python floats, after checking shape and finiteness."""
+    shape = getattr(obs, "shape", None)
+    if shape != (OBS_SIZE,):
+        raise ValueError(f"observation must have shape ({OBS_SIZE},), got {shape if shape is not None else type(obs).__name__}")
+    values = obs.tolist()
+    for i, v in enumerate(values):
+        if not math.isfinite(v):
+            raise ValueError(f"observation entry {i} is {v}: agents need finite observations")
+    return values
+
+
+class Agent:
+    """Base class: subclasses implement :meth:`act` and, if they keep state, :meth:`reset`."""
+
+    #: registry name, set by subclasses
+    name = "agent"
+    #: True if :meth:`act` reads ``info`` (so :meth:`predict` cannot be offered)
+    needs_info = False
+    #: True if the agent reads ``info["privileged"]`` (simulation-only ground truth)
+    uses_privileged_info = False
+
+    def __init__(self, env):
+        base = env.unwrapped
+        self.action_space = env.action_space
+        self.dt = float(base.dt)
+        self.torque_limit = tuple(float(v) for v in base.config.torque_limit)
+        self._inv_limit = tuple(1.0 / v for v in self.torque_limit)
+        self.telemetry: dict = {}
+
+    def reset(self, seed: int | None = None) -> None:
+        self.telemetry = {}
+
+    def act(self, obs, info) -> np.ndarray:
+        raise NotImplementedError
+
+    def torque_to_action(self, tau1: float, tau2: float, tau3: float) -> np.ndarray:
+        """Normalise a torque to the env's action (the env clips to [-1, 1])."""
+        lim = self._inv_limit
+        return np.array((tau1 * lim[0], tau2 * lim[1], tau3 * lim[2]), dtype=np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        """SB3-style prediction for one observation of shape (15,); returns ``(action, state)``."""
+        if self.needs_info:
+            raise TypeError(f"agent {self.name!r} needs the env's info: call act(obs, info) instead of predict")
+        if episode_start is not None and bool(np.any(episode_start)):
+            self.reset()
+        return self.act(obs, None), state
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r}>"

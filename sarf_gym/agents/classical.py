@@ -1,0 +1,116 @@
+"""Classical references, all with the env's nominal model (``env.unwrapped.nominal_plant``: nominal masses,
+the known friction coefficients, no disturbance terms).
+
+=====================  ===========================================================================
+name                   law
+=====================  ===========================================================================
+``pd``                 ``Gamma = -k_p e - k_v e' + G^(q)`` (PD with gravity compensation)
+``computed-torque``    ``Gamma = M^(q) (q_d'' - k_v e' - k_p e) + C^ q' + G^ + F^(q')``
+``smc-sign``           sliding mode, nominal model, constant ``K = k_max``, ``sign(s)``
+``smc-sat``            the same with ``sat(s / boundary)`` (a boundary layer)
+``fuzzy-vsc-nominal``  sliding mode, nominal model, the paper's fuzzy K (ablation: no RBF networks)
+=====================  ===========================================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.agents.sliding import SlidingModeAgent, three_non_negative, three_positive
+from sarf_gym.control.fuzzy import FuzzyGain
+
+__all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque"]
+
+# Defaults shared with the paper's controller (sarf_gym.agents.rbf_fuzzy_vsc), chosen by measurement
+# (README, "Baseline gains").
+DEFAULT_LAMBDA = 40.0
+DEFAULT_K_MAX = 20.0
+DEFAULT_S_SCALE = 0.3
+DEFAULT_DS_SCALE = 1000.0
+
+
+def nominal_torque(plant, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
+    """``M(q) q''_r + C(q, q') q'_r + G(q) + F(q')`` of a model plant, as three floats."""
+    q = np.asarray(q)
+    qd = np.asarray(qd)
+    tau = (plant.mass_matrix(q) @ np.asarray(qdd_r) + plant.coriolis_matrix(q, qd) @ np.asarray(qd_r)
+           + plant.gravity(q) + plant.friction(qd, 0.0))
+    return float(tau[0]), float(tau[1]), float(tau[2])
+
+
+class PDAgent(Agent):
+    """PD with gravity compensation; ``k_p`` (N m/rad), ``k_v`` (N m s/rad) per joint."""
+
+    name = "pd"
+
+    def __init__(self, env, k_p=400.0, k_v=40.0):
+        super().__init__(env)
+        self.k_p = three_positive("k_p", k_p)
+        self.k_v = three_non_negative("k_v", k_v)
+        self.plant = env.unwrapped.nominal_plant
+
+    def act(self, obs, info) -> np.ndarray:
+        o = split_observation(obs)
+        g = self.plant.gravity(np.asarray(o[0:3]))
+        tau = [-self.k_p[j] * (o[j] - o[6 + j]) - self.k_v[j] * (o[3 + j] - o[9 + j]) + g[j] for j in range(3)]
+        self.telemetry = {}
+        return self.torque_to_action(*tau)
+
+
+class ComputedTorqueAgent(Agent):
+    """Feedback linearisation with the nominal model; ``k_p`` (1/s^2), ``k_v`` (1/s) per joint.
+
+    Defaults: natural frequency 20 rad/s, critically damped (k_p = 400, k_v = 40).
+    """
+
+    name = "computed-torque"
+
+    def __init__(self, env, k_p=400.0, k_v=40.0):
+        super().__init__(env)
+        self.k_p = three_positive("k_p", k_p)
+        self.k_v = three_non_negative("k_v", k_v)
+        self.plant = env.unwrapped.nominal_plant
+
+    def act(self, obs, info) -> np.ndarray:
+        o = split_observation(obs)
+        q, qd = o[0:3], o[3:6]
+        v = [o[12 + j] - self.k_v[j] * (o[3 + j] - o[9 + j]) - self.k_p[j] * (o[j] - o[6 + j]) for j in range(3)]
+        tau = nominal_torque(self.plant, q, qd, qd, v)
+        self.telemetry = {}
+        return self.torque_to_action(*tau)
+
+
+class NominalSMCAgent(SlidingModeAgent):
+    """Sliding mode with the nominal model and a constant gain ``k_max`` (N m; N on joint 3)."""
+
+    name = "smc-sign"
+
+    def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, k_d=0.0, switching="sign", boundary=0.05):
+        super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
+        self.k_max = three_non_negative("k_max", k_max)
+        self.plant = env.unwrapped.nominal_plant
+
+    def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
+        return nominal_torque(self.plant, q, qd, qd_r, qdd_r)
+
+    def switching_gains(self, s, ds):
+        return self.k_max
+
+
+class FuzzyVSCNominalAgent(SlidingModeAgent):
+    """The paper's fuzzy gain on the nominal model: the ablation without RBF networks."""
+
+    name = "fuzzy-vsc-nominal"
+
+    def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
+                 ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05):
+        super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
+        self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
+        self.plant = env.unwrapped.nominal_plant
+
+    def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
+        return nominal_torque(self.plant, q, qd, qd_r, qdd_r)
+
+    def switching_gains(self, s, ds):
+        return self.fuzzy.gains(s, ds)

@@ -1,0 +1,94 @@
+"""Variable-structure (sliding-mode) control, the frame of the paper's controller (Section II-B).
+
+With ``e = q - q_d`` (eq. 2) and ``lambda`` per joint::
+
+    s      = e' + lambda e                    (3)
+    q'_r   = q_d' - lambda e                  (8)   so that s = q' - q'_r
+    q''_r  = q_d'' - lambda e'                (8)
+    Gamma  = Gamma_eq - K(s, s') sw(s) - k_d s
+    Gamma_eq = M^ q''_r + C^ q'_r + G^ + F^   (6)
+
+``sw`` is ``sign`` (the paper's eq. 7; sign(0) = 0) or ``sat(s / boundary)`` (a boundary layer). The linear
+term ``-k_d s`` (Slotine & Li) is not in the paper: it is 0 by default, an option for fast reaching.
+Subclasses supply the model terms (:meth:`equivalent_torque`) and the gain (:meth:`switching_gains`).
+s' is the backward difference of s over one control period (0 at the first step).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sarf_gym.agents.base import Agent, split_observation
+
+__all__ = ["SlidingModeAgent", "three_positive", "three_non_negative"]
+
+
+def three_positive(name, value) -> tuple[float, float, float]:
+    values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
+    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
+        raise ValueError(f"{name} must be a number or 3 finite numbers > 0, got {value!r}")
+    return values
+
+
+def three_non_negative(name, value) -> tuple[float, float, float]:
+    values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
+    if len(values) != 3 or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise ValueError(f"{name} must be a number or 3 finite numbers >= 0, got {value!r}")
+    return values
+
+
+class SlidingModeAgent(Agent):
+    """Common frame; ``lam`` (1/s), ``k_d`` (N m s/rad), ``boundary`` (rad/s) are per joint."""
+
+    def __init__(self, env, lam=20.0, k_d=0.0, switching: str = "sign", boundary=0.05):
+        super().__init__(env)
+        self.lam = three_positive("lam", lam)
+        self.k_d = three_non_negative("k_d", k_d)
+        if switching not in ("sign", "sat"):
+            raise ValueError(f"switching must be 'sign' or 'sat', got {switching!r}")
+        self.switching = switching
+        self.boundary = three_positive("boundary", boundary)
+        self._inv_boundary = tuple(1.0 / b for b in self.boundary)
+        self._s_prev = None
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self._s_prev = None
+
+    # --- to supply ---------------------------------------------------------------------------------
+    def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info) -> tuple[float, float, float]:
+        raise NotImplementedError
+
+    def switching_gains(self, s, ds) -> tuple[float, float, float]:
+        raise NotImplementedError
+
+    # --- the law -----------------------------------------------------------------------------------
+    def _switch(self, j: int, s: float) -> float:
+        if self.switching == "sign":
+            return (s > 0.0) - (s < 0.0)
+        x = s * self._inv_boundary[j]
+        return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+
+    def act(self, obs, info) -> np.ndarray:
+        o = split_observation(obs)
+        lam = self.lam
+        q, qd = o[0:3], o[3:6]
+        e = [o[0] - o[6], o[1] - o[7], o[2] - o[8]]
+        ed = [o[3] - o[9], o[4] - o[10], o[5] - o[11]]
+        s = [ed[j] + lam[j] * e[j] for j in range(3)]
+        qd_r = [o[9 + j] - lam[j] * e[j] for j in range(3)]
+        qdd_r = [o[12 + j] - lam[j] * ed[j] for j in range(3)]
+        prev = self._s_prev
+        ds = [0.0, 0.0, 0.0] if prev is None else [(s[j] - prev[j]) / self.dt for j in range(3)]
+        self._s_prev = s
+        eq = self.equivalent_torque(q, qd, qd_r, qdd_r, obs, info)
+        k = self.switching_gains(s, ds)
+        tau = [eq[j] - k[j] * self._switch(j, s[j]) - self.k_d[j] * s[j] for j in range(3)]
+        self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
+        self._extra_telemetry()
+        return self.torque_to_action(*tau)
+
+    def _extra_telemetry(self) -> None:
+        """Hook: subclasses add to ``self.telemetry``."""

@@ -1,0 +1,137 @@
+"""Control metrics, per joint, computed from one episode's sampled signals.
+
+Every function takes arrays sampled at the control instants ``t_k = k dt`` (shape ``(T,)`` for time,
+``(T, 3)`` for signals) and returns one value per joint (shape ``(3,)``) unless said otherwise. The torque
+sample ``torque[k]`` is the torque held over ``[t_k, t_k + dt)``. Integrals are Riemann sums over the
+control period (the torque is piecewise constant; errors are sampled at the same instants).
+This is the only place metrics are defined: the evaluation, the tests and the training callbacks call it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "rms", "rms_after", "max_abs_after", "iae", "ise", "settling_time", "rms_torque", "control_energy",
+    "torque_total_variation_rate", "high_frequency_share", "increment_reversal_rate", "saturation_share",
+    "TRANSIENT", "REVERSAL_TOLERANCE",
+]
+
+#: The transient excluded by the "after" metrics, s (the paper: errors converge "after 1 s").
+TRANSIENT = 1.0
+#: Torque increments at most this large (N m) count as no change when counting reversals.
+REVERSAL_TOLERANCE = 1e-6
+
+
+def _after(t, x, t0):
+    keep = np.asarray(t) >= t0 - 1e-12
+    if not keep.any():
+        raise ValueError(f"no samples at or after t = {t0} s (the episode ends at {float(np.max(t)):.3f} s)")
+    return np.asarray(x)[keep]
+
+
+def rms(x) -> np.ndarray:
+    """Root mean square over the whole episode: ``sqrt(mean(x^2))``."""
+    x = np.asarray(x, dtype=float)
+    return np.sqrt(np.mean(x * x, axis=0))
+
+
+def rms_after(t, x, t0: float = TRANSIENT) -> np.ndarray:
+    """RMS over the samples with ``t >= t0`` (after the transient)."""
+    return rms(_after(t, x, t0))
+
+
+def max_abs_after(t, x, t0: float = TRANSIENT) -> np.ndarray:
+    """``max |x|`` over the samples with ``t >= t0``."""
+    return np.abs(_after(t, x, t0)).max(axis=0)
+
+
+def iae(x, dt: float) -> np.ndarray:
+    """Integral of absolute error, ``sum |x_k| dt``."""
+    return np.abs(np.asarray(x, dtype=float)).sum(axis=0) * dt
+
+
+def ise(x, dt: float) -> np.ndarray:
+    """Integral of squared error, ``sum x_k^2 dt``."""
+    x = np.asarray(x, dtype=float)
+    return (x * x).sum(axis=0) * dt
+
+
+def settling_time(t, x, band: float) -> np.ndarray:
+    """The first sample time after which ``|x|`` stays ``<= band`` to the end; ``inf`` if the last sample is
+    outside the band, ``t[0]`` if it never leaves it."""
+    t = np.asarray(t, dtype=float)
+    outside = np.abs(np.asarray(x, dtype=float)) > band
+    result = np.empty(outside.shape[1])
+    for j in range(outside.shape[1]):
+        idx = np.flatnonzero(outside[:, j])
+        if idx.size == 0:
+            result[j] = t[0]
+        elif idx[-1] == len(t) - 1:
+            result[j] = np.inf
+        else:
+            result[j] = t[idx[-1] + 1]
+    return result
+
+
+def rms_torque(torque) -> np.ndarray:
+    """RMS of the applied torque (N m, N)."""
+    return rms(torque)
+
+
+def control_energy(torque, dt: float) -> np.ndarray:
+    """``sum torque_k^2 dt`` (N^2 m^2 s): the quadratic control effort."""
+    return ise(torque, dt)
+
+
+def torque_total_variation_rate(t, torque, t0: float = TRANSIENT) -> np.ndarray:
+    """Total variation of the torque per second after ``t0``: ``sum |torque_{k+1} - torque_k| / duration``.
+
+    A smooth torque of amplitude A at f Hz scores about 4 A f; chattering scores orders of magnitude more.
+    """
+    t_after = _after(t, t, t0)
+    x = _after(t, torque, t0)
+    duration = t_after[-1] - t_after[0]
+    if duration <= 0:
+        raise ValueError("need at least two samples after the transient")
+    return np.abs(np.diff(x, axis=0)).sum(axis=0) / duration
+
+
+def high_frequency_share(t, torque, cutoff: float = 5.0, t0: float = TRANSIENT) -> np.ndarray:
+    """Share of the torque's energy above ``cutoff`` Hz after ``t0``: periodogram (mean removed) of the
+    samples; ``sum_{f > cutoff} |X(f)|^2 / sum_{f > 0} |X(f)|^2``; 0 for a constant torque."""
+    t_after = _after(t, t, t0)
+    x = _after(t, torque, t0)
+    dt = float(np.median(np.diff(t_after)))
+    x = x - x.mean(axis=0)
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    freq = np.fft.rfftfreq(x.shape[0], dt)
+    total = power[freq > 0].sum(axis=0)
+    high = power[freq > cutoff].sum(axis=0)
+    return np.divide(high, total, out=np.zeros_like(total), where=total > 0)
+
+
+def increment_reversal_rate(t, torque, t0: float = TRANSIENT, tol: float = REVERSAL_TOLERANCE) -> np.ndarray:
+    """Sign reversals of the torque increment per second after ``t0``.
+
+    Increments with ``|torque_{k+1} - torque_k| <= tol`` are dropped (no change); a reversal is a sign
+    change between consecutive remaining increments. A smooth torque reverses its increment at its
+    extrema only (about 2 f per second); a chattering one at almost every step.
+    """
+    t_after = _after(t, t, t0)
+    x = _after(t, torque, t0)
+    duration = t_after[-1] - t_after[0]
+    if duration <= 0:
+        raise ValueError("need at least two samples after the transient")
+    inc = np.diff(x, axis=0)
+    out = np.empty(inc.shape[1])
+    for j in range(inc.shape[1]):
+        signs = np.sign(inc[np.abs(inc[:, j]) > tol, j])
+        out[j] = np.count_nonzero(signs[1:] != signs[:-1]) / duration
+    return out
+
+
+def saturation_share(torque, torque_limit, rtol: float = 1e-9) -> np.ndarray:
+    """Share of control periods in which the torque is at its limit (``|torque| >= limit (1 - rtol)``)."""
+    limit = np.asarray(torque_limit, dtype=float)
+    return np.mean(np.abs(np.asarray(torque, dtype=float)) >= limit * (1 - rtol), axis=0)
