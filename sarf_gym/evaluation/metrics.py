@@ -135,3 +135,57 @@ def saturation_share(torque, torque_limit, rtol: float = 1e-9) -> np.ndarray:
     """Share of control periods in which the torque is at its limit (``|torque| >= limit (1 - rtol)``)."""
     limit = np.asarray(torque_limit, dtype=float)
     return np.mean(np.abs(np.asarray(torque, dtype=float)) >= limit * (1 - rtol), axis=0)
+
+
+#: Band of the settling time, rad or m (|e| must stay below it).
+SETTLING_BAND = 1e-2
+
+#: Metric names of :func:`episode_metrics`, in table order, with units.
+METRIC_UNITS = {
+    "rms_error": "rad|m",
+    "rms_error_after_1s": "rad|m",
+    "max_error_after_1s": "rad|m",
+    "rms_velocity_error": "rad/s|m/s",
+    "rms_velocity_error_after_1s": "rad/s|m/s",
+    "iae": "rad s|m s",
+    "ise": "rad^2 s|m^2 s",
+    "settling_time": "s",
+    "rms_torque": "N m|N",
+    "control_energy": "N^2 m^2 s|N^2 s",
+    "torque_tv_per_s": "N m/s|N/s",
+    "torque_hf_share": "1",
+    "torque_reversals_per_s": "1/s",
+    "saturation_share": "1",
+    "compute_time_per_step_us": "us",
+}
+
+
+def _or_nan(fn, *args, **kwargs):
+    try:
+        return fn(*args, **kwargs)
+    except ValueError:  # the episode ended (diverged) before the window
+        return np.full(3, np.nan)
+
+
+def episode_metrics(traj) -> dict[str, np.ndarray]:
+    """Every metric of one :class:`~sarf_gym.evaluation.rollout.Trajectory`: name -> per-joint values
+    (shape (3,)); ``compute_time_per_step_us`` (the agent's mean ``act`` time) is one value for all joints.
+    Windows "after 1 s" are ``t >= TRANSIENT``; chattering metrics use the same window."""
+    t, e, ed, tau, dt = traj.step_times, traj.error, traj.velocity_error, traj.torque, traj.dt
+    return {
+        "rms_error": rms(e),
+        "rms_error_after_1s": _or_nan(rms_after, t, e),
+        "max_error_after_1s": _or_nan(max_abs_after, t, e),
+        "rms_velocity_error": rms(ed),
+        "rms_velocity_error_after_1s": _or_nan(rms_after, t, ed),
+        "iae": iae(e, dt),
+        "ise": ise(e, dt),
+        "settling_time": settling_time(traj.t, traj.q - traj.q_des, SETTLING_BAND),
+        "rms_torque": rms_torque(tau),
+        "control_energy": control_energy(tau, dt),
+        "torque_tv_per_s": _or_nan(torque_total_variation_rate, t, tau),
+        "torque_hf_share": _or_nan(high_frequency_share, t, tau),
+        "torque_reversals_per_s": _or_nan(increment_reversal_rate, t, tau),
+        "saturation_share": saturation_share(tau, traj.torque_limit),
+        "compute_time_per_step_us": np.full(3, 1e6 * float(np.mean(traj.compute_time))),
+    }

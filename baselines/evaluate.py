@@ -1,0 +1,252 @@
+"""The benchmark: every agent, every scenario, both starts, the same rollout and metrics.
+
+    python baselines/evaluate.py                       # everything, into results/
+    python baselines/evaluate.py --agents pd rbf-fuzzy-vsc --scenarios paper-disturbed --no-figures --out /tmp/r
+
+Writes (atomically: a crash leaves the previous results intact):
+
+- ``metrics.csv``: long form, columns ``agent, scenario, start, seed, joint, metric, value``
+- ``summary.md``: the headline tables (worst joint per metric, mean over seeds)
+- ``table2.md``: the paper's Table 2 next to the measured per-second network MSE, two ways
+- ``figures/*.png``: the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper scenarios, and comparisons
+
+With the default ``--out results`` it also rewrites the README section between the
+``<!-- results:begin -->`` and ``<!-- results:end -->`` markers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as dt
+import io
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sarf_gym import agents as agent_registry  # noqa: E402
+from sarf_gym.evaluation import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS, episode_metrics, make_eval_env, rollout  # noqa: E402
+from sarf_gym.evaluation.table2 import table2_markdown, table2_rows  # noqa: E402
+
+#: The classical agents of the default run (the registry may hold more).
+CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "fuzzy-vsc-nominal", "smc-sign", "smc-sat",
+                    "computed-torque", "pd")
+HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
+            ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
+            ("torque_reversals_per_s", "reversals [/s]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
+            ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
+
+
+def parse_args(argv=None):
+    known_agents = agent_registry.names()
+    parser = argparse.ArgumentParser(description="Run every agent on every scenario; write results/.")
+    parser.add_argument("--agents", nargs="+", default=list(CLASSICAL_AGENTS), metavar="NAME",
+                        help=f"agents to run (known: {', '.join(known_agents)})")
+    parser.add_argument("--scenarios", nargs="+", default=list(EVAL_SCENARIOS), metavar="NAME",
+                        help=f"scenarios (known: {', '.join(EVAL_SCENARIOS)})")
+    parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=STARTS)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2],
+                        help="seeds of the random scenarios (%s); the others are deterministic and run "
+                             "with the first seed only" % ", ".join(RANDOM_SCENARIOS))
+    parser.add_argument("--out", default=str(ROOT / "results"), help="output directory (default: results/)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    args = parser.parse_args(argv)
+    for name in args.agents:
+        if name not in known_agents:
+            parser.error(f"unknown agent {name!r}; known agents: {', '.join(known_agents)}")
+    for name in args.scenarios:
+        if name not in EVAL_SCENARIOS:
+            parser.error(f"unknown scenario {name!r}; known scenarios: {', '.join(EVAL_SCENARIOS)}")
+    return args
+
+
+def episodes(args):
+    for scenario in args.scenarios:
+        seeds = args.seeds if scenario in RANDOM_SCENARIOS else args.seeds[:1]
+        for start in args.starts:
+            for seed in seeds:
+                for agent in args.agents:
+                    yield agent, scenario, start, seed
+
+
+def run(args):
+    from tqdm import tqdm
+
+    jobs = list(episodes(args))
+    rows, kept = [], {}
+    for agent_name, scenario, start, seed in tqdm(jobs, desc="episodes", unit="ep"):
+        env = make_eval_env(scenario, seed, start)
+        agent = agent_registry.make(agent_name, env)
+        traj = rollout(env, agent, seed)
+        env.close()
+        for metric, values in episode_metrics(traj).items():
+            for joint, value in enumerate(values, start=1):
+                rows.append((agent_name, scenario, start, seed, joint, metric, float(value)))
+        # keep what the figures and Table 2 need: one seed per (agent, scenario, start)
+        if seed == args.seeds[0]:
+            kept[(agent_name, scenario, start)] = traj
+    return rows, kept
+
+
+def metrics_csv(rows) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["agent", "scenario", "start", "seed", "joint", "metric", "value"])
+    writer.writerows((a, s, st, seed, j, m, repr(v)) for a, s, st, seed, j, m, v in rows)
+    return buf.getvalue()
+
+
+def summary_tables(rows, args) -> str:
+    """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds."""
+    values = {}
+    for agent, scenario, start, seed, joint, metric, value in rows:
+        values.setdefault((agent, scenario, start, metric, joint), []).append(value)
+    lines = []
+    for scenario in args.scenarios:
+        for start in args.starts:
+            n_seeds = len(args.seeds) if scenario in RANDOM_SCENARIOS else 1
+            lines += [f"#### {scenario}, start {start} ({n_seeds} seed{'s' if n_seeds > 1 else ''}; worst joint)", "",
+                      "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
+                      "|---|" + "---:|" * len(HEADLINE)]
+            for agent in args.agents:
+                cells = []
+                for metric, _, fmt in HEADLINE:
+                    per_joint = [np.mean(values[(agent, scenario, start, metric, j)]) for j in (1, 2, 3)]
+                    cells.append(format(max(per_joint), fmt) if not np.any(np.isnan(per_joint)) else "n/a")
+                lines.append(f"| {agent} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def provenance(argv) -> str:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True).stdout.strip()
+    except OSError:
+        commit, dirty = "unknown", ""
+    command = "python baselines/evaluate.py" + ("" if not argv else " " + " ".join(argv))
+    return (f"Generated by `{command}` on {dt.date.today().isoformat()}, commit {commit or 'unknown'}"
+            f"{' (with uncommitted changes)' if dirty else ''}; machine: {platform.machine()}, "
+            f"{os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()}.")
+
+
+def write_outputs(out: Path, files: dict[str, bytes]) -> None:
+    """Write every file to a staging directory first, then move each into place (atomic per file)."""
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
+    try:
+        for rel, data in files.items():
+            path = staging / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        for rel in files:
+            target = out / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staging / rel, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def figure_files(kept, args) -> dict[str, bytes]:
+    from sarf_gym.evaluation.figures import comparison_figure, paper_figures
+    import matplotlib.pyplot as plt
+
+    files = {}
+
+    def png(fig):
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        plt.close(fig)
+        return buf.getvalue()
+
+    for scenario in ("paper-nominal", "paper-disturbed"):
+        for start in args.starts:
+            traj = kept.get(("rbf-fuzzy-vsc", scenario, start))
+            if traj is None:
+                continue
+            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items():
+                files[f"figures/{scenario}_{start}_{name}.png"] = png(fig)
+    for scenario in args.scenarios:
+        for start in args.starts:
+            group = {a: kept[(a, scenario, start)] for a in args.agents if (a, scenario, start) in kept}
+            if len(group) < 2:
+                continue
+            for quantity in ("error", "torque"):
+                title = f"{'Position errors' if quantity == 'error' else 'Torques'}: {scenario}, start {start}"
+                files[f"figures/compare_{scenario}_{start}_{quantity}.png"] = png(comparison_figure(group, quantity, title))
+    return files
+
+
+def update_readme(summary_md: str, table2_md: str, prov: str) -> None:
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    begin, end = "<!-- results:begin -->", "<!-- results:end -->"
+    if begin not in text or end not in text:
+        return
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    key = [line for line in summary_md.splitlines()]
+    wanted = []
+    for section in ("paper-disturbed, start reference", "paper-disturbed, start rest"):
+        block, take = [], False
+        for line in key:
+            if line.startswith("#### "):
+                take = section in line
+            if take:
+                block.append(line)
+        wanted += block
+    body = "\n".join([
+        "", prov, "",
+        *wanted, "",
+        "Table 2 (per-second MSE of the networks, rbf-fuzzy-vsc from the reference start):", "",
+        table2_md, "",
+        "All scenarios: [`results/summary.md`](results/summary.md); long form: "
+        "[`results/metrics.csv`](results/metrics.csv); figures: [`results/figures/`](results/figures/).", "",
+    ])
+    tmp = readme.with_suffix(".md.tmp")
+    tmp.write_text(head + begin + body + end + tail)
+    os.replace(tmp, readme)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = parse_args(argv)
+    started = time.perf_counter()
+    rows, kept = run(args)
+    prov = provenance(argv)
+    summary = "\n".join(["# Benchmark summary", "", prov, "",
+                         "Worst joint of each metric, mean over seeds; definitions in `sarf_gym/evaluation/metrics.py`.",
+                         "", summary_tables(rows, args)])
+    files = {"metrics.csv": metrics_csv(rows).encode(), "summary.md": summary.encode()}
+    t2 = {s: kept[("rbf-fuzzy-vsc", s, "reference")] for s in ("paper-nominal", "paper-disturbed")
+          if ("rbf-fuzzy-vsc", s, "reference") in kept}
+    table2_md = ""
+    if t2:
+        table2_md = table2_markdown(table2_rows(t2))
+        files["table2.md"] = "\n".join(["# Table 2 reproduced", "", prov, "",
+                                        "Per-second MSE of the networks of rbf-fuzzy-vsc (privileged training), "
+                                        "start on the reference. See the README for why the columns differ.", "",
+                                        table2_md]).encode()
+    if not args.no_figures:
+        files.update(figure_files(kept, args))
+    out = Path(args.out)
+    write_outputs(out, files)
+    if out.resolve() == (ROOT / "results").resolve() and argv == []:
+        update_readme(summary, table2_md, prov)
+    print(f"wrote {len(files)} files to {out} in {time.perf_counter() - started:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
