@@ -17,3 +17,9 @@ def test_env_step_benchmark_runs(capsys):
     result = load("bench_env_step").main(["--steps", "200", "--repeats", "1"])
     assert result["scara"] > 0 and result["pendulum"] > 0
     assert "ratio" in capsys.readouterr().out
+
+
+def test_baseline_benchmark_runs(capsys):
+    result = load("bench_baseline").main(["--repeats", "1", "--horizon", "0.2"])
+    assert result["wall"] > 0 and result["networks_us"] > 0
+    assert "faster than real time" in capsys.readouterr().out

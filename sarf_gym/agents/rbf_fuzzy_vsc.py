@@ -162,7 +162,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         t["n_neurons"] = {name: net.n_neurons for name, net in self.networks.items()}
         # a-priori squared error of each network on this step's sample, physical units, mean over outputs
         t["prior_mse"] = {
-            name: float(np.mean((net.last_error * SCALES[name]) ** 2)) if self.samples[name][0] else float("nan")
+            name: float(net.last_error @ net.last_error) * SCALES[name] ** 2 / net.n_outputs
             for name, net in self.networks.items()
         }
 

@@ -1,0 +1,79 @@
+"""baselines/evaluate.py: output files and formats, clear errors, atomic writes; and the rollout."""
+
+import csv
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sarf_gym import agents
+from sarf_gym.evaluation import EVAL_SCENARIOS, make_eval_env, rollout
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def evaluate():
+    spec = importlib.util.spec_from_file_location("evaluate", ROOT / "baselines" / "evaluate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_small_run_writes_long_form_csv_summary_table2_and_figures(evaluate, tmp_path):
+    out = tmp_path / "res"
+    code = evaluate.main(["--agents", "rbf-fuzzy-vsc", "smc-sat", "--scenarios", "paper-nominal", "paper-disturbed",
+                          "--starts", "reference", "--out", str(out)])
+    assert code == 0
+    with open(out / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ["agent", "scenario", "start", "seed", "joint", "metric", "value"]
+    assert {r["agent"] for r in rows} == {"rbf-fuzzy-vsc", "smc-sat"}
+    assert {r["joint"] for r in rows} == {"1", "2", "3"}
+    value = [float(r["value"]) for r in rows if r["agent"] == "rbf-fuzzy-vsc" and r["scenario"] == "paper-disturbed"
+             and r["metric"] == "rms_error_after_1s"]
+    assert len(value) == 3 and max(value) <= 2e-3
+    assert "| rbf-fuzzy-vsc |" in (out / "summary.md").read_text()
+    assert "M a priori" in (out / "table2.md").read_text()
+    pngs = {p.name for p in (out / "figures").glob("*.png")}
+    assert "paper-disturbed_reference_torques.png" in pngs and "compare_paper-disturbed_reference_error.png" in pngs
+    assert not list(out.glob(".staging-*"))
+
+
+def test_unknown_names_are_clear_errors(evaluate, capsys):
+    with pytest.raises(SystemExit):
+        evaluate.main(["--agents", "nope"])
+    assert "unknown agent 'nope'; known agents: rbf-fuzzy-vsc" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        evaluate.main(["--scenarios", "moon"])
+    assert "unknown scenario 'moon'; known scenarios: paper-nominal" in capsys.readouterr().err
+
+
+def test_a_crash_while_writing_leaves_the_previous_results(evaluate, tmp_path, monkeypatch):
+    out = tmp_path / "res"
+    evaluate.write_outputs(out, {"metrics.csv": b"old", "summary.md": b"old"})
+    real = Path.write_bytes
+    calls = []
+
+    def failing(self, data):
+        calls.append(self)
+        if len(calls) == 2:
+            raise OSError("disk full")
+        return real(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", failing)
+    with pytest.raises(OSError, match="disk full"):
+        evaluate.write_outputs(out, {"metrics.csv": b"new", "summary.md": b"new"})
+    assert (out / "metrics.csv").read_bytes() == b"old" and (out / "summary.md").read_bytes() == b"old"
+    assert not list(out.glob(".staging-*"))
+
+
+def test_every_eval_scenario_builds_and_rolls_out(tmp_path):
+    for scenario in EVAL_SCENARIOS:
+        env = make_eval_env(scenario, 0, "rest", horizon=0.05, max_episode_steps=50)
+        traj = rollout(env, agents.make("pd", env), 0)
+        assert traj.steps == 50 and traj.q.shape == (51, 3) and traj.torque.shape == (50, 3)
+        assert np.all(np.isfinite(traj.q))
+    with pytest.raises(ValueError, match="unknown scenario"):
+        make_eval_env("mars", 0)

@@ -1,0 +1,143 @@
+"""The GAP-EKF learner on cases of its own: it grows, prunes, converges; the corrected pruning rule beats
+the printed one; the compiled step equals the numpy reference."""
+
+import numpy as np
+import pytest
+
+from sarf_gym.learning import GapEkfRBF
+from sarf_gym.learning.gap_ekf_step import numba_available
+
+
+def target(x):
+    return np.array([np.sin(2 * np.pi * x[0]) * np.cos(np.pi * x[1]), x[0] ** 2 + 0.5 * x[1]])
+
+
+def train_function(pruning="corrected", backend="auto", n=4000, seed=0):
+    rng = np.random.default_rng(seed)
+    net = GapEkfRBF(2, 2, gamma=0.997, pruning=pruning, backend=backend)
+    for x in rng.uniform(0, 1, (n, 2)):
+        net.update(x, target(x))
+    xt = rng.uniform(0, 1, (2000, 2))
+    mse = float(np.mean((net.predict_batch(xt) - np.array([target(x) for x in xt])) ** 2))
+    return net, mse
+
+
+def test_function_approximation_grows_and_converges():
+    net, mse = train_function()
+    assert 10 <= net.n_neurons <= 200
+    assert net.n_grown >= net.n_neurons
+    assert mse < 1e-3
+    variance = np.var([target(x) for x in np.random.default_rng(1).uniform(0, 1, (2000, 2))], axis=0).mean()
+    assert mse < variance / 100  # far better than predicting the mean
+
+
+def test_corrected_pruning_beats_the_printed_rule():
+    good, mse_good = train_function("corrected")
+    bad, mse_bad = train_function("printed")
+    assert mse_good < mse_bad / 10
+    # the printed rule removes the useful neurons: it adds and deletes continuously
+    assert bad.n_pruned > 20 * max(good.n_pruned, 1)
+    assert bad.n_grown > 10 * good.n_grown
+
+
+def test_neurons_that_lose_their_influence_are_pruned():
+    net = GapEkfRBF(1, 1, gamma=0.99, e_prune=1e-3)
+    rng = np.random.default_rng(2)
+    for x in rng.uniform(0, 1, 500):
+        net.update([x], [np.sin(6 * x)])
+    grown = net.n_neurons
+    assert grown >= 3
+    peak = grown
+    for x in rng.uniform(0, 1, 3000):  # the target vanishes: amplitudes decay, influences fall
+        net.update([x], [0.0])
+        peak = max(peak, net.n_neurons)
+    assert net.n_pruned > 0 and net.n_neurons < peak
+    assert [e.kind for e in net.events].count("prune") == net.n_pruned
+    assert abs(float(net.predict([0.5])[0])) < 0.05
+
+
+def test_online_identification_of_a_nonlinear_dynamic_system():
+    # the MRAN benchmark plant y(k+1) = y(k) / (1 + y(k)^2) + u(k)^3, identified one sample at a time
+    rng = np.random.default_rng(3)
+    net = GapEkfRBF(2, 1, gamma=0.995, e_growth=1e-3)
+    y = 0.0
+    errors, outputs = [], []
+    for k in range(5000):
+        u = np.sin(2 * np.pi * k / 250) * 0.8 + 0.1 * rng.standard_normal()
+        y_next = y / (1 + y * y) + u ** 3
+        x = np.array([(y + 2) / 4, (u + 1.5) / 3])  # normalised to about [0, 1]
+        net.update(x, [y_next])
+        errors.append(float(net.last_error[0]) ** 2)
+        outputs.append(y_next)
+        y = y_next
+    early, late = np.mean(errors[:500]), np.mean(errors[-500:])
+    assert late < early / 10
+    assert late < np.var(outputs) / 100  # one-step prediction explains > 99 % of the variance
+
+
+def test_update_returns_the_posterior_output_and_records_the_prior_error():
+    net = GapEkfRBF(2, 2)
+    rng = np.random.default_rng(4)
+    for x in rng.uniform(0, 1, (300, 2)):
+        before = net.predict(x)
+        post = net.update(x, target(x))
+        np.testing.assert_allclose(net.last_error, target(x) - before, atol=1e-12)
+        np.testing.assert_allclose(post, net.predict(x), atol=1e-12)
+
+
+def test_covariance_blocks_stay_symmetric_positive_definite():
+    net, _ = train_function(n=1500)
+    p = net._p[: net.n_neurons]
+    assert p.shape == (net.n_neurons, net.z, net.z)
+    np.testing.assert_array_equal(p, np.swapaxes(p, 1, 2))
+    assert np.linalg.eigvalsh(p).min() > 0
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba not installed")
+def test_numba_step_equals_the_numpy_reference():
+    rng = np.random.default_rng(5)
+    a = GapEkfRBF(2, 2, gamma=0.997, backend="numpy")
+    b = GapEkfRBF(2, 2, gamma=0.997, backend="numba")
+    for pruning in ("corrected", "printed"):
+        a.pruning = b.pruning = pruning
+        for x in rng.uniform(0, 1, (1500, 2)):
+            pa = a.update(x, target(x))
+            pb = b.update(x, target(x))
+            np.testing.assert_allclose(pa, pb, rtol=1e-10, atol=1e-10)
+    assert a.events == b.events
+    np.testing.assert_allclose(a.centres, b.centres, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(a.widths, b.widths, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(a.weights, b.weights, rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"n_inputs": 0}, "n_inputs"),
+    ({"r": 0.0}, "r must be"),
+    ({"gamma": 1.5}, "gamma"),
+    ({"eps_min": 2.0}, "eps_min"),
+    ({"pruning": "never"}, "pruning"),
+    ({"backend": "cuda"}, "backend"),
+    ({"max_neurons": 0}, "max_neurons"),
+])
+def test_bad_hyperparameters_are_named(kwargs, match):
+    args = {"n_inputs": 2, "n_outputs": 1, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        GapEkfRBF(**args)
+
+
+def test_bad_samples_are_clear_errors():
+    net = GapEkfRBF(2, 1)
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\)"):
+        net.update([0.1, 0.2, 0.3], [1.0])
+    with pytest.raises(ValueError, match="y must be finite"):
+        net.update([0.1, 0.2], [np.nan])
+    with pytest.raises(ValueError, match="x must be finite"):
+        net.predict([np.inf, 0.0])
+
+
+def test_max_neurons_caps_growth():
+    rng = np.random.default_rng(6)
+    net = GapEkfRBF(2, 2, gamma=0.99, max_neurons=5)
+    for x in rng.uniform(0, 1, (2000, 2)):
+        net.update(x, target(x))
+    assert net.n_neurons <= 5
