@@ -22,6 +22,7 @@ if "ScaraRRP-v0" not in registry:
     register(
         id="ScaraRRP-v0",
         entry_point="sarf_gym.envs.scara_rrp:ScaraRRPEnv",
+        vector_entry_point="sarf_gym.envs.scara_rrp_vector:ScaraRRPVectorEnv",
         # 5 s at the default 1 ms; the env also truncates at its own horizon
         max_episode_steps=5000,
     )

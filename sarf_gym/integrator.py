@@ -72,12 +72,20 @@ def integrate(plant: ScaraPlant, q, qd, torque, t0: float, duration: float, h: f
     return q, qd
 
 
-def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int) -> Callable:
+def _sign_float(x: float) -> float:
+    return (x > 0.0) - (x < 0.0)
+
+
+def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False) -> Callable:
     """A fast ``step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t) -> (q1, q2, q3, v1, v2, v3)``.
 
     Advances one control period ``dt`` in ``substeps`` RK4 substeps with the torque held, in Python
     floats. It performs the same floating-point operations as :func:`rk4_step` up to the association of
     a few sums, so the two agree to about 1e-15 relative.
+
+    With ``vectorised=True`` the same code runs on numpy arrays of shape ``(N,)`` (one entry per arm,
+    ``t`` an array too): the batched environment uses it, so single and batched envs share one
+    transcription of the dynamics and differ at most by numpy's and libm's last-ulp trigonometry.
     """
     a, b, c, m3 = plant.a, plant.b, plant.c, plant.m3
     gravity3 = -m3 * plant.g
@@ -88,14 +96,14 @@ def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int) -> Callable
     h = dt / substeps
     half = 0.5 * h
     sixth = h / 6.0
-    cos, sin = math.cos, math.sin
+    cos, sin, sgn = (np.cos, np.sin, np.sign) if vectorised else (math.cos, math.sin, _sign_float)
 
     def step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t):
         for j in range(substeps):
             ts = t + j * h
-            d1 = coulomb * ((v1 > 0.0) - (v1 < 0.0))
-            d2 = coulomb * ((v2 > 0.0) - (v2 < 0.0))
-            d3 = coulomb * ((v3 > 0.0) - (v3 < 0.0))
+            d1 = coulomb * sgn(v1)
+            d2 = coulomb * sgn(v2)
+            d3 = coulomb * sgn(v3)
             # torque minus everything that does not depend on the stage state
             u1 = tau1 - d1
             u2 = tau2 - d2

@@ -23,3 +23,10 @@ def test_baseline_benchmark_runs(capsys):
     result = load("bench_baseline").main(["--repeats", "1", "--horizon", "0.2"])
     assert result["wall"] > 0 and result["networks_us"] > 0
     assert "faster than real time" in capsys.readouterr().out
+
+
+def test_vector_env_benchmark_runs(capsys):
+    result = load("bench_vector_env").main(["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05",
+                                            "--ppo-envs", "2", "--ppo-steps", "64"])
+    assert set(result["batched"]) == {1, 8} and result["ppo"]["batched"] > 0
+    assert "SyncVectorEnv" in capsys.readouterr().out

@@ -1,0 +1,83 @@
+"""The batched ScaraRRP-v0 against SyncVectorEnv of single envs, and SB3 PPO's training FPS on it against
+DummyVecEnv, measured in one run.
+
+    python benchmarks/bench_vector_env.py [--sizes 1 64 1024 4096 16384] [--sync-max 256] [--ppo-envs 16]
+
+Env-steps per second with a fixed zero action. SyncVectorEnv is measured up to ``--sync-max`` envs (it
+scales linearly: its rate per env-step is flat), and the ratio at larger N uses its rate at the largest
+N measured. Single thread (numpy does not thread these element-wise operations).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import sarf_gym  # noqa: F401
+
+
+def rate(venv, n_envs: int, seconds: float) -> float:
+    venv.reset(seed=0)
+    action = np.zeros((n_envs, 3), np.float32)
+    venv.step(action)
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        venv.step(action)
+        steps += 1
+    return steps * n_envs / (time.perf_counter() - t0)
+
+
+def ppo_fps(venv, timesteps: int) -> float:
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    n = venv.num_envs
+    model = PPO("MlpPolicy", venv, n_steps=max(2048 // n, 8), batch_size=256, n_epochs=2, seed=0, device="cpu")
+    t0 = time.perf_counter()
+    model.learn(timesteps)
+    return timesteps / (time.perf_counter() - t0)
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096, 16384])
+    parser.add_argument("--sync-max", type=int, default=256)
+    parser.add_argument("--seconds", type=float, default=2.0, help="timing window per measurement")
+    parser.add_argument("--ppo-envs", type=int, default=16)
+    parser.add_argument("--ppo-steps", type=int, default=16384)
+    args = parser.parse_args(argv)
+
+    results = {"batched": {}, "sync": {}}
+    print(f"{'N':>6} {'batched env-steps/s':>20} {'SyncVectorEnv':>15} {'ratio':>7}")
+    sync_rate = None
+    for n in args.sizes:
+        b = rate(gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point"), n, args.seconds)
+        results["batched"][n] = b
+        note = ""
+        if n <= args.sync_max:
+            sync_rate = rate(gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(n)]), n, args.seconds)
+            results["sync"][n] = sync_rate
+        else:
+            note = " (Sync at the largest N measured)"
+        print(f"{n:>6} {b:>20,.0f} {sync_rate:>15,.0f} {b / sync_rate:>7.1f}{note}")
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sarf_gym.envs.sb3 import make_sb3_vec_env
+
+    n = args.ppo_envs
+    fps_batched = ppo_fps(make_sb3_vec_env(n), args.ppo_steps)
+    fps_dummy = ppo_fps(DummyVecEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(n)]), args.ppo_steps)
+    print(f"SB3 PPO, {n} envs, {args.ppo_steps} steps: batched {fps_batched:,.0f} FPS, DummyVecEnv "
+          f"{fps_dummy:,.0f} FPS, ratio {fps_batched / fps_dummy:.2f}")
+    results["ppo"] = {"batched": fps_batched, "dummy": fps_dummy}
+    return results
+
+
+if __name__ == "__main__":
+    main()
