@@ -4,8 +4,8 @@ DummyVecEnv, measured in one run.
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 4096 16384] [--sync-max 256] [--ppo-envs 16]
 
 Env-steps per second with a fixed zero action. SyncVectorEnv is measured up to ``--sync-max`` envs (it
-scales linearly: its rate per env-step is flat), and the ratio at larger N uses its rate at the largest
-N measured. Single thread (numpy does not thread these element-wise operations).
+scales linearly: its rate per env-step is flat), and the ratio at larger N uses its rate at that N.
+Single thread (numpy does not thread these element-wise operations).
 """
 
 from __future__ import annotations
@@ -54,16 +54,14 @@ def main(argv=None) -> dict:
 
     results = {"batched": {}, "sync": {}}
     print(f"{'N':>6} {'batched env-steps/s':>20} {'SyncVectorEnv':>15} {'ratio':>7}")
-    sync_rate = None
     for n in args.sizes:
         b = rate(gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point"), n, args.seconds)
         results["batched"][n] = b
-        note = ""
-        if n <= args.sync_max:
-            sync_rate = rate(gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(n)]), n, args.seconds)
-            results["sync"][n] = sync_rate
-        else:
-            note = " (Sync at the largest N measured)"
+        m = min(n, args.sync_max)
+        if m not in results["sync"]:
+            results["sync"][m] = rate(gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(m)]), m, args.seconds)
+        sync_rate = results["sync"][m]
+        note = "" if m == n else f" (SyncVectorEnv at N = {m})"
         print(f"{n:>6} {b:>20,.0f} {sync_rate:>15,.0f} {b / sync_rate:>7.1f}{note}")
 
     from stable_baselines3.common.vec_env import DummyVecEnv
