@@ -39,16 +39,20 @@ def nominal_torque(plant, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
     return float(tau[0]), float(tau[1]), float(tau[2])
 
 
-class PDAgent(Agent):
-    """PD with gravity compensation; ``k_p`` (N m/rad), ``k_v`` (N m s/rad) per joint."""
-
-    name = "pd"
+class _PositionGainsAgent(Agent):
+    """Agents with per-joint position and velocity gains on the nominal model."""
 
     def __init__(self, env, k_p=400.0, k_v=40.0):
         super().__init__(env)
         self.k_p = three_positive("k_p", k_p)
         self.k_v = three_non_negative("k_v", k_v)
         self.plant = env.unwrapped.nominal_plant
+
+
+class PDAgent(_PositionGainsAgent):
+    """PD with gravity compensation; ``k_p`` (N m/rad), ``k_v`` (N m s/rad) per joint."""
+
+    name = "pd"
 
     def act(self, obs, info) -> np.ndarray:
         o = split_observation(obs)
@@ -58,19 +62,13 @@ class PDAgent(Agent):
         return self.torque_to_action(*tau)
 
 
-class ComputedTorqueAgent(Agent):
+class ComputedTorqueAgent(_PositionGainsAgent):
     """Feedback linearisation with the nominal model; ``k_p`` (1/s^2), ``k_v`` (1/s) per joint.
 
     Defaults: natural frequency 20 rad/s, critically damped (k_p = 400, k_v = 40).
     """
 
     name = "computed-torque"
-
-    def __init__(self, env, k_p=400.0, k_v=40.0):
-        super().__init__(env)
-        self.k_p = three_positive("k_p", k_p)
-        self.k_v = three_non_negative("k_v", k_v)
-        self.plant = env.unwrapped.nominal_plant
 
     def act(self, obs, info) -> np.ndarray:
         o = split_observation(obs)

@@ -90,7 +90,7 @@ from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
 from sarf_gym.trajectories import make_reference
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS"]
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
 
@@ -143,6 +143,24 @@ class PrivilegedTerms(Mapping):
 
     def __repr__(self):
         return f"PrivilegedTerms(t={self._t!r}, keys={list(self._KEYS)})"
+
+
+def initial_state(reference, start: str, noise: float, rng: np.random.Generator):
+    """``(q0, qd0)`` for a start mode, drawing from ``rng`` (the single and the batched env share this)."""
+    if start == "rest":
+        q0, qd0 = np.zeros(3), np.zeros(3)
+    elif start == "reference":
+        ref0 = reference.at(0.0)
+        q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
+    else:  # random: within the reference's range, widened
+        pos_amp, vel_amp, _ = reference.bounds()
+        offsets = np.asarray(reference.offsets)
+        q0 = rng.uniform(offsets - pos_amp - 0.5, offsets + pos_amp + 0.5)
+        qd0 = rng.uniform(-vel_amp, vel_amp)
+    if noise > 0:
+        q0 = q0 + rng.uniform(-noise, noise, size=3)
+        qd0 = qd0 + rng.uniform(-noise, noise, size=3)
+    return q0, qd0
 
 
 def _three_finite(name: str, value) -> tuple[float, float, float]:
@@ -228,18 +246,7 @@ class ScaraRRPEnv(gym.Env):
             raise ValueError(f"reset option start_noise must be a finite number >= 0, got {noise!r}")
 
         ref0 = self.reference.at(0.0)
-        if start == "rest":
-            q0, qd0 = np.zeros(3), np.zeros(3)
-        elif start == "reference":
-            q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
-        else:  # random: within the reference's range, widened
-            pos_amp, vel_amp, _ = self.reference.bounds()
-            offsets = np.asarray(self.reference.offsets)
-            q0 = self.np_random.uniform(offsets - pos_amp - 0.5, offsets + pos_amp + 0.5)
-            qd0 = self.np_random.uniform(-vel_amp, vel_amp)
-        if noise > 0:
-            q0 = q0 + self.np_random.uniform(-noise, noise, size=3)
-            qd0 = qd0 + self.np_random.uniform(-noise, noise, size=3)
+        q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
         q0 = _three_finite("q0", options["q0"]) if "q0" in options else tuple(float(v) for v in q0)
         qd0 = _three_finite("qd0", options["qd0"]) if "qd0" in options else tuple(float(v) for v in qd0)
         if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:

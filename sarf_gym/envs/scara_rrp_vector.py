@@ -24,7 +24,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sarf_gym.envs.scara_rrp import RESET_OPTIONS, ScaraRRPEnv
+from sarf_gym.envs.scara_rrp import RESET_OPTIONS, ScaraRRPEnv, initial_state
 from sarf_gym.integrator import make_scalar_stepper
 from sarf_gym.scenarios import START_MODES, make_config
 from sarf_gym.trajectories import make_reference
@@ -96,23 +96,8 @@ class ScaraRRPVectorEnv(VectorEnv):
                 self._rngs[i], _ = seeding.np_random(s)
 
     def _initial_state(self, i: int, options: dict):
-        rng = self._rngs[i]
-        start = options.get("start", self.config.start)
-        noise = options.get("start_noise", self.config.start_noise)
-        ref0 = self.reference.at(0.0)
-        if start == "rest":
-            q0, qd0 = np.zeros(3), np.zeros(3)
-        elif start == "reference":
-            q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
-        else:
-            pos_amp, vel_amp, _ = self.reference.bounds()
-            offsets = np.asarray(self.reference.offsets)
-            q0 = rng.uniform(offsets - pos_amp - 0.5, offsets + pos_amp + 0.5)
-            qd0 = rng.uniform(-vel_amp, vel_amp)
-        if noise > 0:
-            q0 = q0 + rng.uniform(-noise, noise, size=3)
-            qd0 = qd0 + rng.uniform(-noise, noise, size=3)
-        return q0, qd0
+        return initial_state(self.reference, options.get("start", self.config.start),
+                             options.get("start_noise", self.config.start_noise), self._rngs[i])
 
     def reset(self, *, seed=None, options: dict | None = None):
         options = dict(options or {})
