@@ -92,7 +92,7 @@ def main(argv=None) -> dict:
     print(f"    3 GAP-EKF updates      {1e6 * statistics.median(nets):8.1f} us")
     print(f"    privileged M, C, F     {1e6 * statistics.median(privs):8.1f} us")
     print(f"    fuzzy gain (3 joints)  {1e6 * statistics.median(fuzzies):8.1f} us")
-    return {"wall": wall, "real_time_factor": args.horizon / wall, "env_us": 1e6 * statistics.median(envs),
+    return {"horizon": args.horizon, "wall": wall, "real_time_factor": args.horizon / wall, "env_us": 1e6 * statistics.median(envs),
             "act_us": 1e6 * statistics.median(acts), "networks_us": 1e6 * statistics.median(nets)}
 
 

@@ -30,3 +30,10 @@ def test_vector_env_benchmark_runs(capsys):
                                             "--ppo-envs", "2", "--ppo-steps", "64"])
     assert set(result["batched"]) == {1, 8} and result["ppo"]["batched"] > 0
     assert "SyncVectorEnv" in capsys.readouterr().out
+
+
+def test_run_all_writes_the_benchmark_table(tmp_path):
+    out = tmp_path / "README.md"
+    load("run_all").main(["--quick", "--out", str(out)])
+    text = out.read_text()
+    assert "| single env `env.unwrapped.step` |" in text and "Pendulum-v1" in text and "real time" in text
