@@ -126,7 +126,7 @@ class ScaraRRPConfig:
         """The model a controller may know: nominal masses, the known friction coefficients, and neither
         Gamma_d nor the 3 sin(3t) wobble (disturbances are unknown by definition)."""
         plant = self.plant.replace(friction_disturbance=0.0, disturbance_amplitude=0.0)
-        return plant.replace(viscous=0.0, coulomb=0.0) if not self.friction else plant
+        return plant if self.friction else plant.without_friction()
 
     def true_plant(self) -> ScaraPlant:
         """The simulated arm: nominal masses plus Delta m2 and the payload, with the chosen disturbances."""
