@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
 from sarf_gym.trajectories import REFERENCES, SineReference
+from sarf_gym.validation import three_positive
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES"]
 
@@ -107,7 +108,7 @@ class ScaraRRPConfig:
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.disturbance_sign not in (1, -1) or isinstance(self.disturbance_sign, bool):
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
-        object.__setattr__(self, "torque_limit", _three_positive("torque_limit", self.torque_limit))
+        object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
         if not (isinstance(self.reference, SineReference) or (isinstance(self.reference, str) and self.reference in REFERENCES)):
             raise ValueError(
@@ -140,16 +141,6 @@ class ScaraRRPConfig:
         if not self.disturbance:
             plant = plant.without_disturbance()
         return plant
-
-
-def _three_positive(name: str, value) -> tuple[float, float, float]:
-    try:
-        values = (float(value),) * 3 if isinstance(value, (int, float)) else tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or 3 numbers > 0, got {value!r}") from None
-    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
-        raise ValueError(f"{name} must be a number or 3 finite numbers > 0, got {value!r}")
-    return values
 
 
 def _reward_weights(weights) -> dict[str, float]:

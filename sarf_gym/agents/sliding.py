@@ -16,27 +16,12 @@ s' is the backward difference of s over one control period (0 at the first step)
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.validation import three_non_negative, three_positive
 
-__all__ = ["SlidingModeAgent", "three_positive", "three_non_negative"]
-
-
-def three_positive(name, value) -> tuple[float, float, float]:
-    values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
-    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
-        raise ValueError(f"{name} must be a number or 3 finite numbers > 0, got {value!r}")
-    return values
-
-
-def three_non_negative(name, value) -> tuple[float, float, float]:
-    values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
-    if len(values) != 3 or not all(math.isfinite(v) and v >= 0 for v in values):
-        raise ValueError(f"{name} must be a number or 3 finite numbers >= 0, got {value!r}")
-    return values
+__all__ = ["SlidingModeAgent"]
 
 
 class SlidingModeAgent(Agent):

@@ -19,9 +19,10 @@ term of gain ``k_max / s_scale``: the ratio, not the table, decides whether a 1 
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
+
+from sarf_gym.validation import three_positive
 
 __all__ = ["FuzzyGain", "TABLE_1", "S_SETS", "DS_SETS", "K_SINGLETONS"]
 
@@ -40,13 +41,6 @@ _S_PEAKS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 _DS_PEAKS = (-1.0, 0.0, 1.0)
 
 
-def _three(name, value):
-    values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
-    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
-        raise ValueError(f"{name} must be a number or 3 finite numbers > 0, got {value!r}")
-    return values
-
-
 class FuzzyGain:
     """K_i(s_i, ds_i) for the three joints.
 
@@ -60,9 +54,9 @@ class FuzzyGain:
     """
 
     def __init__(self, k_max, s_scale, ds_scale, table=TABLE_1, singletons=K_SINGLETONS):
-        self.k_max = _three("k_max", k_max)
-        self.s_scale = _three("s_scale", s_scale)
-        self.ds_scale = _three("ds_scale", ds_scale)
+        self.k_max = three_positive("k_max", k_max)
+        self.s_scale = three_positive("s_scale", s_scale)
+        self.ds_scale = three_positive("ds_scale", ds_scale)
         if len(table) != 3 or any(len(row) != 5 for row in table):
             raise ValueError("table must have 3 rows (ds: N, Z, P) of 5 entries (s: NB, NS, ZE, PS, PB)")
         unknown = {v for row in table for v in row} - set(singletons)
