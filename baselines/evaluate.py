@@ -5,12 +5,15 @@
 
 Writes (atomically: a crash leaves the previous results intact):
 
-- ``metrics.csv``: long form, columns ``agent, scenario, start, seed, joint, metric, value``
-- ``summary.md``: the headline tables (worst joint per metric, mean over seeds)
+- ``metrics.csv``: long form, columns ``agent, scenario, start, seed, joint, metric, value, train_seed``
+  (``train_seed`` is empty for classical agents; RL agents have one row set per trained seed)
+- ``summary.md``: the headline tables (worst joint per metric, mean over seeds; for RL agents the mean
+  over trained seeds with a 95 % confidence interval, Student t)
 - ``table2.md``: the paper's Table 2 next to the measured per-second network MSE, two ways
 - ``figures/*.png``: the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper scenarios, and comparisons
 
-With the default ``--out results`` it also rewrites the README section between the
+Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``,
+``ppo-residual-computed-torque``...) with all its trained seeds. With the default ``--out results`` it also rewrites the README section between the
 ``<!-- results:begin -->`` and ``<!-- results:end -->`` markers.
 """
 
@@ -38,6 +41,8 @@ from sarf_gym import agents as agent_registry  # noqa: E402
 from sarf_gym.evaluation import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS, episode_metrics, make_eval_env, rollout  # noqa: E402
 from sarf_gym.evaluation.table2 import table2_markdown, table2_rows  # noqa: E402
 
+MODELS = ROOT / "agents" / "models"
+
 #: The classical agents of the default run (the registry may hold more).
 CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "fuzzy-vsc-nominal", "smc-sign", "smc-sat",
                     "computed-torque", "pd")
@@ -47,10 +52,19 @@ HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_
             ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
 
 
+def saved_rl_agents(models_dir) -> dict:
+    from sarf_gym.agents.rl import find_saved_agents
+
+    return find_saved_agents(models_dir) if Path(models_dir).is_dir() else {}
+
+
 def parse_args(argv=None):
-    known_agents = agent_registry.names()
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--models", default=str(MODELS))
+    rl_agents = saved_rl_agents(pre.parse_known_args(argv)[0].models)
+    known_agents = agent_registry.names() + list(rl_agents)
     parser = argparse.ArgumentParser(description="Run every agent on every scenario; write results/.")
-    parser.add_argument("--agents", nargs="+", default=list(CLASSICAL_AGENTS), metavar="NAME",
+    parser.add_argument("--agents", nargs="+", default=list(CLASSICAL_AGENTS) + list(rl_agents), metavar="NAME",
                         help=f"agents to run (known: {', '.join(known_agents)})")
     parser.add_argument("--scenarios", nargs="+", default=list(EVAL_SCENARIOS), metavar="NAME",
                         help=f"scenarios (known: {', '.join(EVAL_SCENARIOS)})")
@@ -58,6 +72,7 @@ def parse_args(argv=None):
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2],
                         help="seeds of the random scenarios (%s); the others are deterministic and run "
                              "with the first seed only" % ", ".join(RANDOM_SCENARIOS))
+    parser.add_argument("--models", default=str(MODELS), help="where trained RL agents are found (default: agents/models/)")
     parser.add_argument("--out", default=str(ROOT / "results"), help="output directory (default: results/)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     args = parser.parse_args(argv)
@@ -67,6 +82,7 @@ def parse_args(argv=None):
     for name in args.scenarios:
         if name not in EVAL_SCENARIOS:
             parser.error(f"unknown scenario {name!r}; known scenarios: {', '.join(EVAL_SCENARIOS)}")
+    args.rl_agents = {name: paths for name, paths in rl_agents.items() if name in args.agents}
     return args
 
 
@@ -76,7 +92,17 @@ def episodes(args):
         for start in args.starts:
             for seed in seeds:
                 for agent in args.agents:
-                    yield agent, scenario, start, seed
+                    for train_seed, path in enumerate(args.rl_agents.get(agent, [None])):
+                        yield agent, path, scenario, start, seed
+
+
+def build_agent(name, path, env):
+    if path is None:
+        return agent_registry.make(name, env), ""
+    from sarf_gym.agents.rl import SB3Agent
+
+    agent = SB3Agent.load(env, path)
+    return agent, str(agent.metadata["seed"])
 
 
 def run(args):
@@ -84,16 +110,16 @@ def run(args):
 
     jobs = list(episodes(args))
     rows, kept = [], {}
-    for agent_name, scenario, start, seed in tqdm(jobs, desc="episodes", unit="ep"):
+    for agent_name, path, scenario, start, seed in tqdm(jobs, desc="episodes", unit="ep"):
         env = make_eval_env(scenario, seed, start)
-        agent = agent_registry.make(agent_name, env)
+        agent, train_seed = build_agent(agent_name, path, env)
         traj = rollout(env, agent, seed)
         env.close()
         for metric, values in episode_metrics(traj).items():
             for joint, value in enumerate(values, start=1):
-                rows.append((agent_name, scenario, start, seed, joint, metric, float(value)))
-        # keep what the figures and Table 2 need: one seed per (agent, scenario, start)
-        if seed == args.seeds[0]:
+                rows.append((agent_name, scenario, start, seed, joint, metric, float(value), train_seed))
+        # keep what the figures and Table 2 need: one seed (and the first trained seed) per case
+        if seed == args.seeds[0] and (agent_name, scenario, start) not in kept:
             kept[(agent_name, scenario, start)] = traj
     return rows, kept
 
@@ -101,16 +127,28 @@ def run(args):
 def metrics_csv(rows) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["agent", "scenario", "start", "seed", "joint", "metric", "value"])
-    writer.writerows((a, s, st, seed, j, m, repr(v)) for a, s, st, seed, j, m, v in rows)
+    writer.writerow(["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"])
+    writer.writerows((a, s, st, seed, j, m, repr(v), ts) for a, s, st, seed, j, m, v, ts in rows)
     return buf.getvalue()
 
 
+def mean_and_ci(values) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (Student t; 0 for one value)."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return float(values.mean()), 0.0
+    half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+    return float(values.mean()), float(half)
+
+
 def summary_tables(rows, args) -> str:
-    """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds."""
+    """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds;
+    for trained agents, the mean over trained seeds of that, with a 95 % confidence interval."""
     values = {}
-    for agent, scenario, start, seed, joint, metric, value in rows:
-        values.setdefault((agent, scenario, start, metric, joint), []).append(value)
+    for agent, scenario, start, seed, joint, metric, value, train_seed in rows:
+        values.setdefault((agent, scenario, start, metric, train_seed), {}).setdefault(joint, []).append(value)
     lines = []
     for scenario in args.scenarios:
         for start in args.starts:
@@ -119,11 +157,20 @@ def summary_tables(rows, args) -> str:
                       "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
                       "|---|" + "---:|" * len(HEADLINE)]
             for agent in args.agents:
+                train_seeds = sorted({k[4] for k in values if k[0] == agent and k[1] == scenario and k[2] == start})
                 cells = []
                 for metric, _, fmt in HEADLINE:
-                    per_joint = [np.mean(values[(agent, scenario, start, metric, j)]) for j in (1, 2, 3)]
-                    cells.append(format(max(per_joint), fmt) if not np.any(np.isnan(per_joint)) else "n/a")
-                lines.append(f"| {agent} | " + " | ".join(cells) + " |")
+                    worst = [max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
+                             for ts in train_seeds]
+                    if np.any(np.isnan(worst)):
+                        cells.append("n/a")
+                    elif len(worst) == 1:
+                        cells.append(format(worst[0], fmt))
+                    else:
+                        mean, half = mean_and_ci(worst)
+                        cells.append(f"{format(mean, fmt)} ± {format(half, fmt)}")
+                label = agent if len(train_seeds) <= 1 else f"{agent} ({len(train_seeds)} trained seeds)"
+                lines.append(f"| {label} | " + " | ".join(cells) + " |")
             lines.append("")
     return "\n".join(lines)
 

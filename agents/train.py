@@ -1,0 +1,228 @@
+"""Train an SB3 agent on ScaraRRP-v0 with the hyperparameters of ``agents/hyperparams/{algo}.yml``.
+
+    python agents/train.py --algo sac [--scenario paper-disturbed] [--seed 0] [--timesteps 30000]
+    python agents/train.py --algo ppo --residual computed-torque     # residual RL on a classical base
+
+The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``,
+``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
+passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages
+sarf_gym -conf agents/hyperparams/sac.yml`` reads the same file.
+
+Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
+EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
+(worst-joint RMS position error after 1 s; the best model goes to the log directory), and the final model
+saved with its frozen VecNormalize statistics and a ``metadata.json`` under
+``agents/models/{label}/{scenario}/seed{seed}/``, where ``baselines/evaluate.py`` finds it. The final
+model, not the best one, is what the benchmark evaluates: choosing by the evaluation scenario's score
+would tune on the test.
+
+torch runs on one thread: for these small MLPs on 2 cores it was faster, and immune to a busy neighbour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import gymnasium as gym  # noqa: E402
+import torch  # noqa: E402
+from stable_baselines3.common.callbacks import EvalCallback  # noqa: E402
+from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
+
+import sarf_gym  # noqa: E402,F401
+from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
+from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
+from sarf_gym.scenarios import SCENARIOS  # noqa: E402
+
+HYPERPARAMS = ROOT / "agents" / "hyperparams"
+ENV_ID = "ScaraRRP-v0"
+ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
+            "noise_type", "noise_std")
+
+
+def load_hyperparams(algo: str) -> dict:
+    """The ScaraRRP-v0 entry of ``agents/hyperparams/{algo}.yml``."""
+    path = HYPERPARAMS / f"{algo}.yml"
+    with open(path) as f:
+        data = yaml.safe_load(f)
+    if not isinstance(data, dict) or ENV_ID not in data:
+        raise ValueError(f"{path} has no {ENV_ID} entry")
+    return dict(data[ENV_ID])
+
+
+def wrapper_specs(hp: dict) -> list[tuple[str, dict]]:
+    specs = []
+    for item in hp.get("env_wrapper") or []:
+        if isinstance(item, str):
+            specs.append((item, {}))
+        else:
+            ((name, kwargs),) = item.items()
+            specs.append((name, dict(kwargs or {})))
+    return specs
+
+
+def wrap(env, specs):
+    import importlib
+
+    for name, kwargs in specs:
+        module, cls = name.rsplit(".", 1)
+        env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+    return env
+
+
+def split_hyperparams(hp: dict, algo: str):
+    """(algo kwargs, normalize kwargs or None, n_envs, timesteps) from a zoo-format entry."""
+    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    kwargs["policy"] = hp.get("policy", "MlpPolicy")
+    if "policy_kwargs" in hp:
+        from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
+
+        kwargs["policy_kwargs"] = eval(hp["policy_kwargs"]) if isinstance(hp["policy_kwargs"], str) else hp["policy_kwargs"]
+    if hp.get("noise_type") == "normal":
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(3), hp.get("noise_std", 0.1) * np.ones(3))
+    normalize = hp.get("normalize", False)
+    if isinstance(normalize, str):
+        normalize = eval(normalize)
+    if normalize is True:
+        normalize = {}
+    return kwargs, (normalize or None), int(hp.get("n_envs", 1)), int(hp["n_timesteps"])
+
+
+class MetricsEvalCallback(EvalCallback):
+    """EvalCallback whose score is the evaluation's metric: minus the worst-joint RMS position error after
+    1 s of one deterministic episode on ``make_eval_env(scenario, seed, "reference")``."""
+
+    def __init__(self, scenario, seed, action_repeat, residual, label, normalize, **kwargs):
+        env = make_eval_env(scenario, seed, "reference")
+        eval_venv = DummyVecEnv([lambda: env])
+        if normalize is not None:  # same wrapper type as training (SB3 checks); the live stats are used
+            eval_venv = VecNormalize(eval_venv, training=False, **normalize)
+        super().__init__(eval_venv, **kwargs)
+        self.raw_env = env
+        self.scenario, self.seed, self.action_repeat, self.residual, self.label = scenario, seed, action_repeat, residual, label
+
+    def _on_step(self) -> bool:
+        if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:
+            return True
+        normalizer = self.model.get_vec_normalize_env()
+        agent = SB3Agent(self.raw_env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
+                         residual=self.residual, label=self.label)
+        was_training = normalizer.training if normalizer is not None else None
+        if normalizer is not None:
+            normalizer.training = False
+        traj = rollout(self.raw_env, agent, self.seed)
+        if normalizer is not None:
+            normalizer.training = was_training
+        metrics = episode_metrics(traj)
+        score = -float(np.nanmax(metrics["rms_error_after_1s"]))
+        self.logger.record("eval/worst_rms_error_after_1s", -score)
+        self.logger.record("eval/episode_reward", float(traj.reward.sum()))
+        self.logger.record("eval/worst_torque_reversals_per_s", float(np.nanmax(metrics["torque_reversals_per_s"])))
+        self.last_mean_reward = score
+        if score > self.best_mean_reward:
+            self.best_mean_reward = score
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+        return True
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return "unknown"
+
+
+def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
+          residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
+          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0) -> Path:
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; known scenarios: {list(SCENARIOS)}")
+    torch.set_num_threads(1)
+    hp = load_hyperparams(algo)
+    kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
+    n_timesteps = timesteps or n_timesteps
+    env_kwargs = {**(hp.get("env_kwargs") or {}), "scenario": scenario}
+    specs = wrapper_specs(hp)
+    repeat = next((kw.get("repeat", 10) for name, kw in specs if name.endswith("ActionRepeat")), 1)
+    residual_meta = None
+    label = algo
+    if residual:
+        specs = [("sarf_gym.wrappers.ResidualAction", {"base": residual, "scale": residual_scale})] + specs
+        residual_meta = {"base": residual, "scale": residual_scale}
+        label = f"{algo}-residual-{residual}"
+    out = Path(out or ROOT / "agents" / "models") / label / scenario / f"seed{seed}"
+    logs = ROOT / "agents" / "logs" / label / scenario / f"seed{seed}"
+
+    def make_one(rank):
+        def thunk():
+            env = Monitor(wrap(gym.make(ENV_ID, **env_kwargs), specs))
+            env.reset(seed=seed + rank)
+            env.action_space.seed(seed + rank)
+            return env
+        return thunk
+
+    venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
+    venv.seed(seed)
+    if normalize is not None:
+        venv = VecNormalize(venv, **normalize)
+    model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
+    callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize,
+                                   eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
+    started = time.perf_counter()
+    model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar)
+    wall = time.perf_counter() - started
+
+    out.mkdir(parents=True, exist_ok=True)
+    model.save(out / "model.zip")
+    if normalize is not None:
+        venv.save(str(out / "vecnormalize.pkl"))
+    meta = {
+        "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
+        "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
+        "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+        "torch_threads": torch.get_num_threads(), "git_commit": git_commit(), "hyperparameters": hp,
+        "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
+    }
+    (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", required=True, choices=ALGOS)
+    parser.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the YAML")
+    parser.add_argument("--residual", default=None, metavar="AGENT",
+                        help="train a residual on this classical agent (e.g. computed-torque, rbf-fuzzy-vsc)")
+    parser.add_argument("--residual-scale", type=float, default=0.2)
+    parser.add_argument("--out", default=None, help="models directory (default agents/models)")
+    parser.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations")
+    parser.add_argument("--no-progress-bar", action="store_true")
+    args = parser.parse_args(argv)
+    train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
+          Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
