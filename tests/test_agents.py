@@ -36,8 +36,10 @@ def test_registry_names_and_errors():
         agents.make("rbf-fuzzy-vsc", env, lam=-1)
     with pytest.raises(ValueError, match=r"unknown network hyperparameter\(s\) \['rate'\]"):
         agents.make("rbf-fuzzy-vsc", env, network={"rate": 1})
-    with pytest.raises(NotImplementedError, match="measured"):
-        agents.make("rbf-fuzzy-vsc", env, training="measured")
+    with pytest.raises(ValueError, match="training must be 'privileged' or 'measured'"):
+        agents.make("rbf-fuzzy-vsc", env, training="oracle")
+    with pytest.raises(ValueError, match="filter_time"):
+        agents.make("rbf-fuzzy-vsc-measured", env, filter_time=-1)
 
 
 def test_rbf_fuzzy_vsc_tracks_smoothly_from_the_reference(vsc_reference):
@@ -134,3 +136,31 @@ def test_a_small_ds_scale_makes_the_fuzzy_gain_chatter():
     rough = episode_metrics(run("fuzzy-vsc-nominal", "reference", ds_scale=20.0))
     assert np.all(smooth["torque_reversals_per_s"] <= 50)
     assert rough["torque_reversals_per_s"][:2].min() > 300
+
+
+@pytest.fixture(scope="module")
+def measured_reference():
+    return run("rbf-fuzzy-vsc-measured", "reference")
+
+
+def test_measured_training_needs_no_privileged_info_and_beats_the_nominal_model(measured_reference):
+    env = make_eval_env("paper-disturbed", 0)
+    agent = agents.make("rbf-fuzzy-vsc-measured", env)
+    assert not agent.uses_privileged_info and not agent.needs_info
+    obs, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs)  # no info at all
+    assert action.shape == (3,)
+    measured = episode_metrics(measured_reference)
+    nominal = episode_metrics(run("fuzzy-vsc-nominal", "reference"))
+    assert measured["rms_error_after_1s"].max() < nominal["rms_error_after_1s"].max() / 2
+    assert np.all(measured["torque_tv_per_s"] <= 200) and np.all(measured["torque_reversals_per_s"] <= 50)
+
+
+def test_measured_training_survives_measurement_noise():
+    m = episode_metrics(run("rbf-fuzzy-vsc-measured", "reference", scenario="noisy"))
+    assert m["rms_error_after_1s"].max() < 2e-3
+
+
+def test_measured_training_with_the_linear_term_reaches_from_rest():
+    traj = run("rbf-fuzzy-vsc-measured", "rest", k_d=10.0)
+    assert np.abs(traj.q - traj.q_des)[traj.t >= 1.0].max() < 1e-2

@@ -141,3 +141,38 @@ def test_max_neurons_caps_growth():
     for x in rng.uniform(0, 1, (2000, 2)):
         net.update(x, target(x))
     assert net.n_neurons <= 5
+
+
+def projected_samples(n, seed):
+    """Samples of f seen only through a random known map each time: y = h f(x), h of shape (1, 2)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        x = rng.uniform(0, 1, 2)
+        h = rng.normal(size=(1, 2))
+        yield x, h, h @ target(x)
+
+
+def test_learning_through_an_output_map_recovers_the_function():
+    net = GapEkfRBF(2, 2, gamma=0.997)
+    for x, h, y in projected_samples(6000, 7):
+        net.update(x, y, output_map=h)
+    xt = np.random.default_rng(8).uniform(0, 1, (1000, 2))
+    mse = np.mean((net.predict_batch(xt) - np.array([target(x) for x in xt])) ** 2)
+    assert mse < 5e-3  # both outputs, though each sample showed only one random combination of them
+    with pytest.raises(ValueError, match="output_map"):
+        net.update([0.1, 0.2], [1.0], output_map=np.ones((1, 3)))
+
+
+def test_an_unexcited_output_map_does_not_blow_up_a_new_neuron():
+    net = GapEkfRBF(1, 2)
+    post = net.update([0.5], [3.0], output_map=np.array([[1e-9, 0.0]]))
+    assert np.all(np.abs(post) < 1e-6)  # least squares would have set 3e9
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba not installed")
+def test_numba_step_equals_the_numpy_reference_through_an_output_map():
+    a = GapEkfRBF(2, 2, gamma=0.997, backend="numpy")
+    b = GapEkfRBF(2, 2, gamma=0.997, backend="numba")
+    for x, h, y in projected_samples(1500, 9):
+        np.testing.assert_allclose(a.update(x, y, output_map=h), b.update(x, y, output_map=h), rtol=1e-10, atol=1e-10)
+    assert a.events == b.events

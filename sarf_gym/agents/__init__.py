@@ -28,9 +28,17 @@ def _rbf_kd(env, **kwargs):
     return agent
 
 
+def _rbf_measured(env, **kwargs):
+    # trained only on what a real robot measures: the torque residual (no privileged info)
+    agent = RbfFuzzyVscAgent(env, **{"training": "measured", **kwargs})
+    agent.name = "rbf-fuzzy-vsc-measured"
+    return agent
+
+
 _REGISTRY = {
     "rbf-fuzzy-vsc": RbfFuzzyVscAgent,
     "rbf-fuzzy-vsc-kd": _rbf_kd,
+    "rbf-fuzzy-vsc-measured": _rbf_measured,
     "fuzzy-vsc-nominal": FuzzyVSCNominalAgent,
     "smc-sign": NominalSMCAgent,
     "smc-sat": _smc_sat,

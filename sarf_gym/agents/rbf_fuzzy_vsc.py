@@ -24,10 +24,17 @@ Training signals (``training=``):
 
 - ``"privileged"`` (the paper's): each step, each network is updated with the true M, C, F of the current
   state read from ``info["privileged"]``: a supervised signal that only a simulation has.
-- ``"measured"`` (only what a real robot has: the torque residual with a filtered acceleration) is not
-  implemented yet. A first attempt (least-squares shares of the residual as pseudo-targets, networks
-  starting empty) diverged within 10 steps: with empty networks M^ = 0, and a small q'' makes the M
-  share ill-conditioned. The planned design is a decoupled EKF through each network's output map.
+- ``"measured"``: only what a real robot has. The networks learn *corrections* to the nominal model
+  (``M^ = M_nom + f_M``, likewise C, F, G), so that the controller starts as the nominal one: with empty
+  networks learning the whole M from a torque residual, ``M^ = 0`` at the start and the loop diverged
+  within 10 steps. Each step, q' and the torque applied over the last period pass the same first-order
+  filter (``filter_time``, 50 ms: with 10 ms the noisy scenario's q' noise, differenced, diverged the
+  networks, while the noise-free scenarios tracked 4x better); the filtered q' is differenced into q''; the torque residual
+  ``rho = Gamma_f - (M^ q''_f + C^ q'_f + G^ + F^)`` is shared by the networks in turn (F, C, M, then G),
+  each taking one EKF step *through its output map* (q''_f for M, q'_f for C, the identity for F;
+  :meth:`GapEkfRBF.update` with ``output_map``), and the next network sees what is left. Gamma_d and the
+  3 sin 3t wobble end up in f_F, which can follow them only as functions of q'. This is a departure
+  from the paper, which trains on the true terms.
 
 Each step the networks learn first and the control uses their a-posteriori outputs. The a-priori errors
 on each new sample (what the paper's Table 2 seems to report) are in ``telemetry``; every training sample
@@ -66,7 +73,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     ds_scale      20              |s'| at the edge of the universe, rad/s^2
     k_d           0               linear term -k_d s (not in the paper), N m s/rad
     switching     "sign"          "sign" (the paper) or "sat" (boundary layer ``boundary``)
-    training      "privileged"    "privileged" (paper: true M, C, F from info); "measured": not yet
+    training      "privileged"    "privileged" (paper: true M, C, F from info) or "measured"
+    filter_time   0.05            measured mode: time constant of the q' and torque filter, s
     learn_gravity False           learn G with a fourth network instead of using the nominal G
     network       NETWORK_DEFAULTS overrides of the GAP-EKF hyperparameters (a dict)
     backend       "auto"          GAP-EKF step backend: "auto", "numba" or "numpy"
@@ -78,20 +86,19 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
                  ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05,
                  training: str = "privileged", learn_gravity: bool = False, network: dict | None = None,
-                 backend: str = "auto"):
+                 backend: str = "auto", filter_time: float = 0.05):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
-        if training == "measured":
-            raise NotImplementedError(
-                "training='measured' (torque-residual learning) is not implemented yet: see the project's open "
-                "issue on the baseline agent; use training='privileged' (the paper's signal)"
-            )
-        if training != "privileged":
-            raise ValueError(f"training must be 'privileged' (or, later, 'measured'), got {training!r}")
+        if training not in ("privileged", "measured"):
+            raise ValueError(f"training must be 'privileged' or 'measured', got {training!r}")
         if not isinstance(learn_gravity, bool):
             raise ValueError(f"learn_gravity must be True or False, got {learn_gravity!r}")
+        if not (isinstance(filter_time, (int, float)) and np.isfinite(filter_time) and filter_time >= 0):
+            raise ValueError(f"filter_time must be a finite number >= 0, got {filter_time!r}")
         self.training = training
-        self.needs_info = True
-        self.uses_privileged_info = True
+        self.needs_info = training == "privileged"
+        self.uses_privileged_info = training == "privileged"
+        self.nominal = env.unwrapped.nominal_plant
+        self._alpha = self.dt / (filter_time + self.dt)
         self.learn_gravity = learn_gravity
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
         unknown = sorted(set(network or {}) - set(NETWORK_DEFAULTS) - {"sigma_min", "max_neurons", "pruning"})
@@ -111,6 +118,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if self.learn_gravity:
             self.networks["G"] = GapEkfRBF(3, 1, **p)
         self.samples = {name: ([], []) for name in self.networks}
+        self._v_filtered = None
+        self._tau_filtered = None
+        self._tau_prev = None
 
     # --- the model terms ---------------------------------------------------------------------------
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
@@ -118,11 +128,20 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         xv = np.array(((qd[0] + QD_OFFSET) / QD_RANGE, (qd[1] + QD_OFFSET) / QD_RANGE, (qd[2] + QD_OFFSET) / QD_RANGE))
         xc = np.concatenate((xq, xv))
         inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
-        if info is None or "privileged" not in info:
-            raise ValueError("rbf-fuzzy-vsc with training='privileged' needs info['privileged'] from ScaraRRP-v0")
-        out = self._learn_privileged(inputs, info["privileged"])
-        m, c, f = out["M"] * SCALES["M"], out["C"] * SCALES["C"], out["F"] * SCALES["F"]
-        g3 = float(out["G"][0]) * SCALES["G"] if "G" in out else self.nominal_gravity[2]
+        if self.training == "privileged":
+            if info is None or "privileged" not in info:
+                raise ValueError("rbf-fuzzy-vsc with training='privileged' needs info['privileged'] from ScaraRRP-v0")
+            out = self._learn_privileged(inputs, info["privileged"])
+            m, c, f = out["M"] * SCALES["M"], out["C"] * SCALES["C"], out["F"] * SCALES["F"]
+            g3 = float(out["G"][0]) * SCALES["G"] if "G" in out else self.nominal_gravity[2]
+        else:
+            self._learn_measured(q, qd)
+            out = {name: net.predict(inputs[name]) for name, net in self.networks.items()}
+            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, qd)
+            m = m_nom + out["M"] * SCALES["M"]
+            c = c_nom + out["C"] * SCALES["C"]
+            f = f_nom + out["F"] * SCALES["F"]
+            g3 = g_nom + (float(out["G"][0]) * SCALES["G"] if "G" in out else 0.0)
         m11, m12, m22, m33 = m.tolist()
         c11, c12, c21 = c.tolist()
         f1, f2, f3 = f.tolist()
@@ -135,6 +154,61 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     def switching_gains(self, s, ds):
         return self.fuzzy.gains(s, ds)
+
+    def act(self, obs, info) -> np.ndarray:
+        action = super().act(obs, info)
+        if self.training == "measured":  # the torque the env will apply (it clips to the limits)
+            lim = self.torque_limit
+            self._tau_prev = np.array([min(max(float(a), -1.0), 1.0) * lim[j] for j, a in enumerate(action)])
+        return action
+
+    def _nominal_entries(self, q, qd):
+        """The nominal model's learned entries: (M11, M12, M22, M33), (C11, C12, C21), F, G3."""
+        mn = self.nominal.mass_matrix(np.asarray(q))
+        cn = self.nominal.coriolis_matrix(np.asarray(q), np.asarray(qd))
+        fn = self.nominal.friction(np.asarray(qd), 0.0)
+        return (np.array((mn[0, 0], mn[0, 1], mn[1, 1], mn[2, 2])), np.array((cn[0, 0], cn[0, 1], cn[1, 0])),
+                fn, self.nominal_gravity[2])
+
+    def _learn_measured(self, q, qd):
+        qd = np.asarray(qd, dtype=float)
+        if self._v_filtered is None or self._tau_prev is None:
+            self._v_filtered = qd.copy()
+            return
+        alpha = self._alpha
+        v_prev = self._v_filtered
+        v = v_prev + alpha * (qd - v_prev)
+        acc = (v - v_prev) / self.dt
+        if self._tau_filtered is None:
+            # start the torque filter where the velocity filter starts, at an unaccelerated state: the
+            # nominal torque that holds q'_0 (else the residual starts at the whole applied torque)
+            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev)
+            self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
+                                           c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
+        tau = self._tau_filtered + alpha * (self._tau_prev - self._tau_filtered)
+        self._v_filtered, self._tau_filtered = v, tau
+        xq = (np.asarray(q, dtype=float) + Q_OFFSET) / Q_RANGE
+        xv = (v + QD_OFFSET) / QD_RANGE
+        inputs = {"M": xq, "C": np.concatenate((xq, xv)), "F": xv, "G": xq}
+        maps = {
+            "F": np.eye(3) * SCALES["F"],
+            "C": np.array([[v[0], v[1], 0.0], [0.0, 0.0, v[0]], [0.0, 0.0, 0.0]]) * SCALES["C"],
+            "M": np.array([[acc[0], acc[1], 0.0, 0.0], [0.0, acc[0], acc[1], 0.0], [0.0, 0.0, 0.0, acc[2]]]) * SCALES["M"],
+            "G": np.array([[0.0], [0.0], [1.0]]) * SCALES["G"],
+        }
+        m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v)
+        nominal_torque = (maps["M"] @ m_nom / SCALES["M"] + maps["C"] @ c_nom / SCALES["C"] + f_nom
+                          + np.array((0.0, 0.0, g_nom)))
+        priors = {name: net.predict(inputs[name]) for name, net in self.networks.items()}
+        residual = tau - nominal_torque - sum(maps[name] @ priors[name] for name in self.networks)
+        if not np.all(np.isfinite(residual)):
+            raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {residual}")
+        for name in ("F", "C", "M", "G"):
+            if name not in self.networks:
+                continue
+            h = maps[name]
+            posterior = self.networks[name].update_unchecked(inputs[name], residual + h @ priors[name], h)
+            residual = residual - h @ (posterior - priors[name])
 
     def _learn(self, name, x, y):
         posterior = self.networks[name].update_unchecked(x, y)
@@ -161,14 +235,19 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         t["M_hat"], t["C_hat"], t["F_hat"], t["G3_hat"] = m, c, f, g3
         t["n_neurons"] = {name: net.n_neurons for name, net in self.networks.items()}
         # a-priori squared error of each network on this step's sample, physical units, mean over outputs
+        # measured mode: the a-priori torque residual each network saw, N^2 m^2
         t["prior_mse"] = {
-            name: float(net.last_error @ net.last_error) * SCALES[name] ** 2 / net.n_outputs
+            name: (float(net.last_error @ net.last_error) * SCALES[name] ** 2 / net.n_outputs
+                   if self.training == "privileged" else float(net.last_error @ net.last_error) / len(net.last_error))
             for name, net in self.networks.items()
         }
 
     def frozen_errors(self) -> dict[str, np.ndarray]:
         """Per-sample mean squared error (physical units) of each network as it is now, over every sample it
-        was trained on this episode, in order (one per control step with a training sample)."""
+        was trained on this episode, in order (one per control step with a training sample). Privileged
+        training only: measured samples carry no target of the network's own."""
+        if self.training != "privileged":
+            return {}
         result = {}
         for name, net in self.networks.items():
             xs, ys = self.samples[name]

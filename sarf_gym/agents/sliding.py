@@ -16,6 +16,8 @@ s' is the backward difference of s over one control period (0 at the first step)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
@@ -71,6 +73,8 @@ class SlidingModeAgent(Agent):
         eq = self.equivalent_torque(q, qd, qd_r, qdd_r, obs, info)
         k = self.switching_gains(s, ds)
         tau = [eq[j] - k[j] * self._switch(j, s[j]) - self.k_d[j] * s[j] for j in range(3)]
+        if not all(math.isfinite(v) for v in tau):
+            raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {tau} (its model diverged)")
         self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
         self._extra_telemetry()
         return self.torque_to_action(*tau)

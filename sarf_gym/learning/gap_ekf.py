@@ -114,6 +114,7 @@ class GapEkfRBF:
         self.backend, self._step = select_backend(backend)
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
+        self._identity = np.eye(self.n_outputs)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------------------
@@ -184,34 +185,59 @@ class GapEkfRBF:
         return np.exp(-d2 / self._sigma[:n] ** 2) @ self._a[:n]
 
     # --- learning -------------------------------------------------------------------------------------
-    def update(self, x, y) -> np.ndarray:
-        """Learn one sample; return the a-posteriori output at ``x`` (the a-priori error is ``last_error``)."""
-        return self.update_unchecked(self._check(x, "x", self.n_inputs), self._check(y, "y", self.n_outputs))
+    def update(self, x, y, output_map=None) -> np.ndarray:
+        """Learn one sample; return the a-posteriori output at ``x`` (the a-priori error is ``last_error``).
 
-    def update_unchecked(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        ``output_map`` (an ``m x n_outputs`` matrix ``H``) means the sample is seen through a known linear
+        map, ``y = H f(x)`` with ``y`` of length m (for instance a torque that the network's inertia
+        entries produce through the measured acceleration). The EKF then updates through ``H``, and a new
+        neuron takes the amplitude that one Kalman step from zero gives, ``p0 H^T (p0 H H^T + r I)^-1 e``.
+        Without it, ``H = I`` and a new neuron takes ``e`` itself (the paper's rule).
+        """
+        x = self._check(x, "x", self.n_inputs)
+        if output_map is None:
+            return self.update_unchecked(x, self._check(y, "y", self.n_outputs))
+        h = np.asarray(output_map, dtype=float)
+        if h.ndim != 2 or h.shape[1] != self.n_outputs or not np.all(np.isfinite(h)):
+            raise ValueError(f"output_map must be a finite (m, {self.n_outputs}) matrix, got shape {h.shape}")
+        return self.update_unchecked(x, self._check(y, "y", h.shape[0]), h)
+
+    def update_unchecked(self, x: np.ndarray, y: np.ndarray, output_map: np.ndarray | None = None) -> np.ndarray:
         """:meth:`update` without input validation, for callers that pass finite float64 arrays of the
         right shapes (the controller's hot path)."""
+        h = self._identity if output_map is None else output_map
         self.n_samples += 1
         n = self._n
         posterior = np.empty(self.n_outputs)
         if n == 0:
+            amplitude = y.copy() if output_map is None else self._amplitude_through(h, y)
             self.last_error = y.copy()
-            self._add(x, y, self.kappa * self.eps_max)
-            posterior[:] = y
+            self._add(x, amplitude, self.kappa * self.eps_max)
+            posterior[:] = amplitude
             return posterior
-        error = np.empty(self.n_outputs)
+        error = np.empty(h.shape[0])
         eps_n = max(self.eps_max * math.exp(self._log_eps_decay * self.n_samples), self.eps_min)
         can_grow = self.max_neurons is None or n < self.max_neurons
         code, r, d = self._step(
-            self._mu, self._sigma, self._a, self._p, n, x, y, eps_n, self.kappa, self.r, self.q0,
+            self._mu, self._sigma, self._a, self._p, n, x, y, h, eps_n, self.kappa, self.r, self.q0,
             self.e_growth, self.e_prune, self.sigma_min, can_grow, self.pruning == "printed", posterior, error,
         )
         self.last_error = error
         if code == GROW:
-            self._add(x, error, max(self.kappa * d, self.sigma_min))
+            amplitude = error if output_map is None else self._amplitude_through(h, error)
+            self._add(x, amplitude, max(self.kappa * d, self.sigma_min))
+            posterior += amplitude
         elif code == PRUNE:
             self._remove(r)
         return posterior
+
+    def _amplitude_through(self, h: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """A new neuron's amplitude seen through ``h``: the Kalman update of a zero amplitude with prior
+        covariance ``p0 I`` and noise ``r I``, ``p0 H^T (p0 H H^T + r I)^-1 e``. Plain least squares
+        would explode when ``h`` is nearly zero (an unexcited acceleration, say)."""
+        gram = self.p0 * (h @ h.T)
+        gram.flat[:: h.shape[0] + 1] += self.r
+        return self.p0 * (h.T @ np.linalg.solve(gram, e))
 
     def _add(self, x, a, sigma) -> None:
         n = self._n

@@ -5,11 +5,12 @@ algorithm as explicit loops compiled by numba: a step of the reference costs ~40
 the compiled one about 1 us, which is what lets the controller run its three networks at 1 kHz many
 times faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
 
-Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``)
-and the live size ``n >= 1``; they adjust neuron ``r`` in place when that is the decision, write the
+Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``),
+the live size ``n >= 1`` and the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the
+identity for plain regression); they adjust neuron ``r`` in place when that is the decision, write the
 a-priori ``error`` and the a-posteriori output ``posterior`` at ``x``, and return ``(code, r, d)``:
 ``ADJUST`` (EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
-``error`` and width ``kappa d``; the output at x then equals y) or ``PRUNE`` (EKF done, then the caller
+``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``; ``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller
 removes r; ``posterior`` already excludes it).
 """
 
@@ -22,36 +23,38 @@ import numpy as np
 ADJUST, GROW, PRUNE = 0, 1, 2
 
 
-def step_numpy(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
+def step_numpy(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
                can_grow, prune_printed, posterior, error):
     nx = x.shape[0]
-    ny = y.shape[0]
+    ny = a.shape[1]
+    m = h.shape[0]
     diff = x - mu[:n]
     d2 = np.einsum("ij,ij->i", diff, diff)
     phi = np.exp(-d2 / sigma[:n] ** 2)
     yhat = phi @ a[:n]
-    error[:] = y - yhat
+    error[:] = y - h @ yhat
     r = int(np.argmin(d2))
     d = math.sqrt(d2[r])
     vol_sum = float(((1.8 * sigma[:n]) ** nx).sum())
     if can_grow and d > eps_n:
         new_vol = (1.8 * kappa * d) ** nx
         if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
-            posterior[:] = y
+            posterior[:] = yhat
             return GROW, r, d
 
     a_r = a[r].copy()
     s_r = float(sigma[r])
     phi_r = float(phi[r])
     z = ny + nx + 1
-    bt = np.zeros((ny, z))  # B^T = d yhat / d w, w = [a_r, mu_r, sigma_r]
+    bt = np.zeros((ny, z))  # d yhat / d w, w = [a_r, mu_r, sigma_r]
     bt[np.arange(ny), np.arange(ny)] = phi_r
     g = 2.0 * phi_r / (s_r * s_r)
     bt[:, ny:ny + nx] = np.outer(a_r, g * diff[r])
     bt[:, z - 1] = a_r * (g * d2[r] / s_r)
+    bt = h @ bt  # B^T of the measurement y = H yhat
     pr = p[r]
     pb = pr @ bt.T
-    innov = bt @ pb + r_noise * np.eye(ny)
+    innov = bt @ pb + r_noise * np.eye(m)
     gain = np.linalg.solve(innov, pb.T).T  # P B (R I + B^T P B)^-1
     dw = gain @ error
     a[r] += dw[:ny]
@@ -71,10 +74,11 @@ def step_numpy(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e_
     return ADJUST, r, d
 
 
-def _step_loops(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
+def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
                 can_grow, prune_printed, posterior, error):
     nx = x.shape[0]
-    ny = y.shape[0]
+    ny = a.shape[1]
+    m = h.shape[0]
     z = ny + nx + 1
     yhat = np.zeros(ny)
     best = np.inf
@@ -95,66 +99,76 @@ def _step_loops(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e
             phi_r = ph
         vol_sum += (1.8 * sigma[k]) ** nx
     e2 = 0.0
-    for j in range(ny):
-        error[j] = y[j] - yhat[j]
-        e2 += error[j] * error[j]
+    for i in range(m):
+        acc = 0.0
+        for j in range(ny):
+            acc += h[i, j] * yhat[j]
+        error[i] = y[i] - acc
+        e2 += error[i] * error[i]
     d = math.sqrt(best)
     if can_grow and d > eps_n:
         new_vol = (1.8 * kappa * d) ** nx
         if math.sqrt(e2) * new_vol / (vol_sum + new_vol) > e_growth:
             for j in range(ny):
-                posterior[j] = y[j]
+                posterior[j] = yhat[j]
             return GROW, r, d
 
     s_r = sigma[r]
     a_r = a[r].copy()
     g = 2.0 * phi_r / (s_r * s_r)
-    bt = np.zeros((ny, z))
+    bf = np.zeros((ny, z))  # d yhat / d w
     for j in range(ny):
-        bt[j, j] = phi_r
+        bf[j, j] = phi_r
         for i in range(nx):
-            bt[j, ny + i] = a_r[j] * g * (x[i] - mu[r, i])
-        bt[j, z - 1] = a_r[j] * (g * best / s_r)
+            bf[j, ny + i] = a_r[j] * g * (x[i] - mu[r, i])
+        bf[j, z - 1] = a_r[j] * (g * best / s_r)
+    bt = np.zeros((m, z))  # B^T of the measurement y = H yhat
+    for i in range(m):
+        for k in range(z):
+            acc = 0.0
+            for j in range(ny):
+                acc += h[i, j] * bf[j, k]
+            bt[i, k] = acc
     pr = p[r]
-    pb = np.zeros((z, ny))
+    pb = np.zeros((z, m))
     for i in range(z):
-        for j in range(ny):
+        for j in range(m):
             acc = 0.0
             for k in range(z):
                 acc += pr[i, k] * bt[j, k]
             pb[i, j] = acc
-    innov = np.zeros((ny, ny))
-    for i in range(ny):
-        for j in range(ny):
+    innov = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
             acc = 0.0
             for k in range(z):
                 acc += bt[i, k] * pb[k, j]
             innov[i, j] = acc
         innov[i, i] += r_noise
     # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pb^T
-    chol = np.zeros((ny, ny))
-    for i in range(ny):
+    chol = np.zeros((m, m))
+    for i in range(m):
         for j in range(i + 1):
             acc = innov[i, j]
             for k in range(j):
                 acc -= chol[i, k] * chol[j, k]
             chol[i, j] = math.sqrt(acc) if i == j else acc / chol[j, j]
-    gain_t = np.zeros((ny, z))
+    gain_t = np.zeros((m, z))
     for col in range(z):
-        for i in range(ny):  # forward substitution
+        for i in range(m):  # forward substitution
             acc = pb[col, i]
             for k in range(i):
                 acc -= chol[i, k] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
-        for i in range(ny - 1, -1, -1):  # back substitution
+        for i in range(m - 1, -1, -1):  # back substitution
             acc = gain_t[i, col]
-            for k in range(i + 1, ny):
+            for k in range(i + 1, m):
                 acc -= chol[k, i] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
     dw = np.zeros(z)
     for i in range(z):
         acc = 0.0
-        for j in range(ny):
+        for j in range(m):
             acc += gain_t[j, i] * error[j]
         dw[i] = acc
     for j in range(ny):
@@ -166,7 +180,7 @@ def _step_loops(mu, sigma, a, p, n, x, y, eps_n, kappa, r_noise, q0, e_growth, e
     for i in range(z):
         for k in range(z):
             acc = pr[i, k]
-            for j in range(ny):
+            for j in range(m):
                 acc -= gain_t[j, i] * pb[k, j]
             p_new[i, k] = acc
         p_new[i, i] += q0
