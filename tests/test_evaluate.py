@@ -28,7 +28,7 @@ def test_small_run_writes_long_form_csv_summary_table2_and_figures(evaluate, tmp
     assert code == 0
     with open(out / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["agent", "scenario", "start", "seed", "joint", "metric", "value"]
+    assert list(rows[0]) == ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
     assert {r["agent"] for r in rows} == {"rbf-fuzzy-vsc", "smc-sat"}
     assert {r["joint"] for r in rows} == {"1", "2", "3"}
     value = [float(r["value"]) for r in rows if r["agent"] == "rbf-fuzzy-vsc" and r["scenario"] == "paper-disturbed"
