@@ -44,7 +44,7 @@ from sarf_gym.evaluation.table2 import table2_markdown, table2_rows  # noqa: E40
 MODELS = ROOT / "agents" / "models"
 
 #: The classical agents of the default run (the registry may hold more).
-CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "fuzzy-vsc-nominal", "smc-sign", "smc-sat",
+CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "fuzzy-vsc-nominal", "smc-sign", "smc-sat",
                     "computed-torque", "pd")
 HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
             ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
@@ -162,10 +162,15 @@ def summary_tables(rows, args) -> str:
                 for metric, _, fmt in HEADLINE:
                     worst = [max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
                              for ts in train_seeds]
+                    worst = np.asarray(worst)
                     if np.any(np.isnan(worst)):
                         cells.append("n/a")
                     elif len(worst) == 1:
                         cells.append(format(worst[0], fmt))
+                    elif not np.all(np.isfinite(worst)):  # e.g. a settling time that never came
+                        finite = worst[np.isfinite(worst)]
+                        cells.append("inf" if finite.size == 0 else
+                                     f"inf in {worst.size - finite.size}/{worst.size} (others {format(finite.mean(), fmt)})")
                     else:
                         mean, half = mean_and_ci(worst)
                         cells.append(f"{format(mean, fmt)} ± {format(half, fmt)}")

@@ -77,3 +77,9 @@ def test_every_eval_scenario_builds_and_rolls_out(tmp_path):
         assert np.all(np.isfinite(traj.q))
     with pytest.raises(ValueError, match="unknown scenario"):
         make_eval_env("mars", 0)
+
+
+def test_confidence_interval_is_student_t(evaluate):
+    mean, half = evaluate.mean_and_ci([1.0, 2.0, 3.0])
+    assert mean == 2.0 and half == pytest.approx(4.302652729911275 / np.sqrt(3))
+    assert evaluate.mean_and_ci([5.0]) == (5.0, 0.0)

@@ -1,7 +1,7 @@
 # rl-baselines3-zoo format: python -m rl_zoo3.train --algo ppo --env ScaraRRP-v0 --gym-packages sarf_gym -conf agents/hyperparams/ppo.yml
 # The agent acts every 10 control periods (100 Hz); the evaluation holds its action likewise.
 ScaraRRP-v0:
-  n_timesteps: 150000
+  n_timesteps: 600000
   policy: MlpPolicy
   n_envs: 4
   env_kwargs:
