@@ -41,6 +41,7 @@ def main(argv=None) -> str:
         ("bench_vector_env", ["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05", "--ppo-envs", "2",
                               "--ppo-steps", "64"] if quick else []),
         ("bench_baseline", ["--repeats", "1", "--horizon", "0.2"] if quick else []),
+        ("bench_sb3_fps", ["--steps", "200"] if quick else []),
     ):
         buf = io.StringIO()
         with redirect_stdout(buf):
@@ -49,6 +50,7 @@ def main(argv=None) -> str:
         print(logs[name], end="", file=sys.stderr)
 
     step, vec, base = results["bench_env_step"], results["bench_vector_env"], results["bench_baseline"]
+    sb3 = results["bench_sb3_fps"]
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True).stdout.strip()
     except OSError:
@@ -79,6 +81,8 @@ def main(argv=None) -> str:
         f"{base['real_time_factor']:.1f}x real time | >= 10x |",
         f"| per step: env / agent.act / 3 GAP-EKF updates | {base['env_us']:.1f} / {base['act_us']:.1f} / "
         f"{base['networks_us']:.1f} us | | | |",
+        *[f"| SB3 {algo.upper()} training (ActionRepeat 10) | {r['scara']:,.0f} FPS | Pendulum-v1 {r['pendulum']:,.0f} FPS "
+          f"| {r['scara'] / r['pendulum']:.2f} | |" for algo, r in sb3.items()],
         "", "Raw output:", "", "```", *"".join(logs.values()).rstrip().splitlines(), "```", "",
     ]
     text = "\n".join(lines)

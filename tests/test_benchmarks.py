@@ -37,3 +37,8 @@ def test_run_all_writes_the_benchmark_table(tmp_path):
     load("run_all").main(["--quick", "--out", str(out)])
     text = out.read_text()
     assert "| single env `env.unwrapped.step` |" in text and "Pendulum-v1" in text and "real time" in text
+
+
+def test_sb3_fps_benchmark_runs(capsys):
+    result = load("bench_sb3_fps").main(["--steps", "200", "--algos", "ppo", "td3"])
+    assert result["ppo"]["scara"] > 0 and result["td3"]["pendulum"] > 0
