@@ -1,7 +1,7 @@
 # rl-baselines3-zoo format: python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages sarf_gym -conf agents/hyperparams/sac.yml
 # One gradient step per agent step costs ~5 ms here: the budget is small and the agent acts at 100 Hz.
 ScaraRRP-v0:
-  n_timesteps: 30000
+  n_timesteps: 100000
   policy: MlpPolicy
   n_envs: 1
   env_kwargs:

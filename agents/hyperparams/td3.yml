@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format: python -m rl_zoo3.train --algo td3 --env ScaraRRP-v0 --gym-packages sarf_gym -conf agents/hyperparams/td3.yml
 ScaraRRP-v0:
-  n_timesteps: 30000
+  n_timesteps: 100000
   policy: MlpPolicy
   n_envs: 1
   env_kwargs:
