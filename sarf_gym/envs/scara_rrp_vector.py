@@ -141,7 +141,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         np.clip(a, -1.0, 1.0, out=a)
         torque = a * self._limit
         q, qd = self._q, self._qd
-        t0 = self._k * self.dt
+        t0 = self._times()
         new = self._step_fn(q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2],
                             torque[:, 0], torque[:, 1], torque[:, 2], t0)
         new_q = np.stack(new[:3], axis=1)
@@ -195,9 +195,22 @@ class ScaraRRPVectorEnv(VectorEnv):
                                       np.zeros(self.num_envs, bool))[0][done]
         return obs, reward, terminated, truncated, info
 
+    def _times(self):
+        """Each env's time; a Python float when all envs share it (the usual case: episodes of one length
+        started together), so that the time-dependent terms are computed once instead of N times."""
+        k = self._k
+        if k[0] == k[-1] and (k == k[0]).all():
+            return int(k[0]) * self.dt
+        return k * self.dt
+
     def _observe(self, torque, saturated, diverged):
-        t = self._k * self.dt
-        q_des, qd_des, qdd_des = self.reference.evaluate(t)
+        t = self._times()
+        if isinstance(t, float):
+            ref = np.array(self.reference.at(t))
+            q_des, qd_des, qdd_des = (np.broadcast_to(ref[i:i + 3], (self.num_envs, 3)).copy() for i in (0, 3, 6))
+            t = np.full(self.num_envs, t)
+        else:
+            q_des, qd_des, qdd_des = self.reference.evaluate(t)
         obs64 = np.concatenate([self._q, self._qd, q_des, qd_des, qdd_des], axis=1)
         if self._noisy:
             cfg = self.config
