@@ -3,10 +3,15 @@
 Two transcriptions of the same arithmetic:
 
 - :func:`rk4_step` works on numpy arrays of any batch shape ``(..., 3)``. It calls
-  :meth:`ScaraPlant.forward_dynamics` and is the reference (and the batched path).
-- :func:`make_scalar_stepper` returns a closure over Python floats for one arm: the single
-  environment's hot path (numpy on 3-vectors costs ~4x more than the arithmetic itself). A test holds it
-  to :func:`rk4_step` within 1e-12.
+  :meth:`ScaraPlant.forward_dynamics` and is the reference.
+- :func:`rk4_period` (with :func:`rk4_substep` and :func:`substep_disturbance`) is the same RK4 written
+  out on scalars, one arm: the environments' hot path (numpy on 3-vectors costs ~4x more than the
+  arithmetic itself). A test holds it to :func:`rk4_step` within 1e-12. It is written once and runs three
+  ways: on Python floats (the single env, :func:`make_scalar_stepper`), on numpy arrays of shape ``(N,)``
+  (the same code objects with numpy's ufuncs in place of ``math``: the batched env's numpy backend), and
+  compiled by numba inside :func:`advance_arms_compiled` (the batched env's default backend). All three
+  do the same IEEE operations in the same order with the same libm trigonometry, so they agree bit for
+  bit; ``tests/test_vector_env.py`` checks it.
 
 The Coulomb term ``coulomb sign(q')`` is discontinuous at ``q' = 0``. Within one RK4 substep the sign is
 frozen at its value at the start of the substep (``sign(0) = 0``), so the right-hand side is smooth
@@ -20,13 +25,18 @@ far inside RK4's stability region (2.78).
 from __future__ import annotations
 
 import math
+import types
+from math import cos, sin
 from typing import Callable
 
 import numpy as np
 
 from sarf_gym.plant import ScaraPlant
 
-__all__ = ["rk4_step", "integrate", "make_scalar_stepper"]
+__all__ = [
+    "rk4_step", "integrate", "plant_constants", "substep_disturbance", "rk4_substep", "rk4_period",
+    "make_scalar_stepper", "advance_arms", "advance_arms_compiled",
+]
 
 
 def rk4_step(plant: ScaraPlant, q, qd, torque, t, h: float):
@@ -72,115 +82,257 @@ def integrate(plant: ScaraPlant, q, qd, torque, t0: float, duration: float, h: f
     return q, qd
 
 
-def _sign_float(x: float) -> float:
+def plant_constants(plant: ScaraPlant) -> tuple[float, ...]:
+    """The plant's numbers in the order :func:`rk4_substep` and :func:`substep_disturbance` read them."""
+    return (
+        float(plant.a), float(plant.b), float(plant.c), float(plant.m3), float(-plant.m3 * plant.g),
+        float(plant.viscous), float(plant.coulomb),
+        float(plant.friction_disturbance), float(plant.friction_disturbance_frequency),
+        float(plant.disturbance_sign * plant.disturbance_amplitude), float(plant.disturbance_frequency),
+    )
+
+
+def _sign(x):
     return (x > 0.0) - (x < 0.0)
+
+
+def substep_disturbance(p, h, ts):
+    """The friction wobble plus Gamma_d (the same on every joint) at the start, middle and end of a substep."""
+    wobble_amp, wobble_freq, dist_amp, dist_freq = p[7], p[8], p[9], p[10]
+    w0 = wobble_amp * sin(wobble_freq * ts) + dist_amp * sin(dist_freq * ts)
+    tm = ts + 0.5 * h
+    wh = wobble_amp * sin(wobble_freq * tm) + dist_amp * sin(dist_freq * tm)
+    te = ts + h
+    w1 = wobble_amp * sin(wobble_freq * te) + dist_amp * sin(dist_freq * te)
+    return w0, wh, w1
+
+
+def rk4_substep(p, h, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, w0, wh, w1):
+    """One RK4 substep of length ``h`` of one arm; ``w0, wh, w1`` from :func:`substep_disturbance`.
+
+    ``M^-1`` is applied in closed form: joints 1-2 form a 2x2 block, joint 3 is decoupled.
+    """
+    a, b, c, m3, gravity3, viscous, coulomb = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    half = 0.5 * h
+    sixth = h / 6.0
+    # torque minus everything that does not depend on the stage state (Coulomb sign frozen)
+    u1 = tau1 - coulomb * _sign(v1)
+    u2 = tau2 - coulomb * _sign(v2)
+    u3 = tau3 - gravity3 - coulomb * _sign(v3)
+
+    # stage 1
+    c2 = cos(q2)
+    hb = b * sin(q2)
+    m11 = a + 2.0 * b * c2
+    m12 = -(c + b * c2)
+    det = m11 * c - m12 * m12
+    r1 = u1 - (-hb * v2 * v1 + hb * (v2 - v1) * v2) - viscous * v1 - w0
+    r2 = u2 - hb * v1 * v1 - viscous * v2 - w0
+    k1a1 = (c * r1 - m12 * r2) / det
+    k1a2 = (m11 * r2 - m12 * r1) / det
+    k1a3 = (u3 - viscous * v3 - w0) / m3
+
+    # stage 2
+    s1 = v1 + half * k1a1
+    s2 = v2 + half * k1a2
+    s3 = v3 + half * k1a3
+    p2 = q2 + half * v2
+    c2 = cos(p2)
+    hb = b * sin(p2)
+    m11 = a + 2.0 * b * c2
+    m12 = -(c + b * c2)
+    det = m11 * c - m12 * m12
+    r1 = u1 - (-hb * s2 * s1 + hb * (s2 - s1) * s2) - viscous * s1 - wh
+    r2 = u2 - hb * s1 * s1 - viscous * s2 - wh
+    k2a1 = (c * r1 - m12 * r2) / det
+    k2a2 = (m11 * r2 - m12 * r1) / det
+    k2a3 = (u3 - viscous * s3 - wh) / m3
+
+    # stage 3
+    t1 = v1 + half * k2a1
+    t2 = v2 + half * k2a2
+    t3 = v3 + half * k2a3
+    p2 = q2 + half * s2
+    c2 = cos(p2)
+    hb = b * sin(p2)
+    m11 = a + 2.0 * b * c2
+    m12 = -(c + b * c2)
+    det = m11 * c - m12 * m12
+    r1 = u1 - (-hb * t2 * t1 + hb * (t2 - t1) * t2) - viscous * t1 - wh
+    r2 = u2 - hb * t1 * t1 - viscous * t2 - wh
+    k3a1 = (c * r1 - m12 * r2) / det
+    k3a2 = (m11 * r2 - m12 * r1) / det
+    k3a3 = (u3 - viscous * t3 - wh) / m3
+
+    # stage 4
+    f1 = v1 + h * k3a1
+    f2 = v2 + h * k3a2
+    f3 = v3 + h * k3a3
+    p2 = q2 + h * t2
+    c2 = cos(p2)
+    hb = b * sin(p2)
+    m11 = a + 2.0 * b * c2
+    m12 = -(c + b * c2)
+    det = m11 * c - m12 * m12
+    r1 = u1 - (-hb * f2 * f1 + hb * (f2 - f1) * f2) - viscous * f1 - w1
+    r2 = u2 - hb * f1 * f1 - viscous * f2 - w1
+    k4a1 = (c * r1 - m12 * r2) / det
+    k4a2 = (m11 * r2 - m12 * r1) / det
+    k4a3 = (u3 - viscous * f3 - w1) / m3
+
+    return (
+        q1 + sixth * (v1 + 2.0 * s1 + 2.0 * t1 + f1),
+        q2 + sixth * (v2 + 2.0 * s2 + 2.0 * t2 + f2),
+        q3 + sixth * (v3 + 2.0 * s3 + 2.0 * t3 + f3),
+        v1 + sixth * (k1a1 + 2.0 * k2a1 + 2.0 * k3a1 + k4a1),
+        v2 + sixth * (k1a2 + 2.0 * k2a2 + 2.0 * k3a2 + k4a2),
+        v3 + sixth * (k1a3 + 2.0 * k2a3 + 2.0 * k3a3 + k4a3),
+    )
+
+
+def rk4_period(p, h, substeps, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t):
+    """One control period of ``substeps`` RK4 substeps of length ``h`` from time ``t``, torque held."""
+    for j in range(substeps):
+        w0, wh, w1 = substep_disturbance(p, h, t + j * h)
+        q1, q2, q3, v1, v2, v3 = rk4_substep(p, h, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, w0, wh, w1)
+    return q1, q2, q3, v1, v2, v3
+
+
+def _rebound(functions, **names) -> dict:
+    """The same code objects with some globals replaced (``math.sin`` by ``np.sin``...), calling each other.
+
+    This is how one transcription runs on floats and on arrays without being written twice.
+    """
+    namespace = {**globals(), **names}
+    out = {f.__name__: types.FunctionType(f.__code__, namespace, f.__name__, f.__defaults__) for f in functions}
+    namespace.update(out)
+    return out
+
+
+_ARRAY_TRANSCRIPTION = _rebound((substep_disturbance, rk4_substep, rk4_period), sin=np.sin, cos=np.cos, _sign=np.sign)
+rk4_period_arrays = _ARRAY_TRANSCRIPTION["rk4_period"]
 
 
 def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False) -> Callable:
     """A fast ``step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t) -> (q1, q2, q3, v1, v2, v3)``.
 
     Advances one control period ``dt`` in ``substeps`` RK4 substeps with the torque held, in Python
-    floats. It performs the same floating-point operations as :func:`rk4_step` up to the association of
-    a few sums, so the two agree to about 1e-15 relative.
-
-    With ``vectorised=True`` the same code runs on numpy arrays of shape ``(N,)`` (one entry per arm,
-    ``t`` an array too): the batched environment uses it, so single and batched envs share one
-    transcription of the dynamics and differ at most by numpy's and libm's last-ulp trigonometry.
+    floats (:func:`rk4_period`). It performs the same floating-point operations as :func:`rk4_step` up to
+    the association of a few sums, so the two agree to about 1e-15 relative. With ``vectorised=True`` the
+    same code runs on numpy arrays of shape ``(N,)`` (one entry per arm, ``t`` an array or a float).
     """
-    a, b, c, m3 = plant.a, plant.b, plant.c, plant.m3
-    gravity3 = -m3 * plant.g
-    viscous, coulomb = plant.viscous, plant.coulomb
-    wobble_amp, wobble_freq = plant.friction_disturbance, plant.friction_disturbance_frequency
-    dist_amp = plant.disturbance_sign * plant.disturbance_amplitude
-    dist_freq = plant.disturbance_frequency
+    p = plant_constants(plant)
     h = dt / substeps
-    half = 0.5 * h
-    sixth = h / 6.0
-    cos, sin, sgn = (np.cos, np.sin, np.sign) if vectorised else (math.cos, math.sin, _sign_float)
+    period = rk4_period_arrays if vectorised else rk4_period
 
     def step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t):
-        for j in range(substeps):
-            ts = t + j * h
-            d1 = coulomb * sgn(v1)
-            d2 = coulomb * sgn(v2)
-            d3 = coulomb * sgn(v3)
-            # torque minus everything that does not depend on the stage state
-            u1 = tau1 - d1
-            u2 = tau2 - d2
-            u3 = tau3 - gravity3 - d3
-            # the friction wobble and Gamma_d act on every joint alike
-            w0 = wobble_amp * sin(wobble_freq * ts) + dist_amp * sin(dist_freq * ts)
-            tm = ts + half
-            wh = wobble_amp * sin(wobble_freq * tm) + dist_amp * sin(dist_freq * tm)
-            te = ts + h
-            w1 = wobble_amp * sin(wobble_freq * te) + dist_amp * sin(dist_freq * te)
-
-            # stage 1
-            c2 = cos(q2)
-            hb = b * sin(q2)
-            m11 = a + 2.0 * b * c2
-            m12 = -(c + b * c2)
-            det = m11 * c - m12 * m12
-            r1 = u1 - (-hb * v2 * v1 + hb * (v2 - v1) * v2) - viscous * v1 - w0
-            r2 = u2 - hb * v1 * v1 - viscous * v2 - w0
-            k1a1 = (c * r1 - m12 * r2) / det
-            k1a2 = (m11 * r2 - m12 * r1) / det
-            k1a3 = (u3 - viscous * v3 - w0) / m3
-
-            # stage 2
-            s1 = v1 + half * k1a1
-            s2 = v2 + half * k1a2
-            s3 = v3 + half * k1a3
-            p2 = q2 + half * v2
-            c2 = cos(p2)
-            hb = b * sin(p2)
-            m11 = a + 2.0 * b * c2
-            m12 = -(c + b * c2)
-            det = m11 * c - m12 * m12
-            r1 = u1 - (-hb * s2 * s1 + hb * (s2 - s1) * s2) - viscous * s1 - wh
-            r2 = u2 - hb * s1 * s1 - viscous * s2 - wh
-            k2a1 = (c * r1 - m12 * r2) / det
-            k2a2 = (m11 * r2 - m12 * r1) / det
-            k2a3 = (u3 - viscous * s3 - wh) / m3
-
-            # stage 3
-            t1 = v1 + half * k2a1
-            t2 = v2 + half * k2a2
-            t3 = v3 + half * k2a3
-            p2 = q2 + half * s2
-            c2 = cos(p2)
-            hb = b * sin(p2)
-            m11 = a + 2.0 * b * c2
-            m12 = -(c + b * c2)
-            det = m11 * c - m12 * m12
-            r1 = u1 - (-hb * t2 * t1 + hb * (t2 - t1) * t2) - viscous * t1 - wh
-            r2 = u2 - hb * t1 * t1 - viscous * t2 - wh
-            k3a1 = (c * r1 - m12 * r2) / det
-            k3a2 = (m11 * r2 - m12 * r1) / det
-            k3a3 = (u3 - viscous * t3 - wh) / m3
-
-            # stage 4
-            f1 = v1 + h * k3a1
-            f2 = v2 + h * k3a2
-            f3 = v3 + h * k3a3
-            p2 = q2 + h * t2
-            c2 = cos(p2)
-            hb = b * sin(p2)
-            m11 = a + 2.0 * b * c2
-            m12 = -(c + b * c2)
-            det = m11 * c - m12 * m12
-            r1 = u1 - (-hb * f2 * f1 + hb * (f2 - f1) * f2) - viscous * f1 - w1
-            r2 = u2 - hb * f1 * f1 - viscous * f2 - w1
-            k4a1 = (c * r1 - m12 * r2) / det
-            k4a2 = (m11 * r2 - m12 * r1) / det
-            k4a3 = (u3 - viscous * f3 - w1) / m3
-
-            q1 = q1 + sixth * (v1 + 2.0 * s1 + 2.0 * t1 + f1)
-            q2 = q2 + sixth * (v2 + 2.0 * s2 + 2.0 * t2 + f2)
-            q3 = q3 + sixth * (v3 + 2.0 * s3 + 2.0 * t3 + f3)
-            v1 = v1 + sixth * (k1a1 + 2.0 * k2a1 + 2.0 * k3a1 + k4a1)
-            v2 = v2 + sixth * (k1a2 + 2.0 * k2a2 + 2.0 * k3a2 + k4a2)
-            v3 = v3 + sixth * (k1a3 + 2.0 * k2a3 + 2.0 * k3a3 + k4a3)
-        return q1, q2, q3, v1, v2, v3
+        return period(p, h, substeps, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t)
 
     return step
+
+
+# --- N arms, one control period: the batched env's hot path ------------------------------------------
+
+def advance_arms(p, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
+                 clipped, torque, saturated, inside):
+    """Advance N arms one control period from normalised actions; numpy reference of the compiled kernel.
+
+    ``actions (N, 3)`` are clipped to [-1, 1] into ``clipped`` and scaled by ``torque_limit`` into
+    ``torque``; arm i starts at time ``k[i] * dt``. ``q`` and ``qd`` ``(N, 3)`` are advanced in place. An
+    arm whose new state leaves the box ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (or is not
+    finite) gets ``inside[i] = False`` and is held on the box: its new state clipped, or its previous state
+    clipped when the new one is not finite. ``saturated[i]`` is True when any joint's action was clipped
+    to +-1. Returns -1, or the index of the first arm whose action is not finite (then nothing is touched).
+    """
+    finite_actions = np.isfinite(actions).all(axis=1)
+    if not finite_actions.all():
+        return int(np.flatnonzero(~finite_actions)[0])
+    np.clip(actions, -1.0, 1.0, out=clipped)
+    np.multiply(clipped, torque_limit, out=torque)
+    t = k * dt
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging arm is caught below, not warned about
+        new = rk4_period_arrays(p, h, substeps, q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2],
+                                torque[:, 0], torque[:, 1], torque[:, 2], t)
+    new_q = np.stack(new[:3], axis=1)
+    new_qd = np.stack(new[3:], axis=1)
+    # written so that NaN fails the test
+    inside[:] = (np.abs(new_q) <= position_limit).all(axis=1) & (np.abs(new_qd) <= velocity_limit).all(axis=1)
+    if not inside.all():
+        finite = np.isfinite(new_q).all(axis=1) & np.isfinite(new_qd).all(axis=1)
+        keep = ~finite[:, None]
+        new_q = np.clip(np.where(keep, q, new_q), -position_limit, position_limit)
+        new_qd = np.clip(np.where(keep, qd, new_qd), -velocity_limit, velocity_limit)
+    q[:] = new_q
+    qd[:] = new_qd
+    saturated[:] = (np.abs(clipped) == 1.0).any(axis=1)
+    return -1
+
+
+def _clip(x, low, high):
+    return low if x < low else (high if x > high else x)
+
+
+def _advance_arms_loops(p, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
+                        clipped, torque, saturated, inside):
+    n = actions.shape[0]
+    for i in range(n):
+        for j in range(3):
+            if not math.isfinite(actions[i, j]):
+                return i
+    ql, vl = position_limit, velocity_limit
+    w = np.empty((substeps, 3))
+    t_cached = math.nan
+    for i in range(n):
+        t = k[i] * dt
+        if not t == t_cached:  # envs started together share the time: the disturbance is computed once
+            for j in range(substeps):
+                w[j, 0], w[j, 1], w[j, 2] = substep_disturbance(p, h, t + j * h)
+            t_cached = t
+        a1 = _clip(float(actions[i, 0]), -1.0, 1.0)
+        a2 = _clip(float(actions[i, 1]), -1.0, 1.0)
+        a3 = _clip(float(actions[i, 2]), -1.0, 1.0)
+        clipped[i, 0], clipped[i, 1], clipped[i, 2] = a1, a2, a3
+        tau1, tau2, tau3 = a1 * torque_limit[0], a2 * torque_limit[1], a3 * torque_limit[2]
+        torque[i, 0], torque[i, 1], torque[i, 2] = tau1, tau2, tau3
+        saturated[i] = abs(a1) == 1.0 or abs(a2) == 1.0 or abs(a3) == 1.0
+        old = (q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2])
+        x1, x2, x3, y1, y2, y3 = old
+        for j in range(substeps):
+            x1, x2, x3, y1, y2, y3 = rk4_substep(p, h, x1, x2, x3, y1, y2, y3, tau1, tau2, tau3,
+                                                 w[j, 0], w[j, 1], w[j, 2])
+        ok = (abs(x1) <= ql and abs(x2) <= ql and abs(x3) <= ql
+              and abs(y1) <= vl and abs(y2) <= vl and abs(y3) <= vl)
+        inside[i] = ok
+        if not ok:
+            if not (math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3)
+                    and math.isfinite(y1) and math.isfinite(y2) and math.isfinite(y3)):
+                x1, x2, x3, y1, y2, y3 = old
+            x1, x2, x3 = _clip(x1, -ql, ql), _clip(x2, -ql, ql), _clip(x3, -ql, ql)
+            y1, y2, y3 = _clip(y1, -vl, vl), _clip(y2, -vl, vl), _clip(y3, -vl, vl)
+        q[i, 0], q[i, 1], q[i, 2] = x1, x2, x3
+        qd[i, 0], qd[i, 1], qd[i, 2] = y1, y2, y3
+    return -1
+
+
+_compiled_advance = None
+
+
+def advance_arms_compiled():
+    """:func:`advance_arms` as one compiled loop over arms (numba, compiled on first use, cached on disk).
+
+    It calls the scalar transcription (:func:`substep_disturbance`, :func:`rk4_substep`) arm by arm. It
+    lives in this module so that numba's on-disk cache, which watches only the kernel's source file, is
+    invalidated by any change to the physics it inlines.
+    """
+    global _compiled_advance
+    if _compiled_advance is None:
+        import numba
+        from numba.extending import register_jitable
+
+        # numba's np.sign on a float equals _sign except at NaN, where the state is discarded anyway
+        jit_namespace = _rebound((substep_disturbance, rk4_substep, _clip), _sign=np.sign)
+        for function in jit_namespace.values():
+            register_jitable(function)
+        kernel = _rebound((_advance_arms_loops,), **jit_namespace)["_advance_arms_loops"]
+        _compiled_advance = numba.njit(cache=True)(kernel)
+    return _compiled_advance

@@ -5,7 +5,11 @@ import numpy as np
 import pytest
 
 import sarf_gym  # noqa: F401
-from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv, observe, observe_compiled
+from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
+from sarf_gym.scenarios import make_config
+
+BACKENDS = ["numba", "numpy"]
 
 
 def batched(n, **kw):
@@ -16,16 +20,18 @@ def singles(n, **kw):
     return gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0", **kw) for _ in range(n)])
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kw", [
     {"scenario": "paper-disturbed", "start": "reference"},
     {"scenario": "noisy", "start": "random", "start_noise": 0.05},
     {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
     {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
 ])
-def test_batched_env_is_bit_equal_to_single_envs(kw):
+def test_batched_env_is_bit_equal_to_single_envs(kw, backend):
     n = 6
     kw = {**kw, "horizon": kw.get("horizon", 0.25 if "dt" not in kw else 3.0)}
-    venv, sync = batched(n, **kw), singles(n, **kw)
+    venv, sync = batched(n, backend=backend, **kw), singles(n, **kw)
+    assert venv.unwrapped.backend == backend
     o1, _ = venv.reset(seed=21)
     o2, _ = sync.reset(seed=21)
     np.testing.assert_array_equal(o1, o2)
@@ -40,6 +46,81 @@ def test_batched_env_is_bit_equal_to_single_envs(kw):
             np.testing.assert_array_equal(r1[4][key], r2[4][key])
         ends += int(np.sum(r1[2] | r1[3]))
     assert ends > 0  # autoreset exercised
+
+
+@pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
+def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode):
+    """Envs reset at different steps (each its own reference time) and diverging arms, in both backends."""
+    n = 64
+    kw = {"scenario": "payload", "start": "random", "horizon": 0.4, "velocity_limit": 6.0,
+          "autoreset_mode": autoreset_mode}
+    fast, ref = batched(n, backend="numba", **kw), batched(n, backend="numpy", **kw)
+    for venv in (fast, ref):
+        venv.reset(seed=3)
+    rng = np.random.default_rng(5)
+    push = rng.choice([-1.0, 1.0], (n, 3))  # held torques drive some arms out of the velocity box
+    ends = 0
+    for k in range(500):
+        if k % 37 == 0:  # desynchronise the envs' clocks
+            mask = rng.random(n) < 0.3
+            for venv in (fast, ref):
+                venv.reset(options={"reset_mask": mask})
+        a = (push + rng.uniform(-0.5, 0.5, (n, 3))).astype(np.float32)
+        r1, r2 = fast.step(a), ref.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            np.testing.assert_array_equal(x, y)
+        for key, value in r2[4].items():
+            np.testing.assert_array_equal(r1[4][key], value, err_msg=key)
+        ends += int(np.sum(r1[2]))
+    assert ends > 0 and len(set(fast.unwrapped._k.tolist())) > 1  # divergence and distinct times exercised
+
+
+def test_compiled_kernels_equal_their_numpy_references():
+    cfg = make_config("paper-disturbed")
+    p = plant_constants(cfg.true_plant())
+    lim = np.asarray(cfg.torque_limit, dtype=float)
+    rng = np.random.default_rng(1)
+    n = 500
+    q = rng.uniform(-3, 3, (n, 3))
+    qd = rng.uniform(-4, 4, (n, 3))
+    qd[::7, 1] = 0.0  # sign(0) = 0 in the Coulomb term
+    qd[3] = 1e308  # overflows to inf: the previous state is kept
+    a = rng.uniform(-1.5, 1.5, (n, 3))
+    a[::5] *= 1000  # saturation
+    k = rng.integers(0, 4, n)
+    for substeps in (1, 3):
+        outs = {}
+        for name, advance in (("numpy", advance_arms), ("numba", advance_arms_compiled())):
+            arrays = [q.copy(), qd.copy(), np.empty((n, 3)), np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)]
+            assert advance(p, cfg.dt / substeps, substeps, cfg.dt, k, a, lim, 2.5, 3.0, *arrays) == -1
+            outs[name] = arrays
+        for x, y in zip(outs["numpy"], outs["numba"]):
+            np.testing.assert_array_equal(x, y)
+        inside = outs["numpy"][5]
+        assert 0 < inside.sum() < n and not inside[3]
+        np.testing.assert_array_equal(outs["numpy"][1][3], np.clip(qd[3], -3.0, 3.0))
+    bad = a.copy()
+    bad[42, 2] = np.inf
+    for advance in (advance_arms, advance_arms_compiled()):
+        q1 = q.copy()
+        assert advance(p, cfg.dt, 1, cfg.dt, k, bad, lim, 2.5, 3.0, q1, qd.copy(), np.empty((n, 3)),
+                       np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)) == 42
+        np.testing.assert_array_equal(q1, q)  # nothing touched
+    for ref in (rng.normal(size=(1, 9)), rng.normal(size=(n, 9))):
+        inside = rng.random(n) < 0.8
+        outs = {}
+        for name, fill in (("numpy", observe), ("numba", observe_compiled())):
+            arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n)]
+            fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), inside, k, np.array([1.0, 0.01, 0.001]), 3, *arrays)
+            outs[name] = arrays
+        for x, y in zip(outs["numpy"], outs["numba"]):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_backend_option():
+    assert ScaraRRPVectorEnv(2).backend == "numba"  # "auto" picks the compiled path when numba is there
+    with pytest.raises(ValueError, match=r"backend must be one of \['auto', 'numba', 'numpy'\], got 'cuda'"):
+        batched(2, backend="cuda")
 
 
 def test_spaces_and_info_masks():
@@ -60,8 +141,9 @@ def test_same_step_autoreset_reports_the_final_observation():
     assert not np.allclose(info["final_obs"][:, 6], 1.0)
 
 
-def test_bad_actions_name_the_env():
-    venv = batched(5)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_actions_name_the_env(backend):
+    venv = batched(5, backend=backend)
     venv.reset(seed=0)
     a = np.zeros((5, 3), np.float32)
     a[3, 1] = np.nan

@@ -1,17 +1,29 @@
-"""A batched ``ScaraRRP-v0``: N arms stepped by one set of numpy array operations.
+"""A batched ``ScaraRRP-v0``: N arms stepped together, with no Python loop over envs.
 
     envs = gym.make_vec("ScaraRRP-v0", num_envs=1024, vectorization_mode="vector_entry_point",
                         scenario="paper-disturbed")
 
 Same options, scenarios, spaces, reward, termination and truncation as the single env
-(:mod:`sarf_gym.envs.scara_rrp`), and the same physics: both run the one transcription of the RK4 step in
-:func:`sarf_gym.integrator.make_scalar_stepper`, here on arrays of shape ``(N,)``. Gymnasium's
-autoreset semantics (``autoreset_mode`` "next_step", the default, or "same_step"); per-env seeding as
-``SyncVectorEnv`` (env i gets ``seed + i``), so that env i equals a single env seeded ``seed + i``.
+(:mod:`sarf_gym.envs.scara_rrp`), and the same physics: both run the one scalar transcription of the RK4
+step in :mod:`sarf_gym.integrator`. Gymnasium's autoreset semantics (``autoreset_mode`` "next_step", the
+default, or "same_step"); per-env seeding as ``SyncVectorEnv`` (env i gets ``seed + i``), so that env i
+equals a single env seeded ``seed + i``, bit for bit.
+
+Two backends do the per-step work, selected by the ``backend`` keyword:
+
+=========  =============================================================================================
+"numba"    the default (``"auto"``): one compiled loop over arms advances them
+           (:func:`sarf_gym.integrator.advance_arms_compiled`) and one fills the observation, info and
+           cost (:func:`observe_compiled`). About 3x faster than "numpy" at N = 4096.
+"numpy"    the reference: the same transcription run on arrays of shape ``(N,)``
+           (:func:`sarf_gym.integrator.advance_arms`, :func:`observe`). Tests hold the two backends
+           bit-equal to each other and to N single envs.
+=========  =============================================================================================
 
 Info holds arrays with one row per env, with Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``,
-``qd_des``, ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged``. The privileged
-terms are not batched: use :class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]``.
+``qd_des``, ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged``. The ``(N, 3)``
+entries are views of one fresh buffer per step. The privileged terms are not batched: use
+:class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]``.
 
 Random draws (``start="random"``, ``start_noise``, observation noise) come from each env's own
 generator so that they equal the single env's; they loop over envs, the physics never does.
@@ -25,13 +37,91 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sarf_gym.envs.scara_rrp import RESET_OPTIONS, ScaraRRPEnv, initial_state
-from sarf_gym.integrator import make_scalar_stepper
+from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
 from sarf_gym.scenarios import START_MODES, make_config
 from sarf_gym.trajectories import make_reference
 
-__all__ = ["ScaraRRPVectorEnv"]
+__all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
 
 _INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
+_BACKENDS = ("auto", "numba", "numpy")
+
+
+def observe(q, qd, ref, torque, clipped, inside, k, weights, max_steps, buf, obs, cost):
+    """Fill the info buffer, the observation and the cost of N arms (numpy reference of the kernel).
+
+    ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
+    gets q, qd, the reference, ``q - q_des`` and the torque; ``obs (N, 15)`` float32 its first 15 columns;
+    ``cost (N,)`` the single env's cost, times the steps left for an arm not ``inside``.
+    """
+    w_pos, w_vel, w_tau = weights[0], weights[1], weights[2]
+    buf[:, 0:3] = q
+    buf[:, 3:6] = qd
+    buf[:, 6:15] = ref
+    e = buf[:, 15:18]
+    np.subtract(q, buf[:, 6:9], out=e)
+    buf[:, 18:21] = torque
+    f = qd - buf[:, 9:12]
+    a = clipped
+    cost[:] = (
+        w_pos * (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
+        + w_vel * (f[:, 0] * f[:, 0] + f[:, 1] * f[:, 1] + f[:, 2] * f[:, 2])
+        + w_tau * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2])
+    )
+    if not inside.all():
+        cost[:] = np.where(inside, cost, cost * (1 + np.maximum(max_steps - k, 0)))
+    obs[:] = buf[:, :15]
+
+
+def _observe_loops(q, qd, ref, torque, clipped, inside, k, weights, max_steps, buf, obs, cost):
+    w_pos, w_vel, w_tau = weights[0], weights[1], weights[2]
+    shared = ref.shape[0] == 1
+    for i in range(q.shape[0]):
+        r = 0 if shared else i
+        for j in range(3):
+            buf[i, j] = q[i, j]
+            buf[i, 3 + j] = qd[i, j]
+            buf[i, 18 + j] = torque[i, j]
+        for j in range(9):
+            buf[i, 6 + j] = ref[r, j]
+        e1, e2, e3 = q[i, 0] - ref[r, 0], q[i, 1] - ref[r, 1], q[i, 2] - ref[r, 2]
+        buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
+        f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
+        a1, a2, a3 = clipped[i, 0], clipped[i, 1], clipped[i, 2]
+        c = (w_pos * (e1 * e1 + e2 * e2 + e3 * e3) + w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
+             + w_tau * (a1 * a1 + a2 * a2 + a3 * a3))
+        if not inside[i]:
+            c = c * (1 + max(max_steps - k[i], 0))
+        cost[i] = c
+        for j in range(15):
+            obs[i, j] = buf[i, j]
+
+
+_compiled_observe = None
+
+
+def observe_compiled():
+    """:func:`observe` as one compiled loop over arms (numba, compiled on first use, cached on disk)."""
+    global _compiled_observe
+    if _compiled_observe is None:
+        import numba
+
+        _compiled_observe = numba.njit(cache=True)(_observe_loops)
+    return _compiled_observe
+
+
+def _select_backend(backend):
+    if backend not in _BACKENDS:
+        raise ValueError(f"backend must be one of {list(_BACKENDS)}, got {backend!r}")
+    if backend == "numpy":
+        return "numpy", advance_arms, observe
+    try:
+        advance, obs = advance_arms_compiled(), observe_compiled()
+    except ImportError:
+        if backend == "numba":
+            raise ImportError("backend='numba' needs numba: pip install numba") from None
+        return "numpy", advance_arms, observe
+    return "numba", advance, obs
 
 
 class ScaraRRPVectorEnv(VectorEnv):
@@ -39,7 +129,7 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, scenario: str | None = None, max_episode_steps: int | None = None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 **options):
+                 backend: str = "auto", **options):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if render_mode is not None:
@@ -53,6 +143,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.config = make_config(scenario, **options)
         self.scenario = scenario
+        self.backend, self._advance, self._observe_fn = _select_backend(backend)
         cfg = self.config
         # one single env for its spaces and plants: the batched env must expose exactly the same
         template = ScaraRRPEnv(scenario=scenario, **options)
@@ -67,10 +158,11 @@ class ScaraRRPVectorEnv(VectorEnv):
         self.dt = cfg.dt
         limit = cfg.max_episode_steps
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
-        self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps, vectorised=True)
-        self._limit = np.asarray(cfg.torque_limit)
+        self._constants = plant_constants(self.plant)
+        self._h = cfg.dt / cfg.substeps
+        self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
         w = cfg.reward_weights
-        self._w = (w["position"], w["velocity"], w["torque"])
+        self._weights = np.array([w["position"], w["velocity"], w["torque"]], dtype=np.float64)
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         n = self.num_envs
         self._q = np.zeros((n, 3))
@@ -122,7 +214,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._k[mask] = 0
         self._needs_reset[mask] = False
         self._started = True
-        obs, info = self._observe(np.zeros((self.num_envs, 3)), np.zeros(self.num_envs, bool), np.zeros(self.num_envs, bool))
+        obs, info, _ = self._observe_at_rest()
         return obs, info
 
     # --- stepping --------------------------------------------------------------------------------------
@@ -130,34 +222,25 @@ class ScaraRRPVectorEnv(VectorEnv):
         if not self._started:
             raise RuntimeError("ScaraRRP-v0 (batched): call reset() before step()")
         actions = np.asarray(actions)
-        if actions.shape != (self.num_envs, 3):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {actions.shape}")
-        a = actions.astype(np.float64)
-        bad = ~np.isfinite(a).all(axis=1)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"action of env {i} must be finite, got {actions[i]!r}")
-        resetting = self._needs_reset.copy() if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP else None
-        np.clip(a, -1.0, 1.0, out=a)
-        torque = a * self._limit
-        q, qd = self._q, self._qd
-        t0 = self._times()
-        new = self._step_fn(q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2],
-                            torque[:, 0], torque[:, 1], torque[:, 2], t0)
-        new_q = np.stack(new[:3], axis=1)
-        new_qd = np.stack(new[3:], axis=1)
-        ql, vl = self.config.position_limit, self.config.velocity_limit
-        inside = (np.abs(new_q) <= ql).all(axis=1) & (np.abs(new_qd) <= vl).all(axis=1)  # NaN fails
-        if not inside.all():
-            finite = np.isfinite(new_q).all(axis=1) & np.isfinite(new_qd).all(axis=1)
-            keep = ~finite[:, None]
-            new_q = np.clip(np.where(keep, q, new_q), -ql, ql)
-            new_qd = np.clip(np.where(keep, qd, new_qd), -vl, vl)
-        self._q, self._qd = new_q, new_qd
+        n = self.num_envs
+        if actions.shape != (n, 3):
+            raise ValueError(f"actions must have shape ({n}, 3), got {actions.shape}")
+        a = np.ascontiguousarray(actions, dtype=np.float64)
+        clipped = np.empty((n, 3))
+        torque = np.empty((n, 3))
+        saturated = np.empty(n, dtype=bool)
+        inside = np.empty(n, dtype=bool)
+        cfg = self.config
+        bad = self._advance(self._constants, self._h, cfg.substeps, self.dt, self._k, a, self._limit,
+                            cfg.position_limit, cfg.velocity_limit, self._q, self._qd,
+                            clipped, torque, saturated, inside)
+        if bad >= 0:
+            raise ValueError(f"action of env {bad} must be finite, got {actions[bad]!r}")
+        next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+        resetting = self._needs_reset if next_step else None
         self._k += 1
-        saturated = (np.abs(a) == 1.0).any(axis=1)
         terminated = ~inside
-        truncated = (self._k >= self.max_episode_steps) & ~terminated
+        truncated = (self._k >= self.max_episode_steps) & inside
 
         if resetting is not None and resetting.any():  # next-step autoreset: these envs only reset
             for i in np.flatnonzero(resetting):
@@ -165,25 +248,15 @@ class ScaraRRPVectorEnv(VectorEnv):
             self._k[resetting] = 0
             terminated[resetting] = False
             truncated[resetting] = False
+            inside[resetting] = True
             torque[resetting] = 0.0
             saturated[resetting] = False
-        obs, info = self._observe(torque, saturated, terminated)
-        ref_q, ref_qd = info["q_des"], info["qd_des"]
-        e = self._q - ref_q
-        f = self._qd - ref_qd
-        w_pos, w_vel, w_tau = self._w
-        cost = (
-            w_pos * (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
-            + w_vel * (f[:, 0] * f[:, 0] + f[:, 1] * f[:, 1] + f[:, 2] * f[:, 2])
-            + w_tau * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2])
-        )
-        if terminated.any():
-            cost = np.where(terminated, cost * (1 + np.maximum(self.max_episode_steps - self._k, 0)), cost)
+        obs, info, cost = self._observe(torque, clipped, inside, saturated, terminated.copy())
         reward = -cost
         if resetting is not None:
             reward[resetting] = 0.0
         done = terminated | truncated
-        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+        if next_step:
             self._needs_reset = done
         elif done.any():  # same-step autoreset: report the final obs and info, return the reset obs
             info["final_obs"] = np.where(done[:, None], obs, np.nan).astype(np.float32)
@@ -191,41 +264,45 @@ class ScaraRRPVectorEnv(VectorEnv):
             for i in np.flatnonzero(done):
                 self._q[i], self._qd[i] = self._initial_state(i, {})
             self._k[done] = 0
-            obs[done] = self._observe(np.zeros((self.num_envs, 3)), np.zeros(self.num_envs, bool),
-                                      np.zeros(self.num_envs, bool))[0][done]
+            obs[done] = self._observe_at_rest()[0][done]
         return obs, reward, terminated, truncated, info
 
-    def _times(self):
-        """Each env's time; a Python float when all envs share it (the usual case: episodes of one length
-        started together), so that the time-dependent terms are computed once instead of N times."""
+    def _reference_rows(self):
+        """The reference of every env as ``(1, 9)`` when all envs share the time (the usual case: episodes
+        of one length started together, computed once), else ``(N, 9)``."""
         k = self._k
         if k[0] == k[-1] and (k == k[0]).all():
-            return int(k[0]) * self.dt
-        return k * self.dt
+            return np.array([self.reference.at(int(k[0]) * self.dt)])
+        return np.concatenate(self.reference.evaluate(k * self.dt), axis=1)
 
-    def _observe(self, torque, saturated, diverged):
-        t = self._times()
-        if isinstance(t, float):
-            ref = np.array(self.reference.at(t))
-            q_des, qd_des, qdd_des = (np.broadcast_to(ref[i:i + 3], (self.num_envs, 3)).copy() for i in (0, 3, 6))
-            t = np.full(self.num_envs, t)
-        else:
-            q_des, qd_des, qdd_des = self.reference.evaluate(t)
-        obs64 = np.concatenate([self._q, self._qd, q_des, qd_des, qdd_des], axis=1)
+    def _observe_at_rest(self):
+        n = self.num_envs
+        zeros = np.zeros((n, 3))
+        return self._observe(zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool))
+
+    def _observe(self, torque, clipped, inside, saturated, diverged):
+        n = self.num_envs
+        buf = np.empty((n, 21))
+        obs = np.empty((n, 15), dtype=np.float32)
+        cost = np.empty(n)
+        self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, inside, self._k,
+                         self._weights, self.max_episode_steps, buf, obs, cost)
         if self._noisy:
             cfg = self.config
-            for i in range(self.num_envs):  # each env's own generator, as the single env
+            obs64 = buf[:, :15].copy()
+            for i in range(n):  # each env's own generator, as the single env
                 obs64[i, 0:3] += self._rngs[i].normal(0.0, cfg.position_noise, 3)
                 obs64[i, 3:6] += self._rngs[i].normal(0.0, cfg.velocity_noise, 3)
             np.clip(obs64, self._obs_low, self._obs_high, out=obs64)
+            obs = obs64.astype(np.float32)
         values = {
-            "t": t, "q": self._q.copy(), "qd": self._qd.copy(), "q_des": q_des, "qd_des": qd_des,
-            "qdd_des": qdd_des, "tracking_error": self._q - q_des, "torque": torque,
-            "saturated": saturated, "diverged": diverged,
+            "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],
+            "qd_des": buf[:, 9:12], "qdd_des": buf[:, 12:15], "tracking_error": buf[:, 15:18],
+            "torque": buf[:, 18:21], "saturated": saturated, "diverged": diverged,
         }
         info = {}
-        everyone = np.ones(self.num_envs, dtype=bool)
+        everyone = np.ones(n, dtype=bool)
         for key in _INFO_KEYS:
             info[key] = values[key]
             info["_" + key] = everyone
-        return obs64.astype(np.float32), info
+        return obs, info, cost
