@@ -13,8 +13,8 @@ Writes (atomically: a crash leaves the previous results intact):
 - ``figures/*.png``: the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper scenarios, and comparisons
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``,
-``ppo-residual-computed-torque``...) with all its trained seeds. With the default ``--out results`` it also rewrites the README section between the
-``<!-- results:begin -->`` and ``<!-- results:end -->`` markers.
+``ppo-residual-computed-torque``...) with all its trained seeds. With the default ``--out results`` it
+also rewrites the README section between the ``<!-- results:begin -->`` and ``<!-- results:end -->`` markers.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def episodes(args):
         for start in args.starts:
             for seed in seeds:
                 for agent in args.agents:
-                    for train_seed, path in enumerate(args.rl_agents.get(agent, [None])):
+                    for path in args.rl_agents.get(agent, [None]):
                         yield agent, path, scenario, start, seed
 
 
@@ -147,7 +147,7 @@ def summary_tables(rows, args) -> str:
     """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds;
     for trained agents, the mean over trained seeds of that, with a 95 % confidence interval."""
     values = {}
-    for agent, scenario, start, seed, joint, metric, value, train_seed in rows:
+    for agent, scenario, start, _seed, joint, metric, value, train_seed in rows:
         values.setdefault((agent, scenario, start, metric, train_seed), {}).setdefault(joint, []).append(value)
     lines = []
     for scenario in args.scenarios:
@@ -211,8 +211,9 @@ def write_outputs(out: Path, files: dict[str, bytes]) -> None:
 
 
 def figure_files(kept, args) -> dict[str, bytes]:
-    from sarf_gym.evaluation.figures import comparison_figure, paper_figures
     import matplotlib.pyplot as plt
+
+    from sarf_gym.evaluation.figures import comparison_figure, paper_figures
 
     files = {}
 

@@ -92,8 +92,9 @@ def main(argv=None) -> dict:
     print(f"    3 GAP-EKF updates      {1e6 * statistics.median(nets):8.1f} us")
     print(f"    privileged M, C, F     {1e6 * statistics.median(privs):8.1f} us")
     print(f"    fuzzy gain (3 joints)  {1e6 * statistics.median(fuzzies):8.1f} us")
-    return {"horizon": args.horizon, "wall": wall, "real_time_factor": args.horizon / wall, "env_us": 1e6 * statistics.median(envs),
-            "act_us": 1e6 * statistics.median(acts), "networks_us": 1e6 * statistics.median(nets)}
+    return {"horizon": args.horizon, "wall": wall, "real_time_factor": args.horizon / wall,
+            "env_us": 1e6 * statistics.median(envs), "act_us": 1e6 * statistics.median(acts),
+            "networks_us": 1e6 * statistics.median(nets)}
 
 
 if __name__ == "__main__":

@@ -1,11 +1,12 @@
-"""The batched ScaraRRP-v0 against SyncVectorEnv of single envs, and SB3 PPO's training FPS on it against
-DummyVecEnv, measured in one run.
+"""The batched ScaraRRP-v0 (both backends) against SyncVectorEnv of single envs, and SB3 PPO's training
+FPS on it against DummyVecEnv, measured in one run.
 
     python benchmarks/bench_vector_env.py [--sizes 1 64 1024 4096 16384] [--sync-max 256] [--ppo-envs 16]
 
-Env-steps per second with a fixed zero action. SyncVectorEnv is measured up to ``--sync-max`` envs (it
-scales linearly: its rate per env-step is flat), and the ratio at larger N uses its rate at that N.
-Single thread (numpy does not thread these element-wise operations).
+Env-steps per second with one fixed action array drawn uniformly in [-1, 1] (seed 0), the same for every
+env type. SyncVectorEnv is measured up to ``--sync-max`` envs (it scales linearly: its rate per env-step
+is flat), and the ratio at larger N uses its rate at that N. Single thread: the numba kernels are not
+parallel and numpy does not thread these element-wise operations.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import sarf_gym  # noqa: F401
 
 def rate(venv, n_envs: int, seconds: float) -> float:
     venv.reset(seed=0)
-    action = np.zeros((n_envs, 3), np.float32)
+    action = np.random.default_rng(0).uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32)
     venv.step(action)
     steps = 0
     t0 = time.perf_counter()
@@ -52,17 +53,23 @@ def main(argv=None) -> dict:
     parser.add_argument("--ppo-steps", type=int, default=16384)
     args = parser.parse_args(argv)
 
-    results = {"batched": {}, "sync": {}}
-    print(f"{'N':>6} {'batched env-steps/s':>20} {'SyncVectorEnv':>15} {'ratio':>7}")
+    results = {"batched": {}, "numpy": {}, "sync": {}}
+    print("env-steps/s; ratio = batched / SyncVectorEnv")
+    print(f"{'N':>6} {'numba (default)':>16} {'numpy backend':>14} {'SyncVectorEnv':>14} {'ratio':>7} {'numpy ratio':>12}")
     for n in args.sizes:
-        b = rate(gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point"), n, args.seconds)
-        results["batched"][n] = b
+        rates = {}
+        for backend in ("numba", "numpy"):
+            venv = gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point", backend=backend)
+            rates[backend] = rate(venv, n, args.seconds)
+        results["batched"][n], results["numpy"][n] = rates["numba"], rates["numpy"]
         m = min(n, args.sync_max)
         if m not in results["sync"]:
-            results["sync"][m] = rate(gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(m)]), m, args.seconds)
+            sync = gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(m)])
+            results["sync"][m] = rate(sync, m, args.seconds)
         sync_rate = results["sync"][m]
         note = "" if m == n else f" (SyncVectorEnv at N = {m})"
-        print(f"{n:>6} {b:>20,.0f} {sync_rate:>15,.0f} {b / sync_rate:>7.1f}{note}")
+        print(f"{n:>6} {rates['numba']:>16,.0f} {rates['numpy']:>14,.0f} {sync_rate:>14,.0f} "
+              f"{rates['numba'] / sync_rate:>7.1f} {rates['numpy'] / sync_rate:>12.1f}{note}")
 
     from stable_baselines3.common.vec_env import DummyVecEnv
 

@@ -67,11 +67,13 @@ def main(argv=None) -> str:
         f"| single env `env.unwrapped.step` | {step['scara']:,.0f} steps/s | Pendulum-v1 {step['pendulum']:,.0f} steps/s "
         f"| {step['ratio']:.2f} | >= 1 |",
     ]
-    for n, rate in vec["batched"].items():
-        m = min(n, max(vec["sync"]))
-        sync = vec["sync"].get(n, vec["sync"][m])
-        lines.append(f"| batched env, N = {n} | {rate:,.0f} env-steps/s | SyncVectorEnv (N = {min(n, m)}) "
-                     f"{sync:,.0f} env-steps/s | {rate / sync:.1f} | N = 4096: >= 100 and >= 1e6 env-steps/s |")
+    for backend, label in (("batched", "batched env"), ("numpy", "batched env, numpy backend (reference)")):
+        for n, rate in vec[backend].items():
+            m = min(n, max(vec["sync"]))
+            sync = vec["sync"].get(n, vec["sync"][m])
+            aim = "N = 4096: >= 100 and >= 1e6 env-steps/s" if backend == "batched" else ""
+            lines.append(f"| {label}, N = {n} | {rate:,.0f} env-steps/s | SyncVectorEnv (N = {m}) "
+                         f"{sync:,.0f} env-steps/s | {rate / sync:.1f} | {aim} |")
     ppo = vec["ppo"]
     lines += [
         f"| SB3 PPO on the batched env | {ppo['batched']:,.0f} FPS | DummyVecEnv {ppo['dummy']:,.0f} FPS | "

@@ -59,7 +59,7 @@ def test_registration_truncates_after_five_seconds():
     assert env.spec.max_episode_steps == 5000
     env.reset(seed=1)
     zero = np.zeros(3, np.float32)
-    for k in range(5000):
+    for k in range(5000):  # noqa: B007 (k is checked after the loop)
         _, _, terminated, truncated, info = env.step(zero)
         assert not terminated
         if truncated:
@@ -219,7 +219,7 @@ def test_divergence_ends_the_episode_with_a_flag_and_no_nan():
     env = make(dt=0.03, horizon=30.0, max_episode_steps=1000)
     obs, _ = env.reset(seed=0, options={"start": "reference"})
     terminated = False
-    for k in range(1000):
+    for _ in range(1000):
         obs, reward, terminated, truncated, info = env.step(np.zeros(3, np.float32))
         assert np.all(np.isfinite(obs)) and np.isfinite(reward)
         assert env.observation_space.contains(obs)
@@ -258,7 +258,7 @@ def test_step_before_reset_is_a_clear_error():
     with pytest.raises(gym.error.ResetNeeded, match="reset"):
         env.step(np.zeros(3, np.float32))
     with pytest.raises(gym.error.ResetNeeded, match="reset"):
-        env.q
+        _ = env.q
 
 
 @pytest.mark.parametrize("kwargs,exc,match", [

@@ -54,7 +54,7 @@ def test_hyperparams_are_rl_zoo_format(algo, train_module):
 
 def test_smoke_training_saves_models_with_metadata(trained):
     out, paths = trained
-    for key, path in paths.items():
+    for path in paths.values():
         meta = load_metadata(path)
         assert (path / "model.zip").is_file() and (path / "vecnormalize.pkl").is_file()
         for field in ("algo", "seed", "timesteps", "wall_time_s", "machine", "git_commit", "hyperparameters",

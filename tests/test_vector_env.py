@@ -134,7 +134,7 @@ def test_spaces_and_info_masks():
 def test_same_step_autoreset_reports_the_final_observation():
     venv = ScaraRRPVectorEnv(3, horizon=0.01, autoreset_mode="same_step", start="reference")
     venv.reset(seed=0)
-    for k in range(10):
+    for _ in range(10):
         obs, _, term, trunc, info = venv.step(np.zeros((3, 3), np.float32))
     assert trunc.all() and "final_obs" in info and info["_final_obs"].all()
     np.testing.assert_allclose(obs[:, 0], 1.0)  # already reset onto the reference at t = 0

@@ -18,8 +18,8 @@ import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.sliding import SlidingModeAgent
-from sarf_gym.validation import three_non_negative, three_positive
 from sarf_gym.control.fuzzy import FuzzyGain
+from sarf_gym.validation import three_non_negative, three_positive
 
 __all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque"]
 

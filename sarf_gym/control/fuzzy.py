@@ -19,7 +19,6 @@ term of gain ``k_max / s_scale``: the ratio, not the table, decides whether a 1 
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from sarf_gym.validation import three_positive

@@ -93,7 +93,8 @@ def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None =
     """
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(seed=seed)
-    ts, qs, qds, qdes, qddes, qdddes = [info["t"]], [info["q"]], [info["qd"]], [info["q_des"]], [info["qd_des"]], [info["qdd_des"]]
+    ts, qs, qds = [info["t"]], [info["q"]], [info["qd"]]
+    qdes, qddes, qdddes = [info["q_des"]], [info["qd_des"]], [info["qdd_des"]]
     torques, actions, rewards, times, records = [], [], [], [], []
     terminated = truncated = False
     clock = time.perf_counter

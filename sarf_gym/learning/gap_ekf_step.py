@@ -10,8 +10,8 @@ the live size ``n >= 1`` and the output map ``h`` (``m x ny``: the sample is ``y
 identity for plain regression); they adjust neuron ``r`` in place when that is the decision, write the
 a-priori ``error`` and the a-posteriori output ``posterior`` at ``x``, and return ``(code, r, d)``:
 ``ADJUST`` (EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
-``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``; ``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller
-removes r; ``posterior`` already excludes it).
+``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``;
+``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller removes r; ``posterior`` already excludes it).
 """
 
 from __future__ import annotations
