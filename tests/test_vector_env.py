@@ -1,5 +1,9 @@
 """The batched env is the same physics as N single envs, with Gymnasium's vector conventions."""
 
+import hashlib
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -123,6 +127,28 @@ def test_backend_option():
         batched(2, backend="cuda")
 
 
+def batched_digest(seed: int, backend: str = "numba") -> str:
+    venv = batched(8, backend=backend, scenario="noisy", start="random", start_noise=0.05)
+    obs, _ = venv.reset(seed=seed)
+    h = hashlib.sha256(obs.tobytes())
+    for k in range(300):
+        a = np.stack([np.sin(0.01 * k + np.arange(8)), np.cos(0.02 * k + np.arange(8)), np.full(8, 0.1)], 1)
+        obs, reward, *_ = venv.step(a.astype(np.float32))
+        h.update(obs.tobytes())
+        h.update(reward.tobytes())
+    return h.hexdigest()
+
+
+def test_same_seed_same_batched_rollout_in_this_process_and_another():
+    digest = batched_digest(11)
+    assert digest == batched_digest(11) == batched_digest(11, backend="numpy")
+    assert digest != batched_digest(12)
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_vector_env import batched_digest; "
+            "print(batched_digest(11))")
+    other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert other.stdout.strip() == digest
+
+
 def test_spaces_and_info_masks():
     venv = batched(4)
     assert venv.single_observation_space == gym.make("ScaraRRP-v0").observation_space
@@ -151,6 +177,10 @@ def test_bad_actions_name_the_env(backend):
         venv.step(a)
     with pytest.raises(ValueError, match=r"actions must have shape \(5, 3\)"):
         venv.step(np.zeros((4, 3), np.float32))
+    with pytest.raises(ValueError, match="actions must be real numbers, got dtype complex128"):
+        venv.step(np.zeros((5, 3), complex))
+    with pytest.raises(ValueError, match="actions must be real numbers, got dtype object"):
+        venv.step(np.full((5, 3), None))
     with pytest.raises(TypeError, match="unknown option"):
         batched(2, dtt=1)
     with pytest.raises(RuntimeError, match="reset"):

@@ -225,6 +225,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         n = self.num_envs
         if actions.shape != (n, 3):
             raise ValueError(f"actions must have shape ({n}, 3), got {actions.shape}")
+        if actions.dtype.kind not in "fiub":
+            raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
         a = np.ascontiguousarray(actions, dtype=np.float64)
         clipped = np.empty((n, 3))
         torque = np.empty((n, 3))
