@@ -24,6 +24,7 @@ far inside RK4's stability region (2.78).
 
 from __future__ import annotations
 
+import functools
 import math
 import types
 from math import cos, sin
@@ -98,7 +99,8 @@ def _sign(x):
 
 def substep_disturbance(p, h, ts):
     """The friction wobble plus Gamma_d (the same on every joint) at the start, middle and end of a substep."""
-    wobble_amp, wobble_freq, dist_amp, dist_freq = p[7], p[8], p[9], p[10]
+    # one unpacking of the whole tuple is the cheapest way to read it in CPython (this is a hot path)
+    _, _, _, _, _, _, _, wobble_amp, wobble_freq, dist_amp, dist_freq = p
     w0 = wobble_amp * sin(wobble_freq * ts) + dist_amp * sin(dist_freq * ts)
     tm = ts + 0.5 * h
     wh = wobble_amp * sin(wobble_freq * tm) + dist_amp * sin(dist_freq * tm)
@@ -112,7 +114,7 @@ def rk4_substep(p, h, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, w0, wh, w1):
 
     ``M^-1`` is applied in closed form: joints 1-2 form a 2x2 block, joint 3 is decoupled.
     """
-    a, b, c, m3, gravity3, viscous, coulomb = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    a, b, c, m3, gravity3, viscous, coulomb, _, _, _, _ = p
     half = 0.5 * h
     sixth = h / 6.0
     # torque minus everything that does not depend on the stage state (Coulomb sign frozen)
@@ -221,14 +223,9 @@ def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectoris
     the association of a few sums, so the two agree to about 1e-15 relative. With ``vectorised=True`` the
     same code runs on numpy arrays of shape ``(N,)`` (one entry per arm, ``t`` an array or a float).
     """
-    p = plant_constants(plant)
-    h = dt / substeps
     period = rk4_period_arrays if vectorised else rk4_period
-
-    def step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t):
-        return period(p, h, substeps, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t)
-
-    return step
+    # a partial, not a closure: one Python call less per step on the single env's hot path
+    return functools.partial(period, plant_constants(plant), dt / substeps, substeps)
 
 
 # --- N arms, one control period: the batched env's hot path ------------------------------------------

@@ -315,7 +315,8 @@ class ScaraRRPEnv(gym.Env):
         if shape is not None and shape != (3,):
             raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {shape}")
         try:
-            a1, a2, a3 = action
+            # tolist() yields Python floats in one C call (iterating yields numpy scalars: 2.5x slower)
+            a1, a2, a3 = action.tolist() if isinstance(action, np.ndarray) else action
             a1, a2, a3 = float(a1), float(a2), float(a3)
         except (TypeError, ValueError):
             raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (shape (3,)), got {action!r}") from None
@@ -326,7 +327,7 @@ class ScaraRRPEnv(gym.Env):
     def _observe(self, ref, torque, saturated: bool):
         # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
         s = self._state
-        buf = np.fromiter(s + ref + (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2]) + torque, float, 21)
+        buf = np.array(s + ref + (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2]) + torque, float)
         q = buf[0:3]
         qd = buf[3:6]
         if self._noisy:
