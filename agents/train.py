@@ -2,6 +2,7 @@
 
     python agents/train.py --algo sac [--scenario paper-disturbed] [--seed 0] [--timesteps 30000]
     python agents/train.py --algo ppo --residual computed-torque     # residual RL on a classical base
+    python agents/train.py --algo ppo --batched --timesteps 6000000 --label ppo-6m   # on the batched env
 
 The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``,
 ``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
@@ -15,6 +16,13 @@ saved with its frozen VecNormalize statistics and a ``metadata.json`` under
 ``agents/models/{label}/{scenario}/seed{seed}/``, where ``baselines/evaluate.py`` finds it. The final
 model, not the best one, is what the benchmark evaluates: choosing by the evaluation scenario's score
 would tune on the test.
+
+``--batched`` trains on the batched env (:mod:`sarf_gym.envs.sb3`, one process, no Python loop over
+envs) instead of a ``DummyVecEnv`` of single envs. The YAML's ``ActionRepeat(repeat)`` then becomes the
+equivalent env option: a control period ``repeat * dt`` integrated in ``repeat * substeps`` RK4
+substeps, i.e. the same arm with the torque held for the same time. One difference: the reward of an
+agent step is the cost sampled at the end of the period, not the sum of the ``repeat`` costs inside it.
+The saved agent is evaluated like any other (1 kHz env, action held ``repeat`` steps).
 
 torch runs on one thread: for these small MLPs on 2 cores it was faster, and immune to a busy neighbour.
 """
@@ -41,12 +49,12 @@ import torch  # noqa: E402
 from stable_baselines3.common.callbacks import EvalCallback  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
 
 import sarf_gym  # noqa: E402,F401
 from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
-from sarf_gym.scenarios import SCENARIOS  # noqa: E402
+from sarf_gym.scenarios import SCENARIOS, make_config  # noqa: E402
 
 HYPERPARAMS = ROOT / "agents" / "hyperparams"
 ENV_ID = "ScaraRRP-v0"
@@ -147,9 +155,23 @@ def git_commit() -> str:
         return "unknown"
 
 
+def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:
+    """The batched env's options equivalent to single envs with these wrappers, and the action repeat.
+
+    Only ``ActionRepeat`` has a batched equivalent (a longer control period); other wrappers are refused.
+    """
+    others = [name for name, _ in specs if not name.endswith("ActionRepeat")]
+    if others:
+        raise ValueError(f"--batched supports only the ActionRepeat wrapper, not {others}")
+    repeat = next((kw.get("repeat", 10) for name, kw in specs if name.endswith("ActionRepeat")), 1)
+    cfg = make_config(env_kwargs.get("scenario"), **{k: v for k, v in env_kwargs.items() if k != "scenario"})
+    return {**env_kwargs, "dt": cfg.dt * repeat, "substeps": cfg.substeps * repeat}, repeat
+
+
 def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
           residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
-          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0) -> Path:
+          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
+          label: str | None = None) -> Path:
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
     if scenario not in SCENARIOS:
@@ -162,11 +184,19 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
     specs = wrapper_specs(hp)
     repeat = next((kw.get("repeat", 10) for name, kw in specs if name.endswith("ActionRepeat")), 1)
     residual_meta = None
-    label = algo
+    default_label = algo
     if residual:
+        if batched:
+            raise ValueError("--batched cannot train a residual: the classical base runs on single envs")
         specs = [("sarf_gym.wrappers.ResidualAction", {"base": residual, "scale": residual_scale})] + specs
         residual_meta = {"base": residual, "scale": residual_scale}
-        label = f"{algo}-residual-{residual}"
+        default_label = f"{algo}-residual-{residual}"
+    label = label or default_label
+    if "/" in label or label in ("", ".", ".."):
+        raise ValueError(f"label must be a plain directory name, got {label!r}")
+    train_env_kwargs = env_kwargs
+    if batched:
+        train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
     out = Path(out or ROOT / "agents" / "models") / label / scenario / f"seed{seed}"
     logs = ROOT / "agents" / "logs" / label / scenario / f"seed{seed}"
 
@@ -178,7 +208,12 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
             return env
         return thunk
 
-    venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
+    if batched:
+        from sarf_gym.envs.sb3 import make_sb3_vec_env
+
+        venv = VecMonitor(make_sb3_vec_env(n_envs, **train_env_kwargs))
+    else:
+        venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
     venv.seed(seed)
     if normalize is not None:
         venv = VecNormalize(venv, **normalize)
@@ -196,6 +231,7 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
     meta = {
         "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
         "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
+        "batched_env": batched, "train_env_kwargs": train_env_kwargs,
         "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
         "torch_threads": torch.get_num_threads(), "git_commit": git_commit(), "hyperparameters": hp,
@@ -218,9 +254,14 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=None, help="models directory (default agents/models)")
     parser.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations")
     parser.add_argument("--no-progress-bar", action="store_true")
+    parser.add_argument("--batched", action="store_true",
+                        help="train on the batched env (ActionRepeat becomes a longer control period)")
+    parser.add_argument("--label", default=None,
+                        help="name of the saved agent (default: the algo, or algo-residual-AGENT)")
     args = parser.parse_args(argv)
     train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
-          Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar)
+          Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
+          batched=args.batched, label=args.label)
     return 0
 
 
