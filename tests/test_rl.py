@@ -38,6 +38,8 @@ def trained(train_module, tmp_path_factory):
         paths[algo] = train_module.train(algo, timesteps=300, out=out, eval_freq=10**9, progress_bar=False)
     paths["residual"] = train_module.train("ppo", timesteps=300, residual="computed-torque", out=out,
                                            eval_freq=10**9, progress_bar=False)
+    paths["batched"] = train_module.train("ppo", timesteps=300, batched=True, label="ppo-batched", out=out,
+                                          eval_freq=10**9, progress_bar=False)
     return out, paths
 
 
@@ -61,7 +63,40 @@ def test_smoke_training_saves_models_with_metadata(trained):
                       "action_repeat"):
             assert field in meta
     assert load_metadata(paths["residual"])["residual"] == {"base": "computed-torque", "scale": 0.2}
-    assert set(find_saved_agents(out)) == {"ppo", "sac", "td3", "ppo-residual-computed-torque"}
+    assert set(find_saved_agents(out)) == {"ppo", "sac", "td3", "ppo-residual-computed-torque", "ppo-batched"}
+
+
+def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_module):
+    """--batched replaces ActionRepeat(10) at 1 kHz by a 10 ms control period in 10 substeps: the same
+    arm with the same torque held for the same time (up to the ulps of the substep times)."""
+    _, paths = trained
+    meta = load_metadata(paths["batched"])
+    assert meta["batched_env"] is True and meta["action_repeat"] == 10 and meta["label"] == "ppo-batched"
+    assert meta["train_env_kwargs"]["dt"] == pytest.approx(0.01) and meta["train_env_kwargs"]["substeps"] == 10
+    assert paths["batched"].parts[-3] == "ppo-batched"
+    kwargs, repeat = train_module.batched_env_kwargs({"scenario": "payload", "start": "random"},
+                                                     [("sarf_gym.wrappers.ActionRepeat", {"repeat": 10})])
+    held = ActionRepeat(gym.make("ScaraRRP-v0", scenario="payload", start="reference"), repeat=10)
+    coarse = gym.make("ScaraRRP-v0", **{**kwargs, "start": "reference"})
+    held.reset(seed=0)
+    coarse.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        _, _, _, _, i1 = held.step(a)
+        _, _, _, _, i2 = coarse.step(a)
+        np.testing.assert_allclose(i2["q"], i1["q"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(i2["qd"], i1["qd"], rtol=0, atol=1e-11)
+    assert i2["t"] == pytest.approx(i1["t"])
+
+
+def test_batched_training_refuses_what_it_cannot_do(train_module):
+    with pytest.raises(ValueError, match="--batched cannot train a residual"):
+        train_module.train("ppo", timesteps=10, batched=True, residual="pd")
+    with pytest.raises(ValueError, match=r"supports only the ActionRepeat wrapper, not \['my.Wrapper'\]"):
+        train_module.batched_env_kwargs({}, [("my.Wrapper", {})])
+    with pytest.raises(ValueError, match="label must be a plain directory name, got 'a/b'"):
+        train_module.train("ppo", timesteps=10, label="a/b")
 
 
 def test_a_saved_model_is_evaluated_by_the_same_rollout(trained):
