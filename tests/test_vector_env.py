@@ -20,10 +20,50 @@ def batched(n, **kw):
     return gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw)
 
 
-def singles(n, **kw):
-    return gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0", **kw) for _ in range(n)])
+def singles(n, autoreset_mode="next_step", **kw):
+    mode = gym.vector.AutoresetMode.SAME_STEP if autoreset_mode == "same_step" else gym.vector.AutoresetMode.NEXT_STEP
+    return gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0", **kw) for _ in range(n)], autoreset_mode=mode)
 
 
+INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
+
+
+def assert_info_equal(batched_info, sync_info, rows=None):
+    """The batched env's info equals SyncVectorEnv's on every key and mask (on ``rows`` only, if given)."""
+    sel = slice(None) if rows is None else rows
+    for key in INFO_KEYS:
+        np.testing.assert_array_equal(batched_info["_" + key][sel], sync_info["_" + key][sel], err_msg="_" + key)
+        valid = np.flatnonzero(sync_info["_" + key])
+        if rows is not None:
+            valid = np.intersect1d(valid, rows)
+        np.testing.assert_array_equal(np.asarray(batched_info[key])[valid],
+                                      np.stack([np.asarray(v) for v in sync_info[key][valid]]) if
+                                      sync_info[key].dtype == object else sync_info[key][valid], err_msg=key)
+
+
+def assert_steps_equal(r1, r2):
+    for x, y in zip(r1[:4], r2[:4]):
+        np.testing.assert_array_equal(x, y)  # bit-equal: the same transcription of the arithmetic
+    assert_info_equal(r1[4], r2[4])
+    if "final_obs" in r2[4]:  # same-step autoreset: the final observation and info of the envs that ended
+        done = np.flatnonzero(r2[4]["_final_obs"])
+        np.testing.assert_array_equal(r1[4]["_final_obs"], r2[4]["_final_obs"])
+        np.testing.assert_array_equal(r1[4]["final_obs"][done], np.stack(r2[4]["final_obs"][done]))
+        assert_info_equal(r1[4]["final_info"], r2[4]["final_info"], rows=done)
+    else:
+        assert "final_obs" not in r1[4]
+
+
+def assert_same_dicts(a, b):
+    assert set(a) == set(b)
+    for key in a:
+        if isinstance(a[key], dict):
+            assert_same_dicts(a[key], b[key])
+        else:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+@pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kw", [
     {"scenario": "paper-disturbed", "start": "reference"},
@@ -31,10 +71,11 @@ def singles(n, **kw):
     {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
     {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
 ])
-def test_batched_env_is_bit_equal_to_single_envs(kw, backend):
+def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6
     kw = {**kw, "horizon": kw.get("horizon", 0.25 if "dt" not in kw else 3.0)}
-    venv, sync = batched(n, backend=backend, **kw), singles(n, **kw)
+    venv = batched(n, backend=backend, autoreset_mode=autoreset_mode, **kw)
+    sync = singles(n, autoreset_mode=autoreset_mode, **kw)
     assert venv.unwrapped.backend == backend
     o1, _ = venv.reset(seed=21)
     o2, _ = sync.reset(seed=21)
@@ -43,13 +84,63 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend):
     ends = 0
     for _ in range(600):
         a = rng.uniform(-1.3, 1.3, (n, 3)).astype(np.float32)
-        r1, r2 = venv.step(a), sync.step(a)
-        for x, y in zip(r1[:4], r2[:4]):
-            np.testing.assert_array_equal(x, y)  # bit-equal: the same transcription of the arithmetic
-        for key in ("q", "qd", "torque", "tracking_error", "q_des"):
-            np.testing.assert_array_equal(r1[4][key], r2[4][key])
-        ends += int(np.sum(r1[2] | r1[3]))
+        assert_steps_equal(venv.step(a), sync.step(a))
+        ends += int(np.sum(sync._terminations | sync._truncations))
     assert ends > 0  # autoreset exercised
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend):
+    n = 5
+    kw = {"scenario": "noisy", "start": "random", "start_noise": 0.05, "horizon": 0.2}
+    venv, sync = batched(n, backend=backend, **kw), singles(n, **kw)
+    o1, i1 = venv.reset(seed=4)
+    o2, i2 = sync.reset(seed=4)
+    np.testing.assert_array_equal(o1, o2)
+    assert_info_equal(i1, i2)
+    rng = np.random.default_rng(1)
+    for k in range(120):
+        if k % 25 == 10:
+            mask = rng.random(n) < 0.5
+            mask[k % n] = True
+            options = {"reset_mask": mask, "start_noise": 0.1}
+            seed = None if k % 50 == 10 else k
+            o1, i1 = venv.reset(seed=seed, options=dict(options))
+            o2, i2 = sync.reset(seed=seed, options=dict(options))
+            np.testing.assert_array_equal(o1, o2)  # the other envs keep their noisy observation
+            assert_info_equal(i1, i2)
+        a = rng.uniform(-1, 1, (n, 3)).astype(np.float32)
+        assert_steps_equal(venv.step(a), sync.step(a))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_actions_of_envs_that_autoreset_are_ignored(backend):
+    venv, sync = batched(2, backend=backend, horizon=0.002), singles(2, horizon=0.002)
+    venv.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.zeros((2, 3), np.float32)
+    for _ in range(2):
+        assert_steps_equal(venv.step(a), sync.step(a))
+    assert sync._autoreset_envs.all()
+    a[1] = np.nan  # env 1 only resets on this step: its action is ignored, as by SyncVectorEnv
+    assert_steps_equal(venv.step(a), sync.step(a))
+
+
+def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
+    """Through gym.make/make_vec the registry's 5000-step limit truncates; the penalty for diverging
+    counts the steps left in the env's own horizon in both."""
+    kw = {"horizon": 10.0, "velocity_limit": 0.5, "start": "rest"}
+    venv, sync = batched(2, **kw), singles(2, **kw)
+    assert venv.unwrapped.max_episode_steps == 5000 and venv.unwrapped._penalty_steps == 10000
+    venv.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.ones((2, 3), np.float32)
+    for _ in range(100):
+        r1, r2 = venv.step(a), sync.step(a)
+        assert_steps_equal(r1, r2)
+        if r2[2].any():
+            break
+    assert r2[2].any() and r2[1][0] < -1000
 
 
 @pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
@@ -73,8 +164,7 @@ def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode):
         r1, r2 = fast.step(a), ref.step(a)
         for x, y in zip(r1[:4], r2[:4]):
             np.testing.assert_array_equal(x, y)
-        for key, value in r2[4].items():
-            np.testing.assert_array_equal(r1[4][key], value, err_msg=key)
+        assert_same_dicts(r1[4], r2[4])
         ends += int(np.sum(r1[2]))
     assert ends > 0 and len(set(fast.unwrapped._k.tolist())) > 1  # divergence and distinct times exercised
 
@@ -187,6 +277,36 @@ def test_bad_actions_name_the_env(backend):
         ScaraRRPVectorEnv(2).step(np.zeros((2, 3), np.float32))
 
 
+def test_bad_reset_options_are_named_and_change_nothing():
+    venv = ScaraRRPVectorEnv(3, start="random")
+    obs, _ = venv.reset(seed=0)
+    q, qd, k = venv._q.copy(), venv._qd.copy(), venv._k.copy()
+    state = [rng.bit_generator.state for rng in venv._rngs]
+    bad = [
+        ({"options": {"start_noise": -1}}, "start_noise must be a finite number >= 0, got -1"),
+        ({"options": {"start_noise": float("nan")}}, "start_noise must be a finite number >= 0"),
+        ({"options": {"start": "left"}}, "start must be one of"),
+        ({"options": {"q0": [1, 2]}}, r"q0 must be finite numbers of shape \(3,\) or \(3, 3\), got \[1, 2\]"),
+        ({"options": {"qd0": [np.nan, 0, 0]}}, "qd0 must be finite numbers"),
+        ({"options": {"q0": [1000.0, 0, 0]}}, r"initial state of env 0 q0=\[1000.0, 0.0, 0.0\].* lies outside"),
+        ({"options": {"reset_mask": [True, False, True]}}, "reset_mask must be a numpy bool array of shape"),
+        ({"options": {"reset_mask": np.zeros(3, bool)}}, "with at least one True"),
+        ({"options": {"dtt": 1}}, r"unknown reset option\(s\) \['dtt'\]"),
+        ({"seed": 1.5}, "reset seed must be None, an int or a sequence of 3 ints or None, got 1.5"),
+        ({"seed": [1, 2]}, "reset seed must be None, an int or a sequence of 3"),
+    ]
+    for kwargs, message in bad:
+        with pytest.raises(ValueError, match=message):
+            venv.reset(**kwargs)
+    np.testing.assert_array_equal(venv._q, q)
+    np.testing.assert_array_equal(venv._qd, qd)
+    np.testing.assert_array_equal(venv._k, k)
+    assert [rng.bit_generator.state for rng in venv._rngs] == state
+    for value in (0, -1, 2.5, "x", True):
+        with pytest.raises(ValueError, match=f"max_episode_steps must be None or an integer >= 1, got {value!r}"):
+            ScaraRRPVectorEnv(2, max_episode_steps=value)
+
+
 def test_sb3_trains_ppo_on_the_batched_env():
     import torch
     from stable_baselines3 import PPO
@@ -204,3 +324,21 @@ def test_sb3_trains_ppo_on_the_batched_env():
     actions, _ = model.predict(obs, deterministic=True)
     obs, rewards, dones, infos = venv.step(actions)
     assert obs.shape == (4, 15) and rewards.shape == (4,) and len(infos) == 4
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_overflowing_step_terminates_both_envs_alike(backend):
+    """A 0.5 s period overflows inside RK4 (math.sin of inf raises in Python floats); both envs end the
+    episode with the last finite state clipped to the box, never NaN."""
+    kw = {"scenario": "payload", "dt": 0.5, "substeps": 10, "horizon": 100.0, "start": "reference"}
+    venv, sync = batched(2, backend=backend, **kw), singles(2, **kw)
+    venv.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.ones((2, 3), np.float32)
+    for _ in range(200):
+        r1, r2 = venv.step(a), sync.step(a)
+        assert_steps_equal(r1, r2)
+        assert np.isfinite(r2[0]).all()
+        if r2[2].all():
+            break
+    assert r2[2].all() and r2[4]["diverged"].all()

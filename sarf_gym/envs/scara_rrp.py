@@ -90,7 +90,7 @@ from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
 from sarf_gym.trajectories import make_reference
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state"]
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
 
@@ -161,6 +161,22 @@ def initial_state(reference, start: str, noise: float, rng: np.random.Generator)
         q0 = q0 + rng.uniform(-noise, noise, size=3)
         qd0 = qd0 + rng.uniform(-noise, noise, size=3)
     return q0, qd0
+
+
+def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = ()) -> tuple[str, float]:
+    """``(start, start_noise)`` of reset ``options`` (defaults from ``config``), or a ValueError naming the
+    bad option and what is allowed (the single and the batched env share these checks)."""
+    allowed = list(RESET_OPTIONS) + list(extra)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; allowed: {allowed}")
+    start = options.get("start", config.start)
+    if start not in START_MODES:
+        raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {start!r}")
+    noise = options.get("start_noise", config.start_noise)
+    if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not (math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"reset option start_noise must be a finite number >= 0, got {noise!r}")
+    return start, noise
 
 
 def _three_finite(name: str, value) -> tuple[float, float, float]:
@@ -235,15 +251,7 @@ class ScaraRRPEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(RESET_OPTIONS)}")
-        start = options.get("start", self.config.start)
-        if start not in START_MODES:
-            raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {start!r}")
-        noise = options.get("start_noise", self.config.start_noise)
-        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not (math.isfinite(noise) and noise >= 0):
-            raise ValueError(f"reset option start_noise must be a finite number >= 0, got {noise!r}")
+        start, noise = check_reset_options(options, self.config)
 
         ref0 = self.reference.at(0.0)
         q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
@@ -272,7 +280,10 @@ class ScaraRRPEnv(gym.Env):
         lim = self._torque_limit
         torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
         previous = self._state
-        new = self._step_fn(*previous, torque[0], torque[1], torque[2], self._k * self.dt)
+        try:
+            new = self._step_fn(*previous, torque[0], torque[1], torque[2], self._k * self.dt)
+        except ValueError:  # math.sin/cos of an overflowed (infinite) stage: the state is not finite
+            new = (math.nan,) * 6
         self._k += 1
         t = self._k * self.dt
         ql, vl = self._q_lim, self._v_lim

@@ -31,14 +31,16 @@ generator so that they equal the single env's; they loop over envs, the physics 
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sarf_gym.envs.scara_rrp import RESET_OPTIONS, ScaraRRPEnv, initial_state
+from sarf_gym.envs.scara_rrp import ScaraRRPEnv, check_reset_options, initial_state
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
-from sarf_gym.scenarios import START_MODES, make_config
+from sarf_gym.scenarios import make_config
 from sarf_gym.trajectories import make_reference
 
 __all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
@@ -157,7 +159,14 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._obs_low, self._obs_high = template._obs_low, template._obs_high
         self.dt = cfg.dt
         limit = cfg.max_episode_steps
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool)
+                                              or not isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+        # truncation as gym.make's TimeLimit would; the divergence penalty counts the env's own horizon,
+        # as the single env does
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
+        self._penalty_steps = limit
         self._constants = plant_constants(self.plant)
         self._h = cfg.dt / cfg.substeps
         self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
@@ -170,51 +179,89 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._k = np.zeros(n, dtype=np.int64)
         self._rngs = [None] * n
         self._needs_reset = np.zeros(n, dtype=bool)
+        self._last_obs = None  # kept only with observation noise (else the observation follows from the state)
         self._started = False
 
     # --- seeding and resets --------------------------------------------------------------------------
-    def _seed(self, seed):
+    def _seeds(self, seed) -> list:
         n = self.num_envs
         if seed is None:
-            seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        try:
             seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"reset seed must be an int or {n} seeds, got {len(seeds)}")
-        for i, s in enumerate(seeds):
-            if s is not None or self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random(s)
+        except TypeError:
+            raise ValueError(f"reset seed must be None, an int or a sequence of {n} ints or None, got {seed!r}") from None
+        if len(seeds) != n or not all(s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool))
+                                      for s in seeds):
+            raise ValueError(f"reset seed must be None, an int or a sequence of {n} ints or None, got {seed!r}")
+        return seeds
 
-    def _initial_state(self, i: int, options: dict):
-        return initial_state(self.reference, options.get("start", self.config.start),
-                             options.get("start_noise", self.config.start_noise), self._rngs[i])
+    def _state_option(self, key: str, value) -> np.ndarray:
+        n = self.num_envs
+        arr = np.asarray(value, dtype=float)
+        if arr.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"reset option {key} must be finite numbers of shape (3,) or ({n}, 3), got {value!r}")
+        return np.broadcast_to(arr, (n, 3))
+
+    def _reset_mask(self, mask) -> np.ndarray:
+        n = self.num_envs
+        if mask is None:
+            return np.ones(n, dtype=bool)
+        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
+            raise ValueError(f"reset_mask must be a numpy bool array of shape ({n},) with at least one True, got {mask!r}")
+        return mask
+
+    def _initial_state(self, i: int, start=None, noise=None, rng=None):
+        cfg = self.config
+        return initial_state(self.reference, cfg.start if start is None else start,
+                             cfg.start_noise if noise is None else noise, self._rngs[i] if rng is None else rng)
 
     def reset(self, *, seed=None, options: dict | None = None):
+        """Reset every env, or those of ``options["reset_mask"]`` (a bool array, as ``SyncVectorEnv``).
+
+        ``seed`` and the options are those of the single env, per env (``q0``/``qd0`` of shape ``(3,)`` or
+        ``(N, 3)``). Everything is checked before any env changes. Envs outside the mask keep their state,
+        generator and observation; the info's ``_key`` masks are the reset mask.
+        """
         options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS) - {"reset_mask"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; allowed: {list(RESET_OPTIONS) + ['reset_mask']}")
-        if options.get("start", self.config.start) not in START_MODES:
-            raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {options['start']!r}")
-        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, bool)), dtype=bool)
-        if mask.shape != (self.num_envs,):
-            raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
-        self._seed(seed)
-        for i in np.flatnonzero(mask):
-            q0, qd0 = self._initial_state(i, options)
-            self._q[i], self._qd[i] = q0, qd0
-        for key in ("q0", "qd0"):
-            if key in options:
-                value = np.broadcast_to(np.asarray(options[key], dtype=float), (self.num_envs, 3))
-                if not np.all(np.isfinite(value)):
-                    raise ValueError(f"reset option {key} must be finite numbers of shape (3,) or (N, 3)")
-                (self._q if key == "q0" else self._qd)[mask] = value[mask]
+        mask = self._reset_mask(options.pop("reset_mask", None))
+        start, noise = check_reset_options(options, self.config, extra=("reset_mask",))
+        seeds = self._seeds(seed)
+        overrides = {key: self._state_option(key, options[key]) for key in ("q0", "qd0") if key in options}
+        rows = np.flatnonzero(mask)
+        rngs = list(self._rngs)
+        draws = start == "random" or noise > 0
+        for i in rows:
+            if seeds[i] is not None or rngs[i] is None:
+                rngs[i], _ = seeding.np_random(seeds[i])
+            elif draws:  # draw from a copy, so that a reset that fails below leaves every generator as it was
+                rngs[i] = copy.deepcopy(rngs[i])
+        q, qd = self._q.copy(), self._qd.copy()
+        # new generators and states are committed only once every check has passed
+        for i in rows:
+            q[i], qd[i] = self._initial_state(i, start, noise, rngs[i])
+        if "q0" in overrides:
+            q[mask] = overrides["q0"][mask]
+        if "qd0" in overrides:
+            qd[mask] = overrides["qd0"][mask]
+        ql, vl = self.config.position_limit, self.config.velocity_limit
+        outside = (np.abs(q[rows]) > ql).any(axis=1) | (np.abs(qd[rows]) > vl).any(axis=1)
+        if outside.any():
+            i = int(rows[np.flatnonzero(outside)[0]])
+            raise ValueError(f"initial state of env {i} q0={q[i].tolist()}, qd0={qd[i].tolist()} lies outside "
+                             f"|q| <= position_limit={ql}, |q'| <= velocity_limit={vl}")
+        self._rngs = rngs
+        self._q, self._qd = q, qd
         self._k[mask] = 0
         self._needs_reset[mask] = False
         self._started = True
-        obs, info, _ = self._observe_at_rest()
+        previous = self._last_obs
+        obs, info, _ = self._observe_at_rest(rows)
+        if previous is not None and not mask.all():  # the other envs keep their (noisy) observation
+            obs[~mask] = previous[~mask]
+            self._last_obs = obs.copy() if self._noisy else None
         return obs, info
 
     # --- stepping --------------------------------------------------------------------------------------
@@ -228,6 +275,11 @@ class ScaraRRPVectorEnv(VectorEnv):
         if actions.dtype.kind not in "fiub":
             raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
         a = np.ascontiguousarray(actions, dtype=np.float64)
+        next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+        resetting = self._needs_reset if next_step else None
+        if resetting is not None and resetting.any():
+            a = a.copy()  # these envs only reset: their actions are ignored, as by SyncVectorEnv
+            a[resetting] = 0.0
         clipped = np.empty((n, 3))
         torque = np.empty((n, 3))
         saturated = np.empty(n, dtype=bool)
@@ -238,15 +290,13 @@ class ScaraRRPVectorEnv(VectorEnv):
                             clipped, torque, saturated, inside)
         if bad >= 0:
             raise ValueError(f"action of env {bad} must be finite, got {actions[bad]!r}")
-        next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-        resetting = self._needs_reset if next_step else None
         self._k += 1
         terminated = ~inside
         truncated = (self._k >= self.max_episode_steps) & inside
 
         if resetting is not None and resetting.any():  # next-step autoreset: these envs only reset
             for i in np.flatnonzero(resetting):
-                self._q[i], self._qd[i] = self._initial_state(i, {})
+                self._q[i], self._qd[i] = self._initial_state(i)
             self._k[resetting] = 0
             terminated[resetting] = False
             truncated[resetting] = False
@@ -260,13 +310,26 @@ class ScaraRRPVectorEnv(VectorEnv):
         done = terminated | truncated
         if next_step:
             self._needs_reset = done
-        elif done.any():  # same-step autoreset: report the final obs and info, return the reset obs
+        elif done.any():  # same-step autoreset, as SyncVectorEnv: the reset obs and info, the final ones aside
+            rows = np.flatnonzero(done)
             info["final_obs"] = np.where(done[:, None], obs, np.nan).astype(np.float32)
             info["_final_obs"] = done.copy()
-            for i in np.flatnonzero(done):
-                self._q[i], self._qd[i] = self._initial_state(i, {})
+            final_info = {}
+            for key in _INFO_KEYS:
+                final_info[key] = info[key]
+                final_info["_" + key] = done.copy()
+            info["final_info"] = final_info
+            info["_final_info"] = done.copy()
+            for i in rows:
+                self._q[i], self._qd[i] = self._initial_state(i)
             self._k[done] = 0
-            obs[done] = self._observe_at_rest()[0][done]
+            reset_obs, reset_info, _ = self._observe_at_rest(rows)
+            obs[done] = reset_obs[done]
+            for key in _INFO_KEYS:
+                pick = done[:, None] if reset_info[key].ndim == 2 else done
+                info[key] = np.where(pick, reset_info[key], info[key])
+            if self._noisy:
+                self._last_obs = obs.copy()
         return obs, reward, terminated, truncated, info
 
     def _reference_rows(self):
@@ -277,34 +340,42 @@ class ScaraRRPVectorEnv(VectorEnv):
             return np.array([self.reference.at(int(k[0]) * self.dt)])
         return np.concatenate(self.reference.evaluate(k * self.dt), axis=1)
 
-    def _observe_at_rest(self):
+    def _observe_at_rest(self, rows=None):
         n = self.num_envs
         zeros = np.zeros((n, 3))
-        return self._observe(zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool))
+        return self._observe(zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool), rows)
 
-    def _observe(self, torque, clipped, inside, saturated, diverged):
+    def _observe(self, torque, clipped, inside, saturated, diverged, rows=None):
+        """Observation, info and cost of every env; observation noise is drawn for ``rows`` only (all by
+        default), whose envs' info masks are True."""
         n = self.num_envs
         buf = np.empty((n, 21))
         obs = np.empty((n, 15), dtype=np.float32)
         cost = np.empty(n)
         self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, inside, self._k,
-                         self._weights, self.max_episode_steps, buf, obs, cost)
+                         self._weights, self._penalty_steps, buf, obs, cost)
         if self._noisy:
             cfg = self.config
-            obs64 = buf[:, :15].copy()
-            for i in range(n):  # each env's own generator, as the single env
-                obs64[i, 0:3] += self._rngs[i].normal(0.0, cfg.position_noise, 3)
-                obs64[i, 3:6] += self._rngs[i].normal(0.0, cfg.velocity_noise, 3)
-            np.clip(obs64, self._obs_low, self._obs_high, out=obs64)
-            obs = obs64.astype(np.float32)
+            noisy_rows = range(n) if rows is None else rows
+            for i in noisy_rows:  # each env's own generator, as the single env
+                row = buf[i, :15].copy()
+                row[0:3] += self._rngs[i].normal(0.0, cfg.position_noise, 3)
+                row[3:6] += self._rngs[i].normal(0.0, cfg.velocity_noise, 3)
+                np.clip(row, self._obs_low, self._obs_high, out=row)
+                obs[i] = row
+            if rows is None:
+                self._last_obs = obs.copy()
         values = {
             "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],
             "qd_des": buf[:, 9:12], "qdd_des": buf[:, 12:15], "tracking_error": buf[:, 15:18],
             "torque": buf[:, 18:21], "saturated": saturated, "diverged": diverged,
         }
+        valid = np.ones(n, dtype=bool)
+        if rows is not None:
+            valid[:] = False
+            valid[rows] = True
         info = {}
-        everyone = np.ones(n, dtype=bool)
         for key in _INFO_KEYS:
             info[key] = values[key]
-            info["_" + key] = everyone
+            info["_" + key] = valid.copy()
         return obs, info, cost
