@@ -33,6 +33,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -168,6 +169,25 @@ def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple
     return {**env_kwargs, "dt": cfg.dt * repeat, "substeps": cfg.substeps * repeat}, repeat
 
 
+LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def check_label(label: str, algo: str, models: Path) -> None:
+    """A label names a directory of ``models`` that ``baselines/evaluate.py`` shows as one agent: it must be
+    a plain name, not a classical agent's, and not already hold another algorithm's seeds."""
+    from sarf_gym.agents import names
+
+    if not LABEL_CHARACTERS.fullmatch(label):
+        raise ValueError(f"label must be letters, digits, '.', '_' or '-' (not first), got {label!r}")
+    if label in names():
+        raise ValueError(f"label {label!r} is a classical agent's name; choose another")
+    for meta_file in sorted((models / label).glob("*/seed*/metadata.json")):
+        other = json.loads(meta_file.read_text()).get("algo")
+        if other != algo:
+            raise ValueError(f"label {label!r} already holds {other} agents ({meta_file.parent}); "
+                             f"a label groups the seeds of one algorithm")
+
+
 def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
           residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
           eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
@@ -192,10 +212,13 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
         residual_meta = {"base": residual, "scale": residual_scale}
         default_label = f"{algo}-residual-{residual}"
     label = label or default_label
-    if "/" in label or label in ("", ".", ".."):
-        raise ValueError(f"label must be a plain directory name, got {label!r}")
+    models = Path(out or ROOT / "agents" / "models")
+    check_label(label, algo, models)
     train_env_kwargs = env_kwargs
     if batched:
+        if normalize is None or not normalize.get("norm_reward", True):
+            raise ValueError("--batched needs reward normalisation (normalize: norm_reward: True): one cost sample "
+                             f"per agent step instead of the sum of {repeat} changes the reward's scale")
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
     out = Path(out or ROOT / "agents" / "models") / label / scenario / f"seed{seed}"
     logs = ROOT / "agents" / "logs" / label / scenario / f"seed{seed}"

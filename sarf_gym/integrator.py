@@ -10,8 +10,11 @@ Two transcriptions of the same arithmetic:
   ways: on Python floats (the single env, :func:`make_scalar_stepper`), on numpy arrays of shape ``(N,)``
   (the same code objects with numpy's ufuncs in place of ``math``: the batched env's numpy backend), and
   compiled by numba inside :func:`advance_arms_compiled` (the batched env's default backend). All three
-  do the same IEEE operations in the same order with the same libm trigonometry, so they agree bit for
-  bit; ``tests/test_vector_env.py`` checks it.
+  do the same IEEE operations in the same order, so they agree bit for bit where their trigonometry
+  does: numba calls libm as ``math`` does, and numpy's float64 sin/cos equal libm's on the machines
+  measured so far; ``tests/test_vector_env.py`` would show a platform where they do not. At an
+  infinite argument ``math`` raises where numpy and numba return NaN; the envs treat both as a
+  non-finite state.
 
 The Coulomb term ``coulomb sign(q')`` is discontinuous at ``q' = 0``. Within one RK4 substep the sign is
 frozen at its value at the start of the substep (``sign(0) = 0``), so the right-hand side is smooth

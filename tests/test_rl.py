@@ -95,8 +95,19 @@ def test_batched_training_refuses_what_it_cannot_do(train_module):
         train_module.train("ppo", timesteps=10, batched=True, residual="pd")
     with pytest.raises(ValueError, match=r"supports only the ActionRepeat wrapper, not \['my.Wrapper'\]"):
         train_module.batched_env_kwargs({}, [("my.Wrapper", {})])
-    with pytest.raises(ValueError, match="label must be a plain directory name, got 'a/b'"):
-        train_module.train("ppo", timesteps=10, label="a/b")
+    with pytest.raises(ValueError, match="--batched needs reward normalisation"):
+        train_module.train("sac", timesteps=10, batched=True)  # sac.yml does not normalise rewards
+
+
+def test_labels_cannot_shadow_other_agents(train_module, trained):
+    out, _ = trained
+    for bad in ("a/b", "..", "-x", "a b"):
+        with pytest.raises(ValueError, match="label must be letters, digits"):
+            train_module.train("ppo", timesteps=10, label=bad, out=out, progress_bar=False)
+    with pytest.raises(ValueError, match="label 'pd' is a classical agent's name"):
+        train_module.train("ppo", timesteps=10, label="pd", out=out, progress_bar=False)
+    with pytest.raises(ValueError, match="label 'ppo' already holds ppo agents"):
+        train_module.train("sac", timesteps=10, label="ppo", out=out, progress_bar=False)
 
 
 def test_a_saved_model_is_evaluated_by_the_same_rollout(trained):

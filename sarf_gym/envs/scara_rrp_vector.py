@@ -3,11 +3,17 @@
     envs = gym.make_vec("ScaraRRP-v0", num_envs=1024, vectorization_mode="vector_entry_point",
                         scenario="paper-disturbed")
 
-Same options, scenarios, spaces, reward, termination and truncation as the single env
-(:mod:`sarf_gym.envs.scara_rrp`), and the same physics: both run the one scalar transcription of the RK4
-step in :mod:`sarf_gym.integrator`. Gymnasium's autoreset semantics (``autoreset_mode`` "next_step", the
-default, or "same_step"); per-env seeding as ``SyncVectorEnv`` (env i gets ``seed + i``), so that env i
-equals a single env seeded ``seed + i``, bit for bit.
+It behaves as a ``SyncVectorEnv`` of N single envs (:mod:`sarf_gym.envs.scara_rrp`, through
+``gym.make``), bit for bit: the same options, scenarios, spaces, reward, termination and truncation, and
+the same physics (both run the one scalar transcription of the RK4 step in :mod:`sarf_gym.integrator`).
+That includes Gymnasium's two autoreset modes (``autoreset_mode`` "next_step", the default, or
+"same_step", whose info carries ``final_obs`` and ``final_info`` for the envs that ended), per-env
+seeding (env i gets ``seed + i``), ``reset(options={"reset_mask": mask})`` (a bool array; the other envs
+keep their state and observation), and ``reset`` options given per env (``q0``/``qd0`` of shape ``(3,)``
+or ``(N, 3)``), all checked before anything changes. ``tests/test_vector_env.py`` compares every
+observation, reward, flag and info entry. Differences: ``final_obs`` is one float32 ``(N, 15)`` array
+with NaN rows for the envs that did not end (``SyncVectorEnv`` has an object array), and there is no
+``privileged`` info entry (see below).
 
 Two backends do the per-step work, selected by the ``backend`` keyword:
 
