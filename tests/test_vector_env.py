@@ -126,6 +126,21 @@ def test_actions_of_envs_that_autoreset_are_ignored(backend):
     assert_steps_equal(venv.step(a), sync.step(a))
 
 
+def test_max_episode_steps_truncates_as_time_limit_even_on_a_terminating_step():
+    probe = gym.make("ScaraRRP-v0", start="rest").unwrapped
+    probe.reset(seed=0)
+    speeds = [np.abs(probe.step(np.ones(3, np.float32))[4]["qd"]).max() for _ in range(3)]
+    kw = {"start": "rest", "velocity_limit": float(0.5 * (speeds[1] + speeds[2])), "max_episode_steps": 3}
+    venv, sync = batched(2, **kw), singles(2, **kw)  # the arm leaves the box on the limit step
+    venv.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.ones((2, 3), np.float32)
+    for _ in range(3):
+        r1, r2 = venv.step(a), sync.step(a)
+        assert_steps_equal(r1, r2)
+    assert r2[2].all() and r2[3].all()
+
+
 def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
     """Through gym.make/make_vec the registry's 5000-step limit truncates; the penalty for diverging
     counts the steps left in the env's own horizon in both."""

@@ -169,8 +169,10 @@ class ScaraRRPVectorEnv(VectorEnv):
                                               or not isinstance(max_episode_steps, (int, np.integer))
                                               or max_episode_steps < 1):
             raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
-        # truncation as gym.make's TimeLimit would; the divergence penalty counts the env's own horizon,
-        # as the single env does
+        # max_episode_steps (make_vec passes the registry's) acts as gym.make's TimeLimit: it truncates at
+        # that step even when the step also terminates. The divergence penalty counts the env's own
+        # horizon, as the single env does.
+        self._time_limit = None if max_episode_steps is None else int(max_episode_steps)
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
         self._penalty_steps = limit
         self._constants = plant_constants(self.plant)
@@ -298,7 +300,9 @@ class ScaraRRPVectorEnv(VectorEnv):
             raise ValueError(f"action of env {bad} must be finite, got {actions[bad]!r}")
         self._k += 1
         terminated = ~inside
-        truncated = (self._k >= self.max_episode_steps) & inside
+        truncated = (self._k >= self._penalty_steps) & inside
+        if self._time_limit is not None:
+            truncated |= self._k >= self._time_limit
 
         if resetting is not None and resetting.any():  # next-step autoreset: these envs only reset
             for i in np.flatnonzero(resetting):
