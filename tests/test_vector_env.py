@@ -54,6 +54,20 @@ def assert_steps_equal(r1, r2):
         assert "final_obs" not in r1[4]
 
 
+def lockstep(venv, sync, actions, until=None, seed=0):
+    """Reset both with ``seed``, step both with each action, require every step equal and its observation
+    finite; stop once ``until(result)`` holds. Returns SyncVectorEnv's last step."""
+    venv.reset(seed=seed)
+    sync.reset(seed=seed)
+    for a in actions:
+        r1, r2 = venv.step(a), sync.step(a)
+        assert_steps_equal(r1, r2)
+        assert np.isfinite(r1[0]).all()
+        if until is not None and until(r2):
+            break
+    return r2
+
+
 def assert_same_dicts(a, b):
     assert set(a) == set(b)
     for key in a:
@@ -116,12 +130,9 @@ def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_actions_of_envs_that_autoreset_are_ignored(backend):
     venv, sync = batched(2, backend=backend, horizon=0.002), singles(2, horizon=0.002)
-    venv.reset(seed=0)
-    sync.reset(seed=0)
-    a = np.zeros((2, 3), np.float32)
-    for _ in range(2):
-        assert_steps_equal(venv.step(a), sync.step(a))
+    lockstep(venv, sync, [np.zeros((2, 3), np.float32)] * 2)
     assert sync._autoreset_envs.all()
+    a = np.zeros((2, 3), np.float32)
     a[1] = np.nan  # env 1 only resets on this step: its action is ignored, as by SyncVectorEnv
     assert_steps_equal(venv.step(a), sync.step(a))
 
@@ -132,13 +143,8 @@ def test_max_episode_steps_truncates_as_time_limit_even_on_a_terminating_step():
     speeds = [np.abs(probe.step(np.ones(3, np.float32))[4]["qd"]).max() for _ in range(3)]
     kw = {"start": "rest", "velocity_limit": float(0.5 * (speeds[1] + speeds[2])), "max_episode_steps": 3}
     venv, sync = batched(2, **kw), singles(2, **kw)  # the arm leaves the box on the limit step
-    venv.reset(seed=0)
-    sync.reset(seed=0)
-    a = np.ones((2, 3), np.float32)
-    for _ in range(3):
-        r1, r2 = venv.step(a), sync.step(a)
-        assert_steps_equal(r1, r2)
-    assert r2[2].all() and r2[3].all()
+    r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 3)
+    assert r[2].all() and r[3].all()
 
 
 def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
@@ -147,15 +153,8 @@ def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
     kw = {"horizon": 10.0, "velocity_limit": 0.5, "start": "rest"}
     venv, sync = batched(2, **kw), singles(2, **kw)
     assert venv.unwrapped.max_episode_steps == 5000 and venv.unwrapped._penalty_steps == 10000
-    venv.reset(seed=0)
-    sync.reset(seed=0)
-    a = np.ones((2, 3), np.float32)
-    for _ in range(100):
-        r1, r2 = venv.step(a), sync.step(a)
-        assert_steps_equal(r1, r2)
-        if r2[2].any():
-            break
-    assert r2[2].any() and r2[1][0] < -1000
+    r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 100, until=lambda r: r[2].any())
+    assert r[2].any() and r[1][0] < -1000
 
 
 @pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
@@ -347,13 +346,5 @@ def test_an_overflowing_step_terminates_both_envs_alike(backend):
     episode with the last finite state clipped to the box, never NaN."""
     kw = {"scenario": "payload", "dt": 0.5, "substeps": 10, "horizon": 100.0, "start": "reference"}
     venv, sync = batched(2, backend=backend, **kw), singles(2, **kw)
-    venv.reset(seed=0)
-    sync.reset(seed=0)
-    a = np.ones((2, 3), np.float32)
-    for _ in range(200):
-        r1, r2 = venv.step(a), sync.step(a)
-        assert_steps_equal(r1, r2)
-        assert np.isfinite(r2[0]).all()
-        if r2[2].all():
-            break
-    assert r2[2].all() and r2[4]["diverged"].all()
+    r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 200, until=lambda r: r[2].all())
+    assert r[2].all() and r[4]["diverged"].all() and np.isfinite(r[0]).all()
