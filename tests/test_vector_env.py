@@ -128,6 +128,25 @@ def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_reset_mask_right_after_a_full_reset_keeps_the_noisy_observations(backend):
+    n = 4
+    kw = {"scenario": "noisy", "start": "random", "horizon": 0.2}
+    venv, sync = batched(n, backend=backend, **kw), singles(n, **kw)
+    mask = np.array([True, False, True, False])
+    for steps in (0, 3):  # a partial reset straight after the first reset, and after a later full reset
+        np.testing.assert_array_equal(venv.reset(seed=8)[0], sync.reset(seed=8)[0])
+        for _ in range(steps):
+            a = np.full((n, 3), 0.2, dtype=np.float32)
+            assert_steps_equal(venv.step(a), sync.step(a))
+        if steps:
+            np.testing.assert_array_equal(venv.reset(seed=9)[0], sync.reset(seed=9)[0])
+        o1, i1 = venv.reset(options={"reset_mask": mask})
+        o2, i2 = sync.reset(options={"reset_mask": mask})
+        np.testing.assert_array_equal(o1, o2)
+        assert_info_equal(i1, i2)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_actions_of_envs_that_autoreset_are_ignored(backend):
     venv, sync = batched(2, backend=backend, horizon=0.002), singles(2, horizon=0.002)
     lockstep(venv, sync, [np.zeros((2, 3), np.float32)] * 2)

@@ -269,7 +269,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         obs, info, _ = self._observe_at_rest(rows)
         if previous is not None and not mask.all():  # the other envs keep their (noisy) observation
             obs[~mask] = previous[~mask]
-            self._last_obs = obs.copy() if self._noisy else None
+        if self._noisy:
+            self._last_obs = obs.copy()
         return obs, info
 
     # --- stepping --------------------------------------------------------------------------------------
