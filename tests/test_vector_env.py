@@ -359,6 +359,48 @@ def test_sb3_trains_ppo_on_the_batched_env():
     assert obs.shape == (4, 15) and rewards.shape == (4,) and len(infos) == 4
 
 
+@pytest.mark.parametrize("kw", [
+    {"scenario": "noisy", "start": "random", "horizon": 0.1},  # time-limit ends
+    {"scenario": "payload", "dt": 0.03, "start": "reference", "horizon": 3.0},  # divergence ends
+])
+def test_sb3_vec_env_steps_as_a_dummy_vec_env_of_single_envs(kw):
+    """Same observations, float32 rewards, dones, terminal observations and TimeLimit.truncated flags."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sarf_gym.envs.sb3 import make_sb3_vec_env
+
+    n = 3
+    ours = make_sb3_vec_env(n, **kw)
+    dummy = DummyVecEnv([lambda: gym.make("ScaraRRP-v0", **kw) for _ in range(n)])
+    ours.seed(5)
+    dummy.seed(5)
+    np.testing.assert_array_equal(ours.reset(), dummy.reset())
+    rng = np.random.default_rng(2)
+    ends = {True: 0, False: 0}
+    for _ in range(250):
+        a = rng.uniform(-1.2, 1.2, (n, 3)).astype(np.float32)
+        o1, r1, d1, i1 = ours.step(a)
+        o2, r2, d2, i2 = dummy.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        assert r1.dtype == r2.dtype == np.float32
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        for i in np.flatnonzero(d2):
+            np.testing.assert_array_equal(i1[i]["terminal_observation"], i2[i]["terminal_observation"])
+            assert i1[i]["TimeLimit.truncated"] == i2[i]["TimeLimit.truncated"]
+            ends[i2[i]["TimeLimit.truncated"]] += 1
+    assert ends[True] > 0 if kw["scenario"] == "noisy" else ends[False] > 0
+
+
+def test_sb3_vec_env_names_a_wrong_action_shape():
+    from sarf_gym.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env(2)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"actions must have shape \(2, 3\), got \(6,\)"):
+        venv.step(np.zeros(6, np.float32))
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_an_overflowing_step_terminates_both_envs_alike(backend):
     """A 0.5 s period overflows inside RK4 (math.sin of inf raises in Python floats); both envs end the

@@ -37,7 +37,7 @@ class SB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, 3)
+        self._actions = actions  # as given, like DummyVecEnv: the batched env checks and names bad ones
 
     def step_wait(self):
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
