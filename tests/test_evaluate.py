@@ -41,6 +41,21 @@ def test_small_run_writes_long_form_csv_summary_table2_and_figures(evaluate, tmp
     assert not list(out.glob(".staging-*"))
 
 
+def test_a_registered_agent_joins_the_benchmark(evaluate, tmp_path, monkeypatch):
+    """The recipe of baselines/README.md: register a factory, then call evaluate.main."""
+    from sarf_gym.agents.classical import PDAgent
+
+    monkeypatch.setattr(agents, "_REGISTRY", dict(agents._REGISTRY))  # undone after the test
+    agents.register("my-pd", lambda env, **kw: PDAgent(env, k_p=100.0, **kw))
+    out = tmp_path / "res"
+    assert evaluate.main(["--agents", "my-pd", "pd", "--scenarios", "paper-nominal", "--starts", "reference",
+                          "--no-figures", "--out", str(out)]) == 0
+    with open(out / "metrics.csv") as f:
+        rms = {r["agent"]: float(r["value"]) for r in csv.DictReader(f)
+               if r["metric"] == "rms_error_after_1s" and r["joint"] == "1"}
+    assert set(rms) == {"my-pd", "pd"} and rms["my-pd"] != rms["pd"]  # it ran, with its own gains
+
+
 def test_unknown_names_are_clear_errors(evaluate, capsys):
     with pytest.raises(SystemExit):
         evaluate.main(["--agents", "nope"])
