@@ -149,11 +149,16 @@ class MetricsEvalCallback(EvalCallback):
         return True
 
 
-def git_commit() -> str:
+def git_commit(root: Path = ROOT) -> str:
+    """The commit of the code as it is now, ``-dirty`` if tracked files differ from it."""
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True)
+        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--"], cwd=root, capture_output=True)
     except OSError:
         return "unknown"
+    if head.returncode != 0:
+        return "unknown"
+    return head.stdout.strip() + ("-dirty" if dirty.returncode == 1 else "")
 
 
 def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:
@@ -243,6 +248,7 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
     model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
     callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize,
                                    eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
+    commit = git_commit()  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
     model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar)
     wall = time.perf_counter() - started
@@ -257,7 +263,7 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
         "batched_env": batched, "train_env_kwargs": train_env_kwargs,
         "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
-        "torch_threads": torch.get_num_threads(), "git_commit": git_commit(), "hyperparameters": hp,
+        "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
         "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
     }
     (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
