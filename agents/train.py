@@ -34,7 +34,6 @@ import json
 import os
 import platform
 import re
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -53,6 +52,7 @@ from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
 
 import sarf_gym  # noqa: E402,F401
+from sarf_gym import provenance  # noqa: E402
 from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
 from sarf_gym.scenarios import SCENARIOS, make_config  # noqa: E402
@@ -151,14 +151,8 @@ class MetricsEvalCallback(EvalCallback):
 
 def git_commit(root: Path = ROOT) -> str:
     """The commit of the code as it is now, ``-dirty`` if tracked files differ from it."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True)
-        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--"], cwd=root, capture_output=True)
-    except OSError:
-        return "unknown"
-    if head.returncode != 0:
-        return "unknown"
-    return head.stdout.strip() + ("-dirty" if dirty.returncode == 1 else "")
+    commit, dirty = provenance.git_commit(root)
+    return commit + ("-dirty" if dirty else "")
 
 
 def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:

@@ -32,11 +32,15 @@ def test_vector_env_benchmark_runs(capsys):
     assert "SyncVectorEnv" in capsys.readouterr().out
 
 
-def test_run_all_writes_the_benchmark_table(tmp_path):
+def test_run_all_writes_the_benchmark_table(tmp_path, monkeypatch):
     out = tmp_path / "README.md"
-    load("run_all").main(["--quick", "--out", str(out)])
+    run_all = load("run_all")
+    states = iter([("at-start", True), ("at-end", False)])  # the commit is read before the benchmarks run
+    monkeypatch.setattr(run_all, "git_commit", lambda root: next(states))
+    run_all.main(["--quick", "--out", str(out)])
     text = out.read_text()
     assert "| single env `env.unwrapped.step` |" in text and "Pendulum-v1" in text and "real time" in text
+    assert "commit at-start (with uncommitted changes); machine:" in text
 
 
 def test_sb3_fps_benchmark_runs(capsys):

@@ -56,6 +56,15 @@ def test_a_registered_agent_joins_the_benchmark(evaluate, tmp_path, monkeypatch)
     assert set(rms) == {"my-pd", "pd"} and rms["my-pd"] != rms["pd"]  # it ran, with its own gains
 
 
+def test_outputs_name_the_commit_read_before_the_run(evaluate, tmp_path, monkeypatch):
+    states = iter([("at-start", True), ("at-end", False)])
+    monkeypatch.setattr(evaluate, "git_commit", lambda root: next(states))
+    out = tmp_path / "res"
+    assert evaluate.main(["--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference",
+                          "--no-figures", "--out", str(out)]) == 0
+    assert "commit at-start (with uncommitted changes); machine:" in (out / "summary.md").read_text()
+
+
 def test_unknown_names_are_clear_errors(evaluate, capsys):
     with pytest.raises(SystemExit):
         evaluate.main(["--agents", "nope"])

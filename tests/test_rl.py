@@ -67,26 +67,11 @@ def test_smoke_training_saves_models_with_metadata(trained):
 
 
 def test_metadata_records_the_commit_the_training_started_on(train_module, tmp_path, monkeypatch):
-    """A long run outlives HEAD: the commit is read before learn(), and a modified tree is flagged."""
-    import subprocess
-
-    repo = tmp_path / "repo"
-    repo.mkdir()
-    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]
-    subprocess.run(["git", "init", "-q", str(repo)], check=True)
-    (repo / "f.txt").write_text("a")
-    subprocess.run(git + ["add", "f.txt"], check=True)
-    subprocess.run(git + ["commit", "-qm", "one"], check=True)
-    head = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    assert train_module.git_commit(repo) == head
-    (repo / "f.txt").write_text("b")
-    assert train_module.git_commit(repo) == head + "-dirty"
-    assert train_module.git_commit(tmp_path) == "unknown"  # not a repository
-
-    commits = iter(["at-start", "at-end"])
-    monkeypatch.setattr(train_module, "git_commit", lambda root=None: next(commits))
+    """A long run outlives HEAD: the commit is read before learn(); a modified checkout is flagged."""
+    states = iter([("at-start", True), ("at-end", False)])
+    monkeypatch.setattr(train_module.provenance, "git_commit", lambda root: next(states))
     path = train_module.train("ppo", timesteps=64, out=tmp_path / "models", eval_freq=10**9, progress_bar=False)
-    assert load_metadata(path)["git_commit"] == "at-start"
+    assert load_metadata(path)["git_commit"] == "at-start-dirty"
 
 
 def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_module):

@@ -1,0 +1,28 @@
+"""sarf_gym.provenance: the commit that outputs are stamped with, and whether the checkout was modified."""
+
+import subprocess
+
+from sarf_gym.provenance import git_commit
+
+
+def test_commit_and_dirty_flag_of_a_checkout(tmp_path):
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    (repo / "f.txt").write_text("a")
+    subprocess.run(git + ["add", "f.txt"], check=True)
+    subprocess.run(git + ["commit", "-qm", "one"], check=True)
+    head = subprocess.run(git + ["rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    assert len(head) >= 7
+    assert git_commit(repo) == (head, False)
+    (repo / "new-output.csv").write_text("x")  # untracked: outputs and models do not count
+    assert git_commit(repo) == (head, False)
+    (repo / "f.txt").write_text("b")
+    assert git_commit(repo) == (head, True)
+    subprocess.run(git + ["add", "f.txt"], check=True)  # staged counts too
+    assert git_commit(repo) == (head, True)
+
+
+def test_outside_a_checkout_the_commit_is_unknown(tmp_path):
+    assert git_commit(tmp_path) == ("unknown", False)
