@@ -1,4 +1,4 @@
-"""SB3 training FPS on ScaraRRP-v0 (as ``agents/train.py`` sets it up) next to the same algorithm and
+"""SB3 training FPS on ScaraRRP-v0 (as :mod:`sarf_gym.training` sets it up) next to the same algorithm and
 hyperparameters on gymnasium's Pendulum-v1, measured in one run.
 
     python benchmarks/bench_sb3_fps.py [--steps 3000] [--algos ppo sac td3]
@@ -10,23 +10,12 @@ ScaraRRP-v0 is wrapped as in training: ActionRepeat(10), so one agent step is 10
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import torch
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load_train():
-    spec = importlib.util.spec_from_file_location("train", ROOT / "agents" / "train.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def fps(train, algo: str, env_id: str, steps: int) -> float:
@@ -63,7 +52,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--algos", nargs="+", default=["ppo", "sac", "td3"])
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    train = load_train()
+    from sarf_gym import training as train
     results = {}
     print(f"{'algo':<5} {'ScaraRRP-v0 FPS':>16} {'Pendulum-v1 FPS':>16} {'ratio':>6}   (torch threads: 1)")
     for algo in args.algos:

@@ -27,7 +27,9 @@ def load_script(rel, name):
 
 @pytest.fixture(scope="module")
 def train_module():
-    return load_script("agents/train.py", "train")
+    from sarf_gym import training
+
+    return training
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +47,7 @@ def trained(train_module, tmp_path_factory):
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_hyperparams_are_rl_zoo_format(algo, train_module):
-    data = yaml.safe_load((ROOT / "agents" / "hyperparams" / f"{algo}.yml").read_text())
+    data = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / f"{algo}.yml").read_text())
     entry = data["ScaraRRP-v0"]
     assert {"n_timesteps", "policy", "env_kwargs", "env_wrapper", "normalize"} <= set(entry)
     kwargs, normalize, n_envs, steps = train_module.split_hyperparams(entry, algo)

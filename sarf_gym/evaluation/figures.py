@@ -1,11 +1,12 @@
-"""Figures with matplotlib (Agg, headless): the paper's Figs. 7-20 for one run, and agent comparisons."""
+"""Figures with matplotlib: the paper's Figs. 7-20 for one run, and agent comparisons.
+
+They are built with matplotlib's object API (:class:`matplotlib.figure.Figure`), not pyplot: no backend is
+selected, no GUI is touched, and nothing global changes when this module is imported.
+"""
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure
 
 __all__ = ["paper_figures", "comparison_figure"]
 
@@ -13,7 +14,8 @@ JOINT_UNITS = ("rad", "rad", "m")
 
 
 def _three_panels(title, ylabel):
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True, constrained_layout=True)
+    fig = Figure(figsize=(7, 6.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     fig.suptitle(title)
     for j, ax in enumerate(axes):
         ax.set_ylabel(f"joint {j + 1} [{ylabel[j] if isinstance(ylabel, tuple) else ylabel}]")
@@ -22,7 +24,7 @@ def _three_panels(title, ylabel):
     return fig, axes
 
 
-def paper_figures(traj, label: str) -> dict[str, plt.Figure]:
+def paper_figures(traj, label: str) -> dict[str, Figure]:
     """The paper's figures for one run: positions (Figs. 7-9), position errors (10-12), velocity errors
     (13-15), torques (16-18), sliding surfaces (19) and the fuzzy gain K (20)."""
     t = traj.t
@@ -59,7 +61,7 @@ def paper_figures(traj, label: str) -> dict[str, plt.Figure]:
     return figs
 
 
-def comparison_figure(trajectories: dict, quantity: str, title: str) -> plt.Figure:
+def comparison_figure(trajectories: dict, quantity: str, title: str) -> Figure:
     """Position errors (``quantity="error"``, symlog scale) or torques of several agents on one scenario."""
     units = JOINT_UNITS if quantity == "error" else ("N m", "N m", "N")
     fig, axes = _three_panels(title, units)

@@ -1,4 +1,4 @@
-# rl-baselines3-zoo format: python -m rl_zoo3.train --algo ppo --env ScaraRRP-v0 --gym-packages sarf_gym -conf agents/hyperparams/ppo.yml
+# rl-baselines3-zoo format: python -m rl_zoo3.train --algo ppo --env ScaraRRP-v0 --gym-packages sarf_gym -conf sarf_gym/hyperparams/ppo.yml
 # The agent acts every 10 control periods (100 Hz); the evaluation holds its action likewise.
 ScaraRRP-v0:
   n_timesteps: 600000

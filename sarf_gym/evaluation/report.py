@@ -1,0 +1,159 @@
+"""The benchmark's output files, built from its rows and trajectories: ``metrics.csv``, ``summary.md``,
+``table2.md`` and the figures, and the one function that writes them.
+
+Everything here is a pure function of what the run produced, so that the same episodes give the same bytes
+however they were run.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import io
+import os
+import platform
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
+from sarf_gym.evaluation.table2 import table2_markdown, table2_rows
+
+__all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
+           "table2_file", "provenance_line", "figure_files", "write_outputs", "TABLE2_BEGIN"]
+
+CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
+HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
+            ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
+            ("torque_reversals_per_s", "reversals [/s]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
+            ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
+#: The line of ``table2.md`` after which the tables start (the README step copies what follows).
+TABLE2_BEGIN = "<!-- tables -->"
+
+
+def metrics_csv(rows) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    writer.writerows((a, s, st, seed, j, m, repr(v), ts) for a, s, st, seed, j, m, v, ts in rows)
+    return buf.getvalue()
+
+
+def mean_and_ci(values) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (Student t; 0 for one value)."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return float(values.mean()), 0.0
+    half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+    return float(values.mean()), float(half)
+
+
+def _cell(worst: np.ndarray, fmt: str) -> str:
+    if np.any(np.isnan(worst)):
+        return "n/a"
+    if len(worst) == 1:
+        return format(worst[0], fmt)
+    if not np.all(np.isfinite(worst)):  # e.g. a settling time that never came
+        finite = worst[np.isfinite(worst)]
+        if finite.size == 0:
+            return "inf"
+        return f"inf in {worst.size - finite.size}/{worst.size} (others {format(finite.mean(), fmt)})"
+    mean, half = mean_and_ci(worst)
+    return f"{format(mean, fmt)} ± {format(half, fmt)}"
+
+
+def summary_tables(rows, agents, scenarios, starts, seeds) -> str:
+    """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds;
+    for trained agents, the mean over trained seeds of that, with a 95 % confidence interval."""
+    values = {}
+    for agent, scenario, start, _seed, joint, metric, value, train_seed in rows:
+        values.setdefault((agent, scenario, start, metric, train_seed), {}).setdefault(joint, []).append(value)
+    lines = []
+    for scenario in scenarios:
+        for start in starts:
+            n_seeds = len(seeds) if scenario in RANDOM_SCENARIOS else 1
+            lines += [f"#### {scenario}, start {start} ({n_seeds} seed{'s' if n_seeds > 1 else ''}; worst joint)", "",
+                      "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
+                      "|---|" + "---:|" * len(HEADLINE)]
+            for agent in agents:
+                train_seeds = sorted({k[4] for k in values if k[0] == agent and k[1] == scenario and k[2] == start})
+                cells = [_cell(np.asarray([max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
+                                           for ts in train_seeds]), fmt) for metric, _, fmt in HEADLINE]
+                label = agent if len(train_seeds) <= 1 else f"{agent} ({len(train_seeds)} trained seeds)"
+                lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def summary_markdown(rows, agents, scenarios, starts, seeds, provenance: str) -> str:
+    return "\n".join(["# Benchmark summary", "", provenance, "",
+                      "Worst joint of each metric, mean over seeds; definitions in `sarf_gym/evaluation/metrics.py`.",
+                      "", summary_tables(rows, agents, scenarios, starts, seeds)])
+
+
+def table2_file(kept, provenance: str) -> str | None:
+    """``table2.md`` from the rbf-fuzzy-vsc runs of the two paper scenarios from the reference start."""
+    runs = {s: kept[("rbf-fuzzy-vsc", s, "reference")] for s in ("paper-nominal", "paper-disturbed")
+            if ("rbf-fuzzy-vsc", s, "reference") in kept}
+    if not runs:
+        return None
+    return "\n".join(["# Table 2 reproduced", "", provenance, "",
+                      "Per-second MSE of the networks of rbf-fuzzy-vsc (privileged training), "
+                      "start on the reference. See the README for why the columns differ.", "",
+                      TABLE2_BEGIN, table2_markdown(table2_rows(runs))])
+
+
+def provenance_line(command: str, commit: str, dirty: bool) -> str:
+    return (f"Generated by `{command}` on {dt.date.today().isoformat()}, commit {commit}"
+            f"{' (with uncommitted changes)' if dirty else ''}; machine: {platform.machine()}, "
+            f"{os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()}.")
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def figure_files(kept, agents, scenarios, starts) -> dict[str, bytes]:
+    """The paper's figures for rbf-fuzzy-vsc on both paper scenarios, and the agent comparisons."""
+    from sarf_gym.evaluation.figures import comparison_figure, paper_figures
+
+    files = {}
+    for scenario in ("paper-nominal", "paper-disturbed"):
+        for start in starts:
+            traj = kept.get(("rbf-fuzzy-vsc", scenario, start))
+            if traj is None:
+                continue
+            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items():
+                files[f"figures/{scenario}_{start}_{name}.png"] = _png(fig)
+    for scenario in scenarios:
+        for start in starts:
+            group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
+            if len(group) < 2:
+                continue
+            for quantity in ("error", "torque"):
+                title = f"{'Position errors' if quantity == 'error' else 'Torques'}: {scenario}, start {start}"
+                files[f"figures/compare_{scenario}_{start}_{quantity}.png"] = _png(comparison_figure(group, quantity, title))
+    return files
+
+
+def write_outputs(out: Path, files: dict[str, bytes]) -> None:
+    """Write every file to a staging directory first, then move each into place (atomic per file)."""
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
+    try:
+        for rel, data in files.items():
+            path = staging / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        for rel in files:
+            target = out / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staging / rel, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -1,0 +1,324 @@
+"""``sarf-train`` (and ``python agents/train.py``): train an SB3 agent on ScaraRRP-v0 with the
+hyperparameters of ``sarf_gym/hyperparams/{algo}.yml``.
+
+    sarf-train --algo sac [--scenario paper-disturbed] [--seed 0] [--timesteps 30000]
+    sarf-train --algo ppo --residual computed-torque     # residual RL on a classical base
+    sarf-train --algo ppo --batched --timesteps 6000000 --label ppo-6m   # on the batched env
+
+The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``,
+``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
+passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages
+sarf_gym -conf sarf_gym/hyperparams/sac.yml`` reads the same file (``agents/hyperparams`` links to it).
+
+Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
+EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
+(worst-joint RMS position error after 1 s; the best model goes to the log directory), and the final model
+saved with its frozen VecNormalize statistics and a ``metadata.json`` under
+``agents/models/{label}/{scenario}/seed{seed}/``, where the benchmark finds it. The final model, not the
+best one, is what the benchmark evaluates: choosing by the evaluation scenario's score would tune on the
+test. Paths are relative to ``root``: the current directory for ``sarf-train``, the checkout for
+``python agents/train.py``.
+
+``--batched`` trains on the batched env (:mod:`sarf_gym.envs.sb3`, one process, no Python loop over
+envs) instead of a ``DummyVecEnv`` of single envs. The YAML's ``ActionRepeat(repeat)`` then becomes the
+equivalent env option: a control period ``repeat * dt`` integrated in ``repeat * substeps`` RK4
+substeps, i.e. the same arm with the torque held for the same time. One difference: the reward of an
+agent step is the cost sampled at the end of the period, not the sum of the ``repeat`` costs inside it.
+The saved agent is evaluated like any other (1 kHz env, action held ``repeat`` steps).
+
+torch runs on one thread: for these small MLPs on 2 cores it was faster, and immune to a busy neighbour.
+Needs the ``rl`` extra (stable-baselines3, torch, pyyaml).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import platform
+import re
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from sarf_gym import provenance
+from sarf_gym.optional import require
+from sarf_gym.scenarios import SCENARIOS, make_config
+
+require("stable_baselines3", "rl", "Training")
+require("yaml", "rl", "Training")
+
+import torch  # noqa: E402
+import yaml  # noqa: E402
+from stable_baselines3.common.callbacks import EvalCallback  # noqa: E402
+from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
+
+from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
+from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
+
+__all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
+           "check_label", "MetricsEvalCallback", "HYPERPARAMS"]
+
+#: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
+HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
+ENV_ID = "ScaraRRP-v0"
+ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
+            "noise_type", "noise_std")
+LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def load_hyperparams(algo: str) -> dict:
+    """The ScaraRRP-v0 entry of ``sarf_gym/hyperparams/{algo}.yml``."""
+    path = HYPERPARAMS / f"{algo}.yml"
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict) or ENV_ID not in data:
+        raise ValueError(f"{path} has no {ENV_ID} entry")
+    return dict(data[ENV_ID])
+
+
+def wrapper_specs(hp: dict) -> list[tuple[str, dict]]:
+    specs = []
+    for item in hp.get("env_wrapper") or []:
+        if isinstance(item, str):
+            specs.append((item, {}))
+        else:
+            ((name, kwargs),) = item.items()
+            specs.append((name, dict(kwargs or {})))
+    return specs
+
+
+def wrap(env, specs):
+    for name, kwargs in specs:
+        module, cls = name.rsplit(".", 1)
+        env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+    return env
+
+
+def action_repeat(specs) -> int:
+    """The ``repeat`` of the ActionRepeat wrapper among ``specs`` (1 without one)."""
+    return next((kw.get("repeat", 10) for name, kw in specs if name.endswith("ActionRepeat")), 1)
+
+
+def split_hyperparams(hp: dict, algo: str):
+    """(algo kwargs, normalize kwargs or None, n_envs, timesteps) from a zoo-format entry."""
+    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    kwargs["policy"] = hp.get("policy", "MlpPolicy")
+    if "policy_kwargs" in hp:
+        from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
+
+        kwargs["policy_kwargs"] = eval(hp["policy_kwargs"]) if isinstance(hp["policy_kwargs"], str) else hp["policy_kwargs"]
+    if hp.get("noise_type") == "normal":
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(3), hp.get("noise_std", 0.1) * np.ones(3))
+    normalize = hp.get("normalize", False)
+    if isinstance(normalize, str):
+        normalize = eval(normalize)
+    if normalize is True:
+        normalize = {}
+    return kwargs, (normalize or None), int(hp.get("n_envs", 1)), int(hp["n_timesteps"])
+
+
+class MetricsEvalCallback(EvalCallback):
+    """EvalCallback whose score is the evaluation's metric: minus the worst-joint RMS position error after
+    1 s of one deterministic episode on ``make_eval_env(scenario, seed, "reference")``."""
+
+    def __init__(self, scenario, seed, action_repeat, residual, label, normalize, **kwargs):
+        env = make_eval_env(scenario, seed, "reference")
+        eval_venv = DummyVecEnv([lambda: env])
+        if normalize is not None:  # same wrapper type as training (SB3 checks); the live stats are used
+            eval_venv = VecNormalize(eval_venv, training=False, **normalize)
+        super().__init__(eval_venv, **kwargs)
+        self.raw_env = env
+        self.scenario, self.seed, self.action_repeat, self.residual, self.label = scenario, seed, action_repeat, residual, label
+
+    def _evaluate(self) -> dict:
+        normalizer = self.model.get_vec_normalize_env()
+        agent = SB3Agent(self.raw_env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
+                         residual=self.residual, label=self.label)
+        was_training = normalizer.training if normalizer is not None else None
+        if normalizer is not None:
+            normalizer.training = False
+        traj = rollout(self.raw_env, agent, self.seed)
+        if normalizer is not None:
+            normalizer.training = was_training
+        metrics = episode_metrics(traj)
+        return {"worst_rms_error_after_1s": float(np.nanmax(metrics["rms_error_after_1s"])),
+                "episode_reward": float(traj.reward.sum()),
+                "worst_torque_reversals_per_s": float(np.nanmax(metrics["torque_reversals_per_s"]))}
+
+    def _on_step(self) -> bool:
+        if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:
+            return True
+        scores = self._evaluate()
+        for key, value in scores.items():
+            self.logger.record(f"eval/{key}", value)
+        score = -scores["worst_rms_error_after_1s"]
+        self.last_mean_reward = score
+        if score > self.best_mean_reward:
+            self.best_mean_reward = score
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+        return True
+
+
+def git_commit(root: Path) -> str:
+    """The commit of the code as it is now, ``-dirty`` if tracked files differ from it."""
+    commit, dirty = provenance.git_commit(root)
+    return commit + ("-dirty" if dirty else "")
+
+
+def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:
+    """The batched env's options equivalent to single envs with these wrappers, and the action repeat.
+
+    Only ``ActionRepeat`` has a batched equivalent (a longer control period); other wrappers are refused.
+    """
+    others = [name for name, _ in specs if not name.endswith("ActionRepeat")]
+    if others:
+        raise ValueError(f"--batched supports only the ActionRepeat wrapper, not {others}")
+    repeat = action_repeat(specs)
+    cfg = make_config(env_kwargs.get("scenario"), **{k: v for k, v in env_kwargs.items() if k != "scenario"})
+    return {**env_kwargs, "dt": cfg.dt * repeat, "substeps": cfg.substeps * repeat}, repeat
+
+
+def check_label(label: str, algo: str, models: Path) -> None:
+    """A label names a directory of ``models`` that the benchmark shows as one agent: it must be a plain
+    name, not a classical agent's, and not already hold another algorithm's seeds."""
+    from sarf_gym.agents import names
+
+    if not LABEL_CHARACTERS.fullmatch(label):
+        raise ValueError(f"label must be letters, digits, '.', '_' or '-' (not first), got {label!r}")
+    if label in names():
+        raise ValueError(f"label {label!r} is a classical agent's name; choose another")
+    for meta_file in sorted((models / label).glob("*/seed*/metadata.json")):
+        other = json.loads(meta_file.read_text()).get("algo")
+        if other != algo:
+            raise ValueError(f"label {label!r} already holds {other} agents ({meta_file.parent}); "
+                             f"a label groups the seeds of one algorithm")
+
+
+def _residual_specs(specs, algo, residual, scale, batched):
+    """(wrapper specs, residual metadata, default label): the residual wrapper goes first, under the
+    action repeat, so that the base runs at every control period."""
+    if not residual:
+        return specs, None, algo
+    if batched:
+        raise ValueError("--batched cannot train a residual: the classical base runs on single envs")
+    residual_meta = {"base": residual, "scale": scale}
+    return [("sarf_gym.wrappers.ResidualAction", dict(residual_meta))] + specs, residual_meta, f"{algo}-residual-{residual}"
+
+
+def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize):
+    """The training VecEnv: the batched env, or a DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
+    def make_one(rank):
+        def thunk():
+            env = Monitor(wrap(gym.make(ENV_ID, **env_kwargs), specs))
+            env.reset(seed=seed + rank)
+            env.action_space.seed(seed + rank)
+            return env
+        return thunk
+
+    if batched:
+        from sarf_gym.envs.sb3 import make_sb3_vec_env
+
+        venv = VecMonitor(make_sb3_vec_env(n_envs, **train_env_kwargs))
+    else:
+        venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
+    venv.seed(seed)
+    return venv if normalize is None else VecNormalize(venv, **normalize)
+
+
+def save_agent(out: Path, model, venv, normalized: bool, meta: dict) -> None:
+    """``model.zip``, ``vecnormalize.pkl`` (if the run normalised) and ``metadata.json`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    model.save(out / "model.zip")
+    if normalized:
+        venv.save(str(out / "vecnormalize.pkl"))
+    (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+
+
+def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
+          residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
+          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
+          label: str | None = None, root: Path | None = None) -> Path:
+    """Train one agent and save it; returns its directory. ``out`` is the models directory (default
+    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory)."""
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; known scenarios: {list(SCENARIOS)}")
+    root = Path.cwd() if root is None else Path(root)
+    torch.set_num_threads(1)
+    hp = load_hyperparams(algo)
+    kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
+    n_timesteps = timesteps or n_timesteps
+    env_kwargs = {**(hp.get("env_kwargs") or {}), "scenario": scenario}
+    specs, residual_meta, default_label = _residual_specs(wrapper_specs(hp), algo, residual, residual_scale, batched)
+    repeat = action_repeat(specs)
+    label = label or default_label
+    models = Path(out) if out is not None else root / "agents" / "models"
+    check_label(label, algo, models)
+    train_env_kwargs = env_kwargs
+    if batched:
+        if normalize is None or not normalize.get("norm_reward", True):
+            raise ValueError("--batched needs reward normalisation (normalize: norm_reward: True): one cost sample "
+                             f"per agent step instead of the sum of {repeat} changes the reward's scale")
+        train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
+    out = models / label / scenario / f"seed{seed}"
+    logs = root / "agents" / "logs" / label / scenario / f"seed{seed}"
+    venv = make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize)
+    model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
+    callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize,
+                                   eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
+    commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
+    started = time.perf_counter()
+    model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar)
+    wall = time.perf_counter() - started
+    meta = {
+        "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
+        "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
+        "batched_env": batched, "train_env_kwargs": train_env_kwargs,
+        "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+        "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
+        "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
+    }
+    save_agent(out, model, venv, normalize is not None, meta)
+    print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
+    return out
+
+
+def build_parser(prog: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0].strip("`"))
+    parser.add_argument("--algo", required=True, choices=ALGOS)
+    parser.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the YAML")
+    parser.add_argument("--residual", default=None, metavar="AGENT",
+                        help="train a residual on this classical agent (e.g. computed-torque, rbf-fuzzy-vsc)")
+    parser.add_argument("--residual-scale", type=float, default=0.2)
+    parser.add_argument("--out", default=None, help="models directory (default agents/models)")
+    parser.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations")
+    parser.add_argument("--no-progress-bar", action="store_true")
+    parser.add_argument("--batched", action="store_true",
+                        help="train on the batched env (ActionRepeat becomes a longer control period)")
+    parser.add_argument("--label", default=None,
+                        help="name of the saved agent (default: the algo, or algo-residual-AGENT)")
+    return parser
+
+
+def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train") -> int:
+    args = build_parser(prog).parse_args(sys.argv[1:] if argv is None else argv)
+    train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
+          Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
+          batched=args.batched, label=args.label, root=None if root is None else Path(root))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
