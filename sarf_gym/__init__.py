@@ -23,6 +23,9 @@ if "ScaraRRP-v0" not in registry:
         id="ScaraRRP-v0",
         entry_point="sarf_gym.envs.scara_rrp:ScaraRRPEnv",
         vector_entry_point="sarf_gym.envs.scara_rrp_vector:ScaraRRPVectorEnv",
-        # 5 s at the default 1 ms; the env also truncates at its own horizon
-        max_episode_steps=5000,
+        # no max_episode_steps: the env truncates itself at its horizon (5 s, 5000 steps by default), the
+        # one source of truth, so that horizon= lengthens or shortens the episode and the divergence
+        # penalty counts the steps really left. A max_episode_steps given to gym.make adds Gymnasium's
+        # TimeLimit on top (it can only cut the episode earlier; use horizon= instead).
+        max_episode_steps=None,
     )

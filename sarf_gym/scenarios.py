@@ -16,13 +16,19 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+import numpy as np
+
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
-from sarf_gym.trajectories import REFERENCES, SineReference
-from sarf_gym.validation import three_positive
+from sarf_gym.trajectories import REFERENCES, SineReference, make_reference
+from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, three_positive
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES"]
 
 START_MODES = ("rest", "reference", "random")
+#: The largest float32: position_limit and velocity_limit bound the observation, a float32 Box.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: Episodes longer than this (2**53) would lose the exactness of t = k dt and overflow the step counters.
+MAX_EPISODE_STEPS = 2**53
 REWARD_TERMS = ("position", "velocity", "torque")
 
 
@@ -80,33 +86,24 @@ class ScaraRRPConfig:
     plant: ScaraPlant = PAPER_PLANT
 
     def __post_init__(self) -> None:
-        def positive(name):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-
-        def non_negative(name):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-
-        for name in ("dt", "horizon", "position_limit", "velocity_limit"):
-            positive(name)
+        if not isinstance(self.plant, ScaraPlant):
+            raise ValueError(f"plant must be a sarf_gym.plant.ScaraPlant, got {type(self.plant).__name__}")
+        for name in ("dt", "horizon"):
+            positive(name, getattr(self, name))
+        for name in ("position_limit", "velocity_limit"):  # so that every observation fits the float32 space
+            real(name, getattr(self, name), gt=0, le=FLOAT32_MAX)
         for name in ("payload", "position_noise", "velocity_noise", "start_noise"):
-            non_negative(name)
-        if not isinstance(self.mass_uncertainty, (int, float)) or isinstance(self.mass_uncertainty, bool) \
-                or not math.isfinite(self.mass_uncertainty) or self.plant.m2 + self.mass_uncertainty <= 0:
-            raise ValueError(
-                f"mass_uncertainty must be a finite number > -m2 = {-self.plant.m2}, got {self.mass_uncertainty!r}"
-            )
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+            non_negative(name, getattr(self, name))
+        real("mass_uncertainty", self.mass_uncertainty, gt=-self.plant.m2)
+        integer("substeps", self.substeps)
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon!r} s) must be at least one control period dt ({self.dt!r} s)")
+        if not self.horizon / self.dt <= MAX_EPISODE_STEPS:
+            raise ValueError(f"horizon / dt ({self.horizon!r} s / {self.dt!r} s) must be at most "
+                             f"{MAX_EPISODE_STEPS} steps")
         for name in ("disturbance", "friction"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
-        if self.disturbance_sign not in (1, -1) or isinstance(self.disturbance_sign, bool):
+            flag(name, getattr(self, name))
+        if not is_real(self.disturbance_sign) or self.disturbance_sign not in (1, -1):
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
@@ -116,8 +113,7 @@ class ScaraRRPConfig:
             )
         if self.start not in START_MODES:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")
-        if not isinstance(self.plant, ScaraPlant):
-            raise ValueError(f"plant must be a sarf_gym.plant.ScaraPlant, got {type(self.plant).__name__}")
+        _check_worst_cost(self)
 
     @property
     def max_episode_steps(self) -> int:
@@ -151,10 +147,32 @@ def _reward_weights(weights) -> dict[str, float]:
         raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_TERMS)}")
     merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001}
     for key, value in weights.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
-            raise ValueError(f"reward_weights[{key!r}] must be a finite number >= 0, got {value!r}")
-        merged[key] = float(value)
+        merged[key] = non_negative(f"reward_weights[{key!r}]", value)
     return merged
+
+
+def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
+    """Every observation and reward stays finite: the reference's peaks fit float32 (they bound the
+    observation space), and the largest cost the bounds allow (the state on the edge of its box, the
+    reference at its peak, the action at its limit), times the steps a divergence penalty counts, fits
+    float64."""
+    reference = make_reference(cfg.reference)
+    pos_amp, vel_amp, acc_amp = (np.asarray(v, dtype=float) for v in reference.bounds())
+    peak_q = np.abs(np.asarray(reference.offsets, dtype=float)) + pos_amp
+    with np.errstate(over="ignore"):
+        if not np.all(np.concatenate([peak_q, vel_amp, acc_amp]) <= FLOAT32_MAX):
+            raise ValueError(f"reference {cfg.reference!r} peaks above the float32 range of the observation "
+                             f"(position {peak_q.tolist()}, velocity {vel_amp.tolist()}, acceleration {acc_amp.tolist()})")
+        weights = _reward_weights(cfg.reward_weights)
+        e = cfg.position_limit + peak_q
+        f = cfg.velocity_limit + vel_amp
+        cost = (weights["position"] * float(np.sum(e * e)) + weights["velocity"] * float(np.sum(f * f))
+                + 3.0 * weights["torque"]) * (1.0 + cfg.max_episode_steps)
+    if not math.isfinite(cost):
+        raise ValueError(
+            f"reward_weights {weights} with position_limit={cfg.position_limit!r}, velocity_limit="
+            f"{cfg.velocity_limit!r} and {cfg.max_episode_steps} steps can make the reward overflow (the "
+            "largest cost times the steps left must stay below 1.8e308): lower the weights or the limits")
 
 
 @dataclass(frozen=True)

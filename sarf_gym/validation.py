@@ -1,24 +1,108 @@
-"""Checks of per-joint parameters, shared by the env options, the fuzzy gain and the agents."""
+"""The one definition of the scalar and per-joint parameter checks (env options, reset options, agents,
+the fuzzy gain, wrappers, CLIs).
+
+Each check returns the value as a plain Python ``float``/``int``/``bool`` or raises a ``ValueError`` whose
+message names the parameter, the value given and what is allowed::
+
+    positive("dt", 0)        # ValueError: dt must be a finite number > 0, got 0
+
+Numbers are real numbers (Python or numpy ints and floats); ``bool`` is refused where a number is asked
+for (``True`` is an ``int`` to Python, never a gain here), and strings are refused everywhere (``"0.5"``
+is not silently read as 0.5).
+"""
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
-__all__ = ["three_positive", "three_non_negative"]
+__all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive",
+           "three_non_negative", "is_real"]
+
+
+def is_real(value) -> bool:
+    """True for a real number that is not a bool (Python or numpy ints and floats)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def real(name: str, value, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
+         what: str | None = None) -> float:
+    """``value`` as a finite float with the bounds given (``gt``: >, ``ge``: >=, ``le``: <=)."""
+    bounds = [f"{op} {bound}" for op, bound in ((">", gt), (">=", ge), ("<=", le)) if bound is not None]
+    allowed = what or " ".join(["a finite number", " and ".join(bounds)]).strip()
+    ok = is_real(value) and math.isfinite(value)
+    if ok:
+        v = float(value)
+        ok = (gt is None or v > gt) and (ge is None or v >= ge) and (le is None or v <= le)
+    if not ok:
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return float(value)
+
+
+def positive(name: str, value) -> float:
+    """A finite number > 0."""
+    return real(name, value, gt=0)
+
+
+def non_negative(name: str, value) -> float:
+    """A finite number >= 0."""
+    return real(name, value, ge=0)
+
+
+def finite(name: str, value) -> float:
+    """Any finite number."""
+    return real(name, value)
+
+
+def integer(name: str, value, minimum: int = 1, maximum: int | None = None, allow_none: bool = False) -> int | None:
+    """An integer (Python or numpy, not a bool nor a float) within ``[minimum, maximum]`` (or None if
+    ``allow_none``)."""
+    if allow_none and value is None:
+        return None
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    ok = ok and value >= minimum and (maximum is None or value <= maximum)
+    if not ok:
+        upper = f" and <= {maximum}" if maximum is not None else ""
+        none = "None or " if allow_none else ""
+        raise ValueError(f"{name} must be {none}an integer >= {minimum}{upper}, got {value!r}")
+    return int(value)
+
+
+def flag(name: str, value) -> bool:
+    """``True`` or ``False`` (numpy bools too; not 0 or 1, not strings)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def choice(name: str, value, allowed):
+    """One of ``allowed`` (compared with ==, only for hashable values of the same kind)."""
+    allowed = list(allowed)
+    try:
+        ok = isinstance(value, str) == isinstance(allowed[0], str) and value in allowed
+    except TypeError:  # an unhashable value
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    return value
 
 
 def _three(name: str, value, allow_zero: bool) -> tuple[float, float, float]:
     bound = ">= 0" if allow_zero else "> 0"
+    message = f"{name} must be a number or 3 finite numbers {bound}, got {value!r}"
+    if isinstance(value, (str, bytes)):
+        raise ValueError(message)
     try:
-        values = (float(value),) * 3 if np.ndim(value) == 0 else tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or 3 numbers {bound}, got {value!r}") from None
-    ok = all(math.isfinite(v) and (v >= 0 if allow_zero else v > 0) for v in values)
-    if len(values) != 3 or not ok:
-        raise ValueError(f"{name} must be a number or 3 finite numbers {bound}, got {value!r}")
-    return values
+        ndim = np.ndim(value)
+    except ValueError:  # a ragged sequence
+        ndim = -1
+    values = (value,) * 3 if ndim == 0 else tuple(value) if ndim == 1 else ()
+    if len(values) != 3 or not all(is_real(v) and math.isfinite(v) and (v >= 0 if allow_zero else v > 0)
+                                   for v in values):
+        raise ValueError(message)
+    return tuple(float(v) for v in values)
 
 
 def three_positive(name: str, value) -> tuple[float, float, float]:

@@ -56,7 +56,8 @@ def test_spaces_are_float32_boxes_with_the_documented_layout():
 
 def test_registration_truncates_after_five_seconds():
     env = make()
-    assert env.spec.max_episode_steps == 5000
+    assert env.spec.max_episode_steps is None  # one truncation: the env's own horizon, no TimeLimit
+    assert "TimeLimit" not in str(env)
     env.reset(seed=1)
     zero = np.zeros(3, np.float32)
     for k in range(5000):  # noqa: B007 (k is checked after the loop)
@@ -66,6 +67,29 @@ def test_registration_truncates_after_five_seconds():
             break
     assert k == 4999 and truncated
     assert info["t"] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("max_episode_steps", [None, 30_000])
+def test_horizon_sets_the_episode_length_and_the_penalty_through_gym_make(max_episode_steps):
+    """gym.make("ScaraRRP-v0", horizon=10) runs 10 s, with or without a longer max_episode_steps, and a
+    divergence costs the steps really left (10,000 - k), not those of a 5 s registration limit."""
+    kw = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    env = make(horizon=10.0, **kw)
+    env.reset(seed=0)
+    zero = np.zeros(3, np.float32)
+    for k in range(1, 10_001):
+        _, _, terminated, truncated, _ = env.step(zero)
+        assert not terminated and truncated == (k == 10_000), k
+    fast = make(horizon=10.0, velocity_limit=0.5, **kw)
+    fast.reset(seed=0)
+    for k in range(1, 100):
+        _, reward, terminated, _, info = fast.step(np.ones(3, np.float32))
+        if terminated:
+            break
+    assert terminated and info["diverged"]
+    cost = -reward / (1 + 10_000 - k)  # the step's own cost: q, q' on the box edge, the action at 1
+    q, qd = info["q"] - info["q_des"], info["qd"] - info["qd_des"]
+    assert cost == pytest.approx(q @ q + 0.01 * qd @ qd + 0.003, rel=1e-9)
 
 
 def test_own_horizon_truncates_with_another_dt():

@@ -167,11 +167,11 @@ def test_max_episode_steps_truncates_as_time_limit_even_on_a_terminating_step():
 
 
 def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
-    """Through gym.make/make_vec the registry's 5000-step limit truncates; the penalty for diverging
-    counts the steps left in the env's own horizon in both."""
+    """Through gym.make/make_vec the horizon alone ends the episode (no registry TimeLimit); the penalty
+    for diverging counts the steps left in it, in both."""
     kw = {"horizon": 10.0, "velocity_limit": 0.5, "start": "rest"}
     venv, sync = batched(2, **kw), singles(2, **kw)
-    assert venv.unwrapped.max_episode_steps == 5000 and venv.unwrapped._penalty_steps == 10000
+    assert venv.unwrapped.max_episode_steps == 10000 and venv.unwrapped._penalty_steps == 10000
     r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 100, until=lambda r: r[2].any())
     assert r[2].any() and r[1][0] < -1000
 
@@ -325,8 +325,12 @@ def test_bad_reset_options_are_named_and_change_nothing():
         ({"options": {"reset_mask": [True, False, True]}}, "reset_mask must be a numpy bool array of shape"),
         ({"options": {"reset_mask": np.zeros(3, bool)}}, "with at least one True"),
         ({"options": {"dtt": 1}}, r"unknown reset option\(s\) \['dtt'\]"),
-        ({"seed": 1.5}, "reset seed must be None, an int or a sequence of 3 ints or None, got 1.5"),
-        ({"seed": [1, 2]}, "reset seed must be None, an int or a sequence of 3"),
+        ({"seed": 1.5}, "reset seed must be None, an int >= 0 or a sequence of 3 ints >= 0 or None, got 1.5"),
+        ({"seed": [1, 2]}, "reset seed must be None, an int >= 0 or a sequence of 3"),
+        ({"seed": -1}, "reset seed must be None or an integer >= 0, got -1"),
+        ({"seed": [0, -1, 2]}, r"reset seed must be None, an int >= 0 .*got \[0, -1, 2\]"),
+        ({"options": "random"}, "reset options must be None or a dict with keys among .*got 'random'"),
+        ({"options": {"q0": ["1", "2", "3"]}}, "q0 must be finite numbers of shape"),
     ]
     for kwargs, message in bad:
         with pytest.raises(ValueError, match=message):

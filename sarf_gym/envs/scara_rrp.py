@@ -44,9 +44,11 @@ terminated     the state left the box ``|q| <= position_limit``, ``|q'| <= veloc
                became non-finite: ``info["diverged"] = True``, the observation holds the last
                finite state clipped to the box, and the reward is that step's cost times the steps
                left in the episode (so ending early never pays)
-truncated      after ``horizon / dt`` steps (5000 by default). ``gym.make`` also wraps a TimeLimit
-               of 5000 steps from the registration: with a longer horizon or a shorter dt, pass
-               ``max_episode_steps=round(horizon / dt)`` to ``gym.make`` as well.
+truncated      after ``horizon / dt`` steps (5000 by default): the env's own limit, the only one
+               (the registration adds no TimeLimit, so ``gym.make(..., horizon=10)`` runs 10 s).
+               A ``max_episode_steps`` given to ``gym.make`` adds Gymnasium's TimeLimit on top; it
+               can only end the episode earlier, and the divergence penalty still counts the
+               steps to the horizon: shorten an episode with ``horizon`` instead.
 =============  ===============================================================================
 
 ## Start state (``reset(seed, options)``)
@@ -89,10 +91,15 @@ from sarf_gym.integrator import make_scalar_stepper
 from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
 from sarf_gym.trajectories import make_reference
+from sarf_gym.validation import non_negative
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options"]
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options",
+           "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
+#: Observation noise is drawn from the env's generator in blocks of this many observations (6 standard
+#: normals each), so that the batched env draws once per block per env instead of once per step per env.
+NOISE_BLOCK = 64
 
 
 class PrivilegedTerms(Mapping):
@@ -163,6 +170,27 @@ def initial_state(reference, start: str, noise: float, rng: np.random.Generator)
     return q0, qd0
 
 
+def noise_block(rng: np.random.Generator) -> np.ndarray:
+    """The standard normals of the next :data:`NOISE_BLOCK` observations, ``(NOISE_BLOCK, 6)``: row ``j`` is
+    the noise of the ``j``-th observation of the block (q, then q'), before scaling by the noise's std."""
+    return rng.standard_normal((NOISE_BLOCK, 6))
+
+
+def options_dict(options) -> dict:
+    """Reset ``options`` as a new dict: ``None`` or a mapping, else a ValueError naming the value."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"reset options must be None or a dict with keys among {list(RESET_OPTIONS)}, got {options!r}")
+    return dict(options)
+
+
+def check_seed(seed) -> None:
+    """A reset seed is None or an integer >= 0 (Gymnasium's rule), else a ValueError naming the value."""
+    if seed is not None and (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"reset seed must be None or an integer >= 0, got {seed!r}")
+
+
 def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = ()) -> tuple[str, float]:
     """``(start, start_noise)`` of reset ``options`` (defaults from ``config``), or a ValueError naming the
     bad option and what is allowed (the single and the batched env share these checks)."""
@@ -173,15 +201,26 @@ def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str,
     start = options.get("start", config.start)
     if start not in START_MODES:
         raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {start!r}")
-    noise = options.get("start_noise", config.start_noise)
-    if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"reset option start_noise must be a finite number >= 0, got {noise!r}")
+    noise = non_negative("reset option start_noise", options.get("start_noise", config.start_noise))
     return start, noise
 
 
+def real_array(value):
+    """``value`` as a float64 array if it holds real numbers (ints, floats, bools), else None: strings and
+    bytes are not numbers here (``"0.5"`` is not read as 0.5, ``b"abc"`` not as its character codes)."""
+    if not isinstance(value, np.ndarray):
+        if isinstance(value, (str, bytes)):
+            return None
+        try:
+            value = np.asarray(value)
+        except (TypeError, ValueError):  # ragged
+            return None
+    return value.astype(np.float64) if value.dtype.kind in "fiub" else None
+
+
 def _three_finite(name: str, value) -> tuple[float, float, float]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+    arr = real_array(value)
+    if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"reset option {name} must be 3 finite numbers, got {value!r}")
     return float(arr[0]), float(arr[1]), float(arr[2])
 
@@ -209,6 +248,7 @@ class ScaraRRPEnv(gym.Env):
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._noise_std = np.repeat([cfg.position_noise, cfg.velocity_noise], 3)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         pos_amp, vel_amp, acc_amp = self.reference.bounds()
@@ -249,9 +289,10 @@ class ScaraRRPEnv(gym.Env):
 
     # --- gymnasium API -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
+        check_seed(seed)
+        options = options_dict(options)
         start, noise = check_reset_options(options, self.config)
+        super().reset(seed=seed)
 
         ref0 = self.reference.at(0.0)
         q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
@@ -322,15 +363,16 @@ class ScaraRRPEnv(gym.Env):
         return obs, -cost, terminated, truncated, info
 
     def _check_action(self, action) -> tuple[float, float, float]:
-        shape = getattr(action, "shape", None)
-        if shape is not None and shape != (3,):
-            raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {shape}")
-        try:
-            # tolist() yields Python floats in one C call (iterating yields numpy scalars: 2.5x slower)
-            a1, a2, a3 = action.tolist() if isinstance(action, np.ndarray) else action
-            a1, a2, a3 = float(a1), float(a2), float(a3)
-        except (TypeError, ValueError):
-            raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (shape (3,)), got {action!r}") from None
+        if not (isinstance(action, np.ndarray) and action.dtype.kind in "fiub"):
+            # off the usual path: lists, tuples, other array-likes; strings, bytes and objects are refused
+            given, action = action, real_array(action)
+            if action is None:
+                raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (ints, floats or bools; shape (3,)), got {given!r}")
+        if action.shape != (3,):
+            raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {action.shape}")
+        # tolist() yields Python numbers in one C call (iterating yields numpy scalars: 2.5x slower)
+        a1, a2, a3 = action.tolist()
+        a1, a2, a3 = float(a1), float(a2), float(a3)
         if not (math.isfinite(a1) and math.isfinite(a2) and math.isfinite(a3)):
             raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
         return a1, a2, a3
@@ -342,9 +384,11 @@ class ScaraRRPEnv(gym.Env):
         q = buf[0:3]
         qd = buf[3:6]
         if self._noisy:
+            row = self._k % NOISE_BLOCK
+            if row == 0:
+                self._noise = noise_block(self.np_random)
             obs64 = buf[:15].copy()
-            obs64[0:3] += self.np_random.normal(0.0, self.config.position_noise, 3)
-            obs64[3:6] += self.np_random.normal(0.0, self.config.velocity_noise, 3)
+            obs64[0:6] += self._noise_std * self._noise[row]
             np.clip(obs64, self._obs_low, self._obs_high, out=obs64)
             obs = obs64.astype(np.float32)
         else:
@@ -383,3 +427,4 @@ class ScaraRRPEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+

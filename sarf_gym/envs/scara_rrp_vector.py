@@ -32,7 +32,10 @@ entries are views of one fresh buffer per step. The privileged terms are not bat
 :class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]``.
 
 Random draws (``start="random"``, ``start_noise``, observation noise) come from each env's own
-generator so that they equal the single env's; they loop over envs, the physics never does.
+generator so that they equal the single env's. Start states loop over the envs that reset; observation
+noise is drawn in blocks of :data:`~sarf_gym.envs.scara_rrp.NOISE_BLOCK` observations per env (as the
+single env draws it), so that a step adds it to every env at once and the loop over envs runs once per
+block. The physics never loops in Python.
 """
 
 from __future__ import annotations
@@ -44,10 +47,20 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sarf_gym.envs.scara_rrp import ScaraRRPEnv, check_reset_options, initial_state
+from sarf_gym.envs.scara_rrp import (
+    NOISE_BLOCK,
+    ScaraRRPEnv,
+    check_reset_options,
+    check_seed,
+    initial_state,
+    noise_block,
+    options_dict,
+    real_array,
+)
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
 from sarf_gym.scenarios import make_config
 from sarf_gym.trajectories import make_reference
+from sarf_gym.validation import integer
 
 __all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
 
@@ -138,10 +151,10 @@ class ScaraRRPVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, scenario: str | None = None, max_episode_steps: int | None = None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
                  backend: str = "auto", **options):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        integer("num_envs", num_envs)
         if render_mode is not None:
-            raise ValueError("the batched ScaraRRP-v0 does not render; use the single env with render_mode")
+            raise ValueError(f"the batched ScaraRRP-v0 does not render (render_mode must be None, got {render_mode!r}); "
+                             "use the single env with render_mode")
         modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
                  AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP: AutoresetMode.SAME_STEP}
         mode = modes.get(autoreset_mode)
@@ -165,13 +178,11 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._obs_low, self._obs_high = template._obs_low, template._obs_high
         self.dt = cfg.dt
         limit = cfg.max_episode_steps
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool)
-                                              or not isinstance(max_episode_steps, (int, np.integer))
-                                              or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
-        # max_episode_steps (make_vec passes the registry's) acts as gym.make's TimeLimit: it truncates at
-        # that step even when the step also terminates. The divergence penalty counts the env's own
-        # horizon, as the single env does.
+        integer("max_episode_steps", max_episode_steps, allow_none=True)
+        # The registration has no max_episode_steps: the horizon ends the episode, as in the single env.
+        # A max_episode_steps given to make_vec acts as gym.make's TimeLimit: it truncates at that step
+        # even when the step also terminates, and the divergence penalty still counts the horizon's steps,
+        # as the single env under a TimeLimit does.
         self._time_limit = None if max_episode_steps is None else int(max_episode_steps)
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
         self._penalty_steps = limit
@@ -181,7 +192,9 @@ class ScaraRRPVectorEnv(VectorEnv):
         w = cfg.reward_weights
         self._weights = np.array([w["position"], w["velocity"], w["torque"]], dtype=np.float64)
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._noise_std = template._noise_std
         n = self.num_envs
+        self._noise = np.zeros((n, NOISE_BLOCK, 6)) if self._noisy else None  # each env's current block
         self._q = np.zeros((n, 3))
         self._qd = np.zeros((n, 3))
         self._k = np.zeros(n, dtype=np.int64)
@@ -196,20 +209,21 @@ class ScaraRRPVectorEnv(VectorEnv):
         if seed is None:
             return [None] * n
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            check_seed(seed)
             return [int(seed) + i for i in range(n)]
         try:
             seeds = list(seed)
         except TypeError:
-            raise ValueError(f"reset seed must be None, an int or a sequence of {n} ints or None, got {seed!r}") from None
-        if len(seeds) != n or not all(s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool))
-                                      for s in seeds):
-            raise ValueError(f"reset seed must be None, an int or a sequence of {n} ints or None, got {seed!r}")
+            raise ValueError(f"reset seed must be None, an int >= 0 or a sequence of {n} ints >= 0 or None, got {seed!r}") from None
+        if len(seeds) != n or not all(s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool)
+                                                    and s >= 0) for s in seeds):
+            raise ValueError(f"reset seed must be None, an int >= 0 or a sequence of {n} ints >= 0 or None, got {seed!r}")
         return seeds
 
     def _state_option(self, key: str, value) -> np.ndarray:
         n = self.num_envs
-        arr = np.asarray(value, dtype=float)
-        if arr.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(arr)):
+        arr = real_array(value)
+        if arr is None or arr.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(arr)):
             raise ValueError(f"reset option {key} must be finite numbers of shape (3,) or ({n}, 3), got {value!r}")
         return np.broadcast_to(arr, (n, 3))
 
@@ -233,7 +247,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         ``(N, 3)``). Everything is checked before any env changes. Envs outside the mask keep their state,
         generator and observation; the info's ``_key`` masks are the reset mask.
         """
-        options = dict(options or {})
+        options = options_dict(options)
         mask = self._reset_mask(options.pop("reset_mask", None))
         start, noise = check_reset_options(options, self.config, extra=("reset_mask",))
         seeds = self._seeds(seed)
@@ -356,6 +370,22 @@ class ScaraRRPVectorEnv(VectorEnv):
         zeros = np.zeros((n, 3))
         return self._observe(zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool), rows)
 
+    def _add_noise(self, buf, obs, rows) -> None:
+        """The noisy observation of ``rows`` (all by default): each env's own block of standard normals,
+        refilled from its generator at the block's first observation, as the single env."""
+        n = self.num_envs
+        row = self._k % NOISE_BLOCK
+        for i in np.flatnonzero(row == 0) if rows is None else [i for i in rows if row[i] == 0]:
+            self._noise[i] = noise_block(self._rngs[i])
+        noisy = buf[:, :15].copy()
+        noisy[:, 0:6] += self._noise_std * self._noise[np.arange(n), row]
+        np.clip(noisy, self._obs_low, self._obs_high, out=noisy)
+        if rows is None:
+            obs[:] = noisy
+            self._last_obs = obs.copy()
+        else:
+            obs[rows] = noisy[rows]
+
     def _observe(self, torque, clipped, inside, saturated, diverged, rows=None):
         """Observation, info and cost of every env; observation noise is drawn for ``rows`` only (all by
         default), whose envs' info masks are True."""
@@ -366,16 +396,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, inside, self._k,
                          self._weights, self._penalty_steps, buf, obs, cost)
         if self._noisy:
-            cfg = self.config
-            noisy_rows = range(n) if rows is None else rows
-            for i in noisy_rows:  # each env's own generator, as the single env
-                row = buf[i, :15].copy()
-                row[0:3] += self._rngs[i].normal(0.0, cfg.position_noise, 3)
-                row[3:6] += self._rngs[i].normal(0.0, cfg.velocity_noise, 3)
-                np.clip(row, self._obs_low, self._obs_high, out=row)
-                obs[i] = row
-            if rows is None:
-                self._last_obs = obs.copy()
+            self._add_noise(buf, obs, rows)
         values = {
             "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],
             "qd_des": buf[:, 9:12], "qdd_des": buf[:, 12:15], "tracking_error": buf[:, 15:18],
