@@ -82,7 +82,7 @@ def test_horizon_sets_the_episode_length_and_the_penalty_through_gym_make(max_ep
         assert not terminated and truncated == (k == 10_000), k
     fast = make(horizon=10.0, velocity_limit=0.5, **kw)
     fast.reset(seed=0)
-    for k in range(1, 100):
+    for k in range(1, 100):  # noqa: B007 (k is used after the loop)
         _, reward, terminated, _, info = fast.step(np.ones(3, np.float32))
         if terminated:
             break

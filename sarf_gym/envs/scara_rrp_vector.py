@@ -211,13 +211,14 @@ class ScaraRRPVectorEnv(VectorEnv):
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             check_seed(seed)
             return [int(seed) + i for i in range(n)]
+        message = f"reset seed must be None, an int >= 0 or a sequence of {n} ints >= 0 or None, got {seed!r}"
         try:
             seeds = list(seed)
         except TypeError:
-            raise ValueError(f"reset seed must be None, an int >= 0 or a sequence of {n} ints >= 0 or None, got {seed!r}") from None
+            raise ValueError(message) from None
         if len(seeds) != n or not all(s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool)
                                                     and s >= 0) for s in seeds):
-            raise ValueError(f"reset seed must be None, an int >= 0 or a sequence of {n} ints >= 0 or None, got {seed!r}")
+            raise ValueError(message)
         return seeds
 
     def _state_option(self, key: str, value) -> np.ndarray:
