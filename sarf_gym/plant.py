@@ -53,6 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarf_gym.validation import finite, non_negative, positive
+
 __all__ = ["ScaraPlant", "PAPER_PLANT"]
 
 
@@ -92,17 +94,11 @@ class ScaraPlant:
 
     def __post_init__(self) -> None:
         for name in ("m1", "m2", "m3", "l1", "l2"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"ScaraPlant.{name} must be a finite number > 0, got {value!r}")
+            positive(f"ScaraPlant.{name}", getattr(self, name))
+        for name in ("viscous", "coulomb"):  # friction coefficients
+            non_negative(f"ScaraPlant.{name}", getattr(self, name))
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not np.isfinite(value):
-                raise ValueError(f"ScaraPlant.{field.name} must be finite, got {value!r}")
-        if self.viscous < 0 or self.coulomb < 0:
-            raise ValueError(
-                f"friction coefficients must be >= 0, got viscous={self.viscous!r}, coulomb={self.coulomb!r}"
-            )
+            finite(f"ScaraPlant.{field.name}", getattr(self, field.name))
         if self.disturbance_sign not in (1.0, -1.0):
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
 

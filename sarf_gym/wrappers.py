@@ -15,6 +15,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from sarf_gym.validation import integer, positive
+
 __all__ = ["ActionRepeat", "ResidualAction"]
 
 
@@ -22,8 +24,7 @@ class ActionRepeat(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Repeat each action ``repeat`` times; sum the rewards; stop early if the episode ends."""
 
     def __init__(self, env: gym.Env, repeat: int = 10):
-        if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
-            raise ValueError(f"repeat must be an integer >= 1, got {repeat!r}")
+        repeat = integer("repeat", repeat)
         gym.utils.RecordConstructorArgs.__init__(self, repeat=repeat)
         gym.Wrapper.__init__(self, env)
         self.repeat = repeat
@@ -44,8 +45,7 @@ class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(self, env: gym.Env, base: str = "computed-torque", scale: float = 0.2, **base_kwargs):
         from sarf_gym import agents
 
-        if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):
-            raise ValueError(f"scale must be a finite number > 0, got {scale!r}")
+        positive("scale", scale)
         gym.utils.RecordConstructorArgs.__init__(self, base=base, scale=scale, **base_kwargs)
         gym.Wrapper.__init__(self, env)
         self.base_name = base

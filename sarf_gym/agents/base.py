@@ -24,11 +24,24 @@ __all__ = ["Agent", "split_observation"]
 OBS_SIZE = 15
 
 
+def check_env(env) -> None:
+    """Agents drive one ScaraRRP-v0 env (wrapped or not): a ValueError naming what was given otherwise."""
+    from sarf_gym.envs.scara_rrp import ScaraRRPEnv
+
+    if not isinstance(getattr(env, "unwrapped", None), ScaraRRPEnv):
+        raise ValueError(f"agents drive one ScaraRRP-v0 env (gym.make('ScaraRRP-v0', ...), wrapped or not), got {env!r}"
+                         + (" (a vector env: build the agent on one of its single envs)" if hasattr(env, "num_envs")
+                            else ""))
+
+
 def split_observation(obs) -> list[float]:
-    """The 15 observation entries as Python floats, after checking shape and finiteness."""
+    """The 15 observation entries as Python floats, after checking shape, type and finiteness."""
     shape = getattr(obs, "shape", None)
     if shape != (OBS_SIZE,):
         raise ValueError(f"observation must have shape ({OBS_SIZE},), got {shape if shape is not None else type(obs).__name__}")
+    if not isinstance(obs, np.ndarray) or obs.dtype.kind not in "fiu":
+        raise ValueError(f"observation must be a numpy array of real numbers, got {type(obs).__name__} of dtype "
+                         f"{getattr(obs, 'dtype', None)}")
     values = obs.tolist()
     for i, v in enumerate(values):
         if not math.isfinite(v):
@@ -47,6 +60,7 @@ class Agent:
     uses_privileged_info = False
 
     def __init__(self, env):
+        check_env(env)
         base = env.unwrapped
         self.action_space = env.action_space
         self.dt = float(base.dt)
