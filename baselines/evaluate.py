@@ -5,7 +5,8 @@
 
 A thin entry point: the benchmark is :mod:`sarf_gym.evaluation.cli` (installed as ``sarf-evaluate``), run
 with this checkout as its root (``agents/models``, ``results``). After a default run (no arguments) it
-also rewrites the README's results section from the new results (:mod:`sarf_gym.evaluation.readme`).
+also rewrites the README's results section from the new results (:mod:`sarf_gym.evaluation.readme`), in the
+same commit: a kill leaves both old or both new.
 """
 
 from __future__ import annotations
@@ -13,17 +14,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from sarf_gym.evaluation import cli, readme
+from sarf_gym.evaluation import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    code = cli.main(argv, root=ROOT, prog="python baselines/evaluate.py")
-    if code == 0 and not argv:
-        readme.update_readme(ROOT / "README.md", ROOT / "results")
-    return code
+    # a default run also rewrites the README's results section, in the same commit as results/
+    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=None if argv else ROOT / "README.md")
 
 
 if __name__ == "__main__":

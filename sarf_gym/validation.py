@@ -18,7 +18,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive",
+__all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
+           "positive_argument",
            "three_non_negative", "is_real"]
 
 
@@ -113,3 +114,30 @@ def three_positive(name: str, value) -> tuple[float, float, float]:
 def three_non_negative(name: str, value) -> tuple[float, float, float]:
     """``value`` as 3 floats >= 0 (a single number applies to every joint)."""
     return _three(name, value, allow_zero=True)
+
+
+def int_argument(minimum: int):
+    """An argparse ``type`` for integers >= ``minimum``: a bad value is a usage error naming it."""
+    import argparse
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    convert.__name__ = f"integer >= {minimum}"
+    return convert
+
+
+def positive_argument(text: str) -> float:
+    """An argparse ``type`` for finite numbers > 0."""
+    import argparse
+
+    try:
+        return positive("value", float(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}") from None

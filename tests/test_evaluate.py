@@ -39,7 +39,7 @@ def test_small_run_writes_long_form_csv_summary_table2_and_figures(evaluate, tmp
     assert "M a priori" in (out / "table2.md").read_text()
     pngs = {p.name for p in (out / "figures").glob("*.png")}
     assert "paper-disturbed_reference_torques.png" in pngs and "compare_paper-disturbed_reference_error.png" in pngs
-    assert not list(out.glob(".staging-*"))
+    assert not list(out.glob(".staging-*")) and sorted(p.name for p in tmp_path.iterdir()) == ["res"]
 
 
 def test_a_registered_agent_joins_the_benchmark(evaluate, tmp_path, monkeypatch):
@@ -78,22 +78,24 @@ def test_unknown_names_are_clear_errors(evaluate, capsys):
 
 
 def test_a_crash_while_writing_leaves_the_previous_results(evaluate, tmp_path, monkeypatch):
+    from sarf_gym.evaluation import transaction
+
     out = tmp_path / "res"
     report.write_outputs(out, {"metrics.csv": b"old", "summary.md": b"old"})
-    real = Path.write_bytes
+    real = transaction._write
     calls = []
 
-    def failing(self, data):
-        calls.append(self)
+    def failing(path, data):
+        calls.append(path)
         if len(calls) == 2:
             raise OSError("disk full")
-        return real(self, data)
+        return real(path, data)
 
-    monkeypatch.setattr(Path, "write_bytes", failing)
+    monkeypatch.setattr(transaction, "_write", failing)
     with pytest.raises(OSError, match="disk full"):
         report.write_outputs(out, {"metrics.csv": b"new", "summary.md": b"new"})
     assert (out / "metrics.csv").read_bytes() == b"old" and (out / "summary.md").read_bytes() == b"old"
-    assert not list(out.glob(".staging-*"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no staging left
 
 
 def test_every_eval_scenario_builds_and_rolls_out(tmp_path):

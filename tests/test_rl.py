@@ -124,9 +124,9 @@ def test_a_saved_model_is_evaluated_by_the_same_rollout(trained):
     _, paths = trained
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.2, max_episode_steps=200)
     for path in paths.values():
-        agent = SB3Agent.load(env, path)
+        agent = SB3Agent.load(path, env=env)
         a = rollout(env, agent, 0)
-        b = rollout(env, SB3Agent.load(env, path), 0)
+        b = rollout(env, SB3Agent.load(path, env=env), 0)
         assert a.steps == 200 and np.all(np.abs(a.action) <= 1.0)
         np.testing.assert_array_equal(a.torque, b.torque)  # deterministic
         # the action is held for action_repeat control periods
@@ -139,22 +139,22 @@ def test_missing_and_corrupt_files_are_clear_errors(trained, tmp_path):
     _, paths = trained
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(FileNotFoundError, match="metadata.json is missing"):
-        SB3Agent.load(env, tmp_path / "nothing")
+        SB3Agent.load(tmp_path / "nothing", env=env)
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "metadata.json").write_text(Path(paths["sac"], "metadata.json").read_text())
     (bad / "model.zip").write_bytes(b"this is not a zip")
     with pytest.raises(ValueError, match="corrupt model file .*not a zip"):
-        SB3Agent.load(env, bad)
+        SB3Agent.load(bad, env=env)
     (bad / "model.zip").write_bytes(Path(paths["sac"], "model.zip").read_bytes()[:2000])
     with pytest.raises(ValueError, match="corrupt model file"):
-        SB3Agent.load(env, bad)
+        SB3Agent.load(bad, env=env)
     (bad / "metadata.json").write_text("{not json")
     with pytest.raises(ValueError, match="corrupt agent metadata"):
-        SB3Agent.load(env, bad)
+        SB3Agent.load(bad, env=env)
     (bad / "metadata.json").write_text(json.dumps({"algo": "sac"}))
     with pytest.raises(ValueError, match="lacks"):
-        SB3Agent.load(env, bad)
+        SB3Agent.load(bad, env=env)
 
 
 def test_action_repeat_sums_rewards_and_residual_adds_to_the_base():

@@ -18,18 +18,28 @@ SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. L
 from __future__ import annotations
 
 import json
+import os
 import pickle
+import warnings
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.validation import integer, positive
 
 __all__ = ["SB3Agent", "ALGOS", "find_saved_agents", "load_metadata"]
 
 ALGOS = ("ppo", "sac", "td3")
 METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
+#: What SB3 writes into every model zip (``data`` is JSON; the others are torch files).
+ZIP_MEMBERS = ("data", "policy.pth")
+#: A key of the zip's ``data`` that only this algorithm saves (and its policy module), to tell them apart
+#: without unpickling anything.
+_ALGO_SIGNATURES = {"ppo": ("n_epochs", "stable_baselines3.common.policies"),
+                    "sac": ("target_entropy", "stable_baselines3.sac.policies"),
+                    "td3": ("policy_delay", "stable_baselines3.td3.policies")}
 
 
 def _algo_class(algo: str):
@@ -51,10 +61,119 @@ def load_metadata(path) -> dict:
         meta = json.loads(meta_file.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"corrupt agent metadata {meta_file}: {exc}") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"agent metadata {meta_file} must be a JSON object, got {type(meta).__name__}")
     missing = [k for k in METADATA_KEYS if k not in meta]
     if missing:
         raise ValueError(f"agent metadata {meta_file} lacks {missing}")
+    _check_metadata(meta, meta_file)
     return meta
+
+
+def _check_metadata(meta: dict, meta_file: Path) -> None:
+    """The entries the loader uses, each a ValueError naming the file, the value and what is allowed."""
+    def bad(key, allowed):
+        return ValueError(f"agent metadata {meta_file}: {key} must be {allowed}, got {meta[key]!r}")
+
+    if meta["algo"] not in ALGOS:
+        raise bad("algo", f"one of {list(ALGOS)}")
+    for key, allowed in (("label", "a non-empty string"), ("scenario", "a non-empty string")):
+        if not isinstance(meta[key], str) or not meta[key]:
+            raise bad(key, allowed)
+    for key, low in (("seed", 0), ("timesteps", 1), ("action_repeat", 1)):
+        try:
+            integer(key, meta[key], minimum=low)
+        except ValueError:
+            raise bad(key, f"an integer >= {low}") from None
+    repeat = _trained_repeat(meta)
+    if repeat is not None and repeat != meta["action_repeat"]:
+        raise bad("action_repeat", f"{repeat}, the ActionRepeat of its own hyperparameters (env_wrapper)")
+    residual = meta.get("residual")
+    if residual is not None:
+        from sarf_gym import agents
+
+        if not isinstance(residual, dict) or residual.get("base") not in agents.names():
+            raise bad("residual", f"null or {{'base': one of {agents.names()}, 'scale': a number > 0}}")
+        try:
+            positive("scale", residual.get("scale"))
+        except ValueError:
+            raise bad("residual", "a residual whose scale is a finite number > 0") from None
+
+
+def _trained_repeat(meta: dict) -> int | None:
+    """The action repeat the agent was trained with, from the wrappers its metadata records (None if the
+    metadata records no hyperparameters)."""
+    hp = meta.get("hyperparameters")
+    if not isinstance(hp, dict):
+        return None
+    wrappers = hp.get("env_wrapper") or []
+    wrappers = [wrappers] if isinstance(wrappers, (str, dict)) else wrappers
+    # the zoo's format, as sarf_gym.training reads it: names, or {name: kwargs}; ActionRepeat's default is 10
+    specs = [(item, {}) if isinstance(item, str) else next(iter(item.items()), ("", {}))
+             for item in wrappers if isinstance(item, (str, dict))]
+    return next(((kwargs or {}).get("repeat", 10) for name, kwargs in specs if str(name).endswith("ActionRepeat")), 1)
+
+
+def check_model_file(model_file: Path, algo: str) -> None:
+    """A whole SB3 zip of ``algo``, before anything is unpickled: not empty, a zip, SB3's members present,
+    every member's CRC right (SB3 stores uncompressed, so half a file can still open), and its ``data``
+    that of ``algo``."""
+    if not model_file.is_file():
+        raise FileNotFoundError(f"no model file {model_file}")
+    if model_file.stat().st_size == 0:
+        raise ValueError(f"corrupt model file {model_file}: empty (0 bytes); an SB3 model is a zip written by model.save")
+    if not zipfile.is_zipfile(model_file):
+        raise ValueError(f"corrupt model file {model_file}: not a zip archive (SB3 saves zips), "
+                         f"{model_file.stat().st_size} bytes")
+    try:
+        with zipfile.ZipFile(model_file) as archive:
+            missing = [m for m in ZIP_MEMBERS if m not in archive.namelist()]
+            if missing:
+                raise ValueError(f"corrupt model file {model_file}: lacks {missing} (members: {archive.namelist()}); "
+                                 "SB3 zips hold data and policy.pth")
+            broken = archive.testzip()
+            if broken is not None:
+                raise ValueError(f"corrupt model file {model_file}: member {broken!r} fails its CRC check (truncated or damaged)")
+            data = json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"corrupt model file {model_file}: {type(exc).__name__}: {exc}") from None
+    saved = next((a for a, (key, module) in _ALGO_SIGNATURES.items()
+                  if key in data and (data.get("policy_class") or {}).get("__module__") == module), None)
+    if saved != algo:
+        raise ValueError(f"model file {model_file} holds a {saved or 'unknown'} model, but its metadata.json says "
+                         f"algo {algo!r}; allowed: the algorithm the zip was saved by")
+
+
+def _read_normalizer(norm_file: Path, model):
+    """The frozen VecNormalize of ``norm_file``, checked to be one and to match the model's observation."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        with open(norm_file, "rb") as f:
+            normalizer = pickle.load(f)
+    except Exception as exc:  # an unpickler raises whatever the pickled code raises
+        raise ValueError(f"corrupt normalisation file {norm_file}: {type(exc).__name__}: {exc}") from None
+    if not isinstance(normalizer, VecNormalize):
+        raise ValueError(f"normalisation file {norm_file} holds a {type(normalizer).__name__}, not the "
+                         "stable_baselines3 VecNormalize that VecNormalize.save writes")
+    shape = getattr(getattr(normalizer, "obs_rms", None), "mean", np.zeros(0)).shape
+    if normalizer.norm_obs and shape != model.observation_space.shape:
+        raise ValueError(f"normalisation file {norm_file} normalises observations of shape {shape}, but the model "
+                         f"takes {model.observation_space.shape}")
+    return normalizer
+
+
+def _load_arguments(path, env):
+    """``(path, env)`` of ``load(path, env=...)``; the older ``load(env, path)`` order with a warning."""
+    if hasattr(path, "unwrapped") and isinstance(env, (str, os.PathLike)):
+        warnings.warn("SB3Agent.load(env, path) is deprecated: use SB3Agent.load(path, env=env), SB3's order",
+                      DeprecationWarning, stacklevel=3)
+        path, env = env, path
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"SB3Agent.load(path, env=...): path must be a directory (str or Path), got {path!r}")
+    if env is None:
+        raise ValueError("SB3Agent.load(path, env=...) needs env: the ScaraRRP-v0 env the agent will drive")
+    return Path(path), env
 
 
 class SB3Agent(Agent):
@@ -69,7 +188,7 @@ class SB3Agent(Agent):
         super().__init__(env)
         self.model = model
         self.normalizer = normalizer
-        self.action_repeat = int(action_repeat)
+        self.action_repeat = integer("action_repeat", action_repeat)
         self.name = label
         self.metadata = metadata or {}
         self.base = None
@@ -83,27 +202,25 @@ class SB3Agent(Agent):
         self._k = 0
 
     @classmethod
-    def load(cls, env, path) -> "SB3Agent":
-        """The agent saved in directory ``path`` (see the module docstring). Only load trusted files."""
-        path = Path(path)
+    def load(cls, path, env=None) -> "SB3Agent":
+        """The agent saved in directory ``path`` (see the module docstring), to drive ``env``; SB3's argument
+        order (``load(env, path)`` still works, with a DeprecationWarning). Every file is checked before it
+        is used: a clear error names the file, the value and what is allowed. Only load trusted files."""
+        path, env = _load_arguments(path, env)
         meta = load_metadata(path)
         model_file = path / "model.zip"
-        if not model_file.is_file():
-            raise FileNotFoundError(f"no model file {model_file}")
-        if not zipfile.is_zipfile(model_file):
-            raise ValueError(f"corrupt model file {model_file}: not a zip archive (SB3 saves zips)")
+        check_model_file(model_file, meta["algo"])
         try:
             model = _algo_class(meta["algo"]).load(model_file, device="cpu")
-        except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError, ValueError) as exc:
+        except Exception as exc:  # SB3's loader asserts, and unpickling raises whatever the pickled code raises
             raise ValueError(f"corrupt model file {model_file}: {type(exc).__name__}: {exc}") from None
+        if model.action_space.shape != env.action_space.shape:
+            raise ValueError(f"model file {model_file} acts in shape {model.action_space.shape}; "
+                             f"ScaraRRP-v0 takes {env.action_space.shape}")
         normalizer = None
         norm_file = path / "vecnormalize.pkl"
         if norm_file.exists():
-            try:
-                with open(norm_file, "rb") as f:
-                    normalizer = pickle.load(f)
-            except (pickle.UnpicklingError, EOFError, AttributeError, ValueError) as exc:
-                raise ValueError(f"corrupt normalisation file {norm_file}: {exc}") from None
+            normalizer = _read_normalizer(norm_file, model)
             normalizer.training = False
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
                    residual=meta.get("residual"), label=meta["label"], metadata=meta)

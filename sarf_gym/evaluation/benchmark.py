@@ -59,7 +59,7 @@ def build_agent(episode: Episode, env):
         return agent_registry.make(episode.agent, env), ""
     from sarf_gym.agents.rl import SB3Agent
 
-    agent = SB3Agent.load(env, episode.model)
+    agent = SB3Agent.load(episode.model, env=env)
     return agent, str(agent.metadata["seed"])
 
 

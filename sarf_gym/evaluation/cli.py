@@ -25,18 +25,26 @@ import time
 from pathlib import Path
 
 from sarf_gym import agents as agent_registry
+from sarf_gym.agents.rl import check_model_file, load_metadata
 from sarf_gym.evaluation import report
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.provenance import git_commit
+from sarf_gym.validation import int_argument
 
 __all__ = ["main", "parse_args"]
 
 
 def parse_args(argv, root: Path, prog: str):
+    """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
+    the value and what is allowed, without a traceback."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--models", default=str(root / "agents" / "models"))
-    rl_agents = saved_rl_agents(pre.parse_known_args(argv)[0].models)
+    models = pre.parse_known_args(argv)[0].models
+    try:
+        rl_agents = saved_rl_agents(models)
+    except (ValueError, OSError) as exc:  # a corrupt metadata.json under --models
+        argparse.ArgumentParser(prog=prog).error(f"--models {models}: {exc}")
     known_agents = agent_registry.names() + list(rl_agents)
     parser = argparse.ArgumentParser(prog=prog, description="Run every agent on every scenario; write results/.")
     parser.add_argument("--agents", nargs="+", default=list(CLASSICAL_AGENTS) + list(rl_agents), metavar="NAME",
@@ -44,21 +52,37 @@ def parse_args(argv, root: Path, prog: str):
     parser.add_argument("--scenarios", nargs="+", default=list(EVAL_SCENARIOS), metavar="NAME",
                         help=f"scenarios (known: {', '.join(EVAL_SCENARIOS)})")
     parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=STARTS)
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2],
-                        help="seeds of the random scenarios (%s); the others are deterministic and run "
-                             "with the first seed only" % ", ".join(RANDOM_SCENARIOS))
+    parser.add_argument("--seeds", nargs="+", type=int_argument(0), default=[0, 1, 2],
+                        help="seeds (integers >= 0) of the random scenarios (%s); the others are deterministic "
+                             "and run with the first seed only" % ", ".join(RANDOM_SCENARIOS))
     parser.add_argument("--models", default=str(root / "agents" / "models"),
                         help="where trained RL agents are found (default: agents/models/)")
     parser.add_argument("--out", default=str(root / "results"), help="output directory (default: results/)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     args = parser.parse_args(argv)
+    if args.models != parser.get_default("models") and not Path(args.models).is_dir():
+        parser.error(f"--models {args.models!r} is not a directory (it holds the trained agents)")
     for name in args.agents:
         if name not in known_agents:
             parser.error(f"unknown agent {name!r}; known agents: {', '.join(known_agents)}")
     for name in args.scenarios:
         if name not in EVAL_SCENARIOS:
             parser.error(f"unknown scenario {name!r}; known scenarios: {', '.join(EVAL_SCENARIOS)}")
+    for option in ("agents", "scenarios", "starts", "seeds"):
+        values = getattr(args, option)
+        repeated = sorted({str(v) for v in values if values.count(v) > 1})
+        if repeated:
+            parser.error(f"--{option} names {', '.join(repeated)} more than once")
+    problem = report.output_problem(Path(args.out))
+    if problem:
+        parser.error(f"--out {args.out!r}: {problem}")
     args.rl_agents = {name: paths for name, paths in rl_agents.items() if name in args.agents}
+    for paths in args.rl_agents.values():
+        for path in paths:
+            try:
+                check_model_file(Path(path) / "model.zip", load_metadata(path)["algo"])
+            except (ValueError, OSError) as exc:
+                parser.error(str(exc))
     return args
 
 
@@ -75,9 +99,11 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     return files
 
 
-def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate") -> int:
+def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", readme: Path | None = None) -> int:
     """Run the benchmark. ``root`` is where ``agents/models`` and ``results`` are by default (the current
-    directory for the installed command, the checkout for ``python baselines/evaluate.py``)."""
+    directory for the installed command, the checkout for ``python baselines/evaluate.py``). With
+    ``readme``, that file's results section is rewritten from the new set in the same commit
+    (:mod:`sarf_gym.evaluation.readme`): both change, or neither."""
     argv = sys.argv[1:] if argv is None else list(argv)
     root = Path.cwd() if root is None else Path(root)
     args = parse_args(argv, root, prog)
@@ -87,7 +113,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
     jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents)
     rows, kept = run_episodes(jobs, args.seeds[0])
     files = output_files(rows, kept, args, provenance)
-    report.write_outputs(Path(args.out), files)
+    report.write_outputs(Path(args.out), files, readme)
     print(f"wrote {len(files)} files to {args.out} in {time.perf_counter() - started:.0f} s")
     return 0
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from sarf_gym.evaluation.report import TABLE2_BEGIN
 
-__all__ = ["BEGIN", "END", "results_section", "update_readme", "README_SECTIONS"]
+__all__ = ["BEGIN", "END", "results_section", "readme_text", "update_readme", "README_SECTIONS"]
 
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 #: The summary tables the README shows (all of them are in results/summary.md).
@@ -46,15 +46,30 @@ def results_section(results_dir: Path | str) -> str:
     return "\n".join(body)
 
 
-def update_readme(readme: Path | str, results_dir: Path | str) -> bool:
-    """Replace the README's results section with the one of ``results_dir``; False if it has no markers."""
-    readme = Path(readme)
-    text = readme.read_text()
+def readme_text(readme: Path | str, results_dir: Path | str) -> str | None:
+    """The text of ``readme`` with its results section derived from ``results_dir`` (None if it has no
+    markers)."""
+    text = Path(readme).read_text()
     if BEGIN not in text or END not in text:
-        return False
+        return None
     head, rest = text.split(BEGIN, 1)
     _, tail = rest.split(END, 1)
+    return head + BEGIN + results_section(results_dir) + END + tail
+
+
+def update_readme(readme: Path | str, results_dir: Path | str) -> bool:
+    """Replace the README's results section with the one of ``results_dir``; False if it has no markers.
+    A commit of ``results_dir`` that a kill interrupted is finished first (its README included), so the
+    section matches a complete result set. The benchmark does this in the same commit as the result set
+    (``cli.main(..., readme=...)``); this function is the step on its own."""
+    from sarf_gym.evaluation.transaction import recover
+
+    readme = Path(readme)
+    recover(Path(results_dir), readme)
+    text = readme_text(readme, results_dir)
+    if text is None:
+        return False
     tmp = readme.with_suffix(".md.tmp")
-    tmp.write_text(head + BEGIN + results_section(results_dir) + END + tail)
+    tmp.write_text(text)
     os.replace(tmp, readme)
     return True

@@ -12,17 +12,18 @@ import datetime as dt
 import io
 import os
 import platform
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from sarf_gym.evaluation import transaction
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
 from sarf_gym.evaluation.table2 import table2_markdown, table2_rows
 
 __all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
-           "table2_file", "provenance_line", "figure_files", "write_outputs", "TABLE2_BEGIN"]
+           "table2_file", "provenance_line", "figure_files", "write_outputs", "output_problem", "TABLE2_BEGIN"]
+
+output_problem = transaction.output_problem
 
 CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
 HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
@@ -142,18 +143,8 @@ def figure_files(kept, agents, scenarios, starts) -> dict[str, bytes]:
     return files
 
 
-def write_outputs(out: Path, files: dict[str, bytes]) -> None:
-    """Write every file to a staging directory first, then move each into place (atomic per file)."""
-    out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
-    try:
-        for rel, data in files.items():
-            path = staging / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data)
-        for rel in files:
-            target = out / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staging / rel, target)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+def write_outputs(out: Path, files: dict[str, bytes], readme: Path | None = None) -> None:
+    """Replace the result set in ``out`` with ``files`` (and, with ``readme``, that file's results section)
+    all at once: a run killed at any point leaves the old set or the new one, never a mix
+    (:mod:`sarf_gym.evaluation.transaction`)."""
+    transaction.commit(out, files, readme)
