@@ -49,6 +49,7 @@ import numpy as np
 from sarf_gym import provenance
 from sarf_gym.optional import require
 from sarf_gym.scenarios import SCENARIOS, make_config
+from sarf_gym.validation import int_argument, positive_argument
 
 require("stable_baselines3", "rl", "Training")
 require("yaml", "rl", "Training")
@@ -294,16 +295,18 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
 
 
 def build_parser(prog: str) -> argparse.ArgumentParser:
+    from sarf_gym.agents import names
+
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0].strip("`"))
     parser.add_argument("--algo", required=True, choices=ALGOS)
     parser.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the YAML")
-    parser.add_argument("--residual", default=None, metavar="AGENT",
+    parser.add_argument("--seed", type=int_argument(0), default=0)
+    parser.add_argument("--timesteps", type=int_argument(1), default=None, help="override n_timesteps of the YAML")
+    parser.add_argument("--residual", default=None, metavar="AGENT", choices=names(),
                         help="train a residual on this classical agent (e.g. computed-torque, rbf-fuzzy-vsc)")
-    parser.add_argument("--residual-scale", type=float, default=0.2)
+    parser.add_argument("--residual-scale", type=positive_argument, default=0.2)
     parser.add_argument("--out", default=None, help="models directory (default agents/models)")
-    parser.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations")
+    parser.add_argument("--eval-freq", type=int_argument(1), default=5000, help="agent steps between evaluations")
     parser.add_argument("--no-progress-bar", action="store_true")
     parser.add_argument("--batched", action="store_true",
                         help="train on the batched env (ActionRepeat becomes a longer control period)")
@@ -312,8 +315,29 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     return parser
 
 
+def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
+    """Everything ``train`` would refuse, refused before any work as a usage error (exit 2, no traceback)."""
+    if args.residual and args.batched:
+        parser.error("--batched cannot train a residual (--residual): the classical base runs on single envs")
+    models = Path(args.out) if args.out else root / "agents" / "models"
+    if models.exists() and not models.is_dir():
+        parser.error(f"--out {str(models)!r} exists and is not a directory (it holds the trained agents)")
+    label = args.label or (f"{args.algo}-residual-{args.residual}" if args.residual else args.algo)
+    try:
+        check_label(label, args.algo, models)
+    except (ValueError, OSError) as exc:
+        parser.error(f"--label: {exc}")
+    if args.batched:
+        normalize = split_hyperparams(load_hyperparams(args.algo), args.algo)[1]
+        if normalize is None or not normalize.get("norm_reward", True):
+            parser.error(f"--batched needs reward normalisation, which {args.algo}.yml does not set "
+                         "(normalize: norm_reward: True)")
+
+
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train") -> int:
-    args = build_parser(prog).parse_args(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(prog)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    check_arguments(parser, args, Path.cwd() if root is None else Path(root))
     train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
           Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
           batched=args.batched, label=args.label, root=None if root is None else Path(root))

@@ -30,6 +30,7 @@ import fcntl
 import json
 import os
 import shutil
+import stat
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -85,8 +86,10 @@ def output_problem(out: Path) -> str | None:
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         return f"{ancestor} is a file, not a directory"
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        return f"{ancestor} is not writable (the new set is staged beside {out.name})"
+    try:  # the new set is staged beside out: probe that a directory can be made there
+        os.rmdir(tempfile.mkdtemp(prefix=_staging_prefix(out), dir=ancestor))
+    except OSError as exc:
+        return f"cannot write in {ancestor} ({exc.strerror}; the new set is staged beside {out.name})"
     if out.is_dir():
         foreign = sorted(p.name for p in out.iterdir() if not _belongs_to_a_result_set(p))
         if foreign:
@@ -140,6 +143,10 @@ def _stage(out: Path, files: dict[str, bytes]) -> Path:
 
 
 def _fill(staging: Path, out: Path, files: dict[str, bytes]) -> None:
+    # mkdtemp makes it 0700: give it the old directory's mode, or what mkdir would
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(staging, stat.S_IMODE(os.stat(out).st_mode) if out.is_dir() else 0o777 & ~umask)
     for rel, data in files.items():
         _write(staging / rel, data)
     if out.is_dir():  # the hand-written files and dotfiles of the old directory stay
