@@ -194,7 +194,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._noise_std = template._noise_std
         n = self.num_envs
-        self._noise = np.zeros((n, NOISE_BLOCK, 6)) if self._noisy else None  # each env's current block
+        # each env's current block, row-major by observation so that a step reads one contiguous (N, 6) row
+        self._noise = np.zeros((NOISE_BLOCK, n, 6)) if self._noisy else None
         self._q = np.zeros((n, 3))
         self._qd = np.zeros((n, 3))
         self._k = np.zeros(n, dtype=np.int64)
@@ -374,18 +375,20 @@ class ScaraRRPVectorEnv(VectorEnv):
     def _add_noise(self, buf, obs, rows) -> None:
         """The noisy observation of ``rows`` (all by default): each env's own block of standard normals,
         refilled from its generator at the block's first observation, as the single env."""
-        n = self.num_envs
         row = self._k % NOISE_BLOCK
         for i in np.flatnonzero(row == 0) if rows is None else [i for i in rows if row[i] == 0]:
-            self._noise[i] = noise_block(self._rngs[i])
-        noisy = buf[:, :15].copy()
-        noisy[:, 0:6] += self._noise_std * self._noise[np.arange(n), row]
-        np.clip(noisy, self._obs_low, self._obs_high, out=noisy)
+            self._noise[:, i] = noise_block(self._rngs[i])
+        # envs stepped together share the row (a contiguous (N, 6) view, no gather). Only q and q' take
+        # noise: the reference columns lie inside their bounds, where the single env's clip keeps them
+        z = self._noise[row[0]] if row[0] == row[-1] and (row == row[0]).all() else \
+            self._noise[row, np.arange(self.num_envs)]
+        noisy = buf[:, 0:6] + self._noise_std * z
+        np.minimum(np.maximum(noisy, self._obs_low[:6], out=noisy), self._obs_high[:6], out=noisy)  # the clip
         if rows is None:
-            obs[:] = noisy
+            obs[:, 0:6] = noisy
             self._last_obs = obs.copy()
         else:
-            obs[rows] = noisy[rows]
+            obs[rows, 0:6] = noisy[rows]
 
     def _observe(self, torque, clipped, inside, saturated, diverged, rows=None):
         """Observation, info and cost of every env; observation noise is drawn for ``rows`` only (all by
