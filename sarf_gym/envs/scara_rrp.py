@@ -292,13 +292,20 @@ class ScaraRRPEnv(gym.Env):
         check_seed(seed)
         options = options_dict(options)
         start, noise = check_reset_options(options, self.config)
+        given = {key: _three_finite(key, options[key]) for key in ("q0", "qd0") if key in options}
+        # a start drawn outside the box is refused after the draw: the generator is put back as it was
+        generator = (self._np_random, self._np_random_seed,
+                     None if self._np_random is None else self._np_random.bit_generator.state)
         super().reset(seed=seed)
 
         ref0 = self.reference.at(0.0)
         q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
-        q0 = _three_finite("q0", options["q0"]) if "q0" in options else tuple(float(v) for v in q0)
-        qd0 = _three_finite("qd0", options["qd0"]) if "qd0" in options else tuple(float(v) for v in qd0)
+        q0 = given.get("q0", tuple(float(v) for v in q0))
+        qd0 = given.get("qd0", tuple(float(v) for v in qd0))
         if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:
+            self._np_random, self._np_random_seed = generator[:2]
+            if generator[2] is not None:
+                self._np_random.bit_generator.state = generator[2]
             raise ValueError(
                 f"initial state q0={q0}, qd0={qd0} lies outside |q| <= position_limit={self._q_lim}, "
                 f"|q'| <= velocity_limit={self._v_lim}"

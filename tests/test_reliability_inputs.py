@@ -1,0 +1,331 @@
+"""Bad input at every public entry point, as a table: each row is refused up front with an error that names
+the value given (and what is allowed), and changes no state. Entry points: env options (``gym.make``),
+reset options and seeds, ``step`` (single and batched), ``make_vec``, ``agents.make`` and each agent's
+keyword arguments, ``SB3Agent.load``, and the evaluation and training CLIs (usage error, exit 2, no
+traceback)."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sarf_gym  # noqa: F401
+from sarf_gym import agents
+from sarf_gym.envs.scara_rrp import ScaraRRPEnv
+from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+
+ROOT = Path(__file__).resolve().parents[1]
+NAN, INF = float("nan"), float("inf")
+
+
+def make(**options):
+    return gym.make("ScaraRRP-v0", **options)
+
+
+def stepped(action):
+    env = make()
+    env.reset(seed=0)
+    return env.step(action)
+
+
+def reset(**kwargs):
+    return make().reset(**kwargs)
+
+
+def vec_step(actions, n=2):
+    venv = ScaraRRPVectorEnv(n)
+    venv.reset(seed=0)
+    return venv.step(actions)
+
+
+def vec_reset(**kwargs):
+    return ScaraRRPVectorEnv(3).reset(**kwargs)
+
+
+def agent(name, **kwargs):
+    return agents.make(name, make(), **kwargs)
+
+
+# (entry point, call, the text the message must hold: the value given, or a named part of it)
+ENV_OPTIONS = [
+    ("dt=0", lambda: make(dt=0), "dt must be a finite number > 0, got 0"),
+    ("dt='0.001'", lambda: make(dt="0.001"), "got '0.001'"),
+    ("dt=True", lambda: make(dt=True), "dt must be a finite number > 0, got True"),
+    ("horizon=-1", lambda: make(horizon=-1), "got -1"),
+    ("horizon/dt too many steps", lambda: make(horizon=1e300, dt=1e-300), "1e+300 s / 1e-300 s"),
+    ("substeps=1.5", lambda: make(substeps=1.5), "substeps must be an integer >= 1, got 1.5"),
+    ("substeps=True", lambda: make(substeps=True), "got True"),
+    ("disturbance=1", lambda: make(disturbance=1), "disturbance must be True or False, got 1"),
+    ("disturbance_sign=0", lambda: make(disturbance_sign=0), "disturbance_sign must be +1 or -1, got 0"),
+    ("friction='yes'", lambda: make(friction="yes"), "got 'yes'"),
+    ("mass_uncertainty=-0.8", lambda: make(mass_uncertainty=-0.8), "mass_uncertainty must be a finite number > -0.8, got -0.8"),
+    ("payload=nan", lambda: make(payload=NAN), "payload must be a finite number >= 0, got nan"),
+    ("torque_limit=[1, 2]", lambda: make(torque_limit=[1, 2]), "torque_limit must be a number or 3 finite numbers > 0, got [1, 2]"),
+    ("torque_limit='100'", lambda: make(torque_limit="100"), "got '100'"),
+    ("torque_limit=[1, [2, 3]]", lambda: make(torque_limit=[1, [2, 3]]), "got [1, [2, 3]]"),
+    ("position_noise=-1", lambda: make(position_noise=-1), "position_noise must be a finite number >= 0, got -1"),
+    ("velocity_noise=inf", lambda: make(velocity_noise=INF), "got inf"),
+    ("reward_weights={'pos': 1}", lambda: make(reward_weights={"pos": 1}), "unknown reward_weights key(s) ['pos']"),
+    ("reward_weights position=-1", lambda: make(reward_weights={"position": -1}), "reward_weights['position'] must be a finite number >= 0, got -1"),
+    ("reward_weights=[1]", lambda: make(reward_weights=[1]), "got [1]"),
+    ("reward_weights overflow", lambda: make(reward_weights={"position": 1e305}), "can make the reward overflow"),
+    ("reference='moon'", lambda: make(reference="moon"), "got 'moon'"),
+    ("start='left'", lambda: make(start="left"), "start must be one of ['rest', 'reference', 'random'], got 'left'"),
+    ("start_noise=inf", lambda: make(start_noise=INF), "start_noise must be a finite number >= 0, got inf"),
+    ("position_limit=1e39", lambda: make(position_limit=1e39), "position_limit must be a finite number > 0 and <= 3.4028234663852886e+38, got 1e+39"),
+    ("velocity_limit=1e300", lambda: make(velocity_limit=1e300), "got 1e+300"),
+    ("velocity_limit=0", lambda: make(velocity_limit=0), "velocity_limit must be a finite number > 0"),
+    ("plant='paper'", lambda: make(plant="paper"), "plant must be a sarf_gym.plant.ScaraPlant, got str"),
+    ("scenario='mars'", lambda: make(scenario="mars"), "unknown scenario 'mars'"),
+    ("render_mode='x'", lambda: ScaraRRPEnv(render_mode="x"), "got 'x'"),
+    ("unknown option", lambda: make(dtt=1), "unknown option(s) ['dtt']"),
+]
+RESETS = [
+    ("options='random'", lambda: reset(options="random"), "reset options must be None or a dict with keys among"),
+    ("options=[('start', 'rest')]", lambda: reset(options=[("start", "rest")]), "got [('start', 'rest')]"),
+    ("start='left'", lambda: reset(options={"start": "left"}), "got 'left'"),
+    ("start_noise=-1", lambda: reset(options={"start_noise": -1}), "reset option start_noise must be a finite number >= 0, got -1"),
+    ("q0=[1, 2]", lambda: reset(options={"q0": [1, 2]}), "reset option q0 must be 3 finite numbers, got [1, 2]"),
+    ("q0='abc'", lambda: reset(options={"q0": "abc"}), "got 'abc'"),
+    ("q0=['1', '2', '3']", lambda: reset(options={"q0": ["1", "2", "3"]}), "got ['1', '2', '3']"),
+    ("qd0=[nan, 0, 0]", lambda: reset(options={"qd0": [NAN, 0, 0]}), "got [nan, 0, 0]"),
+    ("q0 outside the box", lambda: reset(options={"q0": [1000.0, 0, 0]}), "q0=(1000.0, 0.0, 0.0)"),
+    ("unknown reset option", lambda: reset(options={"foo": 1}), "unknown reset option(s) ['foo']"),
+    ("seed=-1", lambda: reset(seed=-1), "reset seed must be None or an integer >= 0, got -1"),
+    ("seed='0'", lambda: reset(seed="0"), "got '0'"),
+    ("seed=1.5", lambda: reset(seed=1.5), "got 1.5"),
+]
+STEPS = [
+    ("action 'abc'", lambda: stepped("abc"), "got 'abc'"),
+    ("action b'abc'", lambda: stepped(b"abc"), "got b'abc'"),
+    ("action ['0.5'] * 3", lambda: stepped(["0.5"] * 3), "got ['0.5', '0.5', '0.5']"),
+    ("action of strings", lambda: stepped(np.array(["a", "b", "c"])), "got array(['a', 'b', 'c']"),
+    ("action of objects", lambda: stepped(np.array([0.1, None, 0.2], dtype=object)), "got array([0.1, None, 0.2]"),
+    ("action None", lambda: stepped(None), "got None"),
+    ("action nan", lambda: stepped(np.array([NAN, 0, 0], np.float32)), "action must be finite, got array([nan"),
+    ("action inf", lambda: stepped([INF, 0.0, 0.0]), "got array([inf,  0.,  0.])"),
+    ("action shape (4,)", lambda: stepped(np.zeros(4, np.float32)), "got shape (4,)"),
+    ("action shape (1, 3)", lambda: stepped(np.zeros((1, 3), np.float32)), "got shape (1, 3)"),
+    ("batched shape (3,)", lambda: vec_step(np.zeros(3, np.float32)), "actions must have shape (2, 3), got (3,)"),
+    ("batched strings", lambda: vec_step(np.array([["a"] * 3] * 2)), "actions must be real numbers, got dtype <U1"),
+    ("batched nan", lambda: vec_step(np.array([[0, 0, 0], [0, NAN, 0]], np.float32)), "action of env 1 must be finite, got array([ 0., nan,  0.]"),
+    ("batched reset_mask list", lambda: vec_reset(options={"reset_mask": [True, False, True]}), "got [True, False, True]"),
+    ("batched seeds [0, -1, 2]", lambda: vec_reset(seed=[0, -1, 2]), "got [0, -1, 2]"),
+    ("batched options 'random'", lambda: vec_reset(options="random"), "got 'random'"),
+    ("batched q0 strings", lambda: vec_reset(options={"q0": ["1", "2", "3"]}), "got ['1', '2', '3']"),
+]
+MAKE_VEC = [
+    ("num_envs=0", lambda: ScaraRRPVectorEnv(0), "num_envs must be an integer >= 1, got 0"),
+    ("num_envs=2.5", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2.5, vectorization_mode="vector_entry_point"), "got 2.5"),
+    ("backend='gpu'", lambda: ScaraRRPVectorEnv(2, backend="gpu"), "backend must be one of ['auto', 'numba', 'numpy'], got 'gpu'"),
+    ("autoreset_mode='never'", lambda: ScaraRRPVectorEnv(2, autoreset_mode="never"), "got 'never'"),
+    ("max_episode_steps=0", lambda: ScaraRRPVectorEnv(2, max_episode_steps=0), "max_episode_steps must be None or an integer >= 1, got 0"),
+    ("render_mode='human'", lambda: ScaraRRPVectorEnv(2, render_mode="human"), "got 'human'"),
+    ("make_vec unknown option", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1), "['dtt']"),
+    ("make_vec position_limit=1e39", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", position_limit=1e39), "got 1e+39"),
+]
+AGENTS = [
+    ("unknown agent", lambda: agent("nope"), "unknown agent 'nope'; known agents: ['rbf-fuzzy-vsc'"),
+    ("agent name 3", lambda: agent(3), "unknown agent 3"),
+    ("agent on Pendulum", lambda: agents.make("pd", gym.make("Pendulum-v1")), "agents drive one ScaraRRP-v0 env"),
+    ("agent on a vector env", lambda: agents.make("pd", ScaraRRPVectorEnv(2)), "a vector env"),
+    ("unknown kwarg", lambda: agent("smc-sign", k_p=1), "agent 'smc-sign' got unknown keyword argument(s) ['k_p']; allowed: ['lam'"),
+    ("preset unknown kwarg", lambda: agent("smc-sat", s_scale=1), "agent 'smc-sat' got unknown keyword argument(s) ['s_scale']"),
+    ("pd k_p=-1", lambda: agent("pd", k_p=-1), "k_p must be a number or 3 finite numbers > 0, got -1"),
+    ("pd k_p='400'", lambda: agent("pd", k_p="400"), "got '400'"),
+    ("pd k_v=[1, 2]", lambda: agent("pd", k_v=[1, 2]), "k_v must be a number or 3 finite numbers >= 0, got [1, 2]"),
+    ("computed-torque k_p=nan", lambda: agent("computed-torque", k_p=NAN), "got nan"),
+    ("smc-sign lam=0", lambda: agent("smc-sign", lam=0), "lam must be a number or 3 finite numbers > 0, got 0"),
+    ("smc-sign k_max=-1", lambda: agent("smc-sign", k_max=-1), "k_max must be a number or 3 finite numbers >= 0, got -1"),
+    ("smc-sign switching='tanh'", lambda: agent("smc-sign", switching="tanh"), "switching must be 'sign' or 'sat', got 'tanh'"),
+    ("smc-sat boundary=0", lambda: agent("smc-sat", boundary=0), "boundary must be a number or 3 finite numbers > 0, got 0"),
+    ("fuzzy s_scale=0", lambda: agent("fuzzy-vsc-nominal", s_scale=0), "s_scale must be a number or 3 finite numbers > 0, got 0"),
+    ("fuzzy ds_scale='x'", lambda: agent("fuzzy-vsc-nominal", ds_scale="x"), "got 'x'"),
+    ("rbf training='x'", lambda: agent("rbf-fuzzy-vsc", training="x"), "training must be 'privileged' or 'measured', got 'x'"),
+    ("rbf learn_gravity=1", lambda: agent("rbf-fuzzy-vsc", learn_gravity=1), "learn_gravity must be True or False, got 1"),
+    ("rbf network={'foo': 1}", lambda: agent("rbf-fuzzy-vsc", network={"foo": 1}), "unknown network hyperparameter(s) ['foo']"),
+    ("rbf filter_time=-1", lambda: agent("rbf-fuzzy-vsc-measured", filter_time=-1), "filter_time must be a finite number >= 0, got -1"),
+    ("rbf-kd k_d=-1", lambda: agent("rbf-fuzzy-vsc-kd", k_d=-1), "k_d must be a number or 3 finite numbers >= 0, got -1"),
+    ("register name ''", lambda: agents.register("", lambda env: None), "agent name must be a non-empty string, got ''"),
+    ("register factory 3", lambda: agents.register("x", 3), "got 3"),
+    ("predict of a list", lambda: agent("pd").predict([0.0] * 15), "got list"),
+    ("predict of strings", lambda: agent("pd").predict(np.array(["0"] * 15)), "dtype <U1"),
+]
+TABLE = ENV_OPTIONS + RESETS + STEPS + MAKE_VEC + AGENTS
+
+
+@pytest.mark.parametrize("what, call, named", TABLE, ids=[row[0] for row in TABLE])
+def test_bad_input_is_refused_with_the_value_named(what, call, named):
+    with pytest.raises((ValueError, TypeError)) as info:
+        call()
+    assert named in str(info.value), f"{what}: {info.value}"
+
+
+def test_a_refused_step_or_reset_changes_nothing():
+    env = make(scenario="noisy", start="random")
+    env.reset(seed=3)
+    base = env.unwrapped
+    before = (base._state, base._k, base.np_random.bit_generator.state)
+    for bad in ("abc", [NAN, 0, 0], np.zeros(4)):
+        with pytest.raises(ValueError):
+            env.step(bad)
+    for kwargs in ({"options": "random"}, {"seed": -1}, {"options": {"start_noise": -1}}, {"options": {"q0": "abc"}},
+                   {"options": {"q0": [1e3, 0, 0]}}, {"seed": 5, "options": {"qd0": [1e9, 0, 0]}}):
+        with pytest.raises(ValueError):
+            env.reset(**kwargs)
+    assert (base._state, base._k, base.np_random.bit_generator.state) == before
+
+
+# --- SB3Agent.load ------------------------------------------------------------------------------------------
+MODELS = ROOT / "agents" / "models"
+
+
+@pytest.fixture(scope="module")
+def saved():
+    pytest.importorskip("stable_baselines3")
+    return {algo: MODELS / algo / "paper-disturbed" / "seed0" for algo in ("ppo", "sac", "td3")}
+
+
+def copy_agent(src: Path, dst: Path, **meta_changes) -> Path:
+    shutil.copytree(src, dst)
+    meta = json.loads((dst / "metadata.json").read_text())
+    meta.update(meta_changes)
+    (dst / "metadata.json").write_text(json.dumps(meta))
+    return dst
+
+
+LOAD_CASES = [
+    ("algo 'sac' for a PPO zip", "ppo", {"algo": "sac"}, None, "holds a ppo model, but its metadata.json says algo 'sac'"),
+    ("algo 'a2c'", "ppo", {"algo": "a2c"}, None, "algo must be one of ['ppo', 'sac', 'td3'], got 'a2c'"),
+    ("action_repeat 0", "ppo", {"action_repeat": 0}, None, "action_repeat must be an integer >= 1, got 0"),
+    ("action_repeat -1", "sac", {"action_repeat": -1}, None, "got -1"),
+    ("action_repeat 'ten'", "td3", {"action_repeat": "ten"}, None, "got 'ten'"),
+    ("action_repeat 5 against ActionRepeat(10)", "ppo", {"action_repeat": 5}, None, "got 5"),
+    ("seed -1", "ppo", {"seed": -1}, None, "seed must be an integer >= 0, got -1"),
+    ("label 7", "ppo", {"label": 7}, None, "label must be a non-empty string, got 7"),
+    ("residual base 'nope'", "ppo", {"residual": {"base": "nope", "scale": 0.2}}, None, "residual must be null or"),
+    ("residual scale 0", "ppo", {"residual": {"base": "pd", "scale": 0}}, None, "scale is a finite number > 0"),
+    ("vecnormalize holds a dict", "ppo", {}, ("vecnormalize.pkl", pickle.dumps({"obs_rms": 1})), "holds a dict, not the stable_baselines3 VecNormalize"),
+    ("vecnormalize empty", "ppo", {}, ("vecnormalize.pkl", b""), "corrupt normalisation file"),
+    ("model.zip empty", "sac", {}, ("model.zip", b""), "empty (0 bytes)"),
+    ("model.zip not a zip", "td3", {}, ("model.zip", b"not a zip"), "not a zip archive"),
+    ("metadata not an object", "ppo", None, ("metadata.json", b"[1, 2]"), "must be a JSON object, got list"),
+]
+
+
+@pytest.mark.parametrize("what, algo, meta, replace, named", LOAD_CASES, ids=[c[0] for c in LOAD_CASES])
+def test_a_bad_saved_agent_is_refused_naming_the_file_and_value(saved, tmp_path, what, algo, meta, replace, named):
+    from sarf_gym.agents.rl import SB3Agent
+
+    path = copy_agent(saved[algo], tmp_path / "agent", **(meta or {}))
+    if replace is not None:
+        (path / replace[0]).write_bytes(replace[1])
+    with pytest.raises(ValueError) as info:
+        SB3Agent.load(path, env=make())
+    assert named in str(info.value) and str(path) in str(info.value), f"{what}: {info.value}"
+
+
+def test_load_takes_sb3s_order_and_the_old_one_with_a_warning(saved):
+    from sarf_gym.agents.rl import SB3Agent
+
+    env = make()
+    new = SB3Agent.load(saved["td3"], env=env)
+    with pytest.warns(DeprecationWarning, match=r"use SB3Agent.load\(path, env=env\)"):
+        old = SB3Agent.load(env, saved["td3"])
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(new.act(obs, None), old.act(obs, None))
+    with pytest.raises(ValueError, match="needs env"):
+        SB3Agent.load(saved["td3"])
+    with pytest.raises(ValueError, match="path must be a directory .*got 3"):
+        SB3Agent.load(3, env=env)
+
+
+# --- the CLIs: a usage error (exit 2), the value named, no traceback, before any work -------------------------
+EVALUATE = [
+    (["--seeds", "0", "-1"], "argument --seeds: must be an integer >= 0, got -1"),
+    (["--seeds", "x"], "got 'x'"),
+    (["--seeds", "0", "0"], "--seeds names 0 more than once"),
+    (["--agents", "nope"], "unknown agent 'nope'"),
+    (["--agents", "pd", "pd"], "--agents names pd more than once"),
+    (["--scenarios", "moon"], "unknown scenario 'moon'"),
+    (["--starts", "left"], "invalid choice: 'left'"),
+    (["--out", "README.md"], "--out 'README.md': exists and is not a directory"),
+    (["--out", "README.md/sub"], "README.md is a file, not a directory"),
+    (["--out", "."], "which are not results"),
+    (["--models", "/nonexistent-sarf"], "--models '/nonexistent-sarf' is not a directory"),
+]
+
+
+@pytest.mark.parametrize("argv, named", EVALUATE, ids=[" ".join(a) for a, _ in EVALUATE])
+def test_evaluation_cli_refuses_bad_arguments_before_any_work(argv, named, capsys, monkeypatch):
+    from sarf_gym.evaluation import cli
+
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setattr(cli, "run_episodes", lambda *a, **k: pytest.fail("work started"))
+    with pytest.raises(SystemExit) as info:
+        cli.main(argv, root=ROOT)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and named in err and "Traceback" not in err, err
+
+
+def test_evaluation_cli_refuses_a_corrupt_saved_agent_up_front(tmp_path, capsys, saved):
+    from sarf_gym.evaluation import cli
+
+    copy_agent(saved["ppo"], tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0")
+    (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "model.zip").write_bytes(b"")
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--agents", "ppo", "--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "model.zip: empty (0 bytes)" in err
+    (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "metadata.json").write_text("{")
+    with pytest.raises(SystemExit):
+        cli.main(["--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])
+    assert "corrupt agent metadata" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
+TRAIN = [
+    (["--algo", "ppo", "--seed", "-1"], "argument --seed: must be an integer >= 0, got -1"),
+    (["--algo", "ppo", "--timesteps", "0"], "argument --timesteps: must be an integer >= 1, got 0"),
+    (["--algo", "ppo", "--eval-freq", "-5"], "got -5"),
+    (["--algo", "ppo", "--residual", "nope"], "invalid choice: 'nope'"),
+    (["--algo", "ppo", "--residual-scale", "nan"], "argument --residual-scale: must be a finite number > 0, got 'nan'"),
+    (["--algo", "ppo", "--residual", "pd", "--batched"], "--batched cannot train a residual"),
+    (["--algo", "sac", "--label", "pd"], "label 'pd' is a classical agent's name"),
+    (["--algo", "sac", "--label", "../x"], "got '../x'"),
+    (["--algo", "sac", "--label", "ppo"], "label 'ppo' already holds ppo agents"),
+    (["--algo", "ppo", "--out", "README.md"], "--out 'README.md' exists and is not a directory"),
+    (["--algo", "a2c"], "invalid choice: 'a2c'"),
+    (["--algo", "ppo", "--scenario", "moon"], "invalid choice: 'moon'"),
+]
+
+
+@pytest.mark.parametrize("argv, named", TRAIN, ids=[" ".join(a) for a, _ in TRAIN])
+def test_training_cli_refuses_bad_arguments_before_any_work(argv, named, capsys, monkeypatch):
+    training = pytest.importorskip("sarf_gym.training")
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setattr(training, "train", lambda *a, **k: pytest.fail("work started"))
+    with pytest.raises(SystemExit) as info:
+        training.main(argv, root=ROOT)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and named in err and "Traceback" not in err, err
+
+
+def test_the_entry_points_exit_2_without_a_traceback():
+    for script, argv in (("baselines/evaluate.py", ["--seeds", "0", "-1"]), ("agents/train.py", ["--algo", "ppo", "--seed", "-1"])):
+        result = subprocess.run([sys.executable, script, *argv], cwd=ROOT, capture_output=True, text=True, check=False)
+        assert result.returncode == 2 and "got -1" in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_count_of_inputs_tried():
+    """The number the notes quote (rows of the tables above)."""
+    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + 2
+    print(f"\nbad inputs tried: {total}")
+    assert total >= 100
