@@ -358,3 +358,41 @@ def test_human_render_runs_headless(monkeypatch):
     for _ in range(40):
         env.step(np.zeros(3, np.float32))
     env.close()
+
+
+def test_limits_up_to_float32_max_keep_observations_finite_and_divergence_flagged():
+    """The largest limits allowed (float32's max) still give finite observations inside the space: an
+    unstable step size drives the state to overflow, and the episode ends as diverged."""
+    from sarf_gym.scenarios import FLOAT32_MAX
+
+    env = make(dt=0.05, horizon=100.0, position_limit=FLOAT32_MAX, velocity_limit=FLOAT32_MAX,
+               reward_weights={"position": 0.0, "velocity": 0.0, "torque": 1.0})
+    obs, _ = env.reset(seed=0, options={"start": "reference"})
+    for _ in range(2000):
+        obs, reward, terminated, _, info = env.step(np.ones(3, np.float32))
+        assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs) and np.isfinite(reward)
+        if terminated:
+            break
+    assert terminated and info["diverged"]
+    with pytest.raises(ValueError, match="position_limit must be a finite number > 0 and <= 3.40"):
+        make(position_limit=1e39)
+
+
+def test_observation_noise_is_drawn_in_blocks_from_the_envs_generator():
+    """The documented stream: after the start state, a block of NOISE_BLOCK x 6 standard normals, row j
+    for the j-th observation since the block began (q, then q'), scaled by the noise's std, then clipped."""
+    from sarf_gym.envs.scara_rrp import NOISE_BLOCK
+
+    env = make(scenario="noisy", start="reference")
+    obs, info = env.reset(seed=7)
+    rng = np.random.default_rng(np.random.SeedSequence(7))  # gymnasium's np_random(seed)
+    std = np.repeat([1e-3, 1e-2], 3)
+    blocks = [rng.standard_normal((NOISE_BLOCK, 6))]
+    zero = np.zeros(3, np.float32)
+    for k in range(1, 2 * NOISE_BLOCK + 3):
+        obs, _, _, _, info = env.step(zero)
+        if k % NOISE_BLOCK == 0:
+            blocks.append(rng.standard_normal((NOISE_BLOCK, 6)))
+        true = np.concatenate([info["q"], info["qd"]])
+        expected = (true + std * blocks[-1][k % NOISE_BLOCK]).astype(np.float32)
+        np.testing.assert_array_equal(obs[:6], expected)

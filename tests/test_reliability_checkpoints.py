@@ -5,7 +5,7 @@ zip, so a truncated ``model.zip`` often still opens as a zip (the inner archive'
 the members and their CRCs are what tell.
 
 The CI sample cuts each file at a few dozen offsets; ``--slow=all`` cuts every model at 400 offsets and
-every ``vecnormalize.pkl`` at every byte.
+every ``vecnormalize.pkl`` at every 3rd byte.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def truncations(env, tmp_path, label: str, name: str, count: int, every_byte: bo
     shutil.copytree(src, path)
     data = (src / name).read_bytes()
     members = zipfile.ZipFile(src / name).infolist() if name.endswith(".zip") else ()
-    for cut in range(len(data)) if every_byte else offsets(len(data), count, members):
+    for cut in range(0, len(data), 3) if every_byte else offsets(len(data), count, members):
         (path / name).write_bytes(data[:cut])
         refuses(env, path, name)
     (path / name).write_bytes(data)

@@ -96,9 +96,12 @@ def which_set(root: Path, old: dict) -> str:
 
 
 def check_after_recovery(root: Path, old: dict) -> str:
-    kind = which_set(root, old)
+    """Old or new right after the kill; after recovery still old or new (a journaled commit rolls forward
+    from old to new, never back), with the README section matching the set."""
+    before = which_set(root, old)
     transaction.recover(root / "results", root / "README.md")  # what the next run does first
-    assert which_set(root, old) == kind
+    kind = which_set(root, old)
+    assert (before, kind) in (("old", "old"), ("old", "new"), ("new", "new"))
     page = (root / "README.md").read_text()
     assert readme.results_section(root / "results") in page  # the README section matches the set
     assert sorted(p.name for p in root.iterdir()) == ["README.md", "results"], sorted(p.name for p in root.iterdir())
@@ -147,7 +150,7 @@ def test_kills_at_sample_points_of_the_commit(old_state, operations, tmp_path):
 def test_kills_at_every_point_of_the_commit(old_state, operations, tmp_path):
     kinds = {(k, when): kill_at(old_state, tmp_path, k, when) for k in range(1, operations + 1)
              for when in ("before", "after")}
-    # old until the swap, new from it on: one switch, at the swap
+    # after recovery: old until the journal is written, new from it on (one switch)
     order = [kinds[(k, when)] for k in range(1, operations + 1) for when in ("before", "after")]
     assert order[0] == "old" and order[-1] == "new" and order == sorted(order, key=["old", "new"].index)
     print(f"\nkill points: {len(kinds)}, old {order.count('old')}, new {order.count('new')}")

@@ -413,3 +413,21 @@ def test_an_overflowing_step_terminates_both_envs_alike(backend):
     venv, sync = batched(2, backend=backend, **kw), singles(2, **kw)
     r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 200, until=lambda r: r[2].all())
     assert r[2].all() and r[4]["diverged"].all() and np.isfinite(r[0]).all()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_limits_up_to_float32_max_end_as_diverged_with_finite_observations(backend):
+    from sarf_gym.scenarios import FLOAT32_MAX
+
+    kw = {"dt": 0.05, "horizon": 100.0, "position_limit": FLOAT32_MAX, "velocity_limit": FLOAT32_MAX,
+          "reward_weights": {"position": 0.0, "velocity": 0.0, "torque": 1.0}, "start": "reference"}
+    venv = batched(3, backend=backend, autoreset_mode="same_step", **kw)
+    venv.reset(seed=0)
+    for _ in range(2000):
+        obs, reward, terminated, _, info = venv.step(np.ones((3, 3), np.float32))
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+        assert all(venv.single_observation_space.contains(row) for row in obs)
+        if terminated.any():
+            break
+    assert terminated.all() and info["final_info"]["diverged"].all()
+    assert np.all(np.isfinite(info["final_obs"]))

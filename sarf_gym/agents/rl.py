@@ -144,8 +144,8 @@ def check_model_file(model_file: Path, algo: str) -> None:
                          f"algo {algo!r}; allowed: the algorithm the zip was saved by")
 
 
-def _read_normalizer(norm_file: Path, model):
-    """The frozen VecNormalize of ``norm_file``, checked to be one and to match the model's observation."""
+def _read_normalizer(norm_file: Path):
+    """The VecNormalize of ``norm_file``, checked to be one (before the heavier model is loaded)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     try:
@@ -156,11 +156,15 @@ def _read_normalizer(norm_file: Path, model):
     if not isinstance(normalizer, VecNormalize):
         raise ValueError(f"normalisation file {norm_file} holds a {type(normalizer).__name__}, not the "
                          "stable_baselines3 VecNormalize that VecNormalize.save writes")
+    return normalizer
+
+
+def _check_normalizer(normalizer, norm_file: Path, model) -> None:
+    """The normaliser's observation shape is the model's."""
     shape = getattr(getattr(normalizer, "obs_rms", None), "mean", np.zeros(0)).shape
     if normalizer.norm_obs and shape != model.observation_space.shape:
         raise ValueError(f"normalisation file {norm_file} normalises observations of shape {shape}, but the model "
                          f"takes {model.observation_space.shape}")
-    return normalizer
 
 
 def _load_arguments(path, env):
@@ -210,6 +214,8 @@ class SB3Agent(Agent):
         meta = load_metadata(path)
         model_file = path / "model.zip"
         check_model_file(model_file, meta["algo"])
+        norm_file = path / "vecnormalize.pkl"
+        normalizer = _read_normalizer(norm_file) if norm_file.exists() else None
         try:
             model = _algo_class(meta["algo"]).load(model_file, device="cpu")
         except Exception as exc:  # SB3's loader asserts, and unpickling raises whatever the pickled code raises
@@ -217,10 +223,8 @@ class SB3Agent(Agent):
         if model.action_space.shape != env.action_space.shape:
             raise ValueError(f"model file {model_file} acts in shape {model.action_space.shape}; "
                              f"ScaraRRP-v0 takes {env.action_space.shape}")
-        normalizer = None
-        norm_file = path / "vecnormalize.pkl"
-        if norm_file.exists():
-            normalizer = _read_normalizer(norm_file, model)
+        if normalizer is not None:
+            _check_normalizer(normalizer, norm_file, model)
             normalizer.training = False
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
                    residual=meta.get("residual"), label=meta["label"], metadata=meta)

@@ -9,7 +9,8 @@ not know.
 
 ``Box(-1, 1, (3,), float32)``: normalised joint torques. ``action * torque_limit`` is applied (N m for
 joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
-saturates); ``info["torque"]`` is what was applied. NaN/inf or a shape other than ``(3,)`` raises.
+saturates); ``info["torque"]`` is what was applied. NaN/inf, a shape other than ``(3,)``, or anything
+but real numbers (strings, bytes, objects) raises a ValueError naming the value.
 
 ## Observation
 
@@ -25,8 +26,11 @@ index    symbol           meaning                                unit
 12-14    q_d''            reference acceleration                 rad/s^2, rad/s^2, m/s^2
 =======  ===============  =====================================  ===============================
 
-Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit``; the reference entries are bounded by the
-reference's amplitudes.
+Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (both at most float32's maximum, so that
+every observation is finite); the reference entries are bounded by the reference's amplitudes. The noise
+of q and q' comes from the env's generator in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of
+6 standard normals, row ``j`` for the ``j``-th observation since the block began, times the std, then
+clipped to the bounds (the batched env draws the same blocks per env).
 
 ## Reward
 
