@@ -114,6 +114,7 @@ class ScaraRRPConfig:
         if self.start not in START_MODES:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")
         _check_worst_cost(self)
+        _check_inertia(self)
 
     @property
     def max_episode_steps(self) -> int:
@@ -149,6 +150,19 @@ def _reward_weights(weights) -> dict[str, float]:
     for key, value in weights.items():
         merged[key] = non_negative(f"reward_weights[{key!r}]", value)
     return merged
+
+
+def _check_inertia(cfg: ScaraRRPConfig) -> None:
+    """The true arm's mass matrix stays invertible in float64: at q2 = 0, where det(M) is smallest, the
+    determinant the integrator computes (M11 M22 - M12^2) must keep 1e-8 of M11 M22. A payload or mass error
+    a hundred million times the links' masses would cancel it to 0 (a division by zero in the dynamics)."""
+    plant = cfg.true_plant()
+    m11, m12, m22 = plant.a + 2.0 * plant.b, -(plant.c + plant.b), plant.c
+    ratio = (m11 * m22 - m12 * m12) / (m11 * m22)
+    if not ratio >= 1e-8:
+        raise ValueError(f"payload={cfg.payload!r} and mass_uncertainty={cfg.mass_uncertainty!r} make the arm's mass "
+                         f"matrix numerically singular (det(M) at q2 = 0 is {ratio:.1e} of M11 M22, at least 1e-8 is "
+                         "needed): keep payload and mass_uncertainty below about 1e7 kg")
 
 
 def _check_worst_cost(cfg: ScaraRRPConfig) -> None:

@@ -68,6 +68,7 @@ ENV_OPTIONS = [
     ("friction='yes'", lambda: make(friction="yes"), "got 'yes'"),
     ("mass_uncertainty=-0.8", lambda: make(mass_uncertainty=-0.8), "mass_uncertainty must be a finite number > -0.8, got -0.8"),
     ("payload=nan", lambda: make(payload=NAN), "payload must be a finite number >= 0, got nan"),
+    ("payload=1e30 (singular M)", lambda: make(payload=1e30), "payload=1e+30 and mass_uncertainty=0.001 make the arm's mass matrix numerically singular"),
     ("torque_limit=[1, 2]", lambda: make(torque_limit=[1, 2]), "torque_limit must be a number or 3 finite numbers > 0, got [1, 2]"),
     ("torque_limit='100'", lambda: make(torque_limit="100"), "got '100'"),
     ("torque_limit=[1, [2, 3]]", lambda: make(torque_limit=[1, [2, 3]]), "got [1, [2, 3]]"),

@@ -334,7 +334,7 @@ class ScaraRRPEnv(gym.Env):
         previous = self._state
         try:
             new = self._step_fn(*previous, torque[0], torque[1], torque[2], self._k * self.dt)
-        except ValueError:  # math.sin/cos of an overflowed (infinite) stage: the state is not finite
+        except (ValueError, ZeroDivisionError):  # sin/cos of an overflowed stage, or worse: not finite
             new = (math.nan,) * 6
         self._k += 1
         t = self._k * self.dt
