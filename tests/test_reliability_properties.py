@@ -113,9 +113,9 @@ def test_single_env_keeps_its_contract(options, reset_options, seed, actions):
     base = env.unwrapped
     try:
         obs, info = env.reset(seed=seed, options=reset_options)
-    except ValueError as exc:  # only an explicit start outside the box may be refused at reset
+    except ValueError as exc:  # only an explicit start outside the box, or reset options drawing outside it
         COUNTS["refused resets"] += 1
-        assert "lies outside" in str(exc), exc
+        assert "lies outside" in str(exc) or "draws |q0| up to" in str(exc), exc
         return
     check_observation(base.observation_space, obs)
     limit = base.config.torque_limit
@@ -150,7 +150,7 @@ def test_batched_env_keeps_its_contract(options, seed, n, backend, autoreset_mod
         obs, _ = venv.reset(seed=seed)
     except ValueError as exc:
         COUNTS["refused resets"] += 1
-        assert "lies outside" in str(exc), exc
+        assert "lies outside" in str(exc) or "draws |q0| up to" in str(exc), exc
         return
     space = venv.single_observation_space
     for row in obs:

@@ -174,6 +174,19 @@ def initial_state(reference, start: str, noise: float, rng: np.random.Generator)
     return q0, qd0
 
 
+def start_extent(reference, start: str, noise: float) -> tuple[float, float]:
+    """The largest ``|q0|`` and ``|q0'|`` that :func:`initial_state` can draw for a start mode."""
+    if start == "rest":
+        q, qd = np.zeros(3), np.zeros(3)
+    elif start == "reference":
+        ref0 = reference.at(0.0)
+        q, qd = np.abs(ref0[:3]), np.abs(ref0[3:6])
+    else:
+        pos_amp, vel_amp, _ = reference.bounds()
+        q, qd = np.abs(np.asarray(reference.offsets)) + pos_amp + 0.5, np.asarray(vel_amp)
+    return float(np.max(q)) + noise, float(np.max(qd)) + noise
+
+
 def noise_block(rng: np.random.Generator) -> np.ndarray:
     """The standard normals of the next :data:`NOISE_BLOCK` observations, ``(NOISE_BLOCK, 6)``: row ``j`` is
     the noise of the ``j``-th observation of the block (q, then q'), before scaling by the noise's std."""
@@ -195,9 +208,11 @@ def check_seed(seed) -> None:
         raise ValueError(f"reset seed must be None or an integer >= 0, got {seed!r}")
 
 
-def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = ()) -> tuple[str, float]:
+def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = (),
+                        reference=None) -> tuple[str, float]:
     """``(start, start_noise)`` of reset ``options`` (defaults from ``config``), or a ValueError naming the
-    bad option and what is allowed (the single and the batched env share these checks)."""
+    bad option and what is allowed (the single and the batched env share these checks). With the env's
+    ``reference``, a start mode whose draws could leave the box is refused before anything is drawn."""
     allowed = list(RESET_OPTIONS) + list(extra)
     unknown = sorted(set(options) - set(allowed))
     if unknown:
@@ -206,6 +221,13 @@ def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str,
     if start not in START_MODES:
         raise ValueError(f"reset option start must be one of {list(START_MODES)}, got {start!r}")
     noise = non_negative("reset option start_noise", options.get("start_noise", config.start_noise))
+    if reference is not None:
+        q_max, qd_max = start_extent(reference, start, noise)
+        ql, vl = config.position_limit, config.velocity_limit
+        if ("q0" not in options and q_max > ql) or ("qd0" not in options and qd_max > vl):
+            raise ValueError(f"start={start!r} with start_noise={noise!r} draws |q0| up to {q_max:.6g} and |q0'| up to "
+                             f"{qd_max:.6g}, outside position_limit={ql!r} or velocity_limit={vl!r}: lower start_noise "
+                             "or raise the limits")
     return start, noise
 
 
@@ -267,6 +289,7 @@ class ScaraRRPEnv(gym.Env):
         self._obs_low = low
         self._obs_high = high
 
+        check_reset_options({}, cfg, reference=self.reference)  # a default start that could leave the box
         self._state: tuple[float, ...] | None = None
         self._k = 0
         self._renderer = None
@@ -295,7 +318,7 @@ class ScaraRRPEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         check_seed(seed)
         options = options_dict(options)
-        start, noise = check_reset_options(options, self.config)
+        start, noise = check_reset_options(options, self.config, reference=self.reference)
         given = {key: _three_finite(key, options[key]) for key in ("q0", "qd0") if key in options}
         # a start drawn outside the box is refused after the draw: the generator is put back as it was
         generator = (self._np_random, self._np_random_seed,

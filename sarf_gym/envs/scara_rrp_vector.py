@@ -251,7 +251,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         """
         options = options_dict(options)
         mask = self._reset_mask(options.pop("reset_mask", None))
-        start, noise = check_reset_options(options, self.config, extra=("reset_mask",))
+        start, noise = check_reset_options(options, self.config, extra=("reset_mask",), reference=self.reference)
         seeds = self._seeds(seed)
         overrides = {key: self._state_option(key, options[key]) for key in ("q0", "qd0") if key in options}
         rows = np.flatnonzero(mask)
