@@ -71,7 +71,7 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     if table2 is not None:
         files["table2.md"] = table2.encode()
     if not args.no_figures:
-        files.update(report.figure_files(kept, args.agents, args.scenarios, args.starts))
+        files.update(report.figure_files(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents)))
     return files
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
-__all__ = ["paper_figures", "comparison_figure"]
+__all__ = ["paper_figures", "summary_figure", "error_comparison_figure", "torque_small_multiples", "comparison_figure"]
 
 JOINT_UNITS = ("rad", "rad", "m")
 
@@ -61,18 +61,119 @@ def paper_figures(traj, label: str) -> dict[str, Figure]:
     return figs
 
 
-def comparison_figure(trajectories: dict, quantity: str, title: str) -> Figure:
-    """Position errors (``quantity="error"``, symlog scale) or torques of several agents on one scenario."""
-    units = JOINT_UNITS if quantity == "error" else ("N m", "N m", "N")
-    fig, axes = _three_panels(title, units)
-    for name, traj in trajectories.items():
-        for j, ax in enumerate(axes):
-            if quantity == "error":
-                ax.plot(traj.t, traj.q[:, j] - traj.q_des[:, j], lw=0.9, label=name)
-            else:
-                ax.plot(traj.step_times, traj.torque[:, j], lw=0.7, label=name)
-    if quantity == "error":
-        for ax in axes:
-            ax.set_yscale("symlog", linthresh=1e-3)
-    axes[0].legend(fontsize=7, ncol=3, loc="upper right")
+#: Line styles cycled with the colours, so that agents stay apart in print and for colour-blind readers.
+LINE_STYLES = ("-", "--", "-.", ":")
+ENVELOPE = 0.02  # s: |e| is drawn as its running maximum over this window (a log axis has no zero)
+
+
+def _styles(names):
+    """A distinct (colour, line style) per name: tab10 colours, then the same colours dashed, and so on."""
+    import matplotlib
+
+    colours = matplotlib.colormaps["tab10"].colors
+    return {name: (colours[i % 10], LINE_STYLES[(i // 10) % len(LINE_STYLES)]) for i, name in enumerate(names)}
+
+
+def _envelope(t, x, window: float = ENVELOPE):
+    """Running maximum of ``|x|`` over ``window`` seconds (trailing), per column."""
+    import numpy as np
+
+    steps = max(int(round(window / float(t[1] - t[0]))), 1)
+    ax = np.abs(np.asarray(x))
+    padded = np.concatenate([np.repeat(ax[:1], steps - 1, axis=0), ax])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, steps, axis=0)
+    return windows.max(axis=-1)
+
+
+def summary_figure(scores: dict, agents, scenarios, title: str, metric: str = "worst-joint RMS e after 1 s") -> Figure:
+    """Dot plot, one panel per scenario, one row per agent: ``scores[(agent, scenario)] = (centre, low,
+    high)`` on a log axis; an interval (``low < high``) is drawn as a bar (RL agents across trained seeds)."""
+    import numpy as np
+
+    fig = Figure(figsize=(2.0 + 1.75 * len(scenarios), 1.2 + 0.3 * len(agents)), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(scenarios), sharey=True, sharex=True))
+    fig.suptitle(title)
+    rows = np.arange(len(agents))[::-1]
+    for ax, scenario in zip(axes, scenarios):
+        for y, agent in zip(rows, agents):
+            if (agent, scenario) not in scores:
+                continue
+            centre, low, high = scores[(agent, scenario)]
+            if not np.isfinite(centre):
+                ax.plot([], [])
+                ax.annotate("n/a", (0.98, y), xycoords=("axes fraction", "data"), ha="right", va="center", fontsize=7)
+                continue
+            interval = high > low
+            ax.errorbar(centre, y, xerr=[[centre - low], [high - centre]] if interval else None,
+                        fmt="o", ms=4, color="tab:red" if interval else "black", capsize=2 if interval else 0)
+        ax.set_xscale("log")
+        ax.set_title(scenario, fontsize=9)
+        ax.grid(True, which="major", axis="x", alpha=0.3)
+        ax.tick_params(axis="x", labelsize=7)
+    axes[0].set_yticks(rows, list(agents), fontsize=8)
+    axes[0].set_ylim(-0.7, len(agents) - 0.3)
+    fig.supxlabel(f"{metric} [rad | m], log scale; black: one run, red: trained seeds (mean, 95 % CI)", fontsize=8)
     return fig
+
+
+def error_comparison_figure(groups: dict, title: str) -> Figure:
+    """``|e|`` (its running maximum over 20 ms) on a log axis, one column per group of agents
+    (``groups = {"classical": {name: traj}, "RL": {...}}``), one row per joint. The axis starts below the
+    smallest errors after the first 0.1 s."""
+    import numpy as np
+
+    groups = {g: trajs for g, trajs in groups.items() if trajs}
+    fig = Figure(figsize=(5.0 * len(groups) + 0.5, 7.0), layout="constrained")
+    axes = fig.subplots(3, len(groups), sharex=True, sharey=True, squeeze=False)
+    fig.suptitle(title)
+    floor = np.inf
+    for col, (group, trajs) in enumerate(groups.items()):
+        styles = _styles(trajs)
+        for name, traj in trajs.items():
+            envelope = _envelope(traj.t, traj.q - traj.q_des)
+            colour, style = styles[name]
+            for j in range(3):
+                axes[j, col].plot(traj.t, envelope[:, j], color=colour, ls=style, lw=1.0, label=name)
+            # the lower limit follows the data after the first 0.1 s (at t = 0 a start on the reference has e = 0)
+            later = envelope[traj.t >= 0.1]
+            if later.size and np.all(np.isfinite(later)):
+                floor = min(floor, float(np.percentile(later[later > 0], 1)) if np.any(later > 0) else floor)
+        axes[0, col].set_title(f"{group} agents", fontsize=10)
+        axes[-1, col].set_xlabel("t [s]")
+        axes[-1, col].legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.3), frameon=False)
+    for j in range(3):
+        axes[j, 0].set_ylabel(f"joint {j + 1}: |e| [{JOINT_UNITS[j]}]")
+        for ax in axes[j]:
+            ax.set_yscale("log")
+            ax.grid(True, which="major", alpha=0.3)
+    if np.isfinite(floor):
+        axes[0, 0].set_ylim(bottom=0.3 * floor)
+    return fig
+
+
+def torque_small_multiples(trajectories: dict, title: str) -> Figure:
+    """One row per agent, one column per joint, the same scale down each column."""
+    names = list(trajectories)
+    fig = Figure(figsize=(9.0, 0.4 + 0.85 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), 3, sharex=True, sharey="col", squeeze=False)
+    fig.suptitle(title)
+    for row, name in enumerate(names):
+        traj = trajectories[name]
+        for j in range(3):
+            axes[row, j].plot(traj.step_times, traj.torque[:, j], lw=0.5, color="tab:blue")
+            axes[row, j].grid(True, alpha=0.3)
+            axes[row, j].tick_params(labelsize=6)
+        axes[row, 0].set_ylabel(name, fontsize=7, rotation=0, ha="right", va="center")
+    for j, unit in enumerate(("N m", "N m", "N")):
+        axes[0, j].set_title(f"joint {j + 1} torque [{unit}]", fontsize=9)
+        axes[-1, j].set_xlabel("t [s]")
+    return fig
+
+
+def comparison_figure(trajectories: dict, quantity: str, title: str) -> Figure:
+    """Position errors (``quantity="error"``) or torques (``"torque"``) of several agents on one scenario."""
+    if quantity == "error":
+        return error_comparison_figure({"all": trajectories}, title)
+    if quantity == "torque":
+        return torque_small_multiples(trajectories, title)
+    raise ValueError(f"quantity must be 'error' or 'torque', got {quantity!r}")

@@ -22,7 +22,8 @@ from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
 from sarf_gym.evaluation.table2 import table2_markdown, table2_rows
 
 __all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
-           "table2_file", "provenance_line", "figure_files", "write_outputs", "TABLE2_BEGIN"]
+           "table2_file", "provenance_line", "figure_files", "animation_files", "best_rl_agent",
+           "worst_by_train_seed", "write_outputs", "TABLE2_BEGIN"]
 
 CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
 HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
@@ -119,11 +120,45 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def figure_files(kept, agents, scenarios, starts) -> dict[str, bytes]:
-    """The paper's figures for rbf-fuzzy-vsc on both paper scenarios, and the agent comparisons."""
-    from sarf_gym.evaluation.figures import comparison_figure, paper_figures
+def worst_by_train_seed(rows, metric: str) -> dict:
+    """``{(agent, scenario, start): [worst joint of the mean over seeds, per trained seed]}``."""
+    values = {}
+    for agent, scenario, start, _seed, joint, name, value, train_seed in rows:
+        if name == metric:
+            values.setdefault((agent, scenario, start), {}).setdefault(train_seed, {}).setdefault(joint, []).append(value)
+    return {key: [max(np.mean(joints[j]) for j in joints) for _, joints in sorted(by_seed.items())]
+            for key, by_seed in values.items()}
+
+
+def _centre_and_interval(values) -> tuple[float, float, float]:
+    values = np.asarray(values, dtype=float)
+    if len(values) == 1 or not np.all(np.isfinite(values)):
+        centre = float(values[0]) if len(values) == 1 else float("nan")
+        return centre, centre, centre
+    mean, half = mean_and_ci(values)
+    return mean, max(mean - half, float(values.min()) * 0.5), mean + half
+
+
+def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | None:
+    """The RL label with the lowest mean worst-joint RMS error after 1 s on ``scenario`` (both starts)."""
+    worst = worst_by_train_seed(rows, "rms_error_after_1s")
+    means = {name: np.mean([v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals])
+             for name in rl_names}
+    finite = {name: m for name, m in means.items() if np.isfinite(m)}
+    return min(finite, key=finite.get) if finite else None
+
+
+def figure_files(kept, rows, agents, scenarios, starts, rl_names=()) -> dict[str, bytes]:
+    """The summary figure per start, the paper's figures for rbf-fuzzy-vsc on both paper scenarios, the
+    agent comparisons, and the arm animation (paper's controller beside the best RL agent)."""
+    from sarf_gym.evaluation.figures import error_comparison_figure, paper_figures, summary_figure, torque_small_multiples
 
     files = {}
+    worst = worst_by_train_seed(rows, "rms_error_after_1s")
+    for start in starts:
+        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
+                  if (a, s, start) in worst}
+        files[f"figures/summary_{start}.png"] = _png(summary_figure(scores, agents, scenarios, f"Tracking, start {start}"))
     for scenario in ("paper-nominal", "paper-disturbed"):
         for start in starts:
             traj = kept.get(("rbf-fuzzy-vsc", scenario, start))
@@ -136,10 +171,28 @@ def figure_files(kept, agents, scenarios, starts) -> dict[str, bytes]:
             group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
             if len(group) < 2:
                 continue
-            for quantity in ("error", "torque"):
-                title = f"{'Position errors' if quantity == 'error' else 'Torques'}: {scenario}, start {start}"
-                files[f"figures/compare_{scenario}_{start}_{quantity}.png"] = _png(comparison_figure(group, quantity, title))
+            split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
+                     "RL": {a: t for a, t in group.items() if a in rl_names}}
+            files[f"figures/compare_{scenario}_{start}_error.png"] = _png(
+                error_comparison_figure(split, f"Position errors: {scenario}, start {start}"))
+            files[f"figures/compare_{scenario}_{start}_torque.png"] = _png(
+                torque_small_multiples(group, f"Torques: {scenario}, start {start}"))
+    files.update(animation_files(kept, rows, rl_names))
     return files
+
+
+def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
+    """``figures/arm_paper-disturbed_rest.gif``: rbf-fuzzy-vsc beside the best RL agent (its first trained
+    seed), from rest on paper-disturbed; nothing if either run is missing."""
+    from sarf_gym.evaluation.animation import arm_animation
+
+    best = best_rl_agent(rows, rl_names)
+    key = ("paper-disturbed", "rest")
+    runs = {f"{name} (paper-disturbed, from rest)": kept[(name, *key)] for name in ("rbf-fuzzy-vsc", best)
+            if name is not None and (name, *key) in kept}
+    if len(runs) < 2:
+        return {}
+    return {f"figures/arm_{key[0]}_{key[1]}.gif": arm_animation(runs)}
 
 
 def write_outputs(out: Path, files: dict[str, bytes]) -> None:

@@ -1,0 +1,61 @@
+"""The figures and the arm animation: built from real runs, readable axes, the same bytes twice."""
+
+import io
+
+import numpy as np
+import pytest
+
+from sarf_gym import agents
+from sarf_gym.evaluation import make_eval_env, report, rollout
+from sarf_gym.evaluation.figures import error_comparison_figure, summary_figure, torque_small_multiples
+
+
+@pytest.fixture(scope="module")
+def runs():
+    out = {}
+    for name in ("smc-sat", "pd"):
+        env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.3)
+        out[name] = rollout(env, agents.make(name, env), 0)
+    return out
+
+
+def test_the_error_figure_splits_classical_from_rl_on_a_log_axis_that_starts_near_the_data(runs):
+    fig = error_comparison_figure({"classical": {"smc-sat": runs["smc-sat"]}, "RL": {"pd": runs["pd"]}}, "t")
+    axes = fig.get_axes()
+    assert len(axes) == 6 and all(ax.get_yscale() == "log" for ax in axes)
+    assert [ax.get_title() for ax in axes[:2]] == ["classical agents", "RL agents"]
+    smallest = np.abs(runs["smc-sat"].q - runs["smc-sat"].q_des)[runs["smc-sat"].t >= 0.1].min()
+    assert axes[0].get_ylim()[0] > 1e-3 * smallest  # not pulled down to the exact zero at t = 0
+
+
+def test_the_torques_are_small_multiples_with_one_scale_per_joint(runs):
+    fig = torque_small_multiples(runs, "t")
+    axes = np.array(fig.get_axes()).reshape(2, 3)
+    for j in range(3):
+        assert axes[0, j].get_ylim() == axes[1, j].get_ylim()
+
+
+def test_the_summary_figure_draws_one_dot_per_agent_and_scenario_and_intervals_for_trained_seeds():
+    scores = {("a", "s1"): (1e-3, 1e-3, 1e-3), ("b", "s1"): (1e-2, 5e-3, 2e-2), ("a", "s2"): (np.nan,) * 3}
+    fig = summary_figure(scores, ["a", "b"], ["s1", "s2"], "t")
+    assert [ax.get_xscale() for ax in fig.get_axes()] == ["log", "log"]
+    assert [t.get_text() for t in fig.get_axes()[0].get_yticklabels()] == ["a", "b"]
+    fig.savefig(io.BytesIO(), format="png")
+
+
+def test_the_arm_animation_is_a_gif_of_both_runs_and_the_same_bytes_twice(runs):
+    pytest.importorskip("pygame")
+    iio = pytest.importorskip("imageio.v3")
+    from sarf_gym.evaluation.animation import arm_animation
+
+    data = arm_animation(runs, fps=20)
+    assert data[:6] == b"GIF89a" and data == arm_animation(runs, fps=20)
+    frames = iio.imread(data, extension=".gif", index=None)
+    assert frames.shape[0] == len(range(0, len(runs["pd"].t), 50)) and frames.shape[2] == 2 * 340
+
+
+def test_the_best_rl_agent_is_the_one_with_the_lowest_mean_error():
+    rows = [(a, "paper-disturbed", st, 0, j, "rms_error_after_1s", v * j, ts)
+            for a, v, ts in (("x", 1e-2, "0"), ("x", 3e-2, "1"), ("y", 1.5e-2, "0")) for st in ("reference", "rest")
+            for j in (1, 2, 3)]
+    assert report.best_rl_agent(rows, ["x", "y"]) == "y" and report.best_rl_agent(rows, []) is None
