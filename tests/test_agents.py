@@ -1,5 +1,6 @@
 """The agents on the paper-disturbed scenario, 5 s at 1 kHz: what the baseline must show."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -164,3 +165,24 @@ def test_measured_training_survives_measurement_noise():
 def test_measured_training_with_the_linear_term_reaches_from_rest():
     traj = run("rbf-fuzzy-vsc-measured", "rest", k_d=10.0)
     assert np.abs(traj.q - traj.q_des)[traj.t >= 1.0].max() < 1e-2
+
+
+@pytest.mark.parametrize("name", [n for n in agents.names()])
+def test_every_agent_without_info_runs_under_sb3_evaluate_policy(name):
+    """SB3's evaluate_policy passes (n, 15) batches and episode_start masks: each arm is its own episode, so
+    two arms give the same return as one."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def make():
+        return Monitor(gym.make("ScaraRRP-v0", scenario="paper-disturbed", start="reference", horizon=0.1))
+
+    agent = agents.make(name, make())
+    if agent.needs_info:
+        with pytest.raises(TypeError, match="needs the env's info"):
+            agent.predict(np.zeros(15, dtype=np.float32))
+        return
+    one, _ = evaluate_policy(agent, DummyVecEnv([make]), n_eval_episodes=1)
+    two, spread = evaluate_policy(agents.make(name, make()), DummyVecEnv([make, make]), n_eval_episodes=2)
+    assert np.isfinite(one) and two == pytest.approx(one, rel=1e-6) and spread == pytest.approx(0.0, abs=1e-6 * abs(one))

@@ -15,6 +15,7 @@ outputs) for the evaluation's figures; it is a dict of floats or small arrays, r
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -66,12 +67,41 @@ class Agent:
         return np.array((tau1 * lim[0], tau2 * lim[1], tau3 * lim[2]), dtype=np.float32)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        """SB3-style prediction for one observation of shape (15,); returns ``(action, state)``."""
+        """SB3-style prediction; returns ``(action, state)``.
+
+        ``obs`` is one observation ``(15,)`` or a batch ``(n, 15)`` from a VecEnv of n arms (as SB3's
+        ``evaluate_policy`` passes it); ``episode_start`` (a bool or ``(n,)`` bools) resets the arms whose
+        episode starts. An agent with memory (a sliding surface's s', learned networks) keeps one copy of
+        its state per arm: the arms of a batch are independent episodes.
+        """
         if self.needs_info:
             raise TypeError(f"agent {self.name!r} needs the env's info: call act(obs, info) instead of predict")
-        if episode_start is not None and bool(np.any(episode_start)):
-            self.reset()
-        return self.act(obs, None), state
+        batch = np.asarray(obs)
+        if batch.ndim == 1:
+            if episode_start is not None and bool(np.any(episode_start)):
+                self.reset()
+            return self.act(obs, None), state
+        if batch.ndim != 2 or batch.shape[1] != OBS_SIZE:
+            raise ValueError(f"observation must have shape ({OBS_SIZE},) or (n, {OBS_SIZE}), got {batch.shape}")
+        starts = np.broadcast_to(np.asarray(False if episode_start is None else episode_start, dtype=bool), batch.shape[:1])
+        arms = self._arm_copies(batch.shape[0])
+        actions = np.empty((batch.shape[0], 3), dtype=np.float32)
+        for i, arm in enumerate(arms):
+            if starts[i]:
+                arm.reset()
+            actions[i] = arm.act(batch[i], None)
+        return actions, state
+
+    def _arm_copies(self, n: int) -> list:
+        """This agent for arm 0 and fresh copies of it for arms 1..n-1 (made once per batch size)."""
+        copies = getattr(self, "_batch_arms", None)
+        if copies is None or len(copies) != n:
+            copies = [self] + [copy.deepcopy(self) for _ in range(n - 1)]
+            for arm in copies[1:]:
+                arm._batch_arms = None
+                arm.reset()
+            self._batch_arms = copies
+        return copies
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r}>"
