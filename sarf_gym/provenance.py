@@ -6,10 +6,13 @@ before the work starts: a run of minutes or hours can outlive HEAD.
 
 from __future__ import annotations
 
+import datetime as dt
+import os
+import platform
 import subprocess
 from pathlib import Path
 
-__all__ = ["git_commit"]
+__all__ = ["git_commit", "commit_label", "machine", "stamp"]
 
 
 def git_commit(root: str | Path) -> tuple[str, bool]:
@@ -27,3 +30,19 @@ def git_commit(root: str | Path) -> tuple[str, bool]:
     if head.returncode != 0:
         return "unknown", False
     return head.stdout.strip(), bool(status.stdout.strip())
+
+
+def commit_label(commit: str, dirty: bool) -> str:
+    """``commit``, with ``-dirty`` when the checkout differed from it (as metadata records it)."""
+    return commit + ("-dirty" if dirty else "")
+
+
+def machine() -> str:
+    """``x86_64, 2 CPUs, Python 3.11.7, Linux``: what a figure was measured on."""
+    return f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()}"
+
+
+def stamp(verb: str, command: str, commit: str, dirty: bool) -> str:
+    """The sentence outputs open with: ``{verb} by `command` on DATE, commit C; machine: ...``."""
+    return (f"{verb} by `{command}` on {dt.date.today().isoformat()}, commit {commit}"
+            f"{' (with uncommitted changes)' if dirty else ''}; machine: {machine()}.")

@@ -36,7 +36,6 @@ import argparse
 import importlib
 import json
 import os
-import platform
 import re
 import sys
 import time
@@ -169,8 +168,7 @@ class MetricsEvalCallback(EvalCallback):
 
 def git_commit(root: Path) -> str:
     """The commit of the code as it is now, ``-dirty`` if tracked files differ from it."""
-    commit, dirty = provenance.git_commit(root)
-    return commit + ("-dirty" if dirty else "")
+    return provenance.commit_label(*provenance.git_commit(root))
 
 
 def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:
@@ -284,7 +282,7 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
         "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
         "batched_env": batched, "train_env_kwargs": train_env_kwargs,
         "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
+        "machine": provenance.machine(),
         "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
         "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
     }
