@@ -19,7 +19,7 @@ With ``a = (m1/3 + m2 + m3) l1^2 + (m2/3 + m3) l2^2``, ``b = (m2/2 + m3) l1 l2``
     F_i = viscous q_i' + coulomb sign(q_i') + friction_disturbance sin(friction_disturbance_frequency t)
     Gamma_d,i = disturbance_amplitude sin(disturbance_frequency t)
 
-Departures from the printed paper (eqs. 36-39), all forced by physics (see ``shared/design/plant-model.md``):
+Departures from the printed paper (eqs. 36-39), all forced by physics (the README's "The plant, corrected" has the derivation):
 
 ======  =====================  ====================  ==================================================
 entry   printed                here                  why
@@ -60,20 +60,20 @@ __all__ = ["ScaraPlant", "PAPER_PLANT"]
 class ScaraPlant:
     """Physical parameters of the RRP SCARA arm, and its dynamics as methods.
 
-    ======================================  =========  ===============================================
-    field                                   default    meaning
-    ======================================  =========  ===============================================
-    m1, m2, m3                              1, 0.8, .5 link masses, kg (m3 includes any payload)
-    l1, l2                                  1.0, 0.8   link lengths, m
-    g                                       9.8        gravity, m/s^2
-    viscous                                 12.0       viscous friction, N m s/rad (N s/m on joint 3)
-    coulomb                                 0.02       Coulomb friction, N m (N)
-    friction_disturbance                    3.0        amplitude of the 3 sin(3t) term in F, N m (N)
-    friction_disturbance_frequency          3.0        its angular frequency, rad/s
-    disturbance_amplitude                   5.0        amplitude of Gamma_d = 5 sin(2t), N m (N)
-    disturbance_frequency                   2.0        its angular frequency, rad/s
-    disturbance_sign                        +1.0       +1: Gamma_d on the model side; -1: added to Gamma
-    ======================================  =========  ===============================================
+    ======================================  ==========  ===============================================
+    field                                   default     meaning
+    ======================================  ==========  ===============================================
+    m1, m2, m3                              1, 0.8, .5  link masses, kg (m3 includes any payload)
+    l1, l2                                  1.0, 0.8    link lengths, m
+    g                                       9.8         gravity, m/s^2
+    viscous                                 12.0        viscous friction, N m s/rad (N s/m on joint 3)
+    coulomb                                 0.02        Coulomb friction, N m (N)
+    friction_disturbance                    3.0         amplitude of the 3 sin(3t) term in F, N m (N)
+    friction_disturbance_frequency          3.0         its angular frequency, rad/s
+    disturbance_amplitude                   5.0         amplitude of Gamma_d = 5 sin(2t), N m (N)
+    disturbance_frequency                   2.0         its angular frequency, rad/s
+    disturbance_sign                        +1.0        +1: Gamma_d on the model side; -1: added to Gamma
+    ======================================  ==========  ===============================================
     """
 
     m1: float = 1.0

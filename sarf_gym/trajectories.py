@@ -81,7 +81,7 @@ class SineReference:
         return pos, vel, acc
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-joint bounds |q_d - offset|, |q_d'|, |q_d''| can never exceed (sums of amplitudes)."""
+        """Per-joint bounds ``|q_d - offset|``, ``|q_d'|``, ``|q_d''|`` can never exceed (sums of amplitudes)."""
         pos = np.zeros(3)
         vel = np.zeros(3)
         acc = np.zeros(3)

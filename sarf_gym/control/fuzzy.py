@@ -47,8 +47,8 @@ class FuzzyGain:
     parameter   meaning                                                  unit
     ==========  =======================================================  =====================
     k_max       gain of the KB singleton (KM = k_max / 2, KS = 0)        N m (N on joint 3)
-    s_scale     |s| mapped to 1 (the edge of the universe of s)          rad/s (m/s)
-    ds_scale    |ds/dt| mapped to 1                                      rad/s^2 (m/s^2)
+    s_scale     ``|s|`` mapped to 1 (the edge of the universe of s)      rad/s (m/s)
+    ds_scale    ``|ds/dt|`` mapped to 1                                  rad/s^2 (m/s^2)
     ==========  =======================================================  =====================
     """
 

@@ -2,7 +2,7 @@
 
 Each frame is what ``env.render()`` returns in ``render_mode="rgb_array"`` at the recorded state (the
 env's own :class:`~sarf_gym.rendering.ArmRenderer`: the arm in blue, the reference pose as a grey ghost,
-joint 3 on the gauge), with the agent's name, the time and its worst-joint |e| written above. Needs the
+joint 3 on the gauge), with the agent's name, the time and its largest ``|e|`` written above. Needs the
 ``render`` extra (pygame, imageio).
 """
 
