@@ -334,3 +334,22 @@ def test_human_render_runs_headless(monkeypatch):
     for _ in range(40):
         env.step(np.zeros(3, np.float32))
     env.close()
+
+
+def test_the_signatures_show_every_option_with_its_default():
+    import dataclasses
+    import inspect
+
+    from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+    from sarf_gym.scenarios import ScaraRRPConfig
+
+    defaults = ScaraRRPConfig()
+    for cls, own in ((ScaraRRPEnv, ["render_mode", "scenario"]),
+                     (ScaraRRPVectorEnv, ["num_envs", "scenario", "max_episode_steps", "autoreset_mode", "render_mode", "backend"])):
+        params = inspect.signature(cls).parameters
+        options = [f.name for f in dataclasses.fields(ScaraRRPConfig)]
+        assert list(params) == own + options
+        for name in options:
+            assert params[name].kind is inspect.Parameter.KEYWORD_ONLY
+            assert params[name].default == getattr(defaults, name)
+    assert "horizon: 'float' = 5.0" in str(inspect.signature(ScaraRRPEnv))

@@ -85,6 +85,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.integrator import make_scalar_stepper
 from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
@@ -186,6 +187,7 @@ def _three_finite(name: str, value) -> tuple[float, float, float]:
     return float(arr[0]), float(arr[1]), float(arr[2])
 
 
+@with_option_signature
 class ScaraRRPEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 

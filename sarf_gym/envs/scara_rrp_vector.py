@@ -45,6 +45,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv, check_reset_options, initial_state
+from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
 from sarf_gym.scenarios import make_config
 from sarf_gym.trajectories import make_reference
@@ -132,6 +133,7 @@ def _select_backend(backend):
     return "numba", advance, obs
 
 
+@with_option_signature
 class ScaraRRPVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
