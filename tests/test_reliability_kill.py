@@ -31,7 +31,8 @@ from sarf_gym.evaluation import readme, transaction
 ROOT = Path(__file__).resolve().parents[1]
 OLD = ["--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures"]
 NEW = ["--agents", "computed-torque", "smc-sat", "--scenarios", "paper-nominal", "--starts", "reference"]
-NEW_FILES = {"metrics.csv", "summary.md", "README.md", "figures/compare_paper-nominal_reference_error.png",
+NEW_FILES = {"metrics.csv", "summary.md", "README.md", "figures/summary_reference.png",
+             "figures/compare_paper-nominal_reference_error.png",
              "figures/compare_paper-nominal_reference_torque.png"}
 OLD_FILES = {"metrics.csv", "summary.md", "README.md"}
 COUNTS = {"kills": 0}

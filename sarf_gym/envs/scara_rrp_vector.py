@@ -57,6 +57,7 @@ from sarf_gym.envs.scara_rrp import (
     options_dict,
     real_array,
 )
+from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
 from sarf_gym.scenarios import make_config
 from sarf_gym.trajectories import make_reference
@@ -145,6 +146,7 @@ def _select_backend(backend):
     return "numba", advance, obs
 
 
+@with_option_signature
 class ScaraRRPVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
