@@ -34,7 +34,6 @@ NEW = ["--agents", "computed-torque", "smc-sat", "--scenarios", "paper-nominal",
 NEW_FILES = {"metrics.csv", "summary.md", "README.md", "figures/summary_reference.png",
              "figures/compare_paper-nominal_reference_error.png",
              "figures/compare_paper-nominal_reference_torque.png"}
-OLD_FILES = {"metrics.csv", "summary.md", "README.md"}
 COUNTS = {"kills": 0}
 
 DRIVER = r'''
