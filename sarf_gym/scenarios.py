@@ -55,13 +55,19 @@ class ScaraRRPConfig:
     reference           "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
     start               "rest"           default initial state: "rest", "reference" or "random"
     start_noise         0.0              half-width of uniform noise added to q0 and q0' at reset
-    position_limit      100.0            |q_i| beyond which the run counts as diverged
-    velocity_limit      1000.0           |q_i'| beyond which the run counts as diverged
+    position_limit      100.0            |q_i| beyond which the run counts as diverged (at most
+                                         float32's maximum, so that the observation stays finite)
+    velocity_limit      1000.0           |q_i'| beyond which the run counts as diverged (idem)
     plant               PAPER_PLANT      the nominal arm (a ScaraPlant); the true one adds the mass
                                          changes above
     ==================  ===============  ==========================================================
 
     ``reward_weights`` defaults to ``{"position": 1.0, "velocity": 0.01, "torque": 0.001}``.
+
+    Every value is checked here, before an env exists (:mod:`sarf_gym.validation`), and so are the
+    combinations that would break the env's contract: a horizon of more than 2**53 steps, a reference
+    or limits past float32, weights and limits whose largest cost could overflow the reward, and masses
+    that make the mass matrix numerically singular.
     """
 
     dt: float = 1e-3
