@@ -191,6 +191,11 @@ SCENARIOS: dict[str, Scenario] = {
         "paper-disturbed with Delta m2 = 0.2 kg (25 % of m2) instead of 0.001 kg.",
         {**_DISTURBED, "mass_uncertainty": 0.2},
     ),
+    "heavy-payload": Scenario(
+        "paper-disturbed plus a 2 kg payload on joint 3 (m3 = 2.5 kg): the nominal G3 is 19.6 N short, more "
+        "than k_max, so a controller must learn gravity (the paper's 'G is constant' holds for its masses only).",
+        {**_DISTURBED, "payload": 2.0},
+    ),
 }
 
 

@@ -59,3 +59,12 @@ def test_high_frequency_share():
     high = 0.5 * np.sin(2 * np.pi * 50.0 * t)
     share = m.high_frequency_share(t, np.stack([low, low + high, np.ones_like(t)], 1), cutoff=5.0, t0=0.0)
     np.testing.assert_allclose(share, [0.0, 0.25 / 1.25, 0.0], atol=1e-9)
+
+
+def test_largest_torque_step():
+    tau = np.array([[0.0, 0.0, 0.0], [9.0, 1.0, 0.0], [9.5, 0.0, 0.0], [9.0, 0.0, 0.0], [12.0, 0.0, 0.0], [12.0, 0.0, 0.0]])
+    # increments from t >= 0.5: 0.5, -0.5, 3, 0 on joint 1; -1, 0, 0, 0 on joint 2; the 9 at t = 0 is left out
+    np.testing.assert_allclose(m.largest_torque_step(T, tau, 0.5), [3.0, 1.0, 0.0])
+    np.testing.assert_allclose(m.largest_torque_step(T, tau, 0.0), [9.0, 1.0, 0.0])
+    with pytest.raises(ValueError, match="no torque increment"):
+        m.largest_torque_step(T, tau, 2.5)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import DEFAULT_S_SCALE, ComputedTorqueAgent, FuzzyVSCNominalAgent, NominalSMCAgent, PDAgent
+from sarf_gym.agents.disturbance_observer import SmcDobAgent
+from sarf_gym.agents.integral_smc import IntegralSmcAgent
 from sarf_gym.agents.rbf_fuzzy_vsc import RbfFuzzyVscAgent
 
 __all__ = ["Agent", "make", "names", "register", "split_observation"]
@@ -35,11 +37,36 @@ def _rbf_measured(env, **kwargs):
     return agent
 
 
+def _rbf_ls(env, **kwargs):
+    # the paper's law with the GAP-grown, jointly least-squares learner (learner="joint-ls")
+    agent = RbfFuzzyVscAgent(env, **{"learner": "joint-ls", **kwargs})
+    agent.name = "rbf-fuzzy-vsc-ls"
+    return agent
+
+
+def _rbf_ls_kd(env, **kwargs):
+    agent = RbfFuzzyVscAgent(env, **{"learner": "joint-ls", "k_d": 10.0, **kwargs})
+    agent.name = "rbf-fuzzy-vsc-ls-kd"
+    return agent
+
+
+def _fuzzy_nominal_kd(env, **kwargs):
+    # the nominal-model counterpart of the -kd agents: the same law and k_d, no networks
+    agent = FuzzyVSCNominalAgent(env, **{"k_d": 10.0, **kwargs})
+    agent.name = "fuzzy-vsc-nominal-kd"
+    return agent
+
+
 _REGISTRY = {
     "rbf-fuzzy-vsc": RbfFuzzyVscAgent,
     "rbf-fuzzy-vsc-kd": _rbf_kd,
     "rbf-fuzzy-vsc-measured": _rbf_measured,
+    "rbf-fuzzy-vsc-ls": _rbf_ls,
+    "rbf-fuzzy-vsc-ls-kd": _rbf_ls_kd,
     "fuzzy-vsc-nominal": FuzzyVSCNominalAgent,
+    "fuzzy-vsc-nominal-kd": _fuzzy_nominal_kd,
+    "smc-dob": SmcDobAgent,
+    "smc-integral": IntegralSmcAgent,
     "smc-sign": NominalSMCAgent,
     "smc-sat": _smc_sat,
     "computed-torque": ComputedTorqueAgent,

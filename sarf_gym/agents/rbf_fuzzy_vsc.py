@@ -1,7 +1,7 @@
 """``rbf-fuzzy-vsc``: the paper's controller (Section IV), packaged as a deterministic agent.
 
-Sliding-mode control (:mod:`sarf_gym.agents.sliding`) whose model terms come from four GAP-EKF RBF
-networks trained online (eqs. 28-32) and whose switching gain K comes from the fuzzy table (eq. 33)::
+Sliding-mode control (:mod:`sarf_gym.agents.sliding`) whose model terms come from four RBF networks
+trained online (eqs. 28-32) and whose switching gain K comes from the fuzzy table (eq. 33)::
 
     Gamma = f_M(q) q''_r + f_C(q, q') q'_r + G^ + f_F(q') - K(s, s') sw(s) - k_d s
 
@@ -12,112 +12,188 @@ network       input (normalised to ~[0, 1])   outputs learned (the entries that 
 f_M           q                               M11, M12 (= M21), M22, M33                    4 kg m^2
 f_C           q, q'                           C11, C12, C21 (C22 = 0, row/column 3 = 0)      4
 f_F           q'                              F1, F2, F3                                    50 N m
-f_G           q  (only if learn_gravity)      G3 (G1 = G2 = 0)                              10 N
+f_G           q  (if learn_gravity)           G3 (G1 = G2 = 0)                              10 N
 ============  ==============================  ============================================  ========
 
 Inputs are normalised as ``(q + 0.5) / 3`` and ``(q' + 6) / 12`` (the reference spans q in [0, 2],
-q' in [-pi, pi]); outputs are divided by the scale so that the learner's defaults apply. By default
-G^ is the nominal model's gravity, as in the paper ("G remains constant and does not need to be
-estimated"); ``learn_gravity=True`` learns it.
+q' in [-pi, pi]); outputs are divided by the scale so that the learner's defaults apply.
+
+**Gravity is learned by default** (``learn_gravity=True``). The paper says "G remains constant and does
+not need to be estimated", which holds only when the true masses are the nominal ones: with a payload
+on joint 3 the nominal G3 is wrong by ``payload * g`` (4.9 N per 0.5 kg), no other network can absorb
+it, and the nominal law fails under a 2 kg payload. ``learn_gravity=False`` uses the nominal G, as the
+paper does.
+
+**The learner** (``learner=``):
+
+- ``"paper"``: :class:`~sarf_gym.learning.GapEkfRBF`, the paper's GAP-EKF (typos corrected), with the
+  settings :data:`NETWORK_DEFAULTS`. Three departures from the paper feed its growth, each measured on
+  paper-disturbed (``shared/design/learning-and-references.md``): growth is not gated for the first
+  second (``eps_max`` 0.3 and ``gamma`` 0.995 instead of 1.0 and 0.999: with 1.0 against a data extent
+  of about 1.15, the threshold was still 0.51 at 0.67 s), a bias unit per network (``bias=True``: the
+  constant entries M22 = c and M33 = m3 no longer ride on the same bumps as M11), and the influence
+  exponent 1 instead of the input dimension (``(1.8 sigma)^3`` on a 3-D input whose samples lie on a
+  curve made new neurons look a hundred times less influential than they are).
+  :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``).
+- ``"joint-ls"``: :class:`~sarf_gym.learning.GapLsRBF`, GAP growth with fixed units, a bias unit and all
+  amplitudes fitted jointly by recursive least squares, refitted exactly at each growth
+  (:data:`LS_NETWORK_DEFAULTS`). It learns the map rather than following its target.
 
 Training signals (``training=``):
 
-- ``"privileged"`` (the paper's): each step, each network is updated with the true M, C, F of the current
-  state read from ``info["privileged"]``: a supervised signal that only a simulation has.
-- ``"measured"``: only what a real robot has. The networks learn *corrections* to the nominal model
-  (``M^ = M_nom + f_M``, likewise C, F, G), so that the controller starts as the nominal one: with empty
-  networks learning the whole M from a torque residual, ``M^ = 0`` at the start and the loop diverged
-  within 10 steps. Each step, q' and the torque applied over the last period pass the same first-order
-  filter (``filter_time``, 50 ms: with 10 ms the noisy scenario's q' noise, differenced, diverged the
-  networks, while the noise-free scenarios tracked 4x better); the filtered q' is differenced into q''; the torque residual
+- ``"privileged"`` (the paper's): each step, each network is updated with the true M, C, F (and G) of the
+  current state read from ``info["privileged"]``: a supervised signal that only a simulation has.
+- ``"measured"`` (``learner="paper"`` only): only what a real robot has. The networks learn
+  *corrections* to the nominal model (``M^ = M_nom + f_M``, likewise C, F, G), so that the controller
+  starts as the nominal one: with empty networks learning the whole M from a torque residual, ``M^ = 0``
+  at the start and the loop diverged within 10 steps. Each step, q' and the torque applied over the last
+  period pass the same first-order filter (``filter_time``, 50 ms: with 10 ms the noisy scenario's q'
+  noise, differenced, diverged the networks, while the noise-free scenarios tracked 4x better); the
+  filtered q' is differenced into q''; the torque residual
   ``rho = Gamma_f - (M^ q''_f + C^ q'_f + G^ + F^)`` is shared by the networks in turn (F, C, M, then G),
   each taking one EKF step *through its output map* (q''_f for M, q'_f for C, the identity for F;
   :meth:`GapEkfRBF.update` with ``output_map``), and the next network sees what is left. Gamma_d and the
   3 sin 3t wobble end up in f_F, which can follow them only as functions of q'. This is a departure
   from the paper, which trains on the true terms.
 
-Each step the networks learn first and the control uses their a-posteriori outputs. The a-priori errors
-on each new sample (what the paper's Table 2 seems to report) are in ``telemetry``; every training sample
-is kept so that :meth:`RbfFuzzyVscAgent.frozen_errors` can score the networks as they are at the end.
+Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
+structural changes** (``bumpless=True``, the default; not in the paper): when a network grows, prunes or
+hands the update over to another nearest neuron, its output at the current state jumps (a new neuron
+carries the whole a-priori error as its amplitude: a 15.9 N m torque step at 0.668 s with the paper's
+settings). The jump "model torque before minus after" enters a :class:`~sarf_gym.control.bumpless.BumplessBlend`
+offset that decays by ``exp(-1 / blend_steps)`` per step, so the torque stays continuous.
+
+The a-priori and a-posteriori errors on each new sample are in ``telemetry`` (``prior_mse``,
+``posterior_mse``); the last ``sample_memory`` training samples are kept so that
+:meth:`RbfFuzzyVscAgent.frozen_errors` can score the networks as they are at the end.
 """
 
 from __future__ import annotations
+
+import inspect
 
 import numpy as np
 
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_LAMBDA, DEFAULT_S_SCALE
 from sarf_gym.agents.sliding import SlidingModeAgent
+from sarf_gym.control.bumpless import BumplessBlend
 from sarf_gym.control.fuzzy import FuzzyGain
-from sarf_gym.learning import GapEkfRBF
+from sarf_gym.learning import GapEkfRBF, GapLsRBF
+from sarf_gym.learning.window import SampleWindow
 
-__all__ = ["RbfFuzzyVscAgent", "NETWORK_DEFAULTS"]
+__all__ = ["RbfFuzzyVscAgent", "NETWORK_DEFAULTS", "PAPER_NETWORK", "LS_NETWORK_DEFAULTS", "LEARNERS"]
 
 Q_OFFSET, Q_RANGE = 0.5, 3.0
 QD_OFFSET, QD_RANGE = 6.0, 12.0
 SCALES = {"M": 4.0, "C": 4.0, "F": 50.0, "G": 10.0}
+#: network -> (input, number of outputs)
+SHAPES = {"M": ("q", 4), "C": ("qc", 3), "F": ("qd", 3), "G": ("q", 1)}
 
-#: GAP-EKF hyperparameters of the four networks (inputs and outputs normalised), chosen by measurement.
-NETWORK_DEFAULTS = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
-                        e_growth=1e-3, e_prune=1e-5)
+#: The paper's GAP-EKF settings with its typos corrected and no departure (inputs and outputs normalised).
+PAPER_NETWORK = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
+                     e_growth=1e-3, e_prune=1e-5, bias=False, influence_exponent=None)
+#: GAP-EKF settings of the controller: PAPER_NETWORK with the three departures named in the module docs.
+NETWORK_DEFAULTS = {**PAPER_NETWORK, "eps_max": 0.3, "gamma": 0.995, "bias": True, "influence_exponent": 1,
+                    "eps_min": 0.2, "kappa": 2.5}
+#: GapLsRBF settings of the controller (inputs and outputs normalised), chosen by measurement.
+LS_NETWORK_DEFAULTS = dict(eps_max=0.5, eps_min=0.1, gamma=0.997, kappa=4.0, p0=100.0, r=1e-4, e_growth=1e-5,
+                           influence_exponent=1, memory=5000)
+#: learner option -> (class, default settings)
+LEARNERS = {"paper": (GapEkfRBF, NETWORK_DEFAULTS), "joint-ls": (GapLsRBF, LS_NETWORK_DEFAULTS)}
+
+
+def _learner_options(cls) -> list[str]:
+    return sorted(name for name in inspect.signature(cls).parameters if name not in ("n_inputs", "n_outputs", "backend"))
+
+
+def model_torque(m, c, f, g3, qd_r, qdd_r) -> tuple[float, float, float]:
+    """``M q''_r + C q'_r + G + F`` from the learned entries (M11, M12, M22, M33), (C11, C12, C21), F, G3.
+    Linear in them, so it also turns a change of the entries into a change of torque."""
+    m11, m12, m22, m33 = m
+    c11, c12, c21 = c
+    return (m11 * qdd_r[0] + m12 * qdd_r[1] + c11 * qd_r[0] + c12 * qd_r[1] + f[0],
+            m12 * qdd_r[0] + m22 * qdd_r[1] + c21 * qd_r[0] + f[1],
+            m33 * qdd_r[2] + g3 + f[2])
 
 
 class RbfFuzzyVscAgent(SlidingModeAgent):
     """The paper's RBF-fuzzy variable-structure controller.
 
-    ============  ==============  ================================================================
-    parameter     default         meaning
-    ============  ==============  ================================================================
-    lam           40              sliding-surface slope lambda, 1/s
-    k_max         20              fuzzy gain of KB, N m (N)
-    s_scale       0.3             |s| at the edge of the fuzzy universe, rad/s (m/s)
-    ds_scale      20              |s'| at the edge of the universe, rad/s^2
-    k_d           0               linear term -k_d s (not in the paper), N m s/rad
-    switching     "sign"          "sign" (the paper) or "sat" (boundary layer ``boundary``)
-    training      "privileged"    "privileged" (paper: true M, C, F from info) or "measured"
-    filter_time   0.05            measured mode: time constant of the q' and torque filter, s
-    learn_gravity False           learn G with a fourth network instead of using the nominal G
-    network       NETWORK_DEFAULTS overrides of the GAP-EKF hyperparameters (a dict)
-    backend       "auto"          GAP-EKF step backend: "auto", "numba" or "numpy"
-    ============  ==============  ================================================================
+    =============  ==============  ===============================================================
+    parameter      default         meaning
+    =============  ==============  ===============================================================
+    lam            40              sliding-surface slope lambda, 1/s
+    k_max          20              fuzzy gain of KB, N m (N)
+    s_scale        0.3             |s| at the edge of the fuzzy universe, rad/s (m/s)
+    ds_scale       1000            |s'| at the edge of the universe, rad/s^2
+    k_d            0               linear term -k_d s (not in the paper), N m s/rad
+    switching      "sign"          "sign" (the paper) or "sat" (boundary layer ``boundary``)
+    training       "privileged"    "privileged" (paper: true M, C, F from info) or "measured"
+    learner        "paper"         "paper" (GapEkfRBF) or "joint-ls" (GapLsRBF)
+    filter_time    0.05            measured mode: time constant of the q' and torque filter, s
+    learn_gravity  True            learn G with a fourth network (False: the nominal G, as the paper)
+    network        (per learner)   overrides of the learner's settings (a dict)
+    bumpless       True            blend each structural change of the networks into the torque
+    blend_steps    20              time constant of that blend, control steps
+    sample_memory  5000            training samples kept for :meth:`frozen_errors` (the last ones)
+    backend        "auto"          learner step backend: "auto", "numba" or "numpy"
+    =============  ==============  ===============================================================
     """
 
     name = "rbf-fuzzy-vsc"
 
     def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
                  ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05,
-                 training: str = "privileged", learn_gravity: bool = False, network: dict | None = None,
-                 backend: str = "auto", filter_time: float = 0.05):
+                 training: str = "privileged", learn_gravity: bool = True, network: dict | None = None,
+                 backend: str = "auto", filter_time: float = 0.05, learner: str = "paper",
+                 bumpless: bool = True, blend_steps: float = 20.0, sample_memory: int = 5000):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         if training not in ("privileged", "measured"):
             raise ValueError(f"training must be 'privileged' or 'measured', got {training!r}")
-        if not isinstance(learn_gravity, bool):
-            raise ValueError(f"learn_gravity must be True or False, got {learn_gravity!r}")
+        if learner not in LEARNERS:
+            raise ValueError(f"learner must be one of {list(LEARNERS)}, got {learner!r}")
+        if training == "measured" and learner != "paper":
+            raise ValueError(f"training='measured' learns through output maps, which only learner='paper' "
+                             f"(GapEkfRBF) supports; got learner={learner!r}")
+        for name, value in (("learn_gravity", learn_gravity), ("bumpless", bumpless)):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name} must be True or False, got {value!r}")
         if not (isinstance(filter_time, (int, float)) and np.isfinite(filter_time) and filter_time >= 0):
             raise ValueError(f"filter_time must be a finite number >= 0, got {filter_time!r}")
+        if isinstance(sample_memory, bool) or not isinstance(sample_memory, int) or sample_memory < 1:
+            raise ValueError(f"sample_memory must be an integer >= 1, got {sample_memory!r}")
         self.training = training
+        self.learner = learner
         self.needs_info = training == "privileged"
         self.uses_privileged_info = training == "privileged"
         self.nominal = env.unwrapped.nominal_plant
         self._alpha = self.dt / (filter_time + self.dt)
         self.learn_gravity = learn_gravity
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
-        unknown = sorted(set(network or {}) - set(NETWORK_DEFAULTS) - {"sigma_min", "max_neurons", "pruning"})
+        self.blend = BumplessBlend(blend_steps) if bumpless else None
+        self.sample_memory = sample_memory
+        cls, defaults = LEARNERS[learner]
+        allowed = _learner_options(cls)
+        unknown = sorted(set(network or {}) - set(allowed))
         if unknown:
-            raise ValueError(f"unknown network hyperparameter(s) {unknown}; allowed: "
-                             f"{sorted(NETWORK_DEFAULTS) + ['max_neurons', 'pruning', 'sigma_min']}")
-        self.network_params = {**NETWORK_DEFAULTS, **(network or {}), "backend": backend}
+            raise ValueError(f"unknown network hyperparameter(s) {unknown} for learner={learner!r}; allowed: {allowed}")
+        self._network_class = cls
+        self.network_params = {**defaults, **(network or {}), "backend": backend}
         self.nominal_gravity = tuple(float(v) for v in env.unwrapped.nominal_plant.gravity(np.zeros(3)))
-        self.networks: dict[str, GapEkfRBF] = {}
-        self.reset()
+        self.networks: dict = {}
+        self.reset()  # builds the networks: a bad setting fails here, before any step
 
     def reset(self, seed: int | None = None) -> None:
         """A new episode starts with empty networks, as in the paper."""
         super().reset(seed)
-        p = self.network_params
-        self.networks = {"M": GapEkfRBF(3, 4, **p), "C": GapEkfRBF(6, 3, **p), "F": GapEkfRBF(3, 3, **p)}
-        if self.learn_gravity:
-            self.networks["G"] = GapEkfRBF(3, 1, **p)
-        self.samples = {name: ([], []) for name in self.networks}
+        names = ("M", "C", "F", "G") if self.learn_gravity else ("M", "C", "F")
+        widths = {"q": 3, "qc": 6, "qd": 3}
+        self.networks = {name: self._network_class(widths[SHAPES[name][0]], SHAPES[name][1], **self.network_params)
+                         for name in names}
+        self.samples = {name: SampleWindow(self.sample_memory, net.n_inputs, net.n_outputs)
+                        for name, net in self.networks.items()}
+        if self.blend is not None:
+            self.blend.reset()
         self._v_filtered = None
         self._tau_filtered = None
         self._tau_prev = None
@@ -126,31 +202,41 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
         xq = np.array(((q[0] + Q_OFFSET) / Q_RANGE, (q[1] + Q_OFFSET) / Q_RANGE, (q[2] + Q_OFFSET) / Q_RANGE))
         xv = np.array(((qd[0] + QD_OFFSET) / QD_RANGE, (qd[1] + QD_OFFSET) / QD_RANGE, (qd[2] + QD_OFFSET) / QD_RANGE))
-        xc = np.concatenate((xq, xv))
-        inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
+        inputs = {"M": xq, "C": np.concatenate((xq, xv)), "F": xv, "G": xq}
         if self.training == "privileged":
             if info is None or "privileged" not in info:
                 raise ValueError("rbf-fuzzy-vsc with training='privileged' needs info['privileged'] from ScaraRRP-v0")
-            out = self._learn_privileged(inputs, info["privileged"])
-            m, c, f = out["M"] * SCALES["M"], out["C"] * SCALES["C"], out["F"] * SCALES["F"]
-            g3 = float(out["G"][0]) * SCALES["G"] if "G" in out else self.nominal_gravity[2]
+            out, before = self._learn_privileged(inputs, info["privileged"])
+            m, c, f, g3 = self._entries(out)
+            entries = (m, c, f, g3 if self.learn_gravity else self.nominal_gravity[2])
         else:
+            before = self._predict_all(inputs) if self.blend is not None else None
             self._learn_measured(q, qd)
-            out = {name: net.predict(inputs[name]) for name, net in self.networks.items()}
-            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, qd)
-            m = m_nom + out["M"] * SCALES["M"]
-            c = c_nom + out["C"] * SCALES["C"]
-            f = f_nom + out["F"] * SCALES["F"]
-            g3 = g_nom + (float(out["G"][0]) * SCALES["G"] if "G" in out else 0.0)
-        m11, m12, m22, m33 = m.tolist()
-        c11, c12, c21 = c.tolist()
-        f1, f2, f3 = f.tolist()
-        self._estimates = (m, c, f, g3)
-        return (
-            m11 * qdd_r[0] + m12 * qdd_r[1] + c11 * qd_r[0] + c12 * qd_r[1] + f1,
-            m12 * qdd_r[0] + m22 * qdd_r[1] + c21 * qd_r[0] + f2,
-            m33 * qdd_r[2] + g3 + f3,
-        )
+            out = self._predict_all(inputs)
+            learned = self._entries(out)
+            entries = tuple(a + b for a, b in zip(learned, self._nominal_entries(q, qd)))
+        self._estimates = entries
+        tau = model_torque(*entries, qd_r, qdd_r)
+        if self.blend is None:
+            return tau
+        changed = [name for name, net in self.networks.items() if net.last_structure_change]
+        jump = None
+        if changed:
+            delta = {name: before[name] - out[name] for name in changed}
+            jump = model_torque(*self._entries(delta), qd_r, qdd_r)
+        return self.blend.step(tau, jump)
+
+    @staticmethod
+    def _entries(out):
+        """Network outputs (normalised) as physical entries (M 4, C 3, F 3, G3); a missing network gives 0."""
+        m = out["M"] * SCALES["M"] if "M" in out else np.zeros(4)
+        c = out["C"] * SCALES["C"] if "C" in out else np.zeros(3)
+        f = out["F"] * SCALES["F"] if "F" in out else np.zeros(3)
+        g3 = float(out["G"][0]) * SCALES["G"] if "G" in out else 0.0
+        return m, c, f, g3
+
+    def _predict_all(self, inputs):
+        return {name: net.predict(inputs[name]) for name, net in self.networks.items()}
 
     def switching_gains(self, s, ds):
         return self.fuzzy.gains(s, ds)
@@ -172,6 +258,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     def _learn_measured(self, q, qd):
         qd = np.asarray(qd, dtype=float)
+        for net in self.networks.values():
+            net.last_structure_change = False
         if self._v_filtered is None or self._tau_prev is None:
             self._v_filtered = qd.copy()
             return
@@ -199,7 +287,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v)
         nominal_torque = (maps["M"] @ m_nom / SCALES["M"] + maps["C"] @ c_nom / SCALES["C"] + f_nom
                           + np.array((0.0, 0.0, g_nom)))
-        priors = {name: net.predict(inputs[name]) for name, net in self.networks.items()}
+        priors = self._predict_all(inputs)
         residual = tau - nominal_torque - sum(maps[name] @ priors[name] for name in self.networks)
         if not np.all(np.isfinite(residual)):
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {residual}")
@@ -210,14 +298,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             posterior = self.networks[name].update_unchecked(inputs[name], residual + h @ priors[name], h)
             residual = residual - h @ (posterior - priors[name])
 
-    def _learn(self, name, x, y):
-        posterior = self.networks[name].update_unchecked(x, y)
-        xs, ys = self.samples[name]
-        xs.append(x)
-        ys.append(y)
-        return posterior
-
     def _learn_privileged(self, inputs, privileged):
+        """One update of each network on the true terms; returns the a-posteriori outputs and the a-priori
+        ones (``target - error``: the output before this step's update)."""
         mt, ct, ft = privileged["M"], privileged["C"], privileged["F"]
         targets = {
             "M": np.array((mt[0, 0], mt[0, 1], mt[1, 1], mt[2, 2])) / SCALES["M"],
@@ -226,7 +309,16 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         }
         if self.learn_gravity:
             targets["G"] = privileged["G"][2:] / SCALES["G"]
-        return {name: self._learn(name, inputs[name], y) for name, y in targets.items()}
+        out, before, after_error = {}, {}, {}
+        for name, y in targets.items():
+            net = self.networks[name]
+            post = net.update_unchecked(inputs[name], y)
+            out[name] = post
+            before[name] = y - net.last_error
+            after_error[name] = y - post
+            self.samples[name].append(inputs[name], y)
+        self._posterior_error = after_error
+        return out, before
 
     # --- telemetry and reports ---------------------------------------------------------------------
     def _extra_telemetry(self) -> None:
@@ -234,26 +326,36 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         t = self.telemetry
         t["M_hat"], t["C_hat"], t["F_hat"], t["G3_hat"] = m, c, f, g3
         t["n_neurons"] = {name: net.n_neurons for name, net in self.networks.items()}
-        # a-priori squared error of each network on this step's sample, physical units, mean over outputs
-        # measured mode: the a-priori torque residual each network saw, N^2 m^2
-        t["prior_mse"] = {
-            name: (float(net.last_error @ net.last_error) * SCALES[name] ** 2 / net.n_outputs
-                   if self.training == "privileged" else float(net.last_error @ net.last_error) / len(net.last_error))
-            for name, net in self.networks.items()
-        }
+        if self.training == "privileged":
+            # squared error of each network on this step's sample, physical units, mean over its outputs:
+            # before the update (a priori) and after it (a posteriori)
+            prior, posterior = {}, {}
+            for name, net in self.networks.items():
+                e = net.last_error
+                k = SCALES[name] ** 2 / net.n_outputs
+                prior[name] = float(e @ e) * k
+                post = self._posterior_error[name]
+                posterior[name] = float(post @ post) * k
+            t["prior_mse"], t["posterior_mse"] = prior, posterior
+        else:  # the a-priori torque residual each network saw, N^2 m^2
+            t["prior_mse"] = {name: float(net.last_error @ net.last_error) / len(net.last_error)
+                              for name, net in self.networks.items()}
+        if self.blend is not None:
+            t["blend_offset"] = self.blend.offset
 
     def frozen_errors(self) -> dict[str, np.ndarray]:
-        """Per-sample mean squared error (physical units) of each network as it is now, over every sample it
-        was trained on this episode, in order (one per control step with a training sample). Privileged
-        training only: measured samples carry no target of the network's own."""
+        """Per-sample mean squared error (physical units, mean over the network's outputs) of each network as
+        it is now, on the training samples kept: the last ``sample_memory`` samples of the episode (one per
+        control step), oldest first. With the defaults (5000) that is every sample of a 5 s episode at 1 kHz,
+        and the last 5 s of a longer one. Privileged training only: measured samples carry no target of the
+        network's own."""
         if self.training != "privileged":
             return {}
         result = {}
         for name, net in self.networks.items():
-            xs, ys = self.samples[name]
-            if not xs:
+            xs, ys = self.samples[name].arrays()
+            if not len(xs):
                 result[name] = np.zeros(0)
                 continue
-            pred = net.predict_batch(np.array(xs))
-            result[name] = np.mean(((pred - np.array(ys)) * SCALES[name]) ** 2, axis=1)
+            result[name] = np.mean(((net.predict_batch(xs) - ys) * SCALES[name]) ** 2, axis=1)
         return result

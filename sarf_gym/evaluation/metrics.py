@@ -14,13 +14,16 @@ import numpy as np
 __all__ = [
     "rms", "rms_after", "max_abs_after", "iae", "ise", "settling_time", "rms_torque", "control_energy",
     "torque_total_variation_rate", "high_frequency_share", "increment_reversal_rate", "saturation_share",
-    "TRANSIENT", "REVERSAL_TOLERANCE",
+    "largest_torque_step", "TRANSIENT", "REVERSAL_TOLERANCE", "STEP_WINDOW_START",
 ]
 
 #: The transient excluded by the "after" metrics, s (the paper: errors converge "after 1 s").
 TRANSIENT = 1.0
 #: Torque increments at most this large (N m) count as no change when counting reversals.
 REVERSAL_TOLERANCE = 1e-6
+#: The largest torque step is taken over increments from t >= this, s: the first 50 ms hold the controller's
+#: own start-up (its first step from zero torque, the first samples of its filters), not a step of learning.
+STEP_WINDOW_START = 0.05
 
 
 def _after(t, x, t0):
@@ -131,6 +134,20 @@ def increment_reversal_rate(t, torque, t0: float = TRANSIENT, tol: float = REVER
     return out
 
 
+def largest_torque_step(t, torque, t0: float = STEP_WINDOW_START) -> np.ndarray:
+    """``max_k |torque_{k+1} - torque_k|`` over the increments from samples with ``t_k >= t0`` (N m, N).
+
+    A smooth torque of amplitude A at f Hz steps by about ``2 pi f A dt`` per sample (0.15 N m for the
+    paper's reference at 1 kHz); a model that changes structure at once shows its jump here.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(torque, dtype=float)
+    keep = t[:-1] >= t0 - 1e-12
+    if not keep.any():
+        raise ValueError(f"no torque increment from t >= {t0} s (the episode ends at {float(np.max(t)):.3f} s)")
+    return np.abs(np.diff(x, axis=0))[keep].max(axis=0)
+
+
 def saturation_share(torque, torque_limit, rtol: float = 1e-9) -> np.ndarray:
     """Share of control periods in which the torque is at its limit (``|torque| >= limit (1 - rtol)``)."""
     limit = np.asarray(torque_limit, dtype=float)
@@ -155,6 +172,7 @@ METRIC_UNITS = {
     "torque_tv_per_s": "N m/s|N/s",
     "torque_hf_share": "1",
     "torque_reversals_per_s": "1/s",
+    "max_torque_step_after_50ms": "N m|N",
     "saturation_share": "1",
     "compute_time_per_step_us": "us",
 }
@@ -170,7 +188,8 @@ def _or_nan(fn, *args, **kwargs):
 def episode_metrics(traj) -> dict[str, np.ndarray]:
     """Every metric of one :class:`~sarf_gym.evaluation.rollout.Trajectory`: name -> per-joint values
     (shape (3,)); ``compute_time_per_step_us`` (the agent's mean ``act`` time) is one value for all joints.
-    Windows "after 1 s" are ``t >= TRANSIENT``; chattering metrics use the same window."""
+    Windows "after 1 s" are ``t >= TRANSIENT``; chattering metrics use the same window; the largest torque
+    step is over increments from ``t >= STEP_WINDOW_START`` (50 ms)."""
     t, e, ed, tau, dt = traj.step_times, traj.error, traj.velocity_error, traj.torque, traj.dt
     return {
         "rms_error": rms(e),
@@ -186,6 +205,7 @@ def episode_metrics(traj) -> dict[str, np.ndarray]:
         "torque_tv_per_s": _or_nan(torque_total_variation_rate, t, tau),
         "torque_hf_share": _or_nan(high_frequency_share, t, tau),
         "torque_reversals_per_s": _or_nan(increment_reversal_rate, t, tau),
+        "max_torque_step_after_50ms": _or_nan(largest_torque_step, t, tau),
         "saturation_share": saturation_share(tau, traj.torque_limit),
         "compute_time_per_step_us": np.full(3, 1e6 * float(np.mean(traj.compute_time))),
     }

@@ -33,6 +33,17 @@ symmetrised after each update; the Kalman gain uses ``np.linalg.solve``, never a
 is adjusted, the covariance is block-diagonal (one ``z x z`` block per neuron, ``z = Ny + Nx + 1``), so an
 update costs the same however large the network is, apart from the O(N) distance search.
 
+Two options that depart from the paper, both off by default (the controller turns them on, see
+:mod:`sarf_gym.agents.rbf_fuzzy_vsc`):
+
+- ``bias=True``: an output offset ``b`` (``yhat = b + sum_k ...``), one more block of the EKF updated with
+  the nearest neuron from the same innovation (no random walk). The first sample sets it (a Kalman step
+  from zero) instead of growing a neuron; later samples grow neurons as usual. Without it, a constant
+  target (M22, M33, G3) must be carried by the same Gaussian bumps as the varying ones.
+- ``influence_exponent``: the exponent of ``1.8 sigma`` in eqs. 16, 18 and 27 (the paper: ``Nx``, the
+  input dimension). On inputs that move along a curve in a 3-D or 6-D space the volume ``(1.8 sigma)^Nx``
+  of a new neuron is tiny against the others' and growth starves; 1 measures length along the curve.
+
 The defaults suit inputs normalised to about [0, 1] per dimension and outputs of order 1. At a 1 kHz
 sample rate ``n`` grows by 1000 a second, so ``gamma`` must be close to 1.
 """
@@ -44,9 +55,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sarf_gym.learning.gap_ekf_step import GROW, PRUNE, select_backend
+from sarf_gym.learning.gap_ekf_step import ADJUST, GROW, PRUNE, select_backend
 
-__all__ = ["GapEkfRBF", "GapEkfEvent"]
+__all__ = ["GapEkfRBF", "GapEkfEvent", "check_sample"]
+
+
+def check_sample(x, name: str, size: int) -> np.ndarray:
+    """``x`` as a float64 vector of shape ``(size,)``, or a ValueError naming ``name`` and the problem."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} must be finite, got {x}")
+    return x
 
 
 @dataclass(frozen=True)
@@ -75,6 +96,8 @@ class GapEkfRBF:
     e_prune         1e-4      pruning threshold on a neuron's influence
     sigma_min       1e-3      floor on the widths (safeguard)
     max_neurons     None      optional cap on the network size
+    bias            False     learn an output offset as one more EKF block (departure)
+    influence_exp.  None      exponent in the influence tests; None: n_inputs (the paper)
     pruning         corrected "corrected" (prune if influence < e_prune) or "printed" (the
                               paper's eq. 27, prune if > e_prune)
     backend         auto      "numpy" (the reference), "numba" (compiled, same arithmetic),
@@ -85,7 +108,8 @@ class GapEkfRBF:
     def __init__(self, n_inputs: int, n_outputs: int, *, eps_max: float = 1.0, eps_min: float = 0.1,
                  gamma: float = 0.999, kappa: float = 0.87, p0: float = 1.0, q0: float = 1e-4,
                  r: float = 0.5, e_growth: float = 1e-3, e_prune: float = 1e-4, sigma_min: float = 1e-3,
-                 max_neurons: int | None = None, pruning: str = "corrected", backend: str = "auto"):
+                 max_neurons: int | None = None, pruning: str = "corrected", backend: str = "auto",
+                 bias: bool = False, influence_exponent: float | None = None):
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -104,6 +128,12 @@ class GapEkfRBF:
             raise ValueError(f"pruning must be 'corrected' or 'printed', got {pruning!r}")
         if max_neurons is not None and (not isinstance(max_neurons, int) or max_neurons < 1):
             raise ValueError(f"max_neurons must be None or an integer >= 1, got {max_neurons!r}")
+        if not isinstance(bias, bool):
+            raise ValueError(f"bias must be True or False, got {bias!r}")
+        if influence_exponent is not None and not (
+                isinstance(influence_exponent, (int, float)) and not isinstance(influence_exponent, bool)
+                and math.isfinite(influence_exponent) and influence_exponent > 0):
+            raise ValueError(f"influence_exponent must be None or a finite number > 0, got {influence_exponent!r}")
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
         self.eps_max, self.eps_min, self.gamma, self.kappa = float(eps_max), float(eps_min), float(gamma), float(kappa)
@@ -111,6 +141,8 @@ class GapEkfRBF:
         self.e_growth, self.e_prune, self.sigma_min = float(e_growth), float(e_prune), float(sigma_min)
         self.max_neurons = max_neurons
         self.pruning = pruning
+        self.use_bias = bias
+        self.influence_exponent = float(self.n_inputs if influence_exponent is None else influence_exponent)
         self.backend, self._step = select_backend(backend)
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
@@ -125,12 +157,17 @@ class GapEkfRBF:
         self._sigma = np.empty(cap)
         self._a = np.empty((cap, self.n_outputs))
         self._p = np.empty((cap, self.z, self.z))
+        self._bias = np.zeros(self.n_outputs)
+        self._p_bias = self.p0 * np.eye(self.n_outputs)
         self._n = 0
+        self._nearest = -1
         self.n_samples = 0
         self.n_grown = 0
         self.n_pruned = 0
         self.events: list[GapEkfEvent] = []
         self.last_error = np.zeros(self.n_outputs)  # a-priori error of the last update
+        # True if the last update grew or pruned a neuron or adjusted another neuron than the one before
+        self.last_structure_change = False
 
     @property
     def n_neurons(self) -> int:
@@ -148,30 +185,27 @@ class GapEkfRBF:
     def weights(self) -> np.ndarray:
         return self._a[: self._n].copy()
 
+    @property
+    def bias(self) -> np.ndarray:
+        """The output offset (zeros unless ``bias=True``)."""
+        return self._bias.copy()
+
     def influences(self) -> np.ndarray:
         """``|a_j| (1.8 sigma_j)^Nx / sum_k (1.8 sigma_k)^Nx`` of every neuron (eq. 16, corrected)."""
         n = self._n
-        vol = (1.8 * self._sigma[:n]) ** self.n_inputs
+        vol = (1.8 * self._sigma[:n]) ** self.influence_exponent
         return np.linalg.norm(self._a[:n], axis=1) * vol / vol.sum() if n else np.zeros(0)
 
     # --- prediction -----------------------------------------------------------------------------------
-    def _check(self, x, name, size):
-        x = np.asarray(x, dtype=float)
-        if x.shape != (size,):
-            raise ValueError(f"{name} must have shape ({size},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"{name} must be finite, got {x}")
-        return x
-
     def predict(self, x) -> np.ndarray:
         """Network output at one input ``x`` of shape ``(n_inputs,)``; zeros before the first sample."""
-        x = self._check(x, "x", self.n_inputs)
+        x = check_sample(x, "x", self.n_inputs)
         n = self._n
         if n == 0:
-            return np.zeros(self.n_outputs)
+            return self._bias.copy()
         diff = self._mu[:n] - x
         phi = np.exp(-np.einsum("ij,ij->i", diff, diff) / (self._sigma[:n] ** 2))
-        return phi @ self._a[:n]
+        return phi @ self._a[:n] + self._bias
 
     def predict_batch(self, x) -> np.ndarray:
         """Outputs at many inputs, shape ``(m, n_outputs)`` for ``x`` of shape ``(m, n_inputs)``."""
@@ -180,9 +214,9 @@ class GapEkfRBF:
             raise ValueError(f"x must have shape (m, {self.n_inputs}), got {x.shape}")
         n = self._n
         if n == 0:
-            return np.zeros((x.shape[0], self.n_outputs))
+            return np.repeat(self._bias[None, :], x.shape[0], axis=0)
         d2 = ((x[:, None, :] - self._mu[None, :n, :]) ** 2).sum(axis=-1)
-        return np.exp(-d2 / self._sigma[:n] ** 2) @ self._a[:n]
+        return np.exp(-d2 / self._sigma[:n] ** 2) @ self._a[:n] + self._bias
 
     # --- learning -------------------------------------------------------------------------------------
     def update(self, x, y, output_map=None) -> np.ndarray:
@@ -194,13 +228,13 @@ class GapEkfRBF:
         neuron takes the amplitude that one Kalman step from zero gives, ``p0 H^T (p0 H H^T + r I)^-1 e``.
         Without it, ``H = I`` and a new neuron takes ``e`` itself (the paper's rule).
         """
-        x = self._check(x, "x", self.n_inputs)
+        x = check_sample(x, "x", self.n_inputs)
         if output_map is None:
-            return self.update_unchecked(x, self._check(y, "y", self.n_outputs))
+            return self.update_unchecked(x, check_sample(y, "y", self.n_outputs))
         h = np.asarray(output_map, dtype=float)
         if h.ndim != 2 or h.shape[1] != self.n_outputs or not np.all(np.isfinite(h)):
             raise ValueError(f"output_map must be a finite (m, {self.n_outputs}) matrix, got shape {h.shape}")
-        return self.update_unchecked(x, self._check(y, "y", h.shape[0]), h)
+        return self.update_unchecked(x, check_sample(y, "y", h.shape[0]), h)
 
     def update_unchecked(self, x: np.ndarray, y: np.ndarray, output_map: np.ndarray | None = None) -> np.ndarray:
         """:meth:`update` without input validation, for callers that pass finite float64 arrays of the
@@ -208,21 +242,20 @@ class GapEkfRBF:
         h = self._identity if output_map is None else output_map
         self.n_samples += 1
         n = self._n
-        posterior = np.empty(self.n_outputs)
         if n == 0:
-            amplitude = y.copy() if output_map is None else self._amplitude_through(h, y)
-            self.last_error = y.copy()
-            self._add(x, amplitude, self.kappa * self.eps_max)
-            posterior[:] = amplitude
-            return posterior
+            return self._first_neuron(x, y, h, output_map is None)
+        posterior = np.empty(self.n_outputs)
         error = np.empty(h.shape[0])
         eps_n = max(self.eps_max * math.exp(self._log_eps_decay * self.n_samples), self.eps_min)
         can_grow = self.max_neurons is None or n < self.max_neurons
         code, r, d = self._step(
-            self._mu, self._sigma, self._a, self._p, n, x, y, h, eps_n, self.kappa, self.r, self.q0,
-            self.e_growth, self.e_prune, self.sigma_min, can_grow, self.pruning == "printed", posterior, error,
+            self._mu, self._sigma, self._a, self._p, n, self._bias, self._p_bias, self.use_bias,
+            self.influence_exponent, x, y, h, eps_n, self.kappa, self.r, self.q0, self.e_growth, self.e_prune,
+            self.sigma_min, can_grow, self.pruning == "printed", posterior, error,
         )
         self.last_error = error
+        self.last_structure_change = code != ADJUST or r != self._nearest
+        self._nearest = r if code == ADJUST else -1
         if code == GROW:
             amplitude = error if output_map is None else self._amplitude_through(h, error)
             self._add(x, amplitude, max(self.kappa * d, self.sigma_min))
@@ -230,6 +263,32 @@ class GapEkfRBF:
         elif code == PRUNE:
             self._remove(r)
         return posterior
+
+    def _first_neuron(self, x, y, h, identity) -> np.ndarray:
+        """No neuron yet. Without a bias: add one with the sample as its amplitude (the paper). With a bias:
+        the first sample sets the bias (a Kalman step from zero); later ones add a neuron once the error
+        passes the growth threshold, and otherwise take a Kalman step on the bias alone."""
+        self.last_structure_change = True
+        self._nearest = -1
+        error = y - h @ self._bias
+        self.last_error = error
+        if not self.use_bias:
+            amplitude = y.copy() if identity else self._amplitude_through(h, y)
+            self._add(x, amplitude, self.kappa * self.eps_max)
+            return amplitude
+        if self.n_samples > 1 and math.sqrt(float(error @ error)) > self.e_growth:
+            amplitude = error if identity else self._amplitude_through(h, error)
+            self._add(x, amplitude, self.kappa * self.eps_max)
+            return self._bias + amplitude
+        pbh = self._p_bias @ h.T
+        innov = h @ pbh
+        innov.flat[:: h.shape[0] + 1] += self.r
+        gain = np.linalg.solve(innov, pbh.T).T
+        self._bias += gain @ error
+        p_bias = self._p_bias - gain @ pbh.T
+        self._p_bias = 0.5 * (p_bias + p_bias.T)
+        self.last_structure_change = False
+        return self._bias.copy()
 
     def _amplitude_through(self, h: np.ndarray, e: np.ndarray) -> np.ndarray:
         """A new neuron's amplitude seen through ``h``: the Kalman update of a zero amplitude with prior

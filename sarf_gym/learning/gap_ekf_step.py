@@ -2,16 +2,23 @@
 
 :func:`step_numpy` is the reference, written with numpy array operations. :func:`step_numba` is the same
 algorithm as explicit loops compiled by numba: a step of the reference costs ~40 numpy calls (~40 us),
-the compiled one about 1 us, which is what lets the controller run its three networks at 1 kHz many
-times faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
+the compiled one about 1 us, which is what lets the controller run its networks at 1 kHz many times
+faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
 
 Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``),
-the live size ``n >= 1`` and the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the
-identity for plain regression); they adjust neuron ``r`` in place when that is the decision, write the
-a-priori ``error`` and the a-posteriori output ``posterior`` at ``x``, and return ``(code, r, d)``:
-``ADJUST`` (EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
-``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``;
-``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller removes r; ``posterior`` already excludes it).
+the live size ``n >= 1``, the bias unit (``bias (ny,)`` and its covariance ``pb (ny, ny)``, used only if
+``use_bias``), the exponent ``nexp`` of the influence test and the output map ``h`` (``m x ny``: the
+sample is ``y = h yhat(x)``, the identity for plain regression). They adjust neuron ``r`` (and the bias)
+in place when that is the decision, write the a-priori ``error`` and the a-posteriori output
+``posterior`` at ``x``, and return ``(code, r, d)``: ``ADJUST`` (EKF on the nearest neuron r), ``GROW``
+(the caller adds a neuron at x with amplitude ``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for
+the identity) and width ``kappa d``; ``posterior`` holds the output before it) or ``PRUNE`` (EKF done,
+then the caller removes r; ``posterior`` already excludes it).
+
+The bias unit (a departure, off by default) is one more block of the block-diagonal EKF, updated with
+the nearest neuron from the same innovation (decoupled EKF): with ``B_b = h``,
+``S = R I + B_r^T P_r B_r + h P_b h^T``, ``K_r = P_r B_r S^-1``, ``K_b = P_b h^T S^-1``. It has no
+random-walk term: it is the constant part of the target, not something to track.
 """
 
 from __future__ import annotations
@@ -23,21 +30,21 @@ import numpy as np
 ADJUST, GROW, PRUNE = 0, 1, 2
 
 
-def step_numpy(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
-               can_grow, prune_printed, posterior, error):
+def step_numpy(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
+               e_prune, sigma_min, can_grow, prune_printed, posterior, error):
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
     diff = x - mu[:n]
     d2 = np.einsum("ij,ij->i", diff, diff)
     phi = np.exp(-d2 / sigma[:n] ** 2)
-    yhat = phi @ a[:n]
+    yhat = phi @ a[:n] + (bias if use_bias else 0.0)
     error[:] = y - h @ yhat
     r = int(np.argmin(d2))
     d = math.sqrt(d2[r])
-    vol_sum = float(((1.8 * sigma[:n]) ** nx).sum())
+    vol_sum = float(((1.8 * sigma[:n]) ** nexp).sum())
     if can_grow and d > eps_n:
-        new_vol = (1.8 * kappa * d) ** nx
+        new_vol = (1.8 * kappa * d) ** nexp
         if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
             posterior[:] = yhat
             return GROW, r, d
@@ -53,34 +60,47 @@ def step_numpy(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
     bt[:, z - 1] = a_r * (g * d2[r] / s_r)
     bt = h @ bt  # B^T of the measurement y = H yhat
     pr = p[r]
-    pb = pr @ bt.T
-    innov = bt @ pb + r_noise * np.eye(m)
-    gain = np.linalg.solve(innov, pb.T).T  # P B (R I + B^T P B)^-1
+    pbr = pr @ bt.T
+    innov = bt @ pbr + r_noise * np.eye(m)
+    if use_bias:
+        pbb = pb @ h.T
+        innov += h @ pbb
+    gain = np.linalg.solve(innov, pbr.T).T  # P B (R I + B^T P B)^-1
     dw = gain @ error
     a[r] += dw[:ny]
     mu[r] += dw[ny:ny + nx]
     sigma[r] = max(s_r + dw[z - 1], sigma_min)
-    p_new = pr - gain @ pb.T + q0 * np.eye(z)
+    p_new = pr - gain @ pbr.T + q0 * np.eye(z)
     p[r] = 0.5 * (p_new + p_new.T)
+    db = np.zeros(ny)
+    if use_bias:
+        gain_b = np.linalg.solve(innov, pbb.T).T
+        db = gain_b @ error
+        bias += db
+        pb_new = pb - gain_b @ pbb.T
+        pb[:] = 0.5 * (pb_new + pb_new.T)
 
     du = x - mu[r]
     phi_new = math.exp(-float(du @ du) / (sigma[r] * sigma[r]))
-    posterior[:] = yhat - phi_r * a_r + phi_new * a[r]
-    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
-    influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nx / vol_sum
+    posterior[:] = yhat - phi_r * a_r + phi_new * a[r] + db
+    vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
+    influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nexp / vol_sum
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         posterior -= phi_new * a[r]
         return PRUNE, r, d
     return ADJUST, r, d
 
 
-def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
-                can_grow, prune_printed, posterior, error):
+def _step_loops(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
+                e_prune, sigma_min, can_grow, prune_printed, posterior, error):
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
     z = ny + nx + 1
+    nb = ny if use_bias else 0
     yhat = np.zeros(ny)
+    for j in range(nb):
+        yhat[j] = bias[j]
     best = np.inf
     r = 0
     phi_r = 0.0
@@ -97,7 +117,7 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             best = d2
             r = k
             phi_r = ph
-        vol_sum += (1.8 * sigma[k]) ** nx
+        vol_sum += (1.8 * sigma[k]) ** nexp
     e2 = 0.0
     for i in range(m):
         acc = 0.0
@@ -107,7 +127,7 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
         e2 += error[i] * error[i]
     d = math.sqrt(best)
     if can_grow and d > eps_n:
-        new_vol = (1.8 * kappa * d) ** nx
+        new_vol = (1.8 * kappa * d) ** nexp
         if math.sqrt(e2) * new_vol / (vol_sum + new_vol) > e_growth:
             for j in range(ny):
                 posterior[j] = yhat[j]
@@ -130,22 +150,31 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
                 acc += h[i, j] * bf[j, k]
             bt[i, k] = acc
     pr = p[r]
-    pb = np.zeros((z, m))
+    # rows 0..z-1: P_r B_r; rows z..z+nb-1: P_b h^T (the bias block)
+    pbm = np.zeros((z + nb, m))
     for i in range(z):
         for j in range(m):
             acc = 0.0
             for k in range(z):
                 acc += pr[i, k] * bt[j, k]
-            pb[i, j] = acc
+            pbm[i, j] = acc
+    for i in range(nb):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += pb[i, k] * h[j, k]
+            pbm[z + i, j] = acc
     innov = np.zeros((m, m))
     for i in range(m):
         for j in range(m):
             acc = 0.0
             for k in range(z):
-                acc += bt[i, k] * pb[k, j]
+                acc += bt[i, k] * pbm[k, j]
+            for k in range(nb):
+                acc += h[i, k] * pbm[z + k, j]
             innov[i, j] = acc
         innov[i, i] += r_noise
-    # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pb^T
+    # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pbm^T
     chol = np.zeros((m, m))
     for i in range(m):
         for j in range(i + 1):
@@ -153,10 +182,10 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             for k in range(j):
                 acc -= chol[i, k] * chol[j, k]
             chol[i, j] = math.sqrt(acc) if i == j else acc / chol[j, j]
-    gain_t = np.zeros((m, z))
-    for col in range(z):
+    gain_t = np.zeros((m, z + nb))
+    for col in range(z + nb):
         for i in range(m):  # forward substitution
-            acc = pb[col, i]
+            acc = pbm[col, i]
             for k in range(i):
                 acc -= chol[i, k] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
@@ -165,8 +194,8 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             for k in range(i + 1, m):
                 acc -= chol[k, i] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
-    dw = np.zeros(z)
-    for i in range(z):
+    dw = np.zeros(z + nb)
+    for i in range(z + nb):
         acc = 0.0
         for j in range(m):
             acc += gain_t[j, i] * error[j]
@@ -181,12 +210,24 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
         for k in range(z):
             acc = pr[i, k]
             for j in range(m):
-                acc -= gain_t[j, i] * pb[k, j]
+                acc -= gain_t[j, i] * pbm[k, j]
             p_new[i, k] = acc
         p_new[i, i] += q0
     for i in range(z):
         for k in range(z):
             pr[i, k] = 0.5 * (p_new[i, k] + p_new[k, i])
+    if nb > 0:
+        pb_new = np.empty((nb, nb))
+        for i in range(nb):
+            bias[i] += dw[z + i]
+            for k in range(nb):
+                acc = pb[i, k]
+                for j in range(m):
+                    acc -= gain_t[j, z + i] * pbm[z + k, j]
+                pb_new[i, k] = acc
+        for i in range(nb):
+            for k in range(nb):
+                pb[i, k] = 0.5 * (pb_new[i, k] + pb_new[k, i])
 
     du2 = 0.0
     for i in range(nx):
@@ -196,9 +237,11 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
     a2 = 0.0
     for j in range(ny):
         posterior[j] = yhat[j] - phi_r * a_r[j] + phi_new * a[r, j]
+        if nb > 0:
+            posterior[j] += dw[z + j]
         a2 += a[r, j] * a[r, j]
-    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
-    influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nx / vol_sum
+    vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
+    influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nexp / vol_sum
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         for j in range(ny):
             posterior[j] -= phi_new * a[r, j]

@@ -1,0 +1,30 @@
+"""Why an a-priori or a-posteriori Table 2 cannot tell a tracker from a learner.
+
+    python baselines/table2_tracker.py [--scenario paper-disturbed]
+
+Runs rbf-fuzzy-vsc with the paper's GAP-EKF settings and R = 1e-8 and prints its Table 2 with the
+a-priori, a-posteriori and frozen columns, and the floor that the 3 sin 3t term puts under any F(q')
+(:func:`sarf_gym.evaluation.table2.tracker_report`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sarf_gym.evaluation.table2 import tracker_report  # noqa: E402
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="paper-disturbed")
+    args = parser.parse_args(argv)
+    print(tracker_report(args.scenario))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
