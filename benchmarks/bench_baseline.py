@@ -1,11 +1,13 @@
-"""Wall time of a 5 s paper episode (env + rbf-fuzzy-vsc, online learning included) against 5 s of
+"""Wall time of a 5 s paper episode (env + a learning agent, online learning included) against 5 s of
 simulated time, and the per-step cost of each part, measured in one run.
 
-    python benchmarks/bench_baseline.py [--repeats 3] [--horizon 5.0]
+    python benchmarks/bench_baseline.py [--repeats 3] [--horizon 5.0] [--agents rbf-fuzzy-vsc rbf-fuzzy-vsc-ls]
 
-Parts: the env step alone (replaying the episode's actions), the agent's ``act`` (all of it), the GAP-EKF
-updates of the three networks (replaying the episode's samples into fresh networks), the privileged
-terms read from ``info``, and the fuzzy gain (replaying the episode's s and s').
+Parts: the env step alone (replaying the episode's actions), the agent's ``act`` (all of it), the network
+updates (replaying the episode's kept samples into fresh networks), the privileged terms read from
+``info``, and the fuzzy gain (replaying the episode's s and s'). The default learning agent is
+``rbf-fuzzy-vsc`` (aim: >= 15x real time, 50x wished); ``rbf-fuzzy-vsc-ls`` runs the jointly
+least-squares learner.
 """
 
 from __future__ import annotations
@@ -14,16 +16,15 @@ import argparse
 import statistics
 import time
 
-import numpy as np
-
 from sarf_gym import agents
 from sarf_gym.evaluation import make_eval_env
-from sarf_gym.learning import GapEkfRBF
+
+DEFAULT_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-ls")
 
 
-def one_episode(horizon: float):
+def one_episode(name: str, horizon: float):
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=horizon, max_episode_steps=int(round(horizon / 1e-3)))
-    agent = agents.make("rbf-fuzzy-vsc", env)
+    agent = agents.make(name, env)
     obs, info = env.reset(seed=0)
     agent.reset()
     actions, s_log, ds_log = [], [], []
@@ -44,57 +45,66 @@ def one_episode(horizon: float):
     return env, agent, actions, s_log, ds_log, wall, act_time
 
 
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per episode")
-    args = parser.parse_args(argv)
-
-    one_episode(min(args.horizon, 0.05))  # warm-up: numba compile or cache load
+def measure(name: str, horizon: float, repeats: int) -> dict:
+    one_episode(name, min(horizon, 0.05))  # warm-up: numba compile or cache load
     walls, acts, envs, nets, privs, fuzzies = [], [], [], [], [], []
     steps = 0
-    for _ in range(args.repeats):
-        env, agent, actions, s_log, ds_log, wall, act_time = one_episode(args.horizon)
+    for _ in range(repeats):
+        env, agent, actions, s_log, ds_log, wall, act_time = one_episode(name, horizon)
         steps = len(actions)
         walls.append(wall)
         acts.append(act_time / steps)
         base = env.unwrapped
         base.reset(seed=0, options={"start": "reference"})
         t0 = time.perf_counter()
-        infos = []
-        for a in actions:
-            infos.append(base.step(a)[4])
+        infos = [base.step(a)[4] for a in actions]
         envs.append((time.perf_counter() - t0) / steps)
         t0 = time.perf_counter()
         for info in infos:
             p = info["privileged"]
-            p["M"], p["C"], p["F"]
+            p["M"], p["C"], p["F"], p["G"]
         privs.append((time.perf_counter() - t0) / steps)
-        fresh = {name: GapEkfRBF(net.n_inputs, net.n_outputs, **agent.network_params) for name, net in agent.networks.items()}
-        data = {name: (np.array(xs), np.array(ys)) for name, (xs, ys) in agent.samples.items()}
+        fresh = {n: type(net)(net.n_inputs, net.n_outputs, **agent.network_params) for n, net in agent.networks.items()}
+        data = agent.kept_samples()
+        kept = min(len(xs) for xs, _ in data.values())
         t0 = time.perf_counter()
-        for k in range(steps):
-            for name, net in fresh.items():
-                xs, ys = data[name]
+        for k in range(kept):
+            for n, net in fresh.items():
+                xs, ys = data[n]
                 net.update_unchecked(xs[k], ys[k])
-        nets.append((time.perf_counter() - t0) / steps)
+        nets.append((time.perf_counter() - t0) / kept)
         t0 = time.perf_counter()
         for s, ds in zip(s_log, ds_log):
             agent.fuzzy.gains(s, ds)
         fuzzies.append((time.perf_counter() - t0) / steps)
-
     wall = statistics.median(walls)
-    print(f"rbf-fuzzy-vsc on paper-disturbed, {args.horizon:g} s at 1 kHz ({steps} steps), "
-          f"GAP-EKF backend {agent.networks['M'].backend}")
-    print(f"  episode wall time        {wall:8.3f} s   -> {args.horizon / wall:6.1f}x faster than real time (aim: >= 10x)")
-    print(f"  per step: env.step       {1e6 * statistics.median(envs):8.1f} us")
-    print(f"  per step: agent.act      {1e6 * statistics.median(acts):8.1f} us, of which")
-    print(f"    3 GAP-EKF updates      {1e6 * statistics.median(nets):8.1f} us")
-    print(f"    privileged M, C, F     {1e6 * statistics.median(privs):8.1f} us")
-    print(f"    fuzzy gain (3 joints)  {1e6 * statistics.median(fuzzies):8.1f} us")
-    return {"horizon": args.horizon, "wall": wall, "real_time_factor": args.horizon / wall,
+    return {"agent": name, "horizon": horizon, "steps": steps, "wall": wall, "real_time_factor": horizon / wall,
             "env_us": 1e6 * statistics.median(envs), "act_us": 1e6 * statistics.median(acts),
-            "networks_us": 1e6 * statistics.median(nets)}
+            "networks_us": 1e6 * statistics.median(nets), "privileged_us": 1e6 * statistics.median(privs),
+            "fuzzy_us": 1e6 * statistics.median(fuzzies), "n_networks": len(agent.networks),
+            "backend": next(iter(agent.networks.values())).backend}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per episode")
+    parser.add_argument("--agents", nargs="+", default=list(DEFAULT_AGENTS))
+    args = parser.parse_args(argv)
+    results = {}
+    for name in args.agents:
+        r = measure(name, args.horizon, args.repeats)
+        results[name] = r
+        aim = " (aim: >= 15x, 50x wished)" if name == DEFAULT_AGENTS[0] else ""
+        print(f"{name} on paper-disturbed, {args.horizon:g} s at 1 kHz ({r['steps']} steps), backend {r['backend']}")
+        print(f"  episode wall time        {r['wall']:8.3f} s   -> {r['real_time_factor']:6.1f}x faster than real time{aim}")
+        print(f"  per step: env.step       {r['env_us']:8.1f} us")
+        print(f"  per step: agent.act      {r['act_us']:8.1f} us, of which")
+        print(f"    {r['n_networks']} network updates      {r['networks_us']:8.1f} us")
+        print(f"    privileged M, C, F, G  {r['privileged_us']:8.1f} us")
+        print(f"    fuzzy gain (3 joints)  {r['fuzzy_us']:8.1f} us")
+    first = results[args.agents[0]]
+    return {**first, "agents": results}
 
 
 if __name__ == "__main__":

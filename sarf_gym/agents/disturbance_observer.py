@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_S_SCALE
-from sarf_gym.agents.nominal_model import NominalModel
+from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.agents.sliding import SlidingModeAgent
 from sarf_gym.control.fuzzy import FuzzyGain
 
@@ -55,7 +55,7 @@ class SmcDobAgent(SlidingModeAgent):
                 math.isfinite(filter_time) and filter_time >= 0):
             raise ValueError(f"filter_time must be a finite number >= 0, got {filter_time!r}")
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
-        self.model = NominalModel(env.unwrapped.nominal_plant)
+        self.model = ModelTerms(env.unwrapped.nominal_plant)
         self.filter_time = float(filter_time)
         self._alpha = self.dt / (self.filter_time + self.dt)
 

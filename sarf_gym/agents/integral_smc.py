@@ -22,7 +22,7 @@ import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_S_SCALE
-from sarf_gym.agents.nominal_model import NominalModel
+from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.control.fuzzy import FuzzyGain
 from sarf_gym.validation import three_non_negative, three_positive
 
@@ -41,7 +41,7 @@ class IntegralSmcAgent(Agent):
         self.lam = three_positive("lam", lam)
         self.k_d = three_non_negative("k_d", k_d)
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
-        self.model = NominalModel(env.unwrapped.nominal_plant)
+        self.model = ModelTerms(env.unwrapped.nominal_plant)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)

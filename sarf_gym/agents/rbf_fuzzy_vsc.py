@@ -75,19 +75,29 @@ import inspect
 import numpy as np
 
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_LAMBDA, DEFAULT_S_SCALE
+from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.agents.sliding import SlidingModeAgent
 from sarf_gym.control.bumpless import BumplessBlend
 from sarf_gym.control.fuzzy import FuzzyGain
+from sarf_gym.envs.scara_rrp import PrivilegedTerms
 from sarf_gym.learning import GapEkfRBF, GapLsRBF
 from sarf_gym.learning.window import SampleWindow
+from sarf_gym.plant import ScaraPlant
 
 __all__ = ["RbfFuzzyVscAgent", "NETWORK_DEFAULTS", "PAPER_NETWORK", "LS_NETWORK_DEFAULTS", "LEARNERS"]
 
 Q_OFFSET, Q_RANGE = 0.5, 3.0
 QD_OFFSET, QD_RANGE = 6.0, 12.0
 SCALES = {"M": 4.0, "C": 4.0, "F": 50.0, "G": 10.0}
+#: flat indices of the learned entries in the true 3x3 M (M11, M12, M22, M33) and C (C11, C12, C21)
+_M_ENTRIES = np.array([0, 1, 4, 8])
+_C_ENTRIES = np.array([0, 1, 3])
+#: 1 / scale of each entry of ModelTerms.entries (M 4, C 3, F 3, G3)
+_INVERSE_SCALES = [1.0 / SCALES["M"]] * 4 + [1.0 / SCALES["C"]] * 3 + [1.0 / SCALES["F"]] * 3 + [1.0 / SCALES["G"]]
 #: network -> (input, number of outputs)
 SHAPES = {"M": ("q", 4), "C": ("qc", 3), "F": ("qd", 3), "G": ("q", 1)}
+#: squared scale over the number of outputs: a normalised squared error -> physical MSE over the entries
+_MSE_FACTOR = {name: SCALES[name] ** 2 / shape[1] for name, shape in SHAPES.items()}
 
 #: The paper's GAP-EKF settings with its typos corrected and no departure (inputs and outputs normalised).
 PAPER_NETWORK = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
@@ -180,6 +190,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._network_class = cls
         self.network_params = {**defaults, **(network or {}), "backend": backend}
         self.nominal_gravity = tuple(float(v) for v in env.unwrapped.nominal_plant.gravity(np.zeros(3)))
+        true_plant = getattr(env.unwrapped, "plant", None)
+        self._true_terms = ModelTerms(true_plant) if training == "privileged" and isinstance(true_plant, ScaraPlant) else None
         self.networks: dict = {}
         self.reset()  # builds the networks: a bad setting fails here, before any step
 
@@ -190,8 +202,13 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         widths = {"q": 3, "qc": 6, "qd": 3}
         self.networks = {name: self._network_class(widths[SHAPES[name][0]], SHAPES[name][1], **self.network_params)
                          for name in names}
-        self.samples = {name: SampleWindow(self.sample_memory, net.n_inputs, net.n_outputs)
-                        for name, net in self.networks.items()}
+        # one row per training sample: the normalised state (the networks' inputs) and every target
+        self._target_row = np.zeros(sum(net.n_outputs for net in self.networks.values()))
+        self._targets, start = {}, 0
+        for name, net in self.networks.items():  # views into the row, in the networks' order
+            self._targets[name] = self._target_row[start:start + net.n_outputs]
+            start += net.n_outputs
+        self.samples = SampleWindow(self.sample_memory, 6, len(self._target_row))
         if self.blend is not None:
             self.blend.reset()
         self._v_filtered = None
@@ -200,39 +217,48 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     # --- the model terms ---------------------------------------------------------------------------
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
-        xq = np.array(((q[0] + Q_OFFSET) / Q_RANGE, (q[1] + Q_OFFSET) / Q_RANGE, (q[2] + Q_OFFSET) / Q_RANGE))
-        xv = np.array(((qd[0] + QD_OFFSET) / QD_RANGE, (qd[1] + QD_OFFSET) / QD_RANGE, (qd[2] + QD_OFFSET) / QD_RANGE))
-        inputs = {"M": xq, "C": np.concatenate((xq, xv)), "F": xv, "G": xq}
+        x = np.array(((q[0] + Q_OFFSET) / Q_RANGE, (q[1] + Q_OFFSET) / Q_RANGE, (q[2] + Q_OFFSET) / Q_RANGE,
+                      (qd[0] + QD_OFFSET) / QD_RANGE, (qd[1] + QD_OFFSET) / QD_RANGE, (qd[2] + QD_OFFSET) / QD_RANGE))
+        xq = x[:3]
+        inputs = {"M": xq, "C": x, "F": x[3:], "G": xq}
         if self.training == "privileged":
             if info is None or "privileged" not in info:
                 raise ValueError("rbf-fuzzy-vsc with training='privileged' needs info['privileged'] from ScaraRRP-v0")
-            out, before = self._learn_privileged(inputs, info["privileged"])
-            m, c, f, g3 = self._entries(out)
-            entries = (m, c, f, g3 if self.learn_gravity else self.nominal_gravity[2])
+            out = self._learn_privileged(inputs, info)
+            before = None  # each network's output before the update is its target minus its a-priori error
+            entries = self._entries(out)
+            if not self.learn_gravity:
+                entries = (*entries[:3], self.nominal_gravity[2])
         else:
             before = self._predict_all(inputs) if self.blend is not None else None
             self._learn_measured(q, qd)
             out = self._predict_all(inputs)
             learned = self._entries(out)
-            entries = tuple(a + b for a, b in zip(learned, self._nominal_entries(q, qd)))
+            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, qd)
+            entries = ([a + b for a, b in zip(learned[0], m_nom.tolist())], [a + b for a, b in zip(learned[1], c_nom.tolist())],
+                       [a + b for a, b in zip(learned[2], f_nom.tolist())], learned[3] + g_nom)
         self._estimates = entries
         tau = model_torque(*entries, qd_r, qdd_r)
         if self.blend is None:
             return tau
-        changed = [name for name, net in self.networks.items() if net.last_structure_change]
         jump = None
-        if changed:
-            delta = {name: before[name] - out[name] for name in changed}
-            jump = model_torque(*self._entries(delta), qd_r, qdd_r)
+        for name, net in self.networks.items():
+            if net.last_structure_change:  # before minus after, for the networks that changed structure
+                if jump is None:
+                    jump = {}
+                jump[name] = (before[name] if before is not None else self._targets[name] - net.last_error) - out[name]
+        if jump is not None:
+            jump = model_torque(*self._entries(jump), qd_r, qdd_r)
         return self.blend.step(tau, jump)
 
     @staticmethod
     def _entries(out):
-        """Network outputs (normalised) as physical entries (M 4, C 3, F 3, G3); a missing network gives 0."""
-        m = out["M"] * SCALES["M"] if "M" in out else np.zeros(4)
-        c = out["C"] * SCALES["C"] if "C" in out else np.zeros(3)
-        f = out["F"] * SCALES["F"] if "F" in out else np.zeros(3)
-        g3 = float(out["G"][0]) * SCALES["G"] if "G" in out else 0.0
+        """Network outputs (normalised) as physical entries, lists of floats (M 4, C 3, F 3) and G3; a missing
+        network gives zeros."""
+        m = [v * 4.0 for v in out["M"].tolist()] if "M" in out else [0.0] * 4
+        c = [v * 4.0 for v in out["C"].tolist()] if "C" in out else [0.0] * 3
+        f = [v * 50.0 for v in out["F"].tolist()] if "F" in out else [0.0] * 3
+        g3 = float(out["G"][0]) * 10.0 if "G" in out else 0.0
         return m, c, f, g3
 
     def _predict_all(self, inputs):
@@ -298,27 +324,31 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             posterior = self.networks[name].update_unchecked(inputs[name], residual + h @ priors[name], h)
             residual = residual - h @ (posterior - priors[name])
 
-    def _learn_privileged(self, inputs, privileged):
-        """One update of each network on the true terms; returns the a-posteriori outputs and the a-priori
-        ones (``target - error``: the output before this step's update)."""
-        mt, ct, ft = privileged["M"], privileged["C"], privileged["F"]
-        targets = {
-            "M": np.array((mt[0, 0], mt[0, 1], mt[1, 1], mt[2, 2])) / SCALES["M"],
-            "C": np.array((ct[0, 0], ct[0, 1], ct[1, 0])) / SCALES["C"],
-            "F": ft / SCALES["F"],
-        }
-        if self.learn_gravity:
-            targets["G"] = privileged["G"][2:] / SCALES["G"]
-        out, before, after_error = {}, {}, {}
-        for name, y in targets.items():
-            net = self.networks[name]
-            post = net.update_unchecked(inputs[name], y)
-            out[name] = post
-            before[name] = y - net.last_error
-            after_error[name] = y - post
-            self.samples[name].append(inputs[name], y)
-        self._posterior_error = after_error
-        return out, before
+    def _learn_privileged(self, inputs, info):
+        """One update of each network on the true terms (into the target buffers ``self._targets``); returns
+        the a-posteriori outputs (the learners' buffers, valid until the next step).
+
+        When ``info["privileged"]`` is the env's own :class:`~sarf_gym.envs.scara_rrp.PrivilegedTerms` (the
+        true arm's terms at ``info``'s true state, computed with numpy when read: about 14 us a step), the
+        same terms are evaluated here in floats from the true arm (``env.unwrapped.plant``) at that state;
+        any other mapping is read as it is."""
+        privileged = info["privileged"]
+        targets = self._targets
+        if type(privileged) is PrivilegedTerms and self._true_terms is not None:
+            entries = self._true_terms.entries(info["q"].tolist(), info["qd"].tolist(), info["t"])
+            row = self._target_row
+            row[:] = [v * k for v, k in zip(entries[:len(row)], _INVERSE_SCALES)]  # without G3 if G is not learned
+        else:
+            privileged["M"].take(_M_ENTRIES, out=targets["M"])
+            privileged["C"].take(_C_ENTRIES, out=targets["C"])
+            np.multiply(privileged["F"], 1.0 / SCALES["F"], out=targets["F"])
+            targets["M"] *= 1.0 / SCALES["M"]
+            targets["C"] *= 1.0 / SCALES["C"]
+            if self.learn_gravity:
+                targets["G"][0] = privileged["G"][2] / SCALES["G"]
+        out = {name: net.update_unchecked(inputs[name], targets[name]) for name, net in self.networks.items()}
+        self.samples.append(inputs["C"], self._target_row)
+        return out
 
     # --- telemetry and reports ---------------------------------------------------------------------
     def _extra_telemetry(self) -> None:
@@ -331,11 +361,10 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             # before the update (a priori) and after it (a posteriori)
             prior, posterior = {}, {}
             for name, net in self.networks.items():
-                e = net.last_error
-                k = SCALES[name] ** 2 / net.n_outputs
-                prior[name] = float(e @ e) * k
-                post = self._posterior_error[name]
-                posterior[name] = float(post @ post) * k
+                k = _MSE_FACTOR[name]
+                before, after = net.last_squared_errors.tolist()
+                prior[name] = before * k
+                posterior[name] = after * k
             t["prior_mse"], t["posterior_mse"] = prior, posterior
         else:  # the a-priori torque residual each network saw, N^2 m^2
             t["prior_mse"] = {name: float(net.last_error @ net.last_error) / len(net.last_error)
@@ -352,10 +381,18 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if self.training != "privileged":
             return {}
         result = {}
-        for name, net in self.networks.items():
-            xs, ys = self.samples[name].arrays()
-            if not len(xs):
-                result[name] = np.zeros(0)
-                continue
-            result[name] = np.mean(((net.predict_batch(xs) - ys) * SCALES[name]) ** 2, axis=1)
+        for name, (xs, ys) in self.kept_samples().items():
+            net = self.networks[name]
+            result[name] = np.mean(((net.predict_batch(xs) - ys) * SCALES[name]) ** 2, axis=1) if len(ys) else np.zeros(0)
         return result
+
+    def kept_samples(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The kept training samples of each network, oldest first: ``{name: (inputs, targets)}``, both
+        normalised as the network sees them (privileged training)."""
+        states, targets = self.samples.arrays()
+        out, start = {}, 0
+        for name, net in self.networks.items():
+            columns = {"q": slice(0, 3), "qc": slice(0, 6), "qd": slice(3, 6)}[SHAPES[name][0]]
+            out[name] = (states[:, columns], targets[:, start:start + net.n_outputs])
+            start += net.n_outputs
+        return out

@@ -140,14 +140,31 @@ class GapEkfRBF:
         self.p0, self.q0, self.r = float(p0), float(q0), float(r)
         self.e_growth, self.e_prune, self.sigma_min = float(e_growth), float(e_prune), float(sigma_min)
         self.max_neurons = max_neurons
-        self.pruning = pruning
         self.use_bias = bias
         self.influence_exponent = float(self.n_inputs if influence_exponent is None else influence_exponent)
         self.backend, self._step = select_backend(backend)
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
         self._identity = np.eye(self.n_outputs)
+        self._settings = np.array([self.eps_max, self._log_eps_decay, self.eps_min, self.kappa, self.r, self.q0,
+                                   self.e_growth, self.e_prune, self.sigma_min, self.influence_exponent,
+                                   math.inf if max_neurons is None else max_neurons, float(bias), 0.0])
+        self.pruning = pruning
+        self._posterior = np.empty(self.n_outputs)
+        self._error = np.empty(self.n_outputs)
         self.reset()
+
+    @property
+    def pruning(self) -> str:
+        """"corrected" (prune if influence < e_prune) or "printed" (the paper's eq. 27)."""
+        return self._pruning
+
+    @pruning.setter
+    def pruning(self, value: str) -> None:
+        if value not in ("corrected", "printed"):
+            raise ValueError(f"pruning must be 'corrected' or 'printed', got {value!r}")
+        self._pruning = value
+        self._settings[-1] = float(value == "printed")
 
     # --- state ----------------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -166,6 +183,8 @@ class GapEkfRBF:
         self.n_pruned = 0
         self.events: list[GapEkfEvent] = []
         self.last_error = np.zeros(self.n_outputs)  # a-priori error of the last update
+        # squared norms of the last update's a-priori and a-posteriori errors (through the output map)
+        self.last_squared_errors = np.zeros(2)
         # True if the last update grew or pruned a neuron or adjusted another neuron than the one before
         self.last_structure_change = False
 
@@ -230,29 +249,29 @@ class GapEkfRBF:
         """
         x = check_sample(x, "x", self.n_inputs)
         if output_map is None:
-            return self.update_unchecked(x, check_sample(y, "y", self.n_outputs))
-        h = np.asarray(output_map, dtype=float)
-        if h.ndim != 2 or h.shape[1] != self.n_outputs or not np.all(np.isfinite(h)):
-            raise ValueError(f"output_map must be a finite (m, {self.n_outputs}) matrix, got shape {h.shape}")
-        return self.update_unchecked(x, check_sample(y, "y", h.shape[0]), h)
+            post = self.update_unchecked(x, check_sample(y, "y", self.n_outputs))
+        else:
+            h = np.asarray(output_map, dtype=float)
+            if h.ndim != 2 or h.shape[1] != self.n_outputs or not np.all(np.isfinite(h)):
+                raise ValueError(f"output_map must be a finite (m, {self.n_outputs}) matrix, got shape {h.shape}")
+            post = self.update_unchecked(x, check_sample(y, "y", h.shape[0]), h)
+        self.last_error = self.last_error.copy()
+        return post.copy()
 
     def update_unchecked(self, x: np.ndarray, y: np.ndarray, output_map: np.ndarray | None = None) -> np.ndarray:
         """:meth:`update` without input validation, for callers that pass finite float64 arrays of the
-        right shapes (the controller's hot path)."""
+        right shapes (the controller's hot path). The returned array and ``last_error`` are the learner's
+        own buffers: the next update overwrites them."""
         h = self._identity if output_map is None else output_map
         self.n_samples += 1
         n = self._n
         if n == 0:
             return self._first_neuron(x, y, h, output_map is None)
-        posterior = np.empty(self.n_outputs)
-        error = np.empty(h.shape[0])
-        eps_n = max(self.eps_max * math.exp(self._log_eps_decay * self.n_samples), self.eps_min)
-        can_grow = self.max_neurons is None or n < self.max_neurons
-        code, r, d = self._step(
-            self._mu, self._sigma, self._a, self._p, n, self._bias, self._p_bias, self.use_bias,
-            self.influence_exponent, x, y, h, eps_n, self.kappa, self.r, self.q0, self.e_growth, self.e_prune,
-            self.sigma_min, can_grow, self.pruning == "printed", posterior, error,
-        )
+        posterior = self._posterior
+        error = self._error if output_map is None else np.empty(h.shape[0])
+        sq = self.last_squared_errors
+        code, r, d = self._step(self._mu, self._sigma, self._a, self._p, n, self._bias, self._p_bias, x, y, h,
+                                self._settings, self.n_samples, posterior, error, sq)
         self.last_error = error
         self.last_structure_change = code != ADJUST or r != self._nearest
         self._nearest = r if code == ADJUST else -1
@@ -260,6 +279,8 @@ class GapEkfRBF:
             amplitude = error if output_map is None else self._amplitude_through(h, error)
             self._add(x, amplitude, max(self.kappa * d, self.sigma_min))
             posterior += amplitude
+            left = y - h @ posterior
+            sq[1] = left @ left
         elif code == PRUNE:
             self._remove(r)
         return posterior
@@ -272,6 +293,12 @@ class GapEkfRBF:
         self._nearest = -1
         error = y - h @ self._bias
         self.last_error = error
+        posterior = self._first_sample(x, y, h, identity, error)
+        left = y - h @ posterior
+        self.last_squared_errors[:] = error @ error, left @ left
+        return posterior
+
+    def _first_sample(self, x, y, h, identity, error) -> np.ndarray:
         if not self.use_bias:
             amplitude = y.copy() if identity else self._amplitude_through(h, y)
             self._add(x, amplitude, self.kappa * self.eps_max)

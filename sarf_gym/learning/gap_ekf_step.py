@@ -7,8 +7,10 @@ faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same event
 
 Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``),
 the live size ``n >= 1``, the bias unit (``bias (ny,)`` and its covariance ``pb (ny, ny)``, used only if
-``use_bias``), the exponent ``nexp`` of the influence test and the output map ``h`` (``m x ny``: the
-sample is ``y = h yhat(x)``, the identity for plain regression). They adjust neuron ``r`` (and the bias)
+``use_bias``), the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the identity for plain
+regression), the settings packed in one float array (:data:`SETTINGS`, so that a call passes few
+arguments: numba's dispatch costs about 0.1 us per argument) and the sample count. They write the squared norms of the a-priori and a-posteriori errors into ``sq`` (the
+second only when they adjust or prune: after growth the caller knows the posterior). They adjust neuron ``r`` (and the bias)
 in place when that is the decision, write the a-priori ``error`` and the a-posteriori output
 ``posterior`` at ``x``, and return ``(code, r, d)``: ``ADJUST`` (EKF on the nearest neuron r), ``GROW``
 (the caller adds a neuron at x with amplitude ``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for
@@ -28,10 +30,16 @@ import math
 import numpy as np
 
 ADJUST, GROW, PRUNE = 0, 1, 2
+#: the entries of the ``settings`` array, in order (flags as 0.0 / 1.0; max_neurons inf for no cap)
+SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "q0", "e_growth", "e_prune", "sigma_min",
+            "influence_exponent", "max_neurons", "use_bias", "prune_printed")
 
 
-def step_numpy(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
-               e_prune, sigma_min, can_grow, prune_printed, posterior, error):
+def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
+    (eps_max, log_decay, eps_min, kappa, r_noise, q0, e_growth, e_prune, sigma_min, nexp, max_neurons, use_bias,
+     prune_printed) = settings
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
@@ -40,6 +48,7 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kap
     phi = np.exp(-d2 / sigma[:n] ** 2)
     yhat = phi @ a[:n] + (bias if use_bias else 0.0)
     error[:] = y - h @ yhat
+    sq[0] = float(error @ error)
     r = int(np.argmin(d2))
     d = math.sqrt(d2[r])
     vol_sum = float(((1.8 * sigma[:n]) ** nexp).sum())
@@ -85,14 +94,21 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kap
     posterior[:] = yhat - phi_r * a_r + phi_new * a[r] + db
     vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
     influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nexp / vol_sum
+    code = ADJUST
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         posterior -= phi_new * a[r]
-        return PRUNE, r, d
-    return ADJUST, r, d
+        code = PRUNE
+    left = y - h @ posterior
+    sq[1] = float(left @ left)
+    return code, r, d
 
 
-def _step_loops(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
-                e_prune, sigma_min, can_grow, prune_printed, posterior, error):
+def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
+    eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
+    r_noise, q0, e_growth, e_prune, sigma_min = settings[4], settings[5], settings[6], settings[7], settings[8]
+    nexp, max_neurons, use_bias, prune_printed = settings[9], settings[10], settings[11] != 0.0, settings[12] != 0.0
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
@@ -125,6 +141,7 @@ def _step_loops(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, ka
             acc += h[i, j] * yhat[j]
         error[i] = y[i] - acc
         e2 += error[i] * error[i]
+    sq[0] = e2
     d = math.sqrt(best)
     if can_grow and d > eps_n:
         new_vol = (1.8 * kappa * d) ** nexp
@@ -242,24 +259,36 @@ def _step_loops(mu, sigma, a, p, n, bias, pb, use_bias, nexp, x, y, h, eps_n, ka
         a2 += a[r, j] * a[r, j]
     vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
     influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nexp / vol_sum
+    code = ADJUST
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         for j in range(ny):
             posterior[j] -= phi_new * a[r, j]
-        return PRUNE, r, d
-    return ADJUST, r, d
+        code = PRUNE
+    left2 = 0.0
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * posterior[j]
+        left2 += acc * acc
+    sq[1] = left2
+    return code, r, d
 
 
 _compiled = None
 
 
-def step_numba(*args):
-    """The loop transcription, compiled on first use (cached on disk by numba)."""
+def compiled_step():
+    """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
         import numba
 
         _compiled = numba.njit(cache=True)(_step_loops)
-    return _compiled(*args)
+    return _compiled
+
+
+def step_numba(*args):
+    return compiled_step()(*args)
 
 
 def numba_available() -> bool:
@@ -277,7 +306,7 @@ def select_backend(backend: str):
     if backend == "numba" or (backend == "auto" and numba_available()):
         if not numba_available():
             raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", step_numba
+        return "numba", compiled_step()
     if backend == "auto":
         return "numpy", step_numpy
     raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")

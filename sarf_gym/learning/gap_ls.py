@@ -96,6 +96,10 @@ class GapLsRBF:
         self.max_neurons = max_neurons
         self.backend, self._step = select_backend(backend)
         self._log_eps_decay = math.log(self.gamma)
+        self._settings = np.array([self.eps_max, self._log_eps_decay, self.eps_min, self.kappa, self.r, self.e_growth,
+                                   self.influence_exponent, math.inf if max_neurons is None else max_neurons])
+        self._posterior = np.empty(self.n_outputs)
+        self._error = np.empty(self.n_outputs)
         self.reset()
 
     # --- state ----------------------------------------------------------------------------------------
@@ -118,6 +122,7 @@ class GapLsRBF:
         self.events: list[GapEkfEvent] = []
         self.last_error = np.zeros(self.n_outputs)  # a-priori error of the last update
         self.last_structure_change = False  # True if the last update grew the network (and refitted)
+        self.last_squared_errors = np.zeros(2)  # squared norms of the last a-priori and a-posteriori errors
 
     @property
     def n_neurons(self) -> int:
@@ -186,20 +191,19 @@ class GapLsRBF:
         if output_map is not None:
             raise ValueError("GapLsRBF learns from direct samples only: output_map must be None, got a "
                              f"{np.shape(output_map)} array (GapEkfRBF learns through a map)")
-        return self.update_unchecked(check_sample(x, "x", self.n_inputs), check_sample(y, "y", self.n_outputs))
+        post = self.update_unchecked(check_sample(x, "x", self.n_inputs), check_sample(y, "y", self.n_outputs))
+        self.last_error = self.last_error.copy()
+        return post.copy()
 
     def update_unchecked(self, x: np.ndarray, y: np.ndarray, output_map=None) -> np.ndarray:
-        """:meth:`update` without input validation (finite float64 arrays of the right shapes)."""
+        """:meth:`update` without input validation (finite float64 arrays of the right shapes). The returned
+        array and ``last_error`` are the learner's own buffers: the next update overwrites them."""
         self.n_samples += 1
-        eps_n = max(self.eps_max * math.exp(self._log_eps_decay * self.n_samples), self.eps_min)
-        posterior = np.empty(self.n_outputs)
-        error = np.empty(self.n_outputs)
-        n = self._n
-        can_grow = self.max_neurons is None or n < self.max_neurons
+        posterior, error = self._posterior, self._error
         slot = self._slot
-        code, d = self._step(self._mu, self._sigma, self._w, self._p, n, x, y, self._buf_x, self._buf_y,
-                             self._buf_phi, slot, eps_n, self.kappa, self.r, self.e_growth,
-                             self.influence_exponent, can_grow, posterior, error)
+        sq = self.last_squared_errors
+        code, d = self._step(self._mu, self._sigma, self._w, self._p, self._n, x, y, self._buf_x, self._buf_y,
+                             self._buf_phi, slot, self._settings, self.n_samples, posterior, error, sq)
         self._slot = (slot + 1) % self.memory
         self._kept = min(self._kept + 1, self.memory)
         self.last_error = error
@@ -207,7 +211,9 @@ class GapLsRBF:
         if code == GROW:
             self._add(x, self.kappa * (d if math.isfinite(d) else self.eps_max))
             self.refit()
-            posterior = self._buf_phi[slot, : self._n + 1] @ self._w[: self._n + 1]
+            posterior[:] = self._buf_phi[slot, : self._n + 1] @ self._w[: self._n + 1]
+            left = y - posterior
+            sq[1] = left @ left
         return posterior
 
     def refit(self) -> None:

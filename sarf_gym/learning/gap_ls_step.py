@@ -7,8 +7,10 @@ Both take the network's arrays (centres ``mu (cap, nx)``, widths ``sigma (cap,)`
 ``w (cap + 1, ny)`` whose row 0 is the bias unit, the amplitude covariance ``p (cap + 1, cap + 1)``), the
 live number of Gaussian units ``n >= 0``, the sample ``(x, y)``, and the ring buffer of kept samples
 (``buf_x (memory, nx)``, ``buf_y (memory, ny)`` and their basis rows ``buf_phi (memory, cap + 1)``; row
-``slot`` is overwritten with this sample: centres and widths never move, so a kept row stays exact). They
-write the a-priori ``error`` and the a-posteriori output ``posterior`` at ``x`` and return ``(code, d)``:
+``slot`` is overwritten with this sample: centres and widths never move, so a kept row stays exact), the
+settings packed in one float array (:data:`SETTINGS`) and the sample count. They
+write the a-priori ``error``, the a-posteriori output ``posterior`` at ``x`` and the squared norms of the
+a-priori and a-posteriori errors into ``sq`` (the second not after growth) and return ``(code, d)``:
 
 - ``GROW``: the growth test passed (``d > eps_n`` and the new unit's influence
   ``|e| v_new / (sum_k v_k + v_new) > e_growth`` with ``v = (1.8 width)^nexp``); nothing was changed
@@ -26,10 +28,14 @@ import math
 import numpy as np
 
 ADJUST, GROW = 0, 1
+#: the entries of the ``settings`` array, in order (max_neurons inf for no cap)
+SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "e_growth", "influence_exponent", "max_neurons")
 
 
-def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, kappa, r_noise, e_growth, nexp,
-               can_grow, posterior, error):
+def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings, n_samples, posterior, error, sq):
+    eps_max, log_decay, eps_min, kappa, r_noise, e_growth, nexp, max_neurons = settings
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     buf_x[slot] = x
     buf_y[slot] = y
     nb = n + 1
@@ -40,6 +46,7 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, kap
     phi[1:] = np.exp(-d2 / sigma[:n] ** 2)
     yhat = phi @ w[:nb]
     error[:] = y - yhat
+    sq[0] = float(error @ error)
     d = math.sqrt(float(d2.min())) if n else math.inf
     if can_grow and d > eps_n:
         if n:
@@ -56,11 +63,16 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, kap
     w[:nb] += np.outer(pphi / denom, error)
     pn -= np.outer(pphi, pphi) / denom
     posterior[:] = yhat + (float(phi @ pphi) / denom) * error
+    left = y - posterior
+    sq[1] = float(left @ left)
     return ADJUST, d
 
 
-def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, kappa, r_noise, e_growth, nexp,
-                can_grow, posterior, error):
+def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings, n_samples, posterior, error, sq):
+    eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
+    r_noise, e_growth, nexp, max_neurons = settings[4], settings[5], settings[6], settings[7]
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     nx = x.shape[0]
     ny = w.shape[1]
     nb = n + 1
@@ -89,6 +101,7 @@ def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, ka
         posterior[j] = acc
         error[j] = y[j] - acc
         e2 += error[j] * error[j]
+    sq[0] = e2
     d = math.sqrt(best)
     if can_grow and d > eps_n:
         share = 1.0
@@ -113,22 +126,30 @@ def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, eps_n, ka
         for k in range(nb):
             p[i, k] -= pphi[i] * pphi[k] / denom  # as numpy's outer(pphi, pphi) / denom: symmetric
     share = quad / denom
+    left2 = 0.0
     for j in range(ny):
         posterior[j] += share * error[j]
+        t = y[j] - posterior[j]
+        left2 += t * t
+    sq[1] = left2
     return ADJUST, d
 
 
 _compiled = None
 
 
-def step_numba(*args):
-    """The loop transcription, compiled on first use (cached on disk by numba)."""
+def compiled_step():
+    """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
         import numba
 
         _compiled = numba.njit(cache=True)(_step_loops)
-    return _compiled(*args)
+    return _compiled
+
+
+def step_numba(*args):
+    return compiled_step()(*args)
 
 
 def select_backend(backend: str):
@@ -140,7 +161,7 @@ def select_backend(backend: str):
     if backend == "numba" or (backend == "auto" and numba_available()):
         if not numba_available():
             raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", step_numba
+        return "numba", compiled_step()
     if backend == "auto":
         return "numpy", step_numpy
     raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
