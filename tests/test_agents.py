@@ -5,6 +5,7 @@ import pytest
 
 from sarf_gym import agents
 from sarf_gym.agents.classical import DEFAULT_K_MAX
+from sarf_gym.agents.rbf_fuzzy_vsc import PAPER_NETWORK
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout
 from sarf_gym.evaluation.table2 import per_second_mse
 
@@ -25,7 +26,8 @@ def vsc_rest():
 
 
 def test_registry_names_and_errors():
-    assert {"rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "fuzzy-vsc-nominal", "smc-sign", "smc-sat", "computed-torque",
+    assert {"rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd", "fuzzy-vsc-nominal",
+            "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sign", "smc-sat", "computed-torque",
             "pd"} <= set(agents.names())
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown agent 'lqr'; known agents: \[.*'pd'"):
@@ -34,8 +36,27 @@ def test_registry_names_and_errors():
         agents.make("smc-sign", env, switching="tanh")
     with pytest.raises(ValueError, match="lam"):
         agents.make("rbf-fuzzy-vsc", env, lam=-1)
-    with pytest.raises(ValueError, match=r"unknown network hyperparameter\(s\) \['rate'\]"):
+    with pytest.raises(ValueError, match=r"unknown network hyperparameter\(s\) \['rate'\] for learner='paper'"):
         agents.make("rbf-fuzzy-vsc", env, network={"rate": 1})
+    with pytest.raises(ValueError, match=r"unknown network hyperparameter\(s\) \['q0'\] for learner='joint-ls'"):
+        agents.make("rbf-fuzzy-vsc-ls", env, network={"q0": 1e-4})  # no random walk in joint least squares
+    with pytest.raises(ValueError, match=r"learner must be one of \['paper', 'joint-ls'\], got 'ekf'"):
+        agents.make("rbf-fuzzy-vsc", env, learner="ekf")
+    with pytest.raises(ValueError, match="training='measured' .* only learner='paper'.*got learner='joint-ls'"):
+        agents.make("rbf-fuzzy-vsc-measured", env, learner="joint-ls")
+    with pytest.raises(ValueError, match="kappa must be a finite number > 0, got -3"):
+        agents.make("rbf-fuzzy-vsc-ls", env, network={"kappa": -3})
+    for option, value in (("bumpless", "yes"), ("learn_gravity", 1)):
+        with pytest.raises(ValueError, match=f"{option} must be True or False, got {value!r}"):
+            agents.make("rbf-fuzzy-vsc", env, **{option: value})
+    with pytest.raises(ValueError, match="blend steps must be a finite number > 0, got 0"):
+        agents.make("rbf-fuzzy-vsc", env, blend_steps=0)
+    with pytest.raises(ValueError, match="sample_memory must be an integer >= 1, got 0.5"):
+        agents.make("rbf-fuzzy-vsc", env, sample_memory=0.5)
+    with pytest.raises(ValueError, match="filter_time must be a finite number >= 0, got -0.002"):
+        agents.make("smc-dob", env, filter_time=-0.002)
+    with pytest.raises(ValueError, match="lam"):
+        agents.make("smc-integral", env, lam=0)
     with pytest.raises(ValueError, match="training must be 'privileged' or 'measured'"):
         agents.make("rbf-fuzzy-vsc", env, training="oracle")
     with pytest.raises(ValueError, match="filter_time"):
@@ -73,14 +94,16 @@ def test_the_linear_term_option_reaches_within_one_second_without_chattering():
     assert np.all(m["torque_reversals_per_s"] <= 50)
 
 
-def test_network_errors_two_ways_differ(vsc_reference):
+def test_the_papers_learner_tracks_its_targets(vsc_reference):
     t = vsc_reference.step_times
     for net in ("M", "C", "F"):
         prior = per_second_mse(t, vsc_reference.telemetry["prior_mse"][net])
+        posterior = per_second_mse(t, vsc_reference.telemetry["posterior_mse"][net])
         frozen = per_second_mse(t, vsc_reference.extras["frozen_mse"][net])
         assert np.all(np.isfinite(prior)) and np.all(np.isfinite(frozen))
         assert prior[-1] < prior[0]  # online, the a-priori error falls as the network adapts
-        # the network frozen at the end has not learned the whole trajectory: it tracked it
+        assert np.all(posterior <= prior)
+        # even with its departures the GAP-EKF, frozen at the end, has not learned the trajectory: it tracked it
         assert frozen[1:].mean() > 10 * prior[1:].mean()
     sizes = vsc_reference.telemetry["n_neurons"]
     assert all(sizes[n][-1] >= 1 for n in ("M", "C", "F"))
@@ -164,3 +187,186 @@ def test_measured_training_survives_measurement_noise():
 def test_measured_training_with_the_linear_term_reaches_from_rest():
     traj = run("rbf-fuzzy-vsc-measured", "rest", k_d=10.0)
     assert np.abs(traj.q - traj.q_des)[traj.t >= 1.0].max() < 1e-2
+
+
+# --- the jointly least-squares learner, bumpless changes, the strongest classical references ---------
+LEARNING_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls",
+                   "rbf-fuzzy-vsc-ls-kd")
+
+
+@pytest.fixture(scope="module")
+def ls_reference():
+    return run("rbf-fuzzy-vsc-ls", "reference")
+
+
+def test_the_joint_ls_learner_learns_the_map(ls_reference):
+    # issue 11's aims: frozen at the end of the 5 s, scored on the run after the first 2 s (physical units:
+    # kg^2 m^4 for M, kg^2 m^4 / s^2 for C), and the frozen score within 10x of the a-priori one
+    t = ls_reference.step_times
+    frozen = {n: v[t >= 2.0].mean() for n, v in ls_reference.extras["frozen_mse"].items()}
+    prior = {n: v[t >= 2.0].mean() for n, v in ls_reference.telemetry["prior_mse"].items()}
+    assert frozen["M"] <= 1e-7 and frozen["C"] <= 1e-6
+    for net in ("M", "C"):
+        assert frozen[net] <= 10 * prior[net]
+    m = episode_metrics(ls_reference)
+    assert m["rms_error_after_1s"].max() <= 2e-3 and np.all(m["torque_reversals_per_s"] <= 5)
+
+
+@pytest.mark.parametrize("name", LEARNING_AGENTS)
+def test_learning_makes_no_torque_steps(name):
+    # issue 11's aim on paper-disturbed: largest one-step torque change after 50 ms <= 1 N m, <= 5 reversals/s
+    m = episode_metrics(run(name, "reference"))
+    assert m["max_torque_step_after_50ms"].max() <= 1.0
+    assert m["torque_reversals_per_s"].max() <= 5.0
+
+
+def replay(agent, steps):
+    agent.reset()
+    return np.array([agent.act(obs, info) for obs, info in steps])
+
+
+BLEND_CASES = {  # the paper's GAP-EKF settings step the torque at growth (15.9 N m at 0.668 s); joint-ls barely
+    "paper-settings": ("rbf-fuzzy-vsc", {"network": PAPER_NETWORK, "learn_gravity": False}, 0.05),
+    "joint-ls": ("rbf-fuzzy-vsc-ls", {}, 0.0),
+}
+
+
+@pytest.mark.parametrize("case", BLEND_CASES)
+def test_the_bumpless_blend_leaves_the_steady_output_unchanged(case):
+    name, kwargs, raw_step_at_least = BLEND_CASES[case]
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    driver = agents.make(name, env, **kwargs)
+    obs, info = env.reset(seed=0)
+    driver.reset()
+    steps, changes = [], []
+    for _ in range(5000):
+        steps.append((obs, info))
+        obs, _, _, _, info = env.step(driver.act(obs, info))
+        changes.append(any(net.last_structure_change for net in driver.networks.values()))
+    # the same observations into a blended and an unblended agent: the networks learn the same (the
+    # privileged targets do not depend on the torque), the outputs differ only by the decaying offset
+    blended = replay(agents.make(name, env, **kwargs), steps)
+    raw = replay(agents.make(name, env, bumpless=False, **kwargs), steps)
+    changes = np.array(changes)
+    # steady: no structural change in the last 500 steps (the offset has decayed by exp(-25))
+    recent = np.convolve(changes, np.ones(500), mode="full")[: len(changes)] > 0
+    steady = ~recent
+    assert changes.sum() >= 5 and steady.sum() >= 100
+    np.testing.assert_allclose(blended[steady], raw[steady], rtol=0, atol=1e-7)  # to the float32 action's last bit
+    assert np.abs(blended[~steady] - raw[~steady]).max() > 1e-4  # it did blend something in
+    # at the structural changes after the first 50 ms: the raw torque steps, the blended one stays < 1 N m
+    at = np.flatnonzero(changes[50:]) + 50
+    step = {k: np.abs(v[at] - v[at - 1]).max() for k, v in (("raw", raw), ("blended", blended))}
+    assert step["raw"] >= raw_step_at_least and step["blended"] <= 0.01  # actions: 1 N m = 0.01
+
+
+def test_the_blend_offset_decays_over_its_steps():
+    from sarf_gym.control.bumpless import BumplessBlend
+
+    blend = BumplessBlend(20)
+    assert blend.step((1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)  # no change: the output passes unchanged
+    assert blend.step((1.0, 2.0, 3.0), jump=(-5.0, 0.0, 0.5)) == (-4.0, 2.0, 3.5)  # the jump is held back
+    for _ in range(20):
+        out = blend.step((1.0, 2.0, 3.0))
+    np.testing.assert_allclose(out, (1.0 - 5.0 * np.exp(-1.0), 2.0, 3.0 + 0.5 * np.exp(-1.0)), rtol=1e-12)
+
+
+def test_frozen_errors_keep_a_bounded_window():
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    agent = agents.make("rbf-fuzzy-vsc-ls", env, sample_memory=1000)
+    traj = rollout(env, agent, 0)
+    frozen = traj.extras["frozen_mse"]
+    assert set(frozen) == {"M", "C", "F", "G"} and all(len(v) == 1000 for v in frozen.values())
+    xs, ys = agent.kept_samples()["M"]
+    m_true = env.unwrapped.plant.mass_matrix(traj.q[-1001:-1])  # the last 1000 training states
+    np.testing.assert_allclose(ys[:, 0] * 4.0, m_true[:, 0, 0], rtol=1e-12)
+    per_second = per_second_mse(traj.step_times, frozen["M"])
+    assert np.all(np.isnan(per_second[:4])) and np.isfinite(per_second[4])  # the window is the last second
+
+
+def test_the_fast_privileged_targets_equal_the_envs_terms():
+    from sarf_gym.agents.model_terms import ModelTerms
+
+    env = make_eval_env("payload", 0, "rest")
+    obs, info = env.reset(seed=0)
+    true_terms, nominal_terms = ModelTerms(env.unwrapped.plant), ModelTerms(env.unwrapped.nominal_plant)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        obs, _, _, _, info = env.step(rng.uniform(-0.3, 0.3, 3).astype(np.float32))
+        p = info["privileged"]
+        expected = [p["M"][0, 0], p["M"][0, 1], p["M"][1, 1], p["M"][2, 2], p["C"][0, 0], p["C"][0, 1],
+                    p["C"][1, 0], *p["F"], p["G"][2]]
+        got = true_terms.entries(info["q"].tolist(), info["qd"].tolist(), info["t"])
+        np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-13)
+        x, y = rng.normal(size=3), rng.normal(size=3)
+        plant = env.unwrapped.nominal_plant
+        q, qd = info["q"], info["qd"]
+        reference = plant.mass_matrix(q) @ x + plant.coriolis_matrix(q, qd) @ y + plant.gravity(q) + plant.friction(qd, 0.0)
+        np.testing.assert_allclose(nominal_terms.torque(q.tolist(), qd.tolist(), x, y), reference, rtol=1e-13, atol=1e-12)
+
+
+def test_the_agent_reads_any_other_privileged_mapping_as_it_is():
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    obs, info = env.reset(seed=0)
+    fast, slow = agents.make("rbf-fuzzy-vsc", env), agents.make("rbf-fuzzy-vsc", env)
+    fast.reset()
+    slow.reset()
+    for _ in range(300):
+        action = fast.act(obs, info)
+        plain = {**info, "privileged": {k: np.array(v) for k, v in info["privileged"].items()}}
+        np.testing.assert_allclose(slow.act(obs, plain), action, rtol=1e-9, atol=1e-9)
+        obs, _, _, _, info = env.step(action)
+
+
+def constant_disturbance_env(payload=0.5):
+    """Only a known constant disturbance: the payload's unmodelled weight on joint 3 (-payload g), a
+    constant reference started on it, no friction, no Gamma_d."""
+    from sarf_gym.trajectories import SineReference
+
+    hold = SineReference((1.0, 1.0, 0.5), (((0.0, 1.0, 0.0),),) * 3)
+    return make_eval_env("paper-nominal", 0, "reference", friction=False, payload=payload, reference=hold)
+
+
+@pytest.mark.parametrize("name", ["smc-dob", "smc-integral"])
+def test_a_known_constant_disturbance_is_rejected_exactly_in_steady_state(name):
+    env = constant_disturbance_env()
+    agent = agents.make(name, env)
+    traj = rollout(env, agent, 0)
+    # exact up to the float32 action: its quantum near 9.8 N is 100 N * 2^-27 = 7.5e-7 N, so the applied
+    # torque (and the observer's estimate from it) can miss the weight by that much, and the arm drifts by
+    # about 1e-8 before the next quantum
+    error = np.abs(traj.q - traj.q_des)[traj.t >= 3.0]
+    assert error.max() < 1e-7
+    if name == "smc-dob":
+        np.testing.assert_allclose(agent.d_hat, (0.0, 0.0, -0.5 * 9.8), atol=1e-6)
+    # the same law without the observer (or the integral) keeps a steady error: K ~ 67 |s| must hold 4.9 N
+    nominal = rollout(env, agents.make("fuzzy-vsc-nominal", env), 0)
+    assert np.abs(nominal.q - nominal.q_des)[nominal.t >= 3.0, 2].min() > 1e-4
+
+
+def test_smc_dob_tracks_to_the_observers_floor_smoothly():
+    # issue 11's aims on paper-disturbed: <= 5e-6 RMS after 1 s from the reference, TV <= 100, <= 5 rev/s;
+    # from rest, |e| < 1e-2 within 0.5 s without chattering
+    m = episode_metrics(run("smc-dob", "reference"))
+    assert m["rms_error_after_1s"].max() <= 5e-6
+    assert m["torque_tv_per_s"].max() <= 100 and m["torque_reversals_per_s"].max() <= 5
+    rest = episode_metrics(run("smc-dob", "rest"))
+    assert rest["settling_time"].max() <= 0.5
+    assert rest["torque_reversals_per_s"].max() <= 5 and rest["torque_tv_per_s"].max() <= 100
+
+
+def test_smc_integral_reaches_from_rest():
+    m = episode_metrics(run("smc-integral", "rest"))
+    assert m["settling_time"].max() <= 0.6 and m["rms_error_after_1s"].max() <= 5e-5
+    assert m["torque_reversals_per_s"].max() <= 10
+
+
+def test_under_a_heavy_payload_gravity_must_be_learned():
+    # +2 kg on m3: the nominal G3 is 19.6 N short, more than k_max = 20 can hold with the rest of the load
+    nominal = episode_metrics(run("fuzzy-vsc-nominal", "reference", scenario="heavy-payload"))
+    assert nominal["rms_error_after_1s"].max() > 0.1
+    fixed_g = episode_metrics(run("rbf-fuzzy-vsc", "reference", scenario="heavy-payload", learn_gravity=False))
+    assert fixed_g["rms_error_after_1s"].max() > 0.01
+    for name in ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-ls"):
+        learned = episode_metrics(run(name, "reference", scenario="heavy-payload"))
+        assert learned["rms_error_after_1s"].max() < 2e-3

@@ -176,3 +176,49 @@ def test_numba_step_equals_the_numpy_reference_through_an_output_map():
     for x, h, y in projected_samples(1500, 9):
         np.testing.assert_allclose(a.update(x, y, output_map=h), b.update(x, y, output_map=h), rtol=1e-10, atol=1e-10)
     assert a.events == b.events
+
+
+def test_the_bias_unit_carries_a_constant_target():
+    # constant targets (like M22 = c, M33 = m3, G3): the bias learns them from the first sample, everywhere;
+    # without it the paper's first neuron carries them, and its bump falls to zero away from the data
+    rng = np.random.default_rng(10)
+    y = np.array([0.49, -0.3])
+    with_bias, without = GapEkfRBF(1, 2, gamma=0.997, bias=True), GapEkfRBF(1, 2, gamma=0.997)
+    for x in rng.uniform(0.2, 0.8, (500, 1)):
+        with_bias.update(x, y)
+        without.update(x, y)
+    assert with_bias.n_neurons == 0 and without.n_neurons >= 1
+    np.testing.assert_allclose(with_bias.bias, y, rtol=1e-6)
+    np.testing.assert_allclose(with_bias.predict([10.0]), y, rtol=1e-6)
+    np.testing.assert_allclose(without.predict([10.0]), 0.0, atol=1e-9)
+
+
+def test_the_influence_exponent_decides_whether_a_neuron_grows_next_to_a_wide_one():
+    # the closed loop's starvation: a wide first neuron (kappa eps_max = 0.87) and a sample 0.12 away in a
+    # 3-D input space with an error of 0.05. With the paper's exponent Nx = 3 the new neuron's share is
+    # (1.8 * 0.87 * 0.12)^3 / ((1.8 * 0.87)^3 + ...) = 0.0017, its influence 8.6e-5 < e_growth = 1e-3;
+    # with exponent 1 the share is 0.107 and the neuron is born.
+    x0 = np.array([0.5, 0.5, 0.5])
+    grown = {}
+    for exponent in (None, 1):
+        net = GapEkfRBF(3, 1, eps_max=1.0, eps_min=0.05, gamma=0.9, influence_exponent=exponent)
+        for _ in range(40):  # the threshold falls to eps_min; at its centre the neuron keeps its width
+            net.update(x0, [0.2])
+        np.testing.assert_allclose(net.widths, [0.87])
+        x1 = x0 + np.array([0.12, 0.0, 0.0])
+        net.update(x1, net.predict(x1) + 0.05)
+        grown[exponent] = net.n_neurons
+    assert grown == {None: 1, 1: 2}
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba not installed")
+def test_numba_step_equals_the_numpy_reference_with_the_departures():
+    rng = np.random.default_rng(11)
+    kwargs = dict(gamma=0.997, eps_max=0.3, bias=True, influence_exponent=1)
+    a, b = GapEkfRBF(2, 2, backend="numpy", **kwargs), GapEkfRBF(2, 2, backend="numba", **kwargs)
+    for x in rng.uniform(0, 1, (1500, 2)):
+        np.testing.assert_allclose(a.update(x, target(x)), b.update(x, target(x)), rtol=1e-10, atol=1e-10)
+    assert a.events == b.events
+    np.testing.assert_allclose(a.bias, b.bias, rtol=1e-9, atol=1e-10)
+    for x, h, y in projected_samples(500, 12):
+        np.testing.assert_allclose(a.update(x, y, output_map=h), b.update(x, y, output_map=h), rtol=1e-9, atol=1e-9)

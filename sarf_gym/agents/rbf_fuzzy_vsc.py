@@ -34,7 +34,10 @@ paper does.
   constant entries M22 = c and M33 = m3 no longer ride on the same bumps as M11), and the influence
   exponent 1 instead of the input dimension (``(1.8 sigma)^3`` on a 3-D input whose samples lie on a
   curve made new neurons look a hundred times less influential than they are).
-  :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``).
+  :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``). With
+  ``training="measured"`` the networks keep :data:`PAPER_NETWORK`: on the torque residual (measurement
+  noise, Gamma_d, the filters in it) the departures made them grow hundreds of neurons and diverge on
+  ``noisy`` (RMS 3.9) and ``heavy-payload`` (12).
 - ``"joint-ls"``: :class:`~sarf_gym.learning.GapLsRBF`, GAP growth with fixed units, a bias unit and all
   amplitudes fitted jointly by recursive least squares, refitted exactly at each growth
   (:data:`LS_NETWORK_DEFAULTS`). It learns the map rather than following its target.
@@ -183,6 +186,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self.blend = BumplessBlend(blend_steps) if bumpless else None
         self.sample_memory = sample_memory
         cls, defaults = LEARNERS[learner]
+        if training == "measured":
+            defaults = PAPER_NETWORK  # the departures starve nothing there, and diverged under noise
         allowed = _learner_options(cls)
         unknown = sorted(set(network or {}) - set(allowed))
         if unknown:

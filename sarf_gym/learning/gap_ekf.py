@@ -287,8 +287,9 @@ class GapEkfRBF:
 
     def _first_neuron(self, x, y, h, identity) -> np.ndarray:
         """No neuron yet. Without a bias: add one with the sample as its amplitude (the paper). With a bias:
-        the first sample sets the bias (a Kalman step from zero); later ones add a neuron once the error
-        passes the growth threshold, and otherwise take a Kalman step on the bias alone."""
+        the first sample sets the bias (to the sample, as the paper sets a first neuron; through an output
+        map, a Kalman step from zero); later ones add a neuron once the error passes the growth threshold,
+        and otherwise take a Kalman step on the bias alone."""
         self.last_structure_change = True
         self._nearest = -1
         error = y - h @ self._bias
@@ -307,6 +308,10 @@ class GapEkfRBF:
             amplitude = error if identity else self._amplitude_through(h, error)
             self._add(x, amplitude, self.kappa * self.eps_max)
             return self._bias + amplitude
+        if identity and self.n_samples == 1:  # the paper's rule for a first neuron, a = y, applied to the bias
+            self._bias[:] = y
+            self.last_structure_change = False
+            return self._bias.copy()
         pbh = self._p_bias @ h.T
         innov = h @ pbh
         innov.flat[:: h.shape[0] + 1] += self.r

@@ -283,7 +283,7 @@ def compiled_step():
     if _compiled is None:
         import numba
 
-        _compiled = numba.njit(cache=True)(_step_loops)
+        _compiled = numba.njit(cache=True, error_model="numpy")(_step_loops)  # inf/nan, as numpy, never raise
     return _compiled
 
 
