@@ -11,11 +11,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from sarf_gym.evaluation.table2 import tracker_report  # noqa: E402
+from sarf_gym.evaluation.table2 import tracker_report
 
 
 def main(argv=None) -> int:

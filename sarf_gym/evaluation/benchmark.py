@@ -17,8 +17,9 @@ from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
 __all__ = ["CLASSICAL_AGENTS", "Episode", "episodes", "run_episode", "run_episodes", "saved_rl_agents"]
 
 #: The classical agents of the default run (the registry may hold more).
-CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "fuzzy-vsc-nominal", "smc-sign",
-                    "smc-sat", "computed-torque", "pd")
+CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
+                    "fuzzy-vsc-nominal", "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sign", "smc-sat",
+                    "computed-torque", "pd")
 
 
 @dataclass(frozen=True)

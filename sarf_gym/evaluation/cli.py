@@ -9,7 +9,9 @@ Writes (atomically: a crash leaves the previous results intact):
   (``train_seed`` is empty for classical agents; RL agents have one row set per trained seed)
 - ``summary.md``: the headline tables (worst joint per metric, mean over seeds; for RL agents the mean
   over trained seeds with a 95 % confidence interval, Student t)
-- ``table2.md``: the paper's Table 2 next to the measured per-second network MSE
+- ``table2.md``: the paper's Table 2 next to the measured per-second network MSE (a priori, a posteriori,
+  frozen), the frozen scores of the learning agents, and the tracker finding
+- ``gains.md``: per scenario, each learning agent's gain over the same law on the nominal model
 - ``figures/*.png``: the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper scenarios, and comparisons
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
@@ -67,9 +69,17 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     files = {"metrics.csv": report.metrics_csv(rows).encode(),
              "summary.md": report.summary_markdown(rows, args.agents, args.scenarios, args.starts, args.seeds,
                                                    provenance).encode()}
-    table2 = report.table2_file(kept, provenance)
+    tracker = None
+    if "rbf-fuzzy-vsc" in args.agents and "paper-disturbed" in args.scenarios and "reference" in args.starts:
+        from sarf_gym.evaluation.table2 import tracker_report
+
+        tracker = tracker_report("paper-disturbed")  # one more episode: the paper's GAP-EKF as a tracker
+    table2 = report.table2_file(kept, provenance, tracker)
     if table2 is not None:
         files["table2.md"] = table2.encode()
+    gains = report.gains_file(rows, provenance)
+    if gains is not None:
+        files["gains.md"] = gains.encode()
     if not args.no_figures:
         files.update(report.figure_files(kept, args.agents, args.scenarios, args.starts))
     return files

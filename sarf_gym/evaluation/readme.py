@@ -1,8 +1,9 @@
 """The project README's results section, rewritten from a result set (a separate step of the main job).
 
 The section between ``<!-- results:begin -->`` and ``<!-- results:end -->`` is a pure function of
-``summary.md`` and ``table2.md`` in the results directory: the provenance line, the paper-disturbed tables
-from both starts, and Table 2. Running the step twice changes nothing.
+``summary.md``, ``table2.md`` and ``gains.md`` in the results directory: the provenance line, the
+paper-disturbed tables from both starts, Table 2 and the learning gains. Running the step twice changes
+nothing.
 """
 
 from __future__ import annotations
@@ -40,7 +41,11 @@ def results_section(results_dir: Path | str) -> str:
     table2_path = results_dir / "table2.md"
     if table2_path.is_file():
         table2 = table2_path.read_text().split(TABLE2_BEGIN, 1)[-1].strip("\n")
-        body += ["Table 2 (per-second MSE of the networks, rbf-fuzzy-vsc from the reference start):", "", table2, ""]
+        body += ["Table 2 (per-second MSE of the networks, from the reference start):", "", table2, ""]
+    gains_path = results_dir / "gains.md"
+    if gains_path.is_file():
+        gains = gains_path.read_text().split("\n", 4)[-1].strip("\n")  # after the title and provenance
+        body += ["What learning buys (each learning agent against the same law on the nominal model):", "", gains, ""]
     body += ["All scenarios: [`results/summary.md`](results/summary.md); long form: "
              "[`results/metrics.csv`](results/metrics.csv); figures: [`results/figures/`](results/figures/).", ""]
     return "\n".join(body)

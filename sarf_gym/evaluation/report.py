@@ -18,16 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
+from sarf_gym.evaluation.gains import gains_markdown, learning_gains
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
-from sarf_gym.evaluation.table2 import table2_markdown, table2_rows
+from sarf_gym.evaluation.table2 import frozen_markdown, table2_header, table2_markdown, table2_rows
 
 __all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
-           "table2_file", "provenance_line", "figure_files", "write_outputs", "TABLE2_BEGIN"]
+           "table2_file", "gains_file", "provenance_line", "figure_files", "write_outputs", "TABLE2_BEGIN",
+           "TABLE2_AGENTS"]
 
 CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
 HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
             ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
-            ("torque_reversals_per_s", "reversals [/s]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
+            ("torque_reversals_per_s", "reversals [/s]", ".3g"),
+            ("max_torque_step_after_50ms", "largest step after 50 ms [N m]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
             ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
 #: The line of ``table2.md`` after which the tables start (the README step copies what follows).
 TABLE2_BEGIN = "<!-- tables -->"
@@ -95,16 +98,37 @@ def summary_markdown(rows, agents, scenarios, starts, seeds, provenance: str) ->
                       "", summary_tables(rows, agents, scenarios, starts, seeds)])
 
 
-def table2_file(kept, provenance: str) -> str | None:
-    """``table2.md`` from the rbf-fuzzy-vsc runs of the two paper scenarios from the reference start."""
-    runs = {s: kept[("rbf-fuzzy-vsc", s, "reference")] for s in ("paper-nominal", "paper-disturbed")
-            if ("rbf-fuzzy-vsc", s, "reference") in kept}
-    if not runs:
+#: the agents whose networks Table 2 shows: the paper's learner and the jointly least-squares one
+TABLE2_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-ls")
+
+
+def table2_file(kept, provenance: str, tracker: str | None = None) -> str | None:
+    """``table2.md``: per agent of :data:`TABLE2_AGENTS`, the three-column Table 2 of its runs of the two paper
+    scenarios from the reference start, the frozen scores of every privileged learning agent, and (if given)
+    the tracker report of :func:`~sarf_gym.evaluation.table2.tracker_report`."""
+    sections = []
+    for agent in TABLE2_AGENTS:
+        runs = {s: kept[(agent, s, "reference")] for s in ("paper-nominal", "paper-disturbed")
+                if (agent, s, "reference") in kept}
+        if runs:
+            sections += [f"### {agent}", "", table2_markdown(table2_rows(runs))]
+    if not sections:
         return None
-    return "\n".join(["# Table 2 reproduced", "", provenance, "",
-                      "Per-second MSE of the networks of rbf-fuzzy-vsc (privileged training), "
-                      "start on the reference. See the README for why the columns differ.", "",
-                      TABLE2_BEGIN, table2_markdown(table2_rows(runs))])
+    frozen = {(a, s): traj for (a, s, start), traj in kept.items()
+              if start == "reference" and "frozen_mse" in traj.extras and traj.extras["frozen_mse"]}
+    body = ["# Table 2 reproduced", "", provenance, "", table2_header(), "", TABLE2_BEGIN, *sections,
+            "### Frozen scores", "", frozen_markdown(frozen)]
+    if tracker is not None:
+        body += ["### Why the paper's columns cannot tell learning from tracking", "", tracker]
+    return "\n".join(body)
+
+
+def gains_file(rows, provenance: str) -> str | None:
+    """``gains.md``: per scenario and start, each learning agent against the same law on the nominal model."""
+    gains = learning_gains(rows)
+    if not gains:
+        return None
+    return "\n".join(["# What learning buys", "", provenance, "", gains_markdown(gains)])
 
 
 def provenance_line(command: str, commit: str, dirty: bool) -> str:

@@ -22,7 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["PAPER_TABLE2", "NETWORKS", "COLUMNS", "UNITS", "per_second_mse", "table2_rows", "table2_markdown",
-           "table2_header", "wobble_floor", "tracker_report", "TRACKER_NETWORK"]
+           "table2_header", "frozen_scores", "frozen_markdown", "FROZEN_FROM", "wobble_floor", "tracker_report",
+           "TRACKER_NETWORK"]
 
 NETWORKS = ("M", "C", "F")
 #: measured columns per network, in table order
@@ -103,6 +104,41 @@ def table2_markdown(rows: list[dict]) -> str:
             lines.append(f"| {second} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+#: The frozen score is taken over the samples from this time, s: after 1 s only q2 in [1, 2] has been seen
+#: (the reference starts at 1 and rises), so the first meaningful frozen score is after 2 s.
+FROZEN_FROM = 2.0
+
+
+def frozen_scores(traj, t0: float = FROZEN_FROM) -> dict[str, dict[str, float]]:
+    """``{network: {"frozen", "a_priori", "ratio"}}``: the networks as at the end of the run and the a-priori
+    errors, both averaged over the kept samples with ``t >= t0`` (physical units, mean over the entries)."""
+    t = traj.step_times
+    out = {}
+    for net, frozen in traj.extras["frozen_mse"].items():
+        times = t[len(t) - len(frozen):]
+        prior = np.asarray(traj.telemetry["prior_mse"][net])[len(t) - len(frozen):]
+        keep = times >= t0
+        f, p = float(np.mean(frozen[keep])), float(np.mean(prior[keep]))
+        out[net] = {"frozen": f, "a_priori": p, "ratio": f / p if p > 0 else float("nan")}
+    return out
+
+
+def frozen_markdown(runs: dict) -> str:
+    """One row per ``(agent, scenario)`` of ``runs`` (``{(agent, scenario): Trajectory}``): frozen and a-priori
+    scores after :data:`FROZEN_FROM` of M, C, F (and G if learned), and frozen / a priori."""
+    lines = [f"Frozen at the end of the run and scored on its samples from t = {FROZEN_FROM:g} s, next to the "
+             "a-priori error on the same samples (physical units, mean over the learned entries; "
+             "frozen / a priori < 1: the network learned the map; >> 1: it followed its targets).", "",
+             "| agent | scenario | " + " | ".join(f"{n} frozen | {n} a priori | {n} ratio" for n in NETWORKS) + " |",
+             "|---|---|" + "---:|" * (3 * len(NETWORKS))]
+    for (agent, scenario), traj in runs.items():
+        scores = frozen_scores(traj)
+        cells = [f"{scores[n][c]:.2e}" if c != "ratio" else f"{scores[n][c]:.3g}"
+                 for n in NETWORKS for c in ("frozen", "a_priori", "ratio")]
+        lines.append(f"| {agent} | {scenario} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def wobble_floor(t, qd, amplitude: float = 3.0, frequency: float = 3.0, bins: int = 400) -> tuple[float, float]:

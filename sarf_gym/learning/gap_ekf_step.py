@@ -9,13 +9,14 @@ Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny
 the live size ``n >= 1``, the bias unit (``bias (ny,)`` and its covariance ``pb (ny, ny)``, used only if
 ``use_bias``), the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the identity for plain
 regression), the settings packed in one float array (:data:`SETTINGS`, so that a call passes few
-arguments: numba's dispatch costs about 0.1 us per argument) and the sample count. They write the squared norms of the a-priori and a-posteriori errors into ``sq`` (the
-second only when they adjust or prune: after growth the caller knows the posterior). They adjust neuron ``r`` (and the bias)
-in place when that is the decision, write the a-priori ``error`` and the a-posteriori output
-``posterior`` at ``x``, and return ``(code, r, d)``: ``ADJUST`` (EKF on the nearest neuron r), ``GROW``
-(the caller adds a neuron at x with amplitude ``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for
-the identity) and width ``kappa d``; ``posterior`` holds the output before it) or ``PRUNE`` (EKF done,
-then the caller removes r; ``posterior`` already excludes it).
+arguments: numba's dispatch costs about 0.1 us per argument) and the sample count. They adjust neuron
+``r`` (and the bias) in place when that is the decision, write the a-priori ``error``, the a-posteriori
+output ``posterior`` at ``x`` and the squared norms of both errors into ``sq`` (the second only when they
+adjust or prune: after growth the caller knows the posterior), and return ``(code, r, d)``: ``ADJUST``
+(EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
+``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``;
+``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller removes r;
+``posterior`` already excludes it).
 
 The bias unit (a departure, off by default) is one more block of the block-diagonal EKF, updated with
 the nearest neuron from the same innovation (decoupled EKF): with ``B_b = h``,
