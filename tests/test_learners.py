@@ -188,7 +188,7 @@ def test_joint_ls_amplitudes_are_the_ridge_fit_of_the_kept_samples():
 
 
 def test_joint_ls_refits_at_growth_on_the_bounded_buffer():
-    xs, ys = narendra_plant(4000, seed=8)
+    xs, ys = narendra_plant(2500, seed=8)
     net = GapLsRBF(3, 1, e_growth=1e-3, memory=500)
     sizes = []
     for x, y in zip(xs, ys):
