@@ -47,7 +47,7 @@ def test_registry_names_and_errors():
     with pytest.raises(ValueError, match="kappa must be a finite number > 0, got -3"):
         agents.make("rbf-fuzzy-vsc-ls", env, network={"kappa": -3})
     for option, value in (("bumpless", "yes"), ("learn_gravity", 1)):
-        with pytest.raises(ValueError, match=f"{option} must be True or False, got {value!r}"):
+        with pytest.raises(ValueError, match=f"{option} must be True, False or None .*, got {value!r}"):
             agents.make("rbf-fuzzy-vsc", env, **{option: value})
     with pytest.raises(ValueError, match="blend steps must be a finite number > 0, got 0"):
         agents.make("rbf-fuzzy-vsc", env, blend_steps=0)

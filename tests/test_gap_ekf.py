@@ -216,6 +216,9 @@ def test_numba_step_equals_the_numpy_reference_with_the_departures():
     rng = np.random.default_rng(11)
     kwargs = dict(gamma=0.997, eps_max=0.3, bias=True, influence_exponent=1)
     a, b = GapEkfRBF(2, 2, backend="numpy", **kwargs), GapEkfRBF(2, 2, backend="numba", **kwargs)
+    for x in rng.uniform(0, 1, (100, 2)):  # a constant target first: the bias alone, no neuron
+        np.testing.assert_allclose(a.update(x, [0.3, -0.2]), b.update(x, [0.3, -0.2]), rtol=1e-12, atol=1e-12)
+    assert a.n_neurons == b.n_neurons == 0
     for x in rng.uniform(0, 1, (1500, 2)):
         np.testing.assert_allclose(a.update(x, target(x)), b.update(x, target(x)), rtol=1e-10, atol=1e-10)
     assert a.events == b.events

@@ -200,6 +200,11 @@ def test_joint_ls_refits_at_growth_on_the_bounded_buffer():
         sizes.append(net._buf_x.shape[0])
     assert net.n_grown > 10 and set(sizes) == {500}  # memory bounded: the buffer never grew
     np.testing.assert_array_equal(net.kept_samples()[0], xs[-500:])
+    # the statistics kept up to date through 2000 overwrites are those of the last 500 samples
+    f = net.basis(xs[-500:])
+    nb = f.shape[1]
+    np.testing.assert_allclose(net._stats[:nb, :nb], f.T @ f, rtol=0, atol=1e-9 * 500)
+    np.testing.assert_allclose(net._stats[:nb, net._stats.shape[0]:], f.T @ ys[-500:], rtol=0, atol=1e-9 * 500)
 
 
 def test_joint_ls_covariance_stays_symmetric_positive_definite():

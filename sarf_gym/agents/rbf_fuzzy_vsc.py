@@ -33,11 +33,19 @@ paper does.
   of about 1.15, the threshold was still 0.51 at 0.67 s), a bias unit per network (``bias=True``: the
   constant entries M22 = c and M33 = m3 no longer ride on the same bumps as M11), and the influence
   exponent 1 instead of the input dimension (``(1.8 sigma)^3`` on a 3-D input whose samples lie on a
-  curve made new neurons look a hundred times less influential than they are).
-  :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``). With
-  ``training="measured"`` the networks keep :data:`PAPER_NETWORK`: on the torque residual (measurement
-  noise, Gamma_d, the filters in it) the departures made them grow hundreds of neurons and diverge on
-  ``noisy`` (RMS 3.9) and ``heavy-payload`` (12).
+  curve made new neurons look a hundred times less influential than they are). With them, ``eps_min``
+  0.2 and ``kappa`` 2.5 (settings the paper leaves free) were chosen by a small search on paper-disturbed
+  and heavy-payload, for smooth torques on both. The learner still tracks more than it learns (frozen M
+  about 3e-4 against 3e-2 without the departures, C about 1e-2).
+  :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``).
+
+With ``training="measured"`` the defaults are the paper's: :data:`PAPER_NETWORK`, the nominal G and no
+blend. The measured loop is marginal under measurement noise (about 700 torque reversals a second, F grows
+70-80 neurons in 1.5 s); on ``noisy`` from the reference start each of the three changes tipped it into
+divergence on some seed (RMS 3.9 with the departures; 0.83 on one of three seeds with the blend alone,
+0.55 with the learned G alone), while without them all three seeds track within 7e-4. Its torque steps by
+0.2 N m at most on paper-disturbed without the blend. A constant gravity error can still be absorbed by
+its f_F (joint 3's entry is a function of q' that may hold an offset).
 - ``"joint-ls"``: :class:`~sarf_gym.learning.GapLsRBF`, GAP growth with fixed units, a bias unit and all
   amplitudes fitted jointly by recursive least squares, refitted exactly at each growth
   (:data:`LS_NETWORK_DEFAULTS`). It learns the map rather than following its target.
@@ -45,7 +53,9 @@ paper does.
 Training signals (``training=``):
 
 - ``"privileged"`` (the paper's): each step, each network is updated with the true M, C, F (and G) of the
-  current state read from ``info["privileged"]``: a supervised signal that only a simulation has.
+  current state read from ``info["privileged"]``: a supervised signal that only a simulation has. (When
+  that is the env's own lazily computed mapping, the agent evaluates the same terms of the same arm at
+  the same state in floats, :class:`~sarf_gym.agents.model_terms.ModelTerms`: 14 us a step less.)
 - ``"measured"`` (``learner="paper"`` only): only what a real robot has. The networks learn
   *corrections* to the nominal model (``M^ = M_nom + f_M``, likewise C, F, G), so that the controller
   starts as the nominal one: with empty networks learning the whole M from a torque residual, ``M^ = 0``
@@ -60,11 +70,12 @@ Training signals (``training=``):
   from the paper, which trains on the true terms.
 
 Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
-structural changes** (``bumpless=True``, the default; not in the paper): when a network grows, prunes or
-hands the update over to another nearest neuron, its output at the current state jumps (a new neuron
-carries the whole a-priori error as its amplitude: a 15.9 N m torque step at 0.668 s with the paper's
-settings). The jump "model torque before minus after" enters a :class:`~sarf_gym.control.bumpless.BumplessBlend`
-offset that decays by ``exp(-1 / blend_steps)`` per step, so the torque stays continuous.
+structural changes** (``bumpless=True``, the default with privileged training; not in the paper): when a
+network grows, prunes or hands the update over to another nearest neuron, its output at the current
+state jumps (a new neuron carries the whole a-priori error as its amplitude: a 15.9 N m torque step at
+0.668 s with the paper's settings). The jump "model torque before minus after" enters a
+:class:`~sarf_gym.control.bumpless.BumplessBlend` offset that decays by ``exp(-1 / blend_steps)`` per
+step, so the torque stays continuous.
 
 The a-priori and a-posteriori errors on each new sample are in ``telemetry`` (``prior_mse``,
 ``posterior_mse``); the last ``sample_memory`` training samples are kept so that
@@ -144,9 +155,11 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     training       "privileged"    "privileged" (paper: true M, C, F from info) or "measured"
     learner        "paper"         "paper" (GapEkfRBF) or "joint-ls" (GapLsRBF)
     filter_time    0.05            measured mode: time constant of the q' and torque filter, s
-    learn_gravity  True            learn G with a fourth network (False: the nominal G, as the paper)
+    learn_gravity  None            learn G with a fourth network (False: the nominal G, as the paper);
+                                   None: True with privileged training, False with measured
     network        (per learner)   overrides of the learner's settings (a dict)
-    bumpless       True            blend each structural change of the networks into the torque
+    bumpless       None            blend each structural change of the networks into the torque;
+                                   None: True with privileged training, False with measured
     blend_steps    20              time constant of that blend, control steps
     sample_memory  5000            training samples kept for :meth:`frozen_errors` (the last ones)
     backend        "auto"          learner step backend: "auto", "numba" or "numpy"
@@ -157,9 +170,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
                  ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05,
-                 training: str = "privileged", learn_gravity: bool = True, network: dict | None = None,
+                 training: str = "privileged", learn_gravity: bool | None = None, network: dict | None = None,
                  backend: str = "auto", filter_time: float = 0.05, learner: str = "paper",
-                 bumpless: bool = True, blend_steps: float = 20.0, sample_memory: int = 5000):
+                 bumpless: bool | None = None, blend_steps: float = 20.0, sample_memory: int = 5000):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         if training not in ("privileged", "measured"):
             raise ValueError(f"training must be 'privileged' or 'measured', got {training!r}")
@@ -169,8 +182,12 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             raise ValueError(f"training='measured' learns through output maps, which only learner='paper' "
                              f"(GapEkfRBF) supports; got learner={learner!r}")
         for name, value in (("learn_gravity", learn_gravity), ("bumpless", bumpless)):
-            if not isinstance(value, bool):
-                raise ValueError(f"{name} must be True or False, got {value!r}")
+            if value is not None and not isinstance(value, bool):
+                raise ValueError(f"{name} must be True, False or None (the training mode's default), got {value!r}")
+        if learn_gravity is None:
+            learn_gravity = training == "privileged"
+        if bumpless is None:
+            bumpless = training == "privileged"
         if not (isinstance(filter_time, (int, float)) and np.isfinite(filter_time) and filter_time >= 0):
             raise ValueError(f"filter_time must be a finite number >= 0, got {filter_time!r}")
         if isinstance(sample_memory, bool) or not isinstance(sample_memory, int) or sample_memory < 1:
@@ -187,7 +204,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self.sample_memory = sample_memory
         cls, defaults = LEARNERS[learner]
         if training == "measured":
-            defaults = PAPER_NETWORK  # the departures starve nothing there, and diverged under noise
+            defaults = PAPER_NETWORK  # the departures diverged the measured loop under noise (module docs)
         allowed = _learner_options(cls)
         unknown = sorted(set(network or {}) - set(allowed))
         if unknown:

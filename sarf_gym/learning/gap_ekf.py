@@ -142,7 +142,7 @@ class GapEkfRBF:
         self.max_neurons = max_neurons
         self.use_bias = bias
         self.influence_exponent = float(self.n_inputs if influence_exponent is None else influence_exponent)
-        self.backend, self._step = select_backend(backend)
+        self.backend, self._step, self._bias_step = select_backend(backend)
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
         self._identity = np.eye(self.n_outputs)
@@ -266,6 +266,8 @@ class GapEkfRBF:
         self.n_samples += 1
         n = self._n
         if n == 0:
+            if self.use_bias and self.n_samples > 1:
+                return self._bias_only(x, y, h, output_map)
             return self._first_neuron(x, y, h, output_map is None)
         posterior = self._posterior
         error = self._error if output_map is None else np.empty(h.shape[0])
@@ -285,11 +287,27 @@ class GapEkfRBF:
             self._remove(r)
         return posterior
 
+    def _bias_only(self, x, y, h, output_map) -> np.ndarray:
+        """A bias and no neuron yet (constant targets such as G3 stay there): the compiled bias-only step."""
+        posterior = self._posterior
+        error = self._error if output_map is None else np.empty(h.shape[0])
+        sq = self.last_squared_errors
+        code = self._bias_step(self._bias, self._p_bias, y, h, self._settings, self.n_samples, posterior, error, sq)
+        self.last_error = error
+        self.last_structure_change = code == GROW
+        self._nearest = -1
+        if code == GROW:
+            amplitude = error if output_map is None else self._amplitude_through(h, error)
+            self._add(x, amplitude, self.kappa * self.eps_max)
+            posterior += amplitude
+            left = y - h @ posterior
+            sq[1] = left @ left
+        return posterior
+
     def _first_neuron(self, x, y, h, identity) -> np.ndarray:
-        """No neuron yet. Without a bias: add one with the sample as its amplitude (the paper). With a bias:
+        """No neuron yet. Without a bias: add one with the sample as its amplitude (the paper). With a bias,
         the first sample sets the bias (to the sample, as the paper sets a first neuron; through an output
-        map, a Kalman step from zero); later ones add a neuron once the error passes the growth threshold,
-        and otherwise take a Kalman step on the bias alone."""
+        map, a Kalman step from zero); later ones go to :meth:`_bias_only`."""
         self.last_structure_change = True
         self._nearest = -1
         error = y - h @ self._bias
@@ -304,11 +322,7 @@ class GapEkfRBF:
             amplitude = y.copy() if identity else self._amplitude_through(h, y)
             self._add(x, amplitude, self.kappa * self.eps_max)
             return amplitude
-        if self.n_samples > 1 and math.sqrt(float(error @ error)) > self.e_growth:
-            amplitude = error if identity else self._amplitude_through(h, error)
-            self._add(x, amplitude, self.kappa * self.eps_max)
-            return self._bias + amplitude
-        if identity and self.n_samples == 1:  # the paper's rule for a first neuron, a = y, applied to the bias
+        if identity:  # the paper's rule for a first neuron, a = y, applied to the bias
             self._bias[:] = y
             self.last_structure_change = False
             return self._bias.copy()

@@ -275,7 +275,88 @@ def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, post
     return code, r, d
 
 
+def bias_step_numpy(bias, pb, y, h, settings, n_samples, posterior, error, sq):
+    """The step of a network with a bias unit and no neuron yet: grow (``GROW``: the caller adds the first
+    neuron) if the error passes the growth threshold (no neuron, so ``d`` is infinite and the new neuron's
+    share of the influence is 1), else a Kalman step on the bias alone (``ADJUST``)."""
+    r_noise, e_growth, max_neurons = settings[4], settings[6], settings[10]
+    m = h.shape[0]
+    error[:] = y - h @ bias
+    sq[0] = float(error @ error)
+    if max_neurons > 0 and math.sqrt(sq[0]) > e_growth:
+        posterior[:] = bias
+        return GROW
+    pbh = pb @ h.T
+    innov = h @ pbh + r_noise * np.eye(m)
+    gain = np.linalg.solve(innov, pbh.T).T
+    bias += gain @ error
+    pb_new = pb - gain @ pbh.T
+    pb[:] = 0.5 * (pb_new + pb_new.T)
+    posterior[:] = bias
+    left = y - h @ posterior
+    sq[1] = float(left @ left)
+    return ADJUST
+
+
+def _bias_step_loops(bias, pb, y, h, settings, n_samples, posterior, error, sq):
+    r_noise, e_growth, max_neurons = settings[4], settings[6], settings[10]
+    m, ny = h.shape
+    e2 = 0.0
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * bias[j]
+        error[i] = acc
+        e2 += acc * acc
+    sq[0] = e2
+    if max_neurons > 0 and math.sqrt(e2) > e_growth:
+        for j in range(ny):
+            posterior[j] = bias[j]
+        return GROW
+    pbh = np.zeros((ny, m))  # P_b h^T
+    for i in range(ny):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += pb[i, k] * h[j, k]
+            pbh[i, j] = acc
+    innov = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += h[i, k] * pbh[k, j]
+            innov[i, j] = acc
+        innov[i, i] += r_noise
+    gain = np.linalg.solve(innov, pbh.T).T  # numba supports solve on small matrices
+    for i in range(ny):
+        acc = 0.0
+        for j in range(m):
+            acc += gain[i, j] * error[j]
+        bias[i] += acc
+    pb_new = np.empty((ny, ny))
+    for i in range(ny):
+        for k in range(ny):
+            acc = pb[i, k]
+            for j in range(m):
+                acc -= gain[i, j] * pbh[k, j]
+            pb_new[i, k] = acc
+    left2 = 0.0
+    for i in range(ny):
+        for k in range(ny):
+            pb[i, k] = 0.5 * (pb_new[i, k] + pb_new[k, i])
+        posterior[i] = bias[i]
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * posterior[j]
+        left2 += acc * acc
+    sq[1] = left2
+    return ADJUST
+
+
 _compiled = None
+_compiled_bias = None
 
 
 def compiled_step():
@@ -292,6 +373,16 @@ def step_numba(*args):
     return compiled_step()(*args)
 
 
+def compiled_bias_step():
+    """:func:`bias_step_numpy`'s loop transcription, compiled by numba on first use."""
+    global _compiled_bias
+    if _compiled_bias is None:
+        import numba
+
+        _compiled_bias = numba.njit(cache=True, error_model="numpy")(_bias_step_loops)
+    return _compiled_bias
+
+
 def numba_available() -> bool:
     try:
         import numba  # noqa: F401
@@ -301,13 +392,13 @@ def numba_available() -> bool:
 
 
 def select_backend(backend: str):
-    """``(name, step function)`` for "numpy", "numba" or "auto"."""
+    """``(name, step function, bias-only step function)`` for "numpy", "numba" or "auto"."""
     if backend == "numpy":
-        return "numpy", step_numpy
+        return "numpy", step_numpy, bias_step_numpy
     if backend == "numba" or (backend == "auto" and numba_available()):
         if not numba_available():
             raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", compiled_step()
+        return "numba", compiled_step(), compiled_bias_step()
     if backend == "auto":
-        return "numpy", step_numpy
+        return "numpy", step_numpy, bias_step_numpy
     raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")

@@ -13,7 +13,10 @@ This learner keeps GAP's growth test and changes what is learned:
   fit ``W = A^-1 F^T Y / r``, ``A = F^T F / r + I / p0``, of the current basis to the samples since the
   last growth's refit window began.
 - **An exact refit at each growth** on the kept samples (a recursive step after growth would keep the
-  old fit's covariance, which knows nothing of the new unit: it scores 100-1000x worse).
+  old fit's covariance, which knows nothing of the new unit: it scores 100-1000x worse). The sufficient
+  statistics ``F^T F`` and ``F^T Y`` of the kept samples are kept up to date each step (a sample enters
+  when it arrives and leaves when the buffer overwrites it), so a refit costs one pass over the buffer for
+  the new unit's column and an ``(N + 1)``-square Cholesky, not a product of the whole buffer.
 
 One sample ``(x, y)``::
 
@@ -114,6 +117,8 @@ class GapLsRBF:
         self._buf_x = np.zeros((self.memory, self.n_inputs))
         self._buf_y = np.zeros((self.memory, self.n_outputs))
         self._buf_phi = np.zeros((self.memory, cap + 1))
+        # [F^T F, F^T Y] of the kept samples, kept up to date each step: a refit needs no pass over the buffer
+        self._stats = np.zeros((cap + 1, cap + 1 + self.n_outputs))
         self._slot = 0
         self._kept = 0
         self._n = 0
@@ -203,7 +208,8 @@ class GapLsRBF:
         slot = self._slot
         sq = self.last_squared_errors
         code, d = self._step(self._mu, self._sigma, self._w, self._p, self._n, x, y, self._buf_x, self._buf_y,
-                             self._buf_phi, slot, self._settings, self.n_samples, posterior, error, sq)
+                             self._buf_phi, slot, self._kept == self.memory, self._stats, self._settings,
+                             self.n_samples, posterior, error, sq)
         self._slot = (slot + 1) % self.memory
         self._kept = min(self._kept + 1, self.memory)
         self.last_error = error
@@ -220,14 +226,14 @@ class GapLsRBF:
         """Exact ridge least squares of the current basis on the kept samples:
         ``A = F^T F / r + I / p0``, ``W = A^-1 F^T Y / r``, ``P = A^-1``."""
         nb = self._n + 1
-        f = self._buf_phi[: self._kept, :nb]
-        a = f.T @ f / self.r
+        cap1 = self._stats.shape[0]
+        a = self._stats[:nb, :nb] / self.r
         a.flat[:: nb + 1] += 1.0 / self.p0
         chol = np.linalg.cholesky(a)
         inv_l = np.linalg.solve(chol, np.eye(nb))
         p = inv_l.T @ inv_l
         self._p[:nb, :nb] = 0.5 * (p + p.T)
-        self._w[:nb] = self._p[:nb, :nb] @ (f.T @ self._buf_y[: self._kept]) / self.r
+        self._w[:nb] = self._p[:nb, :nb] @ self._stats[:nb, cap1:] / self.r
 
     def _add(self, x, sigma) -> None:
         n = self._n
@@ -242,10 +248,23 @@ class GapLsRBF:
             phi = np.zeros((self.memory, cap + 1))
             phi[:, : n + 1] = self._buf_phi[:, : n + 1]
             self._buf_phi = phi
+            old, ny = self._stats, self.n_outputs
+            stats = np.zeros((cap + 1, cap + 1 + ny))
+            stats[: n + 1, : n + 1] = old[: n + 1, : n + 1]
+            stats[: n + 1, cap + 1:] = old[: n + 1, old.shape[0]:]
+            self._stats = stats
         self._mu[n] = x
         self._sigma[n] = sigma
         kept = self._buf_x[: self._kept]
-        self._buf_phi[: self._kept, n + 1] = np.exp(-((kept - x) ** 2).sum(axis=1) / (sigma * sigma))
+        column = np.exp(-((kept - x) ** 2).sum(axis=1) / (sigma * sigma))
+        self._buf_phi[: self._kept, n + 1] = column
+        # the new unit's row and column of the statistics (einsum: plain loops, no threaded BLAS, whose
+        # spin-waits cost 30-45 ms a call on a busy 2-core machine against 1 ms idle)
+        cap1 = self._stats.shape[0]
+        products = np.einsum("ij,i->j", self._buf_phi[: self._kept, : n + 2], column)
+        self._stats[: n + 2, n + 1] = products
+        self._stats[n + 1, : n + 2] = products
+        self._stats[n + 1, cap1:] = np.einsum("i,ij->j", column, self._buf_y[: self._kept])
         self._n = n + 1
         self.n_grown += 1
         self.events.append(GapEkfEvent(self.n_samples, "grow", self._n))

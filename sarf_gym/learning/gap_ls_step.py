@@ -8,7 +8,9 @@ Both take the network's arrays (centres ``mu (cap, nx)``, widths ``sigma (cap,)`
 live number of Gaussian units ``n >= 0``, the sample ``(x, y)``, and the ring buffer of kept samples
 (``buf_x (memory, nx)``, ``buf_y (memory, ny)`` and their basis rows ``buf_phi (memory, cap + 1)``; row
 ``slot`` is overwritten with this sample: centres and widths never move, so a kept row stays exact), the
-settings packed in one float array (:data:`SETTINGS`) and the sample count. They
+sufficient statistics of the kept samples ``stats = [F^T F, F^T Y]`` (``(cap + 1, cap + 1 + ny)``: the
+overwritten sample leaves them when the buffer is ``full``, this one enters), the settings packed in one
+float array (:data:`SETTINGS`) and the sample count. They
 write the a-priori ``error``, the a-posteriori output ``posterior`` at ``x`` and the squared norms of the
 a-priori and a-posteriori errors into ``sq`` (the second not after growth) and return ``(code, d)``:
 
@@ -32,18 +34,26 @@ ADJUST, GROW = 0, 1
 SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "e_growth", "influence_exponent", "max_neurons")
 
 
-def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings, n_samples, posterior, error, sq):
+def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
+               error, sq):
     eps_max, log_decay, eps_min, kappa, r_noise, e_growth, nexp, max_neurons = settings
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
     can_grow = n < max_neurons
+    nb = n + 1
+    cap1 = stats.shape[0]
+    if full:  # the sample this one overwrites leaves the kept statistics
+        old = buf_phi[slot, :nb]
+        stats[:nb, :nb] -= np.outer(old, old)
+        stats[:nb, cap1:] -= np.outer(old, buf_y[slot])
     buf_x[slot] = x
     buf_y[slot] = y
-    nb = n + 1
     diff = x - mu[:n]
     d2 = np.einsum("ij,ij->i", diff, diff)
     phi = buf_phi[slot, :nb]
     phi[0] = 1.0
     phi[1:] = np.exp(-d2 / sigma[:n] ** 2)
+    stats[:nb, :nb] += np.outer(phi, phi)
+    stats[:nb, cap1:] += np.outer(phi, y)
     yhat = phi @ w[:nb]
     error[:] = y - yhat
     sq[0] = float(error @ error)
@@ -68,7 +78,8 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings, 
     return ADJUST, d
 
 
-def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings, n_samples, posterior, error, sq):
+def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
+                error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
     r_noise, e_growth, nexp, max_neurons = settings[4], settings[5], settings[6], settings[7]
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
@@ -76,11 +87,18 @@ def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings,
     nx = x.shape[0]
     ny = w.shape[1]
     nb = n + 1
+    cap1 = stats.shape[0]
+    phi = buf_phi[slot]
+    if full:  # the sample this one overwrites leaves the kept statistics
+        for i in range(nb):
+            for k in range(nb):
+                stats[i, k] -= phi[i] * phi[k]
+            for j in range(ny):
+                stats[i, cap1 + j] -= phi[i] * buf_y[slot, j]
     for i in range(nx):
         buf_x[slot, i] = x[i]
     for j in range(ny):
         buf_y[slot, j] = y[j]
-    phi = buf_phi[slot]
     phi[0] = 1.0
     best = np.inf
     vol_sum = 0.0
@@ -93,6 +111,11 @@ def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, settings,
         if d2 < best:
             best = d2
         vol_sum += (1.8 * sigma[k]) ** nexp
+    for i in range(nb):
+        for k in range(nb):
+            stats[i, k] += phi[i] * phi[k]
+        for j in range(ny):
+            stats[i, cap1 + j] += phi[i] * y[j]
     e2 = 0.0
     for j in range(ny):
         acc = 0.0
