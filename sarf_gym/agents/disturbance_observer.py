@@ -14,7 +14,7 @@ the state in its middle: it halves the residual against the end state) and ``Gam
 clipped torque. The estimate lags the disturbance by one period, so the residual is about ``d' h``
 (19 N m/s times 1 ms on the paper's disturbances) divided by the loop gain. ``lam`` 150 and the linear
 term ``k_d`` 30 (for reaching from rest: without it the fuzzy K alone reaches slowly) were chosen by
-measurement on paper-disturbed (``shared/design/learning-and-references.md``).
+measurement on paper-disturbed (the README, "What the networks learn, and where the floor is").
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ class SmcDobAgent(SlidingModeAgent):
     ===========  =======  ================================================================
     lam          150      sliding-surface slope, 1/s
     k_max        20       fuzzy gain of KB, N m (N)
-    s_scale      0.3      |s| at the edge of the fuzzy universe
-    ds_scale     1000     |s'| at the edge of the fuzzy universe
+    s_scale      0.3      ``|s|`` at the edge of the fuzzy universe
+    ds_scale     1000     ``|s'|`` at the edge of the fuzzy universe
     k_d          30       linear term -k_d s, N m s/rad
     filter_time  0.002    time constant of the observer's first-order filter, s (0: no filter)
     ===========  =======  ================================================================

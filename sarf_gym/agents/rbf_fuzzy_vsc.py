@@ -5,15 +5,15 @@ trained online (eqs. 28-32) and whose switching gain K comes from the fuzzy tabl
 
     Gamma = f_M(q) q''_r + f_C(q, q') q'_r + G^ + f_F(q') - K(s, s') sw(s) - k_d s
 
-============  ==============================  ============================================  ========
-network       input (normalised to ~[0, 1])   outputs learned (the entries that can be       scale
+============  ==============================  ==============================================  ========
+network       input (normalised to ~[0, 1])   outputs learned (the entries tha  t can be       scale
                                               non-zero)
-============  ==============================  ============================================  ========
-f_M           q                               M11, M12 (= M21), M22, M33                    4 kg m^2
-f_C           q, q'                           C11, C12, C21 (C22 = 0, row/column 3 = 0)      4
-f_F           q'                              F1, F2, F3                                    50 N m
-f_G           q  (if learn_gravity)           G3 (G1 = G2 = 0)                              10 N
-============  ==============================  ============================================  ========
+============  ==============================  ==============================================  ========
+f_M           q                               M11, M12 (= M21), M22, M33                      4 kg m^2
+f_C           q, q'                           C11, C12, C21 (C22 = 0, row/colu  mn 3 = 0)      4
+f_F           q'                              F1, F2, F3                                      50 N m
+f_G           q  (if learn_gravity)           G3 (G1 = G2 = 0)                                10 N
+============  ==============================  ==============================================  ========
 
 Inputs are normalised as ``(q + 0.5) / 3`` and ``(q' + 6) / 12`` (the reference spans q in [0, 2],
 q' in [-pi, pi]); outputs are divided by the scale so that the learner's defaults apply.
@@ -28,8 +28,8 @@ paper does.
 
 - ``"paper"``: :class:`~sarf_gym.learning.GapEkfRBF`, the paper's GAP-EKF (typos corrected), with the
   settings :data:`NETWORK_DEFAULTS`. Three departures from the paper feed its growth, each measured on
-  paper-disturbed (``shared/design/learning-and-references.md``): growth is not gated for the first
-  second (``eps_max`` 0.3 and ``gamma`` 0.995 instead of 1.0 and 0.999: with 1.0 against a data extent
+  paper-disturbed (the README, "What the networks learn, and where the floor is"): growth is not gated
+  for the first second (``eps_max`` 0.3 and ``gamma`` 0.995 instead of 1.0 and 0.999: with 1.0 against a data extent
   of about 1.15, the threshold was still 0.51 at 0.67 s), a bias unit per network (``bias=True``: the
   constant entries M22 = c and M33 = m3 no longer ride on the same bumps as M11), and the influence
   exponent 1 instead of the input dimension (``(1.8 sigma)^3`` on a 3-D input whose samples lie on a
@@ -39,13 +39,14 @@ paper does.
   about 3e-4 against 3e-2 without the departures, C about 1e-2).
   :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``).
 
-With ``training="measured"`` the defaults are the paper's: :data:`PAPER_NETWORK`, the nominal G and no
-blend. The measured loop is marginal under measurement noise (about 700 torque reversals a second, F grows
-70-80 neurons in 1.5 s); on ``noisy`` from the reference start each of the three changes tipped it into
-divergence on some seed (RMS 3.9 with the departures; 0.83 on one of three seeds with the blend alone,
-0.55 with the learned G alone), while without them all three seeds track within 7e-4. Its torque steps by
-0.2 N m at most on paper-disturbed without the blend. A constant gravity error can still be absorbed by
-its f_F (joint 3's entry is a function of q' that may hold an offset).
+  With ``training="measured"`` the defaults are the paper's: :data:`PAPER_NETWORK`, the nominal G and no
+  blend. The measured loop is marginal under measurement noise (about 700 torque reversals a second, F
+  grows 70-80 neurons in 1.5 s); on ``noisy`` from the reference start each of the three changes tipped it
+  into divergence on some seed (RMS 3.9 with the departures; 0.83 on one of three seeds with the blend
+  alone, 0.55 with the learned G alone), while without them all three seeds track within 7e-4. Its torque
+  steps by 0.2 N m at most on paper-disturbed without the blend. A constant gravity error can still be
+  absorbed by its f_F (joint 3's entry is a function of q' that may hold an offset).
+
 - ``"joint-ls"``: :class:`~sarf_gym.learning.GapLsRBF`, GAP growth with fixed units, a bias unit and all
   amplitudes fitted jointly by recursive least squares, refitted exactly at each growth
   (:data:`LS_NETWORK_DEFAULTS`). It learns the map rather than following its target.
@@ -148,8 +149,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     =============  ==============  ===============================================================
     lam            40              sliding-surface slope lambda, 1/s
     k_max          20              fuzzy gain of KB, N m (N)
-    s_scale        0.3             |s| at the edge of the fuzzy universe, rad/s (m/s)
-    ds_scale       1000            |s'| at the edge of the universe, rad/s^2
+    s_scale        0.3             ``|s|`` at the edge of the fuzzy universe, rad/s (m/s)
+    ds_scale       1000            ``|s'|`` at the edge of the universe, rad/s^2
     k_d            0               linear term -k_d s (not in the paper), N m s/rad
     switching      "sign"          "sign" (the paper) or "sat" (boundary layer ``boundary``)
     training       "privileged"    "privileged" (paper: true M, C, F from info) or "measured"

@@ -15,7 +15,7 @@ Saratchandran 2000; Huang et al. 2004; Rong et al. 2006) with its typos correcte
 
 Output: ``yhat(x) = sum_k a_k exp(-|x - mu_k|^2 / sigma_k^2)``.
 
-Corrections to the printed equations (``shared/design/algorithms.md``):
+Corrections to the printed equations (the README lists them with the other departures):
 
 =========  =============================================  ============================================
 eq.        printed                                        here
@@ -82,27 +82,27 @@ class GapEkfEvent:
 class GapEkfRBF:
     """Growing-and-pruning RBF network trained sample by sample with a block-diagonal EKF.
 
-    ==============  ========  ===========================================================
-    parameter       default   meaning
-    ==============  ========  ===========================================================
-    eps_max         1.0       initial distance threshold for growth (input units)
-    eps_min         0.1       final distance threshold
-    gamma           0.999     per-sample decay of the threshold
-    kappa           0.87      overlap factor: width of a new neuron = kappa * distance
-    p0              1.0       initial covariance of a new neuron's parameters
-    q0              1e-4      random-walk term added to P at each update
-    r               0.5       measurement-noise variance R
-    e_growth        1e-3      growth threshold on the new neuron's influence
-    e_prune         1e-4      pruning threshold on a neuron's influence
-    sigma_min       1e-3      floor on the widths (safeguard)
-    max_neurons     None      optional cap on the network size
-    bias            False     learn an output offset as one more EKF block (departure)
-    influence_exp.  None      exponent in the influence tests; None: n_inputs (the paper)
-    pruning         corrected "corrected" (prune if influence < e_prune) or "printed" (the
-                              paper's eq. 27, prune if > e_prune)
-    backend         auto      "numpy" (the reference), "numba" (compiled, same arithmetic),
-                              or "auto" (numba when importable)
-    ==============  ========  ===========================================================
+    ==============  =========  ===========================================================
+    parameter       default    meaning
+    ==============  =========  ===========================================================
+    eps_max         1.0        initial distance threshold for growth (input units)
+    eps_min         0.1        final distance threshold
+    gamma           0.999      per-sample decay of the threshold
+    kappa           0.87       overlap factor: width of a new neuron = kappa * distance
+    p0              1.0        initial covariance of a new neuron's parameters
+    q0              1e-4       random-walk term added to P at each update
+    r               0.5        measurement-noise variance R
+    e_growth        1e-3       growth threshold on the new neuron's influence
+    e_prune         1e-4       pruning threshold on a neuron's influence
+    sigma_min       1e-3       floor on the widths (safeguard)
+    max_neurons     None       optional cap on the network size
+    bias            False      learn an output offset as one more EKF block (departure)
+    influence_exp.  None       exponent in the influence tests; None: n_inputs (the paper)
+    pruning         corrected  "corrected" (prune if influence < e_prune) or "printed" (the
+                               paper's eq. 27, prune if > e_prune)
+    backend         auto       "numpy" (the reference), "numba" (compiled, same arithmetic),
+                               or "auto" (numba when importable)
+    ==============  =========  ===========================================================
     """
 
     def __init__(self, n_inputs: int, n_outputs: int, *, eps_max: float = 1.0, eps_min: float = 0.1,

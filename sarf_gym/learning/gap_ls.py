@@ -1,7 +1,8 @@
 """A sequential RBF network that grows like GAP and fits all its amplitudes jointly by least squares.
 
 The paper's GAP-EKF (:mod:`sarf_gym.learning.gap_ekf`) adjusts the nearest neuron alone, so on a slowly
-moving input it follows its target instead of learning the map (``shared/design/learning-and-references.md``).
+moving input it follows its target instead of learning the map (the README, "What the networks learn, and
+where the floor is").
 This learner keeps GAP's growth test and changes what is learned:
 
 - **Fixed units.** A Gaussian unit is allocated at the input ``x`` with width ``kappa d`` (``d`` the
