@@ -6,11 +6,11 @@ trained online (eqs. 28-32) and whose switching gain K comes from the fuzzy tabl
     Gamma = f_M(q) q''_r + f_C(q, q') q'_r + G^ + f_F(q') - K(s, s') sw(s) - k_d s
 
 ============  ==============================  ==============================================  ========
-network       input (normalised to ~[0, 1])   outputs learned (the entries tha  t can be       scale
+network       input (normalised to ~[0, 1])   outputs learned (the entries that can be         scale
                                               non-zero)
 ============  ==============================  ==============================================  ========
 f_M           q                               M11, M12 (= M21), M22, M33                      4 kg m^2
-f_C           q, q'                           C11, C12, C21 (C22 = 0, row/colu  mn 3 = 0)      4
+f_C           q, q'                           C11, C12, C21 (C22 = 0, row/column 3 = 0)        4
 f_F           q'                              F1, F2, F3                                      50 N m
 f_G           q  (if learn_gravity)           G3 (G1 = G2 = 0)                                10 N
 ============  ==============================  ==============================================  ========
@@ -29,8 +29,8 @@ paper does.
 - ``"paper"``: :class:`~sarf_gym.learning.GapEkfRBF`, the paper's GAP-EKF (typos corrected), with the
   settings :data:`NETWORK_DEFAULTS`. Three departures from the paper feed its growth, each measured on
   paper-disturbed (the README, "What the networks learn, and where the floor is"): growth is not gated
-  for the first second (``eps_max`` 0.3 and ``gamma`` 0.995 instead of 1.0 and 0.999: with 1.0 against a data extent
-  of about 1.15, the threshold was still 0.51 at 0.67 s), a bias unit per network (``bias=True``: the
+  for the first second (``eps_max`` 0.3 and ``gamma`` 0.995 instead of 1.0 and 0.999: with 1.0 against a
+  data extent of about 1.15, the threshold was still 0.51 at 0.67 s), a bias unit per network (``bias=True``: the
   constant entries M22 = c and M33 = m3 no longer ride on the same bumps as M11), and the influence
   exponent 1 instead of the input dimension (``(1.8 sigma)^3`` on a 3-D input whose samples lie on a
   curve made new neurons look a hundred times less influential than they are). With them, ``eps_min``
