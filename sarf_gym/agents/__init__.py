@@ -11,6 +11,8 @@ import inspect
 
 from sarf_gym.agents.base import Agent, check_env, split_observation
 from sarf_gym.agents.classical import DEFAULT_S_SCALE, ComputedTorqueAgent, FuzzyVSCNominalAgent, NominalSMCAgent, PDAgent
+from sarf_gym.agents.disturbance_observer import SmcDobAgent
+from sarf_gym.agents.integral_smc import IntegralSmcAgent
 from sarf_gym.agents.rbf_fuzzy_vsc import RbfFuzzyVscAgent
 
 __all__ = ["Agent", "make", "names", "parameters", "register", "split_observation"]
@@ -35,12 +37,23 @@ _smc_sat = _preset(NominalSMCAgent, "smc-sat", switching="sat", boundary=DEFAULT
 _rbf_kd = _preset(RbfFuzzyVscAgent, "rbf-fuzzy-vsc-kd", k_d=10.0)
 # trained only on what a real robot measures: the torque residual (no privileged info)
 _rbf_measured = _preset(RbfFuzzyVscAgent, "rbf-fuzzy-vsc-measured", training="measured")
+# the paper's law with the GAP-grown, jointly least-squares learner (learner="joint-ls")
+_rbf_ls = _preset(RbfFuzzyVscAgent, "rbf-fuzzy-vsc-ls", learner="joint-ls")
+_rbf_ls_kd = _preset(RbfFuzzyVscAgent, "rbf-fuzzy-vsc-ls-kd", learner="joint-ls", k_d=10.0)
+# the nominal-model counterpart of the -kd agents: the same law and k_d, no networks
+_fuzzy_nominal_kd = _preset(FuzzyVSCNominalAgent, "fuzzy-vsc-nominal-kd", k_d=10.0)
+
 
 _REGISTRY = {
     "rbf-fuzzy-vsc": RbfFuzzyVscAgent,
     "rbf-fuzzy-vsc-kd": _rbf_kd,
     "rbf-fuzzy-vsc-measured": _rbf_measured,
+    "rbf-fuzzy-vsc-ls": _rbf_ls,
+    "rbf-fuzzy-vsc-ls-kd": _rbf_ls_kd,
     "fuzzy-vsc-nominal": FuzzyVSCNominalAgent,
+    "fuzzy-vsc-nominal-kd": _fuzzy_nominal_kd,
+    "smc-dob": SmcDobAgent,
+    "smc-integral": IntegralSmcAgent,
     "smc-sign": NominalSMCAgent,
     "smc-sat": _smc_sat,
     "computed-torque": ComputedTorqueAgent,

@@ -2,16 +2,26 @@
 
 :func:`step_numpy` is the reference, written with numpy array operations. :func:`step_numba` is the same
 algorithm as explicit loops compiled by numba: a step of the reference costs ~40 numpy calls (~40 us),
-the compiled one about 1 us, which is what lets the controller run its three networks at 1 kHz many
-times faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
+the compiled one about 1 us, which is what lets the controller run its networks at 1 kHz many times
+faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
 
 Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``),
-the live size ``n >= 1`` and the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the
-identity for plain regression); they adjust neuron ``r`` in place when that is the decision, write the
-a-priori ``error`` and the a-posteriori output ``posterior`` at ``x``, and return ``(code, r, d)``:
-``ADJUST`` (EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
+the live size ``n >= 1``, the bias unit (``bias (ny,)`` and its covariance ``pb (ny, ny)``, used only if
+``use_bias``), the output map ``h`` (``m x ny``: the sample is ``y = h yhat(x)``, the identity for plain
+regression), the settings packed in one float array (:data:`SETTINGS`, so that a call passes few
+arguments: numba's dispatch costs about 0.1 us per argument) and the sample count. They adjust neuron
+``r`` (and the bias) in place when that is the decision, write the a-priori ``error``, the a-posteriori
+output ``posterior`` at ``x`` and the squared norms of both errors into ``sq`` (the second only when they
+adjust or prune: after growth the caller knows the posterior), and return ``(code, r, d)``: ``ADJUST``
+(EKF on the nearest neuron r), ``GROW`` (the caller adds a neuron at x with amplitude
 ``p0 h^T (p0 h h^T + r I)^-1 error`` (``error`` itself for the identity) and width ``kappa d``;
-``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller removes r; ``posterior`` already excludes it).
+``posterior`` holds the output before it) or ``PRUNE`` (EKF done, then the caller removes r;
+``posterior`` already excludes it).
+
+The bias unit (a departure, off by default) is one more block of the block-diagonal EKF, updated with
+the nearest neuron from the same innovation (decoupled EKF): with ``B_b = h``,
+``S = R I + B_r^T P_r B_r + h P_b h^T``, ``K_r = P_r B_r S^-1``, ``K_b = P_b h^T S^-1``. It has no
+random-walk term: it is the constant part of the target, not something to track.
 """
 
 from __future__ import annotations
@@ -21,23 +31,30 @@ import math
 import numpy as np
 
 ADJUST, GROW, PRUNE = 0, 1, 2
+#: the entries of the ``settings`` array, in order (flags as 0.0 / 1.0; max_neurons inf for no cap)
+SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "q0", "e_growth", "e_prune", "sigma_min",
+            "influence_exponent", "max_neurons", "use_bias", "prune_printed")
 
 
-def step_numpy(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
-               can_grow, prune_printed, posterior, error):
+def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
+    (eps_max, log_decay, eps_min, kappa, r_noise, q0, e_growth, e_prune, sigma_min, nexp, max_neurons, use_bias,
+     prune_printed) = settings
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
     diff = x - mu[:n]
     d2 = np.einsum("ij,ij->i", diff, diff)
     phi = np.exp(-d2 / sigma[:n] ** 2)
-    yhat = phi @ a[:n]
+    yhat = phi @ a[:n] + (bias if use_bias else 0.0)
     error[:] = y - h @ yhat
+    sq[0] = float(error @ error)
     r = int(np.argmin(d2))
     d = math.sqrt(d2[r])
-    vol_sum = float(((1.8 * sigma[:n]) ** nx).sum())
+    vol_sum = float(((1.8 * sigma[:n]) ** nexp).sum())
     if can_grow and d > eps_n:
-        new_vol = (1.8 * kappa * d) ** nx
+        new_vol = (1.8 * kappa * d) ** nexp
         if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
             posterior[:] = yhat
             return GROW, r, d
@@ -53,34 +70,54 @@ def step_numpy(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth,
     bt[:, z - 1] = a_r * (g * d2[r] / s_r)
     bt = h @ bt  # B^T of the measurement y = H yhat
     pr = p[r]
-    pb = pr @ bt.T
-    innov = bt @ pb + r_noise * np.eye(m)
-    gain = np.linalg.solve(innov, pb.T).T  # P B (R I + B^T P B)^-1
+    pbr = pr @ bt.T
+    innov = bt @ pbr + r_noise * np.eye(m)
+    if use_bias:
+        pbb = pb @ h.T
+        innov += h @ pbb
+    gain = np.linalg.solve(innov, pbr.T).T  # P B (R I + B^T P B)^-1
     dw = gain @ error
     a[r] += dw[:ny]
     mu[r] += dw[ny:ny + nx]
     sigma[r] = max(s_r + dw[z - 1], sigma_min)
-    p_new = pr - gain @ pb.T + q0 * np.eye(z)
+    p_new = pr - gain @ pbr.T + q0 * np.eye(z)
     p[r] = 0.5 * (p_new + p_new.T)
+    db = np.zeros(ny)
+    if use_bias:
+        gain_b = np.linalg.solve(innov, pbb.T).T
+        db = gain_b @ error
+        bias += db
+        pb_new = pb - gain_b @ pbb.T
+        pb[:] = 0.5 * (pb_new + pb_new.T)
 
     du = x - mu[r]
     phi_new = math.exp(-float(du @ du) / (sigma[r] * sigma[r]))
-    posterior[:] = yhat - phi_r * a_r + phi_new * a[r]
-    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
-    influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nx / vol_sum
+    posterior[:] = yhat - phi_r * a_r + phi_new * a[r] + db
+    vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
+    influence = math.sqrt(float(a[r] @ a[r])) * (1.8 * sigma[r]) ** nexp / vol_sum
+    code = ADJUST
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         posterior -= phi_new * a[r]
-        return PRUNE, r, d
-    return ADJUST, r, d
+        code = PRUNE
+    left = y - h @ posterior
+    sq[1] = float(left @ left)
+    return code, r, d
 
 
-def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth, e_prune, sigma_min,
-                can_grow, prune_printed, posterior, error):
+def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
+    eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
+    r_noise, q0, e_growth, e_prune, sigma_min = settings[4], settings[5], settings[6], settings[7], settings[8]
+    nexp, max_neurons, use_bias, prune_printed = settings[9], settings[10], settings[11] != 0.0, settings[12] != 0.0
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
     nx = x.shape[0]
     ny = a.shape[1]
     m = h.shape[0]
     z = ny + nx + 1
+    nb = ny if use_bias else 0
     yhat = np.zeros(ny)
+    for j in range(nb):
+        yhat[j] = bias[j]
     best = np.inf
     r = 0
     phi_r = 0.0
@@ -97,7 +134,7 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             best = d2
             r = k
             phi_r = ph
-        vol_sum += (1.8 * sigma[k]) ** nx
+        vol_sum += (1.8 * sigma[k]) ** nexp
     e2 = 0.0
     for i in range(m):
         acc = 0.0
@@ -105,9 +142,10 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             acc += h[i, j] * yhat[j]
         error[i] = y[i] - acc
         e2 += error[i] * error[i]
+    sq[0] = e2
     d = math.sqrt(best)
     if can_grow and d > eps_n:
-        new_vol = (1.8 * kappa * d) ** nx
+        new_vol = (1.8 * kappa * d) ** nexp
         if math.sqrt(e2) * new_vol / (vol_sum + new_vol) > e_growth:
             for j in range(ny):
                 posterior[j] = yhat[j]
@@ -130,22 +168,31 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
                 acc += h[i, j] * bf[j, k]
             bt[i, k] = acc
     pr = p[r]
-    pb = np.zeros((z, m))
+    # rows 0..z-1: P_r B_r; rows z..z+nb-1: P_b h^T (the bias block)
+    pbm = np.zeros((z + nb, m))
     for i in range(z):
         for j in range(m):
             acc = 0.0
             for k in range(z):
                 acc += pr[i, k] * bt[j, k]
-            pb[i, j] = acc
+            pbm[i, j] = acc
+    for i in range(nb):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += pb[i, k] * h[j, k]
+            pbm[z + i, j] = acc
     innov = np.zeros((m, m))
     for i in range(m):
         for j in range(m):
             acc = 0.0
             for k in range(z):
-                acc += bt[i, k] * pb[k, j]
+                acc += bt[i, k] * pbm[k, j]
+            for k in range(nb):
+                acc += h[i, k] * pbm[z + k, j]
             innov[i, j] = acc
         innov[i, i] += r_noise
-    # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pb^T
+    # Cholesky of the (symmetric positive definite) innovation covariance, then gain^T = innov^-1 pbm^T
     chol = np.zeros((m, m))
     for i in range(m):
         for j in range(i + 1):
@@ -153,10 +200,10 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             for k in range(j):
                 acc -= chol[i, k] * chol[j, k]
             chol[i, j] = math.sqrt(acc) if i == j else acc / chol[j, j]
-    gain_t = np.zeros((m, z))
-    for col in range(z):
+    gain_t = np.zeros((m, z + nb))
+    for col in range(z + nb):
         for i in range(m):  # forward substitution
-            acc = pb[col, i]
+            acc = pbm[col, i]
             for k in range(i):
                 acc -= chol[i, k] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
@@ -165,8 +212,8 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
             for k in range(i + 1, m):
                 acc -= chol[k, i] * gain_t[k, col]
             gain_t[i, col] = acc / chol[i, i]
-    dw = np.zeros(z)
-    for i in range(z):
+    dw = np.zeros(z + nb)
+    for i in range(z + nb):
         acc = 0.0
         for j in range(m):
             acc += gain_t[j, i] * error[j]
@@ -181,12 +228,24 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
         for k in range(z):
             acc = pr[i, k]
             for j in range(m):
-                acc -= gain_t[j, i] * pb[k, j]
+                acc -= gain_t[j, i] * pbm[k, j]
             p_new[i, k] = acc
         p_new[i, i] += q0
     for i in range(z):
         for k in range(z):
             pr[i, k] = 0.5 * (p_new[i, k] + p_new[k, i])
+    if nb > 0:
+        pb_new = np.empty((nb, nb))
+        for i in range(nb):
+            bias[i] += dw[z + i]
+            for k in range(nb):
+                acc = pb[i, k]
+                for j in range(m):
+                    acc -= gain_t[j, z + i] * pbm[z + k, j]
+                pb_new[i, k] = acc
+        for i in range(nb):
+            for k in range(nb):
+                pb[i, k] = 0.5 * (pb_new[i, k] + pb_new[k, i])
 
     du2 = 0.0
     for i in range(nx):
@@ -196,27 +255,132 @@ def _step_loops(mu, sigma, a, p, n, x, y, h, eps_n, kappa, r_noise, q0, e_growth
     a2 = 0.0
     for j in range(ny):
         posterior[j] = yhat[j] - phi_r * a_r[j] + phi_new * a[r, j]
+        if nb > 0:
+            posterior[j] += dw[z + j]
         a2 += a[r, j] * a[r, j]
-    vol_sum += (1.8 * sigma[r]) ** nx - (1.8 * s_r) ** nx
-    influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nx / vol_sum
+    vol_sum += (1.8 * sigma[r]) ** nexp - (1.8 * s_r) ** nexp
+    influence = math.sqrt(a2) * (1.8 * sigma[r]) ** nexp / vol_sum
+    code = ADJUST
     if (influence > e_prune) if prune_printed else (influence < e_prune):
         for j in range(ny):
             posterior[j] -= phi_new * a[r, j]
-        return PRUNE, r, d
-    return ADJUST, r, d
+        code = PRUNE
+    left2 = 0.0
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * posterior[j]
+        left2 += acc * acc
+    sq[1] = left2
+    return code, r, d
+
+
+def bias_step_numpy(bias, pb, y, h, settings, n_samples, posterior, error, sq):
+    """The step of a network with a bias unit and no neuron yet: grow (``GROW``: the caller adds the first
+    neuron) if the error passes the growth threshold (no neuron, so ``d`` is infinite and the new neuron's
+    share of the influence is 1), else a Kalman step on the bias alone (``ADJUST``)."""
+    r_noise, e_growth, max_neurons = settings[4], settings[6], settings[10]
+    m = h.shape[0]
+    error[:] = y - h @ bias
+    sq[0] = float(error @ error)
+    if max_neurons > 0 and math.sqrt(sq[0]) > e_growth:
+        posterior[:] = bias
+        return GROW
+    pbh = pb @ h.T
+    innov = h @ pbh + r_noise * np.eye(m)
+    gain = np.linalg.solve(innov, pbh.T).T
+    bias += gain @ error
+    pb_new = pb - gain @ pbh.T
+    pb[:] = 0.5 * (pb_new + pb_new.T)
+    posterior[:] = bias
+    left = y - h @ posterior
+    sq[1] = float(left @ left)
+    return ADJUST
+
+
+def _bias_step_loops(bias, pb, y, h, settings, n_samples, posterior, error, sq):
+    r_noise, e_growth, max_neurons = settings[4], settings[6], settings[10]
+    m, ny = h.shape
+    e2 = 0.0
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * bias[j]
+        error[i] = acc
+        e2 += acc * acc
+    sq[0] = e2
+    if max_neurons > 0 and math.sqrt(e2) > e_growth:
+        for j in range(ny):
+            posterior[j] = bias[j]
+        return GROW
+    pbh = np.zeros((ny, m))  # P_b h^T
+    for i in range(ny):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += pb[i, k] * h[j, k]
+            pbh[i, j] = acc
+    innov = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for k in range(ny):
+                acc += h[i, k] * pbh[k, j]
+            innov[i, j] = acc
+        innov[i, i] += r_noise
+    gain = np.linalg.solve(innov, pbh.T).T  # numba supports solve on small matrices
+    for i in range(ny):
+        acc = 0.0
+        for j in range(m):
+            acc += gain[i, j] * error[j]
+        bias[i] += acc
+    pb_new = np.empty((ny, ny))
+    for i in range(ny):
+        for k in range(ny):
+            acc = pb[i, k]
+            for j in range(m):
+                acc -= gain[i, j] * pbh[k, j]
+            pb_new[i, k] = acc
+    left2 = 0.0
+    for i in range(ny):
+        for k in range(ny):
+            pb[i, k] = 0.5 * (pb_new[i, k] + pb_new[k, i])
+        posterior[i] = bias[i]
+    for i in range(m):
+        acc = y[i]
+        for j in range(ny):
+            acc -= h[i, j] * posterior[j]
+        left2 += acc * acc
+    sq[1] = left2
+    return ADJUST
 
 
 _compiled = None
+_compiled_bias = None
 
 
-def step_numba(*args):
-    """The loop transcription, compiled on first use (cached on disk by numba)."""
+def compiled_step():
+    """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
         import numba
 
-        _compiled = numba.njit(cache=True)(_step_loops)
-    return _compiled(*args)
+        _compiled = numba.njit(cache=True, error_model="numpy")(_step_loops)  # inf/nan, as numpy, never raise
+    return _compiled
+
+
+def step_numba(*args):
+    return compiled_step()(*args)
+
+
+def compiled_bias_step():
+    """:func:`bias_step_numpy`'s loop transcription, compiled by numba on first use."""
+    global _compiled_bias
+    if _compiled_bias is None:
+        import numba
+
+        _compiled_bias = numba.njit(cache=True, error_model="numpy")(_bias_step_loops)
+    return _compiled_bias
 
 
 def numba_available() -> bool:
@@ -228,13 +392,13 @@ def numba_available() -> bool:
 
 
 def select_backend(backend: str):
-    """``(name, step function)`` for "numpy", "numba" or "auto"."""
+    """``(name, step function, bias-only step function)`` for "numpy", "numba" or "auto"."""
     if backend == "numpy":
-        return "numpy", step_numpy
+        return "numpy", step_numpy, bias_step_numpy
     if backend == "numba" or (backend == "auto" and numba_available()):
         if not numba_available():
             raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", step_numba
+        return "numba", compiled_step(), compiled_bias_step()
     if backend == "auto":
-        return "numpy", step_numpy
+        return "numpy", step_numpy, bias_step_numpy
     raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
