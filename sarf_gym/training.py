@@ -55,7 +55,7 @@ require("yaml", "rl", "Training")
 
 import torch  # noqa: E402
 import yaml  # noqa: E402
-from stable_baselines3.common.callbacks import EvalCallback  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
@@ -64,7 +64,8 @@ from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
 
 __all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
-           "check_label", "MetricsEvalCallback", "HYPERPARAMS"]
+           "check_label", "MetricsEvalCallback", "HYPERPARAMS", "save_checkpoint", "load_checkpoint",
+           "CheckpointHook"]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
@@ -242,19 +243,76 @@ def save_agent(out: Path, model, venv, normalized: bool, meta: dict) -> None:
     (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 
+CHECKPOINT_STATE = "checkpoint.json"
+
+
+def save_checkpoint(path: Path, model) -> None:
+    """Everything :func:`load_checkpoint` needs to continue ``model``'s training: its parameters and
+    optimiser state, the normalisation statistics, the replay buffer (off-policy), and the step count."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    model.save(path / "model.zip")
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is not None:
+        normalizer.save(str(path / "vecnormalize.pkl"))
+    if getattr(model, "replay_buffer", None) is not None:
+        model.save_replay_buffer(path / "replay_buffer.pkl")
+    (path / CHECKPOINT_STATE).write_text(json.dumps({"num_timesteps": int(model.num_timesteps)}) + "\n")
+
+
+def load_checkpoint(path: Path, model) -> int:
+    """Put the state saved by :func:`save_checkpoint` into a freshly built ``model`` (same algorithm and
+    hyperparameters); returns the agent steps already trained."""
+    path = Path(path)
+    state = json.loads((path / CHECKPOINT_STATE).read_text())
+    model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is not None:
+        saved = VecNormalize.load(str(path / "vecnormalize.pkl"), normalizer.venv)
+        normalizer.obs_rms, normalizer.ret_rms = saved.obs_rms, saved.ret_rms
+    if (path / "replay_buffer.pkl").exists():
+        model.load_replay_buffer(path / "replay_buffer.pkl")
+    model.num_timesteps = int(state["num_timesteps"])
+    return model.num_timesteps
+
+
+class CheckpointHook(BaseCallback):
+    """Calls ``on_checkpoint(model)`` every ``every`` agent steps (a sweep saves and reports it there)."""
+
+    def __init__(self, every: int, on_checkpoint):
+        super().__init__()
+        self.every, self.on_checkpoint, self._next = int(every), on_checkpoint, None
+
+    def _on_training_start(self) -> None:
+        self._next = self.model.num_timesteps + self.every
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps >= self._next:
+            self._next = self.model.num_timesteps + self.every
+            self.on_checkpoint(self.model)
+        return True
+
+
 def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
           residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
           eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
-          label: str | None = None, root: Path | None = None) -> Path:
+          label: str | None = None, root: Path | None = None, *, hyperparams: dict | None = None,
+          checkpoint_freq: int = 0, on_checkpoint=None, resume_from: Path | None = None,
+          extra_metadata: dict | None = None) -> Path:
     """Train one agent and save it; returns its directory. ``out`` is the models directory (default
-    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory)."""
+    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
+
+    For sweeps: ``hyperparams`` overrides entries of the YAML (a search's trial); ``on_checkpoint(model)``
+    is called every ``checkpoint_freq`` agent steps (see :func:`save_checkpoint`); ``resume_from`` is such a
+    checkpoint to continue from (the remaining steps are trained); ``extra_metadata`` is added to
+    ``metadata.json`` (a sweep records its budget there)."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; known scenarios: {list(SCENARIOS)}")
     root = Path.cwd() if root is None else Path(root)
     torch.set_num_threads(1)
-    hp = load_hyperparams(algo)
+    hp = {**load_hyperparams(algo), **(hyperparams or {})}
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
     n_timesteps = timesteps or n_timesteps
     env_kwargs = {**(hp.get("env_kwargs") or {}), "scenario": scenario}
@@ -275,9 +333,11 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
     model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
     callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize,
                                    eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
+    callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from)
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
-    model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar)
+    model.learn(total_timesteps=n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
+                reset_num_timesteps=not resumed_at)
     wall = time.perf_counter() - started
     meta = {
         "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
@@ -287,10 +347,19 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
         "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
         "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
+        **({"resumed_from_timesteps": resumed_at} if resume_from is not None else {}), **(extra_metadata or {}),
     }
     save_agent(out, model, venv, normalize is not None, meta)
     print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
     return out
+
+
+def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_from):
+    """The callbacks of :func:`train` (the evaluation, and the checkpoint hook if asked) and the agent steps
+    already trained (0, or a checkpoint's). With a resume, ``wall_time_s`` and ``fps`` count this run only."""
+    resumed_at = load_checkpoint(Path(resume_from), model) if resume_from is not None else 0
+    hooks = [eval_callback] + ([CheckpointHook(checkpoint_freq, on_checkpoint)] if on_checkpoint and checkpoint_freq else [])
+    return CallbackList(hooks), resumed_at
 
 
 def build_parser(prog: str) -> argparse.ArgumentParser:

@@ -2,19 +2,27 @@
 
 Every agent (classical, or a trained seed of an RL label) goes through the same evaluation env
 (:func:`~sarf_gym.evaluation.rollout.make_eval_env`), rollout and metrics. An episode is identified by
-``(agent, model path, scenario, start, seed)``; its rows and trajectory depend on nothing else.
+``(agent, model path, scenario, start, seed)``; its rows and trajectory depend on nothing else, so the
+episodes can run in any order and in any process: :func:`run_episodes` takes a *runner* (in this process,
+:func:`process_runner` for a pool of worker processes, or :func:`sarf_gym.cluster.ray_runner` for Ray tasks)
+and assembles the results in episode order, so that the output files do not depend on how they ran.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from sarf_gym import agents as agent_registry
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
 
-__all__ = ["CLASSICAL_AGENTS", "Episode", "episodes", "run_episode", "run_episodes", "saved_rl_agents"]
+__all__ = ["CLASSICAL_AGENTS", "Episode", "episodes", "run_episode", "run_episodes", "saved_rl_agents",
+           "kept_episodes", "serial_runner", "process_runner", "agent_factories", "available_cores"]
 
 #: The classical agents of the default run (the registry may hold more).
 CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "fuzzy-vsc-nominal", "smc-sign",
@@ -59,32 +67,132 @@ def build_agent(episode: Episode, env):
         return agent_registry.make(episode.agent, env), ""
     from sarf_gym.agents.rl import SB3Agent
 
-    agent = SB3Agent.load(env, episode.model)
+    files = Path(episode.model)
+    loaded = _load_saved_agent(str(files), *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
+    # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
+    # writes them, so sharing them between episodes changes no number (a test holds this)
+    agent = SB3Agent(env, loaded.model, normalizer=loaded.normalizer, action_repeat=loaded.action_repeat,
+                     residual=loaded.metadata.get("residual"), label=loaded.name, metadata=loaded.metadata)
     return agent, str(agent.metadata["seed"])
 
 
-def run_episode(episode: Episode):
+@lru_cache(maxsize=64)
+def _load_saved_agent(path: str, *mtimes):
+    """A saved agent loaded once per process (an RL label runs on every scenario and start); the files'
+    modification times are part of the key, so a retrained agent is loaded again."""
+    from sarf_gym.agents.rl import SB3Agent
+    from sarf_gym.evaluation.rollout import make_eval_env
+
+    return SB3Agent.load(make_eval_env("paper-nominal"), path)
+
+
+def run_episode(episode: Episode, keep_trajectory: bool = True):
     """``(rows, trajectory)`` of one episode; a row is ``(agent, scenario, start, seed, joint, metric,
-    value, train_seed)``."""
+    value, train_seed)``. The trajectory is None unless ``keep_trajectory`` (it is large: a worker sends
+    back only those the figures and Table 2 need)."""
     env = make_eval_env(episode.scenario, episode.seed, episode.start)
     agent, train_seed = build_agent(episode, env)
     traj = rollout(env, agent, episode.seed)
     env.close()
     rows = [(episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
             for metric, values in episode_metrics(traj).items() for joint, value in enumerate(values, start=1)]
-    return rows, traj
+    return rows, (traj if keep_trajectory else None)
 
 
-def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True):
-    """Rows of every episode, and the trajectories the figures and Table 2 need: the first seed (and the
+def kept_episodes(jobs: list[Episode], first_seed: int) -> set[int]:
+    """Indices of the episodes whose trajectories the figures and Table 2 need: the first seed (and the
     first trained seed) of each (agent, scenario, start)."""
+    seen, keep = set(), set()
+    for i, episode in enumerate(jobs):
+        key = (episode.agent, episode.scenario, episode.start)
+        if episode.seed == first_seed and key not in seen:
+            seen.add(key)
+            keep.add(i)
+    return keep
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity mask, which ``taskset`` or a container may narrow)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def agent_factories(jobs: list[Episode]) -> dict:
+    """The registry's factories of the classical agents in ``jobs``, to register in other processes:
+    an agent registered at run time (``sarf_gym.agents.register``) exists only in the driver's registry."""
+    return {name: agent_registry._REGISTRY[name] for name in dict.fromkeys(e.agent for e in jobs if e.model is None)}
+
+
+def register_factories(factories: dict) -> None:
+    """Register in this process the factories it does not know yet (a worker's registry starts as the
+    package's)."""
+    for name, factory in factories.items():
+        if name not in agent_registry.names():
+            agent_registry.register(name, factory)
+
+
+def serial_runner(tasks):
+    """Run ``(episode, keep_trajectory)`` tasks in this process; yields ``(index, result)``."""
+    for i, (episode, keep) in enumerate(tasks):
+        yield i, run_episode(episode, keep)
+
+
+def _init_worker(pickled_factories: bytes) -> None:
+    import cloudpickle
+
+    register_factories(cloudpickle.loads(pickled_factories))
+
+
+def _run_task(task):
+    return run_episode(*task)
+
+
+def process_runner(tasks, workers: int):
+    """Run the tasks in ``workers`` processes (forkserver: a clean process forked from a server that has
+    imported the evaluation once; no state of the driver leaks in but the agent factories); yields
+    ``(index, result)`` in the order they finish."""
+    import cloudpickle
+
+    factories = agent_factories([episode for episode, _ in tasks])
+    try:
+        pickled = cloudpickle.dumps(factories)
+    except Exception as exc:  # a factory that closes over a lock, a file...
+        raise ValueError(f"the agent factories of {sorted(factories)} cannot be sent to worker processes "
+                         f"({type(exc).__name__}: {exc}); run with --workers 1") from exc
+    context = multiprocessing.get_context("forkserver")
+    # imported once by the server, not by every worker (the server starts with the first pool)
+    rl = ["sarf_gym.agents.rl", "stable_baselines3"] if any(episode.model for episode, _ in tasks) else []
+    context.set_forkserver_preload(["sarf_gym.evaluation.benchmark", *rl])
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(pickled,))
+    try:
+        futures = {pool.submit(_run_task, task): i for i, task in enumerate(tasks)}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    finally:  # on an error (or an interrupted driver) drop the queued episodes instead of running them
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
+    """Rows of every episode, and the trajectories the figures and Table 2 need (see :func:`kept_episodes`).
+
+    ``runner(tasks)`` runs ``(episode, keep_trajectory)`` tasks and yields ``(index, result)`` in any order;
+    the default is :func:`serial_runner` for ``workers == 1`` (or a single episode), else
+    :func:`process_runner`. Results are put back in episode order, so the output does not depend on it.
+    """
     from tqdm import tqdm
 
+    keep = kept_episodes(jobs, first_seed)
+    tasks = [(episode, i in keep) for i, episode in enumerate(jobs)]
+    if runner is None:
+        workers = min(workers, len(tasks))
+        runner = serial_runner if workers <= 1 else (lambda t: process_runner(t, workers))
+    results = [None] * len(tasks)
+    with tqdm(total=len(tasks), desc="episodes", unit="ep", disable=not progress) as bar:
+        for i, result in runner(tasks):
+            results[i] = result
+            bar.update()
     rows, kept = [], {}
-    for episode in tqdm(jobs, desc="episodes", unit="ep", disable=not progress):
-        episode_rows, traj = run_episode(episode)
+    for episode, (episode_rows, traj) in zip(jobs, results):
         rows += episode_rows
-        key = (episode.agent, episode.scenario, episode.start)
-        if episode.seed == first_seed and key not in kept:
-            kept[key] = traj
+        if traj is not None:
+            kept[(episode.agent, episode.scenario, episode.start)] = traj
     return rows, kept

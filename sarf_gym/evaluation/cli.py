@@ -15,6 +15,23 @@ Writes (atomically: a crash leaves the previous results intact):
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
 with all its trained seeds. Rewriting the project README's results section is a separate step
 (:mod:`sarf_gym.evaluation.readme`) that ``python baselines/evaluate.py`` runs after a default run.
+
+Where the episodes run (the outputs are the same bytes however they ran, except the timing metric):
+
+- ``--workers N`` (default: every core this process may use): N worker processes, each running whole
+  episodes; the driver puts the results back in episode order and writes every file. ``--workers 1``
+  runs them in this process.
+- ``--ray [ADDRESS]``: the episodes as Ray tasks (the ``cluster`` extra): ``auto`` (the cluster this
+  machine belongs to), ``ray://host:port`` (Ray Client) or ``host:port``; with no address, a local Ray
+  instance of ``--workers`` CPUs on 127.0.0.1. Workers return rows and trajectories; only the driver
+  writes. Trained agents travel with the tasks, so the nodes need sarf-gym installed but not the models.
+
+Timing: ``compute_time_per_step_us`` is the wall time of each ``agent.act`` call (``time.perf_counter``)
+in the process that runs the episode. Workers that share cores, or share them with other jobs, slow
+each other (caches, memory bandwidth, clock boost, and preemption when there are more busy processes
+than cores), so the figure depends on ``--workers``, the machine and its load: compare it only between
+agents of one run, and take it from ``--workers 1`` on an idle machine for a per-step cost. Every other
+output is independent of where and in what order the episodes ran.
 """
 
 from __future__ import annotations
@@ -26,11 +43,41 @@ from pathlib import Path
 
 from sarf_gym import agents as agent_registry
 from sarf_gym.evaluation import report
-from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, episodes, run_episodes, saved_rl_agents
+from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.provenance import git_commit
 
-__all__ = ["main", "parse_args"]
+__all__ = ["main", "parse_args", "add_execution_args"]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
+    return value
+
+
+def _ray_address(text: str) -> str:
+    from sarf_gym.cluster import check_address  # no ray import: the address is checked as text
+
+    try:
+        return check_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_execution_args(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--ray``: where the episodes run (see the module docstring)."""
+    parser.add_argument("--workers", type=_positive_int, default=available_cores(), metavar="N",
+                        help="worker processes for the episodes (default: all %(default)s cores; 1: in this "
+                             "process); the outputs are the same but for the timing metric")
+    parser.add_argument("--ray", nargs="?", const="local", default=None, type=_ray_address, metavar="ADDRESS",
+                        help="run the episodes as Ray tasks: 'auto', 'ray://host:port' or 'host:port' (a running "
+                             "cluster), or no address for a local Ray of --workers CPUs on 127.0.0.1 (needs the "
+                             "'cluster' extra)")
 
 
 def parse_args(argv, root: Path, prog: str):
@@ -51,6 +98,7 @@ def parse_args(argv, root: Path, prog: str):
                         help="where trained RL agents are found (default: agents/models/)")
     parser.add_argument("--out", default=str(root / "results"), help="output directory (default: results/)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    add_execution_args(parser)
     args = parser.parse_args(argv)
     for name in args.agents:
         if name not in known_agents:
@@ -85,7 +133,13 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
     started = time.perf_counter()
     jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents)
-    rows, kept = run_episodes(jobs, args.seeds[0])
+    runner = None
+    if args.ray is not None:
+        from sarf_gym.cluster import ray_runner
+
+        def runner(tasks):
+            return ray_runner(tasks, args.ray, num_cpus=args.workers)
+    rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=runner)
     files = output_files(rows, kept, args, provenance)
     report.write_outputs(Path(args.out), files)
     print(f"wrote {len(files)} files to {args.out} in {time.perf_counter() - started:.0f} s")

@@ -1,0 +1,422 @@
+"""``sarf-sweep`` (and ``python agents/sweep.py``): training sweeps as Ray Tune trials.
+
+    sarf-sweep grid --algos ppo sac td3 --seeds 0 1 2 --scenarios paper-disturbed payload
+    sarf-sweep grid --algos ppo --labels "{algo}" "{algo}-6m:timesteps=6000000,batched=true"
+    sarf-sweep search --algo ppo --trials 16 --timesteps 100000       # Optuna through Ray Tune
+    sarf-sweep grid ... --address auto                                 # on a running Ray cluster
+
+Every trial runs :func:`sarf_gym.training.train`, the one training code path of ``sarf-train``, and its
+agent lands in ``agents/models/{label}/{scenario}/seed{seed}/`` with its ``metadata.json`` as after
+``sarf-train``, plus a ``sweep`` entry: the sweep's name and kind, the trial, its hyperparameter
+overrides, and the sweep's budget (trials x agent steps). The driver also writes
+``agents/models/sweeps/{name}.json``: every trial, its objective and the budget per algorithm, for the
+README's fairness table.
+
+- **grid**: algorithm x seed x scenario x label. A label is a name, ``{algo}`` standing for the algorithm,
+  optionally followed by ``:`` and training options (``timesteps``, ``batched``, ``residual``,
+  ``residual_scale``, ``eval_freq``), e.g. ``"{algo}-long:timesteps=1000000"``.
+- **search**: ``--trials`` trials of one algorithm, seed and scenario, hyperparameters drawn by Optuna's
+  TPE sampler (:class:`ray.tune.search.optuna.OptunaSearch`) from :data:`SEARCH_SPACES`. The objective
+  is the worst-joint RMS position error after 1 s of the *final* agent, on the benchmark's episode of the
+  training scenario from the reference start: a searched agent is tuned on that episode, and its score
+  there is a training score. Trial ``k`` is saved under the label ``{label}-{trial id}``.
+
+Where trials run: ``--address`` (default: a local Ray instance of ``--cpus`` CPUs on 127.0.0.1; see
+:mod:`sarf_gym.cluster`). One CPU per trial; torch on one thread as in ``sarf-train``.
+
+Resumable: the sweep's state lives in ``--storage`` (default ``agents/logs/sweeps``) under ``--name``
+(default: a hash of everything that defines the trials, so the same command finds the same sweep).
+Rerunning a killed driver's command restores the sweep (``Tuner.restore``): finished trials are not
+rerun, unfinished and errored ones continue from their last checkpoint. Fault tolerant: every
+``--checkpoint-freq`` agent steps a trial reports a checkpoint (model, optimiser, normalisation, replay
+buffer; :func:`sarf_gym.training.save_checkpoint`); a trial whose worker dies is retried from it, up to
+``--max-failures`` times. A retried trial's metadata records ``resumed_from_timesteps``; its
+``wall_time_s`` and ``fps`` count the last attempt. Trials do not write into ``agents/models``: each one
+reports its final agent as its last checkpoint and the driver copies it there, so a cluster needs
+only a shared ``--storage``.
+
+Needs the ``cluster`` extra (ray[tune], optuna) and the ``rl`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import sarf_gym
+from sarf_gym.agents.rl import ALGOS
+from sarf_gym.cluster import LOCAL, check_address, connect
+from sarf_gym.scenarios import SCENARIOS
+
+__all__ = ["SEARCH_SPACES", "Variant", "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial",
+           "sweep_name", "main"]
+
+#: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
+#: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler.
+SEARCH_SPACES = {
+    "ppo": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+            "clip_range": ("choice", ([0.1, 0.2, 0.3],)), "n_epochs": ("choice", ([5, 10, 20],))},
+    "sac": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+            "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
+    "td3": {"learning_rate": ("loguniform", (1e-5, 1e-2)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+            "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
+}
+#: Training options a grid label may set (keyword arguments of :func:`sarf_gym.training.train`).
+VARIANT_OPTIONS = {"timesteps": int, "batched": lambda v: v.lower() in ("1", "true", "yes"), "residual": str,
+                   "residual_scale": float, "eval_freq": int}
+FINAL = "agent"  # the directory of a trial's last checkpoint that holds its saved agent
+OBJECTIVE = "worst-joint rms_error_after_1s of the final agent, benchmark episode (training scenario, start reference)"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A grid label: a name (``{algo}`` stands for the algorithm) and the training options it sets."""
+
+    label: str
+    options: dict = field(default_factory=dict)
+
+
+def parse_variant(text: str) -> Variant:
+    """``"NAME"`` or ``"NAME:key=value,key=value"`` (keys of :data:`VARIANT_OPTIONS`)."""
+    label, _, rest = text.partition(":")
+    options = {}
+    for item in filter(None, rest.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep or key not in VARIANT_OPTIONS:
+            raise ValueError(f"label option {item!r} in {text!r}: use key=value with key in {list(VARIANT_OPTIONS)}")
+        try:
+            options[key] = VARIANT_OPTIONS[key](value)
+        except ValueError:
+            raise ValueError(f"label option {item!r} in {text!r}: {value!r} is not a valid {key}") from None
+    if not label:
+        raise ValueError(f"label {text!r} has no name")
+    return Variant(label, options)
+
+
+def parse_hyperparams(items) -> dict:
+    """rl-baselines3-zoo's ``--hyperparams key:value`` (values read as YAML: numbers, booleans, strings)."""
+    import yaml
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"hyperparameter {item!r}: use key:value, e.g. learning_rate:0.001")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def grid_trials(algos, seeds, scenarios, variants) -> list[dict]:
+    """One trial per algorithm x seed x scenario x label, in that nesting order."""
+    return [{"algo": algo, "seed": int(seed), "scenario": scenario, "label": variant.label.format(algo=algo),
+             "options": dict(variant.options)}
+            for algo, variant, scenario, seed in itertools.product(algos, variants, scenarios, seeds)]
+
+
+@dataclass
+class SweepSpec:
+    """Everything that defines a sweep's trials (and so its default name)."""
+
+    kind: str  # "grid" or "search"
+    trials: list[dict]  # grid: every trial; search: one template (algo, seed, scenario, label, options)
+    num_samples: int = 1  # search: trials drawn
+    hyperparams: dict = field(default_factory=dict)  # fixed overrides of the YAML, every trial
+    checkpoint_freq: int = 10_000
+    search_seed: int = 0
+
+    def timesteps(self, trial: dict) -> int:
+        from sarf_gym.training import load_hyperparams
+
+        return int(trial["options"].get("timesteps") or self.hyperparams.get("n_timesteps")
+                   or load_hyperparams(trial["algo"])["n_timesteps"])
+
+    def budget(self) -> dict:
+        """Trials and agent steps per algorithm (a search: ``num_samples`` trials of its one template)."""
+        out = {}
+        for trial in self.trials:
+            n = self.num_samples if self.kind == "search" else 1
+            entry = out.setdefault(trial["algo"], {"trials": 0, "agent_steps": 0})
+            entry["trials"] += n
+            entry["agent_steps"] += n * self.timesteps(trial)
+        return out
+
+
+def sweep_name(spec: SweepSpec) -> str:
+    digest = hashlib.sha1(json.dumps(asdict(spec), sort_keys=True, default=str).encode()).hexdigest()[:10]
+    return f"{spec.kind}-{digest}"
+
+
+def _final_score(path: Path, scenario: str) -> float:
+    """The objective: the benchmark's own episode of the saved agent (see the module docstring)."""
+    from sarf_gym.evaluation.benchmark import Episode, run_episode
+
+    rows, _ = run_episode(Episode("trial", str(path), scenario, "reference", 0), keep_trajectory=False)
+    values = [value for *_, metric, value, _ts in rows if metric == "rms_error_after_1s"]
+    worst = max(values)
+    return worst if math.isfinite(worst) else float("inf")
+
+
+def run_trial(config: dict) -> None:
+    """A Ray Tune trial: train one agent with :func:`sarf_gym.training.train`, checkpointing on the way,
+    and report the saved agent as the last checkpoint. Restarted from a checkpoint, it continues the
+    training; restarted from its final checkpoint (its training had finished), it only reports it again."""
+    from ray import tune
+
+    from sarf_gym import training
+
+    config = _trial_config(config)
+    trial_id = tune.get_context().get_trial_id()
+    label = config["label"] if config["kind"] == "grid" else f"{config['label']}-{trial_id}"
+    checkpoint = tune.get_checkpoint()
+    with checkpoint.as_directory() if checkpoint is not None else nullcontext() as resume:
+        resume = Path(resume) if resume is not None else None
+        if resume is not None and (resume / FINAL / "metadata.json").is_file():
+            tune.report(json.loads((resume / "result.json").read_text()), checkpoint=checkpoint)
+            return
+        sampled = config.get("search") or {}
+        hyperparams = {**config["hyperparams"], **sampled}
+        extra = {"sweep": {**config["sweep"], "trial_id": trial_id, "overrides": hyperparams},
+                 "git_commit": training.git_commit(_code_root())}
+
+        def report_checkpoint(model):
+            with tempfile.TemporaryDirectory() as tmp:
+                training.save_checkpoint(Path(tmp), model)
+                tune.report({"objective": float("inf"), "timesteps": int(model.num_timesteps), "final": False},
+                            checkpoint=tune.Checkpoint.from_directory(tmp))
+
+        with tempfile.TemporaryDirectory() as models:
+            options = config["options"]
+            saved = training.train(
+                config["algo"], config["scenario"], config["seed"], options.get("timesteps"),
+                options.get("residual"), options.get("residual_scale", 0.2), Path(models),
+                options.get("eval_freq", config["eval_freq"]), progress_bar=False, batched=options.get("batched", False),
+                label=label, root=_logs_root(config["root"]), hyperparams=hyperparams,
+                checkpoint_freq=config["checkpoint_freq"], on_checkpoint=report_checkpoint, resume_from=resume,
+                extra_metadata=extra)
+            meta = json.loads((saved / "metadata.json").read_text())
+            result = {"objective": _final_score(saved, config["scenario"]), "timesteps": meta["timesteps"],
+                      "final": True, "label": label, "wall_time_s": meta["wall_time_s"],
+                      "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0)}
+            with tempfile.TemporaryDirectory() as final:
+                shutil.copytree(saved, Path(final) / FINAL)
+                (Path(final) / "result.json").write_text(json.dumps(result) + "\n")
+                tune.report(result, checkpoint=tune.Checkpoint.from_directory(final))
+
+
+def _code_root() -> Path:
+    """The checkout the running sarf_gym comes from (its commit is the code that trains)."""
+    return Path(sarf_gym.__file__).resolve().parents[1]
+
+
+def _logs_root(root: str) -> Path:
+    """TensorBoard logs go to ``root/agents/logs`` where that exists on this node, else the trial's directory."""
+    return Path(root) if Path(root).is_dir() else Path.cwd()
+
+
+def _trial_dirname(trial) -> str:
+    return trial.trial_id
+
+
+def _search_space(algo: str) -> dict:
+    from ray import tune
+
+    return {name: getattr(tune, kind)(*args) for name, (kind, args) in SEARCH_SPACES[algo].items()}
+
+
+def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq: int, max_failures: int,
+                max_concurrent: int | None):
+    from ray import tune
+
+    trainable = tune.with_resources(run_trial, {"cpu": 1})
+    path = storage / name
+    if tune.Tuner.can_restore(str(path)):
+        print(f"resuming sweep {name} from {path}", file=sys.stderr)
+        return tune.Tuner.restore(str(path), trainable=trainable, resume_errored=True)
+    budget = spec.budget()
+    common = {"kind": spec.kind, "hyperparams": spec.hyperparams, "checkpoint_freq": spec.checkpoint_freq,
+              "eval_freq": eval_freq, "root": str(root),
+              "sweep": {"name": name, "kind": spec.kind, "budget": budget, "objective": OBJECTIVE if spec.kind == "search" else None}}
+    if spec.kind == "grid":
+        param_space = {**common, "trial": tune.grid_search(spec.trials)}
+        search_alg = None
+    else:
+        (template,) = spec.trials
+        param_space = {**common, **template, "search": _search_space(template["algo"])}
+        param_space["sweep"]["search_space"] = SEARCH_SPACES[template["algo"]]
+        from ray.tune.search.optuna import OptunaSearch
+
+        search_alg = OptunaSearch(metric="objective", mode="min", seed=spec.search_seed)
+    run_config = tune.RunConfig(
+        name=name, storage_path=str(storage), verbose=1,
+        failure_config=tune.FailureConfig(max_failures=max_failures),
+        checkpoint_config=tune.CheckpointConfig(num_to_keep=2))
+    tune_config = tune.TuneConfig(num_samples=spec.num_samples if spec.kind == "search" else 1, search_alg=search_alg,
+                                  max_concurrent_trials=max_concurrent, trial_dirname_creator=_trial_dirname)
+    return tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config)
+
+
+def _trial_config(config: dict) -> dict:
+    """A grid trial's config has its algo/seed/scenario/label under ``trial``; a search trial's at the top."""
+    return {**config, **config.get("trial", {})}
+
+
+def _install(src: Path, dest: Path) -> None:
+    """Copy a saved agent into the models directory, replacing what was there as a whole."""
+    staging = dest.with_name(dest.name + ".incoming")
+    shutil.rmtree(staging, ignore_errors=True)
+    shutil.copytree(src, staging)
+    if dest.exists():
+        shutil.rmtree(dest)
+    os.replace(staging, dest)
+
+
+def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: str | None = None,
+              address: str = LOCAL, cpus: int | None = None, max_failures: int = 2, max_concurrent: int | None = None,
+              eval_freq: int = 5000, command: str = "sarf-sweep") -> dict:
+    """Run (or resume) the sweep; install every finished trial's agent under ``out`` and write
+    ``out/sweeps/{name}.json``. Returns that summary."""
+    from sarf_gym import training
+
+    name = name or sweep_name(spec)
+    for trial in spec.trials:  # refused before anything runs
+        if trial["algo"] not in ALGOS:
+            raise ValueError(f"unknown algo {trial['algo']!r}; known: {list(ALGOS)}")
+        if trial["scenario"] not in SCENARIOS:
+            raise ValueError(f"unknown scenario {trial['scenario']!r}; known scenarios: {list(SCENARIOS)}")
+        training.check_label(trial["label"], trial["algo"], out)
+    commit = training.git_commit(root)
+    started = connect(address, cpus)
+    try:
+        tuner = _make_tuner(spec, name, storage.resolve(), root, eval_freq, max_failures, max_concurrent)
+        wall = time.perf_counter()
+        results = tuner.fit()
+        wall = time.perf_counter() - wall
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+    trials, errors = [], []
+    for result in results:
+        config = _trial_config(result.config)
+        entry = {"algo": config["algo"], "scenario": config["scenario"], "seed": config["seed"],
+                 "options": config["options"], "search": config.get("search"), "path": str(result.path)}
+        if result.error is not None or not (result.metrics or {}).get("final"):
+            errors.append(f"{result.path}: {result.error}")
+            trials.append({**entry, "status": "error", "error": str(result.error)})
+            continue
+        with result.checkpoint.as_directory() as ckpt:
+            meta = json.loads((Path(ckpt) / FINAL / "metadata.json").read_text())
+            dest = out / meta["label"] / meta["scenario"] / f"seed{meta['seed']}"
+            _install(Path(ckpt) / FINAL, dest)
+        trials.append({**entry, "status": "done", "label": meta["label"], "model": str(dest),
+                       "objective": result.metrics["objective"], "timesteps": meta["timesteps"],
+                       "wall_time_s": meta["wall_time_s"],
+                       "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0)})
+    summary = {"name": name, "kind": spec.kind, "command": command, "git_commit": commit,
+               "storage": str(storage / name), "objective": OBJECTIVE if spec.kind == "search" else None,
+               "search_space": SEARCH_SPACES[spec.trials[0]["algo"]] if spec.kind == "search" else None,
+               "hyperparams": spec.hyperparams, "budget": spec.budget(), "driver_wall_time_s": round(wall, 1),
+               "trials": trials}
+    if spec.kind == "search":
+        done = [t for t in trials if t["status"] == "done"]
+        summary["best"] = min(done, key=lambda t: t["objective"]) if done else None
+    (out / "sweeps").mkdir(parents=True, exist_ok=True)
+    (out / "sweeps" / f"{name}.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    if errors:
+        raise RuntimeError(f"{len(errors)} trial(s) of sweep {name} failed:\n" + "\n".join(errors))
+    return summary
+
+
+def build_parser(prog: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description="Training sweeps (grid, or an Optuna search) as Ray Tune trials.")
+    sub = parser.add_subparsers(dest="kind", required=True)
+    grid = sub.add_parser("grid", help="algorithm x seed x scenario x label")
+    grid.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
+    grid.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    grid.add_argument("--scenarios", nargs="+", default=["paper-disturbed"], choices=list(SCENARIOS))
+    grid.add_argument("--labels", nargs="+", default=["{algo}"], metavar="LABEL[:key=value,...]",
+                      help="saved agents' names, {algo} for the algorithm, with options "
+                           f"({', '.join(VARIANT_OPTIONS)}), e.g. '{{algo}}-long:timesteps=1000000'")
+    search = sub.add_parser("search", help="an Optuna search (TPE) over the algorithm's hyperparameters")
+    search.add_argument("--algo", required=True, choices=ALGOS)
+    search.add_argument("--trials", type=int, default=16, help="trials drawn (default 16)")
+    search.add_argument("--seed", type=int, default=0, help="training seed of every trial (and the sampler's)")
+    search.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
+    search.add_argument("--label", default=None, help="prefix of the trials' labels (default: ALGO-search)")
+    for p in (grid, search):
+        p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
+        p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
+                       help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)")
+        p.add_argument("--address", default=LOCAL, type=_address,
+                       help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray "
+                            "instance on 127.0.0.1)")
+        p.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)")
+        p.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: one per CPU)")
+        p.add_argument("--storage", default=None, help="sweep state directory (default: agents/logs/sweeps)")
+        p.add_argument("--name", default=None, help="sweep name (default: a hash of the trials' definition)")
+        p.add_argument("--out", default=None, help="models directory (default: agents/models)")
+        p.add_argument("--checkpoint-freq", type=int, default=10_000, help="agent steps between trial checkpoints")
+        p.add_argument("--max-failures", type=int, default=2, help="retries of a trial whose worker died")
+        p.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations (as sarf-train)")
+    return parser
+
+
+def _address(text: str) -> str:
+    try:
+        return check_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def spec_from_args(args) -> SweepSpec:
+    try:
+        hyperparams = parse_hyperparams(args.hyperparams)
+        if args.kind == "grid":
+            variants = [parse_variant(text) for text in args.labels]
+            trials = grid_trials(args.algos, args.seeds, args.scenarios, variants)
+            num_samples = 1
+        else:
+            if args.trials < 1:
+                raise ValueError(f"--trials must be >= 1, got {args.trials}")
+            trials = [{"algo": args.algo, "seed": args.seed, "scenario": args.scenario,
+                       "label": args.label or f"{args.algo}-search", "options": {}}]
+            num_samples = args.trials
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    if args.timesteps is not None:
+        for trial in trials:
+            trial["options"].setdefault("timesteps", args.timesteps)
+    return SweepSpec(args.kind, trials, num_samples, hyperparams, args.checkpoint_freq,
+                     getattr(args, "seed", 0) if args.kind == "search" else 0)
+
+
+def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep") -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(prog).parse_args(argv)
+    root = Path.cwd() if root is None else Path(root)
+    spec = spec_from_args(args)
+    summary = run_sweep(
+        spec, root=root, out=Path(args.out) if args.out else root / "agents" / "models",
+        storage=Path(args.storage) if args.storage else root / "agents" / "logs" / "sweeps", name=args.name,
+        address=args.address, cpus=args.cpus, max_failures=args.max_failures, max_concurrent=args.max_concurrent,
+        eval_freq=args.eval_freq, command=" ".join([prog, *argv]))
+    done = sum(t["status"] == "done" for t in summary["trials"])
+    print(f"sweep {summary['name']}: {done} trials done; agents in {args.out or root / 'agents' / 'models'}; "
+          f"summary in sweeps/{summary['name']}.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,206 @@
+"""Ray: the benchmark's episodes as Ray tasks, and the training sweeps as Ray Tune trials (sarf_gym.cluster,
+sarf_gym.sweep).
+
+Every test that starts Ray runs ``tests/ray_scenarios.py`` inside a network namespace that has only ``lo``
+(``unshare -n``, as root: CI runs as root), with a local Ray on 127.0.0.1, 2 CPUs and no dashboard, so
+that nothing it starts can listen on or reach another address. Where ``unshare`` is not allowed they skip.
+"""
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sarf_gym.cluster import check_address
+from sarf_gym.sweep import SweepSpec, grid_trials, parse_hyperparams, parse_variant, sweep_name
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "tests" / "ray_scenarios.py"
+
+
+def _namespace_available() -> str | None:
+    """None if ``unshare -n`` with ``lo`` up works here, else why not."""
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return "unshare or ip is not installed"
+    probe = subprocess.run(["unshare", "-n", "sh", "-c", "ip link set lo up"], capture_output=True, text=True)
+    if probe.returncode != 0:
+        return f"cannot make a network namespace (unshare -n needs root): {probe.stderr.strip()}"
+    return None
+
+
+NO_NAMESPACE = _namespace_available()
+needs_namespace = pytest.mark.skipif(NO_NAMESPACE is not None, reason=f"Ray tests run only in a loopback-only "
+                                                                       f"network namespace: {NO_NAMESPACE}")
+
+
+def in_namespace(mode: str, path: Path, timeout: float = 400) -> dict:
+    """Run a scenario of tests/ray_scenarios.py in a network namespace with only ``lo``; its JSON line."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+    env.update(RAY_USAGE_STATS_ENABLED="0", PYTHONUNBUFFERED="1")
+    command = f"ip link set lo up && exec {sys.executable} {SCENARIOS} {mode} {path}"
+    proc = subprocess.run(["unshare", "-n", "sh", "-c", command], capture_output=True, text=True, env=env,
+                          timeout=timeout, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def read_rows(path: Path):
+    with open(path) as f:
+        return [r for r in csv.DictReader(f)]
+
+
+def load_agent(path: Path):
+    from sarf_gym.agents.rl import SB3Agent
+    from sarf_gym.evaluation import make_eval_env
+
+    return SB3Agent.load(make_eval_env("paper-disturbed"), path)
+
+
+# --- without Ray -----------------------------------------------------------------------------------------
+
+def test_ray_is_not_imported_by_the_core_the_env_or_the_plain_benchmark(tmp_path):
+    code = f"""
+import sys
+import gymnasium as gym
+import sarf_gym
+from sarf_gym.evaluation import cli
+env = gym.make("ScaraRRP-v0")
+env.reset(seed=0)
+env.step(env.action_space.sample())
+cli.main(["--agents", "pd", "smc-sat", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures",
+          "--workers", "2", "--out", {str(tmp_path / "out")!r}], root={str(tmp_path)!r})
+import sarf_gym.cluster  # the glue module itself imports Ray only when used
+print("imported:", ",".join(sorted(m for m in ("ray", "optuna") if m in sys.modules)))
+"""
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stdout.strip().splitlines()[-1] == "imported:"
+    assert (tmp_path / "out" / "metrics.csv").is_file()
+
+
+def test_ray_addresses_are_checked_before_anything_starts():
+    for good in ("local", "auto", "ray://10.0.0.5:10001", "head-node:6379", "127.0.0.1:6379"):
+        assert check_address(good) == good
+    for bad in ("", "ray://", "http://x:1", "host", "host:port", "auto "):
+        with pytest.raises(ValueError, match=f"invalid Ray address {bad!r}: use 'auto', 'ray://host:port'"):
+            check_address(bad)
+
+
+def test_bad_ray_address_and_workers_are_clear_cli_errors(capsys):
+    from sarf_gym.evaluation import cli
+
+    with pytest.raises(SystemExit):
+        cli.main(["--ray", "nowhere", "--agents", "pd"], root=ROOT)
+    assert "invalid Ray address 'nowhere'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["--workers", "0", "--agents", "pd"], root=ROOT)
+    assert "--workers: must be a whole number >= 1, got '0'" in capsys.readouterr().err
+
+
+def test_grid_is_algorithm_by_seed_by_scenario_by_label():
+    variants = [parse_variant("{algo}"), parse_variant("{algo}-long:timesteps=1000,batched=true")]
+    trials = grid_trials(["ppo", "sac"], [0, 1], ["paper-disturbed", "payload"], variants)
+    assert len(trials) == 2 * 2 * 2 * 2
+    assert {t["label"] for t in trials} == {"ppo", "ppo-long", "sac", "sac-long"}
+    long = [t for t in trials if t["label"] == "sac-long"]
+    assert all(t["options"] == {"timesteps": 1000, "batched": True} for t in long) and len(long) == 4
+    with pytest.raises(ValueError, match="label option 'epochs=3' in 'x:epochs=3': use key=value with key in"):
+        parse_variant("x:epochs=3")
+    with pytest.raises(ValueError, match="'ten' is not a valid timesteps"):
+        parse_variant("x:timesteps=ten")
+    assert parse_hyperparams(["learning_rate:0.001", "n_epochs:3"]) == {"learning_rate": 0.001, "n_epochs": 3}
+    with pytest.raises(ValueError, match="use key:value"):
+        parse_hyperparams(["learning_rate=0.001"])
+
+
+def test_the_budget_counts_trials_and_steps_and_the_name_follows_the_definition():
+    trials = grid_trials(["ppo", "td3"], [0, 1, 2], ["paper-disturbed"], [parse_variant("{algo}:timesteps=500")])
+    grid = SweepSpec("grid", trials)
+    assert grid.budget() == {"ppo": {"trials": 3, "agent_steps": 1500}, "td3": {"trials": 3, "agent_steps": 1500}}
+    template = [{"algo": "sac", "seed": 0, "scenario": "paper-disturbed", "label": "sac-search", "options": {}}]
+    search = SweepSpec("search", template, num_samples=8)
+    assert search.budget() == {"sac": {"trials": 8, "agent_steps": 8 * 100_000}}  # sac.yml's n_timesteps
+    assert sweep_name(grid) == sweep_name(SweepSpec("grid", grid_trials(["ppo", "td3"], [0, 1, 2], ["paper-disturbed"],
+                                                                          [parse_variant("{algo}:timesteps=500")])))
+    assert sweep_name(grid) != sweep_name(SweepSpec("grid", trials[:-1]))
+
+
+def test_a_sweep_refuses_a_label_that_holds_another_algorithm_before_starting(tmp_path):
+    from sarf_gym.sweep import run_sweep
+
+    seed_dir = tmp_path / "models" / "mine" / "paper-disturbed" / "seed0"
+    seed_dir.mkdir(parents=True)
+    (seed_dir / "metadata.json").write_text(json.dumps({"algo": "sac"}))
+    spec = SweepSpec("grid", grid_trials(["ppo"], [0], ["paper-disturbed"], [parse_variant("mine")]))
+    with pytest.raises(ValueError, match="label 'mine' already holds sac agents"):
+        run_sweep(spec, root=tmp_path, out=tmp_path / "models", storage=tmp_path / "storage", address="nowhere:1")
+    assert not (tmp_path / "storage").exists()
+
+
+# --- with Ray, in a loopback-only network namespace --------------------------------------------------------
+
+@needs_namespace
+@pytest.mark.slow(sample=True)
+def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
+    seen = in_namespace("evaluate", tmp_path)
+    assert seen["ray_modules_in_driver"]
+    ray_rows, local_rows = read_rows(tmp_path / "ray" / "metrics.csv"), read_rows(tmp_path / "local" / "metrics.csv")
+    assert len(ray_rows) == len(local_rows) > 0
+    assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo"}
+    for a, b in zip(ray_rows, local_rows):
+        if a["metric"] == "compute_time_per_step_us":
+            assert a["value"] != "" and {k: v for k, v in a.items() if k != "value"} == {k: v for k, v in b.items() if k != "value"}
+        else:
+            assert a == b
+
+
+@needs_namespace
+@pytest.mark.slow(sample=True)
+def test_a_killed_driver_resumes_the_sweep_without_rerunning_finished_trials(tmp_path):
+    seen = in_namespace("resume", tmp_path)
+    assert seen["second_code"] == 0, seen["log"]
+    assert "resuming sweep resume" in seen["log"]
+    # the finished trial reported nothing more and was not trained again: its agent is the one it saved
+    assert seen["reports_after"] == seen["reports_before"]
+    models = tmp_path / "models" / "ppo" / "paper-disturbed"
+    for seed in (0, 1):
+        agent = load_agent(models / f"seed{seed}")  # two loadable agents
+        assert agent.metadata["seed"] == seed and agent.metadata["timesteps"] == 512
+        assert agent.metadata["sweep"]["budget"] == {"ppo": {"trials": 2, "agent_steps": 1024}}
+    finished = seen["finished_metadata"]
+    installed = json.loads((models / f"seed{finished['seed']}" / "metadata.json").read_text())
+    assert installed == finished
+    summary = json.loads((tmp_path / "models" / "sweeps" / "resume.json").read_text())
+    assert [t["status"] for t in summary["trials"]] == ["done", "done"]
+    assert summary["budget"] == {"ppo": {"trials": 2, "agent_steps": 1024}}
+
+
+@needs_namespace
+@pytest.mark.slow(sample=True)
+def test_a_search_trial_whose_worker_is_killed_is_retried_from_its_checkpoint(tmp_path):
+    seen = in_namespace("kill-worker", tmp_path)
+    assert seen["code"] == 0, seen["log"]
+    summary = json.loads((tmp_path / "models" / "sweeps" / "kill.json").read_text())
+    assert summary["kind"] == "search" and len(summary["trials"]) == 2
+    assert summary["budget"] == {"ppo": {"trials": 2, "agent_steps": 2 * 4096}}
+    assert summary["best"]["objective"] == min(t["objective"] for t in summary["trials"])
+    by_trial = {Path(t["path"]).name: t for t in summary["trials"]}
+    killed = by_trial[seen["killed_trial"]]
+    assert killed["status"] == "done"
+    assert seen["killed_after_timesteps"] <= killed["resumed_from_timesteps"] < 4096
+    other = next(t for name, t in by_trial.items() if name != seen["killed_trial"])
+    assert other["resumed_from_timesteps"] == 0
+    samples = []
+    for trial in summary["trials"]:
+        agent = load_agent(Path(trial["model"]))
+        sweep = agent.metadata["sweep"]
+        assert agent.metadata["timesteps"] == 4096 and sweep["kind"] == "search"
+        assert set(sweep["overrides"]) >= {"learning_rate", "gamma", "clip_range", "n_epochs", "n_steps"}
+        assert agent.metadata["hyperparameters"]["learning_rate"] == sweep["overrides"]["learning_rate"]
+        samples.append(sweep["overrides"]["learning_rate"])
+    assert samples[0] != samples[1]  # two draws of the sampler
