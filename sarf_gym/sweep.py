@@ -246,7 +246,8 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
     budget = spec.budget()
     common = {"kind": spec.kind, "hyperparams": spec.hyperparams, "checkpoint_freq": spec.checkpoint_freq,
               "eval_freq": eval_freq, "root": str(root),
-              "sweep": {"name": name, "kind": spec.kind, "budget": budget, "objective": OBJECTIVE if spec.kind == "search" else None}}
+              "sweep": {"name": name, "kind": spec.kind, "budget": budget,
+                        "objective": OBJECTIVE if spec.kind == "search" else None}}
     if spec.kind == "grid":
         param_space = {**common, "trial": tune.grid_search(spec.trials)}
         search_alg = None

@@ -37,6 +37,16 @@ def results(storage: Path, name: str) -> dict[str, list[dict]]:
     return out
 
 
+def statuses(storage: Path, name: str) -> dict[str, str]:
+    """Trial id -> status in the newest experiment state Tune saved ({} while there is none, or it is being written)."""
+    states = sorted((storage / name).glob("experiment_state-*.json"))
+    try:
+        data = json.loads(states[-1].read_text())
+        return {t["trial_id"]: t["status"] for t in (json.loads(entry[0]) for entry in data["trial_data"])}
+    except (IndexError, json.JSONDecodeError, KeyError, OSError):
+        return {}
+
+
 def wait_for(predicate, proc, what: str):
     deadline = time.monotonic() + DEADLINE_S
     while time.monotonic() < deadline:
@@ -82,8 +92,8 @@ def resume(work: Path) -> dict:
             "--max-concurrent", "1", "--name", "resume", "--storage", str(storage), "--out", str(models), *TINY]
     first = sweep(args, log)
 
-    def a_finished_trial():
-        done = [trial for trial, lines in results(storage, "resume").items() if lines and lines[-1].get("final")]
+    def a_finished_trial():  # finished as Tune's saved experiment state says: what a restore reads
+        done = [trial for trial, status in statuses(storage, "resume").items() if status == "TERMINATED"]
         return done[0] if done else None
 
     finished = wait_for(a_finished_trial, first, "a finished trial")

@@ -154,7 +154,7 @@ def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
     assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo"}
     for a, b in zip(ray_rows, local_rows):
         if a["metric"] == "compute_time_per_step_us":
-            assert a["value"] != "" and {k: v for k, v in a.items() if k != "value"} == {k: v for k, v in b.items() if k != "value"}
+            assert float(a["value"]) > 0 and {**a, "value": ""} == {**b, "value": ""}
         else:
             assert a == b
 
@@ -164,7 +164,8 @@ def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
 def test_a_killed_driver_resumes_the_sweep_without_rerunning_finished_trials(tmp_path):
     seen = in_namespace("resume", tmp_path)
     assert seen["second_code"] == 0, seen["log"]
-    assert "resuming sweep resume" in seen["log"]
+    log = (tmp_path / "sweep.log").read_text()
+    assert log.count("resuming sweep resume from") == 1 and "Trial status: 1 PENDING | 1 TERMINATED" in log
     # the finished trial reported nothing more and was not trained again: its agent is the one it saved
     assert seen["reports_after"] == seen["reports_before"]
     models = tmp_path / "models" / "ppo" / "paper-disturbed"

@@ -9,8 +9,7 @@ import pytest
 
 from sarf_gym import agents
 from sarf_gym.evaluation import cli
-from sarf_gym.evaluation.benchmark import (Episode, build_agent, episodes, kept_episodes, run_episode, run_episodes,
-                                           serial_runner)
+from sarf_gym.evaluation.benchmark import Episode, build_agent, episodes, kept_episodes, run_episode, run_episodes, serial_runner
 from sarf_gym.evaluation.report import HEADLINE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -107,7 +106,8 @@ def test_results_come_back_in_episode_order_whatever_order_they_finish_in():
     forward = run_episodes(jobs, 0, progress=False)
     backward = run_episodes(jobs, 0, progress=False, runner=reversed_runner)
     assert untimed(forward[0]) == untimed(backward[0]) and len(forward[0]) == len(backward[0])
-    assert list(forward[1]) == list(backward[1]) == [("pd", "paper-nominal", "reference"), ("smc-sat", "paper-nominal", "reference")]
+    groups = [("pd", "paper-nominal", "reference"), ("smc-sat", "paper-nominal", "reference")]
+    assert list(forward[1]) == list(backward[1]) == groups
 
 
 def test_kept_episodes_are_the_first_seed_and_first_trained_seed_of_each_group():

@@ -171,6 +171,29 @@ def process_runner(tasks, workers: int):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _figures_of(args):
+    from sarf_gym.evaluation import report
+
+    return report.figure_files(*args)
+
+
+def figure_files(kept: dict, agents, scenarios, starts, workers: int = 1) -> dict[str, bytes]:
+    """:func:`sarf_gym.evaluation.report.figure_files`, rendered in ``workers`` processes: each figure
+    depends on the trajectories of one (scenario, start), so each pair is rendered on its own."""
+    from sarf_gym.evaluation import report
+
+    pairs = [(scenario, start) for scenario in scenarios for start in starts]
+    if workers <= 1 or len(pairs) <= 1:
+        return report.figure_files(kept, agents, scenarios, starts)
+    tasks = [({k: v for k, v in kept.items() if k[1:] == pair}, agents, [pair[0]], [pair[1]]) for pair in pairs]
+    context = multiprocessing.get_context("forkserver")
+    files = {}
+    with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=context) as pool:
+        for part in pool.map(_figures_of, tasks):
+            files.update(part)
+    return files
+
+
 def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
     """Rows of every episode, and the trajectories the figures and Table 2 need (see :func:`kept_episodes`).
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 from sarf_gym import agents as agent_registry
 from sarf_gym.evaluation import report
-from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
+from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, figure_files, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.provenance import git_commit
 
@@ -119,7 +119,7 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     if table2 is not None:
         files["table2.md"] = table2.encode()
     if not args.no_figures:
-        files.update(report.figure_files(kept, args.agents, args.scenarios, args.starts))
+        files.update(figure_files(kept, args.agents, args.scenarios, args.starts, workers=args.workers))
     return files
 
 
