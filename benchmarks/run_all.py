@@ -44,6 +44,8 @@ def main(argv=None) -> str:
                               "--ppo-steps", "64"] if quick else []),
         ("bench_baseline", ["--repeats", "1", "--horizon", "0.2"] if quick else []),
         ("bench_sb3_fps", ["--steps", "200"] if quick else []),
+        ("bench_evaluate", ["--args", "--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference",
+                            "--no-figures"] if quick else []),
     ):
         buf = io.StringIO()
         with redirect_stdout(buf):
@@ -53,6 +55,8 @@ def main(argv=None) -> str:
 
     step, vec, base = results["bench_env_step"], results["bench_vector_env"], results["bench_baseline"]
     sb3 = results["bench_sb3_fps"]
+    evaluate = results["bench_evaluate"]
+    serial = evaluate["walls"][evaluate["reference"]]
     command = "python benchmarks/run_all.py" + (" --quick" if quick else "")
     lines = [
         "# Benchmarks", "",
@@ -84,6 +88,9 @@ def main(argv=None) -> str:
         f"{base['networks_us']:.1f} us | | | |",
         *[f"| SB3 {algo.upper()} training (ActionRepeat 10) | {r['scara']:,.0f} FPS | Pendulum-v1 {r['pendulum']:,.0f} FPS "
           f"| {r['scara'] / r['pendulum']:.2f} | |" for algo, r in sb3.items()],
+        *[f"| `{evaluate['command']}`, `--workers {w}` | {wall:.1f} s wall | `--workers {evaluate['reference']}` "
+          f"{serial:.1f} s | {serial / wall:.2f} | <= 60 s (compass 30 s) |"
+          for w, wall in evaluate["walls"].items() if w != evaluate["reference"]],
         "", "Raw output:", "", "```", *"".join(logs.values()).rstrip().splitlines(), "```", "",
     ]
     text = "\n".join(lines)

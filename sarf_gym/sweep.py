@@ -272,6 +272,18 @@ def _trial_config(config: dict) -> dict:
     return {**config, **config.get("trial", {})}
 
 
+def _claim(path: Path, spec: SweepSpec) -> None:
+    """Record the sweep's definition in its directory, or check it against the one recorded: a name
+    resumes the sweep it was given to, not another one."""
+    record = path / "sarf_sweep_spec.json"
+    text = json.dumps(asdict(spec), sort_keys=True, indent=1, default=str) + "\n"
+    if record.is_file() and record.read_text() != text:
+        raise ValueError(f"sweep {path.name!r} in {path.parent} was started with other trials ({record}); "
+                         "rerun its own command to resume it, or choose another --name")
+    path.mkdir(parents=True, exist_ok=True)
+    record.write_text(text)
+
+
 def _install(src: Path, dest: Path) -> None:
     """Copy a saved agent into the models directory, replacing what was there as a whole."""
     staging = dest.with_name(dest.name + ".incoming")
@@ -296,6 +308,7 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
         if trial["scenario"] not in SCENARIOS:
             raise ValueError(f"unknown scenario {trial['scenario']!r}; known scenarios: {list(SCENARIOS)}")
         training.check_label(trial["label"], trial["algo"], out)
+    _claim(storage / name, spec)
     commit = training.git_commit(root)
     started = connect(address, cpus)
     try:

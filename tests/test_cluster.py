@@ -142,6 +142,17 @@ def test_a_sweep_refuses_a_label_that_holds_another_algorithm_before_starting(tm
     assert not (tmp_path / "storage").exists()
 
 
+def test_a_sweep_name_resumes_only_the_sweep_it_was_given_to(tmp_path):
+    from sarf_gym.sweep import _claim
+
+    first = SweepSpec("grid", grid_trials(["ppo"], [0, 1], ["paper-disturbed"], [parse_variant("{algo}")]))
+    _claim(tmp_path / "mine", first)
+    _claim(tmp_path / "mine", first)  # the same command resumes
+    other = SweepSpec("grid", grid_trials(["ppo"], [0, 1, 2], ["paper-disturbed"], [parse_variant("{algo}")]))
+    with pytest.raises(ValueError, match="sweep 'mine' in .* was started with other trials"):
+        _claim(tmp_path / "mine", other)
+
+
 # --- with Ray, in a loopback-only network namespace --------------------------------------------------------
 
 @needs_namespace
