@@ -107,7 +107,8 @@ def main(argv=None) -> dict:
     for machines in args.machines:
         wall = makespan(durations, machines * CORES) + measured["driver_overhead_s"]
         rows[machines] = wall
-        print(f"| {machines} | {machines * CORES} | {wall / 3600:.1f} h | {rows[args.machines[0]] / wall:.1f} |")
+        shown = f"{wall / 3600:.1f} h" if wall >= 7200 else f"{wall / 60:.0f} min"
+        print(f"| {machines} | {machines * CORES} | {shown} | {rows[args.machines[0]] / wall:.1f} |")
     longest = max(durations)
     print(f"(no machine count can beat the longest trial, {longest / 60:.0f} min)")
     return {"measured": measured, "costs": costs, "walls": rows}

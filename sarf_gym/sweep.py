@@ -432,5 +432,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m sarf_gym.sweep: run the module's own copy, whose trial Ray can import
+    from sarf_gym.sweep import main as _main
+
+    sys.exit(_main())

@@ -347,7 +347,8 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}",
         "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
         "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
-        **({"resumed_from_timesteps": resumed_at} if resume_from is not None else {}), **(extra_metadata or {}),
+        **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
+           if resume_from is not None else {}), **(extra_metadata or {}),
     }
     save_agent(out, model, venv, normalize is not None, meta)
     print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")

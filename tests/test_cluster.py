@@ -83,6 +83,16 @@ print("imported:", ",".join(sorted(m for m in ("ray", "optuna") if m in sys.modu
     assert (tmp_path / "out" / "metrics.csv").is_file()
 
 
+def test_the_sweep_commands_run():
+    for command in ([sys.executable, str(ROOT / "agents" / "sweep.py"), "--help"],
+                    [str(Path(sys.executable).parent / "sarf-sweep"), "grid", "--help"]):
+        result = subprocess.run(command, capture_output=True, text=True)
+        assert result.returncode == 0 and "usage:" in result.stdout, result.stderr
+    result = subprocess.run([sys.executable, str(ROOT / "agents" / "sweep.py"), "grid", "--labels", "x:epochs=2"],
+                            capture_output=True, text=True)
+    assert result.returncode != 0 and "label option 'epochs=2' in 'x:epochs=2'" in result.stderr
+
+
 def test_ray_addresses_are_checked_before_anything_starts():
     for good in ("local", "auto", "ray://10.0.0.5:10001", "head-node:6379", "127.0.0.1:6379"):
         assert check_address(good) == good
