@@ -25,8 +25,9 @@ __all__ = ["CLASSICAL_AGENTS", "Episode", "episodes", "run_episode", "run_episod
            "kept_episodes", "serial_runner", "process_runner", "agent_factories", "available_cores"]
 
 #: The classical agents of the default run (the registry may hold more).
-CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "fuzzy-vsc-nominal", "smc-sign",
-                    "smc-sat", "computed-torque", "pd")
+CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
+                    "fuzzy-vsc-nominal", "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sign", "smc-sat",
+                    "computed-torque", "pd")
 
 
 @dataclass(frozen=True)
@@ -169,29 +170,6 @@ def process_runner(tasks, workers: int):
             yield futures[future], future.result()
     finally:  # on an error (or an interrupted driver) drop the queued episodes instead of running them
         pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _figures_of(args):
-    from sarf_gym.evaluation import report
-
-    return report.figure_files(*args)
-
-
-def figure_files(kept: dict, agents, scenarios, starts, workers: int = 1) -> dict[str, bytes]:
-    """:func:`sarf_gym.evaluation.report.figure_files`, rendered in ``workers`` processes: each figure
-    depends on the trajectories of one (scenario, start), so each pair is rendered on its own."""
-    from sarf_gym.evaluation import report
-
-    pairs = [(scenario, start) for scenario in scenarios for start in starts]
-    if workers <= 1 or len(pairs) <= 1:
-        return report.figure_files(kept, agents, scenarios, starts)
-    tasks = [({k: v for k, v in kept.items() if k[1:] == pair}, agents, [pair[0]], [pair[1]]) for pair in pairs]
-    context = multiprocessing.get_context("forkserver")
-    files = {}
-    with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=context) as pool:
-        for part in pool.map(_figures_of, tasks):
-            files.update(part)
-    return files
 
 
 def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
