@@ -5,6 +5,8 @@
 
 Each run is the command a user types (a fresh process: imports, worker start-up, episodes, figures and
 files included), writing into a temporary directory, so the README's results are not touched. The
+machine's load average before and after each run is printed: other jobs on the cores take their share
+of the workers' time, and no ratio measured beside them reaches the core count. The
 reference is the serial run (``--workers 1``) in the same invocation; the runs' outputs are compared
 too (every file but the timing metric and the command in the provenance lines must be equal). Aim:
 the default run within 60 s on this 2-core machine (compass: 30 s).
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import os
 import subprocess
 import sys
 import tempfile
@@ -53,22 +56,25 @@ def main(argv=None) -> dict:
     parser.add_argument("--workers", nargs="+", type=int, default=[1, 2], help="worker counts; the first is the reference")
     parser.add_argument("--args", nargs=argparse.REMAINDER, default=[], help="arguments of evaluate.py (default: none)")
     args = parser.parse_args(argv)
-    walls, outputs = {}, {}
+    walls, outputs, loads = {}, {}, {}
     with tempfile.TemporaryDirectory(prefix="bench-evaluate-") as tmp:
         for workers in args.workers:
             out = Path(tmp) / f"workers{workers}"
+            before = os.getloadavg()[0]
             walls[workers] = run(workers, out, args.args)
+            loads[workers] = (before, os.getloadavg()[0])
             outputs[workers] = untimed(out)
     reference = args.workers[0]
     same = all(outputs[w] == outputs[reference] for w in args.workers)
     command = "python baselines/evaluate.py" + ("" if not args.args else " " + " ".join(args.args))
     print(f"{command}: wall time by --workers (reference --workers {reference}; aim <= 60 s, compass 30 s)")
     for workers, wall in walls.items():
-        print(f"  --workers {workers:<3d} {wall:7.1f} s   speed-up {walls[reference] / wall:.2f}")
+        print(f"  --workers {workers:<3d} {wall:7.1f} s   speed-up {walls[reference] / wall:.2f}   "
+              f"(load average {loads[workers][0]:.1f} before, {loads[workers][1]:.1f} after, on {os.cpu_count()} cores)")
     print(f"  outputs equal but for the timing metric: {same}")
     if not same:
         raise SystemExit("the outputs differ between worker counts")
-    return {"command": command, "walls": walls, "reference": reference, "same": same}
+    return {"command": command, "walls": walls, "reference": reference, "same": same, "loads": loads}
 
 
 if __name__ == "__main__":
