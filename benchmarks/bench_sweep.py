@@ -38,7 +38,7 @@ SEEDS, SCENARIOS, CORES = 10, 6, 2
 #: trained agent took"): each had min(1, 2 / n) of a core, so a trial on a core of its own takes that share.
 CONCURRENCY = {"ppo": 2, "ppo-6m": 3, "sac": 2, "td3": 2, "ppo-residual-computed-torque": 2}
 #: Used with --no-measure: the overheads of the last measured run (update after running it).
-LAST_MEASURED = {"trial_overhead_s": 10.0, "driver_overhead_s": 15.0}
+LAST_MEASURED = {"trial_overhead_s": 6.5, "driver_overhead_s": 14.1}  # 2026-12-16, 20 k-step trials
 
 
 def per_trial_costs() -> dict[str, float]:
