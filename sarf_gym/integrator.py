@@ -39,7 +39,7 @@ from sarf_gym.plant import ScaraPlant
 
 __all__ = [
     "rk4_step", "integrate", "plant_constants", "substep_disturbance", "rk4_substep", "rk4_period",
-    "make_scalar_stepper", "advance_arms", "advance_arms_compiled",
+    "make_scalar_stepper", "saturate", "constants_rows", "advance_arms", "advance_arms_compiled",
 ]
 
 
@@ -231,14 +231,33 @@ def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectoris
     return functools.partial(period, plant_constants(plant), dt / substeps, substeps)
 
 
+def saturate(a1, a2, a3):
+    """The actuator's saturation: each normalised action clipped to [-1, 1] (the one clip of every env).
+
+    Written with ``min``/``max`` so that it runs on floats (the single env), on arrays (``np.minimum``,
+    ``np.maximum`` in their place: the numpy backend) and compiled (numba), with the same result.
+    """
+    return min(max(a1, -1.0), 1.0), min(max(a2, -1.0), 1.0), min(max(a3, -1.0), 1.0)
+
+
+saturate_arrays = _rebound((saturate,), min=np.minimum, max=np.maximum)["saturate"]
+
+
+def constants_rows(plants) -> np.ndarray:
+    """:func:`plant_constants` of one plant (shape ``(1, 11)``: shared by every arm) or of one plant per arm
+    (``(N, 11)``), as the batched kernels take them."""
+    return np.array([plant_constants(plant) for plant in plants], dtype=np.float64)
+
+
 # --- N arms, one control period: the batched env's hot path ------------------------------------------
 
-def advance_arms(p, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
+def advance_arms(constants, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
                  clipped, torque, saturated, inside):
     """Advance N arms one control period from normalised actions; numpy reference of the compiled kernel.
 
-    ``actions (N, 3)`` are clipped to [-1, 1] into ``clipped`` and scaled by ``torque_limit`` into
-    ``torque``; arm i starts at time ``k[i] * dt``. ``q`` and ``qd`` ``(N, 3)`` are advanced in place. An
+    ``constants`` is :func:`constants_rows`: one row shared by every arm, or one row per arm (randomised
+    plants). ``actions (N, 3)`` are saturated (:func:`saturate`) into ``clipped`` and scaled by
+    ``torque_limit`` into ``torque``; arm i starts at time ``k[i] * dt``. ``q`` and ``qd`` ``(N, 3)`` are advanced in place. An
     arm whose new state leaves the box ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (or is not
     finite) gets ``inside[i] = False`` and is held on the box: its new state clipped, or its previous state
     clipped when the new one is not finite. ``saturated[i]`` is True when any joint's action was clipped
@@ -247,9 +266,10 @@ def advance_arms(p, h, substeps, dt, k, actions, torque_limit, position_limit, v
     finite_actions = np.isfinite(actions).all(axis=1)
     if not finite_actions.all():
         return int(np.flatnonzero(~finite_actions)[0])
-    np.clip(actions, -1.0, 1.0, out=clipped)
+    clipped[:, 0], clipped[:, 1], clipped[:, 2] = saturate_arrays(actions[:, 0], actions[:, 1], actions[:, 2])
     np.multiply(clipped, torque_limit, out=torque)
     t = k * dt
+    p = tuple(constants[0].tolist()) if constants.shape[0] == 1 else tuple(constants.T)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging arm is caught below, not warned about
         new = rk4_period_arrays(p, h, substeps, q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2],
                                 torque[:, 0], torque[:, 1], torque[:, 2], t)
@@ -272,7 +292,7 @@ def _clip(x, low, high):
     return low if x < low else (high if x > high else x)
 
 
-def _advance_arms_loops(p, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
+def _advance_arms_loops(constants, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
                         clipped, torque, saturated, inside):
     n = actions.shape[0]
     for i in range(n):
@@ -282,15 +302,19 @@ def _advance_arms_loops(p, h, substeps, dt, k, actions, torque_limit, position_l
     ql, vl = position_limit, velocity_limit
     w = np.empty((substeps, 3))
     t_cached = math.nan
+    shared = constants.shape[0] == 1
     for i in range(n):
+        r = 0 if shared else i
+        p = (constants[r, 0], constants[r, 1], constants[r, 2], constants[r, 3], constants[r, 4], constants[r, 5],
+             constants[r, 6], constants[r, 7], constants[r, 8], constants[r, 9], constants[r, 10])
         t = k[i] * dt
-        if not t == t_cached:  # envs started together share the time: the disturbance is computed once
+        # envs started together share the time: the disturbance is computed once (randomised plants share
+        # their disturbance terms: only masses are drawn)
+        if not t == t_cached:
             for j in range(substeps):
                 w[j, 0], w[j, 1], w[j, 2] = substep_disturbance(p, h, t + j * h)
             t_cached = t
-        a1 = _clip(float(actions[i, 0]), -1.0, 1.0)
-        a2 = _clip(float(actions[i, 1]), -1.0, 1.0)
-        a3 = _clip(float(actions[i, 2]), -1.0, 1.0)
+        a1, a2, a3 = saturate(float(actions[i, 0]), float(actions[i, 1]), float(actions[i, 2]))
         clipped[i, 0], clipped[i, 1], clipped[i, 2] = a1, a2, a3
         tau1, tau2, tau3 = a1 * torque_limit[0], a2 * torque_limit[1], a3 * torque_limit[2]
         torque[i, 0], torque[i, 1], torque[i, 2] = tau1, tau2, tau3
@@ -330,7 +354,7 @@ def advance_arms_compiled():
         from numba.extending import register_jitable
 
         # numba's np.sign on a float equals _sign except at NaN, where the state is discarded anyway
-        jit_namespace = _rebound((substep_disturbance, rk4_substep, _clip), _sign=np.sign)
+        jit_namespace = _rebound((substep_disturbance, rk4_substep, _clip, saturate), _sign=np.sign)
         for function in jit_namespace.values():
             register_jitable(function)
         kernel = _rebound((_advance_arms_loops,), **jit_namespace)["_advance_arms_loops"]

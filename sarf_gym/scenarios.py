@@ -17,13 +17,15 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
-from sarf_gym.trajectories import REFERENCES, SineReference
+from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference
 from sarf_gym.validation import three_positive
 
-__all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES"]
+__all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
+           "REWARD_MODES", "REWARD_TERMS"]
 
-START_MODES = ("rest", "reference", "random")
-REWARD_TERMS = ("position", "velocity", "torque")
+START_MODES = ("rest", "reference", "random", "mixed")
+REWARD_TERMS = ("position", "velocity", "torque", "increment")
+REWARD_MODES = ("quadratic", "log")
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,33 @@ class ScaraRRPConfig:
     ==================  ===============  ==========================================================
 
     ``reward_weights`` defaults to ``{"position": 1.0, "velocity": 0.01, "torque": 0.001}``.
+
+    Options of the tracking formulation for learning agents (all off by default; the evaluation envs
+    keep the defaults, and a trained agent computes its own features, see :mod:`sarf_gym.features`):
+
+    =======================  ============  ======================================================
+    option                   default       meaning
+    =======================  ============  ======================================================
+    reference                (see above)   also a family of random references, drawn per episode:
+                                           "random-sines" or a SineFamily (and "chirp")
+    start                    (see above)   also "mixed": on the reference (+-0.05 rad, +-0.5
+                                           rad/s) with probability reference_start_share, else
+                                           "random"
+    reference_start_share    0.5           share of "mixed" starts on the reference
+    mass_randomisation       (0, 0)        half-widths (kg) of uniform draws added to m2 and m3 of
+                                           the true plant at every reset
+    reward                   "quadratic"   "quadratic": w_position |e|^2; "log": w_position
+                                           sum_i log(1 + |e_i| / reward_sigma)
+    reward_sigma             0.01          the log reward's error scale (rad, rad, m)
+    reward_scale             1.0           the reward is multiplied by it (about 1 per step)
+    tracking_features        False         append e, e', tanh(e / s_e), tanh(e' / s_v) to the
+                                           observation (27 entries)
+    feature_scales           (0.02, 0.2)   (s_e, s_v) of the features
+    observe_previous_action  False         append the previous (clipped) action (3 more entries)
+    =======================  ============  ======================================================
+
+    ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
+    change of the clipped action from the previous step (0 before the first step).
     """
 
     dt: float = 1e-3
@@ -78,6 +107,15 @@ class ScaraRRPConfig:
     position_limit: float = 100.0
     velocity_limit: float = 1000.0
     plant: ScaraPlant = PAPER_PLANT
+    # --- the tracking formulation for learning agents ---
+    reference_start_share: float = 0.5
+    mass_randomisation: Any = (0.0, 0.0)
+    reward: str = "quadratic"
+    reward_sigma: float = 0.01
+    reward_scale: float = 1.0
+    tracking_features: bool = False
+    feature_scales: Any = (0.02, 0.2)
+    observe_previous_action: bool = False
 
     def __post_init__(self) -> None:
         def positive(name):
@@ -110,14 +148,50 @@ class ScaraRRPConfig:
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
-        if not (isinstance(self.reference, SineReference) or (isinstance(self.reference, str) and self.reference in REFERENCES)):
+        if not (isinstance(self.reference, (SineReference, ChirpReference, SineFamily))
+                or (isinstance(self.reference, str) and (self.reference in REFERENCES or self.reference in REFERENCE_FAMILIES))):
             raise ValueError(
-                f"reference must be one of {sorted(REFERENCES)} or a SineReference, got {self.reference!r}"
+                f"reference must be one of {sorted(REFERENCES) + sorted(REFERENCE_FAMILIES)}, a SineReference, "
+                f"a ChirpReference or a SineFamily, got {self.reference!r}"
             )
         if self.start not in START_MODES:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")
         if not isinstance(self.plant, ScaraPlant):
             raise ValueError(f"plant must be a sarf_gym.plant.ScaraPlant, got {type(self.plant).__name__}")
+        self._check_formulation()
+
+    def _check_formulation(self) -> None:
+        share = self.reference_start_share
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not (0.0 <= share <= 1.0):
+            raise ValueError(f"reference_start_share must be a number in [0, 1], got {share!r}")
+        try:
+            spread = tuple(float(v) for v in self.mass_randomisation)
+        except (TypeError, ValueError):
+            spread = ()
+        if len(spread) != 2 or not all(math.isfinite(v) and v >= 0 for v in spread):
+            raise ValueError(f"mass_randomisation must be two finite numbers >= 0 (kg on m2, m3), "
+                             f"got {self.mass_randomisation!r}")
+        if self.plant.m2 + self.mass_uncertainty - spread[0] <= 0 or self.plant.m3 + self.payload - spread[1] <= 0:
+            raise ValueError(f"mass_randomisation {spread} could make m2 or m3 <= 0 "
+                             f"(m2 = {self.plant.m2 + self.mass_uncertainty}, m3 = {self.plant.m3 + self.payload})")
+        object.__setattr__(self, "mass_randomisation", spread)
+        if self.reward not in REWARD_MODES:
+            raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
+        for name in ("reward_sigma", "reward_scale"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("tracking_features", "observe_previous_action"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        try:
+            scales = tuple(float(v) for v in self.feature_scales)
+        except (TypeError, ValueError):
+            scales = ()
+        if len(scales) != 2 or not all(math.isfinite(v) and v > 0 for v in scales):
+            raise ValueError(f"feature_scales must be two finite numbers > 0 (error, velocity error), "
+                             f"got {self.feature_scales!r}")
+        object.__setattr__(self, "feature_scales", scales)
 
     @property
     def max_episode_steps(self) -> int:
@@ -149,7 +223,7 @@ def _reward_weights(weights) -> dict[str, float]:
     unknown = sorted(set(weights) - set(REWARD_TERMS))
     if unknown:
         raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_TERMS)}")
-    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001}
+    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0}
     for key, value in weights.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value >= 0):
             raise ValueError(f"reward_weights[{key!r}] must be a finite number >= 0, got {value!r}")
@@ -192,6 +266,19 @@ SCENARIOS: dict[str, Scenario] = {
         {**_DISTURBED, "mass_uncertainty": 0.2},
     ),
 }
+
+# --- the learning formulation's scenarios: a held-out reference kind for the evaluation, and the training
+# scenario (randomised references and masses) ---
+SCENARIOS["chirp"] = Scenario(
+    "paper-disturbed tracking a held-out kind of reference: a frequency sweep per joint (0.3-0.5 to 6-6.5 "
+    "rad/s) about offsets outside the training family's.",
+    {**_DISTURBED, "reference": "chirp"},
+)
+SCENARIOS["randomised"] = Scenario(
+    "Training: paper-disturbed with a random reference per episode (random-sines: 25 % the paper's), "
+    "m2 and m3 drawn within +-0.1 kg per episode, and mixed starts.",
+    {**_DISTURBED, "reference": "random-sines", "mass_randomisation": (0.1, 0.1), "start": "mixed"},
+)
 
 
 def scenario_names() -> list[str]:

@@ -10,7 +10,7 @@ import pytest
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv, observe, observe_compiled
-from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
+from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
 from sarf_gym.scenarios import make_config
 
 BACKENDS = ["numba", "numpy"]
@@ -26,12 +26,25 @@ def singles(n, autoreset_mode="next_step", **kw):
 
 
 INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
+REWARD_TERMS = ("position", "velocity", "torque", "increment")
+#: The learning formulation's options, all at once: random references, masses and mixed starts (the
+#: "randomised" scenario), the log reward with an increment penalty, features with the previous action.
+FORMULATION = {"scenario": "randomised", "reward": "log", "reward_sigma": 0.01, "reward_scale": 0.2,
+               "reward_weights": {"increment": 0.3, "velocity": 0.0}, "tracking_features": True,
+               "observe_previous_action": True}
 
 
 def assert_info_equal(batched_info, sync_info, rows=None):
-    """The batched env's info equals SyncVectorEnv's on every key and mask (on ``rows`` only, if given)."""
+    """The batched env's info equals SyncVectorEnv's on every key and mask (on ``rows`` only, if given),
+    the reward terms included."""
     sel = slice(None) if rows is None else rows
-    for key in INFO_KEYS:
+    np.testing.assert_array_equal(batched_info["_reward_terms"][sel], sync_info["_reward_terms"][sel])
+    assert_info_keys_equal(batched_info["reward_terms"], sync_info["reward_terms"], REWARD_TERMS, sel, rows)
+    assert_info_keys_equal(batched_info, sync_info, INFO_KEYS, sel, rows)
+
+
+def assert_info_keys_equal(batched_info, sync_info, keys, sel, rows):
+    for key in keys:
         np.testing.assert_array_equal(batched_info["_" + key][sel], sync_info["_" + key][sel], err_msg="_" + key)
         valid = np.flatnonzero(sync_info["_" + key])
         if rows is not None:
@@ -84,6 +97,10 @@ def assert_same_dicts(a, b):
     {"scenario": "noisy", "start": "random", "start_noise": 0.05},
     {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
     {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
+    FORMULATION,
+    {**FORMULATION, "scenario": "noisy", "start": "random", "mass_randomisation": (0.2, 0.3), "reward": "quadratic",
+     "observe_previous_action": False, "feature_scales": (0.002, 0.05)},
+    {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
 ])
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6
@@ -103,10 +120,11 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     assert ends > 0  # autoreset exercised
 
 
+@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines"}])
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend):
+def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5
-    kw = {"scenario": "noisy", "start": "random", "start_noise": 0.05, "horizon": 0.2}
+    kw = {"scenario": "noisy", "start": "random", "start_noise": 0.05, "horizon": 0.2, **formulation}
     venv, sync = batched(n, backend=backend, **kw), singles(n, **kw)
     o1, i1 = venv.reset(seed=4)
     o2, i2 = sync.reset(seed=4)
@@ -176,12 +194,14 @@ def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
     assert r[2].any() and r[1][0] < -1000
 
 
+@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "payload", "reference": "random-sines",
+                                              "mass_randomisation": (0.1, 0.1)}])
 @pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
-def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode):
+def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode, formulation):
     """Envs reset at different steps (each its own reference time) and diverging arms, in both backends."""
     n = 64
     kw = {"scenario": "payload", "start": "random", "horizon": 0.4, "velocity_limit": 6.0,
-          "autoreset_mode": autoreset_mode}
+          "autoreset_mode": autoreset_mode, **formulation}
     fast, ref = batched(n, backend="numba", **kw), batched(n, backend="numpy", **kw)
     for venv in (fast, ref):
         venv.reset(seed=3)
@@ -204,10 +224,11 @@ def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode):
 
 def test_compiled_kernels_equal_their_numpy_references():
     cfg = make_config("paper-disturbed")
-    p = plant_constants(cfg.true_plant())
     lim = np.asarray(cfg.torque_limit, dtype=float)
     rng = np.random.default_rng(1)
     n = 500
+    shared = constants_rows([cfg.true_plant()])
+    per_arm = constants_rows([cfg.true_plant().replace(m2=m2, m3=m3) for m2, m3 in rng.uniform(0.3, 1.2, (n, 2))])
     q = rng.uniform(-3, 3, (n, 3))
     qd = rng.uniform(-4, 4, (n, 3))
     qd[::7, 1] = 0.0  # sign(0) = 0 in the Coulomb term
@@ -215,7 +236,7 @@ def test_compiled_kernels_equal_their_numpy_references():
     a = rng.uniform(-1.5, 1.5, (n, 3))
     a[::5] *= 1000  # saturation
     k = rng.integers(0, 4, n)
-    for substeps in (1, 3):
+    for substeps, p in ((1, shared), (3, shared), (2, per_arm)):
         outs = {}
         for name, advance in (("numpy", advance_arms), ("numba", advance_arms_compiled())):
             arrays = [q.copy(), qd.copy(), np.empty((n, 3)), np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)]
@@ -230,18 +251,22 @@ def test_compiled_kernels_equal_their_numpy_references():
     bad[42, 2] = np.inf
     for advance in (advance_arms, advance_arms_compiled()):
         q1 = q.copy()
-        assert advance(p, cfg.dt, 1, cfg.dt, k, bad, lim, 2.5, 3.0, q1, qd.copy(), np.empty((n, 3)),
+        assert advance(shared, cfg.dt, 1, cfg.dt, k, bad, lim, 2.5, 3.0, q1, qd.copy(), np.empty((n, 3)),
                        np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)) == 42
         np.testing.assert_array_equal(q1, q)  # nothing touched
-    for ref in (rng.normal(size=(1, 9)), rng.normal(size=(n, 9))):
+    previous = rng.uniform(-1, 1, (n, 3))
+    for ref, sigma, scale in ((rng.normal(size=(1, 9)), 0.0, 1.0), (rng.normal(size=(n, 9)), 0.0, 0.3),
+                              (rng.normal(size=(n, 9)), 0.01, 0.2)):
         inside = rng.random(n) < 0.8
         outs = {}
         for name, fill in (("numpy", observe), ("numba", observe_compiled())):
-            arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n)]
-            fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), inside, k, np.array([1.0, 0.01, 0.001]), 3, *arrays)
+            arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n), np.empty((n, 4))]
+            fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), previous, inside, k,
+                 np.array([1.0, 0.01, 0.001, 0.5]), sigma, scale, 3, *arrays)
             outs[name] = arrays
         for x, y in zip(outs["numpy"], outs["numba"]):
             np.testing.assert_array_equal(x, y)
+        np.testing.assert_allclose(outs["numpy"][3].sum(axis=1), outs["numpy"][2], rtol=1e-12)
 
 
 def test_backend_option():

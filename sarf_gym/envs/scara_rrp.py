@@ -26,16 +26,25 @@ index    symbol           meaning                                unit
 =======  ===============  =====================================  ===============================
 
 Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit``; the reference entries are bounded by the
-reference's amplitudes.
+reference's amplitudes (by the family's range for a family of random references).
+
+With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the 15
+above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)`` (``feature_scales``) and the
+previous clipped action, computed from the 15 by :func:`sarf_gym.features.tracking_features`, the function a
+trained agent calls itself on the standard observation at evaluation.
 
 ## Reward
 
 A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
-clipped to [-1, 1] and the weights ``reward_weights``::
+clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
 
-    r = -(w_position * |e|^2 + w_velocity * |e'|^2 + w_torque * |u|^2)
+    r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2)
 
-Default weights 1, 0.01, 0.001. The reward uses the true state, not the noisy observation.
+with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
+(``reward="log"``). Default weights 1, 0.01, 0.001, 0; ``reward_scale`` 1. The reward uses the true state,
+not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward (``position``,
+``velocity``, ``torque``, ``increment``; they sum to the reward up to rounding). The one definition of
+the cost is :func:`sarf_gym.task.tracking_cost`.
 
 ## Termination and truncation
 
@@ -53,9 +62,16 @@ truncated      after ``horizon / dt`` steps (5000 by default). ``gym.make`` also
 
 The paper gives none. ``start="rest"`` (the default) is q = 0, q' = 0; ``"reference"`` puts the arm on the
 reference at t = 0 (``q = q_d(0)``, ``q' = q_d'(0)``); ``"random"`` draws q uniformly within the
-reference's range widened by 0.5 and q' within +-the reference's peak speed. ``start_noise`` adds uniform
-noise of that half-width to q and q'. ``options`` may carry ``start``, ``start_noise``, and explicit
-``q0`` and ``qd0`` (3 numbers each; they replace the start state and take no noise).
+reference's range widened by 0.5 and q' within +-the reference's peak speed; ``"mixed"`` starts on the
+reference within +-0.05 rad (m) and +-0.5 rad/s (m/s) with probability ``reference_start_share``, else as
+``"random"``. ``start_noise`` adds uniform noise of that half-width to q and q'. ``options`` may carry
+``start``, ``start_noise``, and explicit ``q0`` and ``qd0`` (3 numbers each; they replace the start state
+and take no noise).
+
+Per episode, from the env's generator and in this order: the reference, when ``reference`` is a family
+(``"random-sines"``: :class:`sarf_gym.trajectories.SineFamily`, scaled to need at most 80 % of the torque
+limits with the disturbances' bound on top), the masses, when ``mass_randomisation`` is not zero
+(``env.unwrapped.plant`` is then that episode's arm), then the start state.
 
 ## Options
 
@@ -66,9 +82,10 @@ Every field of :class:`sarf_gym.scenarios.ScaraRRPConfig` is a keyword of ``gym.
 ## Info
 
 ``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
-``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``, and
-``privileged``: a read-only mapping with the true ``M``, ``C``, ``G``, ``F`` and the ``disturbance``
-torque (Gamma_d as it enters the left-hand side) at the reported state. It is computed only when read,
+``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``,
+``reward_terms`` (see Reward; zeros after a reset), and ``privileged``: a read-only mapping with the
+true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
+at the reported state. It is computed only when read,
 and it is never part of the observation: only simulation has it.
 
 The true plant is ``env.unwrapped.plant``; the model a controller may know is
@@ -78,6 +95,7 @@ The true plant is ``env.unwrapped.plant``; the model a controller may know is
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 
@@ -85,14 +103,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sarf_gym.integrator import make_scalar_stepper
+from sarf_gym.features import feature_bounds, tracking_features
+from sarf_gym.integrator import make_scalar_stepper, saturate
 from sarf_gym.plant import ScaraPlant
-from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
-from sarf_gym.trajectories import make_reference
+from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
+from sarf_gym.task import tracking_cost
+from sarf_gym.trajectories import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options"]
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options",
+           "draw_episode", "reference_bounds"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
+#: Half-widths of a "mixed" start on the reference: rad (m), rad/s (m/s).
+MIXED_START_SPREAD = (0.05, 0.5)
 
 
 class PrivilegedTerms(Mapping):
@@ -145,13 +168,19 @@ class PrivilegedTerms(Mapping):
         return f"PrivilegedTerms(t={self._t!r}, keys={list(self._KEYS)})"
 
 
-def initial_state(reference, start: str, noise: float, rng: np.random.Generator):
+def initial_state(reference, start: str, noise: float, rng: np.random.Generator, reference_share: float = 0.5):
     """``(q0, qd0)`` for a start mode, drawing from ``rng`` (the single and the batched env share this)."""
+    if start == "mixed":
+        start = "near-reference" if rng.random() < reference_share else "random"
     if start == "rest":
         q0, qd0 = np.zeros(3), np.zeros(3)
     elif start == "reference":
         ref0 = reference.at(0.0)
         q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
+    elif start == "near-reference":
+        ref0 = reference.at(0.0)
+        q0 = np.array(ref0[:3]) + rng.uniform(-MIXED_START_SPREAD[0], MIXED_START_SPREAD[0], size=3)
+        qd0 = np.array(ref0[3:6]) + rng.uniform(-MIXED_START_SPREAD[1], MIXED_START_SPREAD[1], size=3)
     else:  # random: within the reference's range, widened
         pos_amp, vel_amp, _ = reference.bounds()
         offsets = np.asarray(reference.offsets)
@@ -161,6 +190,33 @@ def initial_state(reference, start: str, noise: float, rng: np.random.Generator)
         q0 = q0 + rng.uniform(-noise, noise, size=3)
         qd0 = qd0 + rng.uniform(-noise, noise, size=3)
     return q0, qd0
+
+
+def draw_episode(config: ScaraRRPConfig, reference, base_plant: ScaraPlant, nominal_plant: ScaraPlant,
+                 rng: np.random.Generator):
+    """``(reference, plant)`` of a new episode: a reference drawn from a family (else ``reference`` itself),
+    then the masses (else ``base_plant``), in this order from ``rng`` (the single and the batched env share
+    this). A drawn reference is scaled to need at most 80 % of the torque limits, on the nominal plant, with
+    the disturbances' bound (Gamma_d plus the friction wobble) on top."""
+    if isinstance(reference, SineFamily):
+        margin = base_plant.disturbance_amplitude + base_plant.friction_disturbance
+        reference = fit_to_torque_limit(reference.sample(rng), nominal_plant, config.torque_limit, config.horizon,
+                                        margin)
+    spread = config.mass_randomisation
+    plant = base_plant
+    if spread[0] > 0 or spread[1] > 0:
+        d2, d3 = (rng.uniform(-1.0, 1.0, size=2) * np.asarray(spread)).tolist()
+        plant = base_plant.replace(m2=base_plant.m2 + d2, m3=base_plant.m3 + d3)
+    return reference, plant
+
+
+def reference_bounds(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(low, high, speed, acceleration)`` per joint of a reference or a family (the observation bounds)."""
+    if isinstance(reference, SineFamily):
+        return reference.range()
+    pos_amp, vel_amp, acc_amp = reference.bounds()
+    offsets = np.asarray(reference.offsets)
+    return offsets - pos_amp, offsets + pos_amp, vel_amp, acc_amp
 
 
 def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = ()) -> tuple[str, float]:
@@ -198,32 +254,40 @@ class ScaraRRPEnv(gym.Env):
         cfg = self.config
         self.dt = cfg.dt
         self.max_episode_steps = cfg.max_episode_steps
-        self.plant = cfg.true_plant()
+        self._base_plant = self.plant = cfg.true_plant()
         self.nominal_plant = cfg.nominal_plant()
-        self.reference = make_reference(cfg.reference)
+        self._reference_option = make_reference(cfg.reference)
+        # a family draws its reference at each reset; until then the env stands on the paper's
+        family = isinstance(self._reference_option, SineFamily)
+        self.reference = paper_reference() if family else self._reference_option
+        self._redraws = family or cfg.mass_randomisation != (0.0, 0.0)
         self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps)
         self._torque_limit = cfg.torque_limit
-        self._w_pos = cfg.reward_weights["position"]
-        self._w_vel = cfg.reward_weights["velocity"]
-        self._w_tau = cfg.reward_weights["torque"]
+        w = cfg.reward_weights
+        self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
+                                       cfg.reward_sigma if cfg.reward == "log" else 0.0)
+        self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._features = cfg.tracking_features
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        pos_amp, vel_amp, acc_amp = self.reference.bounds()
-        offsets = np.asarray(self.reference.offsets)
+        ref_low, ref_high, vel_amp, acc_amp = reference_bounds(self._reference_option)
         pad = 1e-6
         high = np.concatenate([
             np.full(3, self._q_lim), np.full(3, self._v_lim),
-            offsets + pos_amp + pad, vel_amp + pad, acc_amp + pad,
+            ref_high + pad, vel_amp + pad, acc_amp + pad,
         ])
-        low = np.concatenate([-high[:6], offsets - pos_amp - pad, -high[9:]])
-        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        low = np.concatenate([-high[:6], ref_low - pad, -high[9:]])
         self._obs_low = low
         self._obs_high = high
+        if self._features:
+            low, high = feature_bounds(low, high, cfg.observe_previous_action)
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
         self._state: tuple[float, ...] | None = None
+        self._previous = (0.0, 0.0, 0.0)
         self._k = 0
         self._renderer = None
         self._last_q_des = (0.0, 0.0, 0.0)
@@ -253,8 +317,14 @@ class ScaraRRPEnv(gym.Env):
         options = dict(options or {})
         start, noise = check_reset_options(options, self.config)
 
+        if self._redraws:
+            self.reference, plant = draw_episode(self.config, self._reference_option, self._base_plant,
+                                                 self.nominal_plant, self.np_random)
+            if plant is not self.plant:
+                self.plant = plant
+                self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps)
         ref0 = self.reference.at(0.0)
-        q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
+        q0, qd0 = initial_state(self.reference, start, noise, self.np_random, self.config.reference_start_share)
         q0 = _three_finite("q0", options["q0"]) if "q0" in options else tuple(float(v) for v in q0)
         qd0 = _three_finite("qd0", options["qd0"]) if "qd0" in options else tuple(float(v) for v in qd0)
         if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:
@@ -264,7 +334,9 @@ class ScaraRRPEnv(gym.Env):
             )
         self._state = q0 + qd0
         self._k = 0
+        self._previous = (0.0, 0.0, 0.0)
         obs, info = self._observe(ref0, (0.0, 0.0, 0.0), False)
+        info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -272,11 +344,7 @@ class ScaraRRPEnv(gym.Env):
     def step(self, action):
         if self._state is None:
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
-        a1, a2, a3 = self._check_action(action)
-        # the actuator saturates: clip, then scale
-        a1 = -1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1)
-        a2 = -1.0 if a2 < -1.0 else (1.0 if a2 > 1.0 else a2)
-        a3 = -1.0 if a3 < -1.0 else (1.0 if a3 > 1.0 else a3)
+        a1, a2, a3 = saturate(*self._check_action(action))  # the actuator saturates: clip, then scale
         lim = self._torque_limit
         torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
         previous = self._state
@@ -302,24 +370,26 @@ class ScaraRRPEnv(gym.Env):
             )
         ref = self.reference.at(t)
         saturated = a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
+        p1, p2, p3 = self._previous
+        self._previous = (a1, a2, a3)
         obs, info = self._observe(ref, torque, saturated)
 
         q1, q2, q3, v1, v2, v3 = self._state
-        e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
-        f1, f2, f3 = v1 - ref[3], v2 - ref[4], v3 - ref[5]
-        cost = (
-            self._w_pos * (e1 * e1 + e2 * e2 + e3 * e3)
-            + self._w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
-            + self._w_tau * (a1 * a1 + a2 * a2 + a3 * a3)
-        )
+        position, velocity, effort, increment = self._cost(
+            q1 - ref[0], q2 - ref[1], q3 - ref[2], v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
         terminated = not inside
+        # ending early never pays: a diverged step costs as much as the steps left in the episode
+        factor = float(1 + max(self.max_episode_steps - self._k, 0)) if terminated else 1.0
         if terminated:
             info["diverged"] = True
-            cost *= 1 + max(self.max_episode_steps - self._k, 0)
+        scale = self._reward_scale
+        reward = -((position + velocity + effort + increment) * factor) * scale
+        info["reward_terms"] = {"position": -(position * factor) * scale, "velocity": -(velocity * factor) * scale,
+                                "torque": -(effort * factor) * scale, "increment": -(increment * factor) * scale}
         truncated = self._k >= self.max_episode_steps and not terminated
         if self.render_mode == "human" and self._k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
-        return obs, -cost, terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def _check_action(self, action) -> tuple[float, float, float]:
         shape = getattr(action, "shape", None)
@@ -349,6 +419,9 @@ class ScaraRRPEnv(gym.Env):
             obs = obs64.astype(np.float32)
         else:
             obs = buf[:15].astype(np.float32)
+        if self._features:
+            obs = tracking_features(obs, self._previous if self.config.observe_previous_action else None,
+                                    self.config.feature_scales)
         t = self._k * self.dt
         self._last_q_des = ref[:3]
         info = {

@@ -44,78 +44,17 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sarf_gym.envs.scara_rrp import ScaraRRPEnv, check_reset_options, initial_state
-from sarf_gym.integrator import advance_arms, advance_arms_compiled, plant_constants
-from sarf_gym.scenarios import make_config
-from sarf_gym.trajectories import make_reference
+from sarf_gym.envs.scara_rrp import ScaraRRPEnv, check_reset_options, draw_episode, initial_state
+from sarf_gym.features import tracking_features
+from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
+from sarf_gym.scenarios import REWARD_TERMS, make_config
+from sarf_gym.task import observe, observe_compiled
+from sarf_gym.trajectories import SineFamily, sine_rows
 
 __all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
 
 _INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
 _BACKENDS = ("auto", "numba", "numpy")
-
-
-def observe(q, qd, ref, torque, clipped, inside, k, weights, max_steps, buf, obs, cost):
-    """Fill the info buffer, the observation and the cost of N arms (numpy reference of the kernel).
-
-    ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
-    gets q, qd, the reference, ``q - q_des`` and the torque; ``obs (N, 15)`` float32 its first 15 columns;
-    ``cost (N,)`` the single env's cost, times the steps left for an arm not ``inside``.
-    """
-    w_pos, w_vel, w_tau = weights[0], weights[1], weights[2]
-    buf[:, 0:3] = q
-    buf[:, 3:6] = qd
-    buf[:, 6:15] = ref
-    e = buf[:, 15:18]
-    np.subtract(q, buf[:, 6:9], out=e)
-    buf[:, 18:21] = torque
-    f = qd - buf[:, 9:12]
-    a = clipped
-    cost[:] = (
-        w_pos * (e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
-        + w_vel * (f[:, 0] * f[:, 0] + f[:, 1] * f[:, 1] + f[:, 2] * f[:, 2])
-        + w_tau * (a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2])
-    )
-    if not inside.all():
-        cost[:] = np.where(inside, cost, cost * (1 + np.maximum(max_steps - k, 0)))
-    obs[:] = buf[:, :15]
-
-
-def _observe_loops(q, qd, ref, torque, clipped, inside, k, weights, max_steps, buf, obs, cost):
-    w_pos, w_vel, w_tau = weights[0], weights[1], weights[2]
-    shared = ref.shape[0] == 1
-    for i in range(q.shape[0]):
-        r = 0 if shared else i
-        for j in range(3):
-            buf[i, j] = q[i, j]
-            buf[i, 3 + j] = qd[i, j]
-            buf[i, 18 + j] = torque[i, j]
-        for j in range(9):
-            buf[i, 6 + j] = ref[r, j]
-        e1, e2, e3 = q[i, 0] - ref[r, 0], q[i, 1] - ref[r, 1], q[i, 2] - ref[r, 2]
-        buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
-        f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
-        a1, a2, a3 = clipped[i, 0], clipped[i, 1], clipped[i, 2]
-        c = (w_pos * (e1 * e1 + e2 * e2 + e3 * e3) + w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
-             + w_tau * (a1 * a1 + a2 * a2 + a3 * a3))
-        if not inside[i]:
-            c = c * (1 + max(max_steps - k[i], 0))
-        cost[i] = c
-        for j in range(15):
-            obs[i, j] = buf[i, j]
-
-
-_compiled_observe = None
-
-
-def observe_compiled():
-    """:func:`observe` as one compiled loop over arms (numba, compiled on first use, cached on disk)."""
-    global _compiled_observe
-    if _compiled_observe is None:
-        import numba
-
-        _compiled_observe = numba.njit(cache=True)(_observe_loops)
-    return _compiled_observe
 
 
 def _select_backend(backend):
@@ -161,7 +100,9 @@ class ScaraRRPVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.plant = template.plant
         self.nominal_plant = template.nominal_plant
-        self.reference = make_reference(cfg.reference)
+        self._reference_option = template._reference_option
+        self._family = isinstance(self._reference_option, SineFamily)
+        self._redraws = template._redraws
         self._obs_low, self._obs_high = template._obs_low, template._obs_high
         self.dt = cfg.dt
         limit = cfg.max_episode_steps
@@ -175,13 +116,20 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._time_limit = None if max_episode_steps is None else int(max_episode_steps)
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
         self._penalty_steps = limit
-        self._constants = plant_constants(self.plant)
         self._h = cfg.dt / cfg.substeps
         self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
         w = cfg.reward_weights
-        self._weights = np.array([w["position"], w["velocity"], w["torque"]], dtype=np.float64)
+        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"]], dtype=np.float64)
+        self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         n = self.num_envs
+        # each env's reference and arm: shared until an episode draws its own (a family, random masses)
+        self.references = [template.reference] * n
+        self.plants = [template.plant] * n
+        self._constants = constants_rows([self.plant] * (n if cfg.mass_randomisation != (0.0, 0.0) else 1))
+        self._sine_width = self._reference_option.max_components if self._family else 0
+        self._sine_params = np.zeros((n, 3, 1 + 3 * self._sine_width))
+        self._previous = np.zeros((n, 3))
         self._q = np.zeros((n, 3))
         self._qd = np.zeros((n, 3))
         self._k = np.zeros(n, dtype=np.int64)
@@ -221,10 +169,31 @@ class ScaraRRPVectorEnv(VectorEnv):
             raise ValueError(f"reset_mask must be a numpy bool array of shape ({n},) with at least one True, got {mask!r}")
         return mask
 
-    def _initial_state(self, i: int, start=None, noise=None, rng=None):
+    def _begin_episode(self, i: int, start=None, noise=None, rng=None):
+        """``(reference, plant, q0, qd0)`` of env i's next episode, drawn from its generator (``rng``) as the
+        single env draws them; nothing is committed here."""
         cfg = self.config
-        return initial_state(self.reference, cfg.start if start is None else start,
-                             cfg.start_noise if noise is None else noise, self._rngs[i] if rng is None else rng)
+        rng = self._rngs[i] if rng is None else rng
+        reference, plant = self.references[i], self.plants[i]
+        if self._redraws:
+            reference, plant = draw_episode(cfg, self._reference_option, self.plant, self.nominal_plant, rng)
+        q0, qd0 = initial_state(reference, cfg.start if start is None else start,
+                                cfg.start_noise if noise is None else noise, rng, cfg.reference_start_share)
+        return reference, plant, q0, qd0
+
+    def _commit_episode(self, i: int, reference, plant) -> None:
+        if self._family:
+            self._sine_params[i] = reference.padded(self._sine_width)
+        if self._constants.shape[0] > 1:
+            self._constants[i] = constants_rows([plant])[0]
+        self.references[i], self.plants[i] = reference, plant
+
+    def _autoreset(self, rows) -> None:
+        for i in rows:
+            reference, plant, self._q[i], self._qd[i] = self._begin_episode(i)
+            self._commit_episode(i, reference, plant)
+        self._k[rows] = 0
+        self._previous[rows] = 0.0
 
     def reset(self, *, seed=None, options: dict | None = None):
         """Reset every env, or those of ``options["reset_mask"]`` (a bool array, as ``SyncVectorEnv``).
@@ -247,9 +216,11 @@ class ScaraRRPVectorEnv(VectorEnv):
             elif draws:  # draw from a copy, so that a reset that fails below leaves every generator as it was
                 rngs[i] = copy.deepcopy(rngs[i])
         q, qd = self._q.copy(), self._qd.copy()
-        # new generators and states are committed only once every check has passed
+        # new generators, episodes and states are committed only once every check has passed
+        episodes = {}
         for i in rows:
-            q[i], qd[i] = self._initial_state(i, start, noise, rngs[i])
+            reference, plant, q[i], qd[i] = self._begin_episode(i, start, noise, rngs[i])
+            episodes[i] = (reference, plant)
         if "q0" in overrides:
             q[mask] = overrides["q0"][mask]
         if "qd0" in overrides:
@@ -261,8 +232,11 @@ class ScaraRRPVectorEnv(VectorEnv):
             raise ValueError(f"initial state of env {i} q0={q[i].tolist()}, qd0={qd[i].tolist()} lies outside "
                              f"|q| <= position_limit={ql}, |q'| <= velocity_limit={vl}")
         self._rngs = rngs
+        for i, (reference, plant) in episodes.items():
+            self._commit_episode(i, reference, plant)
         self._q, self._qd = q, qd
         self._k[mask] = 0
+        self._previous[mask] = 0.0
         self._needs_reset[mask] = False
         self._started = True
         previous = self._last_obs
@@ -289,7 +263,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         if resetting is not None and resetting.any():
             a = a.copy()  # these envs only reset: their actions are ignored, as by SyncVectorEnv
             a[resetting] = 0.0
-        clipped = np.empty((n, 3))
+        clipped = np.empty((n, 3))  # a fresh array: it becomes the previous action
         torque = np.empty((n, 3))
         saturated = np.empty(n, dtype=bool)
         inside = np.empty(n, dtype=bool)
@@ -299,6 +273,7 @@ class ScaraRRPVectorEnv(VectorEnv):
                             clipped, torque, saturated, inside)
         if bad >= 0:
             raise ValueError(f"action of env {bad} must be finite, got {actions[bad]!r}")
+        previous, self._previous = self._previous, clipped
         self._k += 1
         terminated = ~inside
         truncated = (self._k >= self._penalty_steps) & inside
@@ -306,18 +281,18 @@ class ScaraRRPVectorEnv(VectorEnv):
             truncated |= self._k >= self._time_limit
 
         if resetting is not None and resetting.any():  # next-step autoreset: these envs only reset
-            for i in np.flatnonzero(resetting):
-                self._q[i], self._qd[i] = self._initial_state(i)
-            self._k[resetting] = 0
+            self._previous = clipped.copy()
+            self._autoreset(np.flatnonzero(resetting))
             terminated[resetting] = False
             truncated[resetting] = False
             inside[resetting] = True
             torque[resetting] = 0.0
             saturated[resetting] = False
-        obs, info, cost = self._observe(torque, clipped, inside, saturated, terminated.copy())
-        reward = -cost
-        if resetting is not None:
+        obs, info, reward = self._observe(torque, clipped, previous, inside, saturated, terminated.copy())
+        if resetting is not None and resetting.any():
             reward[resetting] = 0.0
+            for key in REWARD_TERMS:
+                info["reward_terms"][key][resetting] = 0.0
         done = terminated | truncated
         if next_step:
             self._needs_reset = done
@@ -329,42 +304,54 @@ class ScaraRRPVectorEnv(VectorEnv):
             for key in _INFO_KEYS:
                 final_info[key] = info[key]
                 final_info["_" + key] = done.copy()
+            final_info["reward_terms"] = {key: info["reward_terms"][key] for key in REWARD_TERMS}
+            final_info["reward_terms"].update({"_" + key: done.copy() for key in REWARD_TERMS})
+            final_info["_reward_terms"] = done.copy()
             info["final_info"] = final_info
             info["_final_info"] = done.copy()
-            for i in rows:
-                self._q[i], self._qd[i] = self._initial_state(i)
-            self._k[done] = 0
+            self._previous = clipped.copy()
+            self._autoreset(rows)
             reset_obs, reset_info, _ = self._observe_at_rest(rows)
             obs[done] = reset_obs[done]
             for key in _INFO_KEYS:
                 pick = done[:, None] if reset_info[key].ndim == 2 else done
                 info[key] = np.where(pick, reset_info[key], info[key])
+            info["reward_terms"] = {key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_")
+                                    else info["reward_terms"][key] for key in info["reward_terms"]}
             if self._noisy:
                 self._last_obs = obs.copy()
         return obs, reward, terminated, truncated, info
 
     def _reference_rows(self):
-        """The reference of every env as ``(1, 9)`` when all envs share the time (the usual case: episodes
-        of one length started together, computed once), else ``(N, 9)``."""
+        """The reference of every env as ``(1, 9)`` when all envs share the reference and the time (the
+        usual case without a family: episodes of one length started together, computed once), else
+        ``(N, 9)``."""
         k = self._k
+        if self._family:
+            return sine_rows(self._sine_params, k * self.dt)
+        reference = self.references[0]
         if k[0] == k[-1] and (k == k[0]).all():
-            return np.array([self.reference.at(int(k[0]) * self.dt)])
-        return np.concatenate(self.reference.evaluate(k * self.dt), axis=1)
+            return np.array([reference.at(int(k[0]) * self.dt)])
+        return np.concatenate(reference.evaluate(k * self.dt), axis=1)
 
     def _observe_at_rest(self, rows=None):
         n = self.num_envs
         zeros = np.zeros((n, 3))
-        return self._observe(zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool), rows)
+        return self._observe(zeros, zeros, zeros, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool), rows)
 
-    def _observe(self, torque, clipped, inside, saturated, diverged, rows=None):
-        """Observation, info and cost of every env; observation noise is drawn for ``rows`` only (all by
-        default), whose envs' info masks are True."""
+    def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):
+        """Observation, info and reward of every env; observation noise is drawn for ``rows`` only (all by
+        default; the envs just reset, whose reward terms are 0), whose envs' info masks are True."""
         n = self.num_envs
         buf = np.empty((n, 21))
         obs = np.empty((n, 15), dtype=np.float32)
-        cost = np.empty(n)
-        self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, inside, self._k,
-                         self._weights, self._penalty_steps, buf, obs, cost)
+        reward = np.empty(n)
+        terms = np.empty((n, 4))
+        self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, previous, inside, self._k,
+                         self._weights, self._sigma, self.config.reward_scale, self._penalty_steps, buf, obs,
+                         reward, terms)
+        if rows is not None:
+            terms[:] = 0.0
         if self._noisy:
             cfg = self.config
             noisy_rows = range(n) if rows is None else rows
@@ -374,8 +361,11 @@ class ScaraRRPVectorEnv(VectorEnv):
                 row[3:6] += self._rngs[i].normal(0.0, cfg.velocity_noise, 3)
                 np.clip(row, self._obs_low, self._obs_high, out=row)
                 obs[i] = row
-            if rows is None:
-                self._last_obs = obs.copy()
+        if self.config.tracking_features:
+            cfg = self.config
+            obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales)
+        if self._noisy and rows is None:
+            self._last_obs = obs.copy()
         values = {
             "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],
             "qd_des": buf[:, 9:12], "qdd_des": buf[:, 12:15], "tracking_error": buf[:, 15:18],
@@ -389,4 +379,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         for key in _INFO_KEYS:
             info[key] = values[key]
             info["_" + key] = valid.copy()
-        return obs, info, cost
+        info["reward_terms"] = {key: terms[:, j] for j, key in enumerate(REWARD_TERMS)}
+        info["reward_terms"].update({"_" + key: valid.copy() for key in REWARD_TERMS})
+        info["_reward_terms"] = valid.copy()
+        return obs, info, reward

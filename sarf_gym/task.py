@@ -1,0 +1,128 @@
+"""The tracking task on top of the physics: its cost, written once, and the batched env's observation kernel.
+
+:func:`tracking_cost` is the one definition of the reward's terms. Like the RK4 transcription of
+:mod:`sarf_gym.integrator` it runs three ways with the same operations in the same order: on Python floats
+(the single env), on numpy arrays of shape ``(N,)`` (the batched env's numpy backend, through
+:func:`observe`) and compiled by numba inside :func:`observe_compiled` (the default backend). The log
+reward's ``log1p`` is libm's in all three: numpy's own ``log1p`` differs from libm's in the last bit for
+about 1 value in 10, so the numpy backend calls libm element by element (slow, but it is the reference).
+
+The kernels live here, beside the cost they inline, because numba's on-disk cache watches only the
+kernel's source file.
+"""
+
+from __future__ import annotations
+
+import math
+from math import log1p
+
+import numpy as np
+
+__all__ = ["tracking_cost", "tracking_cost_arrays", "observe", "observe_compiled"]
+
+
+def tracking_cost(w_pos, w_vel, w_tau, w_inc, sigma, e1, e2, e3, f1, f2, f3, a1, a2, a3, p1, p2, p3):
+    """The cost terms ``(position, velocity, torque, increment)`` of one step.
+
+    ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
+    clipped action. ``sigma = 0``: quadratic position term ``w_pos |e|^2``; ``sigma > 0``: the log term
+    ``w_pos sum_i log(1 + |e_i| / sigma)`` (linear for errors well below sigma, so that precision pays;
+    logarithmic for large ones, so that a transient does not swamp the return).
+    """
+    if sigma > 0.0:
+        position = w_pos * (log1p(abs(e1) / sigma) + log1p(abs(e2) / sigma) + log1p(abs(e3) / sigma))
+    else:
+        position = w_pos * (e1 * e1 + e2 * e2 + e3 * e3)
+    velocity = w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
+    torque = w_tau * (a1 * a1 + a2 * a2 + a3 * a3)
+    d1, d2, d3 = a1 - p1, a2 - p2, a3 - p3
+    increment = w_inc * (d1 * d1 + d2 * d2 + d3 * d3)
+    return position, velocity, torque, increment
+
+
+_log1p_each = np.frompyfunc(math.log1p, 1, 1)
+
+
+def _libm_log1p(x):
+    return _log1p_each(x).astype(np.float64)
+
+
+def _rebound(function, **names):
+    import types
+
+    return types.FunctionType(function.__code__, {**globals(), **names}, function.__name__, function.__defaults__)
+
+
+#: :func:`tracking_cost` on arrays of shape ``(N,)`` (libm's log1p element by element).
+tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p)
+
+
+def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, sigma, scale, max_steps, buf, obs, reward,
+            terms):
+    """Fill the info buffer, the observation, the reward and its terms of N arms (numpy reference).
+
+    ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
+    gets q, qd, the reference, ``q - q_des`` and the torque; ``obs (N, 15)`` float32 its first 15 columns.
+    ``weights`` are the position, velocity, torque and increment weights, ``sigma`` the log reward's scale
+    (0: quadratic). ``terms (N, 4)`` gets each term's share of ``reward (N,)``: ``-scale`` times the cost
+    term, times the steps left (plus one) for an arm not ``inside``.
+    """
+    buf[:, 0:3] = q
+    buf[:, 3:6] = qd
+    buf[:, 6:15] = ref
+    e = buf[:, 15:18]
+    np.subtract(q, buf[:, 6:9], out=e)
+    buf[:, 18:21] = torque
+    f = qd - buf[:, 9:12]
+    a, p = clipped, previous
+    parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], sigma, e[:, 0], e[:, 1], e[:, 2],
+                                 f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2], p[:, 0], p[:, 1], p[:, 2])
+    factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
+    total = parts[0] + parts[1] + parts[2] + parts[3]
+    reward[:] = -(total * factor) * scale
+    for j in range(4):
+        terms[:, j] = -(parts[j] * factor) * scale
+    obs[:] = buf[:, :15]
+
+
+def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, sigma, scale, max_steps, buf, obs,
+                   reward, terms):
+    shared = ref.shape[0] == 1
+    for i in range(q.shape[0]):
+        r = 0 if shared else i
+        for j in range(3):
+            buf[i, j] = q[i, j]
+            buf[i, 3 + j] = qd[i, j]
+            buf[i, 18 + j] = torque[i, j]
+        for j in range(9):
+            buf[i, 6 + j] = ref[r, j]
+        e1, e2, e3 = q[i, 0] - ref[r, 0], q[i, 1] - ref[r, 1], q[i, 2] - ref[r, 2]
+        buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
+        f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
+        position, velocity, torque_cost, increment = tracking_cost(
+            weights[0], weights[1], weights[2], weights[3], sigma, e1, e2, e3, f1, f2, f3,
+            clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2])
+        factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
+        total = position + velocity + torque_cost + increment
+        reward[i] = -(total * factor) * scale
+        terms[i, 0] = -(position * factor) * scale
+        terms[i, 1] = -(velocity * factor) * scale
+        terms[i, 2] = -(torque_cost * factor) * scale
+        terms[i, 3] = -(increment * factor) * scale
+        for j in range(15):
+            obs[i, j] = buf[i, j]
+
+
+_compiled_observe = None
+
+
+def observe_compiled():
+    """:func:`observe` as one compiled loop over arms (numba, compiled on first use, cached on disk)."""
+    global _compiled_observe
+    if _compiled_observe is None:
+        import numba
+        from numba.extending import register_jitable
+
+        cost = register_jitable(_rebound(tracking_cost))
+        _compiled_observe = numba.njit(cache=True)(_rebound(_observe_loops, tracking_cost=cost))
+    return _compiled_observe

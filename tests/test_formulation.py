@@ -1,0 +1,186 @@
+"""The learning formulation's env options: features, the log reward and its terms, the increment penalty,
+mixed starts, random references and masses (seeded, within the arm's limits), and the held-out chirp."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import sarf_gym  # noqa: F401
+from sarf_gym.envs.scara_rrp import MIXED_START_SPREAD
+from sarf_gym.features import feature_size, tracking_features
+from sarf_gym.scenarios import SCENARIOS, make_config
+from sarf_gym.trajectories import ChirpReference, SineFamily, SineReference, chirp_reference, paper_reference
+
+FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True,
+               "observe_previous_action": True}
+
+
+def test_check_env_passes_with_every_formulation_option():
+    for kw in (FORMULATION, {**FORMULATION, "scenario": "randomised"}, {"scenario": "chirp"},
+               {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"}):
+        env = gym.make("ScaraRRP-v0", **kw)
+        check_env(env.unwrapped, skip_render_check=True)
+        obs, _ = env.reset(seed=0)
+        assert obs.shape == (feature_size(kw.get("observe_previous_action", False)) if kw.get("tracking_features")
+                             else 15,)
+
+
+@pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
+def test_features_are_what_an_agent_computes_from_the_standard_observation(scenario):
+    """The env option and an agent on the standard env compute the same bits (noise included)."""
+    plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random")
+    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", tracking_features=True,
+                        observe_previous_action=True, feature_scales=(0.01, 0.1))
+    o1, _ = plain.reset(seed=3)
+    o2, _ = featured.reset(seed=3)
+    previous = np.zeros(3, np.float32)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        np.testing.assert_array_equal(o2, tracking_features(o1, previous, (0.01, 0.1)))
+        assert featured.observation_space.contains(o2)
+        a = rng.uniform(-1.5, 1.5, 3).astype(np.float32)
+        o1, r1, *_ = plain.step(a)
+        o2, r2, *_ = featured.step(a)
+        previous = np.clip(a, -1, 1)
+        assert r1 == r2
+    e = o1[0:3].astype(float) - o1[6:9]
+    np.testing.assert_array_equal(o2[15:18], e.astype(np.float32))
+    np.testing.assert_allclose(o2[21:24], np.tanh(e / 0.01), rtol=1e-6)
+    np.testing.assert_array_equal(o2[27:30], previous)
+
+
+def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
+    sigma, w = 0.02, {"position": 2.0, "velocity": 0.1, "torque": 0.01, "increment": 0.5}
+    env = gym.make("ScaraRRP-v0", start="random", reward="log", reward_sigma=sigma, reward_weights=w,
+                   reward_scale=0.3)
+    _, info = env.reset(seed=1)
+    assert info["reward_terms"] == {"position": 0.0, "velocity": 0.0, "torque": 0.0, "increment": 0.0}
+    previous = np.zeros(3)
+    for a in ([0.2, -0.4, 1.7], [0.1, 0.1, 0.1], [-0.3, 0.0, 0.2]):
+        _, reward, _, _, info = env.step(np.array(a, np.float32))
+        u = np.clip(np.array(a, np.float32).astype(float), -1, 1)
+        e, ed = info["tracking_error"], info["qd"] - info["qd_des"]
+        terms = {"position": w["position"] * np.sum(np.log1p(np.abs(e) / sigma)),
+                 "velocity": w["velocity"] * ed @ ed, "torque": w["torque"] * u @ u,
+                 "increment": w["increment"] * (u - previous) @ (u - previous)}
+        for key, value in terms.items():
+            assert info["reward_terms"][key] == pytest.approx(-0.3 * value, rel=1e-12)
+        assert reward == pytest.approx(-0.3 * sum(terms.values()), rel=1e-12)
+        assert reward == pytest.approx(sum(info["reward_terms"].values()), rel=1e-12)
+        previous = u
+
+
+def test_the_log_reward_pays_for_precision_where_the_quadratic_does_not():
+    """From 1e-2 to 1e-3 the log reward gains about 2/3 of its value per joint; the quadratic one 1e-4."""
+    def cost(mode, error):
+        env = gym.make("ScaraRRP-v0", reward=mode, disturbance=False, friction=False,
+                       reward_weights={"velocity": 0.0, "torque": 0.0})
+        env.reset(seed=0, options={"q0": [1 + error] * 3, "qd0": [0.0, 0.0, 0.0]})  # q_d(0) = 1, q_d'(0) = pi
+        # the first step changes e by q_d' dt = pi 1e-3: compare the errors the reward sees
+        _, _, _, _, info = env.step(np.zeros(3, np.float32))
+        return -info["reward_terms"]["position"], np.abs(info["tracking_error"])
+
+    (log_far, e_far), (log_near, e_near) = cost("log", 0.05), cost("log", 0.006)
+    (quad_far, _), (quad_near, _) = cost("quadratic", 0.05), cost("quadratic", 0.006)
+    assert e_far.min() > 0.04 and e_near.max() < 0.004
+    assert log_far == pytest.approx(np.sum(np.log1p(e_far / 0.01)), rel=1e-12)
+    # ten times the error costs the log reward at most ~6x; the quadratic one more than 100x
+    assert log_far / log_near < 8 < 100 < quad_far / quad_near
+
+
+def test_bad_formulation_options_are_named():
+    cases = [({"reward": "l1"}, r"reward must be one of \['quadratic', 'log'\], got 'l1'"),
+             ({"reward_sigma": 0.0}, "reward_sigma must be a finite number > 0, got 0.0"),
+             ({"reward_scale": -1}, "reward_scale must be a finite number > 0, got -1"),
+             ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
+             ({"feature_scales": (0.1,)}, r"feature_scales must be two finite numbers > 0.*got \(0.1,\)"),
+             ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
+             ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),
+             ({"reference_start_share": 1.5}, r"reference_start_share must be a number in \[0, 1\], got 1.5"),
+             ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0")]
+    for kwargs, message in cases:
+        with pytest.raises(ValueError, match=message):
+            make_config(**kwargs)
+
+
+def test_mixed_starts_split_between_near_reference_and_random():
+    env = gym.make("ScaraRRP-v0", reference="multi-sine", start="mixed", reference_start_share=0.3)
+    ref0 = np.array(env.unwrapped.reference.at(0.0))
+    near = 0
+    for seed in range(1000):
+        _, info = env.reset(seed=seed)
+        dq, dqd = np.abs(info["q"] - ref0[:3]), np.abs(info["qd"] - ref0[3:6])
+        if np.all(dq <= MIXED_START_SPREAD[0]) and np.all(dqd <= MIXED_START_SPREAD[1]):
+            near += 1
+    assert 0.26 < near / 1000 < 0.34  # +-2.7 sd; random starts land that close with probability ~1e-4
+
+
+def test_random_references_are_seeded_per_episode_and_within_the_arms_limits():
+    cfg = make_config("randomised")
+    env = gym.make("ScaraRRP-v0", scenario="randomised")
+    base = env.unwrapped
+    low, high = base.observation_space.low, base.observation_space.high
+    seen, paper, t = set(), 0, np.arange(0.0, 5.0 + 1e-9, 1e-3)
+    for seed in range(60):
+        obs, _ = env.reset(seed=seed)
+        ref = base.reference
+        assert isinstance(ref, SineReference)
+        seen.add(ref)
+        paper += ref == paper_reference()
+        q, qd, qdd = ref.evaluate(t)
+        assert np.all(np.abs(qd) <= 3.5 + 1e-9) and np.all(np.abs(qdd) <= 30 + 1e-9)
+        assert np.all(q >= low[6:9]) and np.all(q <= high[6:9])
+        need = np.abs(base.nominal_plant.inverse_dynamics(q, qd, qdd, t)).max(axis=0)
+        assert np.all(need + 8.0 <= 0.8 * np.asarray(cfg.torque_limit) * 1.02)  # sampled at 10 ms in the env
+        assert abs(base.plant.m2 - 0.801) <= 0.1 and abs(base.plant.m3 - 0.5) <= 0.1
+        env.reset(seed=seed)
+        assert base.reference == ref  # seeded
+    assert len(seen) > 40 and 5 <= paper <= 25
+
+
+def test_an_episode_of_the_randomised_scenario_is_tracked_by_the_nominal_model():
+    """Within the limits means trackable: smc-sat (nominal model) tracks every drawn reference from its start."""
+    from sarf_gym import agents
+    from sarf_gym.evaluation import episode_metrics, rollout
+
+    env = gym.make("ScaraRRP-v0", scenario="randomised", start="reference", horizon=2.0, max_episode_steps=2000)
+    agent = agents.make("smc-sat", env)
+    for seed in range(4):
+        metrics = episode_metrics(rollout(env, agent, seed))
+        assert np.nanmax(metrics["rms_error_after_1s"]) < 5e-3
+        assert np.max(metrics["saturation_share"]) == 0.0
+
+
+def test_the_held_out_chirp_is_outside_the_training_family_and_feasible():
+    chirp = chirp_reference()
+    family = SineFamily()
+    assert isinstance(chirp, ChirpReference)
+    offsets = np.asarray(chirp.offsets)
+    assert np.all((offsets < family.offset[0]) | (offsets > family.offset[1]))  # offsets outside the family's
+    assert min(j[2] for j in chirp.joints) < family.omega[0]  # starts below its frequencies
+    t = np.arange(0.0, 6.0, 1e-3)
+    q, qd, qdd = chirp.evaluate(t)
+    np.testing.assert_array_equal(np.concatenate([q, qd, qdd], axis=1), np.array([chirp.at(x) for x in t]))
+    np.testing.assert_allclose(np.gradient(q, t, axis=0)[5:-5], qd[5:-5], atol=2e-4)
+    smooth = np.abs(t - 5.0) > 2e-3  # the sweep stops at 5 s: q_d'' steps there
+    np.testing.assert_allclose(np.gradient(qd, t, axis=0)[smooth][5:-5], qdd[smooth][5:-5], atol=5e-3)
+    pos, vel, acc = chirp.bounds()
+    assert np.all(np.abs(q - offsets) <= pos) and np.all(np.abs(qd) <= vel) and np.all(np.abs(qdd) <= acc + 1e-9)
+    plant = make_config("chirp").nominal_plant()
+    assert np.all(np.abs(plant.inverse_dynamics(q, qd, qdd, t)).max(axis=0) + 8.0 < 80.0)
+    assert "chirp" in SCENARIOS and SCENARIOS["chirp"].options["reference"] == "chirp"
+
+
+def test_the_family_draws_the_paper_reference_at_its_share_and_covers_multisine():
+    family = SineFamily()
+    rng = np.random.default_rng(0)
+    draws = [family.sample(rng) for _ in range(2000)]
+    share = np.mean([d == paper_reference() for d in draws])
+    assert abs(share - 0.25) < 0.03
+    omegas = [om for d in draws for joint in d.components for _, om, _ in joint]
+    assert family.omega[0] <= min(omegas) and max(omegas) <= family.omega[1]
+    assert all(np.all(d.bounds()[1] <= 3.5 + 1e-9) and np.all(d.bounds()[2] <= 30 + 1e-9) for d in draws)
+    assert math.isclose(max(om for d in draws for joint in d.components for _, om, _ in joint), 7.5, rel_tol=0.01)
