@@ -64,8 +64,8 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, sigma, sc
     ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
     gets q, qd, the reference, ``q - q_des`` and the torque; ``obs (N, 15)`` float32 its first 15 columns.
     ``weights`` are the position, velocity, torque and increment weights, ``sigma`` the log reward's scale
-    (0: quadratic). ``terms (N, 4)`` gets each term's share of ``reward (N,)``: ``-scale`` times the cost
-    term, times the steps left (plus one) for an arm not ``inside``.
+    (0: quadratic). ``reward (N,)`` gets ``-scale`` times the cost, times the steps left (plus one) for an
+    arm not ``inside``; ``terms (N, 4)`` each term's share of it.
     """
     buf[:, 0:3] = q
     buf[:, 3:6] = qd
@@ -80,8 +80,9 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, sigma, sc
     factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
     total = parts[0] + parts[1] + parts[2] + parts[3]
     reward[:] = -(total * factor) * scale
+    share = -(factor * scale)
     for j in range(4):
-        terms[:, j] = -(parts[j] * factor) * scale
+        terms[:, j] = parts[j] * share
     obs[:] = buf[:, :15]
 
 
@@ -105,10 +106,11 @@ def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, si
         factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
         total = position + velocity + torque_cost + increment
         reward[i] = -(total * factor) * scale
-        terms[i, 0] = -(position * factor) * scale
-        terms[i, 1] = -(velocity * factor) * scale
-        terms[i, 2] = -(torque_cost * factor) * scale
-        terms[i, 3] = -(increment * factor) * scale
+        share = -(factor * scale)
+        terms[i, 0] = position * share
+        terms[i, 1] = velocity * share
+        terms[i, 2] = torque_cost * share
+        terms[i, 3] = increment * share
         for j in range(15):
             obs[i, j] = buf[i, j]
 

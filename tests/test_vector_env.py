@@ -97,6 +97,8 @@ def assert_same_dicts(a, b):
     {"scenario": "noisy", "start": "random", "start_noise": 0.05},
     {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
     {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
+    {"scenario": "payload", "dt": 0.03, "start": "reference", "reward": "log", "reward_scale": 0.3,
+     "reward_weights": {"increment": 1.0}},  # the divergence penalty on scaled reward terms
     FORMULATION,
     {**FORMULATION, "scenario": "noisy", "start": "random", "mass_randomisation": (0.2, 0.3), "reward": "quadratic",
      "observe_previous_action": False, "feature_scales": (0.002, 0.05)},

@@ -290,7 +290,7 @@ class ScaraRRPEnv(gym.Env):
         self._previous = (0.0, 0.0, 0.0)
         self._k = 0
         self._renderer = None
-        self._last_q_des = (0.0, 0.0, 0.0)
+        self._last_reference = (0.0, 0.0, 0.0)
 
     # --- state access ------------------------------------------------------------------------------
     @property
@@ -372,11 +372,11 @@ class ScaraRRPEnv(gym.Env):
         saturated = a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
         p1, p2, p3 = self._previous
         self._previous = (a1, a2, a3)
-        obs, info = self._observe(ref, torque, saturated)
-
         q1, q2, q3, v1, v2, v3 = self._state
+        error = (q1 - ref[0], q2 - ref[1], q3 - ref[2])
+        obs, info = self._observe(ref, torque, saturated, error)
         position, velocity, effort, increment = self._cost(
-            q1 - ref[0], q2 - ref[1], q3 - ref[2], v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
+            *error, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
         factor = float(1 + max(self.max_episode_steps - self._k, 0)) if terminated else 1.0
@@ -384,8 +384,9 @@ class ScaraRRPEnv(gym.Env):
             info["diverged"] = True
         scale = self._reward_scale
         reward = -((position + velocity + effort + increment) * factor) * scale
-        info["reward_terms"] = {"position": -(position * factor) * scale, "velocity": -(velocity * factor) * scale,
-                                "torque": -(effort * factor) * scale, "increment": -(increment * factor) * scale}
+        share = -(factor * scale)  # each term's share of the reward
+        info["reward_terms"] = {"position": position * share, "velocity": velocity * share,
+                                "torque": effort * share, "increment": increment * share}
         truncated = self._k >= self.max_episode_steps and not terminated
         if self.render_mode == "human" and self._k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
@@ -405,10 +406,12 @@ class ScaraRRPEnv(gym.Env):
             raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
         return a1, a2, a3
 
-    def _observe(self, ref, torque, saturated: bool):
+    def _observe(self, ref, torque, saturated: bool, error=None):
         # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
         s = self._state
-        buf = np.array(s + ref + (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2]) + torque, float)
+        if error is None:
+            error = (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2])
+        buf = np.array(s + ref + error + torque, float)
         q = buf[0:3]
         qd = buf[3:6]
         if self._noisy:
@@ -423,7 +426,7 @@ class ScaraRRPEnv(gym.Env):
             obs = tracking_features(obs, self._previous if self.config.observe_previous_action else None,
                                     self.config.feature_scales)
         t = self._k * self.dt
-        self._last_q_des = ref[:3]
+        self._last_reference = ref
         info = {
             "t": t,
             "q": q,
@@ -450,7 +453,7 @@ class ScaraRRPEnv(gym.Env):
             lo = min(0.0, self.reference.offsets[2] - self.reference.bounds()[0][2])
             hi = self.reference.offsets[2] + self.reference.bounds()[0][2]
             self._renderer = ArmRenderer(self.plant, self.render_mode, self.metadata["render_fps"], (lo, hi + 0.2))
-        return self._renderer.draw(self._state[:3], self._last_q_des)
+        return self._renderer.draw(self._state[:3], self._last_reference[:3])
 
     def close(self):
         if self._renderer is not None:
