@@ -1,0 +1,209 @@
+"""The benchmark's output files, built from its rows and trajectories: ``metrics.csv``, ``summary.md``,
+``table2.md`` and the figures, and the one function that writes them.
+
+Everything here is a pure function of what the run produced, so that the same episodes give the same bytes
+however they were run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
+from sarf_gym.evaluation.table2 import table2_markdown, table2_rows
+from sarf_gym.provenance import stamp
+
+__all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
+           "table2_file", "provenance_line", "figure_files", "animation_files", "best_rl_agent",
+           "worst_by_train_seed", "write_outputs", "TABLE2_BEGIN"]
+
+CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
+HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
+            ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
+            ("torque_reversals_per_s", "reversals [/s]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
+            ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
+#: The line of ``table2.md`` after which the tables start (the README step copies what follows).
+TABLE2_BEGIN = "<!-- tables -->"
+
+
+def metrics_csv(rows) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    writer.writerows((a, s, st, seed, j, m, repr(v), ts) for a, s, st, seed, j, m, v, ts in rows)
+    return buf.getvalue()
+
+
+def mean_and_ci(values) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (Student t; 0 for one value)."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return float(values.mean()), 0.0
+    half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+    return float(values.mean()), float(half)
+
+
+def _cell(worst: np.ndarray, fmt: str) -> str:
+    if np.any(np.isnan(worst)):
+        return "n/a"
+    if len(worst) == 1:
+        return format(worst[0], fmt)
+    if not np.all(np.isfinite(worst)):  # e.g. a settling time that never came
+        finite = worst[np.isfinite(worst)]
+        if finite.size == 0:
+            return "inf"
+        return f"inf in {worst.size - finite.size}/{worst.size} (others {format(finite.mean(), fmt)})"
+    mean, half = mean_and_ci(worst)
+    return f"{format(mean, fmt)} ± {format(half, fmt)}"
+
+
+def summary_tables(rows, agents, scenarios, starts, seeds) -> str:
+    """Per scenario and start: one row per agent, worst joint (max over joints) of the mean over seeds;
+    for trained agents, the mean over trained seeds of that, with a 95 % confidence interval."""
+    values = {}
+    for agent, scenario, start, _seed, joint, metric, value, train_seed in rows:
+        values.setdefault((agent, scenario, start, metric, train_seed), {}).setdefault(joint, []).append(value)
+    lines = []
+    for scenario in scenarios:
+        for start in starts:
+            n_seeds = len(seeds) if scenario in RANDOM_SCENARIOS else 1
+            lines += [f"#### {scenario}, start {start} ({n_seeds} seed{'s' if n_seeds > 1 else ''}; worst joint)", "",
+                      "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
+                      "|---|" + "---:|" * len(HEADLINE)]
+            for agent in agents:
+                train_seeds = sorted({k[4] for k in values if k[0] == agent and k[1] == scenario and k[2] == start})
+                cells = [_cell(np.asarray([max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
+                                           for ts in train_seeds]), fmt) for metric, _, fmt in HEADLINE]
+                label = agent if len(train_seeds) <= 1 else f"{agent} ({len(train_seeds)} trained seeds)"
+                lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def summary_markdown(rows, agents, scenarios, starts, seeds, provenance: str) -> str:
+    return "\n".join(["# Benchmark summary", "", provenance, "",
+                      "Worst joint of each metric, mean over seeds; definitions in `sarf_gym/evaluation/metrics.py`.",
+                      "", summary_tables(rows, agents, scenarios, starts, seeds)])
+
+
+def table2_file(kept, provenance: str) -> str | None:
+    """``table2.md`` from the rbf-fuzzy-vsc runs of the two paper scenarios from the reference start."""
+    runs = {s: kept[("rbf-fuzzy-vsc", s, "reference")] for s in ("paper-nominal", "paper-disturbed")
+            if ("rbf-fuzzy-vsc", s, "reference") in kept}
+    if not runs:
+        return None
+    return "\n".join(["# Table 2 reproduced", "", provenance, "",
+                      "Per-second MSE of the networks of rbf-fuzzy-vsc (privileged training), "
+                      "start on the reference. See the README for why the columns differ.", "",
+                      TABLE2_BEGIN, table2_markdown(table2_rows(runs))])
+
+
+def provenance_line(command: str, commit: str, dirty: bool) -> str:
+    return stamp("Generated", command, commit, dirty)
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def worst_by_train_seed(rows, metric: str) -> dict:
+    """``{(agent, scenario, start): [worst joint of the mean over seeds, per trained seed]}``."""
+    values = {}
+    for agent, scenario, start, _seed, joint, name, value, train_seed in rows:
+        if name == metric:
+            values.setdefault((agent, scenario, start), {}).setdefault(train_seed, {}).setdefault(joint, []).append(value)
+    return {key: [max(np.mean(joints[j]) for j in joints) for _, joints in sorted(by_seed.items())]
+            for key, by_seed in values.items()}
+
+
+def _centre_and_interval(values) -> tuple[float, float, float]:
+    values = np.asarray(values, dtype=float)
+    if len(values) == 1 or not np.all(np.isfinite(values)):
+        centre = float(values[0]) if len(values) == 1 else float("nan")
+        return centre, centre, centre
+    mean, half = mean_and_ci(values)
+    return mean, max(mean - half, float(values.min()) * 0.5), mean + half
+
+
+def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | None:
+    """The RL label with the lowest mean worst-joint RMS error after 1 s on ``scenario`` (both starts)."""
+    worst = worst_by_train_seed(rows, "rms_error_after_1s")
+    means = {name: np.mean([v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals])
+             for name in rl_names}
+    finite = {name: m for name, m in means.items() if np.isfinite(m)}
+    return min(finite, key=finite.get) if finite else None
+
+
+def figure_files(kept, rows, agents, scenarios, starts, rl_names=()) -> dict[str, bytes]:
+    """The summary figure per start, the paper's figures for rbf-fuzzy-vsc on both paper scenarios, the
+    agent comparisons, and the arm animation (paper's controller beside the best RL agent)."""
+    from sarf_gym.evaluation.figures import error_comparison_figure, paper_figures, summary_figure, torque_small_multiples
+
+    files = {}
+    worst = worst_by_train_seed(rows, "rms_error_after_1s")
+    for start in starts:
+        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
+                  if (a, s, start) in worst}
+        files[f"figures/summary_{start}.png"] = _png(summary_figure(scores, agents, scenarios, f"Tracking, start {start}"))
+    for scenario in ("paper-nominal", "paper-disturbed"):
+        for start in starts:
+            traj = kept.get(("rbf-fuzzy-vsc", scenario, start))
+            if traj is None:
+                continue
+            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items():
+                files[f"figures/{scenario}_{start}_{name}.png"] = _png(fig)
+    for scenario in scenarios:
+        for start in starts:
+            group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
+            if len(group) < 2:
+                continue
+            split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
+                     "RL": {a: t for a, t in group.items() if a in rl_names}}
+            files[f"figures/compare_{scenario}_{start}_error.png"] = _png(
+                error_comparison_figure(split, f"Position errors: {scenario}, start {start}"))
+            files[f"figures/compare_{scenario}_{start}_torque.png"] = _png(
+                torque_small_multiples(group, f"Torques: {scenario}, start {start}"))
+    files.update(animation_files(kept, rows, rl_names))
+    return files
+
+
+def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
+    """``figures/arm_paper-disturbed_rest.gif``: rbf-fuzzy-vsc beside the best RL agent (its first trained
+    seed), from rest on paper-disturbed; nothing if either run is missing."""
+    from sarf_gym.evaluation.animation import arm_animation
+
+    best = best_rl_agent(rows, rl_names)
+    key = ("paper-disturbed", "rest")
+    runs = {f"{name} (paper-disturbed, from rest)": kept[(name, *key)] for name in ("rbf-fuzzy-vsc", best)
+            if name is not None and (name, *key) in kept}
+    if len(runs) < 2:
+        return {}
+    return {f"figures/arm_{key[0]}_{key[1]}.gif": arm_animation(runs)}
+
+
+def write_outputs(out: Path, files: dict[str, bytes]) -> None:
+    """Write every file to a staging directory first, then move each into place (atomic per file)."""
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
+    try:
+        for rel, data in files.items():
+            path = staging / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        for rel in files:
+            target = out / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staging / rel, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
