@@ -22,9 +22,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["tracking_features", "feature_size", "feature_bounds", "OBS_SIZE"]
+__all__ = ["tracking_features", "feature_size", "feature_bounds", "observation_options", "OBS_SIZE",
+           "OBSERVATION_OPTIONS"]
 
 OBS_SIZE = 15
+#: The env options that shape what a policy observes (recorded with a trained agent).
+OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action")
+
+
+def observation_options(config) -> dict:
+    """The observation options of a :class:`~sarf_gym.scenarios.ScaraRRPConfig`, as plain JSON values."""
+    return {"tracking_features": bool(config.tracking_features), "feature_scales": list(config.feature_scales),
+            "observe_previous_action": bool(config.observe_previous_action)}
 
 
 def feature_size(previous_action: bool) -> int:

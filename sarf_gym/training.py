@@ -24,7 +24,22 @@ envs) instead of a ``DummyVecEnv`` of single envs. The YAML's ``ActionRepeat(rep
 equivalent env option: a control period ``repeat * dt`` integrated in ``repeat * substeps`` RK4
 substeps, i.e. the same arm with the torque held for the same time. One difference: the reward of an
 agent step is the cost sampled at the end of the period, not the sum of the ``repeat`` costs inside it.
-The saved agent is evaluated like any other (1 kHz env, action held ``repeat`` steps).
+The saved agent is evaluated like any other (1 kHz env, action held ``repeat`` steps). A residual
+(``--residual AGENT`` or a ``ResidualAction`` wrapper in the YAML) runs on the batched env at the base's
+1 kHz: :class:`sarf_gym.wrappers.BatchedResidualAction` holds the residual for ``repeat`` periods while a
+batched base (:mod:`sarf_gym.agents.batched`) acts at every one.
+
+``--hyperparams NAME`` reads ``sarf_gym/hyperparams/NAME.yml`` (or a path) instead of ``{algo}.yml`` and
+names the agent ``NAME``: one YAML per label, so that ``sarf-train --algo ppo --hyperparams ppo-tracking
+--batched --seed N`` reproduces that label. Its ``env_kwargs`` may name the training scenario (the
+``--scenario`` flag overrides it) and the formulation's options (:mod:`sarf_gym.features`,
+:mod:`sarf_gym.task`); the metadata records the observation options, which the saved agent applies
+itself at evaluation on the standard env.
+
+The evaluation callback scores the policy every ``--eval-freq`` agent steps on the benchmark's envs
+(``EVAL_CASES``: paper-disturbed from both starts, multi-sine and the held-out chirp) and writes the
+learning curve (each case's worst-joint RMS error after 1 s and reversals per second against agent steps
+and training wall time, evaluation time excluded) to ``learning_curve.csv`` beside the model.
 
 torch runs on one thread: for these small MLPs on 2 cores it was faster, and immune to a busy neighbour.
 Needs the ``rl`` extra (stable-baselines3, torch, pyyaml).
@@ -61,9 +76,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormali
 
 from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
+from sarf_gym.features import observation_options  # noqa: E402
 
 __all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
-           "check_label", "MetricsEvalCallback", "HYPERPARAMS"]
+           "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES"]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
@@ -71,11 +87,19 @@ ENV_ID = "ScaraRRP-v0"
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
             "noise_type", "noise_std")
 LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+#: (scenario, start) of the learning curve; the first two (paper-disturbed from both starts) give the score.
+EVAL_CASES = (("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"),
+              ("chirp", "reference"))
+CURVE_COLUMNS = ("agent_steps", "wall_time_s", "scenario", "start", "worst_rms_error_after_1s",
+                 "worst_torque_reversals_per_s")
 
 
 def load_hyperparams(algo: str) -> dict:
-    """The ScaraRRP-v0 entry of ``sarf_gym/hyperparams/{algo}.yml``."""
-    path = HYPERPARAMS / f"{algo}.yml"
+    """The ScaraRRP-v0 entry of ``sarf_gym/hyperparams/{algo}.yml`` (``algo`` may also be a YAML name or path)."""
+    path = Path(algo) if str(algo).endswith((".yml", ".yaml")) else HYPERPARAMS / f"{algo}.yml"
+    if not path.is_file():
+        known = sorted(p.name[:-4] for p in HYPERPARAMS.iterdir() if p.name.endswith(".yml"))
+        raise ValueError(f"no hyperparameters {algo!r}: no file {path}; known: {known}")
     data = yaml.safe_load(path.read_text())
     if not isinstance(data, dict) or ENV_ID not in data:
         raise ValueError(f"{path} has no {ENV_ID} entry")
@@ -125,39 +149,57 @@ def split_hyperparams(hp: dict, algo: str):
 
 class MetricsEvalCallback(EvalCallback):
     """EvalCallback whose score is the evaluation's metric: minus the worst-joint RMS position error after
-    1 s of one deterministic episode on ``make_eval_env(scenario, seed, "reference")``."""
+    1 s, the worse of paper-disturbed from both starts, each one deterministic episode on
+    :func:`make_eval_env`; every case of ``cases`` goes into the learning curve (``self.curve``)."""
 
-    def __init__(self, scenario, seed, action_repeat, residual, label, normalize, **kwargs):
-        env = make_eval_env(scenario, seed, "reference")
-        eval_venv = DummyVecEnv([lambda: env])
+    def __init__(self, scenario, seed, action_repeat, residual, label, normalize, observation=None,
+                 cases=EVAL_CASES, **kwargs):
+        placeholder = make_eval_env(cases[0][0], seed, cases[0][1])
+        eval_venv = DummyVecEnv([lambda: placeholder])
         if normalize is not None:  # same wrapper type as training (SB3 checks); the live stats are used
             eval_venv = VecNormalize(eval_venv, training=False, **normalize)
         super().__init__(eval_venv, **kwargs)
-        self.raw_env = env
+        self.cases = tuple(cases)
+        self.envs = {case: make_eval_env(case[0], seed, case[1]) for case in self.cases}
         self.scenario, self.seed, self.action_repeat, self.residual, self.label = scenario, seed, action_repeat, residual, label
+        self.observation = observation
+        self.curve: list[dict] = []
+        self.eval_seconds = 0.0
+        self.started = None
+
+    def _on_training_start(self) -> None:
+        self.started = time.perf_counter()
 
     def _evaluate(self) -> dict:
+        """Each case's worst-joint RMS error after 1 s and reversals per second (live normalisation stats)."""
         normalizer = self.model.get_vec_normalize_env()
-        agent = SB3Agent(self.raw_env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
-                         residual=self.residual, label=self.label)
         was_training = normalizer.training if normalizer is not None else None
         if normalizer is not None:
             normalizer.training = False
-        traj = rollout(self.raw_env, agent, self.seed)
+        scores = {}
+        for case, env in self.envs.items():
+            agent = SB3Agent(env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
+                             residual=self.residual, label=self.label, observation=self.observation)
+            metrics = episode_metrics(rollout(env, agent, self.seed))
+            scores[case] = (float(np.nanmax(metrics["rms_error_after_1s"])),
+                            float(np.nanmax(metrics["torque_reversals_per_s"])))
         if normalizer is not None:
             normalizer.training = was_training
-        metrics = episode_metrics(traj)
-        return {"worst_rms_error_after_1s": float(np.nanmax(metrics["rms_error_after_1s"])),
-                "episode_reward": float(traj.reward.sum()),
-                "worst_torque_reversals_per_s": float(np.nanmax(metrics["torque_reversals_per_s"]))}
+        return scores
 
     def _on_step(self) -> bool:
         if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:
             return True
+        began = time.perf_counter()
         scores = self._evaluate()
-        for key, value in scores.items():
-            self.logger.record(f"eval/{key}", value)
-        score = -scores["worst_rms_error_after_1s"]
+        wall = began - (self.started or began) - self.eval_seconds
+        for (scenario, start), (error, reversals) in scores.items():
+            self.logger.record(f"eval/{scenario}_{start}/worst_rms_error_after_1s", error)
+            self.logger.record(f"eval/{scenario}_{start}/worst_torque_reversals_per_s", reversals)
+            self.curve.append(dict(zip(CURVE_COLUMNS, (self.num_timesteps, round(wall, 2), scenario, start, error,
+                                                       reversals))))
+        self.eval_seconds += time.perf_counter() - began
+        score = -max(error for (scenario, _), (error, _) in scores.items() if scenario == self.cases[0][0])
         self.last_mean_reward = score
         if score > self.best_mean_reward:
             self.best_mean_reward = score
@@ -174,14 +216,21 @@ def git_commit(root: Path) -> str:
 def batched_env_kwargs(env_kwargs: dict, specs: list[tuple[str, dict]]) -> tuple[dict, int]:
     """The batched env's options equivalent to single envs with these wrappers, and the action repeat.
 
-    Only ``ActionRepeat`` has a batched equivalent (a longer control period); other wrappers are refused.
+    ``ActionRepeat`` becomes a longer control period; with ``ResidualAction`` the env keeps its control
+    period (the base runs at every one, under :class:`BatchedResidualAction`). Other wrappers are refused.
     """
-    others = [name for name, _ in specs if not name.endswith("ActionRepeat")]
+    others = [name for name, _ in specs if not name.endswith(("ActionRepeat", "ResidualAction"))]
     if others:
-        raise ValueError(f"--batched supports only the ActionRepeat wrapper, not {others}")
+        raise ValueError(f"--batched supports only the ActionRepeat and ResidualAction wrappers, not {others}")
     repeat = action_repeat(specs)
+    if _residual_spec(specs) is not None:
+        return dict(env_kwargs), repeat
     cfg = make_config(env_kwargs.get("scenario"), **{k: v for k, v in env_kwargs.items() if k != "scenario"})
     return {**env_kwargs, "dt": cfg.dt * repeat, "substeps": cfg.substeps * repeat}, repeat
+
+
+def _residual_spec(specs) -> dict | None:
+    return next((dict(kw) for name, kw in specs if name.endswith("ResidualAction")), None)
 
 
 def check_label(label: str, algo: str, models: Path) -> None:
@@ -200,19 +249,20 @@ def check_label(label: str, algo: str, models: Path) -> None:
                              f"a label groups the seeds of one algorithm")
 
 
-def _residual_specs(specs, algo, residual, scale, batched):
-    """(wrapper specs, residual metadata, default label): the residual wrapper goes first, under the
-    action repeat, so that the base runs at every control period."""
-    if not residual:
-        return specs, None, algo
-    if batched:
-        raise ValueError("--batched cannot train a residual: the classical base runs on single envs")
-    residual_meta = {"base": residual, "scale": scale}
-    return [("sarf_gym.wrappers.ResidualAction", dict(residual_meta))] + specs, residual_meta, f"{algo}-residual-{residual}"
+def _residual_specs(specs, algo, residual, scale):
+    """(wrapper specs, residual metadata, default label): ``--residual`` puts the residual wrapper first,
+    under the action repeat, so that the base runs at every control period; a YAML may list it itself."""
+    if residual:
+        specs = [("sarf_gym.wrappers.ResidualAction", {"base": residual, "scale": scale})] + list(specs)
+    meta = _residual_spec(specs)
+    if meta is not None:
+        meta = {"base": meta.get("base", "computed-torque"), "scale": float(meta.get("scale", 0.2))}
+    return specs, meta, f"{algo}-residual-{residual}" if residual else algo
 
 
 def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize):
-    """The training VecEnv: the batched env, or a DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
+    """The training VecEnv: the batched env (under the batched residual wrapper for a residual), or a
+    DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
     def make_one(rank):
         def thunk():
             env = Monitor(wrap(gym.make(ENV_ID, **env_kwargs), specs))
@@ -222,13 +272,29 @@ def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batche
         return thunk
 
     if batched:
-        from sarf_gym.envs.sb3 import make_sb3_vec_env
+        from sarf_gym.envs.sb3 import SB3VecEnv
+        from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+        from sarf_gym.wrappers import BatchedResidualAction
 
-        venv = VecMonitor(make_sb3_vec_env(n_envs, **train_env_kwargs))
+        vector_env = ScaraRRPVectorEnv(num_envs=n_envs, autoreset_mode="same_step", **train_env_kwargs)
+        residual = _residual_spec(specs)
+        if residual is not None:
+            vector_env = BatchedResidualAction(vector_env, repeat=action_repeat(specs), **residual)
+        venv = VecMonitor(SB3VecEnv(vector_env))
     else:
         venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
     venv.seed(seed)
     return venv if normalize is None else VecNormalize(venv, **normalize)
+
+
+def write_learning_curve(path: Path, curve: list[dict]) -> None:
+    """The evaluation callback's learning curve as CSV (columns ``CURVE_COLUMNS``)."""
+    import csv
+
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CURVE_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(curve)
 
 
 def save_agent(out: Path, model, venv, normalized: bool, meta: dict) -> None:
@@ -240,38 +306,48 @@ def save_agent(out: Path, model, venv, normalized: bool, meta: dict) -> None:
     (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 
-def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps: int | None = None,
+def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
           residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
           eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
-          label: str | None = None, root: Path | None = None) -> Path:
+          label: str | None = None, root: Path | None = None, hyperparams: str | None = None) -> Path:
     """Train one agent and save it; returns its directory. ``out`` is the models directory (default
-    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory)."""
+    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
+    ``hyperparams`` names the YAML (default ``algo``); ``scenario`` defaults to the YAML's, else
+    paper-disturbed."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {scenario!r}; known scenarios: {list(SCENARIOS)}")
     root = Path.cwd() if root is None else Path(root)
     torch.set_num_threads(1)
-    hp = load_hyperparams(algo)
+    hp = load_hyperparams(hyperparams or algo)
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
     n_timesteps = timesteps or n_timesteps
-    env_kwargs = {**(hp.get("env_kwargs") or {}), "scenario": scenario}
-    specs, residual_meta, default_label = _residual_specs(wrapper_specs(hp), algo, residual, residual_scale, batched)
+    yaml_env_kwargs = dict(hp.get("env_kwargs") or {})
+    scenario = scenario or yaml_env_kwargs.get("scenario", "paper-disturbed")
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; known scenarios: {list(SCENARIOS)}")
+    env_kwargs = {**yaml_env_kwargs, "scenario": scenario}
+    specs, residual_meta, default_label = _residual_specs(wrapper_specs(hp), algo, residual, residual_scale)
     repeat = action_repeat(specs)
-    label = label or default_label
+    label = label or (Path(hyperparams).name.split(".")[0] if hyperparams else default_label)
     models = Path(out) if out is not None else root / "agents" / "models"
     check_label(label, algo, models)
+    config = make_config(**env_kwargs)
+    observation = observation_options(config)
+    if residual_meta is not None and config.observe_previous_action:
+        raise ValueError("a residual cannot observe its previous action (observe_previous_action): the env "
+                         "sees the base's action plus the residual's")
     train_env_kwargs = env_kwargs
     if batched:
-        if normalize is None or not normalize.get("norm_reward", True):
-            raise ValueError("--batched needs reward normalisation (normalize: norm_reward: True): one cost sample "
-                             f"per agent step instead of the sum of {repeat} changes the reward's scale")
+        if (normalize is None or not normalize.get("norm_reward", True)) and "reward_scale" not in env_kwargs:
+            raise ValueError("--batched needs reward normalisation (normalize: norm_reward: True) or an explicit "
+                             f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
+                             f"{repeat} changes the reward's scale")
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
     out = models / label / scenario / f"seed{seed}"
     logs = root / "agents" / "logs" / label / scenario / f"seed{seed}"
     venv = make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize)
     model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
-    callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize,
+    callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize, observation=observation,
                                    eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
@@ -280,13 +356,17 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
     meta = {
         "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
         "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
-        "batched_env": batched, "train_env_kwargs": train_env_kwargs,
-        "wall_time_s": round(wall, 1), "fps": round(n_timesteps / wall, 1),
-        "machine": provenance.machine(),
+        "observation": observation, "batched_env": batched, "n_envs": n_envs, "train_env_kwargs": train_env_kwargs,
+        "wall_time_s": round(wall, 1), "evaluation_time_s": round(callback.eval_seconds, 1),
+        "fps": round(n_timesteps / wall, 1), "machine": provenance.machine(),
         "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
-        "env_kwargs": env_kwargs, "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
+        "hyperparameters_file": Path(hyperparams).name if str(hyperparams).endswith((".yml", ".yaml"))
+        else f"{hyperparams or algo}.yml", "env_kwargs": env_kwargs,
+        "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
+        "learning_curve": "learning_curve.csv",
     }
     save_agent(out, model, venv, normalize is not None, meta)
+    write_learning_curve(out / "learning_curve.csv", callback.curve)
     print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
     return out
 
@@ -294,7 +374,10 @@ def train(algo: str, scenario: str = "paper-disturbed", seed: int = 0, timesteps
 def build_parser(prog: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0].strip("`"))
     parser.add_argument("--algo", required=True, choices=ALGOS)
-    parser.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
+    parser.add_argument("--scenario", default=None, choices=list(SCENARIOS),
+                        help="training scenario (default: the YAML's, else paper-disturbed)")
+    parser.add_argument("--hyperparams", default=None, metavar="NAME",
+                        help="sarf_gym/hyperparams/NAME.yml (or a path) instead of ALGO.yml; names the agent NAME")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the YAML")
     parser.add_argument("--residual", default=None, metavar="AGENT",
@@ -314,7 +397,8 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train")
     args = build_parser(prog).parse_args(sys.argv[1:] if argv is None else argv)
     train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
           Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
-          batched=args.batched, label=args.label, root=None if root is None else Path(root))
+          batched=args.batched, label=args.label, root=None if root is None else Path(root),
+          hyperparams=args.hyperparams)
     return 0
 
 

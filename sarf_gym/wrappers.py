@@ -5,9 +5,13 @@
   action for ``repeat`` steps (:mod:`sarf_gym.agents.rl`).
 - :class:`ResidualAction`: the agent's action is added to a classical agent's (residual RL): the applied
   action is ``base(obs, info) + scale * action``, the base controller running at every control period.
+- :class:`BatchedResidualAction`: both at once on the batched env (N arms, a batched base from
+  :mod:`sarf_gym.agents.batched`): the residual is held for ``repeat`` control periods while the base acts
+  at every one, and the rewards of the period are summed.
 
 Wrap ``ResidualAction`` first, then ``ActionRepeat``, so that the base runs at 1 kHz under the held
-residual.
+residual. The base always sees the standard 15 observation entries (an env with ``tracking_features``
+appends its features after them).
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ActionRepeat", "ResidualAction"]
+__all__ = ["ActionRepeat", "ResidualAction", "BatchedResidualAction"]
 
 
 class ActionRepeat(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -63,7 +67,94 @@ class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action):
         if self._obs is None:
             raise gym.error.ResetNeeded("ResidualAction: call reset() before step()")
-        combined = self.base.act(self._obs, self._info) + self.scale * np.asarray(action, dtype=np.float32)
+        combined = self.base.act(self._obs[:15], self._info) + self.scale * np.asarray(action, dtype=np.float32)
         obs, reward, terminated, truncated, info = self.env.step(np.clip(combined, -1.0, 1.0).astype(np.float32))
         self._obs, self._info = obs, info
         return obs, reward, terminated, truncated, info
+
+
+class BatchedResidualAction(gym.vector.VectorWrapper):
+    """Residual RL on the batched env: per agent step, ``repeat`` control periods of
+    ``clip(base.act(obs) + scale * action, -1, 1)``, the base acting at every period, the rewards summed.
+
+    It is ``ActionRepeat(ResidualAction(env))`` on N arms, for a :class:`ScaraRRPVectorEnv` with
+    same-step autoreset (as SB3 wants it; :mod:`sarf_gym.envs.sb3` then adapts it). An arm whose episode
+    ends inside a period reports that step's final observation and info, and its reward sums the steps up to
+    there; unlike ``ActionRepeat`` (which stops), its new episode then runs the rest of the period under
+    the held residual, so its next observation is a few control periods into the new episode. Episodes
+    whose length is a multiple of ``repeat`` (the 5 s horizon and 10 periods) end on the period's last step
+    unless they diverge.
+    """
+
+    def __init__(self, env, base: str = "smc-sat", scale: float = 0.05, repeat: int = 10, **base_kwargs):
+        from sarf_gym.agents.batched import make_batched
+
+        if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):
+            raise ValueError(f"scale must be a finite number > 0, got {scale!r}")
+        if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+            raise ValueError(f"repeat must be an integer >= 1, got {repeat!r}")
+        if env.metadata["autoreset_mode"].value != "SameStep":
+            raise ValueError("BatchedResidualAction needs a batched env with autoreset_mode='same_step'")
+        super().__init__(env)
+        self.base_name = base
+        self.base = make_batched(base, env, **base_kwargs)
+        self.scale = float(scale)
+        self.repeat = repeat
+        self._obs = None
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        mask = None if options is None else options.get("reset_mask")
+        self.base.reset(mask)
+        self._obs = obs if mask is None or self._obs is None else np.where(mask[:, None], obs, self._obs)
+        return obs, info
+
+    def step(self, actions):
+        if self._obs is None:
+            raise gym.error.ResetNeeded("BatchedResidualAction: call reset() before step()")
+        residual = self.scale * np.asarray(actions, dtype=np.float32)
+        n = self.num_envs
+        total = np.zeros(n)
+        ended = np.zeros(n, dtype=bool)
+        terminated, truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        final_obs, final_info = None, None
+        for _ in range(self.repeat):
+            combined = np.clip(self.base.act(self._obs[:, :15]) + residual, -1.0, 1.0).astype(np.float32)
+            obs, reward, term, trunc, info = self.env.step(combined)
+            total += np.where(ended, 0.0, reward)
+            now = (term | trunc) & ~ended
+            if now.any():
+                terminated |= term & now
+                truncated |= trunc & now
+                final_obs = _merge_rows(final_obs, info["final_obs"], now)
+                final_info = _merge_info(final_info, info["final_info"], now)
+                ended |= now
+                self.base.reset(now)
+            self._obs = obs
+        if final_obs is not None:
+            info["final_obs"], info["_final_obs"] = final_obs, ended.copy()
+            info["final_info"], info["_final_info"] = final_info, ended.copy()
+        else:
+            for key in ("final_obs", "_final_obs", "final_info", "_final_info"):
+                info.pop(key, None)
+        return obs, total, terminated, truncated, info
+
+
+def _merge_rows(kept, new, rows):
+    return np.where(rows[:, None], new, np.full_like(new, np.nan) if kept is None else kept)
+
+
+def _merge_info(kept, new, rows):
+    """``new``'s entries for ``rows``, ``kept``'s (from an earlier step of the period) for the others."""
+    if kept is None:
+        return new
+    merged = {}
+    for key, value in new.items():
+        if isinstance(value, dict):
+            merged[key] = _merge_info(kept[key], value, rows)
+        elif key.startswith("_"):
+            merged[key] = kept[key] | value
+        else:
+            pick = rows if np.ndim(value) == 1 else rows[:, None]
+            merged[key] = np.where(pick, value, kept[key])
+    return merged

@@ -101,9 +101,9 @@ def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_modu
 
 
 def test_batched_training_refuses_what_it_cannot_do(train_module):
-    with pytest.raises(ValueError, match="--batched cannot train a residual"):
+    with pytest.raises(ValueError, match="agent 'pd' has no batched act"):
         train_module.train("ppo", timesteps=10, batched=True, residual="pd")
-    with pytest.raises(ValueError, match=r"supports only the ActionRepeat wrapper, not \['my.Wrapper'\]"):
+    with pytest.raises(ValueError, match=r"supports only the ActionRepeat and ResidualAction wrappers, not \['my.Wrapper'\]"):
         train_module.batched_env_kwargs({}, [("my.Wrapper", {})])
     with pytest.raises(ValueError, match="--batched needs reward normalisation"):
         train_module.train("sac", timesteps=10, batched=True)  # sac.yml does not normalise rewards
@@ -187,3 +187,113 @@ def test_evaluate_finds_and_tables_trained_agents(trained, tmp_path):
     text = (res / "metrics.csv").read_text()
     assert "\nsac,paper-disturbed,reference,0,1,rms_error," in text
     assert "| sac |" in (res / "summary.md").read_text()
+
+
+class _FixedPolicy:
+    """A deterministic stand-in for an SB3 model: tanh of a fixed linear map of its input."""
+
+    def __init__(self, size, seed=0):
+        self.weights = np.random.default_rng(seed).normal(0, 0.3, (3, size))
+
+    def predict(self, x, deterministic=True):
+        return np.tanh(self.weights @ np.asarray(x, float)).astype(np.float32) * 1.2, None  # some beyond +-1
+
+
+@pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
+def test_an_agent_computes_its_training_features_on_the_standard_env(scenario):
+    """SB3Agent on the standard 1 kHz env acts as its policy did on the featured env with ActionRepeat:
+    the same torques, bit for bit (features from the standard observation and its own previous action)."""
+    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True}
+    policy = _FixedPolicy(30)
+    featured = ActionRepeat(gym.make("ScaraRRP-v0", scenario=scenario, start="random", **spec), repeat=10)
+    obs, _ = featured.reset(seed=4)
+    torques = []
+    for _ in range(60):
+        obs, *_, info = featured.step(policy.predict(obs)[0])
+        torques.append(info["torque"])
+    env = make_eval_env(scenario, 0, "random")
+    agent = SB3Agent(env, policy, action_repeat=10, observation=spec)
+    obs, info = env.reset(seed=4)
+    agent.reset()
+    for k in range(600):
+        obs, *_, info = env.step(agent.act(obs, info))
+        if k % 10 == 9:
+            np.testing.assert_array_equal(info["torque"], torques[k // 10])
+
+
+def test_observation_specs_are_checked():
+    env = make_eval_env("paper-disturbed", 0)
+    with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):
+        SB3Agent(env, _FixedPolicy(15), observation={"frames": 4})
+    with pytest.raises(ValueError, match="a residual agent cannot observe its previous action"):
+        SB3Agent(env, _FixedPolicy(30), residual={"base": "smc-sat", "scale": 0.05},
+                 observation={"tracking_features": True, "observe_previous_action": True})
+
+
+def test_batched_residual_steps_as_single_envs_with_residual_and_action_repeat():
+    """BatchedResidualAction (batched base at 1 kHz under a held residual) equals a DummyVecEnv of
+    ActionRepeat(ResidualAction(env)): observations, summed rewards, dones, final observations."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sarf_gym.envs.sb3 import SB3VecEnv
+    from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+    from sarf_gym.wrappers import BatchedResidualAction
+
+    n, kw = 3, {"scenario": "randomised", "horizon": 0.3, "tracking_features": True, "reward": "log"}
+    ours = SB3VecEnv(BatchedResidualAction(ScaraRRPVectorEnv(n, autoreset_mode="same_step", **kw), base="smc-sat",
+                                           scale=0.05, repeat=10))
+    dummy = DummyVecEnv([lambda: ActionRepeat(ResidualAction(gym.make("ScaraRRP-v0", **kw), base="smc-sat",
+                                                             scale=0.05), repeat=10) for _ in range(n)])
+    ours.seed(2)
+    dummy.seed(2)
+    np.testing.assert_array_equal(ours.reset(), dummy.reset())
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(75):
+        a = rng.uniform(-1, 1, (n, 3)).astype(np.float32)
+        o1, r1, d1, i1 = ours.step(a)
+        o2, r2, d2, i2 = dummy.step(a)
+        np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(r1, r2, rtol=1e-6)
+        np.testing.assert_array_equal(d1, d2)
+        for i in np.flatnonzero(d2):
+            np.testing.assert_allclose(i1[i]["terminal_observation"], i2[i]["terminal_observation"], atol=1e-6)
+            assert i1[i]["TimeLimit.truncated"] == i2[i]["TimeLimit.truncated"]
+            ends += 1
+    assert ends >= 2 * n
+
+
+def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standard_env(train_module, tmp_path):
+    """A YAML per label: the formulation's env options train on the batched env (a pure policy and a
+    residual at the base's 1 kHz); the metadata records the observation options and the learning curve."""
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
+    hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
+    (tmp_path / "tiny-tracking.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
+    residual = {**hp, "env_kwargs": {**hp["env_kwargs"], "observe_previous_action": False},
+                "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat", "scale": 0.05}},
+                                {"sarf_gym.wrappers.ActionRepeat": {"repeat": 10}}]}
+    (tmp_path / "tiny-residual.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": residual}))
+    out = tmp_path / "models"
+    paths = [train_module.train("ppo", hyperparams=str(tmp_path / f"{name}.yml"), timesteps=256, batched=True,
+                                out=out, eval_freq=128, progress_bar=False, root=tmp_path)
+             for name in ("tiny-tracking", "tiny-residual")]
+    assert [p.parts[-3:] for p in paths] == [("tiny-tracking", "randomised", "seed0"),
+                                             ("tiny-residual", "randomised", "seed0")]
+    env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.2, max_episode_steps=200)
+    for path, previous, residual_meta in zip(paths, (True, False), (None, {"base": "smc-sat", "scale": 0.05})):
+        meta = load_metadata(path)
+        assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
+                                       "observe_previous_action": previous}
+        assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
+        assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
+        curve = (path / "learning_curve.csv").read_text().splitlines()
+        assert curve[0] == "agent_steps,wall_time_s,scenario,start,worst_rms_error_after_1s,worst_torque_reversals_per_s"
+        assert len(curve) == 1 + 2 * 4 and ",chirp,reference," in curve[-1]
+        agent = SB3Agent.load(env, path)
+        traj = rollout(env, agent, 0)
+        assert traj.steps == 200 and np.all(np.isfinite(traj.torque))
+    with pytest.raises(ValueError, match="a residual cannot observe its previous action"):
+        train_module.train("ppo", hyperparams=str(tmp_path / "tiny-tracking.yml"), residual="smc-sat", timesteps=10,
+                           out=out, progress_bar=False, root=tmp_path, label="x")
+    with pytest.raises(ValueError, match=r"no hyperparameters 'nope'.*known: \[.*'ppo-tracking'"):
+        train_module.load_hyperparams("nope")

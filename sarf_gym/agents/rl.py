@@ -5,11 +5,14 @@ A saved agent is a directory written by ``agents/train.py``::
     model.zip          the SB3 model
     vecnormalize.pkl   observation-normalisation statistics (if the run normalised), frozen here
     metadata.json      algo, seed, timesteps, wall time, machine, commit, hyperparameters, action repeat,
-                       residual base
+                       residual base, observation (the features the policy was trained on)
 
 :class:`SB3Agent` runs such a policy on the ordinary 1 kHz evaluation env: it acts every
 ``action_repeat`` control periods and holds its action in between (as ``ActionRepeat`` did in training);
-with a residual base it adds ``scale * action`` to the base controller's action at every period.
+with a residual base it adds ``scale * action`` to the base controller's action at every period. A policy
+trained with ``tracking_features`` computes them itself (:func:`sarf_gym.features.tracking_features`)
+from the standard 15-entry observation and, with ``observe_previous_action``, its own previous action
+(clipped, as the env clips it): the evaluation env is the same for every agent.
 
 SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. Load only files you trust
 (those committed here were written by ``agents/train.py``).
@@ -25,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.features import OBSERVATION_OPTIONS, tracking_features
 
 __all__ = ["SB3Agent", "ALGOS", "find_saved_agents", "load_metadata"]
 
@@ -65,13 +69,14 @@ class SB3Agent(Agent):
     """
 
     def __init__(self, env, model, *, normalizer=None, action_repeat: int = 1, residual: dict | None = None,
-                 label: str = "rl", metadata: dict | None = None):
+                 label: str = "rl", metadata: dict | None = None, observation: dict | None = None):
         super().__init__(env)
         self.model = model
         self.normalizer = normalizer
         self.action_repeat = int(action_repeat)
         self.name = label
         self.metadata = metadata or {}
+        self.observation = _observation_spec(observation, residual)
         self.base = None
         if residual:
             from sarf_gym import agents
@@ -80,6 +85,7 @@ class SB3Agent(Agent):
             self.scale = float(residual["scale"])
             self.needs_info = self.base.needs_info
         self._held = None
+        self._previous = np.zeros(3, dtype=np.float32)
         self._k = 0
 
     @classmethod
@@ -106,26 +112,53 @@ class SB3Agent(Agent):
                 raise ValueError(f"corrupt normalisation file {norm_file}: {exc}") from None
             normalizer.training = False
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
-                   residual=meta.get("residual"), label=meta["label"], metadata=meta)
+                   residual=meta.get("residual"), label=meta["label"], metadata=meta,
+                   observation=meta.get("observation"))
 
     def reset(self, seed=None) -> None:
         super().reset(seed)
         self._held = None
+        self._previous = np.zeros(3, dtype=np.float32)
         self._k = 0
         if self.base is not None:
             self.base.reset(seed)
 
+    def policy_input(self, obs) -> np.ndarray:
+        """What the policy was trained to see, from the standard observation: the observation itself, or
+        its tracking features (with this agent's previous action, if it was trained to observe it)."""
+        spec = self.observation
+        if not spec["tracking_features"]:
+            return obs
+        return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
+                                 spec["feature_scales"])
+
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness
         if self._k % self.action_repeat == 0:
-            x = obs if self.normalizer is None else self.normalizer.normalize_obs(obs)
+            x = self.policy_input(obs)
+            x = x if self.normalizer is None else self.normalizer.normalize_obs(x)
             action, _ = self.model.predict(x, deterministic=True)
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
+            self._previous = np.clip(self._held, -1.0, 1.0)
         self._k += 1
         if self.base is None:
             return self._held.copy()
         combined = self.base.act(obs, info) + self.scale * self._held
         return np.clip(combined, -1.0, 1.0).astype(np.float32)
+
+
+def _observation_spec(observation: dict | None, residual) -> dict:
+    """The observation options of a trained policy (the defaults: the standard observation), checked."""
+    spec = {"tracking_features": False, "feature_scales": (0.02, 0.2), "observe_previous_action": False}
+    unknown = sorted(set(observation or {}) - set(OBSERVATION_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown observation option(s) {unknown} of a trained agent; known: {list(OBSERVATION_OPTIONS)}")
+    spec.update(observation or {})
+    spec["feature_scales"] = tuple(float(v) for v in spec["feature_scales"])
+    if residual and spec["observe_previous_action"]:
+        raise ValueError("a residual agent cannot observe its previous action: the env sees the base's plus the "
+                         "residual's, which the residual cannot reproduce at evaluation")
+    return spec
 
 
 def find_saved_agents(root) -> dict[str, list[Path]]:
