@@ -10,7 +10,7 @@ ScaraRRP-v0:
     scenario: randomised
     reward: log
     reward_sigma: 0.01
-    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 1.0}
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 20.0}
     tracking_features: true
     observe_previous_action: true
   env_wrapper:

@@ -1,0 +1,157 @@
+"""RL statistics as RL researchers report them (Agarwal et al. 2021, "Deep RL at the edge of the
+statistical precipice"), with their library rliable: the interquartile mean (IQM) across trained seeds and
+scenarios with stratified-bootstrap confidence intervals, and performance profiles.
+
+The benchmark's metric is an error spanning decades (1e-4 to 1 rad), so the score aggregated here is its
+precision in decades, ``score = -log10(worst-joint RMS error after 1 s)`` (3 means 1e-3; higher is
+better, as rliable assumes): an IQM of scores is then the IQM of log errors, reported back as an error
+(``10 ** -IQM``). A task is one (scenario, start) pair; a run is one trained seed (a classical controller
+is one run: its CI comes from the tasks' spread alone when ``task_bootstrap`` is on, else it is a point).
+
+    rows = ...                                        # metrics.csv rows, as the benchmark writes them
+    scores, tasks = score_matrices(rows)              # label -> (runs, tasks) scores
+    summary = iqm_summary(scores)                     # label -> (IQM error, CI low, CI high)
+    taus, profiles, cis = performance_profiles(scores)
+    performance_profile_figure(taus, profiles, cis).savefig("profile.png")
+
+Needs the ``stats`` extra (rliable). Bootstraps are seeded: the same rows give the same numbers.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+__all__ = ["score_matrices", "iqm_summary", "performance_profiles", "performance_profile_figure",
+           "iqm_markdown", "METRIC"]
+
+METRIC = "rms_error_after_1s"
+#: An error floor for the log score: a perfect (0) or diverged (NaN, inf) episode is clipped into [1e-9, 1e3].
+_ERROR_RANGE = (1e-9, 1e3)
+
+
+def _to_score(error: float) -> float:
+    if not np.isfinite(error):
+        error = _ERROR_RANGE[1]
+    return -float(np.log10(np.clip(error, *_ERROR_RANGE)))
+
+
+def score_matrices(rows, metric: str = METRIC, tasks=None, labels=None) -> tuple[dict, list]:
+    """Per agent label, the ``(runs, tasks)`` matrix of scores ``-log10(worst-joint metric)``.
+
+    ``rows`` are the benchmark's long-form rows ``(agent, scenario, start, seed, joint, metric, value,
+    train_seed)``. The worst joint is taken per episode, then the mean over evaluation seeds (the noisy
+    scenario's), as the summary tables do. ``tasks`` (``(scenario, start)`` pairs) defaults to every task
+    that every selected agent has; ``labels`` to every agent.
+    """
+    worst = defaultdict(lambda: -np.inf)
+    for agent, scenario, start, seed, _joint, name, value, train_seed in rows:
+        if name != metric or (labels is not None and agent not in labels):
+            continue
+        key = (agent, str(train_seed), scenario, start, seed)
+        value = float(value)
+        worst[key] = max(worst[key], value if np.isfinite(value) else np.inf)
+    per_seed = defaultdict(list)
+    for (agent, run, scenario, start, _seed), value in worst.items():
+        per_seed[(agent, run, (scenario, start))].append(value)
+    runs = defaultdict(set)
+    have = defaultdict(set)
+    for agent, run, task in per_seed:
+        runs[agent].add(run)
+        have[agent].add(task)
+    if not runs:
+        raise ValueError(f"no rows of metric {metric!r}" + (f" for agents {sorted(labels)}" if labels else ""))
+    if tasks is None:
+        tasks = sorted(set.intersection(*(have[a] for a in runs)))
+    tasks = [tuple(t) for t in tasks]
+    scores = {}
+    for agent in sorted(runs):
+        missing = [t for t in tasks if t not in have[agent]]
+        if missing:
+            raise ValueError(f"agent {agent!r} has no {metric!r} rows for task(s) {missing}")
+        ordered = sorted(runs[agent], key=lambda r: (r != "", int(r) if r.isdigit() else r))
+        scores[agent] = np.array([[_to_score(np.mean(per_seed[(agent, run, task)])) for task in tasks]
+                                  for run in ordered])
+    return scores, tasks
+
+
+def _intervals(score_dict, func, reps: int, seed: int, task_bootstrap: bool):
+    """rliable's stratified-bootstrap point and interval estimates, seeded per label.
+
+    rliable 1.2 draws its resamples from numpy's global generator (it ignores ``random_state``): each
+    label is bootstrapped from the global generator seeded with ``seed``, whose state is restored after.
+    """
+    import warnings
+
+    from rliable import library as rly
+
+    points, intervals = {}, {}
+    state = np.random.get_state()
+    try:
+        for label, scores in score_dict.items():
+            np.random.seed(seed)
+            with warnings.catch_warnings():
+                # rliable passes random_state to arch's bootstrap, which arch 7 deprecates (unused here)
+                warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+                point, interval = rly.get_interval_estimates({label: scores}, func, reps=reps,
+                                                             task_bootstrap=task_bootstrap)
+            points[label], intervals[label] = point[label], interval[label]
+    finally:
+        np.random.set_state(state)
+    return points, intervals
+
+
+def iqm_summary(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstrap: bool = False) -> dict:
+    """Per label ``(IQM error, CI low, CI high)``: the interquartile mean of the log scores over runs and
+    tasks with its 95 % stratified-bootstrap interval (runs resampled within each task; tasks too with
+    ``task_bootstrap``), converted back to errors (so ``CI low`` is the smaller error)."""
+    from rliable import metrics
+
+    point, interval = _intervals(score_dict, lambda x: np.array([metrics.aggregate_iqm(x)]), reps, seed,
+                                 task_bootstrap)
+    return {label: (10.0 ** -float(point[label][0]), 10.0 ** -float(interval[label][1, 0]),
+                    10.0 ** -float(interval[label][0, 0])) for label in score_dict}
+
+
+def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: int = 0,
+                         task_bootstrap: bool = False):
+    """``(errors, profiles, cis)``: for each error threshold, the fraction of (run, task) episodes of each
+    label that track within it (rliable's score distribution), with 95 % stratified-bootstrap bands."""
+    from rliable import library as rly
+
+    errors = np.logspace(-4, 0, 41) if errors is None else np.asarray(errors, dtype=float)
+    taus = -np.log10(errors)
+    # "score > tau" in rliable is "error < threshold"; the 1e-12 keeps an error exactly at a threshold inside
+    profiles, cis = _intervals(score_dict, lambda x: rly.score_distributions(x, taus - 1e-12), reps, seed,
+                               task_bootstrap)
+    return errors, profiles, cis
+
+
+def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile"):
+    """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    for label, profile in profiles.items():
+        line, = ax.plot(errors, profile, label=label)
+        ax.fill_between(errors, cis[label][0], cis[label][1], color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.set_xscale("log")
+    ax.set_xlabel("worst-joint RMS error after 1 s (rad | m)")
+    ax.set_ylabel("fraction of episodes within it")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small", loc="lower right")
+    return fig
+
+
+def iqm_markdown(summary: dict, score_dict: dict, tasks: list) -> str:
+    """A Markdown table of :func:`iqm_summary`, best first, with the runs and tasks behind each row."""
+    lines = [f"IQM of the worst-joint RMS error after 1 s over runs x tasks ({len(tasks)} tasks: "
+             + ", ".join(f"{s}/{st}" for s, st in tasks) + "), 95 % stratified-bootstrap CI", "",
+             "| agent | runs | IQM error | 95 % CI |", "|---|---:|---:|---|"]
+    for label, (value, low, high) in sorted(summary.items(), key=lambda item: item[1][0]):
+        lines.append(f"| {label} | {score_dict[label].shape[0]} | {value:.3g} | [{low:.3g}, {high:.3g}] |")
+    return "\n".join(lines) + "\n"

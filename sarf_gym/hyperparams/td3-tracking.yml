@@ -1,0 +1,28 @@
+# rl-baselines3-zoo format. TD3 with the tracking formulation and budget of sac-tracking.yml.
+# sarf-train --algo td3 --hyperparams td3-tracking --batched --seed N
+ScaraRRP-v0:
+  n_timesteps: 100000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    reward: log
+    reward_sigma: 0.01
+    reward_scale: 0.2
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 20.0}
+    tracking_features: true
+    observe_previous_action: true
+  env_wrapper:
+    - sarf_gym.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  noise_type: normal
+  noise_std: 0.1
+  learning_rate: 0.001
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: "dict(net_arch=[64, 64])"

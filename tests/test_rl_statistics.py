@@ -1,0 +1,71 @@
+"""rliable statistics on a small synthetic case with known answers."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from sarf_gym.evaluation.rl_statistics import (
+    iqm_markdown,
+    iqm_summary,
+    performance_profile_figure,
+    performance_profiles,
+    score_matrices,
+)
+
+TASKS = [("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference")]
+
+
+def synthetic_rows():
+    """Agent "good": errors 1e-3 x seed factor; "bad": 1e-1; joint 2 is each episode's worst; the noisy
+    task has two evaluation seeds whose errors average."""
+    rows = []
+    for agent, level in (("good", 1e-3), ("bad", 1e-1)):
+        for run in range(5):
+            for scenario, start in TASKS:
+                for seed in (0, 1) if scenario == "multi-sine" else (0,):
+                    error = level * (1 + run) * (1 + seed)
+                    for joint, share in ((1, 0.5), (2, 1.0), (3, 0.1)):
+                        rows.append((agent, scenario, start, seed, joint, "rms_error_after_1s", error * share, str(run)))
+                        rows.append((agent, scenario, start, seed, joint, "iae", 99.0, str(run)))
+    rows.append(("pd", "paper-disturbed", "reference", 0, 1, "rms_error_after_1s", 0.07, ""))
+    return rows
+
+
+def test_score_matrices_take_the_worst_joint_and_average_evaluation_seeds():
+    scores, tasks = score_matrices(synthetic_rows(), labels={"good", "bad"})
+    assert tasks == sorted(TASKS) and set(scores) == {"good", "bad"} and scores["good"].shape == (5, 3)
+    col = tasks.index(("multi-sine", "reference"))
+    np.testing.assert_allclose(10 ** -scores["good"][2, col], np.mean([3e-3, 6e-3]))
+    np.testing.assert_allclose(10 ** -scores["bad"][:, tasks.index(("paper-disturbed", "rest"))],
+                               1e-1 * np.arange(1, 6))
+    with pytest.raises(ValueError, match=r"agent 'pd' has no 'rms_error_after_1s' rows for task\(s\)"):
+        score_matrices(synthetic_rows(), tasks=TASKS)
+
+
+def test_iqm_is_the_interquartile_mean_of_log_errors_with_a_seeded_bootstrap_ci():
+    scores, _ = score_matrices(synthetic_rows(), labels={"good", "bad"})
+    summary = iqm_summary(scores, reps=500, seed=3)
+    for label, matrix in scores.items():
+        expected = 10 ** -stats.trim_mean(matrix.ravel(), 0.25)
+        value, low, high = summary[label]
+        assert value == pytest.approx(expected, rel=1e-12)
+        assert low <= value <= high
+    assert summary["good"][2] < summary["bad"][1]  # disjoint intervals: good tracks 100x better
+    assert iqm_summary(scores, reps=500, seed=3) == summary  # seeded
+    wider = iqm_summary(scores, reps=500, seed=3, task_bootstrap=True)["good"]
+    assert wider[2] / wider[1] >= summary["good"][2] / summary["good"][1]
+    table = iqm_markdown(summary, scores, sorted(TASKS))
+    assert table.index("| good | 5 |") < table.index("| bad | 5 |")
+
+
+def test_performance_profile_is_the_fraction_of_episodes_within_each_error():
+    scores, _ = score_matrices(synthetic_rows(), labels={"good", "bad"})
+    errors, profiles, cis = performance_profiles(scores, errors=[1e-4, 2.5e-3, 5e-3, 1.0], reps=200)
+    # good: runs 1..5 give 1e-3 x run on two tasks and 1.5e-3 x run on multi-sine
+    good = scores["good"]
+    for k, threshold in enumerate(errors):
+        assert profiles["good"][k] == pytest.approx(np.mean(10 ** -good <= threshold))
+    np.testing.assert_allclose(profiles["bad"], [0, 0, 0, 1])
+    assert np.all(cis["good"][0] <= profiles["good"] + 1e-12) and np.all(profiles["good"] <= cis["good"][1] + 1e-12)
+    fig = performance_profile_figure(errors, profiles, cis)
+    assert len(fig.axes[0].lines) == 2
