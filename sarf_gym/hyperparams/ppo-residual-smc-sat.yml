@@ -3,7 +3,7 @@
 # sigma 1e-3, 80 % of the starts near the reference, 16 batched arms.
 # sarf-train --algo ppo --hyperparams ppo-residual-smc-sat --batched --seed N
 ScaraRRP-v0:
-  n_timesteps: 300000
+  n_timesteps: 200000
   policy: MlpPolicy
   n_envs: 16
   env_kwargs:
@@ -11,7 +11,7 @@ ScaraRRP-v0:
     reference_start_share: 0.8
     reward: log
     reward_sigma: 0.001
-    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 2000.0}
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 2000.0}  # 5 on the residual: (0.05 da)^2 x 2000 = 5 da^2
     tracking_features: true
     feature_scales: [0.002, 0.05]
   env_wrapper:

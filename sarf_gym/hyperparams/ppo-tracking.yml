@@ -3,14 +3,14 @@
 # tracking features and the previous action in the observation, a log reward with an increment penalty.
 # sarf-train --algo ppo --hyperparams ppo-tracking --batched --seed N
 ScaraRRP-v0:
-  n_timesteps: 2000000
+  n_timesteps: 450000
   policy: MlpPolicy
   n_envs: 4
   env_kwargs:
     scenario: randomised
     reward: log
     reward_sigma: 0.01
-    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 20.0}
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0}
     tracking_features: true
     observe_previous_action: true
   env_wrapper:

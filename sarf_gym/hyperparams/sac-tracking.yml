@@ -4,7 +4,7 @@
 # shared/design/rl-formulation.md's probe; see notes/rl.md).
 # sarf-train --algo sac --hyperparams sac-tracking --batched --seed N
 ScaraRRP-v0:
-  n_timesteps: 100000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   env_kwargs:
@@ -12,7 +12,7 @@ ScaraRRP-v0:
     reward: log
     reward_sigma: 0.01
     reward_scale: 0.2
-    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 20.0}
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0}
     tracking_features: true
     observe_previous_action: true
   env_wrapper:
