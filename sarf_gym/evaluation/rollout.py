@@ -13,8 +13,9 @@ from sarf_gym.scenarios import SCENARIOS
 
 __all__ = ["make_eval_env", "rollout", "Trajectory", "EVAL_SCENARIOS", "RANDOM_SCENARIOS", "STARTS"]
 
-#: Scenarios of the benchmark: the paper's two, then the robustness battery no agent is tuned on.
-EVAL_SCENARIOS = ("paper-nominal", "paper-disturbed", "payload", "noisy", "multi-sine", "heavy-link")
+#: Scenarios of the benchmark: the paper's two, then the robustness battery no agent is tuned on, and the
+#: held-out reference kind (chirp: outside the training family of random sines).
+EVAL_SCENARIOS = ("paper-nominal", "paper-disturbed", "payload", "noisy", "multi-sine", "heavy-link", "chirp")
 #: Scenarios whose outcome depends on the seed (measurement noise): run with several seeds.
 RANDOM_SCENARIOS = ("noisy",)
 #: Every scenario is run from both starts, reported separately.
