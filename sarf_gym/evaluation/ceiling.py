@@ -1,0 +1,92 @@
+"""Where a memoryless policy acting every 10 ms stops: a classical reference for the RL agents' aims.
+
+A policy that sees one observation and holds its action 10 ms cannot know the disturbance
+(``Gamma_d = 5 sin 2t`` plus the ``3 sin 3t`` friction wobble, about 8 N m at peak): it leaves an error of
+about ``d / k_p`` for its stiffness ``k_p``, and the sampled loop bounds ``k_p``. :class:`HeldFeedback`
+measures that ceiling with the best such law we know, the nominal model plus a stiff PD::
+
+    Gamma = M^(q) q_d'' + C^(q, q') q_d' + G^ + F^(q') - k_p e - k_v e'      (held for ``hold`` periods)
+
+and, as the bound memory could buy, the same law told the true disturbance (``known_disturbance``).
+``python -m sarf_gym.evaluation.ceiling`` prints the worst-joint RMS error after 1 s on paper-disturbed
+for a range of stiffnesses, each with its best velocity gain on a grid (the figures in notes/rl.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.agents.classical import nominal_torque
+from sarf_gym.evaluation.metrics import episode_metrics
+from sarf_gym.evaluation.rollout import make_eval_env, rollout
+
+__all__ = ["HeldFeedback", "ceiling"]
+
+
+class HeldFeedback(Agent):
+    """Nominal model plus PD (``k_p`` N m/rad, ``k_v`` N m s/rad), recomputed every ``hold`` periods."""
+
+    name = "held-feedback"
+
+    def __init__(self, env, k_p: float, k_v: float = 10.0, hold: int = 10, known_disturbance: bool = False):
+        super().__init__(env)
+        self.k_p, self.k_v, self.hold = float(k_p), float(k_v), int(hold)
+        self.plant = env.unwrapped.nominal_plant
+        self.true_plant = env.unwrapped.plant
+        self.known_disturbance = known_disturbance
+        self.uses_privileged_info = known_disturbance
+        self.needs_info = known_disturbance
+        self._held, self._k = None, 0
+
+    def reset(self, seed=None) -> None:
+        super().reset(seed)
+        self._held, self._k = None, 0
+
+    def act(self, obs, info) -> np.ndarray:
+        if self._k % self.hold == 0:
+            o = split_observation(obs)
+            tau = np.array(nominal_torque(self.plant, o[0:3], o[3:6], o[9:12], o[12:15]))
+            tau -= self.k_p * (np.array(o[0:3]) - o[6:9]) + self.k_v * (np.array(o[3:6]) - o[9:12])
+            if self.known_disturbance:  # what a memory of the disturbance could at best supply
+                p, t = self.true_plant, info["t"]
+                tau += p.disturbance(t) + p.friction_disturbance * math.sin(p.friction_disturbance_frequency * t)
+            self._held = self.torque_to_action(*tau)
+        self._k += 1
+        return self._held.copy()
+
+
+def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
+            scenario: str = "paper-disturbed", start: str = "reference", known_disturbance: bool = False,
+            **env_options) -> dict[float, tuple[float, float]]:
+    """For each stiffness ``k_p`` of ``gains``, ``(error, k_v)``: the smallest worst-joint RMS error after 1 s
+    of :class:`HeldFeedback` over the velocity gains ``damping``, and the ``k_v`` that gives it."""
+    out = {}
+    for k_p in gains:
+        best = (math.inf, math.nan)
+        for k_v in damping:
+            env = make_eval_env(scenario, 0, start, **env_options)
+            traj = rollout(env, HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance), 0)
+            best = min(best, (float(np.nanmax(episode_metrics(traj)["rms_error_after_1s"])), float(k_v)))
+        out[float(k_p)] = best
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--gains", nargs="+", type=float, default=[300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0])
+    args = parser.parse_args(argv)
+    plain = ceiling(args.gains)
+    known = ceiling(args.gains, known_disturbance=True)
+    print("worst-joint RMS e after 1 s, paper-disturbed, reference start, action held 10 ms (best k_v of the grid)")
+    print("k_p [N m/rad]   memoryless (k_v)     told the true disturbance (k_v)")
+    for k_p in args.gains:
+        print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g})   {known[k_p][0]:.3e} ({known[k_p][1]:g})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
