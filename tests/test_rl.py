@@ -297,3 +297,21 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
                            out=out, progress_bar=False, root=tmp_path, label="x")
     with pytest.raises(ValueError, match=r"no hyperparameters 'nope'.*known: \[.*'ppo-tracking'"):
         train_module.load_hyperparams("nope")
+
+
+def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path):
+    from sarf_gym.evaluation.learning_curves import load_learning_curves, write_learning_curve_figures
+
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
+    hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
+    (tmp_path / "tiny.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
+    for seed in (0, 1):
+        train_module.train("ppo", hyperparams=str(tmp_path / "tiny.yml"), timesteps=256, batched=True, seed=seed,
+                           out=tmp_path / "models", eval_freq=128, progress_bar=False, root=tmp_path)
+    curves = load_learning_curves(tmp_path / "models")
+    assert set(curves) == {"tiny"} and len(curves["tiny"]) == 4
+    seeds = curves["tiny"][("paper-disturbed", "rest")]
+    assert len(seeds) == 2 and list(seeds[0]["agent_steps"]) == [128.0, 256.0]
+    paths = write_learning_curve_figures(tmp_path / "models", tmp_path / "figures")
+    assert [p.name for p in paths] == ["learning_curves_steps.png", "learning_curves_wall.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
