@@ -69,3 +69,18 @@ def test_performance_profile_is_the_fraction_of_episodes_within_each_error():
     assert np.all(cis["good"][0] <= profiles["good"] + 1e-12) and np.all(profiles["good"] <= cis["good"][1] + 1e-12)
     fig = performance_profile_figure(errors, profiles, cis)
     assert len(fig.axes[0].lines) == 2
+
+
+def test_the_command_writes_the_table_and_the_profile_from_a_metrics_csv(tmp_path):
+    import csv
+
+    from sarf_gym.evaluation.rl_statistics import main
+
+    path = tmp_path / "metrics.csv"
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"])
+        writer.writerows(r for r in synthetic_rows() if r[0] != "pd")
+    assert main([str(path), "--out", str(tmp_path / "out"), "--reps", "100"]) == 0
+    assert "| good | 5 |" in (tmp_path / "out" / "rl_iqm.md").read_text()
+    assert (tmp_path / "out" / "performance_profile.png").stat().st_size > 10_000

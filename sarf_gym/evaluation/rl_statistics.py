@@ -24,7 +24,7 @@ from collections import defaultdict
 import numpy as np
 
 __all__ = ["score_matrices", "iqm_summary", "performance_profiles", "performance_profile_figure",
-           "iqm_markdown", "METRIC"]
+           "iqm_markdown", "read_metrics_csv", "METRIC"]
 
 METRIC = "rms_error_after_1s"
 #: An error floor for the log score: a perfect (0) or diverged (NaN, inf) episode is clipped into [1e-9, 1e3].
@@ -155,3 +155,41 @@ def iqm_markdown(summary: dict, score_dict: dict, tasks: list) -> str:
     for label, (value, low, high) in sorted(summary.items(), key=lambda item: item[1][0]):
         lines.append(f"| {label} | {score_dict[label].shape[0]} | {value:.3g} | [{low:.3g}, {high:.3g}] |")
     return "\n".join(lines) + "\n"
+
+
+def read_metrics_csv(path) -> list[tuple]:
+    """The rows of a benchmark ``metrics.csv`` (values as floats), as :func:`score_matrices` takes them."""
+    import csv
+
+    with open(path, newline="") as f:
+        return [(r["agent"], r["scenario"], r["start"], int(r["seed"]), int(r["joint"]), r["metric"],
+                 float(r["value"]), r["train_seed"]) for r in csv.DictReader(f)]
+
+
+def main(argv=None) -> int:
+    """``python -m sarf_gym.evaluation.rl_statistics results/metrics.csv --out DIR``: ``rl_iqm.md`` and
+    ``performance_profile.png`` for the given agents (default: every agent) over every task they share."""
+    import argparse
+    from pathlib import Path
+
+    parser = argparse.ArgumentParser(description="IQM and performance profiles (rliable) of a benchmark run")
+    parser.add_argument("metrics", help="metrics.csv written by the benchmark")
+    parser.add_argument("--agents", nargs="+", default=None)
+    parser.add_argument("--scenarios", nargs="+", default=None, help="restrict the tasks to these scenarios")
+    parser.add_argument("--out", default=".")
+    parser.add_argument("--reps", type=int, default=2000)
+    args = parser.parse_args(argv)
+    rows = [r for r in read_metrics_csv(args.metrics) if args.scenarios is None or r[1] in args.scenarios]
+    scores, tasks = score_matrices(rows, labels=None if args.agents is None else set(args.agents))
+    summary = iqm_summary(scores, reps=args.reps)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rl_iqm.md").write_text(iqm_markdown(summary, scores, tasks))
+    errors, profiles, cis = performance_profiles(scores, reps=args.reps)
+    performance_profile_figure(errors, profiles, cis).savefig(out / "performance_profile.png", dpi=110)
+    print((out / "rl_iqm.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
