@@ -436,3 +436,17 @@ def test_an_overflowing_step_terminates_both_envs_alike(backend):
     venv, sync = batched(2, backend=backend, **kw), singles(2, **kw)
     r = lockstep(venv, sync, [np.ones((2, 3), np.float32)] * 200, until=lambda r: r[2].all())
     assert r[2].all() and r[4]["diverged"].all() and np.isfinite(r[0]).all()
+
+
+def test_the_randomised_scenario_draws_a_reference_and_an_arm_per_env_and_episode():
+    venv = ScaraRRPVectorEnv(8, scenario="randomised", horizon=0.05, autoreset_mode="same_step")
+    venv.reset(seed=5)
+    first = [(r, p.m2, p.m3) for r, p in zip(venv.references, venv.plants)]
+    assert len({r for r, _, _ in first}) >= 5 and len({m2 for _, m2, _ in first}) == 8
+    assert all(abs(m2 - 0.801) <= 0.1 and abs(m3 - 0.5) <= 0.1 for _, m2, m3 in first)
+    np.testing.assert_array_equal(venv._constants[:, 3], [m3 for _, _, m3 in first])  # per-arm physics
+    for _ in range(50):  # the 50 ms episodes end: every env draws anew
+        venv.step(np.zeros((8, 3), np.float32))
+    assert all(r != r0 for r, (r0, _, _) in zip(venv.references, first))
+    venv.reset(seed=5)
+    assert [(r, p.m2, p.m3) for r, p in zip(venv.references, venv.plants)] == first  # seeded
