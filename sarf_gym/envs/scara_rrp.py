@@ -128,10 +128,11 @@ class PrivilegedTerms(Mapping):
     _KEYS = ("M", "C", "G", "F", "disturbance")
 
     def __init__(self, plant: ScaraPlant, q: np.ndarray, qd: np.ndarray, t: float):
-        self._plant, self._q, self._qd, self._t = plant, q, qd, t
-        self._cache = {}
+        self._plant, self._q, self._qd, self._t, self._cache = plant, q, qd, t, None
 
     def __getitem__(self, key):
+        if self._cache is None:  # made on first read: most steps are never read
+            self._cache = {}
         if key not in self._cache:
             if key == "M":
                 value = self._plant.mass_matrix(self._q)
