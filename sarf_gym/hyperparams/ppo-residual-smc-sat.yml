@@ -3,7 +3,7 @@
 # sigma 1e-3, 80 % of the starts near the reference, 16 batched arms.
 # sarf-train --algo ppo --hyperparams ppo-residual-smc-sat --batched --seed N
 ScaraRRP-v0:
-  n_timesteps: 120000
+  n_timesteps: 400000
   policy: MlpPolicy
   n_envs: 16
   env_kwargs:
