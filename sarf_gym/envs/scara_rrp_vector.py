@@ -27,8 +27,17 @@ Two backends do the per-step work, selected by the ``backend`` keyword:
 =========  =============================================================================================
 
 Info holds arrays with one row per env, with Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``,
-``qd_des``, ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged``. The ``(N, 3)``
-entries are views of one fresh buffer per step. The privileged terms are not batched: use
+``qd_des``, ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged``, and ``reward_terms`` (a
+dict of ``(N,)`` arrays with its own masks, as ``SyncVectorEnv`` nests the single env's dict). The ``(N, 3)``
+entries are views of one fresh buffer per step.
+
+The learning formulation's options (:class:`sarf_gym.scenarios.ScaraRRPConfig`) work per env as in the
+single env: a reference family draws each env's reference per episode (evaluated for all envs at their
+own times by :func:`sarf_gym.trajectories.sine_rows`), ``mass_randomisation`` each env's arm (the kernels
+then take one row of plant constants per arm), features and the previous action are appended by
+:func:`sarf_gym.features.tracking_features`, and the cost is :func:`sarf_gym.task.tracking_cost`.
+
+The privileged terms are not batched: use
 :class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]``.
 
 Random draws (``start="random"``, ``start_noise``, observation noise) come from each env's own
