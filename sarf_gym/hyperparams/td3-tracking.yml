@@ -1,4 +1,5 @@
-# rl-baselines3-zoo format. TD3 with the tracking formulation and budget of sac-tracking.yml.
+# rl-baselines3-zoo format. TD3 with the tracking formulation and budget of sac-tracking.yml, and its learning
+# rate 3e-4 (at the zoo default 1e-3 two seeds ended at 0.66 and 0.25 on paper-disturbed: notes/rl.md).
 # sarf-train --algo td3 --hyperparams td3-tracking --batched --seed N
 ScaraRRP-v0:
   n_timesteps: 150000
@@ -18,7 +19,7 @@ ScaraRRP-v0:
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   noise_type: normal
   noise_std: 0.1
-  learning_rate: 0.001
+  learning_rate: 0.0003
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
