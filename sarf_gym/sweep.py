@@ -201,7 +201,7 @@ def run_trial(config: dict) -> None:
                 config["algo"], config["scenario"], config["seed"], options.get("timesteps"),
                 options.get("residual"), options.get("residual_scale", 0.2), Path(models),
                 options.get("eval_freq", config["eval_freq"]), progress_bar=False, batched=options.get("batched", False),
-                label=label, root=_logs_root(config["root"]), hyperparams=hyperparams,
+                label=label, root=_logs_root(config["root"]), hyperparam_overrides=hyperparams,
                 checkpoint_freq=config["checkpoint_freq"], on_checkpoint=report_checkpoint, resume_from=resume,
                 extra_metadata=extra)
             meta = json.loads((saved / "metadata.json").read_text())

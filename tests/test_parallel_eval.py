@@ -44,7 +44,7 @@ def files_of(out: Path) -> dict[str, bytes]:
 
 @pytest.mark.slow(sample=True)
 def test_workers_write_the_same_files_as_a_serial_run_but_for_the_timing_metric(tmp_path):
-    argv = ["--agents", "rbf-fuzzy-vsc", "pd", "ppo", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
+    argv = ["--agents", "rbf-fuzzy-vsc", "pd", "ppo-6m", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
             "--starts", "reference", "--models", str(MODELS)]
     assert cli.main([*argv, "--workers", "1", "--out", str(tmp_path / "serial")], root=ROOT) == 0
     assert cli.main([*argv, "--workers", "2", "--out", str(tmp_path / "parallel")], root=ROOT) == 0
@@ -131,6 +131,6 @@ def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
     assert cached.model is build_agent(episode, make_eval_env("noisy", 1))[0].model  # one load per process
     again = rollout(env, cached, 1)
     env = make_eval_env("noisy", 1, "reference")
-    fresh = rollout(env, SB3Agent.load(env, path), 1)
+    fresh = rollout(env, SB3Agent.load(path, env=env), 1)
     assert (again.torque == fresh.torque).all() and (again.q == fresh.q).all()
     assert untimed(run_episode(episode, keep_trajectory=False)[0]) == untimed(first)

@@ -27,19 +27,29 @@ index    symbol           meaning                                unit
 =======  ===============  =====================================  ===============================
 
 Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (both at most float32's maximum, so that
-every observation is finite); the reference entries are bounded by the reference's amplitudes. The noise
-of q and q' comes from the env's generator in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of
-6 standard normals, row ``j`` for the ``j``-th observation since the block began, times the std, then
-clipped to the bounds (the batched env draws the same blocks per env).
+every observation is finite); the reference entries are bounded by the reference's amplitudes (by the
+family's range for a family of random references). The noise of q and q' comes from the env's generator
+in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of 6 standard normals, row ``j`` for the
+``j``-th observation since the block began, times the std, then clipped to the bounds (the batched env
+draws the same blocks per env).
+
+With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the 15
+above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)`` (``feature_scales``) and the
+previous clipped action, computed from the 15 by :func:`sarf_gym.features.tracking_features`, the function a
+trained agent calls itself on the standard observation at evaluation.
 
 ## Reward
 
 A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
-clipped to [-1, 1] and the weights ``reward_weights``::
+clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
 
-    r = -(w_position * |e|^2 + w_velocity * |e'|^2 + w_torque * |u|^2)
+    r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2)
 
-Default weights 1, 0.01, 0.001. The reward uses the true state, not the noisy observation.
+with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
+(``reward="log"``). Default weights 1, 0.01, 0.001, 0; ``reward_scale`` 1. The reward uses the true state,
+not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward (``position``,
+``velocity``, ``torque``, ``increment``; they sum to the reward up to rounding). The one definition of
+the cost is :func:`sarf_gym.task.tracking_cost`.
 
 ## Termination and truncation
 
@@ -59,9 +69,16 @@ truncated      after ``horizon / dt`` steps (5000 by default): the env's own lim
 
 The paper gives none. ``start="rest"`` (the default) is q = 0, q' = 0; ``"reference"`` puts the arm on the
 reference at t = 0 (``q = q_d(0)``, ``q' = q_d'(0)``); ``"random"`` draws q uniformly within the
-reference's range widened by 0.5 and q' within +-the reference's peak speed. ``start_noise`` adds uniform
-noise of that half-width to q and q'. ``options`` may carry ``start``, ``start_noise``, and explicit
-``q0`` and ``qd0`` (3 numbers each; they replace the start state and take no noise).
+reference's range widened by 0.5 and q' within +-the reference's peak speed; ``"mixed"`` starts on the
+reference within +-0.05 rad (m) and +-0.5 rad/s (m/s) with probability ``reference_start_share``, else as
+``"random"``. ``start_noise`` adds uniform noise of that half-width to q and q'. ``options`` may carry
+``start``, ``start_noise``, and explicit ``q0`` and ``qd0`` (3 numbers each; they replace the start state
+and take no noise).
+
+Per episode, from the env's generator and in this order: the reference, when ``reference`` is a family
+(``"random-sines"``: :class:`sarf_gym.trajectories.SineFamily`, scaled to need at most 80 % of the torque
+limits with the disturbances' bound on top), the masses, when ``mass_randomisation`` is not zero
+(``env.unwrapped.plant`` is then that episode's arm), then the start state.
 
 ## Options
 
@@ -72,9 +89,10 @@ Every field of :class:`sarf_gym.scenarios.ScaraRRPConfig` is a keyword of ``gym.
 ## Info
 
 ``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
-``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``, and
-``privileged``: a read-only mapping with the true ``M``, ``C``, ``G``, ``F`` and the ``disturbance``
-torque (Gamma_d as it enters the left-hand side) at the reported state. It is computed only when read,
+``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``,
+``reward_terms`` (see Reward; zeros after a reset), and ``privileged``: a read-only mapping with the
+true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
+at the reported state. It is computed only when read,
 and it is never part of the observation: only simulation has it.
 
 The true plant is ``env.unwrapped.plant``; the model a controller may know is
@@ -84,6 +102,7 @@ The true plant is ``env.unwrapped.plant``; the model a controller may know is
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 
@@ -92,16 +111,20 @@ import numpy as np
 from gymnasium import spaces
 
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.integrator import make_scalar_stepper
+from sarf_gym.features import feature_bounds, tracking_features
+from sarf_gym.integrator import make_scalar_stepper, saturate
 from sarf_gym.plant import ScaraPlant
-from sarf_gym.scenarios import START_MODES, ScaraRRPConfig, make_config
-from sarf_gym.trajectories import make_reference
+from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
+from sarf_gym.task import tracking_cost
+from sarf_gym.trajectories import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 from sarf_gym.validation import non_negative
 
 __all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options",
-           "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
+           "draw_episode", "reference_bounds", "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
+#: Half-widths of a "mixed" start on the reference: rad (m), rad/s (m/s).
+MIXED_START_SPREAD = (0.05, 0.5)
 #: Observation noise is drawn from the env's generator in blocks of this many observations (6 standard
 #: normals each), so that the batched env draws once per block per env instead of once per step per env.
 NOISE_BLOCK = 64
@@ -117,10 +140,11 @@ class PrivilegedTerms(Mapping):
     _KEYS = ("M", "C", "G", "F", "disturbance")
 
     def __init__(self, plant: ScaraPlant, q: np.ndarray, qd: np.ndarray, t: float):
-        self._plant, self._q, self._qd, self._t = plant, q, qd, t
-        self._cache = {}
+        self._plant, self._q, self._qd, self._t, self._cache = plant, q, qd, t, None
 
     def __getitem__(self, key):
+        if self._cache is None:  # made on first read: most steps are never read
+            self._cache = {}
         if key not in self._cache:
             if key == "M":
                 value = self._plant.mass_matrix(self._q)
@@ -157,13 +181,19 @@ class PrivilegedTerms(Mapping):
         return f"PrivilegedTerms(t={self._t!r}, keys={list(self._KEYS)})"
 
 
-def initial_state(reference, start: str, noise: float, rng: np.random.Generator):
+def initial_state(reference, start: str, noise: float, rng: np.random.Generator, reference_share: float = 0.5):
     """``(q0, qd0)`` for a start mode, drawing from ``rng`` (the single and the batched env share this)."""
+    if start == "mixed":
+        start = "near-reference" if rng.random() < reference_share else "random"
     if start == "rest":
         q0, qd0 = np.zeros(3), np.zeros(3)
     elif start == "reference":
         ref0 = reference.at(0.0)
         q0, qd0 = np.array(ref0[:3]), np.array(ref0[3:6])
+    elif start == "near-reference":
+        ref0 = reference.at(0.0)
+        q0 = np.array(ref0[:3]) + rng.uniform(-MIXED_START_SPREAD[0], MIXED_START_SPREAD[0], size=3)
+        qd0 = np.array(ref0[3:6]) + rng.uniform(-MIXED_START_SPREAD[1], MIXED_START_SPREAD[1], size=3)
     else:  # random: within the reference's range, widened
         pos_amp, vel_amp, _ = reference.bounds()
         offsets = np.asarray(reference.offsets)
@@ -176,15 +206,20 @@ def initial_state(reference, start: str, noise: float, rng: np.random.Generator)
 
 
 def start_extent(reference, start: str, noise: float) -> tuple[float, float]:
-    """The largest ``|q0|`` and ``|q0'|`` that :func:`initial_state` can draw for a start mode."""
+    """The largest ``|q0|`` and ``|q0'|`` that :func:`initial_state` can draw for a start mode (for a family
+    of references: for any reference it can draw)."""
     if start == "rest":
-        q, qd = np.zeros(3), np.zeros(3)
-    elif start == "reference":
+        return noise, noise
+    low, high, vel_amp, _ = reference_bounds(reference)
+    peak_q = np.maximum(np.abs(low), np.abs(high))
+    if start == "reference" and not isinstance(reference, SineFamily):
         ref0 = reference.at(0.0)
         q, qd = np.abs(ref0[:3]), np.abs(ref0[3:6])
-    else:
-        pos_amp, vel_amp, _ = reference.bounds()
-        q, qd = np.abs(np.asarray(reference.offsets)) + pos_amp + 0.5, np.asarray(vel_amp)
+    elif start == "reference":
+        q, qd = peak_q, np.asarray(vel_amp)
+    else:  # random, or mixed (near the reference, or random)
+        q = peak_q + max(0.5, MIXED_START_SPREAD[0] if start == "mixed" else 0.5)
+        qd = np.asarray(vel_amp) + (MIXED_START_SPREAD[1] if start == "mixed" else 0.0)
     return float(np.max(q)) + noise, float(np.max(qd)) + noise
 
 
@@ -207,6 +242,33 @@ def check_seed(seed) -> None:
     """A reset seed is None or an integer >= 0 (Gymnasium's rule), else a ValueError naming the value."""
     if seed is not None and (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0):
         raise ValueError(f"reset seed must be None or an integer >= 0, got {seed!r}")
+
+
+def draw_episode(config: ScaraRRPConfig, reference, base_plant: ScaraPlant, nominal_plant: ScaraPlant,
+                 rng: np.random.Generator):
+    """``(reference, plant)`` of a new episode: a reference drawn from a family (else ``reference`` itself),
+    then the masses (else ``base_plant``), in this order from ``rng`` (the single and the batched env share
+    this). A drawn reference is scaled to need at most 80 % of the torque limits, on the nominal plant, with
+    the disturbances' bound (Gamma_d plus the friction wobble) on top."""
+    if isinstance(reference, SineFamily):
+        margin = base_plant.disturbance_amplitude + base_plant.friction_disturbance
+        reference = fit_to_torque_limit(reference.sample(rng), nominal_plant, config.torque_limit, config.horizon,
+                                        margin)
+    spread = config.mass_randomisation
+    plant = base_plant
+    if spread[0] > 0 or spread[1] > 0:
+        d2, d3 = (rng.uniform(-1.0, 1.0, size=2) * np.asarray(spread)).tolist()
+        plant = base_plant.replace(m2=base_plant.m2 + d2, m3=base_plant.m3 + d3)
+    return reference, plant
+
+
+def reference_bounds(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(low, high, speed, acceleration)`` per joint of a reference or a family (the observation bounds)."""
+    if isinstance(reference, SineFamily):
+        return reference.range()
+    pos_amp, vel_amp, acc_amp = reference.bounds()
+    offsets = np.asarray(reference.offsets)
+    return offsets - pos_amp, offsets + pos_amp, vel_amp, acc_amp
 
 
 def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = (),
@@ -265,37 +327,45 @@ class ScaraRRPEnv(gym.Env):
         cfg = self.config
         self.dt = cfg.dt
         self.max_episode_steps = cfg.max_episode_steps
-        self.plant = cfg.true_plant()
+        self._base_plant = self.plant = cfg.true_plant()
         self.nominal_plant = cfg.nominal_plant()
-        self.reference = make_reference(cfg.reference)
+        self._reference_option = make_reference(cfg.reference)
+        # a family draws its reference at each reset; until then the env stands on the paper's
+        family = isinstance(self._reference_option, SineFamily)
+        self.reference = paper_reference() if family else self._reference_option
+        self._redraws = family or cfg.mass_randomisation != (0.0, 0.0)
         self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps)
         self._torque_limit = cfg.torque_limit
-        self._w_pos = cfg.reward_weights["position"]
-        self._w_vel = cfg.reward_weights["velocity"]
-        self._w_tau = cfg.reward_weights["torque"]
+        w = cfg.reward_weights
+        self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
+                                       cfg.reward_sigma if cfg.reward == "log" else 0.0)
+        self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._noise_std = np.repeat([cfg.position_noise, cfg.velocity_noise], 3)
+        self._features = cfg.tracking_features
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        pos_amp, vel_amp, acc_amp = self.reference.bounds()
-        offsets = np.asarray(self.reference.offsets)
+        ref_low, ref_high, vel_amp, acc_amp = reference_bounds(self._reference_option)
         pad = 1e-6
         high = np.concatenate([
             np.full(3, self._q_lim), np.full(3, self._v_lim),
-            offsets + pos_amp + pad, vel_amp + pad, acc_amp + pad,
+            ref_high + pad, vel_amp + pad, acc_amp + pad,
         ])
-        low = np.concatenate([-high[:6], offsets - pos_amp - pad, -high[9:]])
-        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        low = np.concatenate([-high[:6], ref_low - pad, -high[9:]])
         self._obs_low = low
         self._obs_high = high
+        if self._features:
+            low, high = feature_bounds(low, high, cfg.observe_previous_action)
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
         check_reset_options({}, cfg, reference=self.reference)  # a default start that could leave the box
         self._state: tuple[float, ...] | None = None
+        self._previous = (0.0, 0.0, 0.0)
         self._k = 0
         self._renderer = None
-        self._last_q_des = (0.0, 0.0, 0.0)
+        self._last_reference = (0.0, 0.0, 0.0)
 
     # --- state access ------------------------------------------------------------------------------
     @property
@@ -320,15 +390,21 @@ class ScaraRRPEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         check_seed(seed)
         options = options_dict(options)
-        start, noise = check_reset_options(options, self.config, reference=self.reference)
+        start, noise = check_reset_options(options, self.config, reference=self._reference_option)
         given = {key: _three_finite(key, options[key]) for key in ("q0", "qd0") if key in options}
         # a start drawn outside the box is refused after the draw: the generator is put back as it was
         generator = (self._np_random, self._np_random_seed,
                      None if self._np_random is None else self._np_random.bit_generator.state)
         super().reset(seed=seed)
 
+        if self._redraws:
+            self.reference, plant = draw_episode(self.config, self._reference_option, self._base_plant,
+                                                 self.nominal_plant, self.np_random)
+            if plant is not self.plant:
+                self.plant = plant
+                self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps)
         ref0 = self.reference.at(0.0)
-        q0, qd0 = initial_state(self.reference, start, noise, self.np_random)
+        q0, qd0 = initial_state(self.reference, start, noise, self.np_random, self.config.reference_start_share)
         q0 = given.get("q0", tuple(float(v) for v in q0))
         qd0 = given.get("qd0", tuple(float(v) for v in qd0))
         if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:
@@ -341,7 +417,9 @@ class ScaraRRPEnv(gym.Env):
             )
         self._state = q0 + qd0
         self._k = 0
+        self._previous = (0.0, 0.0, 0.0)
         obs, info = self._observe(ref0, (0.0, 0.0, 0.0), False)
+        info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -349,11 +427,7 @@ class ScaraRRPEnv(gym.Env):
     def step(self, action):
         if self._state is None:
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
-        a1, a2, a3 = self._check_action(action)
-        # the actuator saturates: clip, then scale
-        a1 = -1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1)
-        a2 = -1.0 if a2 < -1.0 else (1.0 if a2 > 1.0 else a2)
-        a3 = -1.0 if a3 < -1.0 else (1.0 if a3 > 1.0 else a3)
+        a1, a2, a3 = saturate(*self._check_action(action))  # the actuator saturates: clip, then scale
         lim = self._torque_limit
         torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
         previous = self._state
@@ -379,24 +453,27 @@ class ScaraRRPEnv(gym.Env):
             )
         ref = self.reference.at(t)
         saturated = a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
-        obs, info = self._observe(ref, torque, saturated)
-
+        p1, p2, p3 = self._previous
+        self._previous = (a1, a2, a3)
         q1, q2, q3, v1, v2, v3 = self._state
-        e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
-        f1, f2, f3 = v1 - ref[3], v2 - ref[4], v3 - ref[5]
-        cost = (
-            self._w_pos * (e1 * e1 + e2 * e2 + e3 * e3)
-            + self._w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
-            + self._w_tau * (a1 * a1 + a2 * a2 + a3 * a3)
-        )
+        error = (q1 - ref[0], q2 - ref[1], q3 - ref[2])
+        obs, info = self._observe(ref, torque, saturated, error)
+        position, velocity, effort, increment = self._cost(
+            *error, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
         terminated = not inside
+        # ending early never pays: a diverged step costs as much as the steps left in the episode
+        factor = float(1 + max(self.max_episode_steps - self._k, 0)) if terminated else 1.0
         if terminated:
             info["diverged"] = True
-            cost *= 1 + max(self.max_episode_steps - self._k, 0)
+        scale = self._reward_scale
+        reward = -((position + velocity + effort + increment) * factor) * scale
+        share = -(factor * scale)  # each term's share of the reward
+        info["reward_terms"] = {"position": position * share, "velocity": velocity * share,
+                                "torque": effort * share, "increment": increment * share}
         truncated = self._k >= self.max_episode_steps and not terminated
         if self.render_mode == "human" and self._k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
-        return obs, -cost, terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def _check_action(self, action) -> tuple[float, float, float]:
         if not (isinstance(action, np.ndarray) and action.dtype.kind in "fiub"):
@@ -413,10 +490,12 @@ class ScaraRRPEnv(gym.Env):
             raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
         return a1, a2, a3
 
-    def _observe(self, ref, torque, saturated: bool):
+    def _observe(self, ref, torque, saturated: bool, error=None):
         # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
         s = self._state
-        buf = np.array(s + ref + (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2]) + torque, float)
+        if error is None:
+            error = (s[0] - ref[0], s[1] - ref[1], s[2] - ref[2])
+        buf = np.array(s + ref + error + torque, float)
         q = buf[0:3]
         qd = buf[3:6]
         if self._noisy:
@@ -429,8 +508,11 @@ class ScaraRRPEnv(gym.Env):
             obs = obs64.astype(np.float32)
         else:
             obs = buf[:15].astype(np.float32)
+        if self._features:
+            obs = tracking_features(obs, self._previous if self.config.observe_previous_action else None,
+                                    self.config.feature_scales)
         t = self._k * self.dt
-        self._last_q_des = ref[:3]
+        self._last_reference = ref
         info = {
             "t": t,
             "q": q,
@@ -457,7 +539,7 @@ class ScaraRRPEnv(gym.Env):
             lo = min(0.0, self.reference.offsets[2] - self.reference.bounds()[0][2])
             hi = self.reference.offsets[2] + self.reference.bounds()[0][2]
             self._renderer = ArmRenderer(self.plant, self.render_mode, self.metadata["render_fps"], (lo, hi + 0.2))
-        return self._renderer.draw(self._state[:3], self._last_q_des)
+        return self._renderer.draw(self._state[:3], self._last_reference[:3])
 
     def close(self):
         if self._renderer is not None:

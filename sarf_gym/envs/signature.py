@@ -12,11 +12,9 @@ __all__ = ["with_option_signature"]
 
 
 def _option_parameters() -> list[inspect.Parameter]:
-    params = []
-    for f in dataclasses.fields(ScaraRRPConfig):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        params.append(inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=f.type))
-    return params
+    defaults = ScaraRRPConfig()  # the defaults as the env sees them (checked and completed)
+    return [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=getattr(defaults, f.name), annotation=f.type)
+            for f in dataclasses.fields(ScaraRRPConfig)]
 
 
 def with_option_signature(cls):

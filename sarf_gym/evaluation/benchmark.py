@@ -73,7 +73,8 @@ def build_agent(episode: Episode, env):
     # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
     # writes them, so sharing them between episodes changes no number (a test holds this)
     agent = SB3Agent(env, loaded.model, normalizer=loaded.normalizer, action_repeat=loaded.action_repeat,
-                     residual=loaded.metadata.get("residual"), label=loaded.name, metadata=loaded.metadata)
+                     residual=loaded.metadata.get("residual"), label=loaded.name, metadata=loaded.metadata,
+                     observation=loaded.metadata.get("observation"))
     return agent, str(agent.metadata["seed"])
 
 
