@@ -469,7 +469,11 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
 def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
     """Everything ``train`` would refuse, refused before any work as a usage error (exit 2, no traceback)."""
     if args.residual and args.batched:
-        parser.error("--batched cannot train a residual (--residual): the classical base runs on single envs")
+        from sarf_gym.agents.batched import batched_names
+
+        if args.residual not in batched_names():
+            parser.error(f"--batched trains a residual only on a base with a batched act ({batched_names()}), "
+                         f"not {args.residual!r}")
     models = Path(args.out) if args.out else root / "agents" / "models"
     if models.exists() and not models.is_dir():
         parser.error(f"--out {str(models)!r} exists and is not a directory (it holds the trained agents)")
@@ -480,10 +484,12 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
     except (ValueError, OSError) as exc:
         parser.error(f"--label: {exc}")
     if args.batched:
-        normalize = split_hyperparams(load_hyperparams(args.algo), args.algo)[1]
-        if normalize is None or not normalize.get("norm_reward", True):
-            parser.error(f"--batched needs reward normalisation, which {args.algo}.yml does not set "
-                         "(normalize: norm_reward: True)")
+        name = args.hyperparams or args.algo
+        hp = load_hyperparams(name)
+        normalize = split_hyperparams(hp, args.algo)[1]
+        if (normalize is None or not normalize.get("norm_reward", True)) and "reward_scale" not in (hp.get("env_kwargs") or {}):
+            parser.error(f"--batched needs reward normalisation or an explicit reward_scale, which {name}.yml does "
+                         "not set (normalize: norm_reward: True, or env_kwargs: reward_scale)")
 
 
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train") -> int:

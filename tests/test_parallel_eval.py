@@ -123,8 +123,8 @@ def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
     from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation import make_eval_env, rollout
 
-    path = MODELS / "ppo-residual-computed-torque" / "paper-disturbed" / "seed0"
-    episode = Episode("ppo-residual-computed-torque", str(path), "noisy", "reference", 1)
+    path = MODELS / "ppo-residual-smc-sat" / "randomised" / "seed0"
+    episode = Episode("ppo-residual-smc-sat", str(path), "noisy", "reference", 1)
     first, _ = run_episode(episode, keep_trajectory=False)
     env = make_eval_env("noisy", 1, "reference")
     cached, _ = build_agent(episode, env)

@@ -25,7 +25,8 @@ pytest.importorskip("stable_baselines3")
 from sarf_gym.agents.rl import SB3Agent  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "agents" / "models"
-AGENTS = {label: MODELS / label / "paper-disturbed" / "seed0" for label in ("ppo", "sac", "td3", "ppo-residual-computed-torque")}
+AGENTS = {label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"
+          for label in ("ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat")}
 COUNTS = {"truncations refused": 0}
 
 
@@ -66,7 +67,7 @@ def truncations(env, tmp_path, label: str, name: str, count: int, every_byte: bo
         (path / name).write_bytes(data[:cut])
         refuses(env, path, name)
     (path / name).write_bytes(data)
-    assert SB3Agent.load(path, env=env).name == label  # the intact copy loads
+    assert SB3Agent.load(path, env=env).name == AGENTS[label].parts[-3]  # the intact copy loads
 
 
 @pytest.mark.slow(sample=True)

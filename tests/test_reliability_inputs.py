@@ -79,7 +79,7 @@ ENV_OPTIONS = [
     ("reward_weights=[1]", lambda: make(reward_weights=[1]), "got [1]"),
     ("reward_weights overflow", lambda: make(reward_weights={"position": 1e305}), "can make the reward overflow"),
     ("reference='moon'", lambda: make(reference="moon"), "got 'moon'"),
-    ("start='left'", lambda: make(start="left"), "start must be one of ['rest', 'reference', 'random'], got 'left'"),
+    ("start='left'", lambda: make(start="left"), "start must be one of ['rest', 'reference', 'random', 'mixed'], got 'left'"),
     ("start_noise=inf", lambda: make(start_noise=INF), "start_noise must be a finite number >= 0, got inf"),
     ("start_noise past the box", lambda: make(position_limit=3.0, start_noise=3.25), "start='rest' with start_noise=3.25 draws |q0| up to 3.25"),
     ("position_limit=1e39", lambda: make(position_limit=1e39), "position_limit must be a finite number > 0 and <= 3.4028234663852886e+38, got 1e+39"),
@@ -201,7 +201,7 @@ MODELS = ROOT / "agents" / "models"
 @pytest.fixture(scope="module")
 def saved():
     pytest.importorskip("stable_baselines3")
-    return {algo: MODELS / algo / "paper-disturbed" / "seed0" for algo in ("ppo", "sac", "td3")}
+    return {algo: MODELS / f"{algo}-tracking" / "randomised" / "seed0" for algo in ("ppo", "sac", "td3")}
 
 
 def copy_agent(src: Path, dst: Path, **meta_changes) -> Path:
@@ -292,7 +292,7 @@ def test_evaluation_cli_refuses_a_corrupt_saved_agent_up_front(tmp_path, capsys,
     copy_agent(saved["ppo"], tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0")
     (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "model.zip").write_bytes(b"")
     with pytest.raises(SystemExit) as info:
-        cli.main(["--agents", "ppo", "--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])
+        cli.main(["--agents", "ppo-tracking", "--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert info.value.code == 2 and "model.zip: empty (0 bytes)" in err
     (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "metadata.json").write_text("{")
@@ -307,10 +307,10 @@ TRAIN = [
     (["--algo", "ppo", "--eval-freq", "-5"], "got -5"),
     (["--algo", "ppo", "--residual", "nope"], "invalid choice: 'nope'"),
     (["--algo", "ppo", "--residual-scale", "nan"], "argument --residual-scale: must be a finite number > 0, got 'nan'"),
-    (["--algo", "ppo", "--residual", "pd", "--batched"], "--batched cannot train a residual"),
+    (["--algo", "ppo", "--residual", "pd", "--batched"], "--batched trains a residual only on a base with a batched act"),
     (["--algo", "sac", "--label", "pd"], "label 'pd' is a classical agent's name"),
     (["--algo", "sac", "--label", "../x"], "got '../x'"),
-    (["--algo", "sac", "--label", "ppo"], "label 'ppo' already holds ppo agents"),
+    (["--algo", "sac", "--label", "ppo-tracking"], "label 'ppo-tracking' already holds ppo agents"),
     (["--algo", "ppo", "--out", "README.md"], "--out 'README.md' exists and is not a directory"),
     (["--algo", "a2c"], "invalid choice: 'a2c'"),
     (["--algo", "ppo", "--scenario", "moon"], "invalid choice: 'moon'"),
