@@ -7,7 +7,7 @@ env (both backends, both autoreset modes), over options, reset options and actio
 - options or reset options that break the contract are refused with a ValueError/TypeError at
   construction or reset, never later.
 
-The CI sample runs a few dozen examples (``@pytest.mark.slow(sample=True)``). The soak, at least 1e6 env
+The CI sample runs 120 single-env and 24 batched-env examples (``@pytest.mark.slow(sample=True)``). The soak, at least 1e6 env
 steps, is ``SARF_FUZZ=soak .venv/bin/python -m pytest -q --slow=all -s tests/test_reliability_properties.py``;
 it prints the steps fuzzed and the inputs tried (notes/reliability.md has the last run's figures).
 """
@@ -28,7 +28,7 @@ from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 from sarf_gym.scenarios import FLOAT32_MAX, SCENARIOS, START_MODES
 
 SOAK = os.environ.get("SARF_FUZZ") == "soak"
-EXAMPLES = {"single": 3000 if SOAK else 25, "batched": 600 if SOAK else 6}
+EXAMPLES = {"single": 3000 if SOAK else 120, "batched": 600 if SOAK else 24}
 STEPS = 400 if SOAK else 60  # steps per example (at most)
 COUNTS = {"env steps": 0, "examples": 0, "refused options": 0, "refused resets": 0}
 
