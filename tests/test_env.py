@@ -56,7 +56,8 @@ def test_spaces_are_float32_boxes_with_the_documented_layout():
 
 def test_registration_truncates_after_five_seconds():
     env = make()
-    assert env.spec.max_episode_steps == 5000
+    assert env.spec.max_episode_steps is None  # one truncation: the env's own horizon, no TimeLimit
+    assert "TimeLimit" not in str(env)
     env.reset(seed=1)
     zero = np.zeros(3, np.float32)
     for k in range(5000):  # noqa: B007 (k is checked after the loop)
@@ -66,6 +67,29 @@ def test_registration_truncates_after_five_seconds():
             break
     assert k == 4999 and truncated
     assert info["t"] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("max_episode_steps", [None, 30_000])
+def test_horizon_sets_the_episode_length_and_the_penalty_through_gym_make(max_episode_steps):
+    """gym.make("ScaraRRP-v0", horizon=10) runs 10 s, with or without a longer max_episode_steps, and a
+    divergence costs the steps really left (10,000 - k), not those of a 5 s registration limit."""
+    kw = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    env = make(horizon=10.0, **kw)
+    env.reset(seed=0)
+    zero = np.zeros(3, np.float32)
+    for k in range(1, 10_001):
+        _, _, terminated, truncated, _ = env.step(zero)
+        assert not terminated and truncated == (k == 10_000), k
+    fast = make(horizon=10.0, velocity_limit=0.5, **kw)
+    fast.reset(seed=0)
+    for k in range(1, 100):  # noqa: B007 (k is used after the loop)
+        _, reward, terminated, _, info = fast.step(np.ones(3, np.float32))
+        if terminated:
+            break
+    assert terminated and info["diverged"]
+    cost = -reward / (1 + 10_000 - k)  # the step's own cost: q, q' on the box edge, the action at 1
+    q, qd = info["q"] - info["q_des"], info["qd"] - info["qd_des"]
+    assert cost == pytest.approx(q @ q + 0.01 * qd @ qd + 0.003, rel=1e-9)
 
 
 def test_own_horizon_truncates_with_another_dt():
@@ -334,6 +358,44 @@ def test_human_render_runs_headless(monkeypatch):
     for _ in range(40):
         env.step(np.zeros(3, np.float32))
     env.close()
+
+
+def test_limits_up_to_float32_max_keep_observations_finite_and_divergence_flagged():
+    """The largest limits allowed (float32's max) still give finite observations inside the space: an
+    unstable step size drives the state to overflow, and the episode ends as diverged."""
+    from sarf_gym.scenarios import FLOAT32_MAX
+
+    env = make(dt=0.05, horizon=100.0, position_limit=FLOAT32_MAX, velocity_limit=FLOAT32_MAX,
+               reward_weights={"position": 0.0, "velocity": 0.0, "torque": 1.0})
+    obs, _ = env.reset(seed=0, options={"start": "reference"})
+    for _ in range(2000):
+        obs, reward, terminated, _, info = env.step(np.ones(3, np.float32))
+        assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs) and np.isfinite(reward)
+        if terminated:
+            break
+    assert terminated and info["diverged"]
+    with pytest.raises(ValueError, match="position_limit must be a finite number > 0 and <= 3.40"):
+        make(position_limit=1e39)
+
+
+def test_observation_noise_is_drawn_in_blocks_from_the_envs_generator():
+    """The documented stream: after the start state, a block of NOISE_BLOCK x 6 standard normals, row j
+    for the j-th observation since the block began (q, then q'), scaled by the noise's std, then clipped."""
+    from sarf_gym.envs.scara_rrp import NOISE_BLOCK
+
+    env = make(scenario="noisy", start="reference")
+    obs, info = env.reset(seed=7)
+    rng = np.random.default_rng(np.random.SeedSequence(7))  # gymnasium's np_random(seed)
+    std = np.repeat([1e-3, 1e-2], 3)
+    blocks = [rng.standard_normal((NOISE_BLOCK, 6))]
+    zero = np.zeros(3, np.float32)
+    for k in range(1, 2 * NOISE_BLOCK + 3):
+        obs, _, _, _, info = env.step(zero)
+        if k % NOISE_BLOCK == 0:
+            blocks.append(rng.standard_normal((NOISE_BLOCK, 6)))
+        true = np.concatenate([info["q"], info["qd"]])
+        expected = (true + std * blocks[-1][k % NOISE_BLOCK]).astype(np.float32)
+        np.testing.assert_array_equal(obs[:6], expected)
 
 
 def test_the_signatures_show_every_option_with_its_default():

@@ -84,7 +84,7 @@ def _load_saved_agent(path: str, *mtimes):
     from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation.rollout import make_eval_env
 
-    return SB3Agent.load(make_eval_env("paper-nominal"), path)
+    return SB3Agent.load(path, env=make_eval_env("paper-nominal"))
 
 
 def run_episode(episode: Episode, keep_trajectory: bool = True):
