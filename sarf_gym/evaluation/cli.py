@@ -154,6 +154,8 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
         files["gains.md"] = gains.encode()
     if not args.no_figures:
         files.update(report.figure_files(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents)))
+    files.update(report.rl_statistics_files(rows, args.agents, list(args.rl_agents), args.models, provenance,
+                                            not args.no_figures))
     return files
 
 

@@ -215,6 +215,40 @@ def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
     return {f"figures/arm_{key[0]}_{key[1]}.gif": arm_animation(runs)}
 
 
+def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, figures: bool) -> dict[str, bytes]:
+    """``rl_statistics.md`` (rliable's IQM over trained seeds and (scenario, start) tasks, with stratified-
+    bootstrap CIs, for every agent of the run), the performance profile, and the learning curves of the RL
+    labels; nothing without RL agents or without the ``stats`` extra."""
+    if not rl_names:
+        return {}
+    try:
+        from sarf_gym.evaluation import rl_statistics
+    except ImportError:  # pragma: no cover - depends on the install
+        return {}
+    scores, tasks = rl_statistics.score_matrices(rows, labels=list(agents))
+    files = {"rl_statistics.md": "\n".join([
+        "# RL statistics", "", provenance, "",
+        "Classical agents are one run each; RL labels one run per trained seed. Score: -log10 of the worst-joint "
+        "RMS error after 1 s (mean over the noisy scenario's seeds); `sarf_gym/evaluation/rl_statistics.py`.", "",
+        rl_statistics.iqm_markdown(rl_statistics.iqm_summary(scores), scores, tasks)]).encode()}
+    if figures:
+        from sarf_gym.evaluation.learning_curves import learning_curve_figure, load_learning_curves
+
+        chosen = {name: scores[name] for name in scores if name in rl_names or name in PROFILE_REFERENCES}
+        errors, profiles, cis = rl_statistics.performance_profiles(chosen)
+        files["figures/performance_profile.png"] = _png(rl_statistics.performance_profile_figure(
+            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks"))
+        curves = {label: c for label, c in load_learning_curves(models_dir).items() if label in rl_names}
+        for x, name in (("agent_steps", "steps"), ("wall_time_s", "wall")):
+            if curves:
+                files[f"figures/learning_curves_{name}.png"] = _png(learning_curve_figure(curves, x))
+    return files
+
+
+#: Classical agents drawn in the performance profile beside the RL labels, as references.
+PROFILE_REFERENCES = ("rbf-fuzzy-vsc", "smc-sat", "smc-dob", "pd")
+
+
 def write_outputs(out: Path, files: dict[str, bytes], readme: Path | None = None) -> None:
     """Replace the result set in ``out`` with ``files`` (and, with ``readme``, that file's results section)
     all at once: a run killed at any point leaves the old set or the new one, never a mix
