@@ -58,7 +58,7 @@ def load_agent(path: Path):
     from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation import make_eval_env
 
-    return SB3Agent.load(make_eval_env("paper-disturbed"), path)
+    return SB3Agent.load(path, env=make_eval_env("paper-disturbed"))
 
 
 # --- without Ray -----------------------------------------------------------------------------------------

@@ -131,6 +131,6 @@ def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
     assert cached.model is build_agent(episode, make_eval_env("noisy", 1))[0].model  # one load per process
     again = rollout(env, cached, 1)
     env = make_eval_env("noisy", 1, "reference")
-    fresh = rollout(env, SB3Agent.load(env, path), 1)
+    fresh = rollout(env, SB3Agent.load(path, env=env), 1)
     assert (again.torque == fresh.torque).all() and (again.q == fresh.q).all()
     assert untimed(run_episode(episode, keep_trajectory=False)[0]) == untimed(first)
