@@ -226,3 +226,20 @@ def test_a_search_trial_whose_worker_is_killed_is_retried_from_its_checkpoint(tm
         assert agent.metadata["hyperparameters"]["learning_rate"] == sweep["overrides"]["learning_rate"]
         samples.append(sweep["overrides"]["learning_rate"])
     assert samples[0] != samples[1]  # two draws of the sampler
+
+
+def test_the_sweep_projection_schedules_the_committed_trials(capsys):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_sweep", ROOT / "benchmarks" / "bench_sweep.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.makespan([5, 4, 3, 3, 3], 2) == 10  # longest first: 5+3 | 4+3+3
+    assert bench.makespan([5, 4, 3, 3, 3], 8) == 5
+    result = bench.main(["--no-measure"])
+    costs, walls = result["costs"], result["walls"]
+    assert set(costs) >= {"ppo", "sac", "td3"} and all(c > 0 for c in costs.values())
+    trials = [c + bench.LAST_MEASURED["trial_overhead_s"] for c in costs.values()]
+    assert walls[1] > walls[8] > walls[64] >= max(trials)  # never below the longest trial
+    assert walls[1] >= 10 * 6 * sum(trials) / 2  # 10 seeds x 6 scenarios on 2 cores
+    assert "| 64 | 128 |" in capsys.readouterr().out
