@@ -50,16 +50,16 @@ class ScaraRRPConfig:
     friction            True             apply F = 12 q' + 0.02 sign(q') + 3 sin(3t)
     mass_uncertainty    0.001            kg added to m2 in the true plant only (the paper's Delta m2)
     payload             0.0              kg added to m3 in the true plant only
-    torque_limit        (100, 100, 100)  |Gamma_i| limit, N m, N m, N; action 1.0 maps to it
+    torque_limit        (100, 100, 100)  ``|Gamma_i|`` limit, N m, N m, N; action 1.0 maps to it
     position_noise      0.0              std of Gaussian noise on observed q (rad, rad, m)
     velocity_noise      0.0              std of Gaussian noise on observed q' (rad/s, rad/s, m/s)
     reward_weights      see below        weights of the tracking cost
     reference           "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
     start               "rest"           default initial state: "rest", "reference" or "random"
     start_noise         0.0              half-width of uniform noise added to q0 and q0' at reset
-    position_limit      100.0            |q_i| beyond which the run counts as diverged (at most
+    position_limit      100.0            ``|q_i|`` beyond which the run counts as diverged (at most
                                          float32's maximum, so that the observation stays finite)
-    velocity_limit      1000.0           |q_i'| beyond which the run counts as diverged (idem)
+    velocity_limit      1000.0           ``|q_i'|`` beyond which the run counts as diverged (idem)
     plant               PAPER_PLANT      the nominal arm (a ScaraPlant); the true one adds the mass
                                          changes above
     ==================  ===============  ==========================================================
@@ -85,8 +85,8 @@ class ScaraRRPConfig:
     reference_start_share    0.5           share of "mixed" starts on the reference
     mass_randomisation       (0, 0)        half-widths (kg) of uniform draws added to m2 and m3 of
                                            the true plant at every reset
-    reward                   "quadratic"   "quadratic": w_position |e|^2; "log": w_position
-                                           sum_i log(1 + |e_i| / reward_sigma)
+    reward                   "quadratic"   "quadratic": ``w_position |e|^2``; "log":
+                                           ``w_position sum_i log(1 + |e_i| / reward_sigma)``
     reward_sigma             0.01          the log reward's error scale (rad, rad, m)
     reward_scale             1.0           the reward is multiplied by it (about 1 per step)
     tracking_features        False         append e, e', tanh(e / s_e), tanh(e' / s_v) to the

@@ -187,7 +187,7 @@ class ChirpReference:
         return pos, vel, acc
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-joint bounds of |q_d - offset|, |q_d'|, |q_d''|."""
+        """Per-joint bounds of ``|q_d - offset|``, ``|q_d'|``, ``|q_d''|``."""
         pos, vel, acc = np.zeros(3), np.zeros(3), np.zeros(3)
         for i, (_, amp, w0, w1, dur, _) in enumerate(self.joints):
             top = max(abs(w0), abs(w1))
@@ -237,7 +237,7 @@ class SineFamily:
 
     def range(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(low, high, speed, acceleration)`` per joint bounding every draw (the paper's included): q_d in
-        [low, high], |q_d'| <= speed, |q_d''| <= acceleration."""
+        [low, high], ``|q_d'| <= speed``, ``|q_d''| <= acceleration``."""
         paper_pos, paper_vel, paper_acc = paper_reference().bounds()
         paper_off = np.asarray(paper_reference().offsets)
         low = np.minimum(self.offset[0] - self.amplitude[1], paper_off - paper_pos)

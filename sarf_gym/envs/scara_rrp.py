@@ -16,15 +16,15 @@ but real numbers (strings, bytes, objects) raises a ValueError naming the value.
 
 ``Box((15,), float32)``, what a real controller measures plus the reference the paper's controller uses:
 
-=======  ===============  =====================================  ===============================
-index    symbol           meaning                                unit
-=======  ===============  =====================================  ===============================
-0-2      q                joint positions (with position_noise)  rad, rad, m
-3-5      q'               joint velocities (with velocity_noise) rad/s, rad/s, m/s
-6-8      q_d              reference position                     rad, rad, m
-9-11     q_d'             reference velocity                     rad/s, rad/s, m/s
-12-14    q_d''            reference acceleration                 rad/s^2, rad/s^2, m/s^2
-=======  ===============  =====================================  ===============================
+=======  ===============  ======================================  ===============================
+index    symbol           meaning                                 unit
+=======  ===============  ======================================  ===============================
+0-2      q                joint positions (with position_noise)   rad, rad, m
+3-5      q'               joint velocities (with velocity_noise)  rad/s, rad/s, m/s
+6-8      q_d              reference position                      rad, rad, m
+9-11     q_d'             reference velocity                      rad/s, rad/s, m/s
+12-14    q_d''            reference acceleration                  rad/s^2, rad/s^2, m/s^2
+=======  ===============  ======================================  ===============================
 
 Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (both at most float32's maximum, so that
 every observation is finite); the reference entries are bounded by the reference's amplitudes (by the

@@ -1,0 +1,45 @@
+"""The docstrings are valid reStructuredText (their tables, literals and lists), checked with docutils."""
+
+import importlib
+import inspect
+import io
+import pkgutil
+
+import docutils.core
+import pytest
+
+import sarf_gym
+
+# Sphinx's own roles and directives (:class:, .. seealso::) are not plain docutils: they are not errors here
+SPHINX = ("Unknown interpreted text role", "No role entry", "Unknown directive type", "Trying")
+
+
+def own_docstrings():
+    for info in pkgutil.walk_packages(sarf_gym.__path__, "sarf_gym."):
+        module = importlib.import_module(info.name)
+        yield info.name, module.__doc__
+        for name, obj in vars(module).items():
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)) or getattr(obj, "__module__", None) != info.name:
+                continue
+            yield f"{info.name}.{name}", obj.__doc__
+            if inspect.isclass(obj):
+                for member, value in vars(obj).items():
+                    if inspect.isfunction(value):
+                        yield f"{info.name}.{name}.{member}", value.__doc__
+
+
+def rst_problems(doc: str) -> list[str]:
+    stream = io.StringIO()
+    docutils.core.publish_doctree(inspect.cleandoc(doc), settings_overrides={
+        "warning_stream": stream, "report_level": 2, "halt_level": 5})
+    return [line for line in stream.getvalue().splitlines()
+            if any(level in line for level in ("WARNING", "ERROR", "SEVERE")) and not any(s in line for s in SPHINX)]
+
+
+@pytest.mark.parametrize("where, doc", [(w, d) for w, d in own_docstrings() if d], ids=lambda v: v if isinstance(v, str) and v.startswith("sarf_gym") else "")
+def test_docstring_is_valid_restructuredtext(where, doc):
+    assert rst_problems(doc) == []
+
+
+def test_the_checker_finds_a_malformed_table():
+    assert rst_problems("====  ====\na     b\n====  ====\nlonger than the column  x\n====  ====\n")
