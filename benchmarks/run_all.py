@@ -79,8 +79,8 @@ def main(argv=None) -> str:
         f"{ppo['batched'] / ppo['dummy']:.2f} | > 1 |",
         f"| {base['horizon']:g} s paper episode, env + rbf-fuzzy-vsc | {base['wall']:.3f} s wall | "
         f"{base['horizon']:g} s simulated | "
-        f"{base['real_time_factor']:.1f}x real time | >= 10x |",
-        f"| per step: env / agent.act / 3 GAP-EKF updates | {base['env_us']:.1f} / {base['act_us']:.1f} / "
+        f"{base['real_time_factor']:.1f}x real time | >= 15x (50x wished) |",
+        f"| per step: env / agent.act / 4 network updates | {base['env_us']:.1f} / {base['act_us']:.1f} / "
         f"{base['networks_us']:.1f} us | | | |",
         *[f"| SB3 {algo.upper()} training (ActionRepeat 10) | {r['scara']:,.0f} FPS | Pendulum-v1 {r['pendulum']:,.0f} FPS "
           f"| {r['scara'] / r['pendulum']:.2f} | |" for algo, r in sb3.items()],
