@@ -36,7 +36,10 @@ def rst_problems(doc: str) -> list[str]:
             if any(level in line for level in ("WARNING", "ERROR", "SEVERE")) and not any(s in line for s in SPHINX)]
 
 
-@pytest.mark.parametrize("where, doc", [(w, d) for w, d in own_docstrings() if d], ids=lambda v: v if isinstance(v, str) and v.startswith("sarf_gym") else "")
+DOCSTRINGS = [(where, doc) for where, doc in own_docstrings() if doc]
+
+
+@pytest.mark.parametrize("where, doc", DOCSTRINGS, ids=[where for where, _ in DOCSTRINGS])
 def test_docstring_is_valid_restructuredtext(where, doc):
     assert rst_problems(doc) == []
 

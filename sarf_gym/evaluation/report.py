@@ -219,12 +219,12 @@ def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, fig
     """``rl_statistics.md`` (rliable's IQM over trained seeds and (scenario, start) tasks, with stratified-
     bootstrap CIs, for every agent of the run), the performance profile, and the learning curves of the RL
     labels; nothing without RL agents or without the ``stats`` extra."""
-    if not rl_names:
+    import importlib.util
+
+    if not rl_names or importlib.util.find_spec("rliable") is None:  # the stats extra is optional
         return {}
-    try:
-        from sarf_gym.evaluation import rl_statistics
-    except ImportError:  # pragma: no cover - depends on the install
-        return {}
+    from sarf_gym.evaluation import rl_statistics
+
     scores, tasks = rl_statistics.score_matrices(rows, labels=list(agents))
     files = {"rl_statistics.md": "\n".join([
         "# RL statistics", "", provenance, "",
