@@ -427,7 +427,7 @@ class ScaraRRPEnv(gym.Env):
     def step(self, action):
         if self._state is None:
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
-        a1, a2, a3 = saturate(*self._check_action(action))  # the actuator saturates: clip, then scale
+        a1, a2, a3, saturated = self._clipped_action(action)  # the actuator saturates: clip, then scale
         lim = self._torque_limit
         torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
         previous = self._state
@@ -452,7 +452,6 @@ class ScaraRRPEnv(gym.Env):
                 min(max(v, -lim_), lim_) for v, lim_ in zip(src, (ql, ql, ql, vl, vl, vl))
             )
         ref = self.reference.at(t)
-        saturated = a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
         p1, p2, p3 = self._previous
         self._previous = (a1, a2, a3)
         q1, q2, q3, v1, v2, v3 = self._state
@@ -475,7 +474,9 @@ class ScaraRRPEnv(gym.Env):
             self.render()
         return obs, reward, terminated, truncated, info
 
-    def _check_action(self, action) -> tuple[float, float, float]:
+    def _clipped_action(self, action) -> tuple[float, float, float, bool]:
+        """The action clipped by :func:`~sarf_gym.integrator.saturate` and whether a joint is at its limit, or a
+        ValueError naming an action that is not 3 finite real numbers."""
         if not (isinstance(action, np.ndarray) and action.dtype.kind in "fiub"):
             # off the usual path: lists, tuples, other array-likes; strings, bytes and objects are refused
             given, action = action, real_array(action)
@@ -483,12 +484,18 @@ class ScaraRRPEnv(gym.Env):
                 raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (ints, floats or bools; shape (3,)), got {given!r}")
         if action.shape != (3,):
             raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {action.shape}")
-        # tolist() yields Python numbers in one C call (iterating yields numpy scalars: 2.5x slower)
-        a1, a2, a3 = action.tolist()
-        a1, a2, a3 = float(a1), float(a2), float(a3)
+        # tolist() yields Python numbers in one C call (iterating yields numpy scalars: 2.5x slower); those of
+        # a float32 or float64 array are floats already
+        a1, a2, a3 = action.tolist() if action.dtype.char in "fd" else action.astype(np.float64).tolist()
+        # The usual case, strictly inside (-1, 1), is its own clip and puts no joint at its limit: it skips the
+        # finiteness test (NaN fails every comparison) and saturate() (together ~0.7 us of a ~9 us step).
+        # tests/test_env_fast_paths.py holds this path equal to saturate() on every kind of action.
+        if -1.0 < a1 < 1.0 and -1.0 < a2 < 1.0 and -1.0 < a3 < 1.0:
+            return a1, a2, a3, False
         if not (math.isfinite(a1) and math.isfinite(a2) and math.isfinite(a3)):
             raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
-        return a1, a2, a3
+        a1, a2, a3 = saturate(a1, a2, a3)
+        return a1, a2, a3, a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
 
     def _observe(self, ref, torque, saturated: bool, error=None):
         # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
