@@ -140,7 +140,7 @@ def test_compiled_step_equals_the_numpy_reference(name):
     ({"r": 0.0}, "r must be a finite number > 0, got 0.0"),
     ({"gamma": 1.5}, "gamma must lie in"),
     ({"eps_min": 2.0}, r"eps_min \(2.0\) must not exceed"),
-    ({"backend": "cuda"}, "backend must be 'auto', 'numpy' or 'numba', got 'cuda'"),
+    ({"backend": "cuda"}, r"backend must be one of \['auto', 'numba', 'numpy'\], got 'cuda'"),
     ({"max_neurons": 0}, "max_neurons must be None or an integer >= 1, got 0"),
     ({"influence_exponent": -1.0}, "influence_exponent must be"),
 ])

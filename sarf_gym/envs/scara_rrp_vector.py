@@ -56,6 +56,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from sarf_gym.backends import resolve_backend
 from sarf_gym.envs.scara_rrp import (
     NOISE_BLOCK,
     ScaraRRPEnv,
@@ -78,21 +79,13 @@ from sarf_gym.validation import integer
 __all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
 
 _INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
-_BACKENDS = ("auto", "numba", "numpy")
 
 
 def _select_backend(backend):
-    if backend not in _BACKENDS:
-        raise ValueError(f"backend must be one of {list(_BACKENDS)}, got {backend!r}")
-    if backend == "numpy":
+    """``(name, advance, observe)`` of the backend :func:`~sarf_gym.backends.resolve_backend` picks."""
+    if resolve_backend(backend) == "numpy":
         return "numpy", advance_arms, observe
-    try:
-        advance, obs = advance_arms_compiled(), observe_compiled()
-    except ImportError:
-        if backend == "numba":
-            raise ImportError("backend='numba' needs numba: pip install numba") from None
-        return "numpy", advance_arms, observe
-    return "numba", advance, obs
+    return "numba", advance_arms_compiled(), observe_compiled()
 
 
 @with_option_signature

@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from sarf_gym.backends import numba_available, resolve_backend  # noqa: F401  (numba_available: kept importable here)
+
 ADJUST, GROW, PRUNE = 0, 1, 2
 #: the entries of the ``settings`` array, in order (flags as 0.0 / 1.0; max_neurons inf for no cap)
 SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "q0", "e_growth", "e_prune", "sigma_min",
@@ -383,22 +385,9 @@ def compiled_bias_step():
     return _compiled_bias
 
 
-def numba_available() -> bool:
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def select_backend(backend: str):
-    """``(name, step function, bias-only step function)`` for "numpy", "numba" or "auto"."""
-    if backend == "numpy":
+    """``(name, step function, bias-only step function)`` of the backend
+    :func:`~sarf_gym.backends.resolve_backend` picks."""
+    if resolve_backend(backend) == "numpy":
         return "numpy", step_numpy, bias_step_numpy
-    if backend == "numba" or (backend == "auto" and numba_available()):
-        if not numba_available():
-            raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", compiled_step(), compiled_bias_step()
-    if backend == "auto":
-        return "numpy", step_numpy, bias_step_numpy
-    raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
+    return "numba", compiled_step(), compiled_bias_step()

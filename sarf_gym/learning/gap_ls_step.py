@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from sarf_gym.backends import resolve_backend
+
 ADJUST, GROW = 0, 1
 #: the entries of the ``settings`` array, in order (max_neurons inf for no cap)
 SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "e_growth", "influence_exponent", "max_neurons")
@@ -176,15 +178,7 @@ def step_numba(*args):
 
 
 def select_backend(backend: str):
-    """``(name, step function)`` for "numpy", "numba" or "auto"."""
-    from sarf_gym.learning.gap_ekf_step import numba_available
-
-    if backend == "numpy":
+    """``(name, step function)`` of the backend :func:`~sarf_gym.backends.resolve_backend` picks."""
+    if resolve_backend(backend) == "numpy":
         return "numpy", step_numpy
-    if backend == "numba" or (backend == "auto" and numba_available()):
-        if not numba_available():
-            raise ImportError("backend='numba' needs numba: pip install numba")
-        return "numba", compiled_step()
-    if backend == "auto":
-        return "numpy", step_numpy
-    raise ValueError(f"backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
+    return "numba", compiled_step()
