@@ -1,65 +1,9 @@
 """The cost of observation noise in the batched ScaraRRP-v0: a step with the ``noisy`` scenario's noise
-against the same step without noise, in the same run (both backends).
 
-    python benchmarks/bench_observation_noise.py [--envs 1024] [--seconds 2] [--repeats 3]
-
-Env-steps per second with one fixed action array drawn uniformly in [-1, 1] (seed 0); ``noise cost`` is
-the noisy step's time over the noise-free step's (1.0 means free). The two envs differ only in
-``position_noise`` and ``velocity_noise`` (1e-3, 1e-2), each measured ``--repeats`` times interleaved, best
-rate kept. Runs on any checkout of the package (it uses only ``gym.make_vec``), so the same script
-measures a commit before a change and after it.
+A thin entry point in a checkout: the benchmark is :mod:`sarf_gym.benchmarks.observation_noise`. ``--help`` lists the flags.
 """
 
-from __future__ import annotations
-
-import argparse
-import time
-
-import gymnasium as gym
-import numpy as np
-
-import sarf_gym  # noqa: F401
-
-NOISE = {"position_noise": 1e-3, "velocity_noise": 1e-2}
-
-
-def rate(venv, n_envs: int, seconds: float) -> float:
-    venv.reset(seed=0)
-    action = np.random.default_rng(0).uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32)
-    venv.step(action)
-    steps = 0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        venv.step(action)
-        steps += 1
-    return steps * n_envs / (time.perf_counter() - t0)
-
-
-def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, default=1024)
-    parser.add_argument("--seconds", type=float, default=2.0, help="timing window per measurement")
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--backends", nargs="+", default=["numba", "numpy"])
-    args = parser.parse_args(argv)
-    n = args.envs
-    results = {}
-    print(f"N = {n}; env-steps/s (best of {args.repeats}); noise cost = noise-free rate / noisy rate")
-    print(f"{'backend':>8} {'noise-free':>12} {'noisy':>12} {'us/env-step free':>17} {'noisy':>8} {'noise cost':>11}")
-    for backend in args.backends:
-        envs = {kind: gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point",
-                                   scenario="paper-disturbed", backend=backend, **options)
-                for kind, options in (("free", {}), ("noisy", NOISE))}
-        best = {"free": 0.0, "noisy": 0.0}
-        for _ in range(args.repeats):
-            for kind, venv in envs.items():
-                best[kind] = max(best[kind], rate(venv, n, args.seconds))
-        cost = best["free"] / best["noisy"]
-        results[backend] = {**best, "cost": cost}
-        print(f"{backend:>8} {best['free']:>12.4g} {best['noisy']:>12.4g} {1e6 / best['free']:>17.3f} "
-              f"{1e6 / best['noisy']:>8.3f} {cost:>10.2f}x")
-    return results
-
+from sarf_gym.benchmarks.observation_noise import main
 
 if __name__ == "__main__":
     main()

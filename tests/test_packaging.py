@@ -39,7 +39,7 @@ def test_a_missing_optional_dependency_names_the_pip_command(monkeypatch):
 
 @pytest.mark.slow(sample=True)
 def test_a_built_wheel_runs_the_benchmark_and_the_training(tmp_path):
-    """Build the wheel, install it (with its pinned dependencies) into a fresh venv, run both commands."""
+    """Build the wheel, install it (with its pinned dependencies) into a fresh venv, run the commands."""
     subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(tmp_path / "dist"), str(ROOT)],
                    check=True, capture_output=True)
     (wheel,) = (tmp_path / "dist").glob("sarf_gym-*.whl")
@@ -50,9 +50,12 @@ def test_a_built_wheel_runs_the_benchmark_and_the_training(tmp_path):
                    check=True, capture_output=True)
     work = tmp_path / "work"
     work.mkdir()
-    for command in ("sarf-evaluate", "sarf-train"):
+    for command in ("sarf-evaluate", "sarf-train", "sarf-bench"):
         result = subprocess.run([str(bin_dir / command), "--help"], cwd=work, capture_output=True, text=True)
         assert result.returncode == 0 and "usage:" in result.stdout
+    result = subprocess.run([str(bin_dir / "python"), "-m", "sarf_gym.benchmarks.env_step", "--steps", "200", "--repeats", "1"],
+                            cwd=work, capture_output=True, text=True, check=True)
+    assert "ratio ScaraRRP-v0 / Pendulum-v1" in result.stdout
     subprocess.run([str(bin_dir / "sarf-train"), "--algo", "ppo", "--timesteps", "64", "--eval-freq", "1000000",
                     "--no-progress-bar"], cwd=work, check=True, capture_output=True)
     assert (work / "agents" / "models" / "ppo" / "paper-disturbed" / "seed0" / "metadata.json").is_file()
