@@ -112,6 +112,8 @@ def substep_disturbance(p, h, ts):
     return w0, wh, w1
 
 
+# Kept whole (81 lines): the single env runs it on floats at every step, where each extra Python call costs
+# ~0.1 us, and numba compiles it into the batched kernel; its four stages read as the textbook RK4.
 def rk4_substep(p, h, q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, w0, wh, w1):
     """One RK4 substep of length ``h`` of one arm; ``w0, wh, w1`` from :func:`substep_disturbance`.
 

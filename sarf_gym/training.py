@@ -48,6 +48,7 @@ Needs the ``rl`` extra (stable-baselines3, torch, pyyaml).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import json
 import os
@@ -358,25 +359,30 @@ class CheckpointHook(BaseCallback):
         return True
 
 
-def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
-          residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
-          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
-          label: str | None = None, root: Path | None = None, hyperparams: str | None = None, *,
-          hyperparam_overrides: dict | None = None, checkpoint_freq: int = 0, on_checkpoint=None,
-          resume_from: Path | None = None, extra_metadata: dict | None = None) -> Path:
-    """Train one agent and save it; returns its directory. ``out`` is the models directory (default
-    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
-    ``hyperparams`` names the YAML (default ``algo``); ``scenario`` defaults to the YAML's, else
-    paper-disturbed.
+@dataclasses.dataclass(frozen=True)
+class _Setup:
+    """What :func:`train` derives from its arguments and the YAML, checked, before it builds anything."""
 
-    For sweeps: ``hyperparam_overrides`` overrides entries of the YAML (a search's trial);
-    ``on_checkpoint(model)`` is called every ``checkpoint_freq`` agent steps (see :func:`save_checkpoint`);
-    ``resume_from`` is such a checkpoint to continue from (the remaining steps are trained);
-    ``extra_metadata`` is added to ``metadata.json`` (a sweep records its budget there)."""
-    if algo not in ALGOS:
-        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
-    root = Path.cwd() if root is None else Path(root)
-    torch.set_num_threads(1)
+    hp: dict
+    kwargs: dict
+    normalize: dict | None
+    n_envs: int
+    n_timesteps: int
+    scenario: str
+    env_kwargs: dict
+    train_env_kwargs: dict
+    specs: list
+    residual_meta: dict | None
+    repeat: int
+    label: str
+    models: Path
+    observation: dict
+
+
+def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
+           hyperparam_overrides) -> _Setup:
+    """:func:`train`'s settings, or a ValueError naming the bad one (in this order: scenario, label, residual
+    with the previous action, batched without a reward scale)."""
     hp = {**load_hyperparams(hyperparams or algo), **(hyperparam_overrides or {})}
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
     n_timesteps = timesteps or n_timesteps
@@ -402,35 +408,62 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
                              f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
                              f"{repeat} changes the reward's scale")
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
-    out = models / label / scenario / f"seed{seed}"
-    logs = root / "agents" / "logs" / label / scenario / f"seed{seed}"
-    venv = make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize)
-    model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **kwargs)
-    callback = MetricsEvalCallback(scenario, seed, repeat, residual_meta, label, normalize, observation=observation,
-                                   eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(logs), verbose=0)
+    return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,
+                  residual_meta, repeat, label, models, observation)
+
+
+def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
+          residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
+          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
+          label: str | None = None, root: Path | None = None, hyperparams: str | None = None, *,
+          hyperparam_overrides: dict | None = None, checkpoint_freq: int = 0, on_checkpoint=None,
+          resume_from: Path | None = None, extra_metadata: dict | None = None) -> Path:
+    """Train one agent and save it; returns its directory. ``out`` is the models directory (default
+    ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
+    ``hyperparams`` names the YAML (default ``algo``); ``scenario`` defaults to the YAML's, else
+    paper-disturbed.
+
+    For sweeps: ``hyperparam_overrides`` overrides entries of the YAML (a search's trial);
+    ``on_checkpoint(model)`` is called every ``checkpoint_freq`` agent steps (see :func:`save_checkpoint`);
+    ``resume_from`` is such a checkpoint to continue from (the remaining steps are trained);
+    ``extra_metadata`` is added to ``metadata.json`` (a sweep records its budget there)."""
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
+    root = Path.cwd() if root is None else Path(root)
+    torch.set_num_threads(1)
+    s = _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
+               hyperparam_overrides)
+    out = s.models / s.label / s.scenario / f"seed{seed}"
+    logs = root / "agents" / "logs" / s.label / s.scenario / f"seed{seed}"
+    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize)
+    model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
+    callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
+                                   observation=s.observation, eval_freq=max(eval_freq // s.n_envs, 1),
+                                   best_model_save_path=str(logs), verbose=0)
     callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from)
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
-    model.learn(total_timesteps=n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
+    model.learn(total_timesteps=s.n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
                 reset_num_timesteps=not resumed_at)
     wall = time.perf_counter() - started
+    n_timesteps = s.n_timesteps
     meta = {
-        "algo": algo, "label": label, "seed": seed, "scenario": scenario, "timesteps": n_timesteps,
-        "env_steps": n_timesteps * repeat, "action_repeat": repeat, "residual": residual_meta,
-        "observation": observation, "batched_env": batched, "n_envs": n_envs, "train_env_kwargs": train_env_kwargs,
-        "wall_time_s": round(wall, 1), "evaluation_time_s": round(callback.eval_seconds, 1),
-        "fps": round(n_timesteps / wall, 1), "machine": provenance.machine(),
-        "torch_threads": torch.get_num_threads(), "git_commit": commit, "hyperparameters": hp,
-        "hyperparameters_file": Path(hyperparams).name if str(hyperparams).endswith((".yml", ".yaml"))
-        else f"{hyperparams or algo}.yml", "env_kwargs": env_kwargs,
+        "algo": algo, "label": s.label, "seed": seed, "scenario": s.scenario, "timesteps": n_timesteps,
+        "env_steps": n_timesteps * s.repeat, "action_repeat": s.repeat, "residual": s.residual_meta,
+        "observation": s.observation, "batched_env": batched, "n_envs": s.n_envs,
+        "train_env_kwargs": s.train_env_kwargs, "wall_time_s": round(wall, 1),
+        "evaluation_time_s": round(callback.eval_seconds, 1), "fps": round(n_timesteps / wall, 1),
+        "machine": provenance.machine(), "torch_threads": torch.get_num_threads(), "git_commit": commit,
+        "hyperparameters": s.hp, "hyperparameters_file": Path(hyperparams).name
+        if str(hyperparams).endswith((".yml", ".yaml")) else f"{hyperparams or algo}.yml", "env_kwargs": s.env_kwargs,
         "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
         "learning_curve": "learning_curve.csv",
         **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
            if resume_from is not None else {}), **(extra_metadata or {}),
     }
-    save_agent(out, model, venv, normalize is not None, meta)
+    save_agent(out, model, venv, s.normalize is not None, meta)
     write_learning_curve(out / "learning_curve.csv", callback.curve)
-    print(f"saved {label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
+    print(f"saved {s.label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
     return out
 
 

@@ -88,6 +88,29 @@ def _select_backend(backend):
     return "numba", advance_arms_compiled(), observe_compiled()
 
 
+_AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
+                    AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP: AutoresetMode.SAME_STEP}
+
+
+def _autoreset_mode(autoreset_mode) -> AutoresetMode:
+    mode = _AUTORESET_MODES.get(autoreset_mode)
+    if mode is None:
+        raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
+    return mode
+
+
+def _final_info(info: dict, done: np.ndarray) -> dict:
+    """The info of the envs that ended (``done``) as SyncVectorEnv's ``final_info``: the entries, masks ``done``."""
+    final_info = {}
+    for key in _INFO_KEYS:
+        final_info[key] = info[key]
+        final_info["_" + key] = done.copy()
+    final_info["reward_terms"] = {key: info["reward_terms"][key] for key in REWARD_TERMS}
+    final_info["reward_terms"].update({"_" + key: done.copy() for key in REWARD_TERMS})
+    final_info["_reward_terms"] = done.copy()
+    return final_info
+
+
 @with_option_signature
 class ScaraRRPVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -99,19 +122,25 @@ class ScaraRRPVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError(f"the batched ScaraRRP-v0 does not render (render_mode must be None, got {render_mode!r}); "
                              "use the single env with render_mode")
-        modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
-                 AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP: AutoresetMode.SAME_STEP}
-        mode = modes.get(autoreset_mode)
-        if mode is None:
-            raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self.metadata = {**self.metadata, "autoreset_mode": _autoreset_mode(autoreset_mode)}
         self.num_envs = int(num_envs)
         self.config = make_config(scenario, **options)
         self.scenario = scenario
         self.backend, self._advance, self._observe_fn = _select_backend(backend)
-        cfg = self.config
         # one single env for its spaces and plants: the batched env must expose exactly the same
         template = ScaraRRPEnv(scenario=scenario, **options)
+        self._copy_single_env(template)
+        self._set_time_limits(max_episode_steps)
+        cfg = self.config
+        self._h = cfg.dt / cfg.substeps
+        self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
+        w = cfg.reward_weights
+        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"]], dtype=np.float64)
+        self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
+        self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._allocate_arms(template.reference)
+
+    def _copy_single_env(self, template: ScaraRRPEnv) -> None:
         self.single_action_space = template.action_space
         self.single_observation_space = template.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -122,8 +151,11 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._family = isinstance(self._reference_option, SineFamily)
         self._redraws = template._redraws
         self._obs_low, self._obs_high = template._obs_low, template._obs_high
-        self.dt = cfg.dt
-        limit = cfg.max_episode_steps
+        self._noise_std = template._noise_std
+        self.dt = self.config.dt
+
+    def _set_time_limits(self, max_episode_steps) -> None:
+        limit = self.config.max_episode_steps
         integer("max_episode_steps", max_episode_steps, allow_none=True)
         # The registration has no max_episode_steps: the horizon ends the episode, as in the single env.
         # A max_episode_steps given to make_vec acts as gym.make's TimeLimit: it truncates at that step
@@ -132,19 +164,15 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._time_limit = None if max_episode_steps is None else int(max_episode_steps)
         self.max_episode_steps = limit if max_episode_steps is None else min(limit, int(max_episode_steps))
         self._penalty_steps = limit
-        self._h = cfg.dt / cfg.substeps
-        self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
-        w = cfg.reward_weights
-        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"]], dtype=np.float64)
-        self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
-        self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
-        self._noise_std = template._noise_std
-        n = self.num_envs
+
+    def _allocate_arms(self, reference) -> None:
+        """The per-env state before the first reset, every env on the single env's ``reference``."""
+        n, cfg = self.num_envs, self.config
         # each env's current block, row-major by observation so that a step reads one contiguous (N, 6) row
         self._noise = np.zeros((NOISE_BLOCK, n, 6)) if self._noisy else None
         # each env's reference and arm: shared until an episode draws its own (a family, random masses)
-        self.references = [template.reference] * n
-        self.plants = [template.plant] * n
+        self.references = [reference] * n
+        self.plants = [self.plant] * n
         self._constants = constants_rows([self.plant] * (n if cfg.mass_randomisation != (0.0, 0.0) else 1))
         self._sine_width = self._reference_option.max_components if self._family else 0
         self._sine_params = np.zeros((n, 3, 1 + 3 * self._sine_width))
@@ -272,76 +300,82 @@ class ScaraRRPVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("ScaraRRP-v0 (batched): call reset() before step()")
-        actions = np.asarray(actions)
-        n = self.num_envs
-        if actions.shape != (n, 3):
-            raise ValueError(f"actions must have shape ({n}, 3), got {actions.shape}")
-        if actions.dtype.kind not in "fiub":
-            raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
-        a = np.ascontiguousarray(actions, dtype=np.float64)
+        a = self._checked_actions(actions)
         next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-        resetting = self._needs_reset if next_step else None
-        if resetting is not None and resetting.any():
-            a = a.copy()  # these envs only reset: their actions are ignored, as by SyncVectorEnv
+        # next-step autoreset: the envs that ended last step only reset, their actions ignored (as SyncVectorEnv)
+        resetting = self._needs_reset if next_step and self._needs_reset.any() else None
+        if resetting is not None:
+            a = a.copy()
             a[resetting] = 0.0
-        clipped = np.empty((n, 3))  # a fresh array: it becomes the previous action
-        torque = np.empty((n, 3))
-        saturated = np.empty(n, dtype=bool)
-        inside = np.empty(n, dtype=bool)
-        cfg = self.config
-        bad = self._advance(self._constants, self._h, cfg.substeps, self.dt, self._k, a, self._limit,
-                            cfg.position_limit, cfg.velocity_limit, self._q, self._qd,
-                            clipped, torque, saturated, inside)
-        if bad >= 0:
-            raise ValueError(f"action of env {bad} must be finite, got {actions[bad]!r}")
+        clipped, torque, saturated, inside = self._advance_arms(a, actions)
         previous, self._previous = self._previous, clipped
         self._k += 1
         terminated = ~inside
         truncated = (self._k >= self._penalty_steps) & inside
         if self._time_limit is not None:
             truncated |= self._k >= self._time_limit
-
-        if resetting is not None and resetting.any():  # next-step autoreset: these envs only reset
+        if resetting is not None:
             self._previous = clipped.copy()
             self._autoreset(np.flatnonzero(resetting))
-            terminated[resetting] = False
-            truncated[resetting] = False
-            inside[resetting] = True
-            torque[resetting] = 0.0
-            saturated[resetting] = False
+            for flags, value in ((terminated, False), (truncated, False), (inside, True), (torque, 0.0),
+                                 (saturated, False)):
+                flags[resetting] = value
         obs, info, reward = self._observe(torque, clipped, previous, inside, saturated, terminated.copy())
-        if resetting is not None and resetting.any():
+        if resetting is not None:
             reward[resetting] = 0.0
             for key in REWARD_TERMS:
                 info["reward_terms"][key][resetting] = 0.0
         done = terminated | truncated
         if next_step:
             self._needs_reset = done
-        elif done.any():  # same-step autoreset, as SyncVectorEnv: the reset obs and info, the final ones aside
-            rows = np.flatnonzero(done)
-            info["final_obs"] = np.where(done[:, None], obs, np.nan).astype(np.float32)
-            info["_final_obs"] = done.copy()
-            final_info = {}
-            for key in _INFO_KEYS:
-                final_info[key] = info[key]
-                final_info["_" + key] = done.copy()
-            final_info["reward_terms"] = {key: info["reward_terms"][key] for key in REWARD_TERMS}
-            final_info["reward_terms"].update({"_" + key: done.copy() for key in REWARD_TERMS})
-            final_info["_reward_terms"] = done.copy()
-            info["final_info"] = final_info
-            info["_final_info"] = done.copy()
-            self._previous = clipped.copy()
-            self._autoreset(rows)
-            reset_obs, reset_info, _ = self._observe_at_rest(rows)
-            obs[done] = reset_obs[done]
-            for key in _INFO_KEYS:
-                pick = done[:, None] if reset_info[key].ndim == 2 else done
-                info[key] = np.where(pick, reset_info[key], info[key])
-            info["reward_terms"] = {key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_")
-                                    else info["reward_terms"][key] for key in info["reward_terms"]}
-            if self._noisy:
-                self._last_obs = obs.copy()
+        elif done.any():
+            self._autoreset_same_step(done, clipped, obs, info)
         return obs, reward, terminated, truncated, info
+
+    def _checked_actions(self, actions) -> np.ndarray:
+        """``actions`` as a contiguous float64 ``(N, 3)`` array, or a ValueError naming what is wrong."""
+        actions = np.asarray(actions)
+        n = self.num_envs
+        if actions.shape != (n, 3):
+            raise ValueError(f"actions must have shape ({n}, 3), got {actions.shape}")
+        if actions.dtype.kind not in "fiub":
+            raise ValueError(f"actions must be real numbers, got dtype {actions.dtype}")
+        return np.ascontiguousarray(actions, dtype=np.float64)
+
+    def _advance_arms(self, a: np.ndarray, actions):
+        """Advance every arm one control period (the backend's kernel): ``(clipped, torque, saturated, inside)``.
+        A non-finite action is refused (naming the env and its ``actions`` row) before any arm moves."""
+        n, cfg = self.num_envs, self.config
+        clipped = np.empty((n, 3))  # a fresh array: it becomes the previous action
+        torque = np.empty((n, 3))
+        saturated = np.empty(n, dtype=bool)
+        inside = np.empty(n, dtype=bool)
+        bad = self._advance(self._constants, self._h, cfg.substeps, self.dt, self._k, a, self._limit,
+                            cfg.position_limit, cfg.velocity_limit, self._q, self._qd,
+                            clipped, torque, saturated, inside)
+        if bad >= 0:
+            raise ValueError(f"action of env {bad} must be finite, got {np.asarray(actions)[bad]!r}")
+        return clipped, torque, saturated, inside
+
+    def _autoreset_same_step(self, done, clipped, obs, info) -> None:
+        """Same-step autoreset, as SyncVectorEnv: the envs that ended reset now; ``obs`` and ``info`` (changed in
+        place) get their reset observation and info, the final ones under ``final_obs`` and ``final_info``."""
+        rows = np.flatnonzero(done)
+        info["final_obs"] = np.where(done[:, None], obs, np.nan).astype(np.float32)
+        info["_final_obs"] = done.copy()
+        info["final_info"] = _final_info(info, done)
+        info["_final_info"] = done.copy()
+        self._previous = clipped.copy()
+        self._autoreset(rows)
+        reset_obs, reset_info, _ = self._observe_at_rest(rows)
+        obs[done] = reset_obs[done]
+        for key in _INFO_KEYS:
+            pick = done[:, None] if reset_info[key].ndim == 2 else done
+            info[key] = np.where(pick, reset_info[key], info[key])
+        info["reward_terms"] = {key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_")
+                                else info["reward_terms"][key] for key in info["reward_terms"]}
+        if self._noisy:
+            self._last_obs = obs.copy()
 
     def _reference_rows(self):
         """The reference of every env as ``(1, 9)`` when all envs share the reference and the time (the

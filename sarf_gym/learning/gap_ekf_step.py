@@ -38,39 +38,23 @@ SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "q0", "e_growth", "
             "influence_exponent", "max_neurons", "use_bias", "prune_printed")
 
 
-def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
-    (eps_max, log_decay, eps_min, kappa, r_noise, q0, e_growth, e_prune, sigma_min, nexp, max_neurons, use_bias,
-     prune_printed) = settings
-    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
-    can_grow = n < max_neurons
-    nx = x.shape[0]
-    ny = a.shape[1]
-    m = h.shape[0]
-    diff = x - mu[:n]
-    d2 = np.einsum("ij,ij->i", diff, diff)
-    phi = np.exp(-d2 / sigma[:n] ** 2)
-    yhat = phi @ a[:n] + (bias if use_bias else 0.0)
-    error[:] = y - h @ yhat
-    sq[0] = float(error @ error)
-    r = int(np.argmin(d2))
-    d = math.sqrt(d2[r])
-    vol_sum = float(((1.8 * sigma[:n]) ** nexp).sum())
-    if can_grow and d > eps_n:
-        new_vol = (1.8 * kappa * d) ** nexp
-        if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
-            posterior[:] = yhat
-            return GROW, r, d
-
-    a_r = a[r].copy()
-    s_r = float(sigma[r])
-    phi_r = float(phi[r])
+def _measurement_jacobian(a_r, s_r, phi_r, diff_r, d2_r, h):
+    """``B^T``: the derivative of the measurement ``H yhat`` by the nearest unit's ``w = [a_r, mu_r, sigma_r]``."""
+    ny, nx = a_r.shape[0], diff_r.shape[0]
     z = ny + nx + 1
-    bt = np.zeros((ny, z))  # d yhat / d w, w = [a_r, mu_r, sigma_r]
+    bt = np.zeros((ny, z))  # d yhat / d w
     bt[np.arange(ny), np.arange(ny)] = phi_r
     g = 2.0 * phi_r / (s_r * s_r)
-    bt[:, ny:ny + nx] = np.outer(a_r, g * diff[r])
-    bt[:, z - 1] = a_r * (g * d2[r] / s_r)
-    bt = h @ bt  # B^T of the measurement y = H yhat
+    bt[:, ny:ny + nx] = np.outer(a_r, g * diff_r)
+    bt[:, z - 1] = a_r * (g * d2_r / s_r)
+    return h @ bt
+
+
+def _ekf_update(mu, sigma, a, p, bias, pb, h, r, bt, s_r, error, r_noise, q0, sigma_min, use_bias):
+    """The EKF step of unit ``r`` (and of the bias, with its own covariance ``pb``), in place; returns the
+    bias's change (zeros without a bias)."""
+    ny, z = a.shape[1], bt.shape[1]
+    nx, m = z - ny - 1, h.shape[0]
     pr = p[r]
     pbr = pr @ bt.T
     innov = bt @ pbr + r_noise * np.eye(m)
@@ -91,6 +75,34 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, poste
         bias += db
         pb_new = pb - gain_b @ pbb.T
         pb[:] = 0.5 * (pb_new + pb_new.T)
+    return db
+
+
+def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
+    (eps_max, log_decay, eps_min, kappa, r_noise, q0, e_growth, e_prune, sigma_min, nexp, max_neurons, use_bias,
+     prune_printed) = settings
+    eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
+    can_grow = n < max_neurons
+    diff = x - mu[:n]
+    d2 = np.einsum("ij,ij->i", diff, diff)
+    phi = np.exp(-d2 / sigma[:n] ** 2)
+    yhat = phi @ a[:n] + (bias if use_bias else 0.0)
+    error[:] = y - h @ yhat
+    sq[0] = float(error @ error)
+    r = int(np.argmin(d2))
+    d = math.sqrt(d2[r])
+    vol_sum = float(((1.8 * sigma[:n]) ** nexp).sum())
+    if can_grow and d > eps_n:
+        new_vol = (1.8 * kappa * d) ** nexp
+        if math.sqrt(float(error @ error)) * new_vol / (vol_sum + new_vol) > e_growth:
+            posterior[:] = yhat
+            return GROW, r, d
+
+    a_r = a[r].copy()
+    s_r = float(sigma[r])
+    phi_r = float(phi[r])
+    bt = _measurement_jacobian(a_r, s_r, phi_r, diff[r], d2[r], h)
+    db = _ekf_update(mu, sigma, a, p, bias, pb, h, r, bt, s_r, error, r_noise, q0, sigma_min, use_bias)
 
     du = x - mu[r]
     phi_new = math.exp(-float(du @ du) / (sigma[r] * sigma[r]))
@@ -106,6 +118,8 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, poste
     return code, r, d
 
 
+# Kept whole (about 170 lines): numba compiles it into one kernel of ~1 us a sample; the loops transcribe
+# step_numpy line for line (tests/test_gap_ekf.py holds them to 1e-10), and helpers would add calls.
 def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
     r_noise, q0, e_growth, e_prune, sigma_min = settings[4], settings[5], settings[6], settings[7], settings[8]

@@ -80,6 +80,8 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stat
     return ADJUST, d
 
 
+# Kept whole (about 80 lines): numba compiles it into one kernel; it transcribes step_numpy loop for loop
+# (tests/test_learners.py holds them together).
 def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
                 error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
