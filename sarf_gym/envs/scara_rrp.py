@@ -1,103 +1,8 @@
 """``ScaraRRP-v0``: trajectory tracking with the paper's 3-DOF RRP SCARA arm.
 
-The arm follows :mod:`sarf_gym.plant` (the paper's model, corrected), integrated by RK4 with the torque
-held over each control period. The task is to track a reference (the paper's ``1 + sin(pi t)`` on every
-joint) despite friction, the disturbance Gamma_d = 5 sin(2t) and a mass error that the nominal model does
-not know.
-
-## Action
-
-``Box(-1, 1, (3,), float32)``: normalised joint torques. ``action * torque_limit`` is applied (N m for
-joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
-saturates); ``info["torque"]`` is what was applied. NaN/inf, a shape other than ``(3,)``, or anything
-but real numbers (strings, bytes, objects) raises a ValueError naming the value.
-
-## Observation
-
-``Box((15,), float32)``, what a real controller measures plus the reference the paper's controller uses:
-
-=======  ===============  ======================================  ===============================
-index    symbol           meaning                                 unit
-=======  ===============  ======================================  ===============================
-0-2      q                joint positions (with position_noise)   rad, rad, m
-3-5      q'               joint velocities (with velocity_noise)  rad/s, rad/s, m/s
-6-8      q_d              reference position                      rad, rad, m
-9-11     q_d'             reference velocity                      rad/s, rad/s, m/s
-12-14    q_d''            reference acceleration                  rad/s^2, rad/s^2, m/s^2
-=======  ===============  ======================================  ===============================
-
-Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (both at most float32's maximum, so that
-every observation is finite); the reference entries are bounded by the reference's amplitudes (by the
-family's range for a family of random references). The noise of q and q' comes from the env's generator
-in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of 6 standard normals, row ``j`` for the
-``j``-th observation since the block began, times the std, then clipped to the bounds (the batched env
-draws the same blocks per env).
-
-With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the 15
-above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)`` (``feature_scales``) and the
-previous clipped action, computed from the 15 by :func:`sarf_gym.features.tracking_features`, the function a
-trained agent calls itself on the standard observation at evaluation.
-
-## Reward
-
-A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
-clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
-
-    r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2)
-
-with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
-(``reward="log"``). Default weights 1, 0.01, 0.001, 0; ``reward_scale`` 1. The reward uses the true state,
-not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward (``position``,
-``velocity``, ``torque``, ``increment``; they sum to the reward up to rounding). The one definition of
-the cost is :func:`sarf_gym.task.tracking_cost`.
-
-## Termination and truncation
-
-=============  ===============================================================================
-terminated     the state left the box ``|q| <= position_limit``, ``|q'| <= velocity_limit`` or
-               became non-finite: ``info["diverged"] = True``, the observation holds the last
-               finite state clipped to the box, and the reward is that step's cost times the steps
-               left in the episode (so ending early never pays)
-truncated      after ``horizon / dt`` steps (5000 by default): the env's own limit, the only one
-               (the registration adds no TimeLimit, so ``gym.make(..., horizon=10)`` runs 10 s).
-               A ``max_episode_steps`` given to ``gym.make`` adds Gymnasium's TimeLimit on top; it
-               can only end the episode earlier, and the divergence penalty still counts the
-               steps to the horizon: shorten an episode with ``horizon`` instead.
-=============  ===============================================================================
-
-## Start state (``reset(seed, options)``)
-
-The paper gives none. ``start="rest"`` (the default) is q = 0, q' = 0; ``"reference"`` puts the arm on the
-reference at t = 0 (``q = q_d(0)``, ``q' = q_d'(0)``); ``"random"`` draws q uniformly within the
-reference's range widened by 0.5 and q' within +-the reference's peak speed; ``"mixed"`` starts on the
-reference within +-0.05 rad (m) and +-0.5 rad/s (m/s) with probability ``reference_start_share``, else as
-``"random"``. ``start_noise`` adds uniform noise of that half-width to q and q'. ``options`` may carry
-``start``, ``start_noise``, and explicit ``q0`` and ``qd0`` (3 numbers each; they replace the start state
-and take no noise).
-
-Per episode, from the env's generator and in this order: the reference, when ``reference`` is a family
-(``"random-sines"``: :class:`sarf_gym.trajectories.SineFamily`, scaled to need at most 80 % of the torque
-limits with the disturbances' bound on top), the masses, when ``mass_randomisation`` is not zero
-(``env.unwrapped.plant`` is then that episode's arm), then the start state.
-
-## Options
-
-Every field of :class:`sarf_gym.scenarios.ScaraRRPConfig` is a keyword of ``gym.make``, plus ``scenario``
-(one of :data:`sarf_gym.scenarios.SCENARIOS`; explicit options override it) and ``render_mode``
-(``"rgb_array"`` or ``"human"``).
-
-## Info
-
-``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
-``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``,
-``reward_terms`` (see Reward; zeros after a reset), and ``privileged``: a read-only mapping with the
-true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
-at the reported state. It is computed only when read,
-and it is never part of the observation: only simulation has it.
-
-The true plant is ``env.unwrapped.plant``; the model a controller may know is
-``env.unwrapped.nominal_plant`` (nominal masses, no disturbance terms). The current state is
-``env.unwrapped.q``, ``env.unwrapped.qd`` and ``env.unwrapped.t``.
+The spec (action, observation, reward, start, episode end, info, options, version history) is the
+docstring of :class:`ScaraRRPEnv`, as Gymnasium's classic-control envs have it; the functions here are
+shared with the batched env (:mod:`sarf_gym.envs.scara_rrp_vector`).
 """
 
 from __future__ import annotations
@@ -316,6 +221,129 @@ def _three_finite(name: str, value) -> tuple[float, float, float]:
 
 @with_option_signature
 class ScaraRRPEnv(gym.Env):
+    """Trajectory tracking with the paper's 3-DOF RRP SCARA arm (``ScaraRRP-v0``).
+
+    ## Description
+
+    The arm follows :mod:`sarf_gym.plant` (the paper's model, corrected: two revolute joints and a prismatic
+    one, with friction), integrated by RK4 with the torque held over each control period ``dt`` (1 ms). The
+    task is to track a reference (the paper's ``q_d = 1 + sin(pi t)`` on every joint) despite friction, the
+    disturbance Gamma_d = 5 sin(2t) and a mass error that the nominal model does not know. The true plant
+    is ``env.unwrapped.plant``; the model a controller may know is ``env.unwrapped.nominal_plant`` (nominal
+    masses, no disturbance terms). The current state is ``env.unwrapped.q``, ``env.unwrapped.qd`` and
+    ``env.unwrapped.t``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: normalised joint torques. ``action * torque_limit`` is applied (N m for
+    joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
+    saturates; :func:`sarf_gym.integrator.saturate`); ``info["torque"]`` is what was applied. NaN/inf, a
+    shape other than ``(3,)``, or anything but real numbers (strings, bytes, objects) raises a ValueError
+    naming the value.
+
+    ## Observation Space
+
+    ``Box((15,), float32)``, what a real controller measures plus the reference the paper's controller uses:
+
+    =======  ===============  ======================================  ===============================
+    index    symbol           meaning                                 unit
+    =======  ===============  ======================================  ===============================
+    0-2      q                joint positions (with position_noise)   rad, rad, m
+    3-5      q'               joint velocities (with velocity_noise)  rad/s, rad/s, m/s
+    6-8      q_d              reference position                      rad, rad, m
+    9-11     q_d'             reference velocity                      rad/s, rad/s, m/s
+    12-14    q_d''            reference acceleration                  rad/s^2, rad/s^2, m/s^2
+    =======  ===============  ======================================  ===============================
+
+    Bounds: ``|q| <= position_limit``, ``|q'| <= velocity_limit`` (both at most float32's maximum, so that
+    every observation is finite); the reference entries are bounded by the reference's amplitudes (by the
+    family's range for a family of random references). The noise of q and q' comes from the env's generator
+    in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of 6 standard normals, row ``j`` for the
+    ``j``-th observation since the block began, times the std, then clipped to the bounds (the batched env
+    draws the same blocks per env).
+
+    With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the
+    15 above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)``
+    (``feature_scales``) and the previous clipped action, computed from the 15 by
+    :func:`sarf_gym.features.tracking_features`, the function a trained agent calls itself on the standard
+    observation at evaluation.
+
+    ## Rewards
+
+    A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
+    clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
+
+        r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2)
+
+    with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
+    (``reward="log"``). Default weights 1, 0.01, 0.001, 0; ``reward_scale`` 1. The reward uses the true
+    state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
+    (``position``, ``velocity``, ``torque``, ``increment``; they sum to the reward up to rounding). The one
+    definition of the cost is :func:`sarf_gym.task.tracking_cost`. A diverged step costs that step's cost
+    times the steps left in the episode (see Episode End), so ending early never pays.
+
+    ## Starting State
+
+    Set by ``reset(seed, options)``; the paper gives none. ``start="rest"`` (the default) is q = 0, q' = 0;
+    ``"reference"`` puts the arm on the reference at t = 0 (``q = q_d(0)``, ``q' = q_d'(0)``); ``"random"``
+    draws q uniformly within the reference's range widened by 0.5 and q' within +-the reference's peak
+    speed; ``"mixed"`` starts on the reference within +-0.05 rad (m) and +-0.5 rad/s (m/s) with probability
+    ``reference_start_share``, else as ``"random"``. ``start_noise`` adds uniform noise of that half-width
+    to q and q'. ``options`` may carry ``start``, ``start_noise``, and explicit ``q0`` and ``qd0`` (3
+    numbers each; they replace the start state and take no noise). A start that could leave the box is
+    refused before anything is drawn.
+
+    Per episode, from the env's generator and in this order: the reference, when ``reference`` is a family
+    (``"random-sines"``: :class:`sarf_gym.trajectories.SineFamily`, scaled to need at most 80 % of the
+    torque limits with the disturbances' bound on top), the masses, when ``mass_randomisation`` is not zero
+    (``env.unwrapped.plant`` is then that episode's arm), then the start state.
+
+    ## Episode End
+
+    =============  ===============================================================================
+    terminated     the state left the box ``|q| <= position_limit``, ``|q'| <= velocity_limit`` or
+                   became non-finite: ``info["diverged"] = True``, the observation holds the last
+                   finite state clipped to the box, and the reward is that step's cost times the steps
+                   left in the episode (so ending early never pays)
+    truncated      after ``horizon / dt`` steps (5000 by default): the env's own limit, the only one
+                   (the registration adds no TimeLimit, so ``gym.make(..., horizon=10)`` runs 10 s).
+                   A ``max_episode_steps`` given to ``gym.make`` adds Gymnasium's TimeLimit on top; it
+                   can only end the episode earlier, and the divergence penalty still counts the
+                   steps to the horizon: shorten an episode with ``horizon`` instead.
+    =============  ===============================================================================
+
+    ## Info
+
+    ``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
+    ``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``,
+    ``reward_terms`` (see Rewards; zeros after a reset), and ``privileged``: a read-only mapping with the
+    true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
+    at the reported state. It is computed only when read, and it is never part of the observation: only
+    simulation has it.
+
+    ## Arguments
+
+    ``gym.make("ScaraRRP-v0", render_mode=None, scenario=None, **options)``:
+
+    ``render_mode``
+        ``None``, ``"rgb_array"`` (headless) or ``"human"`` (a pygame window).
+    ``scenario``
+        a name of :data:`sarf_gym.scenarios.SCENARIOS` (each with a description of what it tests), or
+        ``None`` for the defaults; explicit options override its values.
+    ``options``
+        every field of :class:`sarf_gym.scenarios.ScaraRRPConfig`, keyword-only (``inspect.signature``
+        lists them with their defaults). Its table follows.
+
+    OPTIONS_TABLE
+
+    ## Version History
+
+    * v0: the only version. Within it, changes that left a default episode's numbers as they were: the
+      options of the tracking formulation (off by default), ``info["reward_terms"]``, the horizon as the
+      only time limit (the registration's 5000-step TimeLimit removed: a default episode still ends at
+      step 5000), the explicit signature built from ``ScaraRRPConfig``.
+    """
+
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
     def __init__(self, render_mode: str | None = None, scenario: str | None = None, **options):

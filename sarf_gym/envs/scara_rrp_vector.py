@@ -3,48 +3,13 @@
     envs = gym.make_vec("ScaraRRP-v0", num_envs=1024, vectorization_mode="vector_entry_point",
                         scenario="paper-disturbed")
 
-It behaves as a ``SyncVectorEnv`` of N single envs (:mod:`sarf_gym.envs.scara_rrp`, through
-``gym.make``), bit for bit: the same options, scenarios, spaces, reward, termination and truncation, and
-the same physics (both run the one scalar transcription of the RK4 step in :mod:`sarf_gym.integrator`).
-That includes Gymnasium's two autoreset modes (``autoreset_mode`` "next_step", the default, or
-"same_step", whose info carries ``final_obs`` and ``final_info`` for the envs that ended), per-env
-seeding (env i gets ``seed + i``), ``reset(options={"reset_mask": mask})`` (a bool array; the other envs
-keep their state and observation), and ``reset`` options given per env (``q0``/``qd0`` of shape ``(3,)``
-or ``(N, 3)``), all checked before anything changes. ``tests/test_vector_env.py`` compares every
-observation, reward, flag and info entry. Differences: ``final_obs`` is one float32 ``(N, 15)`` array
-with NaN rows for the envs that did not end (``SyncVectorEnv`` has an object array), and there is no
-``privileged`` info entry (see below).
-
-Two backends do the per-step work, selected by the ``backend`` keyword:
-
-=========  =============================================================================================
-"numba"    the default (``"auto"``): one compiled loop over arms advances them
-           (:func:`sarf_gym.integrator.advance_arms_compiled`) and one fills the observation, info and
-           cost (:func:`observe_compiled`). About 3x faster than "numpy" at N = 4096.
-"numpy"    the reference: the same transcription run on arrays of shape ``(N,)``
-           (:func:`sarf_gym.integrator.advance_arms`, :func:`observe`). Tests hold the two backends
-           bit-equal to each other and to N single envs.
-=========  =============================================================================================
-
-Info holds arrays with one row per env, with Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``,
-``qd_des``, ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged``, and ``reward_terms`` (a
-dict of ``(N,)`` arrays with its own masks, as ``SyncVectorEnv`` nests the single env's dict). The ``(N, 3)``
-entries are views of one fresh buffer per step.
-
-The learning formulation's options (:class:`sarf_gym.scenarios.ScaraRRPConfig`) work per env as in the
-single env: a reference family draws each env's reference per episode (evaluated for all envs at their
-own times by :func:`sarf_gym.trajectories.sine_rows`), ``mass_randomisation`` each env's arm (the kernels
-then take one row of plant constants per arm), features and the previous action are appended by
-:func:`sarf_gym.features.tracking_features`, and the cost is :func:`sarf_gym.task.tracking_cost`.
-
-The privileged terms are not batched: use
-:class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]``.
-
-Random draws (``start="random"``, ``start_noise``, observation noise) come from each env's own
-generator so that they equal the single env's. Start states loop over the envs that reset; observation
-noise is drawn in blocks of :data:`~sarf_gym.envs.scara_rrp.NOISE_BLOCK` observations per env (as the
-single env draws it), so that a step adds it to every env at once and the loop over envs runs once per
-block. The physics never loops in Python.
+The spec is the docstring of :class:`ScaraRRPVectorEnv` (what differs from or batches the single env's,
+:class:`~sarf_gym.envs.scara_rrp.ScaraRRPEnv`). Random draws (``start="random"``, ``start_noise``,
+observation noise) come from each env's own generator so that they equal the single env's. Start states
+loop over the envs that reset; observation noise is drawn in blocks of
+:data:`~sarf_gym.envs.scara_rrp.NOISE_BLOCK` observations per env (as the single env draws it), so that a
+step adds it to every env at once and the loop over envs runs once per block. The physics never loops in
+Python.
 """
 
 from __future__ import annotations
@@ -113,6 +78,93 @@ def _final_info(info: dict, done: np.ndarray) -> dict:
 
 @with_option_signature
 class ScaraRRPVectorEnv(VectorEnv):
+    """``N`` arms of ``ScaraRRP-v0`` stepped together, bit-equal to a ``SyncVectorEnv`` of ``N`` single envs.
+
+    ## Description
+
+    The task, physics and rules of :class:`~sarf_gym.envs.scara_rrp.ScaraRRPEnv` (its docstring is the full
+    spec; only what differs or is batched is said here), for ``N`` envs at once with no Python loop over
+    envs in the physics. Both run the one scalar transcription of the RK4 step in
+    :mod:`sarf_gym.integrator` and the one tracking cost of :mod:`sarf_gym.task`. ``self.plant`` and
+    ``self.nominal_plant`` are the single env's; ``self.plants`` and ``self.references`` hold each env's
+    current arm and reference. ``tests/test_vector_env.py`` compares every observation, reward, flag and
+    info entry with a ``SyncVectorEnv`` of single envs, for both backends and both autoreset modes.
+
+    ## Action Space
+
+    ``Box(-1, 1, (N, 3), float32)`` (``batch_space`` of the single env's): one row of normalised torques per
+    env, clipped as in the single env. A shape other than ``(N, 3)``, a dtype that is not real numbers, or a
+    non-finite entry (naming the env) raises a ValueError before any arm moves.
+
+    ## Observation Space
+
+    ``Box((N, 15), float32)`` (``(N, 27)`` or ``(N, 30)`` with the tracking features): one row per env, as
+    the single env's, with the same bounds and observation noise drawn from each env's own generator in
+    the same blocks of ``NOISE_BLOCK`` observations.
+
+    ## Rewards
+
+    ``(N,)`` float64, each env's reward as in the single env; ``info["reward_terms"]`` is a dict of ``(N,)``
+    arrays with its own ``_key`` masks (as ``SyncVectorEnv`` nests the single env's dict).
+
+    ## Starting State
+
+    ``reset(seed=None, options=None)`` as the single env's, per env: env ``i`` gets ``seed + i`` (or a
+    sequence of ``N`` seeds); ``q0``/``qd0`` of shape ``(3,)`` or ``(N, 3)``; ``options["reset_mask"]`` (a bool
+    array of shape ``(N,)``) resets only those envs, the others keeping their state, generator and
+    observation. Every option and every drawn start is checked before any env changes.
+
+    ## Episode End
+
+    ``terminated`` and ``truncated`` are ``(N,)`` bool arrays, each env's as in the single env. The ended
+    envs reset as ``autoreset_mode`` says (Gymnasium's two modes): ``"next_step"`` (the default) resets them
+    at the next ``step``, whose actions for them are ignored (reward 0, flags False); ``"same_step"`` resets
+    them in the step that ended them, returning their reset observation and info, the final ones under
+    ``info["final_obs"]`` (one float32 ``(N, 15)`` array, NaN rows for the envs that did not end, where
+    ``SyncVectorEnv`` has an object array) and ``info["final_info"]``.
+
+    ## Info
+
+    Arrays with one row per env and Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``, ``qd_des``,
+    ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged`` and ``reward_terms``; the
+    ``(N, 3)`` entries are views of one fresh buffer per step. There is no ``privileged`` entry: use
+    :class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]`` and ``info["qd"]``.
+
+    ## Arguments
+
+    ``gym.make_vec("ScaraRRP-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)``, or
+    ``ScaraRRPVectorEnv(num_envs, scenario=None, max_episode_steps=None, autoreset_mode="next_step",
+    render_mode=None, backend="auto", **options)``:
+
+    ``num_envs``
+        the number of arms N (an integer >= 1).
+    ``scenario``
+        as the single env's.
+    ``max_episode_steps``
+        ``None`` (the horizon ends the episode), or a step count that truncates earlier, as ``gym.make``'s
+        TimeLimit does on the single env (the divergence penalty still counts the horizon's steps).
+    ``autoreset_mode``
+        ``"next_step"`` or ``"same_step"`` (or Gymnasium's ``AutoresetMode``), see Episode End.
+    ``render_mode``
+        ``None`` only: the batched env does not render (render a single env).
+    ``backend``
+        ``"auto"`` (the default), ``"numba"`` or ``"numpy"``, by the one rule of
+        :func:`sarf_gym.backends.resolve_backend`: "numba" runs one compiled loop over arms
+        (:func:`sarf_gym.integrator.advance_arms_compiled`, :func:`~sarf_gym.task.observe_compiled`; about 3x
+        faster than "numpy" at N = 4096); "numpy", the reference, runs the same transcription on arrays of
+        shape ``(N,)``. Tests hold the two bit-equal to each other and to N single envs.
+    ``options``
+        every field of :class:`sarf_gym.scenarios.ScaraRRPConfig`, per env as in the single env (a reference
+        family draws each env's reference per episode, ``mass_randomisation`` each env's arm). Its table
+        follows.
+
+    OPTIONS_TABLE
+
+    ## Version History
+
+    * v0: the only version, as the single env's (the same changes within it).
+    """
+
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 1, scenario: str | None = None, max_episode_steps: int | None = None,
