@@ -446,7 +446,7 @@ class ScaraRRPEnv(gym.Env):
         self._state = q0 + qd0
         self._k = 0
         self._previous = (0.0, 0.0, 0.0)
-        obs, info = self._observe(ref0, (0.0, 0.0, 0.0), False)
+        obs, info = self._observe(0.0, ref0, (0.0, 0.0, 0.0), False)
         info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)
         if self.render_mode == "human":
             self.render()
@@ -457,14 +457,15 @@ class ScaraRRPEnv(gym.Env):
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
         a1, a2, a3, saturated = self._clipped_action(action)  # the actuator saturates: clip, then scale
         lim = self._torque_limit
-        torque = (a1 * lim[0], a2 * lim[1], a3 * lim[2])
+        tau1, tau2, tau3 = a1 * lim[0], a2 * lim[1], a3 * lim[2]
         previous = self._state
+        k = self._k
         try:
-            new = self._step_fn(*previous, torque[0], torque[1], torque[2], self._k * self.dt)
+            new = self._step_fn(*previous, tau1, tau2, tau3, k * self.dt)
         except (ValueError, ZeroDivisionError):  # sin/cos of an overflowed stage, or worse: not finite
             new = (math.nan,) * 6
-        self._k += 1
-        t = self._k * self.dt
+        self._k = k = k + 1
+        t = k * self.dt
         ql, vl = self._q_lim, self._v_lim
         # written so that NaN fails the test
         inside = (
@@ -484,12 +485,12 @@ class ScaraRRPEnv(gym.Env):
         self._previous = (a1, a2, a3)
         q1, q2, q3, v1, v2, v3 = self._state
         error = (q1 - ref[0], q2 - ref[1], q3 - ref[2])
-        obs, info = self._observe(ref, torque, saturated, error)
+        obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, error)
         position, velocity, effort, increment = self._cost(
             *error, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
-        factor = float(1 + max(self.max_episode_steps - self._k, 0)) if terminated else 1.0
+        factor = float(1 + max(self.max_episode_steps - k, 0)) if terminated else 1.0
         if terminated:
             info["diverged"] = True
         scale = self._reward_scale
@@ -497,8 +498,8 @@ class ScaraRRPEnv(gym.Env):
         share = -(factor * scale)  # each term's share of the reward
         info["reward_terms"] = {"position": position * share, "velocity": velocity * share,
                                 "torque": effort * share, "increment": increment * share}
-        truncated = self._k >= self.max_episode_steps and not terminated
-        if self.render_mode == "human" and self._k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
+        truncated = k >= self.max_episode_steps and not terminated
+        if self.render_mode == "human" and k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
         return obs, reward, terminated, truncated, info
 
@@ -525,7 +526,7 @@ class ScaraRRPEnv(gym.Env):
         a1, a2, a3 = saturate(a1, a2, a3)
         return a1, a2, a3, a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
 
-    def _observe(self, ref, torque, saturated: bool, error=None):
+    def _observe(self, t: float, ref, torque, saturated: bool, error=None):
         # one fresh float64 buffer per step: the info arrays are views of it, so a caller may keep them
         s = self._state
         if error is None:
@@ -546,7 +547,6 @@ class ScaraRRPEnv(gym.Env):
         if self._features:
             obs = tracking_features(obs, self._previous if self.config.observe_previous_action else None,
                                     self.config.feature_scales)
-        t = self._k * self.dt
         self._last_reference = ref
         info = {
             "t": t,
