@@ -23,6 +23,8 @@ from sarf_gym import agents
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.evaluation import make_eval_env
 
+__all__ = ["DEFAULT_AGENTS", "one_episode", "measure", "main"]
+
 DEFAULT_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-ls")
 
 

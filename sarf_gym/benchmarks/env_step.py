@@ -19,6 +19,8 @@ import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
 
+__all__ = ["steps_per_second", "main"]
+
 
 def steps_per_second(env, action, n_steps: int) -> float:
     env.reset(seed=0)

@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+__all__ = ["TIMING", "evaluate_command", "run", "untimed", "main"]
+
 TIMING = "compute_time_per_step_us"
 
 

@@ -20,6 +20,8 @@ import numpy as np
 
 import sarf_gym  # noqa: F401
 
+__all__ = ["NOISE", "rate", "main"]
+
 NOISE = {"position_noise": 1e-3, "velocity_noise": 1e-2}
 
 

@@ -17,6 +17,8 @@ import numpy as np
 
 from sarf_gym.optional import require
 
+__all__ = ["fps", "main"]
+
 PURPOSE = "The SB3 FPS benchmark"
 
 

@@ -34,6 +34,9 @@ import tempfile
 import time
 from pathlib import Path
 
+__all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_trial_costs", "makespan", "measure_overhead",
+           "main"]
+
 SEEDS, SCENARIOS, CORES = 10, 6, 2
 #: Trainings run at once on this 2-core machine when the committed agents were trained (README, "What each
 #: trained agent took"): each had min(1, 2 / n) of a core, so a trial on a core of its own takes that share.
@@ -42,10 +45,11 @@ CONCURRENCY = {"ppo": 2, "ppo-6m": 3, "sac": 2, "td3": 2, "ppo-residual-computed
 LAST_MEASURED = {"trial_overhead_s": 6.5, "driver_overhead_s": 14.1}  # 2026-12-16, 20 k-step trials
 
 
-def per_trial_costs(root: Path) -> dict[str, float]:
-    """Seconds of one core per trial, by label: the mean wall time of its committed seeds under ``root``."""
+def per_trial_costs(root: Path | None = None) -> dict[str, float]:
+    """Seconds of one core per trial, by label: the mean wall time of its committed seeds under ``root`` (the
+    current directory by default)."""
     costs = {}
-    models = root / "agents" / "models"
+    models = (Path.cwd() if root is None else Path(root)) / "agents" / "models"
     if not models.is_dir():
         raise SystemExit(f"{models} is not a directory: the projection needs the committed agents (run in a checkout)")
     for label_dir in sorted(models.iterdir()):

@@ -20,6 +20,8 @@ import numpy as np
 import sarf_gym  # noqa: F401
 from sarf_gym.optional import require
 
+__all__ = ["rate", "ppo_fps", "main"]
+
 
 def rate(venv, n_envs: int, seconds: float) -> float:
     venv.reset(seed=0)
