@@ -96,6 +96,7 @@ def test_update_returns_the_posterior_and_records_the_prior_error(name):
         post = net.update(x, y)
         np.testing.assert_allclose(net.last_error, y - before, atol=1e-12)
         np.testing.assert_allclose(post, net.predict(x), atol=1e-9)
+        np.testing.assert_array_equal(net.predict_unchecked(x), net.predict(x))  # the controller's hot path
         prior_sq, posterior_sq = net.last_squared_errors
         assert prior_sq == pytest.approx(float(net.last_error @ net.last_error), abs=1e-15)
         assert posterior_sq == pytest.approx(float((y - post) @ (y - post)), abs=1e-12)

@@ -315,3 +315,34 @@ def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path
     paths = write_learning_curve_figures(tmp_path / "models", tmp_path / "figures")
     assert [p.name for p in paths] == ["learning_curves_steps.png", "learning_curves_wall.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def _committed_models():
+    return [paths[0] for paths in find_saved_agents(Path(__file__).parents[1] / "agents" / "models").values()]
+
+
+@pytest.mark.parametrize("which", ["ppo", "sac", "td3", "residual", "committed"])
+def test_the_evaluation_forward_gives_predicts_bits(trained, which):
+    """``deterministic_action`` is the evaluation's shortcut past ``predict``: it must give the same bits
+    as SB3's own predict (the reference), for every algorithm (squashed and clipped action spaces), on the
+    observations of a real episode (normalised: float64) and on far ones (clipped actions)."""
+    from sarf_gym.agents.rl import deterministic_action
+
+    env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.3, max_episode_steps=300)
+    paths = _committed_models() if which == "committed" else [trained[1][which]]
+    assert paths
+    rng = np.random.default_rng(3)
+    for path in paths:
+        agent = SB3Agent.load(path, env=env)
+        obs, info = env.reset(seed=0)
+        agent.reset(0)
+        inputs = []
+        for k in range(300):
+            if k % 7 == 0:
+                inputs.append(agent.policy_input(obs))
+            obs, *_, info = env.step(agent.act(obs, info))
+        inputs += [rng.normal(scale=50.0, size=np.shape(inputs[0])).astype(np.float32) for _ in range(20)]
+        for x in inputs:
+            x = x if agent.normalizer is None else agent.normalizer.normalize_obs(x)
+            expected, _ = agent.model.predict(x, deterministic=True)
+            np.testing.assert_array_equal(deterministic_action(agent.model.policy, x), expected)

@@ -285,7 +285,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         return m, c, f, g3
 
     def _predict_all(self, inputs):
-        return {name: net.predict(inputs[name]) for name, net in self.networks.items()}
+        # the inputs are built here from a checked observation (finite float64 vectors)
+        return {name: net.predict_unchecked(inputs[name]) for name, net in self.networks.items()}
 
     def switching_gains(self, s, ds):
         return self.fuzzy.gains(s, ds)

@@ -33,7 +33,7 @@ from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.features import OBSERVATION_OPTIONS, tracking_features
 from sarf_gym.validation import integer, positive
 
-__all__ = ["SB3Agent", "ALGOS", "find_saved_agents", "load_metadata"]
+__all__ = ["SB3Agent", "ALGOS", "deterministic_action", "find_saved_agents", "load_metadata"]
 
 ALGOS = ("ppo", "sac", "td3")
 METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
@@ -210,6 +210,7 @@ class SB3Agent(Agent):
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
         self._k = 0
+        self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
     @classmethod
     def load(cls, path, env=None) -> "SB3Agent":
@@ -241,6 +242,13 @@ class SB3Agent(Agent):
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
         self._k = 0
+        # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is
+        self._policy = getattr(self.model, "policy", None)
+        if not hasattr(self._policy, "_predict"):
+            self._policy = None
+        else:  # once per episode, not per action as predict does (it walks every module to set the mode)
+            self._policy.set_training_mode(False)
+            self._device = self._policy.device
         if self.base is not None:
             self.base.reset(seed)
 
@@ -258,7 +266,10 @@ class SB3Agent(Agent):
         if self._k % self.action_repeat == 0:
             x = self.policy_input(obs)
             x = x if self.normalizer is None else self.normalizer.normalize_obs(x)
-            action, _ = self.model.predict(x, deterministic=True)
+            if self._policy is None:
+                action, _ = self.model.predict(x, deterministic=True)
+            else:
+                action = deterministic_action(self._policy, x, self._device)
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
             self._previous = np.clip(self._held, -1.0, 1.0)
         self._k += 1
@@ -266,6 +277,27 @@ class SB3Agent(Agent):
             return self._held.copy()
         combined = self.base.act(obs, info) + self.scale * self._held
         return np.clip(combined, -1.0, 1.0).astype(np.float32)
+
+
+def deterministic_action(policy, observation, device=None) -> np.ndarray:
+    """``policy.predict(observation, deterministic=True)[0]`` for one Box observation, with the same
+    operations in the same order (so the same bits: ``tests/test_rl.py`` compares them), without predict's
+    per-call work that an evaluation at 100 Hz pays 500 times an episode: setting the training mode (done
+    once per episode by :meth:`SB3Agent.reset`) and the checks of the observation's type and shape
+    (:func:`~sarf_gym.agents.base.split_observation` has checked it). About half of predict's time.
+    ``device`` is ``policy.device`` (a walk over the parameters when not given)."""
+    import torch as th
+
+    device = policy.device if device is None else device
+    obs = th.as_tensor(np.asarray(observation).reshape((1, *policy.observation_space.shape)), device=device)
+    with th.no_grad():
+        actions = policy._predict(obs, deterministic=True)
+    actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if policy.squash_output:
+        actions = policy.unscale_action(actions)
+    else:
+        actions = np.clip(actions, policy.action_space.low, policy.action_space.high)
+    return actions[0]
 
 
 def _observation_spec(observation: dict | None, residual) -> dict:

@@ -218,7 +218,11 @@ class GapEkfRBF:
     # --- prediction -----------------------------------------------------------------------------------
     def predict(self, x) -> np.ndarray:
         """Network output at one input ``x`` of shape ``(n_inputs,)``; zeros before the first sample."""
-        x = check_sample(x, "x", self.n_inputs)
+        return self.predict_unchecked(check_sample(x, "x", self.n_inputs))
+
+    def predict_unchecked(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`predict` without input validation, for callers that pass a finite float64 array of shape
+        ``(n_inputs,)`` (the controller's hot path: six predictions a control step)."""
         n = self._n
         if n == 0:
             return self._bias.copy()

@@ -181,7 +181,10 @@ class GapLsRBF:
 
     def predict(self, x) -> np.ndarray:
         """Network output at one input ``x`` of shape ``(n_inputs,)``."""
-        x = check_sample(x, "x", self.n_inputs)
+        return self.predict_unchecked(check_sample(x, "x", self.n_inputs))
+
+    def predict_unchecked(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`predict` without input validation (finite float64 ``x`` of shape ``(n_inputs,)``)."""
         return self.basis(x[None, :])[0] @ self._w[: self._n + 1]
 
     def predict_batch(self, x) -> np.ndarray:
