@@ -212,6 +212,18 @@ def real_array(value):
     return value.astype(np.float64) if value.dtype.kind in "fiub" else None
 
 
+def _action_floats(action) -> list[float]:
+    """An action that is not a float32/float64 array of shape (3,) as 3 Python floats, or a ValueError naming
+    it: other real arrays and array-likes are converted; strings, bytes and objects are refused."""
+    if not (isinstance(action, np.ndarray) and action.dtype.kind in "fiub"):
+        given, action = action, real_array(action)
+        if action is None:
+            raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (ints, floats or bools; shape (3,)), got {given!r}")
+    if action.shape != (3,):
+        raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {action.shape}")
+    return action.astype(np.float64).tolist()
+
+
 def _three_finite(name: str, value) -> tuple[float, float, float]:
     arr = real_array(value)
     if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
@@ -484,10 +496,10 @@ class ScaraRRPEnv(gym.Env):
         p1, p2, p3 = self._previous
         self._previous = (a1, a2, a3)
         q1, q2, q3, v1, v2, v3 = self._state
-        error = (q1 - ref[0], q2 - ref[1], q3 - ref[2])
-        obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, error)
+        e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
+        obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, (e1, e2, e3))
         position, velocity, effort, increment = self._cost(
-            *error, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
+            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
         factor = float(1 + max(self.max_episode_steps - k, 0)) if terminated else 1.0
@@ -506,23 +518,20 @@ class ScaraRRPEnv(gym.Env):
     def _clipped_action(self, action) -> tuple[float, float, float, bool]:
         """The action clipped by :func:`~sarf_gym.integrator.saturate` and whether a joint is at its limit, or a
         ValueError naming an action that is not 3 finite real numbers."""
-        if not (isinstance(action, np.ndarray) and action.dtype.kind in "fiub"):
-            # off the usual path: lists, tuples, other array-likes; strings, bytes and objects are refused
-            given, action = action, real_array(action)
-            if action is None:
-                raise ValueError(f"ScaraRRP-v0: action must be 3 numbers (ints, floats or bools; shape (3,)), got {given!r}")
-        if action.shape != (3,):
-            raise ValueError(f"ScaraRRP-v0: action must have shape (3,), got shape {action.shape}")
         # tolist() yields Python numbers in one C call (iterating yields numpy scalars: 2.5x slower); those of
-        # a float32 or float64 array are floats already
-        a1, a2, a3 = action.tolist() if action.dtype.char in "fd" else action.astype(np.float64).tolist()
+        # a float32 or float64 array of shape (3,), the usual action, are floats already
+        if isinstance(action, np.ndarray) and action.dtype.char in "fd" and action.shape == (3,):
+            a1, a2, a3 = action.tolist()
+        else:
+            a1, a2, a3 = _action_floats(action)
         # The usual case, strictly inside (-1, 1), is its own clip and puts no joint at its limit: it skips the
         # finiteness test (NaN fails every comparison) and saturate() (together ~0.7 us of a ~9 us step).
         # tests/test_env_fast_paths.py holds this path equal to saturate() on every kind of action.
         if -1.0 < a1 < 1.0 and -1.0 < a2 < 1.0 and -1.0 < a3 < 1.0:
             return a1, a2, a3, False
         if not (math.isfinite(a1) and math.isfinite(a2) and math.isfinite(a3)):
-            raise ValueError(f"ScaraRRP-v0: action must be finite, got {action!r}")
+            shown = action if isinstance(action, np.ndarray) else real_array(action)  # named as an array
+            raise ValueError(f"ScaraRRP-v0: action must be finite, got {shown!r}")
         a1, a2, a3 = saturate(a1, a2, a3)
         return a1, a2, a3, a1 in (-1.0, 1.0) or a2 in (-1.0, 1.0) or a3 in (-1.0, 1.0)
 
