@@ -20,7 +20,7 @@ import numpy as np
 
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
 from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference, make_reference
-from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, three_positive
+from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, reals, three_positive
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
            "REWARD_MODES", "REWARD_TERMS"]
@@ -161,39 +161,26 @@ class ScaraRRPConfig:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")
         self._check_formulation()
         _check_worst_cost(self)
+        _check_family_torque(self)
         _check_inertia(self)
 
     def _check_formulation(self) -> None:
-        share = self.reference_start_share
-        if isinstance(share, bool) or not isinstance(share, (int, float)) or not (0.0 <= share <= 1.0):
-            raise ValueError(f"reference_start_share must be a number in [0, 1], got {share!r}")
-        try:
-            spread = tuple(float(v) for v in self.mass_randomisation)
-        except (TypeError, ValueError):
-            spread = ()
-        if len(spread) != 2 or not all(math.isfinite(v) and v >= 0 for v in spread):
-            raise ValueError(f"mass_randomisation must be two finite numbers >= 0 (kg on m2, m3), "
-                             f"got {self.mass_randomisation!r}")
+        object.__setattr__(self, "reference_start_share", real("reference_start_share", self.reference_start_share,
+                                                                ge=0, le=1, what="a number in [0, 1]"))
+        spread = reals("mass_randomisation", self.mass_randomisation, 2, ge=0,
+                       what="two finite numbers >= 0 (kg on m2, m3)")
         if self.plant.m2 + self.mass_uncertainty - spread[0] <= 0 or self.plant.m3 + self.payload - spread[1] <= 0:
             raise ValueError(f"mass_randomisation {spread} could make m2 or m3 <= 0 "
                              f"(m2 = {self.plant.m2 + self.mass_uncertainty}, m3 = {self.plant.m3 + self.payload})")
         object.__setattr__(self, "mass_randomisation", spread)
-        if self.reward not in REWARD_MODES:
+        if not isinstance(self.reward, str) or self.reward not in REWARD_MODES:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("tracking_features", "observe_previous_action"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
-        try:
-            scales = tuple(float(v) for v in self.feature_scales)
-        except (TypeError, ValueError):
-            scales = ()
-        if len(scales) != 2 or not all(math.isfinite(v) and v > 0 for v in scales):
-            raise ValueError(f"feature_scales must be two finite numbers > 0 (error, velocity error), "
-                             f"got {self.feature_scales!r}")
+            object.__setattr__(self, name, flag(name, getattr(self, name)))
+        scales = reals("feature_scales", self.feature_scales, 2, gt=0,
+                       what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)
 
     @property
@@ -264,13 +251,49 @@ def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
         weights = _reward_weights(cfg.reward_weights)
         e = cfg.position_limit + peak_q
         f = cfg.velocity_limit + vel_amp
-        cost = (weights["position"] * float(np.sum(e * e)) + weights["velocity"] * float(np.sum(f * f))
+        # the log reward's position term grows as log(e / sigma): a tiny sigma can overflow it
+        tracking = float(np.sum(np.log1p(e / cfg.reward_sigma))) if cfg.reward == "log" else float(np.sum(e * e))
+        cost = (weights["position"] * tracking + weights["velocity"] * float(np.sum(f * f))
                 + 3.0 * weights["torque"] + 12.0 * weights["increment"]) * cfg.reward_scale * (1.0 + cfg.max_episode_steps)
+        # tanh(e / s) of a feature would still be right (+-1), but its division would overflow, with a warning
+        scaled = np.concatenate([2.0 * e / cfg.feature_scales[0], 2.0 * f / cfg.feature_scales[1]])
+    if cfg.tracking_features and not np.all(np.isfinite(scaled)):
+        raise ValueError(f"feature_scales={cfg.feature_scales!r} are too small for position_limit={cfg.position_limit!r} "
+                         f"and velocity_limit={cfg.velocity_limit!r}: the largest error over a scale must stay below "
+                         "9e307")
     if not math.isfinite(cost):
+        sigma = f", reward_sigma={cfg.reward_sigma!r}" if cfg.reward == "log" else ""
         raise ValueError(
-            f"reward_weights {weights} with position_limit={cfg.position_limit!r}, velocity_limit="
-            f"{cfg.velocity_limit!r} and {cfg.max_episode_steps} steps can make the reward overflow (the "
-            "largest cost times the steps left must stay below 1.8e308): lower the weights or the limits")
+            f"reward_weights {weights} with reward={cfg.reward!r}{sigma}, reward_scale={cfg.reward_scale!r}, "
+            f"position_limit={cfg.position_limit!r}, velocity_limit={cfg.velocity_limit!r} and {cfg.max_episode_steps} "
+            "steps can make the reward overflow (the largest cost times the steps left must stay below 1.8e308): "
+            "lower the weights, the scale or the limits" + (", or raise reward_sigma" if sigma else ""))
+
+
+def _check_family_torque(cfg: ScaraRRPConfig) -> None:
+    """A family's draws are scaled down (by 0.85, at most 39 times) until they need at most 80 % of the torque
+    limits less the disturbances' bound (:func:`sarf_gym.trajectories.fit_to_torque_limit`, at every reset).
+    Limits that even the most scaled-down draw could exceed would make resets fail: they are refused here,
+    from a bound of ``|M q'' + C q' + G + F|`` of the nominal arm at the family's scaled speed and acceleration."""
+    family = make_reference(cfg.reference)
+    if not isinstance(family, SineFamily):
+        return
+    true, p = cfg.true_plant(), cfg.nominal_plant()
+    margin = true.disturbance_amplitude + true.friction_disturbance
+    _, _, speed, acceleration = family.range()
+    v, a = 0.85**39 * np.asarray(speed, float), 0.85**39 * np.asarray(acceleration, float)
+    b = abs(p.b)
+    need = np.array([
+        (p.a + 2 * b) * a[0] + (p.c + b) * a[1] + b * (v[0] * v[1] + (v[0] + v[1]) * v[1]),
+        (p.c + b) * a[0] + p.c * a[1] + b * v[0] * v[0],
+        p.m3 * a[2] + p.m3 * p.g,
+    ]) + p.viscous * v + p.coulomb
+    available = 0.8 * np.asarray(cfg.torque_limit) - margin
+    if not np.all(need < available):
+        raise ValueError(
+            f"torque_limit={cfg.torque_limit!r} is too small for reference={cfg.reference!r}: every drawn reference "
+            f"must fit 80 % of the limits less the disturbances' bound ({margin:g}), and even scaled down one needs "
+            f"{np.round(need, 4).tolist()}; the limits must exceed {np.round((need + margin) / 0.8, 4).tolist()}")
 
 
 @dataclass(frozen=True)

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 
 import numpy as np
 
 __all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
            "positive_argument",
-           "three_non_negative", "is_real"]
+           "three_non_negative", "is_real", "reals"]
 
 
 def is_real(value) -> bool:
@@ -104,6 +105,28 @@ def _three(name: str, value, allow_zero: bool) -> tuple[float, float, float]:
                                    for v in values):
         raise ValueError(message)
     return tuple(float(v) for v in values)
+
+
+def reals(name: str, value, count: int, *, gt: float | None = None, ge: float | None = None,
+          what: str | None = None) -> tuple[float, ...]:
+    """``value`` as ``count`` finite floats with the bounds given (each as in :func:`real`): a sequence or
+    array of real numbers, not a string, bytes, a mapping (whose keys would be read) nor a bool among them."""
+    bounds = [f"{op} {bound}" for op, bound in ((">", gt), (">=", ge)) if bound is not None]
+    allowed = what or f"{count} finite numbers {' and '.join(bounds)}".strip()
+    ok = not isinstance(value, (str, bytes, Mapping))
+    if ok:
+        try:
+            ok = np.ndim(value) == 1 and len(value) == count
+        except (TypeError, ValueError):  # ragged, or no length
+            ok = False
+    if ok:
+        try:
+            values = tuple(real(name, v, gt=gt, ge=ge) for v in value)
+        except ValueError:
+            ok = False
+    if not ok:
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return values
 
 
 def three_positive(name: str, value) -> tuple[float, float, float]:

@@ -89,6 +89,37 @@ ENV_OPTIONS = [
     ("scenario='mars'", lambda: make(scenario="mars"), "unknown scenario 'mars'"),
     ("render_mode='x'", lambda: ScaraRRPEnv(render_mode="x"), "got 'x'"),
     ("unknown option", lambda: make(dtt=1), "unknown option(s) ['dtt']"),
+    # the learning formulation (issue 10)
+    ("reward='LOG'", lambda: make(reward="LOG"), "reward must be one of ['quadratic', 'log'], got 'LOG'"),
+    ("reward=['log']", lambda: make(reward=["log"]), "got ['log']"),
+    ("reward_sigma=0", lambda: make(reward="log", reward_sigma=0), "reward_sigma must be a finite number > 0, got 0"),
+    ("reward_sigma='0.01'", lambda: make(reward_sigma="0.01"), "got '0.01'"),
+    ("reward_sigma=1e-309 (log overflows)", lambda: make(reward="log", reward_sigma=1e-309), "reward='log', reward_sigma=1e-309"),
+    ("reward_scale=-1", lambda: make(reward_scale=-1), "reward_scale must be a finite number > 0, got -1"),
+    ("reward_scale=True", lambda: make(reward_scale=True), "reward_scale must be a finite number > 0, got True"),
+    ("reward_scale=1e308 (overflows)", lambda: make(reward_scale=1e308), "reward_scale=1e+308"),
+    ("reward_weights increment=-1", lambda: make(reward_weights={"increment": -1}), "reward_weights['increment'] must be a finite number >= 0, got -1"),
+    ("reward_weights increment='1'", lambda: make(reward_weights={"increment": "1"}), "got '1'"),
+    ("tracking_features=1", lambda: make(tracking_features=1), "tracking_features must be True or False, got 1"),
+    ("observe_previous_action='yes'", lambda: make(observe_previous_action="yes"), "observe_previous_action must be True or False, got 'yes'"),
+    ("feature_scales='11'", lambda: make(feature_scales="11"), "feature_scales must be two finite numbers > 0 (error, velocity error), got '11'"),
+    ("feature_scales=(0.1,)", lambda: make(feature_scales=(0.1,)), "got (0.1,)"),
+    ("feature_scales={0.1: 1, 0.2: 2}", lambda: make(feature_scales={0.1: 1, 0.2: 2}), "got {0.1: 1, 0.2: 2}"),
+    ("feature_scales=(0.02, -1)", lambda: make(feature_scales=(0.02, -1)), "got (0.02, -1)"),
+    ("feature_scales 5e-324 (overflows)", lambda: make(tracking_features=True, feature_scales=(0.02, 5e-324)), "feature_scales=(0.02, 5e-324) are too small"),
+    ("mass_randomisation='00'", lambda: make(mass_randomisation="00"), "mass_randomisation must be two finite numbers >= 0 (kg on m2, m3), got '00'"),
+    ("mass_randomisation=0.1", lambda: make(mass_randomisation=0.1), "got 0.1"),
+    ("mass_randomisation=(True, False)", lambda: make(mass_randomisation=(True, False)), "got (True, False)"),
+    ("mass_randomisation=['0.1', '0.1']", lambda: make(mass_randomisation=["0.1", "0.1"]), "got ['0.1', '0.1']"),
+    ("mass_randomisation=(0.9, 0)", lambda: make(mass_randomisation=(0.9, 0)), "mass_randomisation (0.9, 0.0) could make m2 or m3 <= 0"),
+    ("reference_start_share=1.5", lambda: make(reference_start_share=1.5), "reference_start_share must be a number in [0, 1], got 1.5"),
+    ("reference_start_share=nan", lambda: make(reference_start_share=NAN), "got nan"),
+    ("reference_start_share='0.5'", lambda: make(reference_start_share="0.5"), "got '0.5'"),
+    ("reference='random-sines', torque_limit=10", lambda: make(reference="random-sines", torque_limit=10), "torque_limit=(10.0, 10.0, 10.0) is too small for reference='random-sines'"),
+    ("scenario='randomised', torque_limit=(100, 100, 16)", lambda: make(scenario="randomised", torque_limit=(100, 100, 16)), "torque_limit=(100.0, 100.0, 16.0) is too small"),
+    ("random-sines start past the box", lambda: make(reference="random-sines", start="random", position_limit=2.6), "start='random' with start_noise=0.0 draws |q0| up to 3"),
+    ("start='mixed' past the box", lambda: make(start="mixed", position_limit=2.2), "start='mixed' with start_noise=0.0 draws |q0| up to 2.5"),
+    ("reference='sweep'", lambda: make(reference="sweep"), "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines']"),
 ]
 RESETS = [
     ("options='random'", lambda: reset(options="random"), "reset options must be None or a dict with keys among"),
@@ -102,6 +133,7 @@ RESETS = [
     ("q0 outside the box", lambda: reset(options={"q0": [1000.0, 0, 0]}), "q0=(1000.0, 0.0, 0.0)"),
     ("start_noise past the box", lambda: reset(options={"start": "random", "start_noise": 99.0}), "start='random' with start_noise=99.0 draws |q0| up to 101.5"),
     ("unknown reset option", lambda: reset(options={"foo": 1}), "unknown reset option(s) ['foo']"),
+    ("start='mixed' past the box", lambda: reset(options={"start": "mixed", "start_noise": 98.0}), "start='mixed' with start_noise=98.0 draws |q0| up to 100.5"),
     ("seed=-1", lambda: reset(seed=-1), "reset seed must be None or an integer >= 0, got -1"),
     ("seed='0'", lambda: reset(seed="0"), "got '0'"),
     ("seed=1.5", lambda: reset(seed=1.5), "got 1.5"),
@@ -133,6 +165,9 @@ MAKE_VEC = [
     ("max_episode_steps=0", lambda: ScaraRRPVectorEnv(2, max_episode_steps=0), "max_episode_steps must be None or an integer >= 1, got 0"),
     ("render_mode='human'", lambda: ScaraRRPVectorEnv(2, render_mode="human"), "got 'human'"),
     ("make_vec unknown option", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1), "['dtt']"),
+    ("make_vec reward='l1'", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reward="l1"), "got 'l1'"),
+    ("make_vec feature_scales='11'", lambda: ScaraRRPVectorEnv(2, feature_scales="11"), "got '11'"),
+    ("make_vec random-sines torque_limit=10", lambda: ScaraRRPVectorEnv(2, reference="random-sines", torque_limit=10), "torque_limit=(10.0, 10.0, 10.0) is too small"),
     ("make_vec position_limit=1e39", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", position_limit=1e39), "got 1e+39"),
 ]
 AGENTS = [
@@ -179,11 +214,16 @@ def test_bad_input_is_refused_with_the_value_named(what, call, named):
     assert named in str(info.value), f"{what}: {info.value}"
 
 
-def test_a_refused_step_or_reset_changes_nothing():
-    env = make(scenario="noisy", start="random")
+@pytest.mark.parametrize("options", [{"scenario": "noisy", "start": "random"},
+                                     {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True,
+                                      "reward": "log", "position_noise": 1e-3}],
+                         ids=["noisy", "randomised-formulation"])
+def test_a_refused_step_or_reset_changes_nothing(options):
+    env = make(**options)
     env.reset(seed=3)
+    env.step(np.full(3, 0.5))
     base = env.unwrapped
-    before = (base._state, base._k, base.np_random.bit_generator.state)
+    before = (base._state, base._k, base._previous, base.np_random.bit_generator.state, base.reference, base.plant)
     for bad in ("abc", [NAN, 0, 0], np.zeros(4)):
         with pytest.raises(ValueError):
             env.step(bad)
@@ -191,7 +231,36 @@ def test_a_refused_step_or_reset_changes_nothing():
                    {"options": {"q0": [1e3, 0, 0]}}, {"seed": 5, "options": {"qd0": [1e9, 0, 0]}}):
         with pytest.raises(ValueError):
             env.reset(**kwargs)
-    assert (base._state, base._k, base.np_random.bit_generator.state) == before
+    assert (base._state, base._k, base._previous, base.np_random.bit_generator.state, base.reference, base.plant) == before
+
+
+def test_a_refused_batched_reset_changes_nothing():
+    venv = ScaraRRPVectorEnv(3, scenario="randomised", tracking_features=True, position_noise=1e-3)
+    obs, _ = venv.reset(seed=3)
+    venv.step(np.full((3, 3), 0.5))
+
+    def state():
+        return (venv._q.copy(), venv._qd.copy(), venv._k.copy(), venv._previous.copy(), list(venv.references),
+                list(venv.plants), [rng.bit_generator.state for rng in venv._rngs])
+
+    before = state()
+    for kwargs in ({"options": {"start_noise": 99.0}}, {"seed": [0, 1, -1]}, {"options": {"q0": [[1e3, 0, 0]] * 3}},
+                   {"seed": 5, "options": {"qd0": np.array([[0, 0, 0], [0, 0, 0], [1e9, 0, 0]])}}):
+        with pytest.raises(ValueError):
+            venv.reset(**kwargs)
+    after = state()
+    for a, b in zip(before, after):
+        np.testing.assert_equal(a, b)
+
+
+def test_numpy_scalars_are_numbers_and_flags():
+    """numpy floats and bools are accepted where Python ones are (they were refused as "not a number")."""
+    config = make(reward="log", reward_sigma=np.float32(0.5), reward_scale=np.float64(2.0), tracking_features=np.True_,
+                  reference_start_share=np.float32(0.25), mass_randomisation=np.array([0.1, 0.2]),
+                  feature_scales=np.array([0.01, 0.1], np.float32)).unwrapped.config
+    assert (config.reward_sigma, config.reward_scale, config.reference_start_share) == (0.5, 2.0, 0.25)
+    assert config.tracking_features is True and config.mass_randomisation == (0.1, 0.2)
+    assert all(type(v) is float for v in (*config.feature_scales, config.reward_sigma, config.reference_start_share))
 
 
 # --- SB3Agent.load ------------------------------------------------------------------------------------------

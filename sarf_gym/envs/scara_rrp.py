@@ -360,7 +360,7 @@ class ScaraRRPEnv(gym.Env):
             low, high = feature_bounds(low, high, cfg.observe_previous_action)
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
-        check_reset_options({}, cfg, reference=self.reference)  # a default start that could leave the box
+        check_reset_options({}, cfg, reference=self._reference_option)  # a default start that could leave the box
         self._state: tuple[float, ...] | None = None
         self._previous = (0.0, 0.0, 0.0)
         self._k = 0
@@ -397,14 +397,12 @@ class ScaraRRPEnv(gym.Env):
                      None if self._np_random is None else self._np_random.bit_generator.state)
         super().reset(seed=seed)
 
+        reference, plant = self.reference, self.plant  # the episode's, committed once the start is inside
         if self._redraws:
-            self.reference, plant = draw_episode(self.config, self._reference_option, self._base_plant,
-                                                 self.nominal_plant, self.np_random)
-            if plant is not self.plant:
-                self.plant = plant
-                self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps)
-        ref0 = self.reference.at(0.0)
-        q0, qd0 = initial_state(self.reference, start, noise, self.np_random, self.config.reference_start_share)
+            reference, plant = draw_episode(self.config, self._reference_option, self._base_plant,
+                                            self.nominal_plant, self.np_random)
+        ref0 = reference.at(0.0)
+        q0, qd0 = initial_state(reference, start, noise, self.np_random, self.config.reference_start_share)
         q0 = given.get("q0", tuple(float(v) for v in q0))
         qd0 = given.get("qd0", tuple(float(v) for v in qd0))
         if max(abs(v) for v in q0) > self._q_lim or max(abs(v) for v in qd0) > self._v_lim:
@@ -415,6 +413,10 @@ class ScaraRRPEnv(gym.Env):
                 f"initial state q0={q0}, qd0={qd0} lies outside |q| <= position_limit={self._q_lim}, "
                 f"|q'| <= velocity_limit={self._v_lim}"
             )
+        if plant is not self.plant:
+            self.plant = plant
+            self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps)
+        self.reference = reference
         self._state = q0 + qd0
         self._k = 0
         self._previous = (0.0, 0.0, 0.0)

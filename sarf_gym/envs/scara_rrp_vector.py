@@ -237,7 +237,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         overrides = {key: self._state_option(key, options[key]) for key in ("q0", "qd0") if key in options}
         rows = np.flatnonzero(mask)
         rngs = list(self._rngs)
-        draws = start == "random" or noise > 0
+        draws = self._redraws or start in ("random", "mixed") or noise > 0
         for i in rows:
             if seeds[i] is not None or rngs[i] is None:
                 rngs[i], _ = seeding.np_random(seeds[i])
