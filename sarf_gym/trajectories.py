@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarf_gym.validation import integer, positive, real, reals
+
 __all__ = ["SineReference", "ChirpReference", "SineFamily", "paper_reference", "multisine_reference",
            "chirp_reference", "make_reference", "fit_to_torque_limit", "sine_rows", "REFERENCES",
            "REFERENCE_FAMILIES"]
@@ -211,6 +213,19 @@ class SineFamily:
     offset: tuple[float, float] = (0.3, 1.3)
     max_speed: float = 3.5
     max_acceleration: float = 30.0
+
+    def __post_init__(self) -> None:
+        # checked here, not at the first reset: a bad family would fail there with numpy's messages
+        real("SineFamily.paper_share", self.paper_share, ge=0, le=1)
+        integer("SineFamily.max_components", self.max_components)
+        for name, gt in (("omega", 0), ("amplitude", 0), ("offset", None)):
+            value = getattr(self, name)
+            low, high = reals(f"SineFamily.{name}", value, 2, gt=gt)
+            if low > high:
+                raise ValueError(f"SineFamily.{name} must be (low, high) with low <= high, got {value!r}")
+            object.__setattr__(self, name, (low, high))
+        for name in ("max_speed", "max_acceleration"):
+            positive(f"SineFamily.{name}", getattr(self, name))
 
     def sample(self, rng: np.random.Generator) -> SineReference:
         """One reference drawn from ``rng`` (a fixed number of draws per joint, so that streams stay aligned)."""

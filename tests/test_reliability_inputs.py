@@ -21,6 +21,7 @@ import sarf_gym  # noqa: F401
 from sarf_gym import agents
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+from sarf_gym.trajectories import SineFamily
 
 ROOT = Path(__file__).resolve().parents[1]
 NAN, INF = float("nan"), float("inf")
@@ -119,6 +120,13 @@ ENV_OPTIONS = [
     ("scenario='randomised', torque_limit=(100, 100, 16)", lambda: make(scenario="randomised", torque_limit=(100, 100, 16)), "torque_limit=(100.0, 100.0, 16.0) is too small"),
     ("random-sines start past the box", lambda: make(reference="random-sines", start="random", position_limit=2.6), "start='random' with start_noise=0.0 draws |q0| up to 3"),
     ("start='mixed' past the box", lambda: make(start="mixed", position_limit=2.2), "start='mixed' with start_noise=0.0 draws |q0| up to 2.5"),
+    ("SineFamily(max_components=0)", lambda: make(reference=SineFamily(max_components=0)), "SineFamily.max_components must be an integer >= 1, got 0"),
+    ("SineFamily(omega=(7.5, 0.8))", lambda: SineFamily(omega=(7.5, 0.8)), "SineFamily.omega must be (low, high) with low <= high, got (7.5, 0.8)"),
+    ("SineFamily(omega=(0, 0))", lambda: SineFamily(omega=(0.0, 0.0)), "SineFamily.omega must be 2 finite numbers > 0, got (0.0, 0.0)"),
+    ("SineFamily(amplitude=(nan, 1))", lambda: SineFamily(amplitude=(NAN, 1.0)), "got (nan, 1.0)"),
+    ("SineFamily(offset='01')", lambda: SineFamily(offset="01"), "SineFamily.offset must be 2 finite numbers, got '01'"),
+    ("SineFamily(paper_share='x')", lambda: SineFamily(paper_share="x"), "SineFamily.paper_share must be a finite number >= 0 and <= 1, got 'x'"),
+    ("SineFamily(max_speed=-1)", lambda: SineFamily(max_speed=-1.0), "SineFamily.max_speed must be a finite number > 0, got -1.0"),
     ("reference='sweep'", lambda: make(reference="sweep"), "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines']"),
 ]
 RESETS = [
