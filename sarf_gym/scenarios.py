@@ -254,7 +254,10 @@ def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
         # the log reward's position term grows as log(e / sigma): a tiny sigma can overflow it
         tracking = float(np.sum(np.log1p(e / cfg.reward_sigma))) if cfg.reward == "log" else float(np.sum(e * e))
         cost = (weights["position"] * tracking + weights["velocity"] * float(np.sum(f * f))
-                + 3.0 * weights["torque"] + 12.0 * weights["increment"]) * cfg.reward_scale * (1.0 + cfg.max_episode_steps)
+                + 3.0 * weights["torque"] + 12.0 * weights["increment"])
+        # in the envs' order: the penalty's steps first, then the scale (a scale < 1 cannot undo an overflow)
+        penalised = cost * (1.0 + cfg.max_episode_steps)
+        cost = penalised * cfg.reward_scale if math.isfinite(penalised) else math.inf
         # tanh(e / s) of a feature would still be right (+-1), but its division would overflow, with a warning
         scaled = np.concatenate([2.0 * e / cfg.feature_scales[0], 2.0 * f / cfg.feature_scales[1]])
     if cfg.tracking_features and not np.all(np.isfinite(scaled)):

@@ -99,6 +99,7 @@ ENV_OPTIONS = [
     ("reward_scale=-1", lambda: make(reward_scale=-1), "reward_scale must be a finite number > 0, got -1"),
     ("reward_scale=True", lambda: make(reward_scale=True), "reward_scale must be a finite number > 0, got True"),
     ("reward_scale=1e308 (overflows)", lambda: make(reward_scale=1e308), "reward_scale=1e+308"),
+    ("reward overflows before its scale", lambda: make(reward_weights={"position": 0.0, "velocity": 1e300}, velocity_limit=2023.0, reward_scale=0.25, horizon=0.04), "reward_scale=0.25, position_limit=100.0, velocity_limit=2023.0 and 40 steps can make the reward overflow"),
     ("reward_weights increment=-1", lambda: make(reward_weights={"increment": -1}), "reward_weights['increment'] must be a finite number >= 0, got -1"),
     ("reward_weights increment='1'", lambda: make(reward_weights={"increment": "1"}), "got '1'"),
     ("tracking_features=1", lambda: make(tracking_features=1), "tracking_features must be True or False, got 1"),

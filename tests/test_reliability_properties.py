@@ -1,15 +1,20 @@
 """Property-based tests (hypothesis) of the env's documented contract, for the single env and the batched
-env (both backends, both autoreset modes), over options, reset options and actions:
+env (both backends, both autoreset modes), over options (every scenario, and the learning formulation's
+options: features, the previous action, the log reward, reward_scale, the increment weight, mixed starts,
+random-sines and chirp references, mass randomisation), reset options (a partial reset too) and actions:
 
-- every observation is finite, float32, and inside the observation space; every reward is finite;
+- every observation is finite, float32, of the space's shape and inside the observation space;
+- every reward is finite and a cost (<= 0), and its terms in ``info["reward_terms"]`` are finite and add up
+  to it;
 - a step that leaves the box (``diverged``) terminates, and only such a step terminates;
 - the applied torque is ``clip(action, -1, 1) * torque_limit``;
 - options or reset options that break the contract are refused with a ValueError/TypeError at
-  construction or reset, never later.
+  construction (naming the option) or reset, never later.
 
 The CI sample runs 120 single-env and 24 batched-env examples (``@pytest.mark.slow(sample=True)``). The soak, at least 1e6 env
 steps, is ``SARF_FUZZ=soak .venv/bin/python -m pytest -q --slow=all -s tests/test_reliability_properties.py``;
-it prints the steps fuzzed and the inputs tried (notes/reliability.md has the last run's figures).
+it prints the steps fuzzed, the inputs tried and how often each formulation option was drawn (notes/soak.md
+has the last run's figures).
 """
 
 from __future__ import annotations
