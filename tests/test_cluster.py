@@ -186,7 +186,11 @@ def test_a_killed_driver_resumes_the_sweep_without_rerunning_finished_trials(tmp
     seen = in_namespace("resume", tmp_path)
     assert seen["second_code"] == 0, seen["log"]
     log = (tmp_path / "sweep.log").read_text()
-    assert log.count("resuming sweep resume from") == 1 and "Trial status: 1 PENDING | 1 TERMINATED" in log
+    assert log.count("resuming sweep resume from") == 1
+    # the restored experiment starts with the finished trial TERMINATED (the other may be PENDING or
+    # already RUNNING when Tune prints its first status line: that is timing, not the contract)
+    resumed = log[log.index("resuming sweep resume from"):]
+    assert any("1 TERMINATED" in line for line in resumed.splitlines() if line.startswith("Trial status:")), resumed
     # the finished trial reported nothing more and was not trained again: its agent is the one it saved
     assert seen["reports_after"] == seen["reports_before"]
     models = tmp_path / "models" / "ppo" / "paper-disturbed"
