@@ -258,7 +258,8 @@ def _residual_specs(specs, algo, residual, scale):
         specs = [("sarf_gym.wrappers.ResidualAction", {"base": residual, "scale": scale})] + list(specs)
     meta = _residual_spec(specs)
     if meta is not None:
-        meta = {"base": meta.get("base", "computed-torque"), "scale": float(meta.get("scale", 0.2))}
+        meta = {"base": meta.get("base", "computed-torque"), "scale": float(meta.get("scale", 0.2)),
+                **({"ramp": meta["ramp"]} if meta.get("ramp") else {})}
     return specs, meta, f"{algo}-residual-{residual}" if residual else algo
 
 

@@ -46,10 +46,14 @@ class ActionRepeat(gym.Wrapper, gym.utils.RecordConstructorArgs):
 class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Apply ``clip(base(obs, info) + scale * action, -1, 1)``; ``base`` is a registered agent name."""
 
-    def __init__(self, env: gym.Env, base: str = "computed-torque", scale: float = 0.2, **base_kwargs):
+    def __init__(self, env: gym.Env, base: str = "computed-torque", scale: float = 0.2, ramp: bool = False,
+                 **base_kwargs):
         from sarf_gym import agents
 
         positive("scale", scale)
+        if ramp is not False:
+            raise ValueError(f"ramp={ramp!r}: the ramped residual needs the hold, which only BatchedResidualAction "
+                             f"knows (train with --batched)")
         gym.utils.RecordConstructorArgs.__init__(self, base=base, scale=scale, **base_kwargs)
         gym.Wrapper.__init__(self, env)
         self.base_name = base
@@ -84,15 +88,23 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
     the held residual, so its next observation is a few control periods into the new episode. Episodes
     whose length is a multiple of ``repeat`` (the 5 s horizon and 10 periods) end on the period's last step
     unless they diverge.
+
+    ``ramp=True`` filters the residual (a first-order hold): over the ``repeat`` periods after an agent step
+    it goes linearly from the previous step's residual (0 at an episode's start) to the new one, reaching it
+    on the last period, instead of stepping to it; :class:`sarf_gym.agents.rl.SB3Agent` applies the same
+    ramp in evaluation (``residual["ramp"]`` of its metadata).
     """
 
-    def __init__(self, env, base: str = "smc-sat", scale: float = 0.05, repeat: int = 10, **base_kwargs):
+    def __init__(self, env, base: str = "smc-sat", scale: float = 0.05, repeat: int = 10, ramp: bool = False,
+                 **base_kwargs):
         from sarf_gym.agents.batched import make_batched
 
         if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):
             raise ValueError(f"scale must be a finite number > 0, got {scale!r}")
         if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
             raise ValueError(f"repeat must be an integer >= 1, got {repeat!r}")
+        if not isinstance(ramp, bool):
+            raise ValueError(f"ramp must be True or False, got {ramp!r}")
         if env.metadata["autoreset_mode"].value != "SameStep":
             raise ValueError("BatchedResidualAction needs a batched env with autoreset_mode='same_step'")
         super().__init__(env)
@@ -100,12 +112,15 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
         self.base = make_batched(base, env, **base_kwargs)
         self.scale = float(scale)
         self.repeat = repeat
+        self.ramp = ramp
         self._obs = None
+        self._residual = np.zeros((env.num_envs, 3), dtype=np.float32)  # the last agent step's, per arm
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
         mask = None if options is None else options.get("reset_mask")
         self.base.reset(mask)
+        self._residual[slice(None) if mask is None else mask] = 0.0
         self._obs = obs if mask is None or self._obs is None else np.where(mask[:, None], obs, self._obs)
         return obs, info
 
@@ -118,8 +133,10 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
         ended = np.zeros(n, dtype=bool)
         terminated, truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         final_obs, final_info = None, None
-        for _ in range(self.repeat):
-            combined = np.clip(self.base.act(self._obs[:, :15]) + residual, -1.0, 1.0).astype(np.float32)
+        previous = self._residual
+        for k in range(self.repeat):
+            applied = previous + (residual - previous) * np.float32((k + 1) / self.repeat) if self.ramp else residual
+            combined = np.clip(self.base.act(self._obs[:, :15]) + applied, -1.0, 1.0).astype(np.float32)
             obs, reward, term, trunc, info = self.env.step(combined)
             total += np.where(ended, 0.0, reward)
             now = (term | trunc) & ~ended
@@ -131,6 +148,7 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
                 ended |= now
                 self.base.reset(now)
             self._obs = obs
+        self._residual = np.where(ended[:, None], 0.0, residual).astype(np.float32)
         if final_obs is not None:
             info["final_obs"], info["_final_obs"] = final_obs, ended.copy()
             info["final_info"], info["_final_info"] = final_info, ended.copy()

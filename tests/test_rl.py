@@ -101,8 +101,8 @@ def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_modu
 
 
 def test_batched_training_refuses_what_it_cannot_do(train_module):
-    with pytest.raises(ValueError, match="agent 'pd' has no batched act"):
-        train_module.train("ppo", timesteps=10, batched=True, residual="pd")
+    with pytest.raises(ValueError, match="agent 'rbf-fuzzy-vsc' has no batched act"):
+        train_module.train("ppo", timesteps=10, batched=True, residual="rbf-fuzzy-vsc")
     with pytest.raises(ValueError, match=r"supports only the ActionRepeat and ResidualAction wrappers, not \['my.Wrapper'\]"):
         train_module.batched_env_kwargs({}, [("my.Wrapper", {})])
     with pytest.raises(ValueError, match="--batched needs reward normalisation"):

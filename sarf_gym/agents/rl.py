@@ -102,6 +102,8 @@ def _check_metadata(meta: dict, meta_file: Path) -> None:
             positive("scale", residual.get("scale"))
         except ValueError:
             raise bad("residual", "a residual whose scale is a finite number > 0") from None
+        if not isinstance(residual.get("ramp", False), bool):
+            raise bad("residual", "a residual whose ramp (if given) is true or false")
 
 
 def _trained_repeat(meta: dict) -> int | None:
@@ -207,6 +209,9 @@ class SB3Agent(Agent):
             self.base = agents.make(residual["base"], env)
             self.scale = float(residual["scale"])
             self.needs_info = self.base.needs_info
+        # the residual ramps from its previous value over the hold, as BatchedResidualAction(ramp=True) did
+        self.ramp = bool(residual.get("ramp", False)) if residual else False
+        self._ramp_from = np.zeros(3, dtype=np.float32)
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
         self._k = 0
@@ -240,6 +245,7 @@ class SB3Agent(Agent):
         super().reset(seed)
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
+        self._ramp_from = np.zeros(3, dtype=np.float32)
         self._k = 0
         if self.base is not None:
             self.base.reset(seed)
@@ -255,7 +261,10 @@ class SB3Agent(Agent):
 
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness
-        if self._k % self.action_repeat == 0:
+        k = self._k % self.action_repeat
+        if k == 0:
+            if self.ramp and self._held is not None:
+                self._ramp_from = self.scale * self._held
             x = self.policy_input(obs)
             x = x if self.normalizer is None else self.normalizer.normalize_obs(x)
             action, _ = self.model.predict(x, deterministic=True)
@@ -264,7 +273,10 @@ class SB3Agent(Agent):
         self._k += 1
         if self.base is None:
             return self._held.copy()
-        combined = self.base.act(obs, info) + self.scale * self._held
+        residual = self.scale * self._held
+        if self.ramp:
+            residual = self._ramp_from + (residual - self._ramp_from) * np.float32((k + 1) / self.action_repeat)
+        combined = self.base.act(obs, info) + residual
         return np.clip(combined, -1.0, 1.0).astype(np.float32)
 
 
