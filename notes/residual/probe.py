@@ -28,8 +28,8 @@ def main() -> None:
     parser.add_argument("--starts", nargs="+", default=["reference", "rest"])
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    print("| agent | train seed | scenario | start | RMS e after 1 s | reversals [/s] |")
-    print("|---|---|---|---|---:|---:|")
+    print("| agent | train seed | scenario | start | RMS e after 1 s | reversals [/s] | act [us/step] |")
+    print("|---|---|---|---|---:|---:|---:|")
     for name in args.agents:
         path = Path(name)
         if path.is_dir():
@@ -40,8 +40,8 @@ def main() -> None:
             for start in args.starts:
                 rows, _ = run_episode(Episode(label, model, scenario, start, args.seed), keep_trajectory=False)
                 err, rev = worst(rows, "rms_error_after_1s"), worst(rows, "torque_reversals_per_s")
-                seed = rows[0][7] or "-"
-                print(f"| {label} | {seed} | {scenario} | {start} | {err:.3g} | {rev:.3g} |", flush=True)
+                act_us, seed = worst(rows, "compute_time_per_step_us"), rows[0][7] or "-"
+                print(f"| {label} | {seed} | {scenario} | {start} | {err:.3g} | {rev:.3g} | {act_us:.3g} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,35 @@
+"""Does a base undo a constant residual? Worst-joint RMS error after 1 s on paper-disturbed (reference start)
+of smc-dob and smc-sat with a constant offset added to their action (0.01 = 1 N m on every joint).
+
+    python notes/residual/offset_check.py
+"""
+
+import numpy as np
+
+from sarf_gym import agents
+from sarf_gym.evaluation.metrics import rms_after
+from sarf_gym.evaluation.rollout import make_eval_env
+
+
+class Offset:
+    def __init__(self, base, offset):
+        self.base, self.offset, self.telemetry = base, np.float32(offset), {}
+
+    def reset(self, seed=None):
+        self.base.reset(seed)
+
+    def act(self, obs, info):
+        return np.clip(self.base.act(obs, info) + self.offset, -1.0, 1.0).astype(np.float32)
+
+
+def worst_error(name: str, offset: float) -> float:
+    from sarf_gym.evaluation.rollout import rollout
+
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    traj = rollout(env, Offset(agents.make(name, env), offset), 0)
+    return float(np.max(rms_after(traj.step_times, traj.error)))
+
+
+if __name__ == "__main__":
+    for name in ("smc-dob", "smc-sat"):
+        print(name, {offset: f"{worst_error(name, offset):.3g}" for offset in (0.0, 0.01, 0.05)})
