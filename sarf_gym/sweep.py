@@ -3,6 +3,7 @@
     sarf-sweep grid --algos ppo sac td3 --seeds 0 1 2 --scenarios paper-disturbed payload
     sarf-sweep grid --algos ppo --labels "{algo}" "{algo}-6m:timesteps=6000000,batched=true"
     sarf-sweep search --algo ppo --trials 16 --timesteps 100000       # Optuna through Ray Tune
+    sarf-sweep search --algo td3 --yaml td3-tracking --batched --evaluate-yaml --trials 5 --timesteps 100000
     sarf-sweep grid ... --address auto                                 # on a running Ray cluster
 
 Every trial runs :func:`sarf_gym.training.train`, the one training code path of ``sarf-train``, and its
@@ -14,9 +15,13 @@ README's fairness table.
 
 - **grid**: algorithm x seed x scenario x label. A label is a name, ``{algo}`` standing for the algorithm,
   optionally followed by ``:`` and training options (``timesteps``, ``batched``, ``residual``,
-  ``residual_scale``, ``eval_freq``), e.g. ``"{algo}-long:timesteps=1000000"``.
+  ``residual_scale``, ``eval_freq``, ``yaml``: the YAML trained, default ``{algo}.yml``), e.g.
+  ``"{algo}-long:timesteps=1000000"``.
 - **search**: ``--trials`` trials of one algorithm, seed and scenario, hyperparameters drawn by Optuna's
-  TPE sampler (:class:`ray.tune.search.optuna.OptunaSearch`) from :data:`SEARCH_SPACES`. The objective
+  TPE sampler (:class:`ray.tune.search.optuna.OptunaSearch`) from :data:`SEARCH_SPACES`, on top of
+  ``--yaml NAME`` (default ``{algo}.yml``; ``--batched`` as in ``sarf-train``). ``--evaluate-yaml`` makes
+  the YAML's own values of the searched hyperparameters the first trial (Optuna's ``points_to_evaluate``,
+  counted in ``--trials``): "keep the YAML" is then an outcome of the same budget. The objective
   is the worst-joint RMS position error after 1 s of the *final* agent, on the benchmark's episode of the
   training scenario from the reference start: a searched agent is tuned on that episode, and its score
   there is a training score. Trial ``k`` is saved under the label ``{label}-{trial id}``.
@@ -59,22 +64,29 @@ from sarf_gym.agents.rl import ALGOS
 from sarf_gym.cluster import LOCAL, check_address, connect
 from sarf_gym.scenarios import SCENARIOS
 
-__all__ = ["SEARCH_SPACES", "Variant", "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial",
+__all__ = ["SEARCH_SPACES", "yaml_point", "Variant", "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial",
            "sweep_name", "main"]
 
 #: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
-#: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler.
+#: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
+#: (``noise_std``, of the action in [-1, 1]) and target policy smoothing (``target_policy_noise``) are
+#: searched: the tracking task's precision is about 1e-3 of the torque limit, where the defaults (0.1, 0.2)
+#: blur the actor's action and the critic's target.
 SEARCH_SPACES = {
     "ppo": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
             "clip_range": ("choice", ([0.1, 0.2, 0.3],)), "n_epochs": ("choice", ([5, 10, 20],))},
     "sac": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
             "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
-    "td3": {"learning_rate": ("loguniform", (1e-5, 1e-2)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
-            "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
+    "td3": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+            "tau": ("choice", ([0.005, 0.01, 0.02],)), "noise_std": ("choice", ([0.02, 0.05, 0.1],)),
+            "target_policy_noise": ("choice", ([0.02, 0.05, 0.1, 0.2],))},
 }
+#: Values of searched hyperparameters a YAML may leave out, where :func:`sarf_gym.training.train` (not
+#: the algorithm's constructor) supplies the default.
+TRAINING_DEFAULTS = {"noise_std": 0.1}
 #: Training options a grid label may set (keyword arguments of :func:`sarf_gym.training.train`).
 VARIANT_OPTIONS = {"timesteps": int, "batched": lambda v: v.lower() in ("1", "true", "yes"), "residual": str,
-                   "residual_scale": float, "eval_freq": int}
+                   "residual_scale": float, "eval_freq": int, "yaml": str}
 FINAL = "agent"  # the directory of a trial's last checkpoint that holds its saved agent
 OBJECTIVE = "worst-joint rms_error_after_1s of the final agent, benchmark episode (training scenario, start reference)"
 
@@ -134,12 +146,13 @@ class SweepSpec:
     hyperparams: dict = field(default_factory=dict)  # fixed overrides of the YAML, every trial
     checkpoint_freq: int = 10_000
     search_seed: int = 0
+    points_to_evaluate: list[dict] = field(default_factory=list)  # search: hyperparameters tried first
 
     def timesteps(self, trial: dict) -> int:
         from sarf_gym.training import load_hyperparams
 
         return int(trial["options"].get("timesteps") or self.hyperparams.get("n_timesteps")
-                   or load_hyperparams(trial["algo"])["n_timesteps"])
+                   or load_hyperparams(trial["options"].get("yaml") or trial["algo"])["n_timesteps"])
 
     def budget(self) -> dict:
         """Trials and agent steps per algorithm (a search: ``num_samples`` trials of its one template)."""
@@ -153,8 +166,38 @@ class SweepSpec:
 
 
 def sweep_name(spec: SweepSpec) -> str:
-    digest = hashlib.sha1(json.dumps(asdict(spec), sort_keys=True, default=str).encode()).hexdigest()[:10]
+    definition = asdict(spec)
+    if not definition["points_to_evaluate"]:  # the names of sweeps from before the option stay the same
+        del definition["points_to_evaluate"]
+    digest = hashlib.sha1(json.dumps(definition, sort_keys=True, default=str).encode()).hexdigest()[:10]
     return f"{spec.kind}-{digest}"
+
+
+def yaml_point(algo: str, yaml: str | None = None) -> dict:
+    """The values the YAML (default ``{algo}.yml``) trains with of the hyperparameters :data:`SEARCH_SPACES`
+    searches for ``algo`` (defaults of the algorithm where the YAML leaves one out), checked to lie in the
+    space: the point a search evaluates first with ``--evaluate-yaml``."""
+    import inspect
+
+    from sarf_gym.agents.rl import _algo_class
+    from sarf_gym.training import load_hyperparams
+
+    if algo not in SEARCH_SPACES:
+        raise ValueError(f"unknown algo {algo!r}; known: {list(SEARCH_SPACES)}")
+    hp = load_hyperparams(yaml or algo)
+    defaults = {name: p.default for name, p in inspect.signature(_algo_class(algo)).parameters.items()}
+    point = {}
+    for name, (kind, args) in SEARCH_SPACES[algo].items():
+        value = hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
+        inside = value in args[0] if kind == "choice" else (
+            isinstance(value, (int, float)) and args[0] <= value <= args[1])
+        if not inside:
+            shown = Path(yaml or algo).name
+            shown = shown if shown.endswith((".yml", ".yaml")) else f"{shown}.yml"
+            raise ValueError(f"{shown} trains {algo} with {name}={value!r}, outside the search space "
+                             f"{kind}{args}: widen SEARCH_SPACES[{algo!r}] or leave out --evaluate-yaml")
+        point[name] = value
+    return point
 
 
 def _final_score(path: Path, scenario: str) -> float:
@@ -201,7 +244,8 @@ def run_trial(config: dict) -> None:
                 config["algo"], config["scenario"], config["seed"], options.get("timesteps"),
                 options.get("residual"), options.get("residual_scale", 0.2), Path(models),
                 options.get("eval_freq", config["eval_freq"]), progress_bar=False, batched=options.get("batched", False),
-                label=label, root=_logs_root(config["root"]), hyperparam_overrides=hyperparams,
+                label=label, root=_logs_root(config["root"]), hyperparams=options.get("yaml"),
+                hyperparam_overrides=hyperparams,
                 checkpoint_freq=config["checkpoint_freq"], on_checkpoint=report_checkpoint, resume_from=resume,
                 extra_metadata=extra)
             meta = json.loads((saved / "metadata.json").read_text())
@@ -257,7 +301,10 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
         param_space["sweep"]["search_space"] = SEARCH_SPACES[template["algo"]]
         from ray.tune.search.optuna import OptunaSearch
 
-        search_alg = OptunaSearch(metric="objective", mode="min", seed=spec.search_seed)
+        points = [{f"search/{name}": value for name, value in point.items()} for point in spec.points_to_evaluate]
+        param_space["sweep"]["points_to_evaluate"] = spec.points_to_evaluate
+        search_alg = OptunaSearch(metric="objective", mode="min", seed=spec.search_seed,
+                                  points_to_evaluate=points or None)
     run_config = tune.RunConfig(
         name=name, storage_path=str(storage), verbose=1,
         failure_config=tune.FailureConfig(max_failures=max_failures),
@@ -341,7 +388,8 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
     summary = {"name": name, "kind": spec.kind, "command": command, "git_commit": commit,
                "storage": str(storage / name), "objective": OBJECTIVE if spec.kind == "search" else None,
                "search_space": SEARCH_SPACES[spec.trials[0]["algo"]] if spec.kind == "search" else None,
-               "hyperparams": spec.hyperparams, "budget": spec.budget(), "driver_wall_time_s": round(wall, 1),
+               "hyperparams": spec.hyperparams, "points_to_evaluate": spec.points_to_evaluate,
+               "budget": spec.budget(), "driver_wall_time_s": round(wall, 1),
                "trials": trials}
     if spec.kind == "search":
         done = [t for t in trials if t["status"] == "done"]
@@ -367,8 +415,15 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     search.add_argument("--algo", required=True, choices=ALGOS)
     search.add_argument("--trials", type=int, default=16, help="trials drawn (default 16)")
     search.add_argument("--seed", type=int, default=0, help="training seed of every trial (and the sampler's)")
-    search.add_argument("--scenario", default="paper-disturbed", choices=list(SCENARIOS))
-    search.add_argument("--label", default=None, help="prefix of the trials' labels (default: ALGO-search)")
+    search.add_argument("--scenario", default=None, choices=list(SCENARIOS),
+                        help="training scenario (default: the YAML's, else paper-disturbed)")
+    search.add_argument("--label", default=None, help="prefix of the trials' labels (default: YAML-search)")
+    search.add_argument("--yaml", default=None, metavar="NAME",
+                        help="sarf_gym/hyperparams/NAME.yml (or a path) the trials train, the searched "
+                             "hyperparameters on top (default: ALGO.yml)")
+    search.add_argument("--batched", action="store_true", help="train on the batched env (as sarf-train)")
+    search.add_argument("--evaluate-yaml", action="store_true",
+                        help="the first trial trains the YAML's own values of the searched hyperparameters")
     for p in (grid, search):
         p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
         p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
@@ -394,6 +449,12 @@ def _address(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _yaml_scenario(yaml: str) -> str:
+    from sarf_gym.training import load_hyperparams
+
+    return (load_hyperparams(yaml).get("env_kwargs") or {}).get("scenario", "paper-disturbed")
+
+
 def spec_from_args(args) -> SweepSpec:
     try:
         hyperparams = parse_hyperparams(args.hyperparams)
@@ -404,16 +465,21 @@ def spec_from_args(args) -> SweepSpec:
         else:
             if args.trials < 1:
                 raise ValueError(f"--trials must be >= 1, got {args.trials}")
-            trials = [{"algo": args.algo, "seed": args.seed, "scenario": args.scenario,
-                       "label": args.label or f"{args.algo}-search", "options": {}}]
+            options = {**({"yaml": args.yaml} if args.yaml else {}), **({"batched": True} if args.batched else {})}
+            scenario = args.scenario or _yaml_scenario(args.yaml or args.algo)
+            trials = [{"algo": args.algo, "seed": args.seed, "scenario": scenario,
+                       "label": args.label or f"{Path(args.yaml).name.split('.')[0] if args.yaml else args.algo}-search",
+                       "options": options}]
             num_samples = args.trials
+            points = [yaml_point(args.algo, args.yaml)] if args.evaluate_yaml else []
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     if args.timesteps is not None:
         for trial in trials:
             trial["options"].setdefault("timesteps", args.timesteps)
     return SweepSpec(args.kind, trials, num_samples, hyperparams, args.checkpoint_freq,
-                     getattr(args, "seed", 0) if args.kind == "search" else 0)
+                     getattr(args, "seed", 0) if args.kind == "search" else 0,
+                     points if args.kind == "search" else [])
 
 
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep") -> int:

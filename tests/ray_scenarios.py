@@ -5,6 +5,7 @@ what it saw. The test makes the assertions.
     python tests/ray_scenarios.py evaluate OUT_DIR
     python tests/ray_scenarios.py resume WORK_DIR        # a 2-trial grid; the driver is killed, then rerun
     python tests/ray_scenarios.py kill-worker WORK_DIR   # a 2-trial search; a trial's worker is killed
+    python tests/ray_scenarios.py evaluate-yaml WORK_DIR # a 2-trial search of ppo-tracking, its YAML first
 """
 
 from __future__ import annotations
@@ -132,8 +133,18 @@ def kill_worker(work: Path) -> dict:
             "code": code, "log": log.read_text()[-4000:]}
 
 
+def evaluate_yaml(work: Path) -> dict:
+    storage, models, log = work / "storage", work / "models", work / "sweep.log"
+    args = ["search", "--algo", "ppo", "--yaml", "ppo-tracking", "--batched", "--evaluate-yaml", "--trials", "2",
+            "--timesteps", "1024", "--name", "yaml", "--storage", str(storage), "--out", str(models), *TINY]
+    proc = sweep(args, log)
+    code = proc.wait(timeout=DEADLINE_S)
+    end_session(proc)
+    return {"code": code, "log": log.read_text()[-4000:]}
+
+
 if __name__ == "__main__":
     mode, path = sys.argv[1], Path(sys.argv[2])
     path.mkdir(parents=True, exist_ok=True)
-    result = {"evaluate": evaluate, "resume": resume, "kill-worker": kill_worker}[mode](path)
+    result = {"evaluate": evaluate, "resume": resume, "kill-worker": kill_worker, "evaluate-yaml": evaluate_yaml}[mode](path)
     print(json.dumps(result))

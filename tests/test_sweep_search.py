@@ -1,0 +1,59 @@
+"""A search that starts from a committed YAML (sarf_gym.sweep: --yaml, --batched, --evaluate-yaml)."""
+
+import json
+from pathlib import Path
+
+import pytest
+from test_cluster import in_namespace, load_agent, needs_namespace
+
+from sarf_gym.sweep import SEARCH_SPACES, build_parser, spec_from_args, sweep_name, yaml_point
+from sarf_gym.training import load_hyperparams
+
+
+def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():
+    td3 = yaml_point("td3", "td3-tracking")
+    assert set(td3) == set(SEARCH_SPACES["td3"])
+    # given by the YAML, by train's default (noise_std), by TD3's constructor (tau, target_policy_noise)
+    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.1, "tau": 0.005, "target_policy_noise": 0.2}
+    sac = load_hyperparams("sac-tracking")
+    assert yaml_point("sac", "sac-tracking") == {k: sac[k] for k in SEARCH_SPACES["sac"]}
+
+
+def test_a_yaml_outside_the_search_space_is_refused_naming_the_value(tmp_path):
+    path = tmp_path / "wide.yml"
+    path.write_text("ScaraRRP-v0:\n  n_timesteps: 100\n  gamma: 0.5\n")
+    with pytest.raises(ValueError, match=r"wide.yml trains ppo with gamma=0.5, outside the search space choice"):
+        yaml_point("ppo", str(path))
+
+
+def test_the_search_command_trains_the_yaml_batched_and_evaluates_it_first():
+    args = build_parser("sarf-sweep").parse_args(
+        ["search", "--algo", "sac", "--yaml", "sac-tracking", "--batched", "--evaluate-yaml", "--trials", "5",
+         "--timesteps", "1000"])
+    spec = spec_from_args(args)
+    (template,) = spec.trials
+    assert template["scenario"] == "randomised"  # the YAML's training scenario
+    assert template["label"] == "sac-tracking-search"
+    assert template["options"] == {"yaml": "sac-tracking", "batched": True, "timesteps": 1000}
+    assert spec.points_to_evaluate == [yaml_point("sac", "sac-tracking")]
+    assert spec.budget() == {"sac": {"trials": 5, "agent_steps": 5000}}  # the YAML's point is one of the 5
+    plain = spec_from_args(build_parser("sarf-sweep").parse_args(["search", "--algo", "sac"]))
+    assert plain.points_to_evaluate == [] and plain.trials[0]["scenario"] == "paper-disturbed"
+    assert sweep_name(plain) != sweep_name(spec)
+
+
+@needs_namespace
+@pytest.mark.slow
+def test_a_search_with_evaluate_yaml_trains_the_yaml_as_one_of_its_trials(tmp_path):
+    seen = in_namespace("evaluate-yaml", tmp_path)
+    assert seen["code"] == 0, seen["log"]
+    summary = json.loads((tmp_path / "models" / "sweeps" / "yaml.json").read_text())
+    point = yaml_point("ppo", "ppo-tracking")
+    assert summary["points_to_evaluate"] == [point]
+    searched = [{k: t["search"][k] for k in point} for t in summary["trials"]]
+    assert searched.count(point) == 1 and len(searched) == 2
+    for trial in summary["trials"]:
+        agent = load_agent(Path(trial["model"]))
+        assert agent.metadata["hyperparameters_file"] == "ppo-tracking.yml" and agent.metadata["batched_env"]
+        assert agent.metadata["observation"]["tracking_features"]
+        assert {k: agent.metadata["hyperparameters"][k] for k in point} == trial["search"]
