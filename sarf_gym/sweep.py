@@ -70,16 +70,17 @@ __all__ = ["SEARCH_SPACES", "yaml_point", "Variant", "parse_variant", "grid_tria
 #: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
 #: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
 #: (``noise_std``, of the action in [-1, 1]) and target policy smoothing (``target_policy_noise``) are
-#: searched: the tracking task's precision is about 1e-3 of the torque limit, where the defaults (0.1, 0.2)
-#: blur the actor's action and the critic's target.
+#: searched, and its network size (SB3's TD3 default is [400, 300]; the tracking YAMLs use [64, 64]):
+#: TD3 failed where SAC, same formulation and budget, tracked (notes/tuning.md).
 SEARCH_SPACES = {
     "ppo": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
             "clip_range": ("choice", ([0.1, 0.2, 0.3],)), "n_epochs": ("choice", ([5, 10, 20],))},
     "sac": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
             "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
     "td3": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
-            "tau": ("choice", ([0.005, 0.01, 0.02],)), "noise_std": ("choice", ([0.02, 0.05, 0.1],)),
-            "target_policy_noise": ("choice", ([0.02, 0.05, 0.1, 0.2],))},
+            "tau": ("choice", ([0.005, 0.01, 0.02],)), "noise_std": ("choice", ([0.05, 0.1, 0.2, 0.3],)),
+            "target_policy_noise": ("choice", ([0.05, 0.1, 0.2],)),
+            "policy_kwargs": ("choice", (["dict(net_arch=[64, 64])", "dict(net_arch=[256, 256])"],))},
 }
 #: Values of searched hyperparameters a YAML may leave out, where :func:`sarf_gym.training.train` (not
 #: the algorithm's constructor) supplies the default.

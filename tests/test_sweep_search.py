@@ -14,7 +14,8 @@ def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():
     td3 = yaml_point("td3", "td3-tracking")
     assert set(td3) == set(SEARCH_SPACES["td3"])
     # given by the YAML, by train's default (noise_std), by TD3's constructor (tau, target_policy_noise)
-    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.1, "tau": 0.005, "target_policy_noise": 0.2}
+    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.1, "tau": 0.005, "target_policy_noise": 0.2,
+                   "policy_kwargs": "dict(net_arch=[64, 64])"}
     sac = load_hyperparams("sac-tracking")
     assert yaml_point("sac", "sac-tracking") == {k: sac[k] for k in SEARCH_SPACES["sac"]}
 
