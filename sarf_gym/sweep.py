@@ -5,6 +5,7 @@
     sarf-sweep search --algo ppo --trials 16 --timesteps 100000       # Optuna through Ray Tune
     sarf-sweep search --algo td3 --yaml td3-tracking --batched --evaluate-yaml --trials 5 --timesteps 100000
     sarf-sweep grid ... --address auto                                 # on a running Ray cluster
+    sarf-sweep record-tuning agents/models/sweeps/NAME.json agents/models/td3-tracking
 
 Every trial runs :func:`sarf_gym.training.train`, the one training code path of ``sarf-train``, and its
 agent lands in ``agents/models/{label}/{scenario}/seed{seed}/`` with its ``metadata.json`` as after
@@ -25,6 +26,10 @@ README's fairness table.
   is the worst-joint RMS position error after 1 s of the *final* agent, on the benchmark's episode of the
   training scenario from the reference start: a searched agent is tuned on that episode, and its score
   there is a training score. Trial ``k`` is saved under the label ``{label}-{trial id}``.
+
+- **record-tuning**: writes a ``tuning`` entry into the ``metadata.json`` of every agent of the labels
+  given (:func:`tuning_entry`): the search, its trials and agent steps per trial, and whether the
+  label's hyperparameters are the search's best; the fairness table's tuning column reads it.
 
 Where trials run: ``--address`` (default: a local Ray instance of ``--cpus`` CPUs on 127.0.0.1; see
 :mod:`sarf_gym.cluster`). One CPU per trial; torch on one thread as in ``sarf-train``.
@@ -64,8 +69,8 @@ from sarf_gym.agents.rl import ALGOS
 from sarf_gym.cluster import LOCAL, check_address, connect
 from sarf_gym.scenarios import SCENARIOS
 
-__all__ = ["SEARCH_SPACES", "yaml_point", "Variant", "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial",
-           "sweep_name", "main"]
+__all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "record_tuning", "Variant",
+           "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial", "sweep_name", "main"]
 
 #: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
 #: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
@@ -174,22 +179,29 @@ def sweep_name(spec: SweepSpec) -> str:
     return f"{spec.kind}-{digest}"
 
 
-def yaml_point(algo: str, yaml: str | None = None) -> dict:
-    """The values the YAML (default ``{algo}.yml``) trains with of the hyperparameters :data:`SEARCH_SPACES`
-    searches for ``algo`` (defaults of the algorithm where the YAML leaves one out), checked to lie in the
-    space: the point a search evaluates first with ``--evaluate-yaml``."""
+def searched_values(algo: str, hp: dict) -> dict:
+    """The values of the hyperparameters :data:`SEARCH_SPACES` searches for ``algo`` that the zoo-format
+    entry ``hp`` trains with (the defaults where it leaves one out)."""
     import inspect
 
     from sarf_gym.agents.rl import _algo_class
-    from sarf_gym.training import load_hyperparams
 
     if algo not in SEARCH_SPACES:
         raise ValueError(f"unknown algo {algo!r}; known: {list(SEARCH_SPACES)}")
-    hp = load_hyperparams(yaml or algo)
     defaults = {name: p.default for name, p in inspect.signature(_algo_class(algo)).parameters.items()}
-    point = {}
+    return {name: hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
+            for name in SEARCH_SPACES[algo]}
+
+
+def yaml_point(algo: str, yaml: str | None = None) -> dict:
+    """The values the YAML (default ``{algo}.yml``) trains with of the hyperparameters :data:`SEARCH_SPACES`
+    searches for ``algo`` (:func:`searched_values`), checked to lie in the space: the point a search
+    evaluates first with ``--evaluate-yaml``."""
+    from sarf_gym.training import load_hyperparams
+
+    point = searched_values(algo, load_hyperparams(yaml or algo))
     for name, (kind, args) in SEARCH_SPACES[algo].items():
-        value = hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
+        value = point[name]
         inside = value in args[0] if kind == "choice" else (
             isinstance(value, (int, float)) and args[0] <= value <= args[1])
         if not inside:
@@ -197,8 +209,48 @@ def yaml_point(algo: str, yaml: str | None = None) -> dict:
             shown = shown if shown.endswith((".yml", ".yaml")) else f"{shown}.yml"
             raise ValueError(f"{shown} trains {algo} with {name}={value!r}, outside the search space "
                              f"{kind}{args}: widen SEARCH_SPACES[{algo!r}] or leave out --evaluate-yaml")
-        point[name] = value
     return point
+
+
+def tuning_entry(summary: dict, meta: dict, summary_path: str) -> dict:
+    """The ``tuning`` entry of a trained agent's metadata: the search (a sweep's summary) its label's
+    hyperparameters came out of or were measured against, its budget, and whether the agent's values of
+    the searched hyperparameters are the search's best trial's. Refused if the search trained another
+    algorithm or YAML than the agent."""
+    algo = meta["algo"]
+    if summary.get("kind") != "search" or algo not in summary["budget"]:
+        raise ValueError(f"{summary_path} is not a search of {algo} (kind {summary.get('kind')!r}, "
+                         f"algorithms {sorted(summary.get('budget', {}))})")
+    yaml = summary["trials"][0]["options"].get("yaml") or algo
+    if Path(yaml).name.split(".")[0] != meta["hyperparameters_file"].split(".")[0]:
+        raise ValueError(f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
+                         f"trained {meta['hyperparameters_file']}")
+    budget, best = summary["budget"][algo], summary["best"]
+    values = searched_values(algo, meta["hyperparameters"])
+    same = [t for t in summary["trials"] if t["status"] == "done" and t["search"] == values]
+    return {"sweep": summary["name"], "summary": summary_path, "objective": summary["objective"],
+            "searched": list(summary["search_space"]), "trials": budget["trials"],
+            "agent_steps_per_trial": budget["agent_steps"] // budget["trials"], "agent_steps_total": budget["agent_steps"],
+            "best_trial_objective": best["objective"],
+            "this_config_trial_objective": same[0]["objective"] if same else None,
+            "config_is_search_best": values == best["search"]}
+
+
+def record_tuning(summary_file: Path, labels: list[Path]) -> list[Path]:
+    """Write :func:`tuning_entry` into the ``metadata.json`` of every saved agent below each of ``labels``
+    (only that entry changes: the model and normalisation files the loader checks are left alone)."""
+    summary = json.loads(Path(summary_file).read_text())
+    written = []
+    for label in labels:
+        files = sorted(Path(label).glob("**/metadata.json"))
+        if not files:
+            raise FileNotFoundError(f"no saved agent below {label}")
+        for meta_file in files:
+            meta = json.loads(meta_file.read_text())
+            meta["tuning"] = tuning_entry(summary, meta, str(summary_file))
+            meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+            written.append(meta_file)
+    return written
 
 
 def _final_score(path: Path, scenario: str) -> float:
@@ -425,6 +477,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     search.add_argument("--batched", action="store_true", help="train on the batched env (as sarf-train)")
     search.add_argument("--evaluate-yaml", action="store_true",
                         help="the first trial trains the YAML's own values of the searched hyperparameters")
+    record = sub.add_parser("record-tuning", help="write a search's budget into trained agents' metadata (tuning)")
+    record.add_argument("summary", help="the search's summary, e.g. agents/models/sweeps/NAME.json")
+    record.add_argument("labels", nargs="+", help="label directories, e.g. agents/models/td3-tracking")
     for p in (grid, search):
         p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
         p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
@@ -487,6 +542,13 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser(prog).parse_args(argv)
     root = Path.cwd() if root is None else Path(root)
+    if args.kind == "record-tuning":
+        try:
+            written = record_tuning(Path(args.summary), [Path(label) for label in args.labels])
+        except (ValueError, OSError) as exc:
+            raise SystemExit(f"error: {exc}") from None
+        print(f"tuning of {args.summary} recorded in {len(written)} agents' metadata")
+        return 0
     spec = spec_from_args(args)
     summary = run_sweep(
         spec, root=root, out=Path(args.out) if args.out else root / "agents" / "models",

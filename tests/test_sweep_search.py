@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from test_cluster import in_namespace, load_agent, needs_namespace
 
-from sarf_gym.sweep import SEARCH_SPACES, build_parser, spec_from_args, sweep_name, yaml_point
+from sarf_gym.sweep import SEARCH_SPACES, build_parser, main, spec_from_args, sweep_name, tuning_entry, yaml_point
 from sarf_gym.training import load_hyperparams
 
 
@@ -58,3 +58,44 @@ def test_a_search_with_evaluate_yaml_trains_the_yaml_as_one_of_its_trials(tmp_pa
         assert agent.metadata["hyperparameters_file"] == "ppo-tracking.yml" and agent.metadata["batched_env"]
         assert agent.metadata["observation"]["tracking_features"]
         assert {k: agent.metadata["hyperparameters"][k] for k in point} == trial["search"]
+
+
+def _summary(best_search: dict, other_search: dict, yaml="td3-tracking") -> dict:
+    trial = {"status": "done", "options": {"yaml": yaml, "batched": True, "timesteps": 1000}}
+    best = {**trial, "search": best_search, "objective": 0.002}
+    return {"name": "s", "kind": "search", "objective": "o", "search_space": SEARCH_SPACES["td3"],
+            "budget": {"td3": {"trials": 2, "agent_steps": 2000}}, "best": best,
+            "trials": [{**trial, "search": other_search, "objective": 0.3}, best]}
+
+
+def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_path):
+    committed = yaml_point("td3", "td3-tracking")
+    better = {**committed, "noise_std": 0.3}
+    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
+            "hyperparameters": load_hyperparams("td3-tracking")}
+    entry = tuning_entry(_summary(better, committed), meta, "sweeps/s.json")
+    assert entry["trials"] == 2 and entry["agent_steps_per_trial"] == 1000 and entry["agent_steps_total"] == 2000
+    assert not entry["config_is_search_best"] and entry["this_config_trial_objective"] == 0.3
+    retrained = {**meta, "hyperparameters": {**meta["hyperparameters"], "noise_std": 0.3}}
+    assert tuning_entry(_summary(better, committed), retrained, "sweeps/s.json")["config_is_search_best"]
+    with pytest.raises(ValueError, match="searched sac-tracking.yml; the agent td3-tracking seed 0 trained td3-tracking.yml"):
+        tuning_entry(_summary(better, committed, yaml="sac-tracking"), meta, "sweeps/s.json")
+
+
+def test_record_tuning_changes_only_the_tuning_entry_of_each_agents_metadata(tmp_path):
+    seed = tmp_path / "td3-tracking" / "randomised" / "seed0"
+    seed.mkdir(parents=True)
+    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
+            "hyperparameters": load_hyperparams("td3-tracking"), "timesteps": 5}
+    (seed / "metadata.json").write_text(json.dumps(meta))
+    (seed / "model.zip").write_bytes(b"zip")
+    summary = tmp_path / "s.json"
+    point = yaml_point("td3", "td3-tracking")
+    summary.write_text(json.dumps(_summary(point, {**point, "tau": 0.02})))
+    assert main(["record-tuning", str(summary), str(tmp_path / "td3-tracking")]) == 0
+    written = json.loads((seed / "metadata.json").read_text())
+    assert {k: v for k, v in written.items() if k != "tuning"} == meta
+    assert written["tuning"]["config_is_search_best"] and written["tuning"]["sweep"] == "s"
+    assert (seed / "model.zip").read_bytes() == b"zip"
+    with pytest.raises(SystemExit, match="no saved agent below"):
+        main(["record-tuning", str(summary), str(tmp_path / "nothing")])
