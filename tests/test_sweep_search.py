@@ -13,8 +13,8 @@ from sarf_gym.training import load_hyperparams
 def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():
     td3 = yaml_point("td3", "td3-tracking")
     assert set(td3) == set(SEARCH_SPACES["td3"])
-    # given by the YAML, by train's default (noise_std), by TD3's constructor (tau, target_policy_noise)
-    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.1, "tau": 0.005, "target_policy_noise": 0.2,
+    # given by the YAML, by TD3's constructor (tau, target_policy_noise)
+    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.3, "tau": 0.005, "target_policy_noise": 0.2,
                    "policy_kwargs": "dict(net_arch=[64, 64])"}
     sac = load_hyperparams("sac-tracking")
     assert yaml_point("sac", "sac-tracking") == {k: sac[k] for k in SEARCH_SPACES["sac"]}
@@ -25,6 +25,9 @@ def test_a_yaml_outside_the_search_space_is_refused_naming_the_value(tmp_path):
     path.write_text("ScaraRRP-v0:\n  n_timesteps: 100\n  gamma: 0.5\n")
     with pytest.raises(ValueError, match=r"wide.yml trains ppo with gamma=0.5, outside the search space choice"):
         yaml_point("ppo", str(path))
+    bare = tmp_path / "bare.yml"
+    bare.write_text("ScaraRRP-v0:\n  n_timesteps: 100\n")
+    assert yaml_point("td3", str(bare))["noise_std"] == 0.1  # train's default, not the constructor's (none)
 
 
 def test_the_search_command_trains_the_yaml_batched_and_evaluates_it_first():
@@ -70,13 +73,13 @@ def _summary(best_search: dict, other_search: dict, yaml="td3-tracking") -> dict
 
 def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_path):
     committed = yaml_point("td3", "td3-tracking")
-    better = {**committed, "noise_std": 0.3}
+    better = {**committed, "tau": 0.02}
     meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
             "hyperparameters": load_hyperparams("td3-tracking")}
     entry = tuning_entry(_summary(better, committed), meta, "sweeps/s.json")
     assert entry["trials"] == 2 and entry["agent_steps_per_trial"] == 1000 and entry["agent_steps_total"] == 2000
     assert not entry["config_is_search_best"] and entry["this_config_trial_objective"] == 0.3
-    retrained = {**meta, "hyperparameters": {**meta["hyperparameters"], "noise_std": 0.3}}
+    retrained = {**meta, "hyperparameters": {**meta["hyperparameters"], "tau": 0.02}}
     assert tuning_entry(_summary(better, committed), retrained, "sweeps/s.json")["config_is_search_best"]
     with pytest.raises(ValueError, match="searched sac-tracking.yml; the agent td3-tracking seed 0 trained td3-tracking.yml"):
         tuning_entry(_summary(better, committed, yaml="sac-tracking"), meta, "sweeps/s.json")
