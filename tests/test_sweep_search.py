@@ -6,7 +6,16 @@ from pathlib import Path
 import pytest
 from test_cluster import in_namespace, load_agent, needs_namespace
 
-from sarf_gym.sweep import SEARCH_SPACES, build_parser, main, spec_from_args, sweep_name, tuning_entry, yaml_point
+from sarf_gym.sweep import (
+    SEARCH_SPACES,
+    build_parser,
+    main,
+    searched_values,
+    spec_from_args,
+    sweep_name,
+    tuning_entry,
+    yaml_point,
+)
 from sarf_gym.training import load_hyperparams
 
 
@@ -25,9 +34,9 @@ def test_a_yaml_outside_the_search_space_is_refused_naming_the_value(tmp_path):
     path.write_text("ScaraRRP-v0:\n  n_timesteps: 100\n  gamma: 0.5\n")
     with pytest.raises(ValueError, match=r"wide.yml trains ppo with gamma=0.5, outside the search space choice"):
         yaml_point("ppo", str(path))
-    bare = tmp_path / "bare.yml"
-    bare.write_text("ScaraRRP-v0:\n  n_timesteps: 100\n")
-    assert yaml_point("td3", str(bare))["noise_std"] == 0.1  # train's default, not the constructor's (none)
+    bare = searched_values("td3", {})
+    assert bare["noise_std"] == 0.1 and bare["tau"] == 0.005  # train's default; TD3's constructor's
+    bare.pop("policy_kwargs")  # absent from a bare YAML (None): outside the space, which yaml_point refuses
 
 
 def test_the_search_command_trains_the_yaml_batched_and_evaluates_it_first():
