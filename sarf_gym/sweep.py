@@ -226,11 +226,16 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str) -> dict:
         raise ValueError(f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
                          f"trained {meta['hyperparameters_file']}")
     budget, best = summary["budget"][algo], summary["best"]
+    if best is None:
+        raise ValueError(f"{summary_path}: no trial of the search finished")
     values = searched_values(algo, meta["hyperparameters"])
-    same = [t for t in summary["trials"] if t["status"] == "done" and t["search"] == values]
+    done = [t for t in summary["trials"] if t["status"] == "done"]
+    same = [t for t in done if t["search"] == values]
+    per_trial = budget["agent_steps"] // budget["trials"]
+    # a search stopped early (its summary lists its unfinished trials as errors) counts what it trained
     return {"sweep": summary["name"], "summary": summary_path, "objective": summary["objective"],
-            "searched": list(summary["search_space"]), "trials": budget["trials"],
-            "agent_steps_per_trial": budget["agent_steps"] // budget["trials"], "agent_steps_total": budget["agent_steps"],
+            "searched": list(summary["search_space"]), "trials": len(done), "trials_planned": budget["trials"],
+            "agent_steps_per_trial": per_trial, "agent_steps_total": len(done) * per_trial,
             "best_trial_objective": best["objective"],
             "this_config_trial_objective": same[0]["objective"] if same else None,
             "config_is_search_best": values == best["search"]}

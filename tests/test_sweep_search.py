@@ -88,6 +88,11 @@ def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_pat
     entry = tuning_entry(_summary(better, committed), meta, "sweeps/s.json")
     assert entry["trials"] == 2 and entry["agent_steps_per_trial"] == 1000 and entry["agent_steps_total"] == 2000
     assert not entry["config_is_search_best"] and entry["this_config_trial_objective"] == 0.3
+    stopped = _summary(better, committed)
+    stopped["trials"][0] = {**stopped["trials"][0], "status": "error"}  # a search stopped before it ended
+    entry = tuning_entry(stopped, meta, "sweeps/s.json")
+    assert entry["trials"] == 1 and entry["trials_planned"] == 2 and entry["agent_steps_total"] == 1000
+    assert entry["this_config_trial_objective"] is None
     retrained = {**meta, "hyperparameters": {**meta["hyperparameters"], "tau": 0.02}}
     assert tuning_entry(_summary(better, committed), retrained, "sweeps/s.json")["config_is_search_best"]
     with pytest.raises(ValueError, match="searched sac-tracking.yml; the agent td3-tracking seed 0 trained td3-tracking.yml"):
