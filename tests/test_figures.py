@@ -59,3 +59,16 @@ def test_the_best_rl_agent_is_the_one_with_the_lowest_mean_error():
             for a, v, ts in (("x", 1e-2, "0"), ("x", 3e-2, "1"), ("y", 1.5e-2, "0")) for st in ("reference", "rest")
             for j in (1, 2, 3)]
     assert report.best_rl_agent(rows, ["x", "y"]) == "y" and report.best_rl_agent(rows, []) is None
+
+
+def test_the_animation_shows_a_pure_rl_label_not_a_residual():
+    from pathlib import Path
+
+    from sarf_gym.agents.rl import find_saved_agents
+    from sarf_gym.evaluation.cli import pure_rl_labels
+
+    saved = find_saved_agents(Path(__file__).parents[1] / "agents" / "models")
+    pure = pure_rl_labels(saved)
+    residuals = [name for name in saved if name.startswith("ppo-residual-")]
+    assert residuals and pure and not set(pure) & set(residuals)
+    assert set(pure) | set(residuals) == set(saved)

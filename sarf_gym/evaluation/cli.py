@@ -136,6 +136,14 @@ def parse_args(argv, root: Path, prog: str):
     return args
 
 
+def pure_rl_labels(rl_agents: dict) -> list[str]:
+    """The RL labels whose agents act alone (no residual on a classical base): the animation shows the
+    best of them, since a residual's tracking is mostly its base's."""
+    from sarf_gym.agents.rl import load_metadata
+
+    return [name for name, paths in rl_agents.items() if not load_metadata(paths[0]).get("residual")]
+
+
 def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     """Every file of the result set, by path relative to the output directory."""
     files = {"metrics.csv": report.metrics_csv(rows).encode(),
@@ -153,7 +161,8 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     if gains is not None:
         files["gains.md"] = gains.encode()
     if not args.no_figures:
-        files.update(report.figure_files(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents)))
+        files.update(report.figure_files(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents),
+                                         pure_rl_labels(args.rl_agents)))
     files.update(report.rl_statistics_files(rows, args.agents, list(args.rl_agents), args.models, provenance,
                                             not args.no_figures))
     return files

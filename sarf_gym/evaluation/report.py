@@ -168,9 +168,10 @@ def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | No
     return min(finite, key=finite.get) if finite else None
 
 
-def figure_files(kept, rows, agents, scenarios, starts, rl_names=()) -> dict[str, bytes]:
+def figure_files(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None) -> dict[str, bytes]:
     """The summary figure per start, the paper's figures for rbf-fuzzy-vsc on both paper scenarios, the
-    agent comparisons, and the arm animation (paper's controller beside the best RL agent)."""
+    agent comparisons, and the arm animation (paper's controller beside the best of ``pure_rl_names``, the
+    RL labels without a classical base; default: every RL label)."""
     from sarf_gym.evaluation.figures import error_comparison_figure, paper_figures, summary_figure, torque_small_multiples
 
     files = {}
@@ -197,13 +198,13 @@ def figure_files(kept, rows, agents, scenarios, starts, rl_names=()) -> dict[str
                 error_comparison_figure(split, f"Position errors: {scenario}, start {start}"))
             files[f"figures/compare_{scenario}_{start}_torque.png"] = _png(
                 torque_small_multiples(group, f"Torques: {scenario}, start {start}"))
-    files.update(animation_files(kept, rows, rl_names))
+    files.update(animation_files(kept, rows, rl_names if pure_rl_names is None else pure_rl_names))
     return files
 
 
 def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
-    """``figures/arm_paper-disturbed_rest.gif``: rbf-fuzzy-vsc beside the best RL agent (its first trained
-    seed), from rest on paper-disturbed; nothing if either run is missing."""
+    """``figures/arm_paper-disturbed_rest.gif``: rbf-fuzzy-vsc beside the best of the RL labels ``rl_names``
+    (its first trained seed), from rest on paper-disturbed; nothing if either run is missing."""
     from sarf_gym.evaluation.animation import arm_animation
 
     best = best_rl_agent(rows, rl_names)
