@@ -30,6 +30,16 @@ RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0"}
 _HOST_PORT = re.compile(r"(ray://)?[A-Za-z0-9_.\-]+:[0-9]{1,5}|\[[0-9A-Fa-f:]+\]:[0-9]{1,5}")
 
 
+def address_argument(text: str) -> str:
+    """An argparse ``type`` for a Ray address (:func:`check_address`): a bad one is a usage error naming it."""
+    import argparse
+
+    try:
+        return check_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def check_address(address: str) -> str:
     """``address`` if Ray can take it (see the module docstring), else a ValueError naming the forms."""
     if address in (LOCAL, "auto") or _HOST_PORT.fullmatch(address):

@@ -66,7 +66,7 @@ from pathlib import Path
 
 import sarf_gym
 from sarf_gym.agents.rl import ALGOS
-from sarf_gym.cluster import LOCAL, check_address, connect
+from sarf_gym.cluster import LOCAL, address_argument, connect
 from sarf_gym.scenarios import SCENARIOS
 
 __all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "record_tuning", "Variant",
@@ -489,7 +489,7 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
         p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
                        help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)")
-        p.add_argument("--address", default=LOCAL, type=_address,
+        p.add_argument("--address", default=LOCAL, type=address_argument,
                        help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray "
                             "instance on 127.0.0.1)")
         p.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)")
@@ -501,13 +501,6 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         p.add_argument("--max-failures", type=int, default=2, help="retries of a trial whose worker died")
         p.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations (as sarf-train)")
     return parser
-
-
-def _address(text: str) -> str:
-    try:
-        return check_address(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _yaml_scenario(yaml: str) -> str:

@@ -109,7 +109,7 @@ def test_bad_ray_address_and_workers_are_clear_cli_errors(capsys):
     assert "invalid Ray address 'nowhere'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["--workers", "0", "--agents", "pd"], root=ROOT)
-    assert "--workers: must be a whole number >= 1, got '0'" in capsys.readouterr().err
+    assert "--workers: must be an integer >= 1, got 0" in capsys.readouterr().err
 
 
 def test_grid_is_algorithm_by_seed_by_scenario_by_label():

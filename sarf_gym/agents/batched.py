@@ -45,6 +45,16 @@ def _rows(mask):
     return slice(None) if mask is None else np.asarray(mask, dtype=bool)
 
 
+def _sliding_terms(obs: np.ndarray, lam):
+    """``(q, q', s, q'_r, q''_r)`` of every arm from its observation: the sliding variable
+    ``s = e' + lam e`` and the reference velocity and acceleration ``q_d' - lam e``, ``q_d'' - lam e'``."""
+    o = obs.astype(np.float64)
+    q, qd = o[:, 0:3], o[:, 3:6]
+    e = q - o[:, 6:9]
+    ed = qd - o[:, 9:12]
+    return q, qd, ed + lam * e, o[:, 9:12] - lam * e, o[:, 12:15] - lam * ed
+
+
 def _nominal_torque(plant, q, qd, qd_r, qdd_r) -> np.ndarray:
     """``M(q) q''_r + C(q, q') q'_r + G(q) + F(q')`` of a model plant for N arms, shape ``(N, 3)``."""
     mv = np.matmul(plant.mass_matrix(q), qdd_r[..., None])[..., 0]
@@ -76,13 +86,7 @@ class BatchedSlidingMode:
         self._s_prev[rows] = 0.0
 
     def act(self, obs) -> np.ndarray:
-        o = _checked_observations(obs, self.num_envs).astype(np.float64)
-        q, qd = o[:, 0:3], o[:, 3:6]
-        e = q - o[:, 6:9]
-        ed = qd - o[:, 9:12]
-        s = ed + self.lam * e
-        qd_r = o[:, 9:12] - self.lam * e
-        qdd_r = o[:, 12:15] - self.lam * ed
+        q, qd, s, qd_r, qdd_r = _sliding_terms(_checked_observations(obs, self.num_envs), self.lam)
         # s' is not used by a constant gain; kept so that the state matches the single agent's
         self._s_prev = s
         self._started[:] = True
@@ -166,13 +170,7 @@ class BatchedSmcDob:
         return d + self.alpha * (tau_prev - _model_torque(self.model, qm, vm, acc, vm) - d)
 
     def act(self, obs) -> np.ndarray:
-        o = _checked_observations(obs, self.num_envs).astype(np.float64)
-        q, qd = o[:, 0:3], o[:, 3:6]
-        e = q - o[:, 6:9]
-        ed = qd - o[:, 9:12]
-        s = ed + self.lam * e
-        qd_r = o[:, 9:12] - self.lam * e
-        qdd_r = o[:, 12:15] - self.lam * ed
+        q, qd, s, qd_r, qdd_r = _sliding_terms(_checked_observations(obs, self.num_envs), self.lam)
         started = self._started[:, None]
         ds = np.where(started, (s - self._s_prev) / self.dt, 0.0)
         self._d_hat = np.where(started, self._observe(q, qd), self._d_hat)

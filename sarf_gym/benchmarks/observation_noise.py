@@ -13,28 +13,15 @@ measures a commit before a change and after it.
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
-import numpy as np
 
 import sarf_gym  # noqa: F401
+from sarf_gym.benchmarks.vector_env import rate
 
 __all__ = ["NOISE", "rate", "main"]
 
 NOISE = {"position_noise": 1e-3, "velocity_noise": 1e-2}
-
-
-def rate(venv, n_envs: int, seconds: float) -> float:
-    venv.reset(seed=0)
-    action = np.random.default_rng(0).uniform(-1.0, 1.0, (n_envs, 3)).astype(np.float32)
-    venv.step(action)
-    steps = 0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        venv.step(action)
-        steps += 1
-    return steps * n_envs / (time.perf_counter() - t0)
 
 
 def main(argv=None) -> dict:

@@ -45,6 +45,7 @@ from pathlib import Path
 
 from sarf_gym import agents as agent_registry
 from sarf_gym.agents.rl import check_model_file, load_metadata
+from sarf_gym.cluster import address_argument  # no ray import: the address is checked as text
 from sarf_gym.evaluation import report
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
@@ -54,31 +55,12 @@ from sarf_gym.validation import int_argument
 __all__ = ["main", "parse_args", "add_execution_args"]
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}")
-    return value
-
-
-def _ray_address(text: str) -> str:
-    from sarf_gym.cluster import check_address  # no ray import: the address is checked as text
-
-    try:
-        return check_address(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
 def add_execution_args(parser: argparse.ArgumentParser) -> None:
     """``--workers`` and ``--ray``: where the episodes run (see the module docstring)."""
-    parser.add_argument("--workers", type=_positive_int, default=available_cores(), metavar="N",
+    parser.add_argument("--workers", type=int_argument(1), default=available_cores(), metavar="N",
                         help="worker processes for the episodes (default: all %(default)s cores; 1: in this "
                              "process); the outputs are the same but for the timing metric")
-    parser.add_argument("--ray", nargs="?", const="local", default=None, type=_ray_address, metavar="ADDRESS",
+    parser.add_argument("--ray", nargs="?", const="local", default=None, type=address_argument, metavar="ADDRESS",
                         help="run the episodes as Ray tasks: 'auto', 'ray://host:port' or 'host:port' (a running "
                              "cluster), or no address for a local Ray of --workers CPUs on 127.0.0.1 (needs the "
                              "'cluster' extra)")
