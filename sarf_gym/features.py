@@ -12,58 +12,94 @@ The features are computed from the float32 observation (what any agent receives)
 returned as float32: the env option and the agent give the same bits. With ``e = q - q_d`` and
 ``e' = q' - q_d'`` (from the observation, noise included)::
 
-    [obs (15), e (3), e' (3), tanh(e / s_e) (3), tanh(e' / s_v) (3), previous action (3, optional)]
+    [obs (15), e (3), e' (3), tanh(e / s_e) (3), tanh(e' / s_v) (3), previous action (3, optional),
+     error integral (3, optional)]
 
 The ``tanh`` entries zoom on small errors (``s_e = 0.02`` rad by default), which input normalisation alone
 cannot do for a signal that spans 1e-3 to 1.
+
+The error integral is the one entry with memory (option ``observe_error_integral``): a leaky integral of the
+zoomed error, normalised to [-1, 1],
+
+    u_k = a u_{k-1} + (1 - a) tanh(e_k / s_e),   a = exp(-h / tau),   u_{-1} = 0,
+
+advanced once per agent step ``h`` (the env's ``dt``; a trained agent's own decision period) with the time
+constant ``tau`` (``error_integral_time``). A memoryless policy leaves an error of about ``d / K`` against a
+disturbance ``d`` it cannot see; the integral lets it cancel ``d`` as a PI law does. The zoom bounds the wind-up
+after a large error (a start at rest), and the leak forgets it in a few ``tau``. :func:`error_integral_step`
+is the one definition, used by the single env, the batched env and :class:`sarf_gym.agents.rl.SB3Agent`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["tracking_features", "feature_size", "feature_bounds", "observation_options", "OBS_SIZE",
-           "OBSERVATION_OPTIONS"]
+__all__ = ["tracking_features", "error_integral_step", "integral_decay", "feature_size", "feature_bounds",
+           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS"]
 
 OBS_SIZE = 15
 #: The env options that shape what a policy observes (recorded with a trained agent).
-OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action")
+OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action", "observe_error_integral",
+                       "error_integral_time")
 
 
 def observation_options(config) -> dict:
     """The observation options of a :class:`~sarf_gym.scenarios.ScaraRRPConfig`, as plain JSON values."""
     return {"tracking_features": bool(config.tracking_features), "feature_scales": list(config.feature_scales),
-            "observe_previous_action": bool(config.observe_previous_action)}
+            "observe_previous_action": bool(config.observe_previous_action),
+            "observe_error_integral": bool(config.observe_error_integral),
+            "error_integral_time": float(config.error_integral_time)}
 
 
-def feature_size(previous_action: bool) -> int:
-    """Length of the observation with the features (27, or 30 with the previous action)."""
-    return OBS_SIZE + 12 + (3 if previous_action else 0)
+def feature_size(previous_action: bool, error_integral: bool = False) -> int:
+    """Length of the observation with the features (27; 3 more with the previous action, 3 with the integral)."""
+    return OBS_SIZE + 12 + (3 if previous_action else 0) + (3 if error_integral else 0)
 
 
-def tracking_features(obs, previous_action=None, scales=(0.02, 0.2)) -> np.ndarray:
+def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x, e, e')`` of float32 observations ``obs``, in float64."""
+    x = np.asarray(obs, dtype=np.float32)
+    if x.shape[-1:] != (OBS_SIZE,):
+        raise ValueError(f"tracking features need observations of {OBS_SIZE} entries, got shape {x.shape}")
+    x = x.astype(np.float64)
+    return x, x[..., 0:3] - x[..., 6:9], x[..., 3:6] - x[..., 9:12]
+
+
+def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
     ``previous_action`` (shape ``(..., 3)``, the agent's previous clipped action; zeros before its first)
-    is appended when given; ``scales`` are ``(s_e, s_v)``.
+    is appended when given, then ``error_integral`` (shape ``(..., 3)``, from :func:`error_integral_step`
+    on this ``obs``); ``scales`` are ``(s_e, s_v)``.
     """
-    x = np.asarray(obs, dtype=np.float32)
-    if x.shape[-1:] != (OBS_SIZE,):
-        raise ValueError(f"tracking_features needs observations of {OBS_SIZE} entries, got shape {x.shape}")
-    x = x.astype(np.float64)
-    e = x[..., 0:3] - x[..., 6:9]
-    ed = x[..., 3:6] - x[..., 9:12]
+    x, e, ed = _errors(obs)
     parts = [x, e, ed, np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
-    if previous_action is not None:
-        parts.append(np.broadcast_to(np.asarray(previous_action, dtype=np.float64), e.shape))
+    for extra in (previous_action, error_integral):
+        if extra is not None:
+            parts.append(np.broadcast_to(np.asarray(extra, dtype=np.float64), e.shape))
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
-def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool) -> tuple[np.ndarray, np.ndarray]:
+def integral_decay(period: float, time_constant: float) -> float:
+    """The leak ``a = exp(-h / tau)`` of the error integral advanced every ``period`` h seconds."""
+    return float(np.exp(-float(period) / float(time_constant)))
+
+
+def error_integral_step(integral, obs, decay: float, error_scale: float) -> np.ndarray:
+    """The error integral after observation ``obs`` (shape ``(..., 15)``): ``a u + (1 - a) tanh(e / s_e)``
+    from the previous ``integral`` u (float64, shape ``(..., 3)``; zeros before an episode's first
+    observation), with ``decay`` a from :func:`integral_decay` and ``error_scale`` s_e. A new float64 array."""
+    _, e, _ = _errors(obs)
+    return decay * np.asarray(integral, dtype=np.float64) + (1.0 - decay) * np.tanh(e / error_scale)
+
+
+def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool,
+                   error_integral: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]
     unit = np.ones(3)
-    hi = [high, e_high, ed_high, unit, unit] + ([unit] if previous_action else [])
-    lo = [low, -e_high, -ed_high, -unit, -unit] + ([-unit] if previous_action else [])
+    extra = [unit] * (int(previous_action) + int(error_integral))
+    hi = [high, e_high, ed_high, unit, unit] + extra
+    lo = [low, -e_high, -ed_high, -unit, -unit] + [-u for u in extra]
     return np.concatenate(lo), np.concatenate(hi)

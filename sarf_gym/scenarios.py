@@ -93,6 +93,10 @@ class ScaraRRPConfig:
                                            observation (27 entries)
     feature_scales           (0.02, 0.2)   (s_e, s_v) of the features
     observe_previous_action  False         append the previous (clipped) action (3 more entries)
+    observe_error_integral   False         append a leaky integral of tanh(e / s_e), in [-1, 1]
+                                           (3 more entries, after the previous action; needs
+                                           tracking_features): the formulation's one memory
+    error_integral_time      1.0           the integral's time constant tau (s)
     =======================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
@@ -128,6 +132,8 @@ class ScaraRRPConfig:
     tracking_features: bool = False
     feature_scales: Any = (0.02, 0.2)
     observe_previous_action: bool = False
+    observe_error_integral: bool = False
+    error_integral_time: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, ScaraPlant):
@@ -177,8 +183,12 @@ class ScaraRRPConfig:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
-        for name in ("tracking_features", "observe_previous_action"):
+        for name in ("tracking_features", "observe_previous_action", "observe_error_integral"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
+        object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
+        if self.observe_error_integral and not self.tracking_features:
+            raise ValueError("observe_error_integral=True needs tracking_features=True (the integral is one of "
+                             "the tracking features)")
         scales = reals("feature_scales", self.feature_scales, 2, gt=0,
                        what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)

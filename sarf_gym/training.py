@@ -383,7 +383,8 @@ class _Setup:
 def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
            hyperparam_overrides) -> _Setup:
     """:func:`train`'s settings, or a ValueError naming the bad one (in this order: scenario, label, residual
-    with the previous action, batched without a reward scale)."""
+    with the previous action, batched without a reward scale, an error integral on an env that steps more
+    often than the agent decides)."""
     hp = {**load_hyperparams(hyperparams or algo), **(hyperparam_overrides or {})}
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
     n_timesteps = timesteps or n_timesteps
@@ -409,6 +410,10 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
                              f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
                              f"{repeat} changes the reward's scale")
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
+    if config.observe_error_integral and repeat > 1 and not (batched and residual_meta is None):
+        # the env advances it once per env step, a trained agent once per decision (SB3Agent)
+        raise ValueError(f"observe_error_integral with an action repeat of {repeat} trains only on the batched env "
+                         "(--batched) without a residual, where one env step is one decision")
     return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,
                   residual_meta, repeat, label, models, observation)
 

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import MIXED_START_SPREAD
-from sarf_gym.features import feature_size, tracking_features
+from sarf_gym.features import error_integral_step, feature_size, integral_decay, tracking_features
 from sarf_gym.scenarios import SCENARIOS, make_config
 from sarf_gym.trajectories import ChirpReference, SineFamily, SineReference, chirp_reference, paper_reference
 
@@ -20,12 +20,13 @@ FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_
 
 def test_check_env_passes_with_every_formulation_option():
     for kw in (FORMULATION, {**FORMULATION, "scenario": "randomised"}, {"scenario": "chirp"},
-               {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"}):
+               {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"},
+               {**FORMULATION, "observe_error_integral": True}, {"tracking_features": True, "observe_error_integral": True}):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
         obs, _ = env.reset(seed=0)
-        assert obs.shape == (feature_size(kw.get("observe_previous_action", False)) if kw.get("tracking_features")
-                             else 15,)
+        expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False))
+        assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
 
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
@@ -50,6 +51,54 @@ def test_features_are_what_an_agent_computes_from_the_standard_observation(scena
     np.testing.assert_array_equal(o2[15:18], e.astype(np.float32))
     np.testing.assert_allclose(o2[21:24], np.tanh(e / 0.01), rtol=1e-6)
     np.testing.assert_array_equal(o2[27:30], previous)
+
+
+def _integral_reference(observations, dt, tau, s_e):
+    """The documented recurrence u_k = a u_(k-1) + (1 - a) tanh(e_k / s_e), written out with math."""
+    a = math.exp(-dt / tau)
+    u, out = [0.0, 0.0, 0.0], []
+    for obs in observations:
+        e = [float(obs[i]) - float(obs[6 + i]) for i in range(3)]
+        u = [a * u[i] + (1.0 - a) * math.tanh(e[i] / s_e) for i in range(3)]
+        out.append(u)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
+def test_the_error_integral_is_the_documented_leaky_integral_reset_per_episode(scenario):
+    """The env's error integral follows the recurrence on the standard observations (noise included), stays
+    in [-1, 1], and starts again from 0 at every reset; the rest of the observation is unchanged."""
+    tau, s_e = 0.05, 0.01
+    plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10)
+    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10,
+                        tracking_features=True, observe_previous_action=True, observe_error_integral=True,
+                        error_integral_time=tau, feature_scales=(s_e, 0.1))
+    rng = np.random.default_rng(1)
+    for seed in (5, 6):  # two episodes: the integral must not carry over
+        o1, _ = plain.reset(seed=seed)
+        o2, _ = featured.reset(seed=seed)
+        standard, integrals = [o1], [o2[30:33]]
+        for _ in range(80):
+            a = rng.uniform(-1.0, 1.0, 3).astype(np.float32)
+            o1, *_ = plain.step(a)
+            o2, *_ = featured.step(a)
+            np.testing.assert_array_equal(o2[:30], tracking_features(o1, np.clip(a, -1, 1), (s_e, 0.1)))
+            assert featured.observation_space.contains(o2)
+            standard.append(o1)
+            integrals.append(o2[30:33])
+        np.testing.assert_allclose(np.array(integrals), _integral_reference(standard, 0.01, tau, s_e), rtol=1e-6, atol=1e-7)
+        assert np.abs(np.array(integrals)).max() > 0.1  # it moved: the test can fail
+
+
+def test_the_error_integral_rejects_a_constant_error_at_the_zoomed_value():
+    """For a constant error the integral tends to tanh(e / s_e) as 1 - a^k: the reference of a PI law's state."""
+    obs = np.zeros(15, np.float32)
+    obs[0:3] = (0.001, -0.01, 0.05)
+    u = np.zeros(3)
+    decay = integral_decay(0.01, 0.1)
+    for k in range(1, 101):
+        u = error_integral_step(u, obs, decay, 0.02)
+        np.testing.assert_allclose(u, (1 - decay ** k) * np.tanh(obs[0:3].astype(float) / 0.02), rtol=1e-12)
 
 
 def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():

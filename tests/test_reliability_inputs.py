@@ -104,6 +104,11 @@ ENV_OPTIONS = [
     ("reward_weights increment='1'", lambda: make(reward_weights={"increment": "1"}), "got '1'"),
     ("tracking_features=1", lambda: make(tracking_features=1), "tracking_features must be True or False, got 1"),
     ("observe_previous_action='yes'", lambda: make(observe_previous_action="yes"), "observe_previous_action must be True or False, got 'yes'"),
+    ("observe_error_integral=1", lambda: make(tracking_features=True, observe_error_integral=1), "observe_error_integral must be True or False, got 1"),
+    ("observe_error_integral without features", lambda: make(observe_error_integral=True), "observe_error_integral=True needs tracking_features=True"),
+    ("error_integral_time=0", lambda: make(error_integral_time=0), "error_integral_time must be a finite number > 0, got 0"),
+    ("error_integral_time=nan", lambda: make(error_integral_time=float("nan")), "error_integral_time must be a finite number > 0, got nan"),
+    ("error_integral_time='1'", lambda: make(error_integral_time="1"), "error_integral_time must be a finite number > 0, got '1'"),
     ("feature_scales='11'", lambda: make(feature_scales="11"), "feature_scales must be two finite numbers > 0 (error, velocity error), got '11'"),
     ("feature_scales=(0.1,)", lambda: make(feature_scales=(0.1,)), "got (0.1,)"),
     ("feature_scales={0.1: 1, 0.2: 2}", lambda: make(feature_scales={0.1: 1, 0.2: 2}), "got {0.1: 1, 0.2: 2}"),
@@ -225,7 +230,7 @@ def test_bad_input_is_refused_with_the_value_named(what, call, named):
 
 @pytest.mark.parametrize("options", [{"scenario": "noisy", "start": "random"},
                                      {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True,
-                                      "reward": "log", "position_noise": 1e-3}],
+                                      "observe_error_integral": True, "reward": "log", "position_noise": 1e-3}],
                          ids=["noisy", "randomised-formulation"])
 def test_a_refused_step_or_reset_changes_nothing(options):
     env = make(**options)

@@ -79,6 +79,7 @@ OPTIONS = st.fixed_dictionaries({}, optional={
     "feature_scales": st.tuples(*[st.one_of(positive_float(1e-6, 10.0), positive_float(1e-3, 1.0),
                                              st.sampled_from([5e-324, 1e-250, 1e300]))] * 2),
     "observe_previous_action": st.booleans(),
+    "error_integral_time": st.one_of(positive_float(1e-6, 100.0), st.sampled_from([5e-324, 1e300])),
 })
 # the formulation's options drawn more often: without them most examples would keep the defaults
 FORMULATION = st.fixed_dictionaries({}, optional={
@@ -87,6 +88,7 @@ FORMULATION = st.fixed_dictionaries({}, optional={
     "reward": st.just("log"),
     "tracking_features": st.just(True),
     "observe_previous_action": st.just(True),
+    "observe_error_integral": st.just(True),
     "start": st.just("mixed"),
     "reward_weights": st.fixed_dictionaries({"increment": positive_float(0.0, 10.0)}),
 })
@@ -126,6 +128,7 @@ def count_formulation(config) -> None:
     used = {
         "tracking_features": config.tracking_features,
         "observe_previous_action": config.tracking_features and config.observe_previous_action,
+        "observe_error_integral": config.observe_error_integral,
         "reward=log": config.reward == "log",
         "reward_scale != 1": config.reward_scale != 1.0,
         "increment weight > 0": config.reward_weights["increment"] > 0,

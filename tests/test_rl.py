@@ -221,6 +221,56 @@ def test_an_agent_computes_its_training_features_on_the_standard_env(scenario):
             np.testing.assert_array_equal(info["torque"], torques[k // 10])
 
 
+def test_an_agent_with_an_error_integral_computes_what_its_training_env_observed():
+    """On a 100 Hz env (one step one decision, as the batched training env) the agent's own integral gives
+    the featured env's torques bit for bit; on the 1 kHz evaluation env with a hold of 10 it advances once per
+    decision with h = 10 dt, so its policy sees the recurrence of the decision observations."""
+    from sarf_gym.features import error_integral_step, integral_decay
+
+    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
+            "observe_error_integral": True, "error_integral_time": 0.05}
+    policy = _FixedPolicy(33)
+    slow = {"dt": 0.01, "substeps": 10}
+    featured = gym.make("ScaraRRP-v0", scenario="noisy", start="random", **slow, **spec)
+    obs, _ = featured.reset(seed=4)
+    torques = []
+    for _ in range(60):
+        obs, *_, info = featured.step(policy.predict(obs)[0])
+        torques.append(info["torque"])
+    assert np.abs(obs[30:33]).max() > 0.05
+    env = make_eval_env("noisy", 0, "random", **slow)
+    agent = SB3Agent(env, policy, action_repeat=1, observation=spec)
+    obs, info = env.reset(seed=4)
+    agent.reset()
+    for k in range(60):
+        obs, *_, info = env.step(agent.act(obs, info))
+        np.testing.assert_array_equal(info["torque"], torques[k])
+
+    seen = []
+    recording = _FixedPolicy(33)
+    recording.predict = lambda x, deterministic=True: (seen.append(x) or policy.predict(x))
+    env = make_eval_env("paper-disturbed", 0, "random")
+    agent = SB3Agent(env, recording, action_repeat=10, observation=spec)
+    obs, info = env.reset(seed=2)
+    agent.reset()
+    decisions, u = [], np.zeros(3)
+    for k in range(300):
+        if k % 10 == 0:
+            u = error_integral_step(u, obs, integral_decay(0.01, 0.05), 0.01)
+            decisions.append(u.astype(np.float32))
+        obs, *_, info = env.step(agent.act(obs, info))
+    np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(decisions))
+
+
+def test_an_error_integral_under_an_action_repeat_trains_only_on_the_batched_env(tmp_path):
+    from sarf_gym.training import train
+
+    overrides = {"env_kwargs": {"scenario": "randomised", "tracking_features": True, "observe_error_integral": True}}
+    with pytest.raises(ValueError, match="observe_error_integral with an action repeat of 10 trains only on the "
+                                         "batched env"):
+        train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, hyperparam_overrides=overrides)
+
+
 def test_observation_specs_are_checked():
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):
@@ -283,7 +333,8 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
     for path, previous, residual_meta in zip(paths, (True, False), (None, {"base": "smc-sat", "scale": 0.05})):
         meta = load_metadata(path)
         assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
-                                       "observe_previous_action": previous}
+                                       "observe_previous_action": previous, "observe_error_integral": False,
+                                       "error_integral_time": 1.0}
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
         curve = (path / "learning_curve.csv").read_text().splitlines()

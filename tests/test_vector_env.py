@@ -101,8 +101,9 @@ def assert_same_dicts(a, b):
      "reward_weights": {"increment": 1.0}},  # the divergence penalty on scaled reward terms
     FORMULATION,
     {**FORMULATION, "scenario": "noisy", "start": "random", "mass_randomisation": (0.2, 0.3), "reward": "quadratic",
-     "observe_previous_action": False, "feature_scales": (0.002, 0.05)},
+     "observe_previous_action": False, "feature_scales": (0.002, 0.05), "observe_error_integral": True},
     {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
+    {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
 ])
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6
@@ -122,7 +123,8 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     assert ends > 0  # autoreset exercised
 
 
-@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines"}])
+@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines",
+                                              "observe_error_integral": True}])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
-from sarf_gym.features import OBSERVATION_OPTIONS, tracking_features
+from sarf_gym.features import OBSERVATION_OPTIONS, error_integral_step, integral_decay, tracking_features
 from sarf_gym.validation import integer, positive
 
 __all__ = ["SB3Agent", "ALGOS", "deterministic_action", "find_saved_agents", "load_metadata"]
@@ -214,6 +214,9 @@ class SB3Agent(Agent):
         self._ramp_from = np.zeros(3, dtype=np.float32)
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
+        # the integral advances once per decision, as on the batched env it was trained on (one step per hold)
+        self._decay = integral_decay(self.action_repeat * self.dt, self.observation["error_integral_time"])
+        self._integral = np.zeros(3)
         self._k = 0
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
@@ -246,6 +249,7 @@ class SB3Agent(Agent):
         super().reset(seed)
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
+        self._integral = np.zeros(3)
         self._ramp_from = np.zeros(3, dtype=np.float32)
         self._k = 0
         # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is
@@ -260,12 +264,16 @@ class SB3Agent(Agent):
 
     def policy_input(self, obs) -> np.ndarray:
         """What the policy was trained to see, from the standard observation: the observation itself, or
-        its tracking features (with this agent's previous action, if it was trained to observe it)."""
+        its tracking features (with this agent's previous action and error integral, if it was trained to
+        observe them). Called once per decision: it advances the error integral."""
         spec = self.observation
         if not spec["tracking_features"]:
             return obs
+        integral = None
+        if spec["observe_error_integral"]:
+            self._integral = integral = error_integral_step(self._integral, obs, self._decay, spec["feature_scales"][0])
         return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
-                                 spec["feature_scales"])
+                                 spec["feature_scales"], integral)
 
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness
@@ -314,12 +322,16 @@ def deterministic_action(policy, observation, device=None) -> np.ndarray:
 
 def _observation_spec(observation: dict | None, residual) -> dict:
     """The observation options of a trained policy (the defaults: the standard observation), checked."""
-    spec = {"tracking_features": False, "feature_scales": (0.02, 0.2), "observe_previous_action": False}
+    spec = {"tracking_features": False, "feature_scales": (0.02, 0.2), "observe_previous_action": False,
+            "observe_error_integral": False, "error_integral_time": 1.0}
     unknown = sorted(set(observation or {}) - set(OBSERVATION_OPTIONS))
     if unknown:
         raise ValueError(f"unknown observation option(s) {unknown} of a trained agent; known: {list(OBSERVATION_OPTIONS)}")
     spec.update(observation or {})
     spec["feature_scales"] = tuple(float(v) for v in spec["feature_scales"])
+    spec["error_integral_time"] = float(spec["error_integral_time"])
+    if spec["observe_error_integral"] and not spec["tracking_features"]:
+        raise ValueError("a trained agent's observe_error_integral needs its tracking_features")
     if residual and spec["observe_previous_action"]:
         raise ValueError("a residual agent cannot observe its previous action: the env sees the base's plus the "
                          "residual's, which the residual cannot reproduce at evaluation")

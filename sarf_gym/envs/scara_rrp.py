@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.features import feature_bounds, tracking_features
+from sarf_gym.features import error_integral_step, feature_bounds, integral_decay, tracking_features
 from sarf_gym.integrator import make_scalar_stepper, saturate
 from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
@@ -278,7 +278,9 @@ class ScaraRRPEnv(gym.Env):
     15 above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)``
     (``feature_scales``) and the previous clipped action, computed from the 15 by
     :func:`sarf_gym.features.tracking_features`, the function a trained agent calls itself on the standard
-    observation at evaluation.
+    observation at evaluation. ``observe_error_integral=True`` appends 3 more: a leaky integral of
+    ``tanh(e / s_e)`` in [-1, 1] with time constant ``error_integral_time``, advanced once per step
+    (:func:`sarf_gym.features.error_integral_step`).
 
     ## Rewards
 
@@ -397,7 +399,9 @@ class ScaraRRPEnv(gym.Env):
         self._obs_low = low
         self._obs_high = high
         if self._features:
-            low, high = feature_bounds(low, high, cfg.observe_previous_action)
+            low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral)
+        self._integral = np.zeros(3) if cfg.observe_error_integral else None
+        self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
         check_reset_options({}, cfg, reference=self._reference_option)  # a default start that could leave the box
@@ -460,6 +464,8 @@ class ScaraRRPEnv(gym.Env):
         self._state = q0 + qd0
         self._k = 0
         self._previous = (0.0, 0.0, 0.0)
+        if self._integral is not None:
+            self._integral = np.zeros(3)
         obs, info = self._observe(0.0, ref0, (0.0, 0.0, 0.0), False)
         info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)
         if self.render_mode == "human":
@@ -556,8 +562,11 @@ class ScaraRRPEnv(gym.Env):
         else:
             obs = buf[:15].astype(np.float32)
         if self._features:
-            obs = tracking_features(obs, self._previous if self.config.observe_previous_action else None,
-                                    self.config.feature_scales)
+            cfg = self.config
+            if self._integral is not None:
+                self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
+            obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
+                                    cfg.feature_scales, self._integral)
         self._last_reference = ref
         info = {
             "t": t,

@@ -34,7 +34,7 @@ from sarf_gym.envs.scara_rrp import (
     real_array,
 )
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.features import tracking_features
+from sarf_gym.features import error_integral_step, integral_decay, tracking_features
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
 from sarf_gym.scenarios import REWARD_TERMS, make_config
 from sarf_gym.task import observe, observe_compiled
@@ -190,6 +190,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"]], dtype=np.float64)
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self._allocate_arms(template.reference)
 
     def _copy_single_env(self, template: ScaraRRPEnv) -> None:
@@ -229,6 +230,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._sine_width = self._reference_option.max_components if self._family else 0
         self._sine_params = np.zeros((n, 3, 1 + 3 * self._sine_width))
         self._previous = np.zeros((n, 3))
+        self._integral = np.zeros((n, 3)) if cfg.observe_error_integral else None
         self._q = np.zeros((n, 3))
         self._qd = np.zeros((n, 3))
         self._k = np.zeros(n, dtype=np.int64)
@@ -295,6 +297,8 @@ class ScaraRRPVectorEnv(VectorEnv):
             self._commit_episode(i, reference, plant)
         self._k[rows] = 0
         self._previous[rows] = 0.0
+        if self._integral is not None:
+            self._integral[rows] = 0.0
 
     def reset(self, *, seed=None, options: dict | None = None):
         """Reset every env, or those of ``options["reset_mask"]`` (a bool array, as ``SyncVectorEnv``).
@@ -338,6 +342,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._q, self._qd = q, qd
         self._k[mask] = 0
         self._previous[mask] = 0.0
+        if self._integral is not None:
+            self._integral[mask] = 0.0
         self._needs_reset[mask] = False
         self._started = True
         previous = self._last_obs
@@ -463,6 +469,18 @@ class ScaraRRPVectorEnv(VectorEnv):
         else:
             obs[rows, 0:6] = noisy[rows]
 
+    def _featured(self, obs, rows):
+        """The tracking features of ``obs``; the error integral advances for ``rows`` only (all by default)."""
+        cfg = self.config
+        if self._integral is not None:
+            advanced = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
+            if rows is None:
+                self._integral = advanced
+            else:
+                self._integral[rows] = advanced[rows]
+        return tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales,
+                                 self._integral)
+
     def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):
         """Observation, info and reward of every env; observation noise is drawn for ``rows`` only (all by
         default; the envs just reset, whose reward terms are 0), whose envs' info masks are True."""
@@ -479,8 +497,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         if self._noisy:
             self._add_noise(buf, obs, rows)
         if self.config.tracking_features:
-            cfg = self.config
-            obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales)
+            obs = self._featured(obs, rows)
         if self._noisy and rows is None:
             self._last_obs = obs.copy()
         values = {
