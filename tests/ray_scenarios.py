@@ -81,7 +81,7 @@ def sweep(args, log: Path):
 def evaluate(out: Path) -> dict:
     from sarf_gym.evaluation import cli
 
-    argv = ["--agents", "pd", "smc-sat", "ppo-6m", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
+    argv = ["--agents", "pd", "smc-sat", "ppo-tracking", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
             "--starts", "reference", "--models", str(ROOT / "agents" / "models"), "--no-figures"]
     cli.main([*argv, "--workers", "2", "--ray", "--out", str(out / "ray")], root=ROOT)
     cli.main([*argv, "--workers", "1", "--out", str(out / "local")], root=ROOT)

@@ -172,7 +172,7 @@ def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
     assert seen["ray_modules_in_driver"]
     ray_rows, local_rows = read_rows(tmp_path / "ray" / "metrics.csv"), read_rows(tmp_path / "local" / "metrics.csv")
     assert len(ray_rows) == len(local_rows) > 0
-    assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo-6m"}
+    assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo-tracking"}
     for a, b in zip(ray_rows, local_rows):
         if a["metric"] == "compute_time_per_step_us":
             assert float(a["value"]) > 0 and {**a, "value": ""} == {**b, "value": ""}

@@ -44,7 +44,7 @@ def files_of(out: Path) -> dict[str, bytes]:
 
 @pytest.mark.slow(sample=True)
 def test_workers_write_the_same_files_as_a_serial_run_but_for_the_timing_metric(tmp_path):
-    argv = ["--agents", "rbf-fuzzy-vsc", "pd", "ppo-6m", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
+    argv = ["--agents", "rbf-fuzzy-vsc", "pd", "ppo-tracking", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
             "--starts", "reference", "--models", str(MODELS)]
     assert cli.main([*argv, "--workers", "1", "--out", str(tmp_path / "serial")], root=ROOT) == 0
     assert cli.main([*argv, "--workers", "2", "--out", str(tmp_path / "parallel")], root=ROOT) == 0

@@ -173,6 +173,14 @@ def process_runner(tasks, workers: int):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def process_map(function, items, workers: int) -> list:
+    """``[function(item) for item in items]`` in ``workers`` forkserver processes (``function`` a module-level
+    function, the items picklable), in order."""
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(min(workers, len(items)), mp_context=context) as pool:
+        return list(pool.map(function, items))
+
+
 def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
     """Rows of every episode, and the trajectories the figures and Table 2 need (see :func:`kept_episodes`).
 

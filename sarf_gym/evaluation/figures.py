@@ -154,9 +154,13 @@ def error_comparison_figure(groups: dict, title: str) -> Figure:
 def torque_small_multiples(trajectories: dict, title: str) -> Figure:
     """One row per agent, one column per joint, the same scale down each column."""
     names = list(trajectories)
-    fig = Figure(figsize=(9.0, 0.4 + 0.85 * len(names)), layout="constrained")
+    height = 0.4 + 0.85 * len(names)
+    # margins in inches, fixed: a constrained layout of 3 n axes costs twice the drawing itself
+    fig = Figure(figsize=(9.0, height))
+    fig.subplots_adjust(left=1.9 / 9.0, right=1 - 0.15 / 9.0, top=1 - 0.75 / height, bottom=0.45 / height,
+                        wspace=0.22, hspace=0.3)
     axes = fig.subplots(len(names), 3, sharex=True, sharey="col", squeeze=False)
-    fig.suptitle(title)
+    fig.suptitle(title, y=1 - 0.1 / height, va="top")
     for row, name in enumerate(names):
         traj = trajectories[name]
         for j in range(3):

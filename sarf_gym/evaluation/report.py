@@ -20,7 +20,8 @@ from sarf_gym.evaluation.table2 import frozen_markdown, table2_header, table2_ma
 from sarf_gym.provenance import stamp
 
 __all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
-           "table2_file", "gains_file", "provenance_line", "figure_files", "animation_files", "best_rl_agent",
+           "table2_file", "gains_file", "provenance_line", "figure_files", "figure_jobs", "run_jobs", "animation_files",
+           "animation_runs", "best_rl_agent",
            "worst_by_train_seed", "write_outputs", "output_problem", "TABLE2_BEGIN", "TABLE2_AGENTS"]
 
 output_problem = transaction.output_problem
@@ -168,52 +169,104 @@ def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | No
     return min(finite, key=finite.get) if finite else None
 
 
-def figure_files(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None) -> dict[str, bytes]:
-    """The summary figure per start, the paper's figures for rbf-fuzzy-vsc on both paper scenarios, the
-    agent comparisons, and the arm animation (paper's controller beside the best of ``pure_rl_names``, the
-    RL labels without a classical base; default: every RL label)."""
-    from sarf_gym.evaluation.figures import error_comparison_figure, paper_figures, summary_figure, torque_small_multiples
-
-    files = {}
+def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None) -> list[tuple]:
+    """The figures of :func:`figure_files` as independent ``(function, args)`` jobs, each function returning
+    ``{path: bytes}`` from its arguments alone (so a job draws the same bytes in any process)."""
+    jobs = []
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
     for start in starts:
         scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
                   if (a, s, start) in worst}
-        files[f"figures/summary_{start}.png"] = _png(summary_figure(scores, agents, scenarios, f"Tracking, start {start}"))
+        jobs.append((summary_png, (start, scores, agents, scenarios)))
     for scenario in ("paper-nominal", "paper-disturbed"):
         for start in starts:
-            traj = kept.get(("rbf-fuzzy-vsc", scenario, start))
-            if traj is None:
-                continue
-            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items():
-                files[f"figures/{scenario}_{start}_{name}.png"] = _png(fig)
+            if ("rbf-fuzzy-vsc", scenario, start) in kept:
+                jobs.append((paper_pngs, (scenario, start, kept[("rbf-fuzzy-vsc", scenario, start)])))
     for scenario in scenarios:
         for start in starts:
             group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
-            if len(group) < 2:
-                continue
-            split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
-                     "RL": {a: t for a, t in group.items() if a in rl_names}}
-            files[f"figures/compare_{scenario}_{start}_error.png"] = _png(
-                error_comparison_figure(split, f"Position errors: {scenario}, start {start}"))
-            files[f"figures/compare_{scenario}_{start}_torque.png"] = _png(
-                torque_small_multiples(group, f"Torques: {scenario}, start {start}"))
-    files.update(animation_files(kept, rows, rl_names if pure_rl_names is None else pure_rl_names))
+            if len(group) >= 2:
+                jobs.append((comparison_pngs, (scenario, start, group, [a for a in group if a in rl_names])))
+    runs = animation_runs(kept, rows, rl_names if pure_rl_names is None else pure_rl_names)
+    if runs:
+        jobs.append((animation_gif, (runs,)))
+    return jobs
+
+
+def figure_files(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None, workers: int = 1) -> dict[str, bytes]:
+    """The summary figure per start, the paper's figures for rbf-fuzzy-vsc on both paper scenarios, the
+    agent comparisons, and the arm animation (paper's controller beside the best of ``pure_rl_names``, the
+    RL labels without a classical base; default: every RL label), drawn in ``workers`` processes."""
+    return run_jobs(figure_jobs(kept, rows, agents, scenarios, starts, rl_names, pure_rl_names), workers)
+
+
+def run_jobs(jobs, workers: int = 1) -> dict[str, bytes]:
+    """The files of ``(function, args)`` jobs, merged in job order: the same dict whether the jobs ran
+    here (``workers == 1``) or in worker processes."""
+    if workers <= 1 or len(jobs) < 2:
+        results = [function(*args) for function, args in jobs]
+    else:
+        from sarf_gym.evaluation.benchmark import process_map
+
+        results = process_map(_run_job, jobs, workers)
+    files = {}
+    for result in results:
+        files.update(result)
     return files
 
 
-def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
-    """``figures/arm_paper-disturbed_rest.gif``: rbf-fuzzy-vsc beside the best of the RL labels ``rl_names``
-    (its first trained seed), from rest on paper-disturbed; nothing if either run is missing."""
+def _run_job(job) -> dict[str, bytes]:
+    function, args = job
+    return function(*args)
+
+
+def summary_png(start, scores, agents, scenarios) -> dict[str, bytes]:
+    from sarf_gym.evaluation.figures import summary_figure
+
+    return {f"figures/summary_{start}.png": _png(summary_figure(scores, agents, scenarios, f"Tracking, start {start}"))}
+
+
+def paper_pngs(scenario, start, traj) -> dict[str, bytes]:
+    from sarf_gym.evaluation.figures import paper_figures
+
+    return {f"figures/{scenario}_{start}_{name}.png": _png(fig)
+            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items()}
+
+
+def comparison_pngs(scenario, start, group: dict, rl_names) -> dict[str, bytes]:
+    """The error figure (classical and RL agents in separate columns) and the torques of one (scenario, start)."""
+    from sarf_gym.evaluation.figures import error_comparison_figure, torque_small_multiples
+
+    split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
+             "RL": {a: t for a, t in group.items() if a in rl_names}}
+    return {f"figures/compare_{scenario}_{start}_error.png":
+            _png(error_comparison_figure(split, f"Position errors: {scenario}, start {start}")),
+            f"figures/compare_{scenario}_{start}_torque.png":
+            _png(torque_small_multiples(group, f"Torques: {scenario}, start {start}"))}
+
+
+ANIMATION_KEY = ("paper-disturbed", "rest")
+
+
+def animation_runs(kept, rows, rl_names) -> dict:
+    """The runs of the arm animation: rbf-fuzzy-vsc beside the best of the RL labels ``rl_names`` (its first
+    trained seed), from rest on paper-disturbed; empty if either run is missing."""
+    best = best_rl_agent(rows, rl_names)
+    runs = {f"{name} ({ANIMATION_KEY[0]}, from rest)": kept[(name, *ANIMATION_KEY)] for name in ("rbf-fuzzy-vsc", best)
+            if name is not None and (name, *ANIMATION_KEY) in kept}
+    return runs if len(runs) == 2 else {}
+
+
+def animation_gif(runs: dict) -> dict[str, bytes]:
     from sarf_gym.evaluation.animation import arm_animation
 
-    best = best_rl_agent(rows, rl_names)
-    key = ("paper-disturbed", "rest")
-    runs = {f"{name} (paper-disturbed, from rest)": kept[(name, *key)] for name in ("rbf-fuzzy-vsc", best)
-            if name is not None and (name, *key) in kept}
-    if len(runs) < 2:
-        return {}
-    return {f"figures/arm_{key[0]}_{key[1]}.gif": arm_animation(runs)}
+    return {f"figures/arm_{ANIMATION_KEY[0]}_{ANIMATION_KEY[1]}.gif": arm_animation(runs)}
+
+
+def animation_files(kept, rows, rl_names) -> dict[str, bytes]:
+    """``figures/arm_paper-disturbed_rest.gif`` (see :func:`animation_runs`); nothing if a run is missing."""
+    runs = animation_runs(kept, rows, rl_names)
+    return animation_gif(runs) if runs else {}
 
 
 def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, figures: bool) -> dict[str, bytes]:
