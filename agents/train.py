@@ -2,7 +2,7 @@
 
     python agents/train.py --algo sac [--scenario paper-disturbed] [--seed 0] [--timesteps 30000]
     python agents/train.py --algo ppo --residual computed-torque     # residual RL on a classical base
-    python agents/train.py --algo ppo --batched --timesteps 6000000 --label ppo-6m   # on the batched env
+    python agents/train.py --algo ppo --hyperparams ppo-tracking --batched --seed 1   # a committed label
 
 A thin entry point: the training is :mod:`sarf_gym.training` (installed as ``sarf-train``), run with this
 checkout as its root (models into ``agents/models``, logs into ``agents/logs``). ``--help`` lists the flags.

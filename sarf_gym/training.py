@@ -3,7 +3,7 @@ hyperparameters of ``sarf_gym/hyperparams/{algo}.yml``.
 
     sarf-train --algo sac [--scenario paper-disturbed] [--seed 0] [--timesteps 30000]
     sarf-train --algo ppo --residual computed-torque     # residual RL on a classical base
-    sarf-train --algo ppo --batched --timesteps 6000000 --label ppo-6m   # on the batched env
+    sarf-train --algo ppo --hyperparams ppo-tracking --batched --seed 1   # a committed label, on the batched env
 
 The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``,
 ``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
@@ -484,7 +484,9 @@ def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_fr
 def build_parser(prog: str) -> argparse.ArgumentParser:
     from sarf_gym.agents import names
 
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0].strip("`"))
+    parser = argparse.ArgumentParser(prog=prog, description="Train an SB3 agent on ScaraRRP-v0 with the "
+                                     "hyperparameters of a YAML (rl-baselines3-zoo's format) and save it with "
+                                     "its metadata.")
     parser.add_argument("--algo", required=True, choices=ALGOS)
     parser.add_argument("--scenario", default=None, choices=list(SCENARIOS),
                         help="training scenario (default: the YAML's, else paper-disturbed)")

@@ -377,7 +377,7 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
     """``deterministic_action`` is the evaluation's shortcut past ``predict``: it must give the same bits
     as SB3's own predict (the reference), for every algorithm (squashed and clipped action spaces), on the
     observations of a real episode (normalised: float64) and on far ones (clipped actions)."""
-    from sarf_gym.agents.rl import deterministic_action
+    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
 
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.3, max_episode_steps=300)
     paths = _committed_models() if which == "committed" else [trained[1][which]]
@@ -397,3 +397,7 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
             x = x if agent.normalizer is None else agent.normalizer.normalize_obs(x)
             expected, _ = agent.model.predict(x, deterministic=True)
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x), expected)
+            forward = mean_action_forward(agent.model.policy)
+            # PPO's and SAC's take the short path (TD3's _predict is already the actor alone)
+            assert (forward.__name__ == "forward") == (agent.model.policy.__class__.__name__ != "TD3Policy")
+            np.testing.assert_array_equal(deterministic_action(agent.model.policy, x, forward=forward), expected)

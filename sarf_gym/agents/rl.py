@@ -33,7 +33,7 @@ from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.features import OBSERVATION_OPTIONS, error_integral_step, integral_decay, tracking_features
 from sarf_gym.validation import integer, positive
 
-__all__ = ["SB3Agent", "ALGOS", "deterministic_action", "find_saved_agents", "load_metadata"]
+__all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata"]
 
 ALGOS = ("ppo", "sac", "td3")
 METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
@@ -259,6 +259,7 @@ class SB3Agent(Agent):
         else:  # once per episode, not per action as predict does (it walks every module to set the mode)
             self._policy.set_training_mode(False)
             self._device = self._policy.device
+            self._forward = mean_action_forward(self._policy)
         if self.base is not None:
             self.base.reset(seed)
 
@@ -286,7 +287,7 @@ class SB3Agent(Agent):
             if self._policy is None:
                 action, _ = self.model.predict(x, deterministic=True)
             else:
-                action = deterministic_action(self._policy, x, self._device)
+                action = deterministic_action(self._policy, x, self._device, self._forward)
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
             self._previous = np.clip(self._held, -1.0, 1.0)
         self._k += 1
@@ -299,19 +300,43 @@ class SB3Agent(Agent):
         return np.clip(combined, -1.0, 1.0).astype(np.float32)
 
 
-def deterministic_action(policy, observation, device=None) -> np.ndarray:
+def mean_action_forward(policy):
+    """The shortest path to ``policy._predict(obs, deterministic=True)``: the same modules in the same order
+    (so the same bits), without building the action distribution whose mode is the mean. PPO/A2C's
+    Gaussian and SAC's squashed Gaussian (without gSDE) take it; any other policy keeps ``_predict``."""
+    import torch as th
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
+        def forward(obs):
+            features = policy.extract_features(obs, policy.pi_features_extractor)
+            return policy.action_net(policy.mlp_extractor.forward_actor(features))
+        return forward
+    if isinstance(policy, SACPolicy) and not policy.actor.use_sde:
+        actor = policy.actor
+
+        def forward(obs):
+            return th.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
+        return forward
+    return lambda obs: policy._predict(obs, deterministic=True)
+
+
+def deterministic_action(policy, observation, device=None, forward=None) -> np.ndarray:
     """``policy.predict(observation, deterministic=True)[0]`` for one Box observation, with the same
     operations in the same order (so the same bits: ``tests/test_rl.py`` compares them), without predict's
     per-call work that an evaluation at 100 Hz pays 500 times an episode: setting the training mode (done
-    once per episode by :meth:`SB3Agent.reset`) and the checks of the observation's type and shape
-    (:func:`~sarf_gym.agents.base.split_observation` has checked it). About half of predict's time.
-    ``device`` is ``policy.device`` (a walk over the parameters when not given)."""
+    once per episode by :meth:`SB3Agent.reset`), the checks of the observation's type and shape
+    (:func:`~sarf_gym.agents.base.split_observation` has checked it) and the action distribution
+    (``forward``, from :func:`mean_action_forward`; ``_predict`` when not given). About a quarter of
+    predict's time. ``device`` is ``policy.device`` (a walk over the parameters when not given)."""
     import torch as th
 
     device = policy.device if device is None else device
     obs = th.as_tensor(np.asarray(observation).reshape((1, *policy.observation_space.shape)), device=device)
     with th.no_grad():
-        actions = policy._predict(obs, deterministic=True)
+        actions = policy._predict(obs, deterministic=True) if forward is None else forward(obs)
     actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
     if policy.squash_output:
         actions = policy.unscale_action(actions)

@@ -353,7 +353,8 @@ class ScaraRRPEnv(gym.Env):
     ## Version History
 
     * v0: the only version. Within it, changes that left a default episode's numbers as they were: the
-      options of the tracking formulation (off by default), ``info["reward_terms"]``, the horizon as the
+      options of the tracking formulation (off by default; the error integral the latest),
+      ``info["reward_terms"]``, the horizon as the
       only time limit (the registration's 5000-step TimeLimit removed: a default episode still ends at
       step 5000), the explicit signature built from ``ScaraRRPConfig``.
     """
