@@ -24,7 +24,7 @@ ScaraRRP-v0:
   noise_std: 0.2
   target_policy_noise: 0.2
   tau: 0.01
-  learning_rate: 0.00046
+  learning_rate: 0.0004626362841475585
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
