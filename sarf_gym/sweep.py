@@ -212,19 +212,21 @@ def yaml_point(algo: str, yaml: str | None = None) -> dict:
     return point
 
 
-def tuning_entry(summary: dict, meta: dict, summary_path: str) -> dict:
+def tuning_entry(summary: dict, meta: dict, summary_path: str, searched_yaml: str | None = None) -> dict:
     """The ``tuning`` entry of a trained agent's metadata: the search (a sweep's summary) its label's
     hyperparameters came out of or were measured against, its budget, and whether the agent's values of
     the searched hyperparameters are the search's best trial's. Refused if the search trained another
-    algorithm or YAML than the agent."""
+    algorithm or YAML than the agent, unless ``searched_yaml`` names the search's YAML: the agent's YAML
+    then declares itself a variant of it (recorded as ``searched_yaml``, e.g. one more env option)."""
     algo = meta["algo"]
     if summary.get("kind") != "search" or algo not in summary["budget"]:
         raise ValueError(f"{summary_path} is not a search of {algo} (kind {summary.get('kind')!r}, "
                          f"algorithms {sorted(summary.get('budget', {}))})")
-    yaml = summary["trials"][0]["options"].get("yaml") or algo
-    if Path(yaml).name.split(".")[0] != meta["hyperparameters_file"].split(".")[0]:
+    yaml = Path(summary["trials"][0]["options"].get("yaml") or algo).name.split(".")[0]
+    if yaml != (searched_yaml or meta["hyperparameters_file"].split(".")[0]):
         raise ValueError(f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
-                         f"trained {meta['hyperparameters_file']}")
+                         f"trained {meta['hyperparameters_file']}" + ("" if searched_yaml is None else
+                                                                      f" (declared a variant of {searched_yaml}.yml)"))
     budget, best = summary["budget"][algo], summary["best"]
     if best is None:
         raise ValueError(f"{summary_path}: no trial of the search finished")
@@ -233,7 +235,8 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str) -> dict:
     same = [t for t in done if t["search"] == values]
     per_trial = budget["agent_steps"] // budget["trials"]
     # a search stopped early (its summary lists its unfinished trials as errors) counts what it trained
-    return {"sweep": summary["name"], "summary": summary_path, "objective": summary["objective"],
+    variant = {} if searched_yaml is None else {"searched_yaml": f"{searched_yaml}.yml"}
+    return {"sweep": summary["name"], "summary": summary_path, **variant, "objective": summary["objective"],
             "searched": list(summary["search_space"]), "trials": len(done), "trials_planned": budget["trials"],
             "agent_steps_per_trial": per_trial, "agent_steps_total": len(done) * per_trial,
             "best_trial_objective": best["objective"],
@@ -241,7 +244,7 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str) -> dict:
             "config_is_search_best": values == best["search"]}
 
 
-def record_tuning(summary_file: Path, labels: list[Path]) -> list[Path]:
+def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | None = None) -> list[Path]:
     """Write :func:`tuning_entry` into the ``metadata.json`` of every saved agent below each of ``labels``
     (only that entry changes: the model and normalisation files the loader checks are left alone)."""
     summary = json.loads(Path(summary_file).read_text())
@@ -252,7 +255,7 @@ def record_tuning(summary_file: Path, labels: list[Path]) -> list[Path]:
             raise FileNotFoundError(f"no saved agent below {label}")
         for meta_file in files:
             meta = json.loads(meta_file.read_text())
-            meta["tuning"] = tuning_entry(summary, meta, str(summary_file))
+            meta["tuning"] = tuning_entry(summary, meta, str(summary_file), searched_yaml)
             meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
             written.append(meta_file)
     return written
@@ -485,6 +488,9 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     record = sub.add_parser("record-tuning", help="write a search's budget into trained agents' metadata (tuning)")
     record.add_argument("summary", help="the search's summary, e.g. agents/models/sweeps/NAME.json")
     record.add_argument("labels", nargs="+", help="label directories, e.g. agents/models/td3-tracking")
+    record.add_argument("--variant-of", default=None, metavar="YAML",
+                        help="the search's YAML, of which the labels' YAML is a variant (e.g. ppo-tracking for "
+                             "ppo-tracking-integral)")
     for p in (grid, search):
         p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
         p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
@@ -542,7 +548,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
     root = Path.cwd() if root is None else Path(root)
     if args.kind == "record-tuning":
         try:
-            written = record_tuning(Path(args.summary), [Path(label) for label in args.labels])
+            written = record_tuning(Path(args.summary), [Path(label) for label in args.labels], args.variant_of)
         except (ValueError, OSError) as exc:
             raise SystemExit(f"error: {exc}") from None
         print(f"tuning of {args.summary} recorded in {len(written)} agents' metadata")

@@ -22,9 +22,11 @@ from sarf_gym.training import load_hyperparams
 def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():
     td3 = yaml_point("td3", "td3-tracking")
     assert set(td3) == set(SEARCH_SPACES["td3"])
-    # given by the YAML, by TD3's constructor (tau, target_policy_noise)
-    assert td3 == {"learning_rate": 3e-4, "gamma": 0.98, "noise_std": 0.3, "tau": 0.005, "target_policy_noise": 0.2,
-                   "policy_kwargs": "dict(net_arch=[64, 64])"}
+    # the committed label trains the search's best trial (its YAML gives every searched value)
+    summary = json.loads((Path(__file__).parents[1] / "agents" / "models" / "sweeps" / "tracking-td3.json").read_text())
+    assert td3 == summary["best"]["search"]
+    assert td3 == {"learning_rate": 0.0004626362841475585, "gamma": 0.99, "noise_std": 0.2, "tau": 0.01,
+                   "target_policy_noise": 0.2, "policy_kwargs": "dict(net_arch=[256, 256])"}
     sac = load_hyperparams("sac-tracking")
     assert yaml_point("sac", "sac-tracking") == {k: sac[k] for k in SEARCH_SPACES["sac"]}
 
@@ -97,6 +99,18 @@ def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_pat
     assert tuning_entry(_summary(better, committed), retrained, "sweeps/s.json")["config_is_search_best"]
     with pytest.raises(ValueError, match="searched sac-tracking.yml; the agent td3-tracking seed 0 trained td3-tracking.yml"):
         tuning_entry(_summary(better, committed, yaml="sac-tracking"), meta, "sweeps/s.json")
+
+
+def test_a_label_declared_a_variant_of_the_searched_yaml_records_that_search():
+    committed = yaml_point("td3", "td3-tracking")
+    meta = {"algo": "td3", "label": "td3-integral", "seed": 1, "hyperparameters_file": "td3-integral.yml",
+            "hyperparameters": load_hyperparams("td3-tracking")}
+    with pytest.raises(ValueError, match="searched td3-tracking.yml; the agent td3-integral seed 1 trained td3-integral.yml$"):
+        tuning_entry(_summary(committed, {**committed, "tau": 0.02}), meta, "sweeps/s.json")
+    entry = tuning_entry(_summary(committed, {**committed, "tau": 0.02}), meta, "sweeps/s.json", "td3-tracking")
+    assert entry["searched_yaml"] == "td3-tracking.yml" and entry["config_is_search_best"]
+    with pytest.raises(ValueError, match=r"declared a variant of sac-tracking.yml"):
+        tuning_entry(_summary(committed, committed), meta, "sweeps/s.json", "sac-tracking")
 
 
 def test_record_tuning_changes_only_the_tuning_entry_of_each_agents_metadata(tmp_path):
