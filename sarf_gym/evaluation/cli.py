@@ -172,9 +172,12 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
         def runner(tasks):
             return ray_runner(tasks, args.ray, num_cpus=args.workers)
     rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=runner)
+    episodes_done = time.perf_counter()
     files = output_files(rows, kept, args, provenance)
     report.write_outputs(Path(args.out), files, readme)
-    print(f"wrote {len(files)} files to {args.out} in {time.perf_counter() - started:.0f} s")
+    done = time.perf_counter()
+    print(f"wrote {len(files)} files to {args.out} in {done - started:.0f} s ({len(jobs)} episodes in "
+          f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)")
     return 0
 
 
