@@ -40,7 +40,8 @@ __all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_t
 SEEDS, SCENARIOS, CORES = 10, 6, 2
 #: Trainings run at once on this 2-core machine when the committed agents were trained (README, "What each
 #: trained agent took"): each had min(1, 2 / n) of a core, so a trial on a core of its own takes that share.
-CONCURRENCY = {"ppo": 2, "ppo-6m": 3, "sac": 2, "td3": 2, "ppo-residual-computed-torque": 2}
+#: A label not listed had a core of its own (2 at a time).
+CONCURRENCY = {"td3-tracking": 3, "ppo-residual-fuzzy-vsc-nominal-kd": 3}
 #: Used with --no-measure: the overheads of the last measured run (update after running it).
 LAST_MEASURED = {"trial_overhead_s": 6.5, "driver_overhead_s": 14.1}  # 2026-12-16, 20 k-step trials
 
