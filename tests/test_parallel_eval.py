@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from sarf_gym import agents
-from sarf_gym.evaluation import cli
+from sarf_gym.evaluation import cli, make_eval_env
 from sarf_gym.evaluation.benchmark import Episode, build_agent, episodes, kept_episodes, run_episode, run_episodes, serial_runner
 from sarf_gym.evaluation.report import HEADLINE
 
@@ -134,3 +134,17 @@ def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
     fresh = rollout(env, SB3Agent.load(path, env=env), 1)
     assert (again.torque == fresh.torque).all() and (again.q == fresh.q).all()
     assert untimed(run_episode(episode, keep_trajectory=False)[0]) == untimed(first)
+
+
+def test_a_trained_agent_is_evaluated_with_torch_on_one_thread():
+    """As in training; with more, workers that share cores wait on torch's threads (450 us a step for TD3)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        model = sorted((MODELS / "td3-tracking").glob("*/seed0"))[0]
+        build_agent(Episode("td3-tracking", str(model), "paper-nominal", "reference", 0), make_eval_env("paper-nominal"))
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

@@ -66,8 +66,14 @@ def build_agent(episode: Episode, env):
     """The episode's agent for ``env`` and its trained seed ("" for a classical agent)."""
     if episode.model is None:
         return agent_registry.make(episode.agent, env), ""
+    import torch
+
     from sarf_gym.agents.rl import SB3Agent
 
+    # one thread, as in training: a policy this small gains nothing from more, and on a machine whose cores
+    # the workers share, torch's threads wait on each other (TD3's [256, 256] took 450 us a step, not 10)
+    if torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
     files = Path(episode.model)
     loaded = _load_saved_agent(str(files), *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
     # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
