@@ -510,11 +510,15 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
 def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
     """Everything ``train`` would refuse, refused before any work as a usage error (exit 2, no traceback)."""
     if args.residual and args.batched:
+        from sarf_gym import agents
         from sarf_gym.agents.batched import batched_names
+        from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 
-        if args.residual not in batched_names():
-            parser.error(f"--batched trains a residual only on a base with a batched act ({batched_names()}), "
-                         f"not {args.residual!r}")
+        # the rule of make_batched: vectorised, or one single agent per arm for any that needs no info
+        if agents.make(args.residual, ScaraRRPEnv()).needs_info:
+            parser.error(f"--batched trains a residual only on a base that needs no info (vectorised: "
+                         f"{batched_names()}; any other runs one per arm), not {args.residual!r}, which reads "
+                         "the env's info")
     models = Path(args.out) if args.out else root / "agents" / "models"
     if models.exists() and not models.is_dir():
         parser.error(f"--out {str(models)!r} exists and is not a directory (it holds the trained agents)")

@@ -390,7 +390,7 @@ TRAIN = [
     (["--algo", "ppo", "--eval-freq", "-5"], "got -5"),
     (["--algo", "ppo", "--residual", "nope"], "invalid choice: 'nope'"),
     (["--algo", "ppo", "--residual-scale", "nan"], "argument --residual-scale: must be a finite number > 0, got 'nan'"),
-    (["--algo", "ppo", "--residual", "pd", "--batched"], "--batched trains a residual only on a base with a batched act"),
+    (["--algo", "ppo", "--residual", "rbf-fuzzy-vsc", "--batched"], "--batched trains a residual only on a base that needs no info"),
     (["--algo", "sac", "--label", "pd"], "label 'pd' is a classical agent's name"),
     (["--algo", "sac", "--label", "../x"], "got '../x'"),
     (["--algo", "sac", "--label", "ppo-tracking"], "label 'ppo-tracking' already holds ppo agents"),

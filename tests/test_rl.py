@@ -401,3 +401,13 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
             # PPO's and SAC's take the short path (TD3's _predict is already the actor alone)
             assert (forward.__name__ == "forward") == (agent.model.policy.__class__.__name__ != "TD3Policy")
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x, forward=forward), expected)
+
+
+def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):
+    """make_batched's rule at the command line: pd has no vectorised act and runs one per arm."""
+    from sarf_gym.training import main
+
+    assert main(["--algo", "ppo", "--residual", "pd", "--batched", "--timesteps", "64", "--eval-freq", "1000000",
+                 "--no-progress-bar", "--out", str(tmp_path)], root=tmp_path) == 0
+    meta = load_metadata(tmp_path / "ppo-residual-pd" / "paper-disturbed" / "seed0")
+    assert meta["residual"]["base"] == "pd" and meta["batched_env"]
