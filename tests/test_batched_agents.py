@@ -45,13 +45,18 @@ def test_batched_act_equals_n_single_agents_over_episodes(name, kw):
 
 
 def test_make_batched_names_what_it_cannot_batch():
-    venv = ScaraRRPVectorEnv(2)
-    with pytest.raises(ValueError, match=r"agent 'rbf-fuzzy-vsc' has no batched act; batched agents: \['smc-sat'"):
-        make_batched("rbf-fuzzy-vsc", venv)
-    base = make_batched("smc-sat", venv)
+    with pytest.raises(ValueError, match=r"agent 'rbf-fuzzy-vsc' has no batched act; batched agents: \['smc-sat'.*"
+                                         r"reads the env's info"):
+        make_batched("rbf-fuzzy-vsc", ScaraRRPVectorEnv(2))
+
+
+@pytest.mark.parametrize("name", ["smc-sat", "smc-dob", "rbf-fuzzy-vsc-measured"])  # vectorised, and one per arm
+def test_a_batched_act_refuses_bad_observations_naming_the_arm(name):
+    base = make_batched(name, ScaraRRPVectorEnv(2))
     with pytest.raises(ValueError, match=r"observations must have shape \(2, 15\)"):
         base.act(np.zeros((3, 15), np.float32))
-    bad = np.zeros((2, 15), np.float32)
-    bad[1, 4] = np.nan
-    with pytest.raises(ValueError, match="observation of arm 1 is not finite"):
-        base.act(bad)
+    for arm, value in ((0, np.inf), (1, np.nan)):
+        bad = np.zeros((2, 15), np.float32)
+        bad[arm, 4] = value
+        with pytest.raises(ValueError, match=f"observation of arm {arm} is not finite"):
+            base.act(bad)

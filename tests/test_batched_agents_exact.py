@@ -77,16 +77,3 @@ def test_an_arm_whose_base_is_not_reset_differs():
     for _ in range(200):
         obs, *_ = venv.step(batched.act(obs))
     assert not np.array_equal(batched.act(obs), fresh.act(obs))  # fresh: the new episode's first step
-
-
-def test_agents_that_read_info_cannot_be_batched():
-    venv = ScaraRRPVectorEnv(2)
-    with pytest.raises(ValueError, match=r"agent 'rbf-fuzzy-vsc' has no batched act; .*reads the env's info"):
-        make_batched("rbf-fuzzy-vsc", venv)
-    base = make_batched("rbf-fuzzy-vsc-measured", venv)
-    with pytest.raises(ValueError, match=r"observations must have shape \(2, 15\)"):
-        base.act(np.zeros((3, 15), np.float32))
-    bad = np.zeros((2, 15), np.float32)
-    bad[0, 2] = np.inf
-    with pytest.raises(ValueError, match="observation of arm 0 is not finite"):
-        make_batched("smc-dob", venv).act(bad)

@@ -142,13 +142,12 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     gains = report.gains_file(rows, provenance)
     if gains is not None:
         files["gains.md"] = gains.encode()
-    jobs = []
+    # the statistics (a bootstrap, the longest job) run first, beside the figures
+    jobs = [(report.rl_statistics_files, (rows, args.agents, list(args.rl_agents), args.models, provenance,
+                                          not args.no_figures))]
     if not args.no_figures:
-        jobs = report.figure_jobs(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents),
-                                  pure_rl_labels(args.rl_agents))
-    # the statistics (a bootstrap) run beside the figures, as one more job
-    jobs.append((report.rl_statistics_files, (rows, args.agents, list(args.rl_agents), args.models, provenance,
-                                              not args.no_figures)))
+        jobs += report.figure_jobs(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents),
+                                   pure_rl_labels(args.rl_agents))
     files.update(report.run_jobs(jobs, args.workers))
     return files
 

@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format. A PPO residual of 5 % of the torque limit on fuzzy-vsc-nominal-kd (the paper's fuzzy
-# sliding mode on the nominal model with a derivative term, the one strong base that reaches from rest within
-# 0.7 s: 9.7e-4 from both starts; smc-sat and rbf-fuzzy-vsc-measured take 4 s), the settings of
+# sliding mode on the nominal model with a derivative term: it needs no info and reaches from rest within
+# 0.7 s, 9.7e-4 from both starts; smc-sat and rbf-fuzzy-vsc-measured take 4 s), the settings of
 # ppo-residual-smc-sat.yml otherwise (the base at 1 kHz, the
 # residual ramped linearly to each new value over its 10 ms hold: ramp, notes/residual.md), with features
 # zoomed on small errors (0.002 rad, 0.05 rad/s), the log reward at sigma 1e-3, 80 % of the starts near the
