@@ -74,6 +74,7 @@ import yaml  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
+from stable_baselines3.common.utils import LinearSchedule  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
 
 from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
@@ -89,6 +90,8 @@ HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
 ENV_ID = "ScaraRRP-v0"
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
             "noise_type", "noise_std")
+#: Entries that may be a schedule, written as the zoo writes them: ``lin_3e-4`` decays linearly to 0.
+SCHEDULE_KEYS = ("learning_rate", "clip_range")
 LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 #: (scenario, start) of the learning curve; the first two (paper-disturbed from both starts) give the score.
 EVAL_CASES = (("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"),
@@ -140,6 +143,9 @@ def split_hyperparams(hp: dict, algo: str):
         from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
 
         kwargs["policy_kwargs"] = eval(hp["policy_kwargs"]) if isinstance(hp["policy_kwargs"], str) else hp["policy_kwargs"]
+    for key in SCHEDULE_KEYS:
+        if isinstance(kwargs.get(key), str):
+            kwargs[key] = linear_schedule(key, kwargs[key])
     if hp.get("noise_type") == "normal":
         kwargs["action_noise"] = NormalActionNoise(np.zeros(3), hp.get("noise_std", 0.1) * np.ones(3))
     normalize = hp.get("normalize", False)
@@ -148,6 +154,20 @@ def split_hyperparams(hp: dict, algo: str):
     if normalize is True:
         normalize = {}
     return kwargs, (normalize or None), int(hp.get("n_envs", 1)), int(hp["n_timesteps"])
+
+
+def linear_schedule(key: str, text: str) -> LinearSchedule:
+    """rl-baselines3-zoo's ``lin_X``: X at the start, decaying linearly to 0 at the end of training."""
+    value = None
+    if text.startswith("lin_"):
+        try:
+            value = float(text[len("lin_"):])
+        except ValueError:
+            pass
+    if value is None or not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{key}: {text!r} is not a schedule; allowed: a number, or 'lin_X' with X a finite "
+                         f"number > 0 (X decaying linearly to 0)")
+    return LinearSchedule(value, 0.0, 1.0)
 
 
 class MetricsEvalCallback(EvalCallback):

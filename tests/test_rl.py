@@ -2,12 +2,14 @@
 
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from stable_baselines3 import PPO
 
 import sarf_gym  # noqa: F401
 from sarf_gym import agents
@@ -54,6 +56,27 @@ def test_hyperparams_are_rl_zoo_format(algo, train_module):
     assert isinstance(kwargs["policy_kwargs"], dict) and isinstance(normalize, dict) and steps > 0
     env = train_module.wrap(gym.make("ScaraRRP-v0", **entry["env_kwargs"]), train_module.wrapper_specs(entry))
     assert isinstance(env, ActionRepeat)
+
+
+def test_zoo_linear_schedules(train_module):
+    entry = {"n_timesteps": 10, "learning_rate": "lin_3e-4", "clip_range": "lin_0.2"}
+    kwargs, *_ = train_module.split_hyperparams(entry, "ppo")
+    assert [kwargs["learning_rate"](p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0], abs=1e-15)
+    assert kwargs["clip_range"](1.0) == pytest.approx(0.2)
+    for bad in ("3e-4", "lin_", "lin_x", "lin_-1", "lin_nan", "exp_3e-4"):
+        with pytest.raises(ValueError, match=f"learning_rate: '{re.escape(bad)}' is not a schedule"):
+            train_module.split_hyperparams({"n_timesteps": 10, "learning_rate": bad}, "ppo")
+
+
+def test_training_with_a_linear_schedule_saves_a_loadable_agent(train_module, tmp_path):
+    yml = tmp_path / "lin.yml"
+    yml.write_text(yaml.safe_dump({"ScaraRRP-v0": {"n_timesteps": 128, "policy": "MlpPolicy", "n_steps": 64,
+                                                   "batch_size": 64, "learning_rate": "lin_1e-3"}}))
+    path = train_module.train("ppo", hyperparams=str(yml), out=tmp_path, eval_freq=10**9, progress_bar=False)
+    meta = json.loads((path / "metadata.json").read_text())
+    assert meta["hyperparameters"]["learning_rate"] == "lin_1e-3"
+    model = PPO.load(path / "model.zip")
+    assert model.lr_schedule(0.25) == pytest.approx(2.5e-4)
 
 
 def test_smoke_training_saves_models_with_metadata(trained):
