@@ -1,7 +1,9 @@
 """The memoryless ceiling's reference law: stiffer holds track better until the sampled loop's margin,
 and knowing the disturbance (what memory could buy) removes most of the rest."""
 
-from sarf_gym.evaluation.ceiling import ceiling
+import pytest
+
+from sarf_gym.evaluation.ceiling import ceiling, main
 
 
 def test_stiffness_buys_precision_and_the_disturbance_is_what_is_left():
@@ -13,3 +15,13 @@ def test_stiffness_buys_precision_and_the_disturbance_is_what_is_left():
     assert known[1000.0][0] < plain[1000.0][0] / 3
     unstable = ceiling((6000.0,), damping=(5.0,), **kw)
     assert unstable[6000.0][0] > 10 * plain[1000.0][0]  # past the held loop's margin
+
+
+def test_the_cli_measures_the_scenario_it_is_given(capsys):
+    assert main(["--gains", "300", "--scenario", "chirp"]) == 0
+    out = capsys.readouterr().out
+    assert "chirp, reference start" in out
+    figure = float(out.splitlines()[-1].split()[1])
+    assert figure == pytest.approx(ceiling((300.0,), scenario="chirp")[300.0][0], rel=1e-3)  # printed to 4 digits
+    with pytest.raises(SystemExit):
+        main(["--scenario", "nope"])

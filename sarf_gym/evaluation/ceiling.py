@@ -8,8 +8,9 @@ measures that ceiling with the best such law we know, the nominal model plus a s
     Gamma = M^(q) q_d'' + C^(q, q') q_d' + G^ + F^(q') - k_p e - k_v e'      (held for ``hold`` periods)
 
 and, as the bound memory could buy, the same law told the true disturbance (``known_disturbance``).
-``python -m sarf_gym.evaluation.ceiling`` prints the worst-joint RMS error after 1 s on paper-disturbed
-for a range of stiffnesses, each with its best velocity gain on a grid (the figures in notes/rl.md).
+``python -m sarf_gym.evaluation.ceiling [--scenario S]`` prints the worst-joint RMS error after 1 s on
+paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
+velocity gain on a grid (the figures in notes/rl.md).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import nominal_torque
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import make_eval_env, rollout
+from sarf_gym.scenarios import scenario_names
 
 __all__ = ["HeldFeedback", "ceiling"]
 
@@ -78,10 +80,11 @@ def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0,
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gains", nargs="+", type=float, default=[300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0])
+    parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
     args = parser.parse_args(argv)
-    plain = ceiling(args.gains)
-    known = ceiling(args.gains, known_disturbance=True)
-    print("worst-joint RMS e after 1 s, paper-disturbed, reference start, action held 10 ms (best k_v of the grid)")
+    plain = ceiling(args.gains, scenario=args.scenario)
+    known = ceiling(args.gains, scenario=args.scenario, known_disturbance=True)
+    print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, action held 10 ms (best k_v of the grid)")
     print("k_p [N m/rad]   memoryless (k_v)     told the true disturbance (k_v)")
     for k_p in args.gains:
         print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g})   {known[k_p][0]:.3e} ({known[k_p][1]:g})")
