@@ -84,3 +84,13 @@ def test_the_command_writes_the_table_and_the_profile_from_a_metrics_csv(tmp_pat
     assert main([str(path), "--out", str(tmp_path / "out"), "--reps", "100"]) == 0
     assert "| good | 5 |" in (tmp_path / "out" / "rl_iqm.md").read_text()
     assert (tmp_path / "out" / "performance_profile.png").stat().st_size > 10_000
+
+
+def test_the_profile_gives_every_label_its_own_line_past_ten_labels():
+    errors = np.array([1e-3, 1e-2])
+    profiles = {f"label-{k:02d}": np.array([0.1 * (k % 10), 1.0]) for k in range(12)}
+    cis = {label: (p, p) for label, p in profiles.items()}
+    fig = performance_profile_figure(errors, profiles, cis)
+    looks = {(line.get_color(), line.get_linestyle()) for line in fig.axes[0].lines}
+    assert len(looks) == 12
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == list(profiles)

@@ -66,7 +66,7 @@ LINE_STYLES = ("-", "--", "-.", ":")
 ENVELOPE = 0.02  # s: |e| is drawn as its running maximum over this window (a log axis has no zero)
 
 
-def _styles(names):
+def distinct_styles(names) -> dict:
     """A distinct (colour, line style) per name: tab10 colours, then the same colours dashed, and so on."""
     import matplotlib
 
@@ -128,7 +128,7 @@ def error_comparison_figure(groups: dict, title: str) -> Figure:
     fig.suptitle(title)
     floor = np.inf
     for col, (group, trajs) in enumerate(groups.items()):
-        styles = _styles(trajs)
+        styles = distinct_styles(trajs)
         for name, traj in trajs.items():
             envelope = _envelope(traj.t, traj.q - traj.q_des)
             colour, style = styles[name]

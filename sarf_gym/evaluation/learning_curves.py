@@ -49,11 +49,14 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps"):
     min-max band. A matplotlib Figure (no pyplot)."""
     from matplotlib.figure import Figure
 
+    from sarf_gym.evaluation.figures import distinct_styles
+
     if x not in X_AXES:
         raise ValueError(f"x must be one of {list(X_AXES)}, got {x!r}")
     cases = sorted({case for label in curves.values() for case in label})
-    fig = Figure(figsize=(4.2 * max(len(cases), 1), 3.8), layout="constrained")
+    fig = Figure(figsize=(4.2 * max(len(cases), 1), 3.8 + 0.25 * -(-len(curves) // 4)), layout="constrained")
     axes = fig.subplots(1, max(len(cases), 1), squeeze=False)[0]
+    styles = distinct_styles(sorted(curves))
     for ax, case in zip(axes, cases):
         for label, per_case in sorted(curves.items()):
             seeds = per_case.get(case)
@@ -62,15 +65,21 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps"):
             n = min(len(s["error"]) for s in seeds)
             grid = np.median(np.stack([s[x][:n] for s in seeds]), axis=0)
             errors = np.stack([s["error"][:n] for s in seeds])
-            line, = ax.plot(grid, np.median(errors, axis=0), marker=".", label=f"{label} ({len(seeds)} seeds)")
-            ax.fill_between(grid, errors.min(axis=0), errors.max(axis=0), color=line.get_color(), alpha=0.2,
-                            linewidth=0)
+            colour, style = styles[label]
+            ax.plot(grid, np.median(errors, axis=0), marker=".", color=colour, ls=style,
+                    label=f"{label} ({len(seeds)} seeds)")
+            ax.fill_between(grid, errors.min(axis=0), errors.max(axis=0), color=colour, alpha=0.2, linewidth=0)
         ax.set_yscale("log")
         ax.set_title(f"{case[0]}, start {case[1]}", fontsize="medium")
         ax.set_xlabel(X_AXES[x])
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("worst-joint RMS error after 1 s")
-    axes[0].legend(fontsize="small")
+    named = {}  # every label once, from whichever panel has it
+    for ax in axes:
+        named.update(zip(*reversed(ax.get_legend_handles_labels())))
+    if named:  # below the panels: inside one it hides the curves it names
+        fig.legend(list(named.values()), list(named), loc="outside lower center", ncols=min(len(named), 4),
+                   fontsize="small")
     return fig
 
 

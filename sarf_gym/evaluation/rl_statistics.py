@@ -132,18 +132,22 @@ def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "
     """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
+    from sarf_gym.evaluation.figures import distinct_styles
+
+    fig = Figure(figsize=(9.5, max(4.5, 0.22 * len(profiles))), layout="constrained")
     ax = fig.add_subplot()
+    styles = distinct_styles(profiles)  # more labels than tab10 has colours must not share a line's look
     for label, profile in profiles.items():
-        line, = ax.plot(errors, profile, label=label)
-        ax.fill_between(errors, cis[label][0], cis[label][1], color=line.get_color(), alpha=0.2, linewidth=0)
+        colour, style = styles[label]
+        ax.plot(errors, profile, label=label, color=colour, ls=style)
+        ax.fill_between(errors, cis[label][0], cis[label][1], color=colour, alpha=0.2, linewidth=0)
     ax.set_xscale("log")
     ax.set_xlabel("worst-joint RMS error after 1 s (rad | m)")
     ax.set_ylabel("fraction of episodes within it")
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="small", loc="lower right")
+    fig.legend(fontsize="small", loc="outside right upper")  # beside the axes: inside, it hid the curves
     return fig
 
 
