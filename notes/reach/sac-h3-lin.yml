@@ -1,0 +1,27 @@
+# One-seed probe (notes/reach.md): sac-tracking.yml with 3 s training episodes and the learning rate annealed linearly (zoo lin_3e-4).
+ScaraRRP-v0:
+  n_timesteps: 150000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    horizon: 3.0
+    reward: log
+    reward_sigma: 0.01
+    reward_scale: 0.2
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0}
+    tracking_features: true
+    observe_previous_action: true
+  env_wrapper:
+    - sarf_gym.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_rate: lin_3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  gamma: 0.98
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: "dict(net_arch=[64, 64])"
