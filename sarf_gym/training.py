@@ -166,7 +166,7 @@ def linear_schedule(key: str, text: str) -> LinearSchedule:
             pass
     if value is None or not np.isfinite(value) or value <= 0:
         raise ValueError(f"{key}: {text!r} is not a schedule; allowed: a number, or 'lin_X' with X a finite "
-                         f"number > 0 (X decaying linearly to 0)")
+                         f"number > 0 (X decaying linearly to 0). YAML reads 3e-4 as a string: write 3.0e-4")
     return LinearSchedule(value, 0.0, 1.0)
 
 

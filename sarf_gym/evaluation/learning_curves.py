@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 from collections import defaultdict
 from pathlib import Path
 
@@ -54,7 +55,8 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps"):
     if x not in X_AXES:
         raise ValueError(f"x must be one of {list(X_AXES)}, got {x!r}")
     cases = sorted({case for label in curves.values() for case in label})
-    fig = Figure(figsize=(4.2 * max(len(cases), 1), 3.8 + 0.25 * -(-len(curves) // 4)), layout="constrained")
+    legend_rows = math.ceil(len(curves) / 4)  # the legend below the panels, 4 labels a row
+    fig = Figure(figsize=(4.2 * max(len(cases), 1), 3.8 + 0.25 * legend_rows), layout="constrained")
     axes = fig.subplots(1, max(len(cases), 1), squeeze=False)[0]
     styles = distinct_styles(sorted(curves))
     for ax, case in zip(axes, cases):
