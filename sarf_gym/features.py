@@ -18,6 +18,14 @@ returned as float32: the env option and the agent give the same bits. With ``e =
 The ``tanh`` entries zoom on small errors (``s_e = 0.02`` rad by default), which input normalisation alone
 cannot do for a signal that spans 1e-3 to 1.
 
+With ``invariant_positions`` the absolute positions ``q`` and ``q_d`` (entries 0-2 and 6-8) are replaced by
+``cos q2, sin q2``: the arm's dynamics (M, C, G, F of :mod:`sarf_gym.plant`) do not depend on ``q1`` or
+``q3``, nor on ``q2`` but through its cosine and sine, and the errors carry what tracking needs of the
+reference. A policy that sees only these cannot tell a reference about one offset from the same reference
+about another, so it need not have seen an offset to track about it::
+
+    [cos q2, sin q2, q' (3), q_d' (3), q_d'' (3), e, e', tanh(e / s_e), tanh(e' / s_v), ...]   (23 entries)
+
 The error integral is the one entry with memory (option ``observe_error_integral``): a leaky integral of the
 zoomed error, normalised to [-1, 1],
 
@@ -40,7 +48,9 @@ __all__ = ["tracking_features", "error_integral_step", "integral_decay", "featur
 OBS_SIZE = 15
 #: The env options that shape what a policy observes (recorded with a trained agent).
 OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action", "observe_error_integral",
-                       "error_integral_time")
+                       "error_integral_time", "invariant_positions")
+#: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
+_KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 
 
 def observation_options(config) -> dict:
@@ -48,12 +58,15 @@ def observation_options(config) -> dict:
     return {"tracking_features": bool(config.tracking_features), "feature_scales": list(config.feature_scales),
             "observe_previous_action": bool(config.observe_previous_action),
             "observe_error_integral": bool(config.observe_error_integral),
-            "error_integral_time": float(config.error_integral_time)}
+            "error_integral_time": float(config.error_integral_time),
+            "invariant_positions": bool(config.invariant_positions)}
 
 
-def feature_size(previous_action: bool, error_integral: bool = False) -> int:
-    """Length of the observation with the features (27; 3 more with the previous action, 3 with the integral)."""
-    return OBS_SIZE + 12 + (3 if previous_action else 0) + (3 if error_integral else 0)
+def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False) -> int:
+    """Length of the observation with the features (27, or 23 with invariant positions; 3 more with the
+    previous action, 3 with the integral)."""
+    base = OBS_SIZE - 4 if invariant_positions else OBS_SIZE
+    return base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0)
 
 
 def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,15 +78,18 @@ def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return x, x[..., 0:3] - x[..., 6:9], x[..., 3:6] - x[..., 9:12]
 
 
-def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None) -> np.ndarray:
+def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None,
+                      invariant_positions: bool = False) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
     ``previous_action`` (shape ``(..., 3)``, the agent's previous clipped action; zeros before its first)
     is appended when given, then ``error_integral`` (shape ``(..., 3)``, from :func:`error_integral_step`
-    on this ``obs``); ``scales`` are ``(s_e, s_v)``.
+    on this ``obs``); ``scales`` are ``(s_e, s_v)``. ``invariant_positions`` replaces ``q`` and ``q_d`` by
+    ``cos q2, sin q2`` (see the module's docstring).
     """
     x, e, ed = _errors(obs)
-    parts = [x, e, ed, np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
+    head = [x] if not invariant_positions else [np.cos(x[..., 1:2]), np.sin(x[..., 1:2]), x[..., _KEPT_BY_INVARIANT]]
+    parts = [*head, e, ed, np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
     for extra in (previous_action, error_integral):
         if extra is not None:
             parts.append(np.broadcast_to(np.asarray(extra, dtype=np.float64), e.shape))
@@ -93,13 +109,15 @@ def error_integral_step(integral, obs, decay: float, error_scale: float) -> np.n
     return decay * np.asarray(integral, dtype=np.float64) + (1.0 - decay) * np.tanh(e / error_scale)
 
 
-def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool,
-                   error_integral: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool, error_integral: bool = False,
+                   invariant_positions: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]
     unit = np.ones(3)
     extra = [unit] * (int(previous_action) + int(error_integral))
-    hi = [high, e_high, ed_high, unit, unit] + extra
-    lo = [low, -e_high, -ed_high, -unit, -unit] + [-u for u in extra]
+    head_high = [high] if not invariant_positions else [np.ones(2), high[_KEPT_BY_INVARIANT]]
+    head_low = [low] if not invariant_positions else [-np.ones(2), low[_KEPT_BY_INVARIANT]]
+    hi = [*head_high, e_high, ed_high, unit, unit] + extra
+    lo = [*head_low, -e_high, -ed_high, -unit, -unit] + [-u for u in extra]
     return np.concatenate(lo), np.concatenate(hi)

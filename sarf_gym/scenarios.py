@@ -97,6 +97,9 @@ class ScaraRRPConfig:
                                            (3 more entries, after the previous action; needs
                                            tracking_features): the formulation's one memory
     error_integral_time      1.0           the integral's time constant tau (s)
+    invariant_positions      False         replace q and q_d in the features by cos q2, sin q2
+                                           (23 entries; the dynamics depend on nothing else of
+                                           them; needs tracking_features)
     =======================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
@@ -134,6 +137,7 @@ class ScaraRRPConfig:
     observe_previous_action: bool = False
     observe_error_integral: bool = False
     error_integral_time: float = 1.0
+    invariant_positions: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, ScaraPlant):
@@ -183,12 +187,15 @@ class ScaraRRPConfig:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
-        for name in ("tracking_features", "observe_previous_action", "observe_error_integral"):
+        for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
         if self.observe_error_integral and not self.tracking_features:
             raise ValueError("observe_error_integral=True needs tracking_features=True (the integral is one of "
                              "the tracking features)")
+        if self.invariant_positions and not self.tracking_features:
+            raise ValueError("invariant_positions=True needs tracking_features=True (it changes the featured "
+                             "observation; the standard one stays as it is for every agent)")
         scales = reals("feature_scales", self.feature_scales, 2, gt=0,
                        what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)

@@ -280,7 +280,9 @@ class ScaraRRPEnv(gym.Env):
     :func:`sarf_gym.features.tracking_features`, the function a trained agent calls itself on the standard
     observation at evaluation. ``observe_error_integral=True`` appends 3 more: a leaky integral of
     ``tanh(e / s_e)`` in [-1, 1] with time constant ``error_integral_time``, advanced once per step
-    (:func:`sarf_gym.features.error_integral_step`).
+    (:func:`sarf_gym.features.error_integral_step`). ``invariant_positions=True`` replaces the six
+    positions ``q``, ``q_d`` by ``cos q2, sin q2`` (23 entries before the options), what the dynamics depend
+    on of them.
 
     ## Rewards
 
@@ -353,7 +355,7 @@ class ScaraRRPEnv(gym.Env):
     ## Version History
 
     * v0: the only version. Within it, changes that left a default episode's numbers as they were: the
-      options of the tracking formulation (off by default; the error integral the latest),
+      options of the tracking formulation (off by default; the invariant positions the latest),
       ``info["reward_terms"]``, the horizon as the
       only time limit (the registration's 5000-step TimeLimit removed: a default episode still ends at
       step 5000), the explicit signature built from ``ScaraRRPConfig``.
@@ -400,7 +402,8 @@ class ScaraRRPEnv(gym.Env):
         self._obs_low = low
         self._obs_high = high
         if self._features:
-            low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral)
+            low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral,
+                                       cfg.invariant_positions)
         self._integral = np.zeros(3) if cfg.observe_error_integral else None
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
@@ -567,7 +570,7 @@ class ScaraRRPEnv(gym.Env):
             if self._integral is not None:
                 self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
             obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
-                                    cfg.feature_scales, self._integral)
+                                    cfg.feature_scales, self._integral, cfg.invariant_positions)
         self._last_reference = ref
         info = {
             "t": t,
