@@ -21,11 +21,14 @@ FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_
 def test_check_env_passes_with_every_formulation_option():
     for kw in (FORMULATION, {**FORMULATION, "scenario": "randomised"}, {"scenario": "chirp"},
                {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"},
-               {**FORMULATION, "observe_error_integral": True}, {"tracking_features": True, "observe_error_integral": True}):
+               {**FORMULATION, "observe_error_integral": True}, {"tracking_features": True, "observe_error_integral": True},
+               {**FORMULATION, "scenario": "randomised", "invariant_positions": True},
+               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True}):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
         obs, _ = env.reset(seed=0)
-        expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False))
+        expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False),
+                                kw.get("invariant_positions", False))
         assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
 
@@ -51,6 +54,29 @@ def test_features_are_what_an_agent_computes_from_the_standard_observation(scena
     np.testing.assert_array_equal(o2[15:18], e.astype(np.float32))
     np.testing.assert_allclose(o2[21:24], np.tanh(e / 0.01), rtol=1e-6)
     np.testing.assert_array_equal(o2[27:30], previous)
+
+
+def test_invariant_positions_replace_q_and_q_d_by_cos_and_sin_of_q2():
+    """The invariant observation is cos q2, sin q2, then the standard entries but the positions, then the
+    features as without the option; it is the same for two states that differ by a shift of q1, q3 (and
+    of q2 by 2 pi) applied to the arm and the reference alike, which the plain features tell apart."""
+    obs = np.random.default_rng(2).uniform(-2, 2, (4, 15)).astype(np.float32)
+    previous = np.full((4, 3), 0.25, np.float32)
+    plain = tracking_features(obs, previous, (0.01, 0.1))
+    invariant = tracking_features(obs, previous, (0.01, 0.1), invariant_positions=True)
+    assert invariant.shape == (4, feature_size(True, False, True)) == (4, 26)
+    q2 = obs[:, 1].astype(np.float64)
+    np.testing.assert_array_equal(invariant[:, 0], np.cos(q2).astype(np.float32))
+    np.testing.assert_array_equal(invariant[:, 1], np.sin(q2).astype(np.float32))
+    np.testing.assert_array_equal(invariant[:, 2:11], obs[:, [3, 4, 5, 9, 10, 11, 12, 13, 14]])
+    np.testing.assert_array_equal(invariant[:, 11:], plain[:, 15:])
+    shifted = obs.copy()
+    for column, shift in ((0, 1.5), (2, -0.75), (1, 2 * np.pi)):
+        shifted[:, column] += shift
+        shifted[:, 6 + column] += shift
+    np.testing.assert_allclose(tracking_features(shifted, previous, (0.01, 0.1), invariant_positions=True),
+                               invariant, atol=2e-6)  # float32 rounding of the shifted positions
+    assert np.abs(tracking_features(shifted, previous, (0.01, 0.1))[:, :15] - plain[:, :15]).max() > 1.0
 
 
 def _integral_reference(observations, dt, tau, s_e):
@@ -145,6 +171,8 @@ def test_bad_formulation_options_are_named():
              ({"reward_sigma": 0.0}, "reward_sigma must be a finite number > 0, got 0.0"),
              ({"reward_scale": -1}, "reward_scale must be a finite number > 0, got -1"),
              ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
+             ({"invariant_positions": True}, r"invariant_positions=True needs tracking_features=True"),
+             ({"tracking_features": True, "invariant_positions": "yes"}, "invariant_positions must be True or False"),
              ({"feature_scales": (0.1,)}, r"feature_scales must be two finite numbers > 0.*got \(0.1,\)"),
              ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
              ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),

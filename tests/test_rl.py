@@ -222,12 +222,15 @@ class _FixedPolicy:
         return np.tanh(self.weights @ np.asarray(x, float)).astype(np.float32) * 1.2, None  # some beyond +-1
 
 
+@pytest.mark.parametrize("invariant", [False, True])
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
-def test_an_agent_computes_its_training_features_on_the_standard_env(scenario):
+def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, invariant):
     """SB3Agent on the standard 1 kHz env acts as its policy did on the featured env with ActionRepeat:
-    the same torques, bit for bit (features from the standard observation and its own previous action)."""
-    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True}
-    policy = _FixedPolicy(30)
+    the same torques, bit for bit (features from the standard observation and its own previous action;
+    with invariant positions, cos q2 and sin q2 in place of q and q_d)."""
+    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
+            "invariant_positions": invariant}
+    policy = _FixedPolicy(26 if invariant else 30)
     featured = ActionRepeat(gym.make("ScaraRRP-v0", scenario=scenario, start="random", **spec), repeat=10)
     obs, _ = featured.reset(seed=4)
     torques = []
@@ -298,6 +301,9 @@ def test_observation_specs_are_checked():
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):
         SB3Agent(env, _FixedPolicy(15), observation={"frames": 4})
+    for option in ("observe_error_integral", "invariant_positions"):
+        with pytest.raises(ValueError, match=f"a trained agent's {option} needs its tracking_features"):
+            SB3Agent(env, _FixedPolicy(15), observation={option: True})
     with pytest.raises(ValueError, match="a residual agent cannot observe its previous action"):
         SB3Agent(env, _FixedPolicy(30), residual={"base": "smc-sat", "scale": 0.05},
                  observation={"tracking_features": True, "observe_previous_action": True})
@@ -357,7 +363,7 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
         meta = load_metadata(path)
         assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
                                        "observe_previous_action": previous, "observe_error_integral": False,
-                                       "error_integral_time": 1.0}
+                                       "error_integral_time": 1.0, "invariant_positions": False}
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
         curve = (path / "learning_curve.csv").read_text().splitlines()
