@@ -306,6 +306,22 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
         np.testing.assert_allclose(nominal_terms.torque(q.tolist(), qd.tolist(), x, y), reference, rtol=1e-13, atol=1e-12)
 
 
+def test_the_measured_loops_nominal_entries_are_the_plants_bit_for_bit():
+    """The measured agent evaluates its nominal model in floats (ModelTerms); the entries are the bits of
+    the plant's numpy methods, so the loop's numbers do not depend on which of the two computes them."""
+    env = make_eval_env("paper-disturbed", 0, "rest")
+    agent = agents.make("rbf-fuzzy-vsc-measured", env)
+    plant = env.unwrapped.nominal_plant
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        q, qd = rng.uniform(-3, 3, 3), rng.uniform(-6, 6, 3) * rng.integers(0, 2, 3)  # some q' exactly 0
+        m, c, f, g3 = agent._nominal_entries(q.tolist(), qd.tolist())
+        mm, cm = plant.mass_matrix(q), plant.coriolis_matrix(q, qd)
+        assert m.tolist() == [mm[0, 0], mm[0, 1], mm[1, 1], mm[2, 2]]
+        assert c.tolist() == [cm[0, 0], cm[0, 1], cm[1, 0]]
+        assert f.tolist() == plant.friction(qd, 0.0).tolist() and g3 == plant.gravity(q)[2]
+
+
 def test_the_agent_reads_any_other_privileged_mapping_as_it_is():
     env = make_eval_env("paper-disturbed", 0, "reference")
     obs, info = env.reset(seed=0)

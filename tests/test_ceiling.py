@@ -15,6 +15,7 @@ def test_stiffness_buys_precision_and_the_disturbance_is_what_is_left():
     assert known[1000.0][0] < plain[1000.0][0] / 3
     unstable = ceiling((6000.0,), damping=(5.0,), **kw)
     assert unstable[6000.0][0] > 10 * plain[1000.0][0]  # past the held loop's margin
+    assert plain[1000.0][2] < 10 < unstable[6000.0][2]  # a stable hold reverses at the reference's extrema
 
 
 def test_the_cli_measures_the_scenario_it_is_given(capsys):

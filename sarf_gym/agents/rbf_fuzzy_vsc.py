@@ -113,6 +113,9 @@ _INVERSE_SCALES = [1.0 / SCALES["M"]] * 4 + [1.0 / SCALES["C"]] * 3 + [1.0 / SCA
 SHAPES = {"M": ("q", 4), "C": ("qc", 3), "F": ("qd", 3), "G": ("q", 1)}
 #: squared scale over the number of outputs: a normalised squared error -> physical MSE over the entries
 _MSE_FACTOR = {name: SCALES[name] ** 2 / shape[1] for name, shape in SHAPES.items()}
+#: The measured loop's torque maps of F and G: constant (the learners only read the maps they are given)
+_F_MAP = np.eye(3) * SCALES["F"]
+_G_MAP = np.array([[0.0], [0.0], [1.0]]) * SCALES["G"]
 
 #: The paper's GAP-EKF settings with its typos corrected and no departure (inputs and outputs normalised).
 PAPER_NETWORK = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
@@ -198,6 +201,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self.needs_info = training == "privileged"
         self.uses_privileged_info = training == "privileged"
         self.nominal = env.unwrapped.nominal_plant
+        # the same formulas as the plant's numpy methods, in floats (the measured loop needs them twice a step)
+        self._nominal_terms = ModelTerms(self.nominal)
         self._alpha = self.dt / (filter_time + self.dt)
         self.learn_gravity = learn_gravity
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
@@ -299,12 +304,10 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         return action
 
     def _nominal_entries(self, q, qd):
-        """The nominal model's learned entries: (M11, M12, M22, M33), (C11, C12, C21), F, G3."""
-        mn = self.nominal.mass_matrix(np.asarray(q))
-        cn = self.nominal.coriolis_matrix(np.asarray(q), np.asarray(qd))
-        fn = self.nominal.friction(np.asarray(qd), 0.0)
-        return (np.array((mn[0, 0], mn[0, 1], mn[1, 1], mn[2, 2])), np.array((cn[0, 0], cn[0, 1], cn[1, 0])),
-                fn, self.nominal_gravity[2])
+        """The nominal model's learned entries at floats q, qd: (M11, M12, M22, M33), (C11, C12, C21), F, G3 (the nominal
+        model has no friction wobble, so its F is that of t = 0)."""
+        e = self._nominal_terms.entries(q, qd, 0.0)
+        return np.array(e[0:4]), np.array(e[4:7]), np.array(e[7:10]), self.nominal_gravity[2]
 
     def _learn_measured(self, q, qd):
         qd = np.asarray(qd, dtype=float)
@@ -320,7 +323,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if self._tau_filtered is None:
             # start the torque filter where the velocity filter starts, at an unaccelerated state: the
             # nominal torque that holds q'_0 (else the residual starts at the whole applied torque)
-            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev)
+            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev.tolist())
             self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
                                            c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
         tau = self._tau_filtered + alpha * (self._tau_prev - self._tau_filtered)
@@ -329,12 +332,12 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         xv = (v + QD_OFFSET) / QD_RANGE
         inputs = {"M": xq, "C": np.concatenate((xq, xv)), "F": xv, "G": xq}
         maps = {
-            "F": np.eye(3) * SCALES["F"],
+            "F": _F_MAP,
             "C": np.array([[v[0], v[1], 0.0], [0.0, 0.0, v[0]], [0.0, 0.0, 0.0]]) * SCALES["C"],
             "M": np.array([[acc[0], acc[1], 0.0, 0.0], [0.0, acc[0], acc[1], 0.0], [0.0, 0.0, 0.0, acc[2]]]) * SCALES["M"],
-            "G": np.array([[0.0], [0.0], [1.0]]) * SCALES["G"],
+            "G": _G_MAP,
         }
-        m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v)
+        m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v.tolist())
         nominal_torque = (maps["M"] @ m_nom / SCALES["M"] + maps["C"] @ c_nom / SCALES["C"] + f_nom
                           + np.array((0.0, 0.0, g_nom)))
         priors = self._predict_all(inputs)

@@ -10,7 +10,7 @@ measures that ceiling with the best such law we know, the nominal model plus a s
 and, as the bound memory could buy, the same law told the true disturbance (``known_disturbance``).
 ``python -m sarf_gym.evaluation.ceiling [--scenario S]`` prints the worst-joint RMS error after 1 s on
 paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
-velocity gain on a grid (the figures in notes/rl.md).
+velocity gain on a grid and that law's torque reversals per second (the figures in notes/rl.md).
 """
 
 from __future__ import annotations
@@ -63,16 +63,18 @@ class HeldFeedback(Agent):
 
 def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
             scenario: str = "paper-disturbed", start: str = "reference", known_disturbance: bool = False,
-            **env_options) -> dict[float, tuple[float, float]]:
-    """For each stiffness ``k_p`` of ``gains``, ``(error, k_v)``: the smallest worst-joint RMS error after 1 s
-    of :class:`HeldFeedback` over the velocity gains ``damping``, and the ``k_v`` that gives it."""
+            **env_options) -> dict[float, tuple[float, float, float]]:
+    """For each stiffness ``k_p`` of ``gains``, ``(error, k_v, reversals)``: the smallest worst-joint RMS error
+    after 1 s of :class:`HeldFeedback` over the velocity gains ``damping``, the ``k_v`` that gives it, and that
+    law's worst-joint torque reversals per second (the smoothness the RL aims ask beside the precision)."""
     out = {}
     for k_p in gains:
-        best = (math.inf, math.nan)
+        best = (math.inf, math.nan, math.nan)
         for k_v in damping:
             env = make_eval_env(scenario, 0, start, **env_options)
-            traj = rollout(env, HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance), 0)
-            best = min(best, (float(np.nanmax(episode_metrics(traj)["rms_error_after_1s"])), float(k_v)))
+            metrics = episode_metrics(rollout(env, HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance), 0))
+            best = min(best, (float(np.nanmax(metrics["rms_error_after_1s"])), float(k_v),
+                              float(np.nanmax(metrics["torque_reversals_per_s"]))))
         out[float(k_p)] = best
     return out
 
@@ -85,9 +87,10 @@ def main(argv=None) -> int:
     plain = ceiling(args.gains, scenario=args.scenario)
     known = ceiling(args.gains, scenario=args.scenario, known_disturbance=True)
     print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, action held 10 ms (best k_v of the grid)")
-    print("k_p [N m/rad]   memoryless (k_v)     told the true disturbance (k_v)")
+    print("k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)")
     for k_p in args.gains:
-        print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g})   {known[k_p][0]:.3e} ({known[k_p][1]:g})")
+        print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g}, {plain[k_p][2]:.3g})   "
+              f"{known[k_p][0]:.3e} ({known[k_p][1]:g}, {known[k_p][2]:.3g})")
     return 0
 
 
