@@ -21,8 +21,8 @@ cannot do for a signal that spans 1e-3 to 1.
 With ``invariant_positions`` the absolute positions ``q`` and ``q_d`` (entries 0-2 and 6-8) are replaced by
 ``cos q2, sin q2``: the arm's dynamics (M, C, G, F of :mod:`sarf_gym.plant`) do not depend on ``q1`` or
 ``q3``, nor on ``q2`` but through its cosine and sine, and the errors carry what tracking needs of the
-reference. A policy that sees only these cannot tell a reference about one offset from the same reference
-about another, so it need not have seen an offset to track about it::
+reference. A policy that sees only these cannot tell a reference from the same reference shifted in q1 or
+q3, so it need not have seen those offsets to track about them (q2's it still needs)::
 
     [cos q2, sin q2, q' (3), q_d' (3), q_d'' (3), e, e', tanh(e / s_e), tanh(e' / s_v), ...]   (23 entries)
 

@@ -304,8 +304,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         return action
 
     def _nominal_entries(self, q, qd):
-        """The nominal model's learned entries at floats q, qd: (M11, M12, M22, M33), (C11, C12, C21), F, G3 (the nominal
-        model has no friction wobble, so its F is that of t = 0)."""
+        """The nominal model's learned entries at floats q, qd: (M11, M12, M22, M33), (C11, C12, C21), F, G3
+        (the nominal model has no friction wobble, so its F is that of t = 0)."""
         e = self._nominal_terms.entries(q, qd, 0.0)
         return np.array(e[0:4]), np.array(e[4:7]), np.array(e[7:10]), self.nominal_gravity[2]
 
