@@ -485,12 +485,25 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
         "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
         "learning_curve": "learning_curve.csv",
         **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
-           if resume_from is not None else {}), **(extra_metadata or {}),
+           if resume_from is not None else {}), **_base_restarts(venv), **(extra_metadata or {}),
     }
     save_agent(out, model, venv, s.normalize is not None, meta)
     write_learning_curve(out / "learning_curve.csv", callback.curve)
     print(f"saved {s.label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
     return out
+
+
+def _base_restarts(venv) -> dict:
+    """``{"base_restarts": n}`` when the training env's residual base restarts diverged learners
+    (:class:`~sarf_gym.agents.batched.BatchedSingleAgents`), else nothing: found along the wrappers' ``venv``
+    and ``env`` attributes."""
+    env = venv
+    while env is not None:
+        restarts = getattr(getattr(env, "base", None), "restarts", None)
+        if restarts is not None:
+            return {"base_restarts": int(restarts)}
+        env = getattr(env, "venv", None) or getattr(env, "env", None)
+    return {}
 
 
 def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_from):

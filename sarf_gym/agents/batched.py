@@ -195,13 +195,17 @@ class BatchedSingleAgents:
     Correct by construction (row i of ``act`` is agent i's ``act`` on arm i's observation, and ``reset``
     resets the masked arms' agents), and as slow as N single agents: the form for agents with no vectorised
     law, such as those that learn online (``rbf-fuzzy-vsc-measured``: each arm's networks learn from that
-    arm alone).
+    arm alone). An agent whose ``act`` raises ``FloatingPointError`` (its model diverged) is reset and asked
+    again, from the same observation (``restarts`` counts it; the residual trainer records the count): a
+    residual's training then goes on where a single agent's episode would have stopped with the error.
     """
 
     def __init__(self, singles: list):
         self.agents = list(singles)
         self.name = self.agents[0].name
         self.num_envs = len(self.agents)
+        #: Agents restarted by :meth:`act` after their model diverged, since construction.
+        self.restarts = 0
         self.reset()
 
     def reset(self, mask=None) -> None:
@@ -214,7 +218,15 @@ class BatchedSingleAgents:
         o = _checked_observations(obs, self.num_envs)
         actions = np.empty((self.num_envs, 3), dtype=np.float32)
         for i, agent in enumerate(self.agents):
-            actions[i] = agent.act(o[i], None)
+            try:
+                actions[i] = agent.act(o[i], None)
+            except FloatingPointError:
+                # an online learner whose model went non-finite on this arm (rbf-fuzzy-vsc-measured does on
+                # rare random references and starts): restart it with a fresh model from the arm's state, as
+                # a watchdog would, and count it; a restarted agent that fails at once is an error
+                agent.reset()
+                self.restarts += 1
+                actions[i] = agent.act(o[i], None)
         return actions
 
 
