@@ -77,3 +77,55 @@ def test_an_arm_whose_base_is_not_reset_differs():
     for _ in range(200):
         obs, *_ = venv.step(batched.act(obs))
     assert not np.array_equal(batched.act(obs), fresh.act(obs))  # fresh: the new episode's first step
+
+
+class _DivergesOnce:
+    """A stand-in single agent whose model 'diverges' at its third act of its first episode."""
+
+    name = "diverges-once"
+
+    def __init__(self):
+        self.episodes, self.calls = 0, 0
+
+    def reset(self, seed=None):
+        self.episodes += 1
+        self.calls = 0
+
+    def act(self, obs, info):
+        self.calls += 1
+        if self.episodes == 1 and self.calls == 3:
+            raise FloatingPointError("its model diverged")
+        return np.full(3, 0.1 * self.episodes, dtype=np.float32)
+
+
+def test_a_looped_agent_whose_model_diverges_is_restarted_and_counted():
+    """The residual trainer's base: the failing arm's agent is reset and acts again on the same observation
+    (its fresh episode's action); the other arms are untouched; a second failure at once is an error."""
+    singles = [_DivergesOnce(), _DivergesOnce()]
+    singles[1].episodes = 2  # this arm never fails
+    base = BatchedSingleAgents(singles)  # resets both: episodes 1 and 3
+    obs = np.zeros((2, 15), dtype=np.float32)
+    for _ in range(2):
+        np.testing.assert_allclose(base.act(obs), [[0.1] * 3, [0.3] * 3], rtol=1e-6)
+    np.testing.assert_allclose(base.act(obs), [[0.2] * 3, [0.3] * 3], rtol=1e-6)  # arm 0 restarted: its second episode
+    assert base.restarts == 1 and singles[0].episodes == 2 and singles[1].episodes == 3
+
+    class _AlwaysDiverges(_DivergesOnce):
+        def act(self, obs, info):
+            raise FloatingPointError("its model diverged")
+
+    with pytest.raises(FloatingPointError, match="diverged"):
+        BatchedSingleAgents([_AlwaysDiverges()]).act(np.zeros((1, 15), dtype=np.float32))
+
+
+def test_the_trainer_finds_the_restart_count_under_its_wrappers():
+    from sarf_gym.training import _base_restarts, make_training_venv
+
+    specs = [("sarf_gym.wrappers.ResidualAction", {"base": "pd", "scale": 0.05}),
+             ("sarf_gym.wrappers.ActionRepeat", {"repeat": 10})]
+    kwargs = {"scenario": "paper-disturbed", "horizon": 0.2}
+    looped = make_training_venv(kwargs, kwargs, specs, 2, 0, True, {"norm_obs": True, "norm_reward": True})
+    assert _base_restarts(looped) == {"base_restarts": 0}  # pd runs as N single agents
+    vectorised = make_training_venv(kwargs, kwargs, [("sarf_gym.wrappers.ResidualAction", {"base": "smc-sat"})],
+                                    2, 0, True, None)
+    assert _base_restarts(vectorised) == {}  # smc-sat's vectorised law has no learner to restart
