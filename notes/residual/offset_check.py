@@ -1,8 +1,11 @@
 """Does a base undo a constant residual? Worst-joint RMS error after 1 s on paper-disturbed (reference start)
-of smc-dob and smc-sat with a constant offset added to their action (0.01 = 1 N m on every joint).
+of smc-dob, smc-sat and rbf-fuzzy-vsc-measured (or the agents named) with a constant offset added to
+their action (0.01 = 1 N m on every joint).
 
-    python notes/residual/offset_check.py
+    python notes/residual/offset_check.py [AGENT ...]
 """
+
+import sys
 
 import numpy as np
 
@@ -31,5 +34,5 @@ def worst_error(name: str, offset: float) -> float:
 
 
 if __name__ == "__main__":
-    for name in ("smc-dob", "smc-sat"):
+    for name in sys.argv[1:] or ("smc-dob", "smc-sat", "rbf-fuzzy-vsc-measured"):
         print(name, {offset: f"{worst_error(name, offset):.3g}" for offset in (0.0, 0.01, 0.05)})
