@@ -78,7 +78,8 @@ class ScaraRRPConfig:
     option                   default       meaning
     =======================  ============  ======================================================
     reference                (see above)   also a family of random references, drawn per episode:
-                                           "random-sines" or a SineFamily (and "chirp")
+                                           "random-sines", "random-sines-wide"
+                                           (offsets over -1 to 2) or a SineFamily (and "chirp")
     start                    (see above)   also "mixed": on the reference (+-0.05 rad, +-0.5
                                            rad/s) with probability reference_start_share, else
                                            "random"

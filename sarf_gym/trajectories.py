@@ -311,7 +311,9 @@ def chirp_reference() -> ChirpReference:
 
 REFERENCES = {"paper": paper_reference, "multi-sine": multisine_reference, "chirp": chirp_reference}
 #: Families of random references: one reference drawn per episode from the env's generator.
-REFERENCE_FAMILIES = {"random-sines": SineFamily()}
+#: ``random-sines-wide`` spreads the offsets over 3 rad instead of 1, so that joint 2 (the only position the
+#: dynamics depend on) meets angles about -1 to 3 rad as often as the narrow family meets 0.3-1.3.
+REFERENCE_FAMILIES = {"random-sines": SineFamily(), "random-sines-wide": SineFamily(offset=(-1.0, 2.0))}
 
 
 def make_reference(reference):

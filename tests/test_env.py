@@ -301,7 +301,7 @@ def test_step_before_reset_is_a_clear_error():
     ({"position_noise": -1}, ValueError, "position_noise"),
     ({"reward_weights": {"pos": 1}}, ValueError, r"unknown reward_weights key\(s\) \['pos'\]"),
     ({"reward_weights": {"torque": -1}}, ValueError, "reward_weights"),
-    ({"reference": "square"}, ValueError, r"reference must be one of \['chirp', 'multi-sine', 'paper', 'random-sines'\]"),
+    ({"reference": "square"}, ValueError, r"reference must be one of \['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide'\]"),
     ({"start": "home"}, ValueError, r"start must be one of \['rest', 'reference', 'random', 'mixed'\]"),
     ({"horizon": 1e-4}, ValueError, "horizon"),
     ({"render_mode": "ansi"}, ValueError, "render_mode"),

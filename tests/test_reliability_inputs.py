@@ -133,7 +133,7 @@ ENV_OPTIONS = [
     ("SineFamily(offset='01')", lambda: SineFamily(offset="01"), "SineFamily.offset must be 2 finite numbers, got '01'"),
     ("SineFamily(paper_share='x')", lambda: SineFamily(paper_share="x"), "SineFamily.paper_share must be a finite number >= 0 and <= 1, got 'x'"),
     ("SineFamily(max_speed=-1)", lambda: SineFamily(max_speed=-1.0), "SineFamily.max_speed must be a finite number > 0, got -1.0"),
-    ("reference='sweep'", lambda: make(reference="sweep"), "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines']"),
+    ("reference='sweep'", lambda: make(reference="sweep"), "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide']"),
 ]
 RESETS = [
     ("options='random'", lambda: reset(options="random"), "reset options must be None or a dict with keys among"),
