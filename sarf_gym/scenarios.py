@@ -23,7 +23,7 @@ from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES, ChirpReference
 from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, reals, three_positive
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
-           "REWARD_MODES", "REWARD_TERMS"]
+           "REWARD_MODES", "REWARD_TERMS", "REWARD_WEIGHT_KEYS"]
 
 START_MODES = ("rest", "reference", "random", "mixed")
 #: The largest float32: position_limit and velocity_limit bound the observation, a float32 Box.
@@ -31,6 +31,8 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Episodes longer than this (2**53) would lose the exactness of t = k dt and overflow the step counters.
 MAX_EPISODE_STEPS = 2**53
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
+#: The keys of ``reward_weights``: one per term, and "variation", the increment term's total-variation part.
+REWARD_WEIGHT_KEYS = (*REWARD_TERMS, "variation")
 REWARD_MODES = ("quadratic", "log")
 
 
@@ -104,7 +106,9 @@ class ScaraRRPConfig:
     =======================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
-    change of the clipped action from the previous step (0 before the first step).
+    change of the clipped action from the previous step (0 before the first step), and ``"variation"``
+    (default 0): a cost ``w sum_i |u_k,i - u_{k-1},i|``, the change's total variation (both in the
+    ``increment`` reward term).
     """
 
     dt: float = 1e-3
@@ -227,11 +231,11 @@ class ScaraRRPConfig:
 
 def _reward_weights(weights) -> dict[str, float]:
     if not isinstance(weights, Mapping):
-        raise ValueError(f"reward_weights must be a mapping with keys among {list(REWARD_TERMS)}, got {weights!r}")
-    unknown = sorted(set(weights) - set(REWARD_TERMS))
+        raise ValueError(f"reward_weights must be a mapping with keys among {list(REWARD_WEIGHT_KEYS)}, got {weights!r}")
+    unknown = sorted(set(weights) - set(REWARD_WEIGHT_KEYS))
     if unknown:
-        raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_TERMS)}")
-    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0}
+        raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_WEIGHT_KEYS)}")
+    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0, "variation": 0.0}
     for key, value in weights.items():
         merged[key] = non_negative(f"reward_weights[{key!r}]", value)
     return merged
@@ -272,7 +276,7 @@ def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
         # the log reward's position term grows as log(e / sigma): a tiny sigma can overflow it
         tracking = float(np.sum(np.log1p(e / cfg.reward_sigma))) if cfg.reward == "log" else float(np.sum(e * e))
         cost = (weights["position"] * tracking + weights["velocity"] * float(np.sum(f * f))
-                + 3.0 * weights["torque"] + 12.0 * weights["increment"])
+                + 3.0 * weights["torque"] + 12.0 * weights["increment"] + 6.0 * weights["variation"])
         # in the envs' order: the penalty's steps first, then the scale (a scale < 1 cannot undo an overflow)
         penalised = cost * (1.0 + cfg.max_episode_steps)
         cost = penalised * cfg.reward_scale if math.isfinite(penalised) else math.inf

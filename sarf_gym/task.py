@@ -21,11 +21,13 @@ import numpy as np
 __all__ = ["tracking_cost", "tracking_cost_arrays", "observe", "observe_compiled"]
 
 
-def tracking_cost(w_pos, w_vel, w_tau, w_inc, sigma, e1, e2, e3, f1, f2, f3, a1, a2, a3, p1, p2, p3):
+def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, sigma, e1, e2, e3, f1, f2, f3, a1, a2, a3, p1, p2, p3):
     """The cost terms ``(position, velocity, torque, increment)`` of one step.
 
     ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
-    clipped action. ``sigma = 0``: quadratic position term ``w_pos |e|^2``; ``sigma > 0``: the log term
+    clipped action. The increment term is ``w_inc |a - p|^2 + w_var sum_i |a_i - p_i|``: the squared change
+    and the change's total variation (which prices a small zigzag as much as one large step of the same
+    length, where the square makes it nearly free). ``sigma = 0``: quadratic position term ``w_pos |e|^2``; ``sigma > 0``: the log term
     ``w_pos sum_i log(1 + |e_i| / sigma)`` (linear for errors well below sigma, so that precision pays;
     logarithmic for large ones, so that a transient does not swamp the return).
     """
@@ -36,7 +38,7 @@ def tracking_cost(w_pos, w_vel, w_tau, w_inc, sigma, e1, e2, e3, f1, f2, f3, a1,
     velocity = w_vel * (f1 * f1 + f2 * f2 + f3 * f3)
     torque = w_tau * (a1 * a1 + a2 * a2 + a3 * a3)
     d1, d2, d3 = a1 - p1, a2 - p2, a3 - p3
-    increment = w_inc * (d1 * d1 + d2 * d2 + d3 * d3)
+    increment = w_inc * (d1 * d1 + d2 * d2 + d3 * d3) + w_var * (abs(d1) + abs(d2) + abs(d3))
     return position, velocity, torque, increment
 
 
@@ -75,7 +77,7 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, sigma, sc
     buf[:, 18:21] = torque
     f = qd - buf[:, 9:12]
     a, p = clipped, previous
-    parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], sigma, e[:, 0], e[:, 1], e[:, 2],
+    parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], weights[4], sigma, e[:, 0], e[:, 1], e[:, 2],
                                  f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2], p[:, 0], p[:, 1], p[:, 2])
     factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
     total = parts[0] + parts[1] + parts[2] + parts[3]
@@ -101,7 +103,7 @@ def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, si
         buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
         f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
         position, velocity, torque_cost, increment = tracking_cost(
-            weights[0], weights[1], weights[2], weights[3], sigma, e1, e2, e3, f1, f2, f3,
+            weights[0], weights[1], weights[2], weights[3], weights[4], sigma, e1, e2, e3, f1, f2, f3,
             clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2])
         factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
         total = position + velocity + torque_cost + increment

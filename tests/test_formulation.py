@@ -128,7 +128,7 @@ def test_the_error_integral_rejects_a_constant_error_at_the_zoomed_value():
 
 
 def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
-    sigma, w = 0.02, {"position": 2.0, "velocity": 0.1, "torque": 0.01, "increment": 0.5}
+    sigma, w = 0.02, {"position": 2.0, "velocity": 0.1, "torque": 0.01, "increment": 0.5, "variation": 0.7}
     env = gym.make("ScaraRRP-v0", start="random", reward="log", reward_sigma=sigma, reward_weights=w,
                    reward_scale=0.3)
     _, info = env.reset(seed=1)
@@ -140,7 +140,8 @@ def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
         e, ed = info["tracking_error"], info["qd"] - info["qd_des"]
         terms = {"position": w["position"] * np.sum(np.log1p(np.abs(e) / sigma)),
                  "velocity": w["velocity"] * ed @ ed, "torque": w["torque"] * u @ u,
-                 "increment": w["increment"] * (u - previous) @ (u - previous)}
+                 "increment": w["increment"] * (u - previous) @ (u - previous)
+                              + w["variation"] * np.sum(np.abs(u - previous))}
         for key, value in terms.items():
             assert info["reward_terms"][key] == pytest.approx(-0.3 * value, rel=1e-12)
         assert reward == pytest.approx(-0.3 * sum(terms.values()), rel=1e-12)
@@ -177,7 +178,10 @@ def test_bad_formulation_options_are_named():
              ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
              ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),
              ({"reference_start_share": 1.5}, r"reference_start_share must be a number in \[0, 1\], got 1.5"),
-             ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0")]
+             ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0"),
+             ({"reward_weights": {"variation": -1}}, r"reward_weights\['variation'\] must be a finite number >= 0"),
+             ({"reward_weights": {"jerk": 1}}, r"unknown reward_weights key\(s\) \['jerk'\]; allowed: \['position', "
+                                               r"'velocity', 'torque', 'increment', 'variation'\]")]
     for kwargs, message in cases:
         with pytest.raises(ValueError, match=message):
             make_config(**kwargs)
@@ -261,3 +265,18 @@ def test_the_family_draws_the_paper_reference_at_its_share_and_covers_multisine(
     assert family.omega[0] <= min(omegas) and max(omegas) <= family.omega[1]
     assert all(np.all(d.bounds()[1] <= 3.5 + 1e-9) and np.all(d.bounds()[2] <= 30 + 1e-9) for d in draws)
     assert math.isclose(max(om for d in draws for joint in d.components for _, om, _ in joint), 7.5, rel_tol=0.01)
+
+
+def test_the_variation_weight_prices_a_zigzag_that_the_squared_increment_leaves_nearly_free():
+    """Ten steps of +-0.02 around 0.5 against one step of 0.2: the same path length (0.2 per joint), so the
+    same variation cost; the squared increment charges the zigzag a tenth of the step."""
+    def increment_cost(weights, actions):
+        env = gym.make("ScaraRRP-v0", reward_weights={"position": 0.0, "velocity": 0.0, "torque": 0.0, **weights})
+        env.reset(seed=0)
+        env.step(np.full(3, 0.5, np.float32))
+        return -sum(env.step(np.full(3, a, np.float32))[4]["reward_terms"]["increment"] for a in actions)
+
+    zigzag = [0.52, 0.5] * 5
+    step = [0.7] + [0.7] * 9
+    assert increment_cost({"variation": 1.0}, zigzag) == pytest.approx(increment_cost({"variation": 1.0}, step), rel=1e-6)
+    assert increment_cost({"increment": 1.0}, zigzag) == pytest.approx(0.1 * increment_cost({"increment": 1.0}, step), rel=1e-5)

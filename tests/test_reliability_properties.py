@@ -31,7 +31,7 @@ from hypothesis import strategies as st
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-from sarf_gym.scenarios import FLOAT32_MAX, REWARD_MODES, REWARD_TERMS, SCENARIOS, START_MODES
+from sarf_gym.scenarios import FLOAT32_MAX, REWARD_MODES, REWARD_TERMS, REWARD_WEIGHT_KEYS, SCENARIOS, START_MODES
 from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES
 
 SOAK = os.environ.get("SARF_FUZZ") == "soak"
@@ -63,7 +63,7 @@ OPTIONS = st.fixed_dictionaries({}, optional={
     "torque_limit": st.one_of(positive_float(1e-3, 1e6), st.tuples(*[positive_float(1e-3, 1e30)] * 3)),
     "position_noise": positive_float(0.0, 10.0),
     "velocity_noise": positive_float(0.0, 100.0),
-    "reward_weights": st.fixed_dictionaries({}, optional={k: WEIGHT for k in REWARD_TERMS}),
+    "reward_weights": st.fixed_dictionaries({}, optional={k: WEIGHT for k in REWARD_WEIGHT_KEYS}),
     "reference": st.sampled_from([*REFERENCES, *REFERENCE_FAMILIES]),
     "start": st.sampled_from(START_MODES),
     "start_noise": positive_float(0.0, 5.0),

@@ -30,7 +30,7 @@ REWARD_TERMS = ("position", "velocity", "torque", "increment")
 #: The learning formulation's options, all at once: random references, masses and mixed starts (the
 #: "randomised" scenario), the log reward with an increment penalty, features with the previous action.
 FORMULATION = {"scenario": "randomised", "reward": "log", "reward_sigma": 0.01, "reward_scale": 0.2,
-               "reward_weights": {"increment": 0.3, "velocity": 0.0}, "tracking_features": True,
+               "reward_weights": {"increment": 0.3, "variation": 0.1, "velocity": 0.0}, "tracking_features": True,
                "observe_previous_action": True}
 
 
@@ -267,7 +267,7 @@ def test_compiled_kernels_equal_their_numpy_references():
         for name, fill in (("numpy", observe), ("numba", observe_compiled())):
             arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n), np.empty((n, 4))]
             fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), previous, inside, k,
-                 np.array([1.0, 0.01, 0.001, 0.5]), sigma, scale, 3, *arrays)
+                 np.array([1.0, 0.01, 0.001, 0.5, 0.2]), sigma, scale, 3, *arrays)
             outs[name] = arrays
         for x, y in zip(outs["numpy"], outs["numba"]):
             np.testing.assert_array_equal(x, y)

@@ -289,12 +289,13 @@ class ScaraRRPEnv(gym.Env):
     A tracking cost with a control-effort weight, per control step, with ``e = q - q_d``, ``u = action``
     clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
 
-        r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2)
+        r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2
+                             + w_variation * sum_i |u_i - u_prev,i|)
 
     with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
-    (``reward="log"``). Default weights 1, 0.01, 0.001, 0; ``reward_scale`` 1. The reward uses the true
+    (``reward="log"``). Default weights 1, 0.01, 0.001, 0, 0; ``reward_scale`` 1. The reward uses the true
     state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
-    (``position``, ``velocity``, ``torque``, ``increment``; they sum to the reward up to rounding). The one
+    (``position``, ``velocity``, ``torque``, ``increment``, the last with both change costs; they sum to the reward up to rounding). The one
     definition of the cost is :func:`sarf_gym.task.tracking_cost`. A diverged step costs that step's cost
     times the steps left in the episode (see Episode End), so ending early never pays.
 
@@ -383,6 +384,7 @@ class ScaraRRPEnv(gym.Env):
         self._torque_limit = cfg.torque_limit
         w = cfg.reward_weights
         self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
+                                       w["variation"],
                                        cfg.reward_sigma if cfg.reward == "log" else 0.0)
         self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit

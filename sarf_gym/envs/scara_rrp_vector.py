@@ -187,7 +187,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._h = cfg.dt / cfg.substeps
         self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
         w = cfg.reward_weights
-        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"]], dtype=np.float64)
+        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"], w["variation"]],
+                                 dtype=np.float64)
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
