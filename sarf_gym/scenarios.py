@@ -366,7 +366,7 @@ SCENARIOS: dict[str, Scenario] = {
 # scenario (randomised references and masses) ---
 SCENARIOS["chirp"] = Scenario(
     "paper-disturbed tracking a held-out kind of reference: a frequency sweep per joint (0.3-0.5 to 6-6.5 "
-    "rad/s) about offsets outside the training family's.",
+    "rad/s) about offsets outside the random-sines family's.",
     {**_DISTURBED, "reference": "chirp"},
 )
 SCENARIOS["randomised"] = Scenario(

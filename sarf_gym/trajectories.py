@@ -301,7 +301,8 @@ def multisine_reference() -> SineReference:
 def chirp_reference() -> ChirpReference:
     """The held-out reference: a sweep per joint from below the training family's lowest frequency
     (0.3-0.5 rad/s against 0.8) up to 6-6.5 rad/s over the 5 s, about offsets outside the family's
-    [0.3, 1.3] (1.8, -0.4, 0.1). A frequency that changes with time is a kind the family has not."""
+    [0.3, 1.3] (1.8, -0.4, 0.1; inside random-sines-wide's [-1, 2]). A frequency that changes with time is
+    a kind neither family has."""
     return ChirpReference((
         (1.8, 0.35, 0.5, 6.0, 5.0, 0.0),
         (-0.4, 0.3, 0.3, 6.5, 5.0, 1.0),

@@ -1,6 +1,7 @@
 """The learning formulation's env options: features, the log reward and its terms, the increment penalty,
 mixed starts, random references and masses (seeded, within the arm's limits), and the held-out chirp."""
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -12,7 +13,8 @@ import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import MIXED_START_SPREAD
 from sarf_gym.features import error_integral_step, feature_size, integral_decay, tracking_features
 from sarf_gym.scenarios import SCENARIOS, make_config
-from sarf_gym.trajectories import ChirpReference, SineFamily, SineReference, chirp_reference, paper_reference
+from sarf_gym.trajectories import (REFERENCE_FAMILIES, ChirpReference, SineFamily, SineReference, chirp_reference,
+                                   paper_reference)
 
 FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True,
                "observe_previous_action": True}
@@ -222,12 +224,14 @@ def test_random_references_are_seeded_per_episode_and_within_the_arms_limits():
     assert len(seen) > 40 and 5 <= paper <= 25
 
 
-def test_an_episode_of_the_randomised_scenario_is_tracked_by_the_nominal_model():
+@pytest.mark.parametrize("family", ["random-sines", "random-sines-wide"])
+def test_an_episode_of_the_randomised_scenario_is_tracked_by_the_nominal_model(family):
     """Within the limits means trackable: smc-sat (nominal model) tracks every drawn reference from its start."""
     from sarf_gym import agents
     from sarf_gym.evaluation import episode_metrics, rollout
 
-    env = gym.make("ScaraRRP-v0", scenario="randomised", start="reference", horizon=2.0, max_episode_steps=2000)
+    env = gym.make("ScaraRRP-v0", scenario="randomised", reference=family, start="reference", horizon=2.0,
+                   max_episode_steps=2000)
     agent = agents.make("smc-sat", env)
     for seed in range(4):
         metrics = episode_metrics(rollout(env, agent, seed))
@@ -265,6 +269,21 @@ def test_the_family_draws_the_paper_reference_at_its_share_and_covers_multisine(
     assert family.omega[0] <= min(omegas) and max(omegas) <= family.omega[1]
     assert all(np.all(d.bounds()[1] <= 3.5 + 1e-9) and np.all(d.bounds()[2] <= 30 + 1e-9) for d in draws)
     assert math.isclose(max(om for d in draws for joint in d.components for _, om, _ in joint), 7.5, rel_tol=0.01)
+
+
+def test_the_wide_family_is_the_narrow_one_about_offsets_over_minus_1_to_2_and_meets_the_chirps_angles():
+    wide, narrow = REFERENCE_FAMILIES["random-sines-wide"], REFERENCE_FAMILIES["random-sines"]
+    assert wide == dataclasses.replace(narrow, offset=(-1.0, 2.0))
+    rng = np.random.default_rng(0)
+    draws = [wide.sample(rng) for _ in range(2000)]
+    offsets = np.array([d.offsets for d in draws if d != paper_reference()])
+    assert offsets.min() >= -1.0 and offsets.max() <= 2.0 and offsets.min() < -0.95 and offsets.max() > 1.95
+    t = np.arange(0.0, 5.0, 0.01)
+    q2 = np.array([d.evaluate(t)[0][:, 1] for d in draws])
+    low, high = chirp_reference().evaluate(t)[0][:, 1].min(), chirp_reference().evaluate(t)[0][:, 1].max()
+    assert np.mean((q2 >= low) & (q2 <= high)) > 0.1  # the narrow family: 0.02
+    # the chirp stays a kind outside both: a sweep, from below either family's lowest frequency
+    assert min(j[2] for j in chirp_reference().joints) < wide.omega[0]
 
 
 def test_the_variation_weight_prices_a_zigzag_that_the_squared_increment_leaves_nearly_free():
