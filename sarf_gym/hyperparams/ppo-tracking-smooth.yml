@@ -1,10 +1,9 @@
-# rl-baselines3-zoo format. ppo-tracking-annealed.yml with three changes chosen by one-seed probes
-# (notes/wide.md): the wide reference family (offsets over -1 to 2: joint 2 meets the angles of the chirp
-# and of the stretched arm), a cost on the action change's total variation (weight 2; the squared
-# increment leaves a small zigzag nearly free), and 2 M agent steps.
-# sarf-train --algo ppo --hyperparams ppo-tracking-smooth --batched --seed N --eval-freq 200000
+# rl-baselines3-zoo format. ppo-tracking-wide.yml (ppo-tracking-annealed's config on the wide reference
+# family) with a cost on the action change's total variation, weight 2 (the squared increment leaves a
+# small zigzag nearly free), chosen by one-seed probes of the weights 1, 2, 3 and 8 (notes/wide.md).
+# sarf-train --algo ppo --hyperparams ppo-tracking-smooth --batched --seed N --eval-freq 100000
 ScaraRRP-v0:
-  n_timesteps: 2000000
+  n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 4
   env_kwargs:
