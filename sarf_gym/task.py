@@ -27,7 +27,8 @@ def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, sigma, e1, e2, e3, f1, f2, 
     ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
     clipped action. The increment term is ``w_inc |a - p|^2 + w_var sum_i |a_i - p_i|``: the squared change
     and the change's total variation (which prices a small zigzag as much as one large step of the same
-    length, where the square makes it nearly free). ``sigma = 0``: quadratic position term ``w_pos |e|^2``; ``sigma > 0``: the log term
+    length, where the square makes it nearly free). ``sigma = 0``: quadratic position term ``w_pos |e|^2``;
+    ``sigma > 0``: the log term
     ``w_pos sum_i log(1 + |e_i| / sigma)`` (linear for errors well below sigma, so that precision pays;
     logarithmic for large ones, so that a transient does not swamp the return).
     """

@@ -13,8 +13,7 @@ import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import MIXED_START_SPREAD
 from sarf_gym.features import error_integral_step, feature_size, integral_decay, tracking_features
 from sarf_gym.scenarios import SCENARIOS, make_config
-from sarf_gym.trajectories import (REFERENCE_FAMILIES, ChirpReference, SineFamily, SineReference, chirp_reference,
-                                   paper_reference)
+from sarf_gym.trajectories import REFERENCE_FAMILIES, ChirpReference, SineFamily, SineReference, chirp_reference, paper_reference
 
 FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True,
                "observe_previous_action": True}

@@ -295,9 +295,10 @@ class ScaraRRPEnv(gym.Env):
     with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
     (``reward="log"``). Default weights 1, 0.01, 0.001, 0, 0; ``reward_scale`` 1. The reward uses the true
     state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
-    (``position``, ``velocity``, ``torque``, ``increment``, the last with both change costs; they sum to the reward up to rounding). The one
-    definition of the cost is :func:`sarf_gym.task.tracking_cost`. A diverged step costs that step's cost
-    times the steps left in the episode (see Episode End), so ending early never pays.
+    (``position``, ``velocity``, ``torque``, ``increment``, the last with both change costs; they sum to the
+    reward up to rounding). The one definition of the cost is :func:`sarf_gym.task.tracking_cost`. A
+    diverged step costs that step's cost times the steps left in the episode (see Episode End), so ending
+    early never pays.
 
     ## Starting State
 
