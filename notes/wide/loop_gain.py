@@ -1,9 +1,10 @@
-"""The policy's position gain seen through the arm's inertia, at each 10 ms decision of one episode:
+"""The policy's position gain seen through the arm's inertia, at each decision of one episode:
 
     python notes/wide/loop_gain.py DIR... [--scenario multi-sine]
 
-At every decision after 1 s, J = d torque / d q (3 x 3, N m per rad or m: central differences of 1e-5 on
-the observed q, the reference, the previous action and the rest held) and the spectral radius of
+At every decision (each hold: 10 ms for the labels) after 1 s, J = d torque / d q (3 x 3, N m per rad or
+m: central differences of 1e-5 on the observed q, the reference, the previous action and the rest held)
+and the spectral radius of
 M(q)^-1 J (1/s^2), what the policy's stiffness does to the arm's acceleration. A model-based law
 (torque = M(q) k_p e + ...) keeps it at k_p wherever the arm is; a policy that does not scale its gain
 with M(q) gets its largest loop gain where the arm is lightest (q2 near 0, det M smallest). Printed by q2
@@ -53,10 +54,11 @@ def loop_gains(path, scenario):
         q = obs[0:3].astype(float)
         radius.append(max(abs(np.linalg.eigvals(np.linalg.solve(plant.mass_matrix(q), -jac)))))
         q2.append(q[1])
-    held = np.asarray(traj.torque)[::10][: len(radius)] / limit
+    held = np.asarray(traj.torque)[:: agent.action_repeat][: len(radius)] / limit
     inc = np.diff(held, axis=0)
     reverses = np.r_[False, (np.sign(inc[1:]) != np.sign(inc[:-1])).any(axis=1), False][: len(radius)]
-    return np.asarray(radius), np.asarray(q2), reverses
+    decisions_per_s = round(1.0 / (env.unwrapped.config.dt * agent.action_repeat))
+    return np.asarray(radius), np.asarray(q2), reverses, decisions_per_s
 
 
 def main():
@@ -65,8 +67,8 @@ def main():
     parser.add_argument("--scenario", default="multi-sine")
     args = parser.parse_args()
     for path in args.paths:
-        radius, q2, reverses = loop_gains(path, args.scenario)
-        after = np.arange(len(radius)) >= 100
+        radius, q2, reverses, decisions_per_s = loop_gains(path, args.scenario)
+        after = np.arange(len(radius)) >= decisions_per_s  # after 1 s
         print(f"{path} ({args.scenario}): median spectral radius of M^-1 J [1/s^2] by q2 bin")
         for lo, hi in zip(BINS[:-1], BINS[1:]):
             m = after & (q2 >= lo) & (q2 < hi)
