@@ -14,8 +14,6 @@ import sys
 
 import numpy as np
 
-PURE_RL = ["ppo-tracking", "ppo-tracking-integral", "ppo-tracking-annealed", "ppo-tracking-wide",
-           "ppo-tracking-smooth", "sac-tracking", "td3-tracking"]
 CASES = [("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"),
          ("chirp", "reference")]
 LIMITS = {"paper-disturbed": 1.2e-3, "multi-sine": 2.4e-3, "chirp": 2.4e-3}
@@ -44,8 +42,10 @@ def case_figures(worst, agent, scenario, start, metric):
 
 def main(argv):
     path = argv[0] if argv and argv[0].endswith(".csv") else "results/metrics.csv"
-    labels = [a for a in argv if not a.endswith(".csv")] or PURE_RL
     worst = worst_by_episode(path)
+    # by default every trained label that is not a residual (the pure RL agents)
+    labels = [a for a in argv if not a.endswith(".csv")] or sorted(
+        {key[0] for key in worst if key[3] != "" and "residual" not in key[0]})
     for agent in labels:
         print(agent)
         met = []

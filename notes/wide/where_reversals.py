@@ -9,6 +9,7 @@ import numpy as np
 
 from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.evaluation.metrics import REVERSAL_TOLERANCE, TRANSIENT
 
 BINS = np.array([-1.5, -0.5, -0.1, 0.3, 0.7, 1.1, 1.5, 2.5])
 
@@ -19,13 +20,13 @@ def reversal_rates(path, scenario):
     traj = rollout(env, SB3Agent.load(path, env=env), 0)
     tau = np.asarray(traj.torque)
     t, q2 = traj.t[: len(tau)], traj.q[: len(tau), 1]
-    keep = t >= 1.0
+    keep = t >= TRANSIENT
     inc = np.diff(tau[keep], axis=0)
     q2_inc = q2[keep][1:]
     time_in_bin = np.histogram(q2_inc, BINS)[0]
     rates = []
     for j in range(3):
-        moving = np.flatnonzero(np.abs(inc[:, j]) > 1e-6)
+        moving = np.flatnonzero(np.abs(inc[:, j]) > REVERSAL_TOLERANCE)  # the metric's rule, per q2 bin
         signs = np.sign(inc[moving, j])
         reversing = moving[1:][signs[1:] != signs[:-1]]
         rates.append(np.histogram(q2_inc[reversing], BINS)[0] / np.maximum(time_in_bin, 1) * 1000)
