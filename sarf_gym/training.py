@@ -407,6 +407,7 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
     often than the agent decides)."""
     hp = {**load_hyperparams(hyperparams or algo), **(hyperparam_overrides or {})}
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
+    _check_policy_smoothness(kwargs, algo)
     n_timesteps = timesteps or n_timesteps
     yaml_env_kwargs = dict(hp.get("env_kwargs") or {})
     scenario = scenario or yaml_env_kwargs.get("scenario", "paper-disturbed")
@@ -438,6 +439,27 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
                   residual_meta, repeat, label, models, observation)
 
 
+def _check_policy_smoothness(kwargs: dict, algo: str) -> None:
+    """``policy_smoothness`` (ours, not the zoo's: :mod:`sarf_gym.smoothness`) is a PPO option, checked here."""
+    if "policy_smoothness" not in kwargs:
+        return
+    if algo != "ppo":
+        raise ValueError(f"policy_smoothness is a PPO option (sarf_gym.smoothness.SmoothPPO); algo is {algo!r}")
+    from sarf_gym.smoothness import PolicySmoothness
+
+    kwargs["policy_smoothness"] = PolicySmoothness.from_config(kwargs["policy_smoothness"])
+
+
+def model_class(algo: str, kwargs: dict):
+    """The SB3 class that trains ``algo`` with these algorithm kwargs: PPO with a ``policy_smoothness``
+    phase is :class:`~sarf_gym.smoothness.SmoothPPO` (saved as, and loaded by, PPO)."""
+    if "policy_smoothness" in kwargs:
+        from sarf_gym.smoothness import SmoothPPO
+
+        return SmoothPPO
+    return _algo_class(algo)
+
+
 def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
           residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
           eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
@@ -462,7 +484,7 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
     out = s.models / s.label / s.scenario / f"seed{seed}"
     logs = root / "agents" / "logs" / s.label / s.scenario / f"seed{seed}"
     venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize)
-    model = _algo_class(algo)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
+    model = model_class(algo, s.kwargs)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
     callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
                                    observation=s.observation, eval_freq=max(eval_freq // s.n_envs, 1),
                                    best_model_save_path=str(logs), verbose=0)

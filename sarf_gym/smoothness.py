@@ -1,0 +1,134 @@
+"""A policy-smoothness phase for PPO (CAPS's temporal and spatial terms), run after each of SB3's updates.
+
+CAPS (Mysore et al., "Regularizing Action Policies for Smooth Control with Reinforcement Learning", ICRA
+2021) adds two terms to the policy loss: a *temporal* one, ``||mu(s_t) - mu(s_t+1)||``, that makes
+consecutive actions alike, and a *spatial* one, ``||mu(s) - mu(s~)||`` with ``s~ ~ N(s, sigma^2)``, that
+makes nearby states act alike. They act on the policy's mean directly, by gradient, not through the reward's
+noisy returns as a cost on the action's change does.
+
+Here they run as a phase of their own after SB3's PPO update, on that rollout's observations, so SB3's
+loss stays SB3's: a few minibatch steps on
+
+    ||mu(s) - mu_0(s)||^2 + temporal ||mu(s_t) - mu(s_t+1)||^2 + spatial ||mu(s) - mu(s~)||^2
+
+(mean over the batch and the 3 action entries), where ``mu_0`` is the mean action PPO's update ended with
+(fixed during the phase): the anchor keeps the phase a projection of PPO's policy onto smoother ones, not a
+drift towards a constant. Only the actor's parameters get gradients (the value net is untouched). Pairs
+``(s_t, s_t+1)`` come from the same env in the same episode (the rollout's ``episode_starts``). Everything
+the phase reads is the policy's own experience: no information another agent lacks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+
+from sarf_gym.validation import integer, non_negative, positive
+
+__all__ = ["PolicySmoothness", "SmoothPPO", "smoothness_loss", "temporal_pairs"]
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicySmoothness:
+    """The phase's weights (``policy_smoothness`` in a PPO YAML): ``temporal`` and ``spatial`` (>= 0, not
+    both 0), ``sigma`` the spatial perturbation's standard deviation in the policy's (normalised) observation
+    units, ``epochs`` passes over the rollout, in minibatches of PPO's ``batch_size``."""
+
+    temporal: float = 1.0
+    spatial: float = 0.0
+    sigma: float = 0.05
+    epochs: int = 1
+
+    def __post_init__(self):
+        non_negative("policy_smoothness.temporal", self.temporal)
+        non_negative("policy_smoothness.spatial", self.spatial)
+        if self.temporal == 0 and self.spatial == 0:
+            raise ValueError("policy_smoothness needs temporal > 0 or spatial > 0 (both are 0: drop the key)")
+        positive("policy_smoothness.sigma", self.sigma)
+        integer("policy_smoothness.epochs", self.epochs, minimum=1)
+
+    @classmethod
+    def from_config(cls, config) -> "PolicySmoothness":
+        """From the YAML's mapping; an unknown key is named with the allowed ones."""
+        if isinstance(config, cls):
+            return config
+        if not isinstance(config, dict):
+            raise ValueError(f"policy_smoothness must be a mapping of {[f.name for f in dataclasses.fields(cls)]}, "
+                             f"got {config!r}")
+        allowed = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(config) - set(allowed))
+        if unknown:
+            raise ValueError(f"policy_smoothness: unknown key(s) {unknown}; allowed: {allowed}")
+        return cls(**config)
+
+
+def temporal_pairs(episode_starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``(i, j)`` into a rollout flattened as SB3 flattens it after its update (env-major: index
+    ``env * n_steps + step``) of every pair of consecutive observations of one env within one episode;
+    ``episode_starts`` has shape ``(n_steps, n_envs)`` (1 where an episode began at that step)."""
+    n_steps, n_envs = episode_starts.shape
+    step = np.arange(n_steps - 1)
+    first = (np.arange(n_envs)[:, None] * n_steps + step[None, :])
+    same_episode = episode_starts[1:, :].T == 0
+    first = first[same_episode]
+    return first, first + 1
+
+
+def smoothness_loss(mean_action, observations, anchor, next_observations, settings: PolicySmoothness,
+                    generator: th.Generator | None = None) -> th.Tensor:
+    """The phase's loss on one minibatch: ``mean_action`` maps observations to the policy's mean action,
+    ``anchor`` is ``mu_0(observations)``; the temporal term is left out when ``next_observations`` is None."""
+    mu = mean_action(observations)
+    loss = ((mu - anchor) ** 2).mean()
+    if settings.temporal > 0 and next_observations is not None:
+        loss = loss + settings.temporal * ((mu - mean_action(next_observations)) ** 2).mean()
+    if settings.spatial > 0:
+        noise = th.randn(observations.shape, generator=generator, dtype=observations.dtype) * settings.sigma
+        loss = loss + settings.spatial * ((mu - mean_action(observations + noise)) ** 2).mean()
+    return loss
+
+
+class SmoothPPO(PPO):
+    """SB3's PPO followed, after each update, by the smoothness phase of this module. Saved and loaded as a
+    PPO model (``PPO.load`` reads it; the phase only matters while training)."""
+
+    def __init__(self, *args, policy_smoothness=None, **kwargs):
+        self.policy_smoothness = PolicySmoothness.from_config(policy_smoothness or {})
+        super().__init__(*args, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        # the zip stays a plain PPO zip: nothing of ours is pickled into it
+        return [*super()._excluded_save_params(), "policy_smoothness"]
+
+    def _mean_action(self, observations: th.Tensor) -> th.Tensor:
+        features = self.policy.extract_features(observations, self.policy.pi_features_extractor)
+        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
+
+    def train(self) -> None:
+        super().train()
+        self._smoothness_phase()
+
+    def _smoothness_phase(self) -> None:
+        settings = self.policy_smoothness
+        buffer = self.rollout_buffer
+        observations = th.as_tensor(buffer.observations.reshape(len(buffer.observations), -1), device=self.device)
+        first, second = temporal_pairs(buffer.episode_starts)
+        with th.no_grad():
+            anchor = self._mean_action(observations)
+        optimizer = self.policy.optimizer
+        losses = []
+        for _ in range(settings.epochs):
+            order = np.random.permutation(len(first))  # SB3 seeds numpy's global generator with the run's seed
+            for start in range(0, len(order), self.batch_size):
+                batch = order[start:start + self.batch_size]
+                i, j = th.as_tensor(first[batch]), th.as_tensor(second[batch])
+                loss = smoothness_loss(self._mean_action, observations[i], anchor[i], observations[j], settings)
+                optimizer.zero_grad(set_to_none=True)  # so the value net's parameters get no step at all
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                optimizer.step()
+                losses.append(loss.item())
+        self.logger.record("train/smoothness_loss", float(np.mean(losses)) if losses else 0.0)
