@@ -110,6 +110,28 @@ def test_numba_step_equals_the_numpy_reference():
     np.testing.assert_allclose(a.weights, b.weights, rtol=1e-9, atol=1e-10)
 
 
+@pytest.mark.skipif(not numba_available(), reason="numba not installed")
+@pytest.mark.parametrize("n", [0, 1, 4, 37])
+def test_the_compiled_prediction_equals_the_numpy_reference(n):
+    from sarf_gym.learning.gap_ekf_step import compiled_predict, predict_numpy
+
+    rng = np.random.default_rng(n)
+    cap, nx, ny = 40, 6, 3
+    mu, sigma, a = rng.uniform(0, 1, (cap, nx)), rng.uniform(0.2, 1.0, cap), rng.normal(0, 2, (cap, ny))
+    bias = rng.normal(0, 1, ny)
+    for x in rng.uniform(-0.5, 1.5, (50, nx)):
+        got = compiled_predict()(mu, sigma, a, bias, n, x)
+        np.testing.assert_allclose(got, predict_numpy(mu, sigma, a, bias, n, x), rtol=1e-13, atol=1e-14)
+        assert not np.shares_memory(got, bias)  # a new array, as numpy's: callers keep earlier outputs
+    # and the networks of either backend predict alike once they have learned
+    nets = [GapEkfRBF(2, 2, gamma=0.997, backend=backend) for backend in ("numpy", "numba")]
+    for x in rng.uniform(0, 1, (300, 2)):
+        for net in nets:
+            net.update(x, target(x))
+    for x in rng.uniform(0, 1, (20, 2)):
+        np.testing.assert_allclose(nets[1].predict(x), nets[0].predict(x), rtol=1e-9, atol=1e-10)
+
+
 @pytest.mark.parametrize("kwargs,match", [
     ({"n_inputs": 0}, "n_inputs"),
     ({"r": 0.0}, "r must be"),

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sarf_gym.learning.gap_ekf_step import ADJUST, GROW, PRUNE, select_backend
+from sarf_gym.learning.gap_ekf_step import ADJUST, GROW, PRUNE, select_backend, select_predict
 
 __all__ = ["GapEkfRBF", "GapEkfEvent", "check_sample"]
 
@@ -143,6 +143,7 @@ class GapEkfRBF:
         self.use_bias = bias
         self.influence_exponent = float(self.n_inputs if influence_exponent is None else influence_exponent)
         self.backend, self._step, self._bias_step = select_backend(backend)
+        self._predict = select_predict(backend)
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
         self._identity = np.eye(self.n_outputs)
@@ -223,12 +224,7 @@ class GapEkfRBF:
     def predict_unchecked(self, x: np.ndarray) -> np.ndarray:
         """:meth:`predict` without input validation, for callers that pass a finite float64 array of shape
         ``(n_inputs,)`` (the controller's hot path: six predictions a control step)."""
-        n = self._n
-        if n == 0:
-            return self._bias.copy()
-        diff = self._mu[:n] - x
-        phi = np.exp(-np.einsum("ij,ij->i", diff, diff) / (self._sigma[:n] ** 2))
-        return phi @ self._a[:n] + self._bias
+        return self._predict(self._mu, self._sigma, self._a, self._bias, self._n, x)
 
     def predict_batch(self, x) -> np.ndarray:
         """Outputs at many inputs, shape ``(m, n_outputs)`` for ``x`` of shape ``(m, n_inputs)``."""

@@ -371,8 +371,33 @@ def _bias_step_loops(bias, pb, y, h, settings, n_samples, posterior, error, sq):
     return ADJUST
 
 
+def predict_numpy(mu, sigma, a, bias, n, x):
+    """The network's output at ``x``: ``sum_j a_j exp(-|x - mu_j|^2 / sigma_j^2) + bias`` over the ``n`` live
+    units (the reference; a new array)."""
+    if n == 0:
+        return bias.copy()
+    diff = mu[:n] - x
+    phi = np.exp(-np.einsum("ij,ij->i", diff, diff) / (sigma[:n] ** 2))
+    return phi @ a[:n] + bias
+
+
+def _predict_loops(mu, sigma, a, bias, n, x):
+    """:func:`predict_numpy` as loops (compiled: a prediction of a few units costs ~10 numpy calls, ~10 us)."""
+    out = bias.copy()
+    for j in range(n):
+        d2 = 0.0
+        for i in range(x.shape[0]):
+            t = mu[j, i] - x[i]
+            d2 += t * t
+        phi = math.exp(-d2 / (sigma[j] * sigma[j]))
+        for k in range(out.shape[0]):
+            out[k] += phi * a[j, k]
+    return out
+
+
 _compiled = None
 _compiled_bias = None
+_compiled_predict = None
 
 
 def compiled_step():
@@ -397,6 +422,21 @@ def compiled_bias_step():
 
         _compiled_bias = numba.njit(cache=True, error_model="numpy")(_bias_step_loops)
     return _compiled_bias
+
+
+def compiled_predict():
+    """:func:`predict_numpy`'s loop transcription, compiled by numba on first use."""
+    global _compiled_predict
+    if _compiled_predict is None:
+        import numba
+
+        _compiled_predict = numba.njit(cache=True, error_model="numpy")(_predict_loops)
+    return _compiled_predict
+
+
+def select_predict(backend: str):
+    """The prediction function of the backend :func:`~sarf_gym.backends.resolve_backend` picks."""
+    return predict_numpy if resolve_backend(backend) == "numpy" else compiled_predict()
 
 
 def select_backend(backend: str):

@@ -1,0 +1,153 @@
+"""The CAPS smoothness phase of PPO (sarf_gym.smoothness): its pairs, its loss, what it changes, what it
+refuses, and that a model trained with it saves and loads as a plain PPO model."""
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+
+from sarf_gym.agents.rl import SB3Agent
+from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.smoothness import PolicySmoothness, SmoothPPO, smoothness_loss, temporal_pairs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_temporal_pairs_follow_sb3s_flattening_and_stop_at_episode_starts():
+    n_steps, n_envs = 5, 3
+    # each entry names its own (step, env), flattened as SB3's rollout buffer flattens it after its update
+    codes = np.array([[(step, env) for env in range(n_envs)] for step in range(n_steps)], dtype=float)
+    flat = RolloutBuffer.swap_and_flatten(codes)
+    starts = np.zeros((n_steps, n_envs), dtype=np.float32)
+    starts[3, 1] = 1.0  # env 1 begins a new episode at step 3: (2, 3) is no pair of env 1
+    first, second = temporal_pairs(starts)
+    pairs = {(tuple(flat[i]), tuple(flat[j])) for i, j in zip(first, second)}
+    expected = {((s, e), (s + 1, e)) for e in range(n_envs) for s in range(n_steps - 1) if not (e == 1 and s == 2)}
+    assert pairs == expected and len(first) == len(expected)
+
+
+def test_the_loss_is_the_anchor_plus_the_weighted_mean_squared_differences():
+    weights = th.tensor([[1.0, -2.0, 0.5]])
+
+    def mean_action(x):
+        return x[:, :1] * weights
+
+    obs = th.tensor([[0.1], [0.4]])
+    following = th.tensor([[0.3], [0.1]])
+    anchor = th.zeros(2, 3)
+    settings = PolicySmoothness(temporal=2.0, spatial=0.0)
+    mu, mu_next = mean_action(obs), mean_action(following)
+    expected = (mu ** 2).mean() + 2.0 * ((mu - mu_next) ** 2).mean()
+    assert smoothness_loss(mean_action, obs, anchor, following, settings).item() == pytest.approx(expected.item())
+    # the spatial term: a linear map moves by its slope times the noise, whatever the state
+    spatial = PolicySmoothness(temporal=0.0, spatial=3.0, sigma=0.1)
+    generator = th.Generator().manual_seed(0)
+    noise = th.randn(obs.shape, generator=th.Generator().manual_seed(0)) * 0.1
+    expected = (mu ** 2).mean() + 3.0 * ((noise * weights) ** 2).mean()
+    got = smoothness_loss(mean_action, obs, anchor, following, spatial, generator=generator)
+    assert got.item() == pytest.approx(expected.item())
+
+
+@pytest.mark.parametrize("config, match", [
+    ({"temporal": -1.0}, r"policy_smoothness.temporal must be .*>= 0, got -1.0"),
+    ({"temporal": 0.0, "spatial": 0.0}, "needs temporal > 0 or spatial > 0"),
+    ({"sigma": 0.0}, r"policy_smoothness.sigma must be .*> 0, got 0.0"),
+    ({"epochs": 1.5}, r"policy_smoothness.epochs must be an integer >= 1, got 1.5"),
+    ({"temporal": 1.0, "lambda": 2}, r"unknown key\(s\) \['lambda'\]; allowed: \['temporal', 'spatial', 'sigma', 'epochs'\]"),
+    ([1.0], "policy_smoothness must be a mapping"),
+])
+def test_bad_settings_are_named(config, match):
+    with pytest.raises(ValueError, match=match):
+        PolicySmoothness.from_config(config)
+
+
+def _tiny_yaml(tmp_path, smoothness) -> str:
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking-wide.yml").read_text())["ScaraRRP-v0"]
+    hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
+    if smoothness is not None:
+        hp["policy_smoothness"] = smoothness
+    path = tmp_path / "tiny-smooth.yml"
+    path.write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
+    return str(path)
+
+
+def test_a_bad_or_misplaced_setting_stops_training_before_anything_is_built(tmp_path):
+    from sarf_gym.training import train
+
+    with pytest.raises(ValueError, match=r"unknown key\(s\) \['weight'\]"):
+        train("ppo", hyperparams=_tiny_yaml(tmp_path, {"weight": 1.0}), timesteps=64, batched=True,
+              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+    with pytest.raises(ValueError, match="policy_smoothness is a PPO option .*algo is 'sac'"):
+        train("sac", hyperparam_overrides={"policy_smoothness": {"temporal": 1.0}}, timesteps=64,
+              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+    assert not (tmp_path / "models").exists()
+
+
+def test_training_with_the_phase_is_seeded_and_saves_a_plain_ppo_model(tmp_path):
+    from sarf_gym.training import train
+
+    yml = _tiny_yaml(tmp_path, {"temporal": 1.0, "spatial": 0.5, "sigma": 0.05})
+    paths = [train("ppo", hyperparams=yml, timesteps=128, batched=True, out=tmp_path / name, eval_freq=10**9,
+                   progress_bar=False, root=tmp_path) for name in ("a", "b")]
+    with zipfile.ZipFile(paths[0] / "model.zip") as z:
+        data = z.read("data")
+    # nothing of ours pickled: PPO.load needs no sarf_gym class
+    assert "policy_smoothness" not in json.loads(data)
+    models = [PPO.load(p / "model.zip", device="cpu") for p in paths]
+    for (name, a), (_, b) in zip(models[0].policy.state_dict().items(), models[1].policy.state_dict().items()):
+        assert th.equal(a, b), name  # same seed, same bits, phase and spatial noise included
+    env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.1, max_episode_steps=100)
+    traj = rollout(env, SB3Agent.load(paths[0], env=env), 0)
+    assert traj.steps == 100 and np.all(np.isfinite(traj.torque))
+
+
+def test_the_yaml_key_picks_the_class():
+    from sarf_gym.training import model_class
+
+    assert model_class("ppo", {"policy_smoothness": PolicySmoothness()}) is SmoothPPO
+    assert model_class("ppo", {}) is PPO
+
+
+def _venv():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    return DummyVecEnv([lambda: make_eval_env("paper-disturbed", 0, "reference", horizon=0.5, max_episode_steps=500)])
+
+
+def _consecutive_change(model, first, second, observations) -> float:
+    with th.no_grad():
+        mu = model._mean_action(observations)
+    return float(((mu[first] - mu[second]) ** 2).mean())
+
+
+def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alone():
+    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
+                      policy_kwargs={"log_std_init": 0.0}, policy_smoothness={"temporal": 50.0, "epochs": 20})
+    model.policy.action_net.weight.data *= 30.0  # a stiff policy: consecutive states act very differently
+    model._setup_learn(64, callback=None)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
+    buffer = model.rollout_buffer
+    list(buffer.get(16))  # flatten it as SB3's update leaves it
+    observations = th.as_tensor(buffer.observations.reshape(64, -1))
+    first, second = temporal_pairs(buffer.episode_starts)
+    before = _consecutive_change(model, first, second, observations)
+    value_before = [p.detach().clone() for p in model.policy.value_net.parameters()]
+    model._smoothness_phase()
+    after = _consecutive_change(model, first, second, observations)
+    assert after < 0.5 * before
+    for p, q in zip(model.policy.value_net.parameters(), value_before):
+        assert th.equal(p, q)
