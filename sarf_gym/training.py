@@ -9,6 +9,8 @@ The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``,
 ``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
 passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages
 sarf_gym -conf sarf_gym/hyperparams/sac.yml`` reads the same file (``agents/hyperparams`` links to it).
+One key is ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
+(:class:`sarf_gym.smoothness.SmoothPPO`); the zoo would hand it to PPO, which refuses it.
 
 Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
 EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics

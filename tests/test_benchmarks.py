@@ -27,6 +27,12 @@ def test_baseline_benchmark_runs(capsys):
     assert "faster than real time" in capsys.readouterr().out
 
 
+def test_baseline_benchmark_times_an_agent_that_keeps_no_samples(capsys):
+    result = load("baseline").main(["--repeats", "1", "--horizon", "0.2", "--agents", "rbf-fuzzy-vsc-measured"])
+    assert result["act_us"] > 0 and result["networks_us"] is None
+    assert "n/a (no kept samples to replay)" in capsys.readouterr().out
+
+
 def test_vector_env_benchmark_runs(capsys):
     result = load("vector_env").main(["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05",
                                       "--ppo-envs", "2", "--ppo-steps", "64"])

@@ -52,6 +52,22 @@ def one_episode(name: str, horizon: float):
     return env, agent, actions, s_log, ds_log, wall, time.process_time() - c0, act_time
 
 
+def _replayed_update_time(agent) -> float | None:
+    """Seconds per step of the agent's network updates, replaying its kept samples into fresh networks; None
+    for an agent that keeps none (``training="measured"`` learns through the measured torque's output map)."""
+    data = agent.kept_samples()
+    kept = min((len(xs) for xs, _ in data.values()), default=0)
+    if kept == 0:
+        return None
+    fresh = {n: type(net)(net.n_inputs, net.n_outputs, **agent.network_params) for n, net in agent.networks.items()}
+    t0 = time.perf_counter()
+    for k in range(kept):
+        for n, net in fresh.items():
+            xs, ys = data[n]
+            net.update_unchecked(xs[k], ys[k])
+    return (time.perf_counter() - t0) / kept
+
+
 def measure(name: str, horizon: float, repeats: int) -> dict:
     one_episode(name, min(horizon, 0.05))  # warm-up: numba compile or cache load
     walls, cpus, acts, envs, nets, privs, terms, fuzzies = [], [], [], [], [], [], [], []
@@ -78,15 +94,7 @@ def measure(name: str, horizon: float, repeats: int) -> dict:
         for q, qd, t in states:
             true_terms.entries(q, qd, t)
         terms.append((time.perf_counter() - t0) / steps)
-        fresh = {n: type(net)(net.n_inputs, net.n_outputs, **agent.network_params) for n, net in agent.networks.items()}
-        data = agent.kept_samples()
-        kept = min(len(xs) for xs, _ in data.values())
-        t0 = time.perf_counter()
-        for k in range(kept):
-            for n, net in fresh.items():
-                xs, ys = data[n]
-                net.update_unchecked(xs[k], ys[k])
-        nets.append((time.perf_counter() - t0) / kept)
+        nets.append(_replayed_update_time(agent))
         t0 = time.perf_counter()
         for s, ds in zip(s_log, ds_log):
             agent.fuzzy.gains(s, ds)
@@ -95,7 +103,8 @@ def measure(name: str, horizon: float, repeats: int) -> dict:
     return {"agent": name, "horizon": horizon, "steps": steps, "wall": wall, "real_time_factor": horizon / wall,
             "cpu": cpu, "cpu_real_time_factor": horizon / cpu, "terms_us": 1e6 * statistics.median(terms),
             "env_us": 1e6 * statistics.median(envs), "act_us": 1e6 * statistics.median(acts),
-            "networks_us": 1e6 * statistics.median(nets), "privileged_us": 1e6 * statistics.median(privs),
+            "networks_us": None if None in nets else 1e6 * statistics.median(nets),
+            "privileged_us": 1e6 * statistics.median(privs),
             "fuzzy_us": 1e6 * statistics.median(fuzzies), "n_networks": len(agent.networks),
             "backend": next(iter(agent.networks.values())).backend}
 
@@ -116,7 +125,8 @@ def main(argv=None) -> dict:
         print(f"  episode CPU time         {r['cpu']:8.3f} s   -> {r['cpu_real_time_factor']:6.1f}x")
         print(f"  per step: env.step       {r['env_us']:8.1f} us")
         print(f"  per step: agent.act      {r['act_us']:8.1f} us, of which")
-        print(f"    {r['n_networks']} network updates      {r['networks_us']:8.1f} us")
+        updates = "     n/a (no kept samples to replay)" if r["networks_us"] is None else f"{r['networks_us']:8.1f} us"
+        print(f"    {r['n_networks']} network updates      {updates}")
         print(f"    true terms (ModelTerms) {r['terms_us']:7.1f} us   (the env's info['privileged'] "
               f"mapping: {r['privileged_us']:.1f} us)")
         print(f"    fuzzy gain (3 joints)  {r['fuzzy_us']:8.1f} us")
