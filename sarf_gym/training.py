@@ -79,7 +79,7 @@ from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
 from stable_baselines3.common.utils import LinearSchedule  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
 
-from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class  # noqa: E402
+from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class, load_metadata  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
 from sarf_gym.features import observation_options  # noqa: E402
 
@@ -365,6 +365,36 @@ def load_checkpoint(path: Path, model) -> int:
     return model.num_timesteps
 
 
+def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
+    """Put a saved agent's parameters (and optimiser state) and normalisation statistics into a freshly
+    built ``model`` whose YAML may differ in anything that leaves the policy's inputs and outputs as they
+    were (rl-baselines3-zoo's ``--trained-agent``); the step count starts at 0, so the new YAML's schedules
+    run from their start. Returns what the metadata records of the agent it started from. A ValueError names
+    what does not match: the algorithm, the observation options, the action repeat, the residual, the
+    normalisation, the nets."""
+    path = Path(path)
+    meta = load_metadata(path)
+    theirs = {"algo": meta["algo"], "observation": meta.get("observation"), "action_repeat": meta["action_repeat"],
+              "residual": meta.get("residual"), "normalisation": (path / "vecnormalize.pkl").exists()}
+    ours = {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
+            "residual": setup.residual_meta, "normalisation": setup.normalize is not None}
+    ours = json.loads(json.dumps(ours))  # as the metadata holds them (tuples as lists)
+    for key in theirs:
+        if theirs[key] != ours[key]:
+            raise ValueError(f"--trained-agent {path}: its {key} is {theirs[key]!r}, this training's {ours[key]!r}; "
+                             "a warm start keeps the policy's inputs and outputs")
+    try:
+        model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
+    except (RuntimeError, ValueError) as exc:
+        raise ValueError(f"--trained-agent {path}: its nets do not fit this YAML's ({exc})") from None
+    normalizer = model.get_vec_normalize_env()
+    if normalizer is not None:
+        saved = VecNormalize.load(str(path / "vecnormalize.pkl"), normalizer.venv)
+        normalizer.obs_rms, normalizer.ret_rms = saved.obs_rms, saved.ret_rms
+    return {"path": str(path), "label": meta["label"], "seed": meta["seed"], "timesteps": meta["timesteps"],
+            "git_commit": meta.get("git_commit")}
+
+
 class CheckpointHook(BaseCallback):
     """Calls ``on_checkpoint(model)`` every ``every`` agent steps (a sweep saves and reports it there)."""
 
@@ -467,7 +497,8 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
           eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
           label: str | None = None, root: Path | None = None, hyperparams: str | None = None, *,
           hyperparam_overrides: dict | None = None, checkpoint_freq: int = 0, on_checkpoint=None,
-          resume_from: Path | None = None, extra_metadata: dict | None = None) -> Path:
+          resume_from: Path | None = None, extra_metadata: dict | None = None,
+          trained_agent: Path | None = None) -> Path:
     """Train one agent and save it; returns its directory. ``out`` is the models directory (default
     ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
     ``hyperparams`` names the YAML (default ``algo``); ``scenario`` defaults to the YAML's, else
@@ -476,7 +507,10 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
     For sweeps: ``hyperparam_overrides`` overrides entries of the YAML (a search's trial);
     ``on_checkpoint(model)`` is called every ``checkpoint_freq`` agent steps (see :func:`save_checkpoint`);
     ``resume_from`` is such a checkpoint to continue from (the remaining steps are trained);
-    ``extra_metadata`` is added to ``metadata.json`` (a sweep records its budget there)."""
+    ``extra_metadata`` is added to ``metadata.json`` (a sweep records its budget there).
+
+    ``trained_agent`` (a saved agent's directory) starts from that agent's policy and statistics instead
+    of fresh ones (:func:`warm_start`); the metadata records it under ``trained_agent``."""
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
     root = Path.cwd() if root is None else Path(root)
@@ -490,6 +524,7 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
     callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
                                    observation=s.observation, eval_freq=max(eval_freq // s.n_envs, 1),
                                    best_model_save_path=str(logs), verbose=0)
+    started_from = warm_start(Path(trained_agent), model, algo, s) if trained_agent is not None else None
     callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from)
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
@@ -509,7 +544,8 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
         "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
         "learning_curve": "learning_curve.csv",
         **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
-           if resume_from is not None else {}), **_base_restarts(venv), **(extra_metadata or {}),
+           if resume_from is not None else {}), **({"trained_agent": started_from} if started_from else {}),
+        **_base_restarts(venv), **(extra_metadata or {}),
     }
     save_agent(out, model, venv, s.normalize is not None, meta)
     write_learning_curve(out / "learning_curve.csv", callback.curve)
@@ -561,6 +597,8 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
                         help="train on the batched env (ActionRepeat becomes a longer control period)")
     parser.add_argument("--label", default=None,
                         help="name of the saved agent (default: the algo, or algo-residual-AGENT)")
+    parser.add_argument("-i", "--trained-agent", default=None, metavar="DIR",
+                        help="start from this saved agent's policy and statistics (rl-baselines3-zoo's -i)")
     return parser
 
 
@@ -585,6 +623,11 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
         check_label(label, args.algo, models)
     except (ValueError, OSError) as exc:
         parser.error(f"--label: {exc}")
+    if args.trained_agent:
+        try:
+            load_metadata(args.trained_agent)
+        except (ValueError, OSError) as exc:
+            parser.error(f"--trained-agent: {exc}")
     if args.batched:
         name = args.hyperparams or args.algo
         hp = load_hyperparams(name)
@@ -601,7 +644,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train")
     train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
           Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
           batched=args.batched, label=args.label, root=None if root is None else Path(root),
-          hyperparams=args.hyperparams)
+          hyperparams=args.hyperparams, trained_agent=Path(args.trained_agent) if args.trained_agent else None)
     return 0
 
 

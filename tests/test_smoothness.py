@@ -151,3 +151,42 @@ def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alon
     assert after < 0.5 * before
     for p, q in zip(model.policy.value_net.parameters(), value_before):
         assert th.equal(p, q)
+
+
+def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
+    """rl-zoo's --trained-agent: the new YAML's training starts from the saved policy and statistics, the
+    metadata says which, and an agent whose inputs differ is refused by name."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sarf_gym.training import _setup, main, make_training_venv, model_class, train, warm_start
+
+    first = train("ppo", hyperparams=_tiny_yaml(tmp_path, None), timesteps=128, batched=True, out=tmp_path / "a",
+                  eval_freq=10**9, progress_bar=False, root=tmp_path)
+    yml = _tiny_yaml(tmp_path, {"temporal": 1.0})  # the same inputs, another training
+    s = _setup("ppo", None, None, None, 0.2, tmp_path / "b", True, None, tmp_path, yml, None)
+    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, 1, True, s.normalize)
+    model = model_class("ppo", s.kwargs)(env=venv, seed=1, device="cpu", **s.kwargs)
+    started = warm_start(first, model, "ppo", s)
+    assert started["label"] == "tiny-smooth" and started["seed"] == 0 and started["timesteps"] == 128
+    saved = PPO.load(first / "model.zip", device="cpu").policy.state_dict()
+    for name, value in model.policy.state_dict().items():
+        assert th.equal(value, saved[name]), name
+    stats = VecNormalize.load(str(first / "vecnormalize.pkl"), venv.venv)
+    np.testing.assert_array_equal(model.get_vec_normalize_env().obs_rms.mean, stats.obs_rms.mean)
+    assert model.num_timesteps == 0  # the new YAML's schedules run from their start
+
+    out = tmp_path / "c"
+    assert main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--timesteps", "64", "--out", str(out),
+                 "--eval-freq", "1000000000", "--no-progress-bar", "--trained-agent", str(first)], root=tmp_path) == 0
+    meta = json.loads((out / "tiny-smooth" / "randomised" / "seed0" / "metadata.json").read_text())
+    assert meta["trained_agent"]["path"] == str(first) and meta["trained_agent"]["timesteps"] == 128
+
+    hp = yaml.safe_load(Path(yml).read_text())
+    hp["ScaraRRP-v0"]["env_kwargs"]["observe_previous_action"] = False
+    (tmp_path / "other.yml").write_text(yaml.safe_dump(hp))
+    with pytest.raises(ValueError, match=r"--trained-agent .*: its observation is .*'observe_previous_action': True"):
+        train("ppo", hyperparams=str(tmp_path / "other.yml"), timesteps=64, batched=True, out=tmp_path / "d",
+              progress_bar=False, root=tmp_path, trained_agent=first)
+    with pytest.raises(SystemExit):
+        main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--trained-agent", str(tmp_path / "nothing")],
+             root=tmp_path)
