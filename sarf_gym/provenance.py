@@ -37,9 +37,24 @@ def commit_label(commit: str, dirty: bool) -> str:
     return commit + ("-dirty" if dirty else "")
 
 
+def cpu_model() -> str:
+    """The processor's name (``/proc/cpuinfo``'s model name on Linux, else ``platform.processor()``), or
+    "unknown CPU". Part of what a run reproduces on: numpy's BLAS picks kernels by CPU, and their last bits
+    differ between CPUs (README, "The measured training signal")."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
 def machine() -> str:
-    """``x86_64, 2 CPUs, Python 3.11.7, Linux``: what a figure was measured on."""
-    return f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()}"
+    """``x86_64 (AMD EPYC), 2 CPUs, Python 3.11.7, Linux``: what a figure was measured on."""
+    return (f"{platform.machine()} ({cpu_model()}), {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+            f"{platform.system()}")
 
 
 def stamp(verb: str, command: str, commit: str, dirty: bool) -> str:

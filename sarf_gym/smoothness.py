@@ -13,7 +13,8 @@ loss stays SB3's: a few minibatch steps on
 
 (mean over the batch and the 3 action entries), where ``mu_0`` is the mean action PPO's update ended with
 (fixed during the phase): the anchor keeps the phase a projection of PPO's policy onto smoother ones, not a
-drift towards a constant. Only the actor's parameters get gradients (the value net is untouched). Pairs
+drift towards a constant. Only the parameters the mean action depends on get gradients: the actor's (and a
+features extractor the value net shares, if it has parameters; MlpPolicy's has none), not the value net's. Pairs
 ``(s_t, s_t+1)`` come from the same env in the same episode (the rollout's ``episode_starts``). Everything
 the phase reads is the policy's own experience: no information another agent lacks.
 """
@@ -24,6 +25,7 @@ import dataclasses
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3 import PPO
 
 from sarf_gym.validation import integer, non_negative, positive
@@ -92,20 +94,24 @@ def smoothness_loss(mean_action, observations, anchor, next_observations, settin
 
 
 class SmoothPPO(PPO):
-    """SB3's PPO followed, after each update, by the smoothness phase of this module. Saved and loaded as a
-    PPO model (``PPO.load`` reads it; the phase only matters while training)."""
+    """SB3's PPO followed, after each update, by the smoothness phase of this module. ``policy_smoothness``
+    is a :class:`PolicySmoothness` or its mapping (default: its defaults, the temporal term alone at 1).
+    Saved and loaded as a PPO model (``PPO.load`` reads it; the phase only matters while training)."""
 
     def __init__(self, *args, policy_smoothness=None, **kwargs):
         self.policy_smoothness = PolicySmoothness.from_config(policy_smoothness or {})
         super().__init__(*args, **kwargs)
+        if not isinstance(self.observation_space, spaces.Box):
+            raise ValueError(f"SmoothPPO takes a Box observation space (its phase perturbs and pairs flat "
+                             f"observations), got {self.observation_space}")
 
     def _excluded_save_params(self) -> list[str]:
         # the zip stays a plain PPO zip: nothing of ours is pickled into it
         return [*super()._excluded_save_params(), "policy_smoothness"]
 
     def _mean_action(self, observations: th.Tensor) -> th.Tensor:
-        features = self.policy.extract_features(observations, self.policy.pi_features_extractor)
-        return self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
+        # SB3's own path to the mean, shared features extractor or not
+        return self.policy.get_distribution(observations).distribution.mean
 
     def train(self) -> None:
         super().train()
@@ -114,6 +120,8 @@ class SmoothPPO(PPO):
     def _smoothness_phase(self) -> None:
         settings = self.policy_smoothness
         buffer = self.rollout_buffer
+        if not buffer.generator_ready:  # temporal_pairs indexes the buffer as SB3's update leaves it, flattened
+            raise RuntimeError("the smoothness phase runs after PPO's update, on the rollout it flattened")
         observations = th.as_tensor(buffer.observations.reshape(len(buffer.observations), -1), device=self.device)
         first, second = temporal_pairs(buffer.episode_starts)
         with th.no_grad():
@@ -126,7 +134,7 @@ class SmoothPPO(PPO):
                 batch = order[start:start + self.batch_size]
                 i, j = th.as_tensor(first[batch]), th.as_tensor(second[batch])
                 loss = smoothness_loss(self._mean_action, observations[i], anchor[i], observations[j], settings)
-                optimizer.zero_grad(set_to_none=True)  # so the value net's parameters get no step at all
+                optimizer.zero_grad(set_to_none=True)  # so what the mean does not depend on gets no step at all
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 optimizer.step()

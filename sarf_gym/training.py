@@ -85,7 +85,7 @@ from sarf_gym.features import observation_options  # noqa: E402
 
 __all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
            "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
-           "CheckpointHook"]
+           "CheckpointHook", "warm_start", "WarmStartError", "model_class"]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
@@ -365,31 +365,45 @@ def load_checkpoint(path: Path, model) -> int:
     return model.num_timesteps
 
 
-def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
-    """Put a saved agent's parameters (and optimiser state) and normalisation statistics into a freshly
-    built ``model`` whose YAML may differ in anything that leaves the policy's inputs and outputs as they
-    were (rl-baselines3-zoo's ``--trained-agent``); the step count starts at 0, so the new YAML's schedules
-    run from their start. Returns what the metadata records of the agent it started from. A ValueError names
-    what does not match: the algorithm, the observation options, the action repeat, the residual, the
-    normalisation, the nets."""
-    path = Path(path)
-    meta = load_metadata(path)
-    theirs = {"algo": meta["algo"], "observation": meta.get("observation"), "action_repeat": meta["action_repeat"],
-              "residual": meta.get("residual"), "normalisation": (path / "vecnormalize.pkl").exists()}
-    ours = {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
-            "residual": setup.residual_meta, "normalisation": setup.normalize is not None}
-    ours = json.loads(json.dumps(ours))  # as the metadata holds them (tuples as lists)
+class WarmStartError(ValueError):
+    """A saved agent that a warm start cannot continue under this YAML (``sarf-train`` reports it as a usage
+    error)."""
+
+
+def _mismatch(path, theirs: dict, ours: dict) -> None:
+    ours = json.loads(json.dumps(ours, default=str))  # as the metadata holds them (tuples as lists)
     for key in theirs:
         if theirs[key] != ours[key]:
-            raise ValueError(f"--trained-agent {path}: its {key} is {theirs[key]!r}, this training's {ours[key]!r}; "
-                             "a warm start keeps the policy's inputs and outputs")
-    try:
-        model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
-    except (RuntimeError, ValueError) as exc:
-        raise ValueError(f"--trained-agent {path}: its nets do not fit this YAML's ({exc})") from None
+            raise WarmStartError(f"--trained-agent {path}: its {key} is {theirs[key]!r}, this training's "
+                                 f"{ours[key]!r}; a warm start keeps the policy's inputs and outputs")
+
+
+def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
+    """Put a saved agent's parameters and normalisation statistics into a freshly built ``model`` whose YAML
+    may differ in anything that leaves the policy's inputs and outputs as they were (rl-baselines3-zoo's
+    ``--trained-agent``); the step count starts at 0, so the new YAML's schedules run from their start. The
+    optimiser's state comes with the parameters, its settings included: the new YAML's learning rate
+    applies (SB3 sets it at every update), its other ``optimizer_kwargs`` do not. Returns what the metadata
+    records of the agent it started from. A :class:`WarmStartError` names what does not match: the
+    algorithm, the observation options, the action repeat, the residual, the normalisation, the nets."""
+    path = Path(path)
+    meta = load_metadata(path)
+    _mismatch(path, {"algo": meta["algo"], "observation": meta.get("observation"),
+                     "action_repeat": meta["action_repeat"], "residual": meta.get("residual"),
+                     "normalisation": (path / "vecnormalize.pkl").exists()},
+              {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
+               "residual": setup.residual_meta, "normalisation": setup.normalize is not None})
     normalizer = model.get_vec_normalize_env()
     if normalizer is not None:
         saved = VecNormalize.load(str(path / "vecnormalize.pkl"), normalizer.venv)
+        settings = ("norm_obs", "clip_obs", "epsilon")  # what the policy's inputs depend on
+        _mismatch(path, {f"normalisation's {k}": getattr(saved, k) for k in settings},
+                  {f"normalisation's {k}": getattr(normalizer, k) for k in settings})
+    try:
+        model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
+    except (RuntimeError, ValueError) as exc:
+        raise WarmStartError(f"--trained-agent {path}: its nets do not fit this YAML's ({exc})") from None
+    if normalizer is not None:
         normalizer.obs_rms, normalizer.ret_rms = saved.obs_rms, saved.ret_rms
     return {"path": str(path), "label": meta["label"], "seed": meta["seed"], "timesteps": meta["timesteps"],
             "git_commit": meta.get("git_commit")}
@@ -641,10 +655,13 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train")
     parser = build_parser(prog)
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     check_arguments(parser, args, Path.cwd() if root is None else Path(root))
-    train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
-          Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
-          batched=args.batched, label=args.label, root=None if root is None else Path(root),
-          hyperparams=args.hyperparams, trained_agent=Path(args.trained_agent) if args.trained_agent else None)
+    try:
+        train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
+              Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
+              batched=args.batched, label=args.label, root=None if root is None else Path(root),
+              hyperparams=args.hyperparams, trained_agent=Path(args.trained_agent) if args.trained_agent else None)
+    except WarmStartError as exc:  # found once the YAML's model is built, before any training
+        parser.error(str(exc))
     return 0
 
 

@@ -125,6 +125,7 @@ def test_the_compiled_prediction_equals_the_numpy_reference(n):
         assert not np.shares_memory(got, bias)  # a new array, as numpy's: callers keep earlier outputs
     # and the networks of either backend predict alike once they have learned
     nets = [GapEkfRBF(2, 2, gamma=0.997, backend=backend) for backend in ("numpy", "numba")]
+    assert nets[0]._predict is predict_numpy and nets[1]._predict is compiled_predict()
     for x in rng.uniform(0, 1, (300, 2)):
         for net in nets:
             net.update(x, target(x))

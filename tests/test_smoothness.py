@@ -69,7 +69,8 @@ def test_bad_settings_are_named(config, match):
 
 def _tiny_yaml(tmp_path, smoothness) -> str:
     hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking-wide.yml").read_text())["ScaraRRP-v0"]
-    hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
+    # a constant rate: the label's lin_3e-4 is 0 at the one update a training this short makes
+    hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1, "learning_rate": 3.0e-4})
     if smoothness is not None:
         hp["policy_smoothness"] = smoothness
     path = tmp_path / "tiny-smooth.yml"
@@ -99,9 +100,13 @@ def test_training_with_the_phase_is_seeded_and_saves_a_plain_ppo_model(tmp_path)
         data = z.read("data")
     # nothing of ours pickled: PPO.load needs no sarf_gym class
     assert "policy_smoothness" not in json.loads(data)
-    models = [PPO.load(p / "model.zip", device="cpu") for p in paths]
+    plain = train("ppo", hyperparams=_tiny_yaml(tmp_path, None), timesteps=128, batched=True, out=tmp_path / "c",
+                  eval_freq=10**9, progress_bar=False, root=tmp_path)
+    models = [PPO.load(p / "model.zip", device="cpu") for p in [*paths, plain]]
     for (name, a), (_, b) in zip(models[0].policy.state_dict().items(), models[1].policy.state_dict().items()):
         assert th.equal(a, b), name  # same seed, same bits, phase and spatial noise included
+    actor = models[0].policy.action_net.weight
+    assert not th.equal(actor, models[2].policy.action_net.weight)  # and the phase did run: the same seed without it
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.1, max_episode_steps=100)
     traj = rollout(env, SB3Agent.load(paths[0], env=env), 0)
     assert traj.steps == 100 and np.all(np.isfinite(traj.torque))
@@ -140,22 +145,32 @@ def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alon
     callback = Nothing()
     callback.init_callback(model)
     model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
+    PPO.train(model)  # PPO's own update first: the optimiser then holds moments for every parameter
     buffer = model.rollout_buffer
-    list(buffer.get(16))  # flatten it as SB3's update leaves it
     observations = th.as_tensor(buffer.observations.reshape(64, -1))
     first, second = temporal_pairs(buffer.episode_starts)
     before = _consecutive_change(model, first, second, observations)
-    value_before = [p.detach().clone() for p in model.policy.value_net.parameters()]
+    actor = ("mlp_extractor.policy_net.", "action_net.")
+    others = {n: p.detach().clone() for n, p in model.policy.named_parameters() if not n.startswith(actor)}
+    assert any(n.startswith("mlp_extractor.value_net.") for n in others) and "log_std" in others
     model._smoothness_phase()
     after = _consecutive_change(model, first, second, observations)
     assert after < 0.5 * before
-    for p, q in zip(model.policy.value_net.parameters(), value_before):
-        assert th.equal(p, q)
+    for name, p in model.policy.named_parameters():
+        if name in others:
+            assert th.equal(p, others[name]), name  # Adam's moments would move them, had they a gradient
+
+
+def test_the_phase_refuses_a_dict_observation_space():
+    from stable_baselines3.common.envs import SimpleMultiObsEnv
+
+    with pytest.raises(ValueError, match="SmoothPPO takes a Box observation space"):
+        SmoothPPO("MultiInputPolicy", SimpleMultiObsEnv(), device="cpu")
 
 
 def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     """rl-zoo's --trained-agent: the new YAML's training starts from the saved policy and statistics, the
-    metadata says which, and an agent whose inputs differ is refused by name."""
+    metadata says which, and an agent whose inputs differ is refused by name, before anything is saved."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from sarf_gym.training import _setup, main, make_training_venv, model_class, train, warm_start
@@ -187,6 +202,16 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     with pytest.raises(ValueError, match=r"--trained-agent .*: its observation is .*'observe_previous_action': True"):
         train("ppo", hyperparams=str(tmp_path / "other.yml"), timesteps=64, batched=True, out=tmp_path / "d",
               progress_bar=False, root=tmp_path, trained_agent=first)
+    with pytest.raises(SystemExit):  # a usage error, not a traceback
+        main(["--algo", "ppo", "--hyperparams", str(tmp_path / "other.yml"), "--batched", "--timesteps", "64",
+              "--out", str(tmp_path / "e"), "--no-progress-bar", "--trained-agent", str(first)], root=tmp_path)
+    hp = yaml.safe_load(Path(yml).read_text())
+    hp["ScaraRRP-v0"]["normalize"] = "{'norm_obs': False, 'norm_reward': True}"
+    (tmp_path / "raw.yml").write_text(yaml.safe_dump(hp))
+    with pytest.raises(ValueError, match=r"its normalisation's norm_obs is True, this training's False"):
+        train("ppo", hyperparams=str(tmp_path / "raw.yml"), timesteps=64, batched=True, out=tmp_path / "f",
+              progress_bar=False, root=tmp_path, trained_agent=first)
     with pytest.raises(SystemExit):
         main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--trained-agent", str(tmp_path / "nothing")],
              root=tmp_path)
+    assert not any((tmp_path / d).exists() for d in ("d", "e", "f"))  # nothing saved by a refused start

@@ -13,10 +13,13 @@ import sys
 
 
 def load(path):
-    return {(r["agent"], r["scenario"], r["start"], r["seed"], r["joint"], r["metric"], r.get("train_seed", "")):
-            float(r["value"]) for r in csv.DictReader(open(path))}
+    with open(path, newline="") as f:
+        return {(r["agent"], r["scenario"], r["start"], r["seed"], r["joint"], r["metric"], r.get("train_seed", "")):
+                float(r["value"]) for r in csv.DictReader(f)}
 
 
+if len(sys.argv) != 3:
+    sys.exit(__doc__)
 old, new = load(sys.argv[1]), load(sys.argv[2])
 ratios, changed, compared = collections.defaultdict(list), collections.Counter(), 0
 for key, value in old.items():
