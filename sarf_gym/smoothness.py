@@ -28,6 +28,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import PPO
 
+from sarf_gym.agents.rl import mean_action_forward
 from sarf_gym.validation import integer, non_negative, positive
 
 __all__ = ["PolicySmoothness", "SmoothPPO", "smoothness_loss", "temporal_pairs"]
@@ -110,8 +111,7 @@ class SmoothPPO(PPO):
         return [*super()._excluded_save_params(), "policy_smoothness"]
 
     def _mean_action(self, observations: th.Tensor) -> th.Tensor:
-        # SB3's own path to the mean, shared features extractor or not
-        return self.policy.get_distribution(observations).distribution.mean
+        return mean_action_forward(self.policy)(observations)  # the evaluation's path to the mean, with gradients
 
     def train(self) -> None:
         super().train()

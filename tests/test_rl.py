@@ -432,6 +432,21 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x, forward=forward), expected)
 
 
+def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extractor():
+    import warnings
+
+    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
+
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"share_features_extractor": False},
+                device="cpu", seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # SB3 warns when handed an extractor it ignores
+        for x in np.random.default_rng(0).normal(size=(20, 3)).astype(np.float32):
+            expected, _ = model.predict(x, deterministic=True)
+            np.testing.assert_array_equal(deterministic_action(model.policy, x, forward=mean_action_forward(model.policy)),
+                                          expected)
+
+
 def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):
     """make_batched's rule at the command line: pd has no vectorised act and runs one per arm."""
     from sarf_gym.training import main

@@ -306,12 +306,14 @@ def mean_action_forward(policy):
     Gaussian and SAC's squashed Gaussian (without gSDE) take it; any other policy keeps ``_predict``."""
     import torch as th
     from stable_baselines3.common.distributions import DiagGaussianDistribution
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
     from stable_baselines3.sac.policies import SACPolicy
 
     if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
         def forward(obs):
-            features = policy.extract_features(obs, policy.pi_features_extractor)
+            # the base class's extract_features: the actor's extractor, shared with the value net or not (the
+            # subclass's returns both nets' features when they are not shared)
+            features = BasePolicy.extract_features(policy, obs, policy.pi_features_extractor)
             return policy.action_net(policy.mlp_extractor.forward_actor(features))
         return forward
     if isinstance(policy, SACPolicy) and not policy.actor.use_sde:
