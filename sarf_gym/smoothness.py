@@ -10,12 +10,18 @@ Here they run as a phase of their own after SB3's PPO update, on that rollout's 
 loss stays SB3's: a few minibatch steps on
 
     ||mu(s) - mu_0(s)||^2 + temporal ||mu(s_t) - mu(s_t+1)||^2 + spatial ||mu(s) - mu(s~)||^2
+                          + curvature ||mu(s_t) - 2 mu(s_t+1) + mu(s_t+2)||^2
 
 (mean over the batch and the 3 action entries), where ``mu_0`` is the mean action PPO's update ended with
 (fixed during the phase): the anchor keeps the phase a projection of PPO's policy onto smoother ones, not a
-drift towards a constant. Only the parameters the mean action depends on get gradients: the actor's (and a
+drift towards a constant. The *curvature* term is ours, not CAPS's: the second difference of the mean
+over three consecutive decisions. A period-2 zigzag of amplitude A costs it 16 A^2 against the temporal
+term's 4 A^2, while a torque that follows a smooth reference (a sine at frequency f, decisions dt apart)
+costs it about (2 pi f dt)^2 times the temporal term's: it prices chatter without pricing the change that
+tracking needs. Only the parameters the mean action depends on get gradients: the actor's (and a
 features extractor the value net shares, if it has parameters; MlpPolicy's has none), not the value net's. Pairs
-``(s_t, s_t+1)`` come from the same env in the same episode (the rollout's ``episode_starts``). Everything
+``(s_t, s_t+1)`` and triples ``(s_t, s_t+1, s_t+2)`` come from the same env in the same episode (the rollout's
+``episode_starts``). Everything
 the phase reads is the policy's own experience: no information another agent lacks.
 """
 
@@ -31,25 +37,27 @@ from stable_baselines3 import PPO
 from sarf_gym.agents.rl import mean_action_forward
 from sarf_gym.validation import integer, non_negative, positive
 
-__all__ = ["PolicySmoothness", "SmoothPPO", "smoothness_loss", "temporal_pairs"]
+__all__ = ["PolicySmoothness", "SmoothPPO", "consecutive_steps", "smoothness_loss", "temporal_pairs"]
 
 
 @dataclasses.dataclass(frozen=True)
 class PolicySmoothness:
-    """The phase's weights (``policy_smoothness`` in a PPO YAML): ``temporal`` and ``spatial`` (>= 0, not
-    both 0), ``sigma`` the spatial perturbation's standard deviation in the policy's (normalised) observation
-    units, ``epochs`` passes over the rollout, in minibatches of PPO's ``batch_size``."""
+    """The phase's weights (``policy_smoothness`` in a PPO YAML): ``temporal``, ``spatial`` and ``curvature``
+    (>= 0, not all 0), ``sigma`` the spatial perturbation's standard deviation in the policy's (normalised)
+    observation units, ``epochs`` passes over the rollout, in minibatches of PPO's ``batch_size``."""
 
     temporal: float = 1.0
     spatial: float = 0.0
     sigma: float = 0.05
     epochs: int = 1
+    curvature: float = 0.0
 
     def __post_init__(self):
         non_negative("policy_smoothness.temporal", self.temporal)
         non_negative("policy_smoothness.spatial", self.spatial)
-        if self.temporal == 0 and self.spatial == 0:
-            raise ValueError("policy_smoothness needs temporal > 0 or spatial > 0 (both are 0: drop the key)")
+        non_negative("policy_smoothness.curvature", self.curvature)
+        if self.temporal == 0 and self.spatial == 0 and self.curvature == 0:
+            raise ValueError("policy_smoothness needs temporal, spatial or curvature > 0 (all are 0: drop the key)")
         positive("policy_smoothness.sigma", self.sigma)
         integer("policy_smoothness.epochs", self.epochs, minimum=1)
 
@@ -68,26 +76,39 @@ class PolicySmoothness:
         return cls(**config)
 
 
-def temporal_pairs(episode_starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Indices ``(i, j)`` into a rollout flattened as SB3 flattens it after its update (env-major: index
-    ``env * n_steps + step``) of every pair of consecutive observations of one env within one episode;
-    ``episode_starts`` has shape ``(n_steps, n_envs)`` (1 where an episode began at that step)."""
+def consecutive_steps(episode_starts: np.ndarray, length: int) -> tuple[np.ndarray, ...]:
+    """``length`` index arrays into a rollout flattened as SB3 flattens it after its update (env-major: index
+    ``env * n_steps + step``), the k-th holding the k-th observation of every run of ``length`` consecutive
+    observations of one env within one episode; ``episode_starts`` has shape ``(n_steps, n_envs)`` (1 where
+    an episode began at that step)."""
     n_steps, n_envs = episode_starts.shape
-    step = np.arange(n_steps - 1)
-    first = (np.arange(n_envs)[:, None] * n_steps + step[None, :])
-    same_episode = episode_starts[1:, :].T == 0
+    runs = n_steps - length + 1
+    first = np.arange(n_envs)[:, None] * n_steps + np.arange(runs)[None, :]
+    same_episode = np.ones((n_envs, runs), dtype=bool)
+    for offset in range(1, length):
+        same_episode &= episode_starts[offset:offset + runs, :].T == 0
     first = first[same_episode]
-    return first, first + 1
+    return tuple(first + offset for offset in range(length))
+
+
+def temporal_pairs(episode_starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`consecutive_steps` of length 2: every pair of consecutive observations of one env in one episode."""
+    return consecutive_steps(episode_starts, 2)
 
 
 def smoothness_loss(mean_action, observations, anchor, next_observations, settings: PolicySmoothness,
-                    generator: th.Generator | None = None) -> th.Tensor:
+                    generator: th.Generator | None = None, after_next_observations=None) -> th.Tensor:
     """The phase's loss on one minibatch: ``mean_action`` maps observations to the policy's mean action,
-    ``anchor`` is ``mu_0(observations)``; the temporal term is left out when ``next_observations`` is None."""
+    ``anchor`` is ``mu_0(observations)``; the temporal term is left out when ``next_observations`` is None,
+    the curvature term when ``after_next_observations`` (the observations after those) is."""
     mu = mean_action(observations)
     loss = ((mu - anchor) ** 2).mean()
-    if settings.temporal > 0 and next_observations is not None:
-        loss = loss + settings.temporal * ((mu - mean_action(next_observations)) ** 2).mean()
+    mu_next = mean_action(next_observations) if next_observations is not None else None
+    if settings.temporal > 0 and mu_next is not None:
+        loss = loss + settings.temporal * ((mu - mu_next) ** 2).mean()
+    if settings.curvature > 0 and mu_next is not None and after_next_observations is not None:
+        second_difference = mu - 2.0 * mu_next + mean_action(after_next_observations)
+        loss = loss + settings.curvature * (second_difference ** 2).mean()
     if settings.spatial > 0:
         noise = th.randn(observations.shape, generator=generator, dtype=observations.dtype) * settings.sigma
         loss = loss + settings.spatial * ((mu - mean_action(observations + noise)) ** 2).mean()
@@ -123,17 +144,20 @@ class SmoothPPO(PPO):
         if not buffer.generator_ready:  # temporal_pairs indexes the buffer as SB3's update leaves it, flattened
             raise RuntimeError("the smoothness phase runs after PPO's update, on the rollout it flattened")
         observations = th.as_tensor(buffer.observations.reshape(len(buffer.observations), -1), device=self.device)
-        first, second = temporal_pairs(buffer.episode_starts)
+        # with the curvature term the phase walks triples (their first two steps are the temporal pairs)
+        runs = consecutive_steps(buffer.episode_starts, 3 if settings.curvature > 0 else 2)
         with th.no_grad():
             anchor = self._mean_action(observations)
         optimizer = self.policy.optimizer
         losses = []
         for _ in range(settings.epochs):
-            order = np.random.permutation(len(first))  # SB3 seeds numpy's global generator with the run's seed
+            order = np.random.permutation(len(runs[0]))  # SB3 seeds numpy's global generator with the run's seed
             for start in range(0, len(order), self.batch_size):
-                batch = order[start:start + self.batch_size]
-                i, j = th.as_tensor(first[batch]), th.as_tensor(second[batch])
-                loss = smoothness_loss(self._mean_action, observations[i], anchor[i], observations[j], settings)
+                batch = [th.as_tensor(steps[order[start:start + self.batch_size]]) for steps in runs]
+                i, j = batch[0], batch[1]
+                after_next = observations[batch[2]] if len(batch) == 3 else None
+                loss = smoothness_loss(self._mean_action, observations[i], anchor[i], observations[j], settings,
+                                       after_next_observations=after_next)
                 optimizer.zero_grad(set_to_none=True)  # so what the mean does not depend on gets no step at all
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
