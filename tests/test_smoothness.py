@@ -14,7 +14,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 
 from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
-from sarf_gym.smoothness import PolicySmoothness, SmoothPPO, smoothness_loss, temporal_pairs
+from sarf_gym.smoothness import PolicySmoothness, SmoothPPO, consecutive_steps, smoothness_loss, temporal_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,6 +30,22 @@ def test_temporal_pairs_follow_sb3s_flattening_and_stop_at_episode_starts():
     pairs = {(tuple(flat[i]), tuple(flat[j])) for i, j in zip(first, second)}
     expected = {((s, e), (s + 1, e)) for e in range(n_envs) for s in range(n_steps - 1) if not (e == 1 and s == 2)}
     assert pairs == expected and len(first) == len(expected)
+
+
+def test_triples_stop_at_episode_starts_and_begin_with_the_pairs():
+    n_steps, n_envs = 6, 2
+    codes = np.array([[(step, env) for env in range(n_envs)] for step in range(n_steps)], dtype=float)
+    flat = RolloutBuffer.swap_and_flatten(codes)
+    starts = np.zeros((n_steps, n_envs), dtype=np.float32)
+    starts[0, :] = 1.0  # an episode's first step may begin a triple
+    starts[3, 0] = 1.0  # env 0: (1, 2, 3) and (2, 3, 4) cross into the next episode
+    runs = consecutive_steps(starts, 3)
+    triples = {tuple(tuple(flat[i]) for i in run) for run in zip(*runs)}
+    expected = {((s, e), (s + 1, e), (s + 2, e)) for e in range(n_envs) for s in range(n_steps - 2)
+                if not (e == 0 and s in (1, 2))}
+    assert triples == expected and len(runs[0]) == len(expected)
+    pairs = set(zip(*temporal_pairs(starts)))
+    assert set(zip(runs[0], runs[1])) <= pairs
 
 
 def test_the_loss_is_the_anchor_plus_the_weighted_mean_squared_differences():
@@ -52,14 +68,34 @@ def test_the_loss_is_the_anchor_plus_the_weighted_mean_squared_differences():
     expected = (mu ** 2).mean() + 3.0 * ((noise * weights) ** 2).mean()
     got = smoothness_loss(mean_action, obs, anchor, following, spatial, generator=generator)
     assert got.item() == pytest.approx(expected.item())
+    # the curvature term: the squared second difference over three consecutive observations
+    after = th.tensor([[0.2], [-0.5]])
+    curved = PolicySmoothness(temporal=0.0, curvature=4.0)
+    second = mu - 2.0 * mu_next + mean_action(after)
+    expected = (mu ** 2).mean() + 4.0 * (second ** 2).mean()
+    got = smoothness_loss(mean_action, obs, anchor, following, curved, after_next_observations=after)
+    assert got.item() == pytest.approx(expected.item())
+    assert smoothness_loss(mean_action, obs, anchor, following, curved).item() == pytest.approx((mu ** 2).mean().item())
+
+
+def test_the_curvature_term_prices_a_zigzag_far_above_a_smooth_ramp():
+    settings = PolicySmoothness(temporal=0.0, curvature=1.0)
+    def cost(u0, u1, u2):
+        return smoothness_loss(lambda x: x, th.tensor([[u0]]), th.tensor([[u0]]), th.tensor([[u1]]), settings,
+                               after_next_observations=th.tensor([[u2]])).item()
+
+    assert cost(1.0, -1.0, 1.0) == pytest.approx(16.0)  # a period-2 zigzag of amplitude 1
+    assert cost(0.0, 1.0, 2.0) == pytest.approx(0.0)  # a ramp of the same step: no curvature
 
 
 @pytest.mark.parametrize("config, match", [
     ({"temporal": -1.0}, r"policy_smoothness.temporal must be .*>= 0, got -1.0"),
-    ({"temporal": 0.0, "spatial": 0.0}, "needs temporal > 0 or spatial > 0"),
+    ({"temporal": 0.0, "spatial": 0.0}, "needs temporal, spatial or curvature > 0"),
+    ({"curvature": -0.5}, r"policy_smoothness.curvature must be .*>= 0, got -0.5"),
     ({"sigma": 0.0}, r"policy_smoothness.sigma must be .*> 0, got 0.0"),
     ({"epochs": 1.5}, r"policy_smoothness.epochs must be an integer >= 1, got 1.5"),
-    ({"temporal": 1.0, "lambda": 2}, r"unknown key\(s\) \['lambda'\]; allowed: \['temporal', 'spatial', 'sigma', 'epochs'\]"),
+    ({"temporal": 1.0, "lambda": 2},
+     r"unknown key\(s\) \['lambda'\]; allowed: \['temporal', 'spatial', 'sigma', 'epochs', 'curvature'\]"),
     ([1.0], "policy_smoothness must be a mapping"),
 ])
 def test_bad_settings_are_named(config, match):
@@ -159,6 +195,36 @@ def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alon
     for name, p in model.policy.named_parameters():
         if name in others:
             assert th.equal(p, others[name]), name  # Adam's moments would move them, had they a gradient
+
+
+def _second_difference(model, runs, observations) -> float:
+    with th.no_grad():
+        mu = model._mean_action(observations)
+    return float(((mu[runs[0]] - 2.0 * mu[runs[1]] + mu[runs[2]]) ** 2).mean())
+
+
+def test_the_curvature_phase_straightens_consecutive_actions():
+    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
+                      policy_kwargs={"log_std_init": 0.0},
+                      policy_smoothness={"temporal": 0.0, "curvature": 50.0, "epochs": 20})
+    model.policy.action_net.weight.data *= 30.0
+    model._setup_learn(64, callback=None)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
+    PPO.train(model)
+    buffer = model.rollout_buffer
+    observations = th.as_tensor(buffer.observations.reshape(64, -1))
+    runs = consecutive_steps(buffer.episode_starts, 3)
+    before = _second_difference(model, runs, observations)
+    model._smoothness_phase()
+    assert _second_difference(model, runs, observations) < 0.5 * before
 
 
 def test_the_phase_refuses_a_dict_observation_space():
