@@ -12,8 +12,8 @@ The features are computed from the float32 observation (what any agent receives)
 returned as float32: the env option and the agent give the same bits. With ``e = q - q_d`` and
 ``e' = q' - q_d'`` (from the observation, noise included)::
 
-    [obs (15), e (3), e' (3), tanh(e / s_e) (3), tanh(e' / s_v) (3), previous action (3, optional),
-     error integral (3, optional)]
+    [obs (15), e (3), e' (3), tanh(e / s_e) (3), tanh(e' / s_v) (3), scheduled errors (6, optional),
+     previous action (3, optional), error integral (3, optional)]
 
 The ``tanh`` entries zoom on small errors (``s_e = 0.02`` rad by default), which input normalisation alone
 cannot do for a signal that spans 1e-3 to 1.
@@ -25,6 +25,14 @@ reference. A policy that sees only these cannot tell a reference from the same r
 q3, so it need not have seen those offsets to track about them (q2's it still needs)::
 
     [cos q2, sin q2, q' (3), q_d' (3), q_d'' (3), e, e', tanh(e / s_e), tanh(e' / s_v), ...]   (23 entries)
+
+With ``scheduled_errors`` six entries follow the zoomed errors: ``cos q2 tanh(e / s_e)`` and
+``cos q2 tanh(e' / s_v)``. The inertia is affine in cos q2 (``M(q) = M_0 + cos q2 M_1``, :mod:`sarf_gym.plant`),
+so a stiffness that follows the arm's inertia, as a model-based law's ``M(q) K`` does, is linear in these
+entries and the zoomed errors; without them a policy must build the product in its hidden layers. They are
+a function of the observation, no model parameter::
+
+    [..., tanh(e / s_e), tanh(e' / s_v), cos q2 tanh(e / s_e), cos q2 tanh(e' / s_v), previous action, ...]
 
 The error integral is the one entry with memory (option ``observe_error_integral``): a leaky integral of the
 zoomed error, normalised to [-1, 1],
@@ -48,7 +56,7 @@ __all__ = ["tracking_features", "error_integral_step", "integral_decay", "featur
 OBS_SIZE = 15
 #: The env options that shape what a policy observes (recorded with a trained agent).
 OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action", "observe_error_integral",
-                       "error_integral_time", "invariant_positions")
+                       "error_integral_time", "invariant_positions", "scheduled_errors")
 #: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
 _KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 
@@ -59,14 +67,16 @@ def observation_options(config) -> dict:
             "observe_previous_action": bool(config.observe_previous_action),
             "observe_error_integral": bool(config.observe_error_integral),
             "error_integral_time": float(config.error_integral_time),
-            "invariant_positions": bool(config.invariant_positions)}
+            "invariant_positions": bool(config.invariant_positions),
+            "scheduled_errors": bool(config.scheduled_errors)}
 
 
-def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False) -> int:
+def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False,
+                 scheduled_errors: bool = False) -> int:
     """Length of the observation with the features (27, or 23 with invariant positions; 3 more with the
-    previous action, 3 with the integral)."""
+    previous action, 3 with the integral, 6 with the scheduled errors)."""
     base = OBS_SIZE - 4 if invariant_positions else OBS_SIZE
-    return base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0)
+    return base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0) + (6 if scheduled_errors else 0)
 
 
 def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,17 +89,20 @@ def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None,
-                      invariant_positions: bool = False) -> np.ndarray:
+                      invariant_positions: bool = False, scheduled_errors: bool = False) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
     ``previous_action`` (shape ``(..., 3)``, the agent's previous clipped action; zeros before its first)
     is appended when given, then ``error_integral`` (shape ``(..., 3)``, from :func:`error_integral_step`
     on this ``obs``); ``scales`` are ``(s_e, s_v)``. ``invariant_positions`` replaces ``q`` and ``q_d`` by
-    ``cos q2, sin q2`` (see the module's docstring).
+    ``cos q2, sin q2``; ``scheduled_errors`` adds the zoomed errors times ``cos q2`` (see the module's
+    docstring).
     """
     x, e, ed = _errors(obs)
-    head = [x] if not invariant_positions else [np.cos(x[..., 1:2]), np.sin(x[..., 1:2]), x[..., _KEPT_BY_INVARIANT]]
-    parts = [*head, e, ed, np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
+    cos_q2 = np.cos(x[..., 1:2])
+    head = [x] if not invariant_positions else [cos_q2, np.sin(x[..., 1:2]), x[..., _KEPT_BY_INVARIANT]]
+    zoomed = [np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
+    parts = [*head, e, ed, *zoomed, *([z * cos_q2 for z in zoomed] if scheduled_errors else [])]
     for extra in (previous_action, error_integral):
         if extra is not None:
             parts.append(np.broadcast_to(np.asarray(extra, dtype=np.float64), e.shape))
@@ -110,12 +123,12 @@ def error_integral_step(integral, obs, decay: float, error_scale: float) -> np.n
 
 
 def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool, error_integral: bool = False,
-                   invariant_positions: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                   invariant_positions: bool = False, scheduled_errors: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]
     unit = np.ones(3)
-    extra = [unit] * (int(previous_action) + int(error_integral))
+    extra = [unit] * (2 * int(scheduled_errors) + int(previous_action) + int(error_integral))
     head_high = [high] if not invariant_positions else [np.ones(2), high[_KEPT_BY_INVARIANT]]
     head_low = [low] if not invariant_positions else [-np.ones(2), low[_KEPT_BY_INVARIANT]]
     hi = [*head_high, e_high, ed_high, unit, unit] + extra

@@ -103,6 +103,9 @@ class ScaraRRPConfig:
     invariant_positions      False         replace q and q_d in the features by cos q2, sin q2
                                            (23 entries; the dynamics depend on nothing else of
                                            them; needs tracking_features)
+    scheduled_errors         False         append tanh(e / s_e), tanh(e' / s_v) times cos q2 (6
+                                           more entries, after the zoomed errors; needs
+                                           tracking_features): the inertia is affine in cos q2
     =======================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
@@ -143,6 +146,7 @@ class ScaraRRPConfig:
     observe_error_integral: bool = False
     error_integral_time: float = 1.0
     invariant_positions: bool = False
+    scheduled_errors: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, ScaraPlant):
@@ -192,15 +196,17 @@ class ScaraRRPConfig:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
-        for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions"):
+        for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions",
+                     "scheduled_errors"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
         if self.observe_error_integral and not self.tracking_features:
             raise ValueError("observe_error_integral=True needs tracking_features=True (the integral is one of "
                              "the tracking features)")
-        if self.invariant_positions and not self.tracking_features:
-            raise ValueError("invariant_positions=True needs tracking_features=True (it changes the featured "
-                             "observation; the standard one stays as it is for every agent)")
+        for name in ("invariant_positions", "scheduled_errors"):
+            if getattr(self, name) and not self.tracking_features:
+                raise ValueError(f"{name}=True needs tracking_features=True (it changes the featured "
+                                 "observation; the standard one stays as it is for every agent)")
         scales = reals("feature_scales", self.feature_scales, 2, gt=0,
                        what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)

@@ -24,12 +24,15 @@ def test_check_env_passes_with_every_formulation_option():
                {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"},
                {**FORMULATION, "observe_error_integral": True}, {"tracking_features": True, "observe_error_integral": True},
                {**FORMULATION, "scenario": "randomised", "invariant_positions": True},
-               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True}):
+               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True},
+               {**FORMULATION, "scenario": "randomised", "scheduled_errors": True},
+               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True,
+                "scheduled_errors": True}):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
         obs, _ = env.reset(seed=0)
         expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False),
-                                kw.get("invariant_positions", False))
+                                kw.get("invariant_positions", False), kw.get("scheduled_errors", False))
         assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
 
@@ -78,6 +81,30 @@ def test_invariant_positions_replace_q_and_q_d_by_cos_and_sin_of_q2():
     np.testing.assert_allclose(tracking_features(shifted, previous, (0.01, 0.1), invariant_positions=True),
                                invariant, atol=2e-6)  # float32 rounding of the shifted positions
     assert np.abs(tracking_features(shifted, previous, (0.01, 0.1))[:, :15] - plain[:, :15]).max() > 1.0
+
+
+def test_scheduled_errors_are_the_zoomed_errors_times_cos_q2_after_them():
+    """Six entries after the zoomed errors, computed by hand; the rest as without the option; a stiffness
+    that follows M(q) = M_0 + cos q2 M_1 is then linear in the features."""
+    obs = np.random.default_rng(5).uniform(-2, 2, (4, 15)).astype(np.float32)
+    previous = np.full((4, 3), -0.5, np.float32)
+    plain = tracking_features(obs, previous, (0.01, 0.1))
+    scheduled = tracking_features(obs, previous, (0.01, 0.1), scheduled_errors=True)
+    assert scheduled.shape == (4, feature_size(True, False, False, True)) == (4, 36)
+    x = obs.astype(np.float64)
+    cos_q2 = np.cos(x[:, 1:2])
+    zoomed = np.concatenate([np.tanh((x[:, 0:3] - x[:, 6:9]) / 0.01), np.tanh((x[:, 3:6] - x[:, 9:12]) / 0.1)], 1)
+    np.testing.assert_array_equal(scheduled[:, :27], plain[:, :27])
+    np.testing.assert_array_equal(scheduled[:, 27:33], (zoomed * cos_q2).astype(np.float32))
+    np.testing.assert_array_equal(scheduled[:, 33:], plain[:, 27:])
+    from sarf_gym.plant import ScaraPlant
+
+    plant, gain = ScaraPlant(), np.diag([3.0, 2.0, 1.0])
+    m0, m1 = plant.mass_matrix([0.0, np.pi / 2, 0.0]), plant.mass_matrix([0.0, 0.0, 0.0]) - plant.mass_matrix(
+        [0.0, np.pi / 2, 0.0])
+    for row in range(4):  # torque = M(q) K tanh(e / s_e): a fixed linear map of (zoomed, cos q2 zoomed)
+        linear = m0 @ gain @ scheduled[row, 21:24] + m1 @ gain @ scheduled[row, 27:30]
+        np.testing.assert_allclose(linear, plant.mass_matrix(x[row, 0:3]) @ gain @ zoomed[row, :3], rtol=1e-5)
 
 
 def _integral_reference(observations, dt, tau, s_e):
@@ -175,6 +202,8 @@ def test_bad_formulation_options_are_named():
              ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
              ({"invariant_positions": True}, r"invariant_positions=True needs tracking_features=True"),
              ({"tracking_features": True, "invariant_positions": "yes"}, "invariant_positions must be True or False"),
+             ({"scheduled_errors": True}, r"scheduled_errors=True needs tracking_features=True"),
+             ({"tracking_features": True, "scheduled_errors": 2}, "scheduled_errors must be True or False"),
              ({"feature_scales": (0.1,)}, r"feature_scales must be two finite numbers > 0.*got \(0.1,\)"),
              ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
              ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),

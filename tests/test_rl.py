@@ -222,15 +222,15 @@ class _FixedPolicy:
         return np.tanh(self.weights @ np.asarray(x, float)).astype(np.float32) * 1.2, None  # some beyond +-1
 
 
-@pytest.mark.parametrize("invariant", [False, True])
+@pytest.mark.parametrize("invariant, scheduled", [(False, False), (True, False), (False, True)])
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
-def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, invariant):
+def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, invariant, scheduled):
     """SB3Agent on the standard 1 kHz env acts as its policy did on the featured env with ActionRepeat:
     the same torques, bit for bit (features from the standard observation and its own previous action;
     with invariant positions, cos q2 and sin q2 in place of q and q_d)."""
     spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
-            "invariant_positions": invariant}
-    policy = _FixedPolicy(26 if invariant else 30)
+            "invariant_positions": invariant, "scheduled_errors": scheduled}
+    policy = _FixedPolicy((26 if invariant else 30) + (6 if scheduled else 0))
     featured = ActionRepeat(gym.make("ScaraRRP-v0", scenario=scenario, start="random", **spec), repeat=10)
     obs, _ = featured.reset(seed=4)
     torques = []
@@ -301,7 +301,7 @@ def test_observation_specs_are_checked():
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):
         SB3Agent(env, _FixedPolicy(15), observation={"frames": 4})
-    for option in ("observe_error_integral", "invariant_positions"):
+    for option in ("observe_error_integral", "invariant_positions", "scheduled_errors"):
         with pytest.raises(ValueError, match=f"a trained agent's {option} needs its tracking_features"):
             SB3Agent(env, _FixedPolicy(15), observation={option: True})
     with pytest.raises(ValueError, match="a residual agent cannot observe its previous action"):
@@ -363,7 +363,8 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
         meta = load_metadata(path)
         assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
                                        "observe_previous_action": previous, "observe_error_integral": False,
-                                       "error_integral_time": 1.0, "invariant_positions": False}
+                                       "error_integral_time": 1.0, "invariant_positions": False,
+                                       "scheduled_errors": False}
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
         curve = (path / "learning_curve.csv").read_text().splitlines()

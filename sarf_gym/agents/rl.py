@@ -274,7 +274,8 @@ class SB3Agent(Agent):
         if spec["observe_error_integral"]:
             self._integral = integral = error_integral_step(self._integral, obs, self._decay, spec["feature_scales"][0])
         return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
-                                 spec["feature_scales"], integral, spec["invariant_positions"])
+                                 spec["feature_scales"], integral, spec["invariant_positions"],
+                                 spec["scheduled_errors"])
 
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness
@@ -350,14 +351,15 @@ def deterministic_action(policy, observation, device=None, forward=None) -> np.n
 def _observation_spec(observation: dict | None, residual) -> dict:
     """The observation options of a trained policy (the defaults: the standard observation), checked."""
     spec = {"tracking_features": False, "feature_scales": (0.02, 0.2), "observe_previous_action": False,
-            "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False}
+            "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
+            "scheduled_errors": False}
     unknown = sorted(set(observation or {}) - set(OBSERVATION_OPTIONS))
     if unknown:
         raise ValueError(f"unknown observation option(s) {unknown} of a trained agent; known: {list(OBSERVATION_OPTIONS)}")
     spec.update(observation or {})
     spec["feature_scales"] = tuple(float(v) for v in spec["feature_scales"])
     spec["error_integral_time"] = float(spec["error_integral_time"])
-    for option in ("observe_error_integral", "invariant_positions"):
+    for option in ("observe_error_integral", "invariant_positions", "scheduled_errors"):
         if spec[option] and not spec["tracking_features"]:
             raise ValueError(f"a trained agent's {option} needs its tracking_features")
     if residual and spec["observe_previous_action"]:

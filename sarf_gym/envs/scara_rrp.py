@@ -282,7 +282,8 @@ class ScaraRRPEnv(gym.Env):
     ``tanh(e / s_e)`` in [-1, 1] with time constant ``error_integral_time``, advanced once per step
     (:func:`sarf_gym.features.error_integral_step`). ``invariant_positions=True`` replaces the six
     positions ``q``, ``q_d`` by ``cos q2, sin q2`` (23 entries before the options), what the dynamics depend
-    on of them.
+    on of them. ``scheduled_errors=True`` puts 6 more after the zoomed errors: ``tanh(e / s_e)`` and
+    ``tanh(e' / s_v)`` times ``cos q2``, in which a stiffness that follows the inertia ``M(q)`` is linear.
 
     ## Rewards
 
@@ -406,7 +407,7 @@ class ScaraRRPEnv(gym.Env):
         self._obs_high = high
         if self._features:
             low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral,
-                                       cfg.invariant_positions)
+                                       cfg.invariant_positions, cfg.scheduled_errors)
         self._integral = np.zeros(3) if cfg.observe_error_integral else None
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
@@ -573,7 +574,8 @@ class ScaraRRPEnv(gym.Env):
             if self._integral is not None:
                 self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
             obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
-                                    cfg.feature_scales, self._integral, cfg.invariant_positions)
+                                    cfg.feature_scales, self._integral, cfg.invariant_positions,
+                                    cfg.scheduled_errors)
         self._last_reference = ref
         info = {
             "t": t,

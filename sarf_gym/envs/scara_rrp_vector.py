@@ -480,7 +480,7 @@ class ScaraRRPVectorEnv(VectorEnv):
             else:
                 self._integral[rows] = advanced[rows]
         return tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales,
-                                 self._integral, cfg.invariant_positions)
+                                 self._integral, cfg.invariant_positions, cfg.scheduled_errors)
 
     def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):
         """Observation, info and reward of every env; observation noise is drawn for ``rows`` only (all by
