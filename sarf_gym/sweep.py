@@ -218,12 +218,14 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str, searched_yaml: st
     the searched hyperparameters are the search's best trial's. Refused if the search trained another
     algorithm or YAML than the agent, unless ``searched_yaml`` names the search's YAML: the agent's YAML
     then declares itself a variant of it (recorded as ``searched_yaml``, e.g. one more env option)."""
+    from sarf_gym.training import yaml_label
+
     algo = meta["algo"]
     if summary.get("kind") != "search" or algo not in summary["budget"]:
         raise ValueError(f"{summary_path} is not a search of {algo} (kind {summary.get('kind')!r}, "
                          f"algorithms {sorted(summary.get('budget', {}))})")
-    yaml = Path(summary["trials"][0]["options"].get("yaml") or algo).name.split(".")[0]
-    if yaml != (searched_yaml or meta["hyperparameters_file"].split(".")[0]):
+    yaml = yaml_label(summary["trials"][0]["options"].get("yaml") or algo)
+    if yaml != (searched_yaml or yaml_label(meta["hyperparameters_file"])):
         raise ValueError(f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
                          f"trained {meta['hyperparameters_file']}" + ("" if searched_yaml is None else
                                                                       f" (declared a variant of {searched_yaml}.yml)"))

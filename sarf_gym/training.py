@@ -258,6 +258,16 @@ def _residual_spec(specs) -> dict | None:
     return next((dict(kw) for name, kw in specs if name.endswith("ResidualAction")), None)
 
 
+def yaml_label(hyperparams) -> str:
+    """The label a YAML trains by default: its file name without ``.yml`` or ``.yaml`` (a label name as given),
+    so that ``ppo-x0.25.yml`` trains ``ppo-x0.25``."""
+    name = Path(hyperparams).name
+    for suffix in (".yml", ".yaml"):
+        if name.endswith(suffix):
+            return name[:-len(suffix)]
+    return name
+
+
 def check_label(label: str, algo: str, models: Path) -> None:
     """A label names a directory of ``models`` that the benchmark shows as one agent: it must be a plain
     name, not a classical agent's, and not already hold another algorithm's seeds."""
@@ -462,7 +472,7 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
     env_kwargs = {**yaml_env_kwargs, "scenario": scenario}
     specs, residual_meta, default_label = _residual_specs(wrapper_specs(hp), algo, residual, residual_scale)
     repeat = action_repeat(specs)
-    label = label or (Path(hyperparams).name.split(".")[0] if hyperparams else default_label)
+    label = label or (yaml_label(hyperparams) if hyperparams else default_label)
     models = Path(out) if out is not None else root / "agents" / "models"
     check_label(label, algo, models)
     config = make_config(**env_kwargs)
@@ -631,7 +641,7 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
     models = Path(args.out) if args.out else root / "agents" / "models"
     if models.exists() and not models.is_dir():
         parser.error(f"--out {str(models)!r} exists and is not a directory (it holds the trained agents)")
-    label = args.label or (Path(args.hyperparams).name.split(".")[0] if args.hyperparams
+    label = args.label or (yaml_label(args.hyperparams) if args.hyperparams
                            else f"{args.algo}-residual-{args.residual}" if args.residual else args.algo)
     try:
         check_label(label, args.algo, models)

@@ -143,6 +143,14 @@ def test_labels_cannot_shadow_other_agents(train_module, trained):
         train_module.train("sac", timesteps=10, label="ppo", out=out, progress_bar=False)
 
 
+def test_a_yamls_label_is_its_file_name_without_the_yaml_suffix():
+    from sarf_gym.training import yaml_label
+
+    assert yaml_label("notes/wide/ppo-wide-curv0.25.yml") == "ppo-wide-curv0.25"  # was cut at the first dot
+    assert yaml_label("a/ppo-x.yaml") == "ppo-x"
+    assert yaml_label("ppo-tracking-wide") == "ppo-tracking-wide"  # a YAML given by its label
+
+
 def test_a_saved_model_is_evaluated_by_the_same_rollout(trained):
     _, paths = trained
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.2, max_episode_steps=200)
