@@ -48,15 +48,22 @@ is the one definition, used by the single env, the batched env and :class:`sarf_
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 __all__ = ["tracking_features", "error_integral_step", "integral_decay", "feature_size", "feature_bounds",
-           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS"]
+           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS"]
 
 OBS_SIZE = 15
-#: The env options that shape what a policy observes (recorded with a trained agent).
-OBSERVATION_OPTIONS = ("tracking_features", "feature_scales", "observe_previous_action", "observe_error_integral",
-                       "error_integral_time", "invariant_positions", "scheduled_errors")
+#: The env options that shape what a policy observes, with their defaults (the standard observation) as
+#: plain JSON values: a trained agent's metadata records them, and one saved before an option existed was
+#: trained with its default.
+OBSERVATION_DEFAULTS = MappingProxyType({
+    "tracking_features": False, "feature_scales": [0.02, 0.2], "observe_previous_action": False,
+    "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
+    "scheduled_errors": False})
+OBSERVATION_OPTIONS = tuple(OBSERVATION_DEFAULTS)
 #: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
 _KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 

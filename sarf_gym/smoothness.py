@@ -21,7 +21,8 @@ costs it about (2 pi f dt)^2 times the temporal term's: it prices chatter withou
 tracking needs. Only the parameters the mean action depends on get gradients: the actor's (and a
 features extractor the value net shares, if it has parameters; MlpPolicy's has none), not the value net's. Pairs
 ``(s_t, s_t+1)`` and triples ``(s_t, s_t+1, s_t+2)`` come from the same env in the same episode (the rollout's
-``episode_starts``). Everything
+``episode_starts``). With the curvature term the phase walks triples, and the anchor and temporal terms take
+their first two steps: each run's last pair is left out of them. Everything
 the phase reads is the policy's own experience: no information another agent lacks.
 """
 
@@ -44,7 +45,8 @@ __all__ = ["PolicySmoothness", "SmoothPPO", "consecutive_steps", "smoothness_los
 class PolicySmoothness:
     """The phase's weights (``policy_smoothness`` in a PPO YAML): ``temporal``, ``spatial`` and ``curvature``
     (>= 0, not all 0), ``sigma`` the spatial perturbation's standard deviation in the policy's (normalised)
-    observation units, ``epochs`` passes over the rollout, in minibatches of PPO's ``batch_size``."""
+    observation units, ``epochs`` passes over the rollout, in minibatches of PPO's ``batch_size``. ``temporal``
+    is 1 unless given: a curvature-only phase says ``temporal: 0``."""
 
     temporal: float = 1.0
     spatial: float = 0.0
@@ -103,10 +105,13 @@ def smoothness_loss(mean_action, observations, anchor, next_observations, settin
     the curvature term when ``after_next_observations`` (the observations after those) is."""
     mu = mean_action(observations)
     loss = ((mu - anchor) ** 2).mean()
-    mu_next = mean_action(next_observations) if next_observations is not None else None
+    curvature = settings.curvature > 0 and after_next_observations is not None
+    mu_next = None
+    if next_observations is not None and (settings.temporal > 0 or curvature):
+        mu_next = mean_action(next_observations)
     if settings.temporal > 0 and mu_next is not None:
         loss = loss + settings.temporal * ((mu - mu_next) ** 2).mean()
-    if settings.curvature > 0 and mu_next is not None and after_next_observations is not None:
+    if curvature and mu_next is not None:
         second_difference = mu - 2.0 * mu_next + mean_action(after_next_observations)
         loss = loss + settings.curvature * (second_difference ** 2).mean()
     if settings.spatial > 0:
@@ -141,7 +146,7 @@ class SmoothPPO(PPO):
     def _smoothness_phase(self) -> None:
         settings = self.policy_smoothness
         buffer = self.rollout_buffer
-        if not buffer.generator_ready:  # temporal_pairs indexes the buffer as SB3's update leaves it, flattened
+        if not buffer.generator_ready:  # consecutive_steps indexes the buffer as SB3's update leaves it, flattened
             raise RuntimeError("the smoothness phase runs after PPO's update, on the rollout it flattened")
         observations = th.as_tensor(buffer.observations.reshape(len(buffer.observations), -1), device=self.device)
         # with the curvature term the phase walks triples (their first two steps are the temporal pairs)

@@ -518,6 +518,8 @@ def _yaml_scenario(yaml: str) -> str:
 
 
 def spec_from_args(args) -> SweepSpec:
+    from sarf_gym.training import yaml_label
+
     try:
         hyperparams = parse_hyperparams(args.hyperparams)
         if args.kind == "grid":
@@ -530,7 +532,7 @@ def spec_from_args(args) -> SweepSpec:
             options = {**({"yaml": args.yaml} if args.yaml else {}), **({"batched": True} if args.batched else {})}
             scenario = args.scenario or _yaml_scenario(args.yaml or args.algo)
             trials = [{"algo": args.algo, "seed": args.seed, "scenario": scenario,
-                       "label": args.label or f"{Path(args.yaml).name.split('.')[0] if args.yaml else args.algo}-search",
+                       "label": args.label or f"{yaml_label(args.yaml) if args.yaml else args.algo}-search",
                        "options": options}]
             num_samples = args.trials
             points = [yaml_point(args.algo, args.yaml)] if args.evaluate_yaml else []

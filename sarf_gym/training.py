@@ -81,7 +81,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormali
 
 from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class, load_metadata  # noqa: E402
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
-from sarf_gym.features import observation_options  # noqa: E402
+from sarf_gym.features import OBSERVATION_DEFAULTS, observation_options  # noqa: E402
 
 __all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
            "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
@@ -398,7 +398,9 @@ def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
     algorithm, the observation options, the action repeat, the residual, the normalisation, the nets."""
     path = Path(path)
     meta = load_metadata(path)
-    _mismatch(path, {"algo": meta["algo"], "observation": meta.get("observation"),
+    # an option the saved metadata predates was at its default when the agent trained
+    observation = {**OBSERVATION_DEFAULTS, **(meta.get("observation") or {})}
+    _mismatch(path, {"algo": meta["algo"], "observation": observation,
                      "action_repeat": meta["action_repeat"], "residual": meta.get("residual"),
                      "normalisation": (path / "vecnormalize.pkl").exists()},
               {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,

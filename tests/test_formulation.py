@@ -83,6 +83,13 @@ def test_invariant_positions_replace_q_and_q_d_by_cos_and_sin_of_q2():
     assert np.abs(tracking_features(shifted, previous, (0.01, 0.1))[:, :15] - plain[:, :15]).max() > 1.0
 
 
+def test_the_observation_defaults_are_the_configs():
+    from sarf_gym.features import OBSERVATION_DEFAULTS, OBSERVATION_OPTIONS, observation_options
+
+    assert observation_options(make_config()) == dict(OBSERVATION_DEFAULTS)
+    assert OBSERVATION_OPTIONS == tuple(OBSERVATION_DEFAULTS)
+
+
 def test_scheduled_errors_are_the_zoomed_errors_times_cos_q2_after_them():
     """Six entries after the zoomed errors, computed by hand; the rest as without the option; a stiffness
     that follows M(q) = M_0 + cos q2 M_1 is then linear in the features."""

@@ -230,7 +230,7 @@ class _FixedPolicy:
         return np.tanh(self.weights @ np.asarray(x, float)).astype(np.float32) * 1.2, None  # some beyond +-1
 
 
-@pytest.mark.parametrize("invariant, scheduled", [(False, False), (True, False), (False, True)])
+@pytest.mark.parametrize("invariant, scheduled", [(False, False), (True, False), (False, True), (True, True)])
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
 def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, invariant, scheduled):
     """SB3Agent on the standard 1 kHz env acts as its policy did on the featured env with ActionRepeat:

@@ -227,6 +227,39 @@ def test_the_curvature_phase_straightens_consecutive_actions():
     assert _second_difference(model, runs, observations) < 0.5 * before
 
 
+def test_the_phase_passes_each_triple_in_order(monkeypatch):
+    """The loss gets (s_t, s_t+1, s_t+2) of one run row for row: a swapped or repeated step would still
+    smooth, so the wiring is checked itself."""
+    import sarf_gym.smoothness as smoothness
+
+    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
+                      policy_smoothness={"temporal": 0.0, "curvature": 1.0})
+    model._setup_learn(64, callback=None)
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
+    PPO.train(model)
+    observations = th.as_tensor(model.rollout_buffer.observations.reshape(64, -1))
+    runs = consecutive_steps(model.rollout_buffer.episode_starts, 3)
+    row_of = {tuple(o.tolist()): k for k, o in enumerate(observations)}
+    seen = []
+    real_loss = smoothness.smoothness_loss
+
+    def spy(mean_action, obs, anchor, following, settings, generator=None, after_next_observations=None):
+        seen.extend(zip(*[[row_of[tuple(o.tolist())] for o in x] for x in (obs, following, after_next_observations)]))
+        return real_loss(mean_action, obs, anchor, following, settings, generator, after_next_observations)
+
+    monkeypatch.setattr(smoothness, "smoothness_loss", spy)
+    model._smoothness_phase()
+    assert sorted(seen) == sorted(zip(*(r.tolist() for r in runs))) and len(seen) == len(runs[0]) > 0
+
+
 def test_the_phase_refuses_a_dict_observation_space():
     from stable_baselines3.common.envs import SimpleMultiObsEnv
 
@@ -255,6 +288,11 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     stats = VecNormalize.load(str(first / "vecnormalize.pkl"), venv.venv)
     np.testing.assert_array_equal(model.get_vec_normalize_env().obs_rms.mean, stats.obs_rms.mean)
     assert model.num_timesteps == 0  # the new YAML's schedules run from their start
+    meta_file = first / "metadata.json"  # an agent saved before an observation option existed had its default
+    meta = json.loads(meta_file.read_text())
+    del meta["observation"]["scheduled_errors"]
+    meta_file.write_text(json.dumps(meta))
+    assert warm_start(first, model, "ppo", s)["timesteps"] == 128
 
     out = tmp_path / "c"
     assert main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--timesteps", "64", "--out", str(out),

@@ -105,7 +105,7 @@ def assert_same_dicts(a, b):
     {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
     {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
     {**FORMULATION, "scenario": "randomised", "start": "mixed", "invariant_positions": True},
-    {**FORMULATION, "scenario": "randomised", "start": "mixed", "scheduled_errors": True},
+    {**FORMULATION, "scenario": "randomised", "start": "mixed", "scheduled_errors": True, "invariant_positions": True},
 ])
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6

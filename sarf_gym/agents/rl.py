@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
-from sarf_gym.features import OBSERVATION_OPTIONS, error_integral_step, integral_decay, tracking_features
+from sarf_gym.features import OBSERVATION_DEFAULTS, OBSERVATION_OPTIONS, error_integral_step, integral_decay, tracking_features
 from sarf_gym.validation import integer, positive
 
 __all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata"]
@@ -350,9 +350,7 @@ def deterministic_action(policy, observation, device=None, forward=None) -> np.n
 
 def _observation_spec(observation: dict | None, residual) -> dict:
     """The observation options of a trained policy (the defaults: the standard observation), checked."""
-    spec = {"tracking_features": False, "feature_scales": (0.02, 0.2), "observe_previous_action": False,
-            "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
-            "scheduled_errors": False}
+    spec = dict(OBSERVATION_DEFAULTS)
     unknown = sorted(set(observation or {}) - set(OBSERVATION_OPTIONS))
     if unknown:
         raise ValueError(f"unknown observation option(s) {unknown} of a trained agent; known: {list(OBSERVATION_OPTIONS)}")
