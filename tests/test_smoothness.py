@@ -161,6 +161,22 @@ def _venv():
     return DummyVecEnv([lambda: make_eval_env("paper-disturbed", 0, "reference", horizon=0.5, max_episode_steps=500)])
 
 
+def _collect_and_update(model) -> None:
+    """One rollout of 64 steps and SB3's PPO update on it, the phase not yet run: the optimiser then holds
+    moments for every parameter, and the buffer is flattened as the phase finds it."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Nothing(BaseCallback):
+        def _on_step(self):
+            return True
+
+    model._setup_learn(64, callback=None)
+    callback = Nothing()
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
+    PPO.train(model)
+
+
 def _consecutive_change(model, first, second, observations) -> float:
     with th.no_grad():
         mu = model._mean_action(observations)
@@ -171,17 +187,7 @@ def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alon
     model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
                       policy_kwargs={"log_std_init": 0.0}, policy_smoothness={"temporal": 50.0, "epochs": 20})
     model.policy.action_net.weight.data *= 30.0  # a stiff policy: consecutive states act very differently
-    model._setup_learn(64, callback=None)
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Nothing(BaseCallback):
-        def _on_step(self):
-            return True
-
-    callback = Nothing()
-    callback.init_callback(model)
-    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
-    PPO.train(model)  # PPO's own update first: the optimiser then holds moments for every parameter
+    _collect_and_update(model)
     buffer = model.rollout_buffer
     observations = th.as_tensor(buffer.observations.reshape(64, -1))
     first, second = temporal_pairs(buffer.episode_starts)
@@ -208,17 +214,7 @@ def test_the_curvature_phase_straightens_consecutive_actions():
                       policy_kwargs={"log_std_init": 0.0},
                       policy_smoothness={"temporal": 0.0, "curvature": 50.0, "epochs": 20})
     model.policy.action_net.weight.data *= 30.0
-    model._setup_learn(64, callback=None)
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Nothing(BaseCallback):
-        def _on_step(self):
-            return True
-
-    callback = Nothing()
-    callback.init_callback(model)
-    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
-    PPO.train(model)
+    _collect_and_update(model)
     buffer = model.rollout_buffer
     observations = th.as_tensor(buffer.observations.reshape(64, -1))
     runs = consecutive_steps(buffer.episode_starts, 3)
@@ -234,17 +230,7 @@ def test_the_phase_passes_each_triple_in_order(monkeypatch):
 
     model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
                       policy_smoothness={"temporal": 0.0, "curvature": 1.0})
-    model._setup_learn(64, callback=None)
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Nothing(BaseCallback):
-        def _on_step(self):
-            return True
-
-    callback = Nothing()
-    callback.init_callback(model)
-    model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=64)
-    PPO.train(model)
+    _collect_and_update(model)
     observations = th.as_tensor(model.rollout_buffer.observations.reshape(64, -1))
     runs = consecutive_steps(model.rollout_buffer.episode_starts, 3)
     row_of = {tuple(o.tolist()): k for k, o in enumerate(observations)}
