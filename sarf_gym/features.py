@@ -53,7 +53,7 @@ from types import MappingProxyType
 import numpy as np
 
 __all__ = ["tracking_features", "error_integral_step", "integral_decay", "feature_size", "feature_bounds",
-           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS"]
+           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS", "FEATURE_ONLY_OPTIONS"]
 
 OBS_SIZE = 15
 #: The env options that shape what a policy observes, with their defaults (the standard observation) as
@@ -64,18 +64,16 @@ OBSERVATION_DEFAULTS = MappingProxyType({
     "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
     "scheduled_errors": False})
 OBSERVATION_OPTIONS = tuple(OBSERVATION_DEFAULTS)
+#: The options that change the featured observation only: each needs ``tracking_features``.
+FEATURE_ONLY_OPTIONS = ("observe_error_integral", "invariant_positions", "scheduled_errors")
 #: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
 _KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 
 
 def observation_options(config) -> dict:
-    """The observation options of a :class:`~sarf_gym.scenarios.ScaraRRPConfig`, as plain JSON values."""
-    return {"tracking_features": bool(config.tracking_features), "feature_scales": list(config.feature_scales),
-            "observe_previous_action": bool(config.observe_previous_action),
-            "observe_error_integral": bool(config.observe_error_integral),
-            "error_integral_time": float(config.error_integral_time),
-            "invariant_positions": bool(config.invariant_positions),
-            "scheduled_errors": bool(config.scheduled_errors)}
+    """The observation options of a :class:`~sarf_gym.scenarios.ScaraRRPConfig`, as plain JSON values (each
+    of its default's type)."""
+    return {name: type(default)(getattr(config, name)) for name, default in OBSERVATION_DEFAULTS.items()}
 
 
 def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False,
@@ -106,7 +104,7 @@ def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integ
     docstring).
     """
     x, e, ed = _errors(obs)
-    cos_q2 = np.cos(x[..., 1:2])
+    cos_q2 = np.cos(x[..., 1:2]) if invariant_positions or scheduled_errors else None  # per decision: only if used
     head = [x] if not invariant_positions else [cos_q2, np.sin(x[..., 1:2]), x[..., _KEPT_BY_INVARIANT]]
     zoomed = [np.tanh(e / scales[0]), np.tanh(ed / scales[1])]
     parts = [*head, e, ed, *zoomed, *([z * cos_q2 for z in zoomed] if scheduled_errors else [])]

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from sarf_gym.features import FEATURE_ONLY_OPTIONS
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
 from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference, make_reference
 from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, reals, three_positive
@@ -200,10 +201,7 @@ class ScaraRRPConfig:
                      "scheduled_errors"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
-        if self.observe_error_integral and not self.tracking_features:
-            raise ValueError("observe_error_integral=True needs tracking_features=True (the integral is one of "
-                             "the tracking features)")
-        for name in ("invariant_positions", "scheduled_errors"):
+        for name in FEATURE_ONLY_OPTIONS:
             if getattr(self, name) and not self.tracking_features:
                 raise ValueError(f"{name}=True needs tracking_features=True (it changes the featured "
                                  "observation; the standard one stays as it is for every agent)")

@@ -30,7 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
-from sarf_gym.features import OBSERVATION_DEFAULTS, OBSERVATION_OPTIONS, error_integral_step, integral_decay, tracking_features
+from sarf_gym.features import (
+    FEATURE_ONLY_OPTIONS,
+    OBSERVATION_DEFAULTS,
+    OBSERVATION_OPTIONS,
+    error_integral_step,
+    integral_decay,
+    tracking_features,
+)
 from sarf_gym.validation import integer, positive
 
 __all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata"]
@@ -357,7 +364,7 @@ def _observation_spec(observation: dict | None, residual) -> dict:
     spec.update(observation or {})
     spec["feature_scales"] = tuple(float(v) for v in spec["feature_scales"])
     spec["error_integral_time"] = float(spec["error_integral_time"])
-    for option in ("observe_error_integral", "invariant_positions", "scheduled_errors"):
+    for option in FEATURE_ONLY_OPTIONS:
         if spec[option] and not spec["tracking_features"]:
             raise ValueError(f"a trained agent's {option} needs its tracking_features")
     if residual and spec["observe_previous_action"]:
