@@ -9,8 +9,10 @@ The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``,
 ``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
 passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages
 sarf_gym -conf sarf_gym/hyperparams/sac.yml`` reads the same file (``agents/hyperparams`` links to it).
-One key is ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
-(:class:`sarf_gym.smoothness.SmoothPPO`); the zoo would hand it to PPO, which refuses it.
+Two keys are ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
+(:class:`sarf_gym.smoothness.SmoothPPO`); the zoo would hand it to PPO, which refuses it. ``action_map:
+inertia`` (``--batched`` only) makes the action an acceleration command that the nominal inertia maps to
+torque (:mod:`sarf_gym.action_maps`); the metadata records it and the trained agent applies it.
 
 Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
 EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
@@ -64,6 +66,7 @@ import gymnasium as gym
 import numpy as np
 
 from sarf_gym import provenance
+from sarf_gym.action_maps import check_action_map
 from sarf_gym.optional import require
 from sarf_gym.scenarios import SCENARIOS, make_config
 from sarf_gym.validation import int_argument, positive_argument
@@ -92,6 +95,8 @@ HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
 ENV_ID = "ScaraRRP-v0"
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
             "noise_type", "noise_std")
+#: Keys of ours that shape the training env, not the algorithm (see the module docstring).
+ENV_SHAPING_KEYS = ("action_map",)
 #: Entries that may be a schedule, written as the zoo writes them: ``lin_3e-4`` decays linearly to 0.
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -139,7 +144,7 @@ def action_repeat(specs) -> int:
 
 def split_hyperparams(hp: dict, algo: str):
     """(algo kwargs, normalize kwargs or None, n_envs, timesteps) from a zoo-format entry."""
-    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS + ENV_SHAPING_KEYS}
     kwargs["policy"] = hp.get("policy", "MlpPolicy")
     if "policy_kwargs" in hp:
         from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
@@ -178,7 +183,7 @@ class MetricsEvalCallback(EvalCallback):
     :func:`make_eval_env`; every case of ``cases`` goes into the learning curve (``self.curve``)."""
 
     def __init__(self, scenario, seed, action_repeat, residual, label, normalize, observation=None,
-                 cases=EVAL_CASES, **kwargs):
+                 cases=EVAL_CASES, action_map=None, **kwargs):
         placeholder = make_eval_env(cases[0][0], seed, cases[0][1])
         eval_venv = DummyVecEnv([lambda: placeholder])
         if normalize is not None:  # same wrapper type as training (SB3 checks); the live stats are used
@@ -187,7 +192,7 @@ class MetricsEvalCallback(EvalCallback):
         self.cases = tuple(cases)
         self.envs = {case: make_eval_env(case[0], seed, case[1]) for case in self.cases}
         self.scenario, self.seed, self.action_repeat, self.residual, self.label = scenario, seed, action_repeat, residual, label
-        self.observation = observation
+        self.observation, self.action_map = observation, action_map
         self.curve: list[dict] = []
         self.eval_seconds = 0.0
         self.started = None
@@ -204,7 +209,8 @@ class MetricsEvalCallback(EvalCallback):
         scores = {}
         for case, env in self.envs.items():
             agent = SB3Agent(env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
-                             residual=self.residual, label=self.label, observation=self.observation)
+                             residual=self.residual, label=self.label, observation=self.observation,
+                             action_map=self.action_map)
             metrics = episode_metrics(rollout(env, agent, self.seed))
             scores[case] = (float(np.nanmax(metrics["rms_error_after_1s"])),
                             float(np.nanmax(metrics["torque_reversals_per_s"])))
@@ -296,9 +302,9 @@ def _residual_specs(specs, algo, residual, scale):
     return specs, meta, f"{algo}-residual-{residual}" if residual else algo
 
 
-def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize):
-    """The training VecEnv: the batched env (under the batched residual wrapper for a residual), or a
-    DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
+def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize, action_map=None):
+    """The training VecEnv: the batched env (under the batched residual wrapper for a residual, or the
+    action map), or a DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
     def make_one(rank):
         def thunk():
             env = Monitor(wrap(gym.make(ENV_ID, **env_kwargs), specs))
@@ -308,7 +314,7 @@ def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batche
         return thunk
 
     if batched:
-        from sarf_gym.envs.sb3 import SB3VecEnv
+        from sarf_gym.envs.sb3 import InertiaScaledActions, SB3VecEnv
         from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
         from sarf_gym.wrappers import BatchedResidualAction
 
@@ -316,7 +322,8 @@ def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batche
         residual = _residual_spec(specs)
         if residual is not None:
             vector_env = BatchedResidualAction(vector_env, repeat=action_repeat(specs), **residual)
-        venv = VecMonitor(SB3VecEnv(vector_env))
+        venv = SB3VecEnv(vector_env)
+        venv = VecMonitor(InertiaScaledActions(venv) if action_map == "inertia" else venv)
     else:
         venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
     venv.seed(seed)
@@ -402,9 +409,10 @@ def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
     observation = {**OBSERVATION_DEFAULTS, **(meta.get("observation") or {})}
     _mismatch(path, {"algo": meta["algo"], "observation": observation,
                      "action_repeat": meta["action_repeat"], "residual": meta.get("residual"),
-                     "normalisation": (path / "vecnormalize.pkl").exists()},
+                     "action_map": meta.get("action_map"), "normalisation": (path / "vecnormalize.pkl").exists()},
               {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
-               "residual": setup.residual_meta, "normalisation": setup.normalize is not None})
+               "residual": setup.residual_meta, "action_map": setup.action_map,
+               "normalisation": setup.normalize is not None})
     normalizer = model.get_vec_normalize_env()
     if normalizer is not None:
         saved = VecNormalize.load(str(path / "vecnormalize.pkl"), normalizer.venv)
@@ -456,6 +464,7 @@ class _Setup:
     label: str
     models: Path
     observation: dict
+    action_map: str | None = None
 
 
 def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
@@ -493,8 +502,24 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
         # the env advances it once per env step, a trained agent once per decision (SB3Agent)
         raise ValueError(f"observe_error_integral with an action repeat of {repeat} trains only on the batched env "
                          "(--batched) without a residual, where one env step is one decision")
+    action_map = _checked_action_map(hp, batched, residual_meta, config)
     return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,
-                  residual_meta, repeat, label, models, observation)
+                  residual_meta, repeat, label, models, observation, action_map)
+
+
+def _checked_action_map(hp: dict, batched: bool, residual_meta, config) -> str | None:
+    """The YAML's ``action_map`` (:mod:`sarf_gym.action_maps`), or a ValueError naming why it cannot train."""
+    action_map = check_action_map(hp.get("action_map"))
+    if action_map is None:
+        return None
+    if not batched:
+        raise ValueError(f"action_map: {action_map} trains only on the batched env (--batched), where one env step "
+                         "is one decision and the map is applied once per decision, as a trained agent applies it")
+    if residual_meta is not None:
+        raise ValueError(f"action_map: {action_map} maps a policy's whole action; a residual adds to a base's")
+    if config.invariant_positions:
+        raise ValueError(f"action_map: {action_map} reads q2 from the observation, which invariant_positions hides")
+    return action_map
 
 
 def _check_policy_smoothness(kwargs: dict, algo: str) -> None:
@@ -545,10 +570,12 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
                hyperparam_overrides)
     out = s.models / s.label / s.scenario / f"seed{seed}"
     logs = root / "agents" / "logs" / s.label / s.scenario / f"seed{seed}"
-    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize)
+    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize,
+                              s.action_map)
     model = model_class(algo, s.kwargs)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
     callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
-                                   observation=s.observation, eval_freq=max(eval_freq // s.n_envs, 1),
+                                   observation=s.observation, action_map=s.action_map,
+                                   eval_freq=max(eval_freq // s.n_envs, 1),
                                    best_model_save_path=str(logs), verbose=0)
     started_from = warm_start(Path(trained_agent), model, algo, s) if trained_agent is not None else None
     callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from)
@@ -561,7 +588,7 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
     meta = {
         "algo": algo, "label": s.label, "seed": seed, "scenario": s.scenario, "timesteps": n_timesteps,
         "env_steps": n_timesteps * s.repeat, "action_repeat": s.repeat, "residual": s.residual_meta,
-        "observation": s.observation, "batched_env": batched, "n_envs": s.n_envs,
+        "observation": s.observation, "action_map": s.action_map, "batched_env": batched, "n_envs": s.n_envs,
         "train_env_kwargs": s.train_env_kwargs, "wall_time_s": round(wall, 1),
         "evaluation_time_s": round(callback.eval_seconds, 1), "fps": round(n_timesteps / wall, 1),
         "machine": provenance.machine(), "torch_threads": torch.get_num_threads(), "git_commit": commit,

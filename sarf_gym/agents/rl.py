@@ -12,7 +12,10 @@ A saved agent is a directory written by ``agents/train.py``::
 with a residual base it adds ``scale * action`` to the base controller's action at every period. A policy
 trained with ``tracking_features`` computes them itself (:func:`sarf_gym.features.tracking_features`)
 from the standard 15-entry observation and, with ``observe_previous_action``, its own previous action
-(clipped, as the env clips it): the evaluation env is the same for every agent.
+(clipped, as the env clips it): the evaluation env is the same for every agent. A policy trained with
+``action_map: inertia`` commands accelerations: the agent maps its action to torque with the nominal
+inertia at the decision (:mod:`sarf_gym.action_maps`, as the training env did) and holds that torque; its
+previous action is then that torque, what the env was given.
 
 SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. Load only files you trust
 (those committed here were written by ``agents/train.py``).
@@ -29,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sarf_gym.action_maps import InertiaMap, check_action_map
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.features import (
     FEATURE_ONLY_OPTIONS,
@@ -111,6 +115,10 @@ def _check_metadata(meta: dict, meta_file: Path) -> None:
             raise bad("residual", "a residual whose scale is a finite number > 0") from None
         if not isinstance(residual.get("ramp", False), bool):
             raise bad("residual", "a residual whose ramp (if given) is true or false")
+    try:
+        check_action_map(meta.get("action_map"))
+    except ValueError:
+        raise bad("action_map", "null or one of ['inertia']") from None
 
 
 def _trained_repeat(meta: dict) -> int | None:
@@ -201,7 +209,8 @@ class SB3Agent(Agent):
     """
 
     def __init__(self, env, model, *, normalizer=None, action_repeat: int = 1, residual: dict | None = None,
-                 label: str = "rl", metadata: dict | None = None, observation: dict | None = None):
+                 label: str = "rl", metadata: dict | None = None, observation: dict | None = None,
+                 action_map: str | None = None):
         super().__init__(env)
         self.model = model
         self.normalizer = normalizer
@@ -210,6 +219,11 @@ class SB3Agent(Agent):
         self.metadata = metadata or {}
         self.observation = _observation_spec(observation, residual)
         self.base = None
+        self.action_map = None
+        if check_action_map(action_map) is not None:
+            if residual:
+                raise ValueError(f"action_map {action_map!r} maps a policy's whole action; a residual adds to a base's")
+            self.action_map = InertiaMap(env.unwrapped.nominal_plant, env.unwrapped.config.torque_limit)
         if residual:
             from sarf_gym import agents
 
@@ -250,7 +264,7 @@ class SB3Agent(Agent):
             normalizer.training = False
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
                    residual=meta.get("residual"), label=meta["label"], metadata=meta,
-                   observation=meta.get("observation"))
+                   observation=meta.get("observation"), action_map=meta.get("action_map"))
 
     def reset(self, seed=None) -> None:
         super().reset(seed)
@@ -297,6 +311,8 @@ class SB3Agent(Agent):
             else:
                 action = deterministic_action(self._policy, x, self._device, self._forward)
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
+            if self.action_map is not None:  # the torque the training env applied for this action
+                self._held = self.action_map.torque(np.float32(obs[1]), self._held)
             self._previous = np.clip(self._held, -1.0, 1.0)
         self._k += 1
         if self.base is None:

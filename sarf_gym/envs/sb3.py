@@ -12,11 +12,11 @@ once, its last observation goes to ``infos[i]["terminal_observation"]`` and a ti
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
-__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["SB3VecEnv", "InertiaScaledActions", "make_sb3_vec_env"]
 
 
 class SB3VecEnv(VecEnv):
@@ -62,6 +62,33 @@ class SB3VecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class, indices=None):
         return [False] * len(self._get_indices(indices))
+
+
+class InertiaScaledActions(VecEnvWrapper):
+    """The policy's actions as acceleration commands (:mod:`sarf_gym.action_maps`): each arm gets
+    ``InertiaMap.torque`` at the elbow angle of its last observation (entry 1, the observed q2), the
+    nominal plant's and torque limit of the batched env ``venv`` wraps."""
+
+    def __init__(self, venv: SB3VecEnv):
+        from sarf_gym.action_maps import InertiaMap
+
+        super().__init__(venv)
+        batched = venv.venv
+        self.map = InertiaMap(batched.nominal_plant, batched.config.torque_limit)
+        self._q2 = None
+
+    def reset(self):
+        obs = self.venv.reset()
+        self._q2 = obs[:, 1].copy()
+        return obs
+
+    def step_async(self, actions) -> None:
+        self.venv.step_async(self.map.torque(self._q2, actions))
+
+    def step_wait(self):
+        obs, reward, dones, infos = self.venv.step_wait()
+        self._q2 = obs[:, 1].copy()  # same-step autoreset: a new episode's first observation where one ended
+        return obs, reward, dones, infos
 
 
 def make_sb3_vec_env(num_envs: int, **options) -> SB3VecEnv:
