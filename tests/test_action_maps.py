@@ -1,0 +1,140 @@
+"""The acceleration action (``action_map: inertia``): the map's physics, its rows, the training env against
+the trained agent, and the refusals."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sarf_gym.action_maps import InertiaMap, check_action_map
+from sarf_gym.agents.rl import SB3Agent
+from sarf_gym.evaluation import make_eval_env
+from sarf_gym.scenarios import make_config
+
+SPEC = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True}
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    config = make_config("paper-disturbed")
+    return config.nominal_plant(), np.asarray(config.torque_limit)
+
+
+def test_the_torque_divided_by_the_nominal_inertia_is_the_commanded_acceleration(nominal):
+    """Below saturation ``M̂(q2)^-1 tau = a_lim a`` at every elbow angle: a uniform gain in the action is a
+    stiffness that follows the inertia (what a model-based law's M(q) K gives)."""
+    plant, limit = nominal
+    inertia = InertiaMap(plant, limit)
+    rng = np.random.default_rng(0)
+    q2 = rng.uniform(-np.pi, np.pi, 200).astype(np.float32)
+    action = rng.uniform(-0.1, 0.1, (200, 3)).astype(np.float32)
+    torque = inertia.torque(q2, action).astype(np.float64) * limit
+    assert np.abs(torque / limit).max() < 1.0  # none saturated
+    q = np.zeros((200, 3))
+    q[:, 1] = q2
+    acceleration = np.linalg.solve(plant.mass_matrix(q), torque[..., None])[..., 0]
+    # float32 torques, through an inverse whose condition number reaches about 50 near q2 = 0
+    np.testing.assert_allclose(acceleration, inertia.acceleration_limit * action, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(inertia.acceleration_limit, limit / np.diag(plant.mass_matrix([0.0, np.pi / 2, 0.0])))
+
+
+def test_commands_and_torques_saturate_at_their_limits(nominal):
+    inertia = InertiaMap(*nominal)
+    q2 = np.float32([0.0, 0.0, 1.3])
+    big = inertia.torque(q2, np.float32([[3.0, -2.0, 1.5], [1.0, -1.0, 1.0], [1.0, 0.0, -1.0]]))
+    np.testing.assert_array_equal(big[0], big[1])  # the command is clipped to [-1, 1] first
+    assert big.dtype == np.float32 and np.abs(big).max() == 1.0
+    assert big[0, 2] == 1.0 and big[2, 2] == -1.0  # joint 3: m3 a_lim = the limit
+
+
+def test_a_rows_torque_does_not_depend_on_the_other_rows(nominal):
+    inertia = InertiaMap(*nominal)
+    rng = np.random.default_rng(1)
+    q2 = rng.uniform(-2, 2, 33).astype(np.float32)
+    action = rng.uniform(-1.2, 1.2, (33, 3)).astype(np.float32)
+    rows = np.stack([inertia.torque(q2[i], action[i]) for i in range(33)])
+    np.testing.assert_array_equal(inertia.torque(q2, action), rows)
+
+
+class _FixedPolicy:
+    def __init__(self, size, seed=0):
+        self.weights = np.random.default_rng(seed).normal(0, 0.3, (3, size))
+
+    def predict(self, x, deterministic=True):
+        x = np.asarray(x, float)
+        return (np.tanh(x @ self.weights.T) * 1.2).astype(np.float32), None  # some beyond +-1
+
+
+@pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
+def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario):
+    """Three batched arms at 100 Hz under :class:`InertiaScaledActions` against three :class:`SB3Agent`
+    on the standard env at 100 Hz: the same observations bit for bit (so the same torques, and the agent's
+    previous action is the torque its training env observed)."""
+    from sarf_gym.envs.sb3 import InertiaScaledActions, SB3VecEnv
+    from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+
+    slow = {"dt": 0.01, "substeps": 10}
+    policy = _FixedPolicy(30)
+    venv = InertiaScaledActions(SB3VecEnv(ScaraRRPVectorEnv(
+        num_envs=3, autoreset_mode="same_step", scenario=scenario, start="random", **slow, **SPEC)))
+    venv.seed(7)
+    obs = venv.reset()
+    batched = [obs[:, :15].copy()]
+    for _ in range(80):
+        obs, *_ = venv.step(policy.predict(obs)[0])
+        batched.append(obs[:, :15].copy())
+    for arm in range(3):
+        env = make_eval_env(scenario, 0, "random", **slow)
+        agent = SB3Agent(env, policy, action_repeat=1, observation=SPEC, action_map="inertia")
+        obs, info = env.reset(seed=7 + arm)
+        agent.reset()
+        single = [obs]
+        for _ in range(80):
+            obs, *_, info = env.step(agent.act(obs, info))
+            single.append(obs)
+        np.testing.assert_array_equal(np.array(single), np.array(batched)[:, arm])
+
+
+def test_bad_action_maps_are_refused_before_training(tmp_path):
+    from sarf_gym.training import train
+
+    cases = [({"action_map": "torque"}, True, r"action_map must be null or one of \['inertia'\], got 'torque'"),
+             ({"action_map": "inertia"}, False, "action_map: inertia trains only on the batched env"),
+             ({"action_map": "inertia", "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat"}},
+                                                       {"sarf_gym.wrappers.ActionRepeat": {"repeat": 10}}],
+               "env_kwargs": {"scenario": "randomised", "tracking_features": True}},
+              True, "maps a policy's whole action; a residual adds to a base's"),
+             ({"action_map": "inertia", "env_kwargs": {"scenario": "randomised", "tracking_features": True,
+                                                       "invariant_positions": True}},
+              True, "reads q2 from the observation, which invariant_positions hides")]
+    for overrides, batched, message in cases:
+        with pytest.raises(ValueError, match=message):
+            train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, batched=batched,
+                  hyperparam_overrides=overrides)
+    assert not any(tmp_path.iterdir())
+    with pytest.raises(ValueError, match="action_map must be null or one of"):
+        check_action_map(1)
+
+
+def test_a_trained_inertia_agent_records_its_map_loads_with_it_and_warm_starts_only_with_it(tmp_path):
+    from sarf_gym.training import WarmStartError, train
+
+    tiny = {"eval_freq": 10**9, "progress_bar": False, "batched": True, "timesteps": 256}
+    path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia",
+                 hyperparam_overrides={"action_map": "inertia", "n_envs": 2}, **tiny)
+    meta = json.loads((path / "metadata.json").read_text())
+    assert meta["action_map"] == "inertia"
+    env = make_eval_env("paper-disturbed", 0)
+    agent = SB3Agent.load(path, env=env)
+    assert isinstance(agent.action_map, InertiaMap)
+    with pytest.raises(WarmStartError, match="its action_map is 'inertia', this training's None"):
+        train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-torque", trained_agent=path,
+              hyperparam_overrides={"n_envs": 2}, **tiny)
+    train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia-again", trained_agent=path,
+          hyperparam_overrides={"action_map": "inertia", "n_envs": 2}, **tiny)
+    meta["action_map"] = "newton"
+    (path / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"action_map must be null or one of \['inertia'\], got 'newton'"):
+        SB3Agent.load(path, env=env)
+    with pytest.raises(ValueError, match="maps a policy's whole action"):
+        SB3Agent(env, _FixedPolicy(15), residual={"base": "smc-sat", "scale": 0.05}, action_map="inertia")
