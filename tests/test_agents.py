@@ -306,6 +306,27 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
         np.testing.assert_allclose(nominal_terms.torque(q.tolist(), qd.tolist(), x, y), reference, rtol=1e-13, atol=1e-12)
 
 
+@pytest.mark.parametrize("which", ["nominal", "frictionless", "heavy-payload's true arm"])
+def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(which):
+    """NominalTorque (the classical agents' hot path) against nominal_torque on the plant's numpy methods:
+    equal bits on random states, on zero and negative-zero velocities and on float32 observation values."""
+    from sarf_gym.agents.classical import NominalTorque, nominal_torque
+
+    env = make_eval_env("heavy-payload", 0).unwrapped
+    plant = {"nominal": env.nominal_plant, "frictionless": env.nominal_plant.without_friction(),
+             "heavy-payload's true arm": env.plant}[which]
+    fast = NominalTorque(plant)
+    rng = np.random.default_rng(3)
+    for k in range(20000):
+        q, qd, y, x = (rng.uniform(-lim, lim, 3) for lim in (4.0, 6.0, 6.0, 300.0))
+        if k % 4 == 0:
+            qd[rng.integers(3)] = (0.0, -0.0)[k % 8 // 4]
+        if k % 3 == 0:  # what an agent gets from the float32 observation
+            q, qd, y, x = (v.astype(np.float32).astype(float) for v in (q, qd, y, x))
+        args = [v.tolist() for v in (q, qd, y, x)]
+        assert fast(*args) == nominal_torque(plant, *args), args
+
+
 def test_the_measured_loops_nominal_entries_are_the_plants_bit_for_bit():
     """The measured agent evaluates its nominal model in floats (ModelTerms); the entries are the bits of
     the plant's numpy methods, so the loop's numbers do not depend on which of the two computes them."""

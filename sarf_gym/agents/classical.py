@@ -14,6 +14,8 @@ name                   law
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
@@ -21,7 +23,8 @@ from sarf_gym.agents.sliding import SlidingModeAgent
 from sarf_gym.control.fuzzy import FuzzyGain
 from sarf_gym.validation import three_non_negative, three_positive
 
-__all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque"]
+__all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque",
+           "NominalTorque"]
 
 # Defaults shared with the paper's controller (sarf_gym.agents.rbf_fuzzy_vsc), chosen by measurement
 # (README, "Baseline gains").
@@ -40,6 +43,37 @@ def nominal_torque(plant, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
     return float(tau[0]), float(tau[1]), float(tau[2])
 
 
+class NominalTorque:
+    """:func:`nominal_torque` of one plant, for controllers that call it every step: the same bits at a fifth
+    of the cost. The plant's numpy methods build a dozen small arrays a call; here the entries are the same
+    float operations on Python floats, written into two matrices kept between calls, and the two products go
+    through numpy's matmul as there (its BLAS may round them otherwise than sequential float arithmetic does,
+    so they are not rewritten). ``tests/test_agents.py`` holds it to :func:`nominal_torque` bit for bit."""
+
+    def __init__(self, plant):
+        self.a, self.b, self.c, self.m3 = float(plant.a), float(plant.b), float(plant.c), float(plant.m3)
+        self.gravity = -float(plant.m3) * float(plant.g)
+        self.viscous, self.coulomb = float(plant.viscous), float(plant.coulomb)
+        # F at t = 0, as nominal_torque evaluates it: the wobble's term, 0 for a nominal plant
+        self.wobble = float(plant.friction_disturbance * np.sin(plant.friction_disturbance_frequency * np.asarray(0.0)))
+        self._m = np.zeros((3, 3))
+        self._c = np.zeros((3, 3))
+
+    def __call__(self, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
+        q2, (v0, v1, v2) = float(q[1]), (float(v) for v in qd)
+        b, m, c = self.b, self._m, self._c
+        cos2, h = math.cos(q2), b * math.sin(q2)
+        m[0, 0] = self.a + 2 * b * cos2
+        m[0, 1] = m[1, 0] = -(self.c + b * cos2)
+        m[1, 1], m[2, 2] = self.c, self.m3
+        c[0, 0], c[0, 1], c[1, 0] = -h * v1, h * (v1 - v0), h * v0
+        mv = (m @ np.array(qdd_r, dtype=float)).tolist()
+        cv = (c @ np.array(qd_r, dtype=float)).tolist()
+        visc, coul, wobble = self.viscous, self.coulomb, self.wobble
+        f = [visc * v + coul * ((v > 0.0) - (v < 0.0)) + wobble for v in (v0, v1, v2)]
+        return (mv[0] + cv[0] + 0.0 + f[0], mv[1] + cv[1] + 0.0 + f[1], mv[2] + cv[2] + self.gravity + f[2])
+
+
 class _PositionGainsAgent(Agent):
     """Agents with per-joint position and velocity gains on the nominal model."""
 
@@ -48,6 +82,7 @@ class _PositionGainsAgent(Agent):
         self.k_p = three_positive("k_p", k_p)
         self.k_v = three_non_negative("k_v", k_v)
         self.plant = env.unwrapped.nominal_plant
+        self._nominal = NominalTorque(self.plant)
 
 
 class PDAgent(_PositionGainsAgent):
@@ -75,7 +110,7 @@ class ComputedTorqueAgent(_PositionGainsAgent):
         o = split_observation(obs)
         q, qd = o[0:3], o[3:6]
         v = [o[12 + j] - self.k_v[j] * (o[3 + j] - o[9 + j]) - self.k_p[j] * (o[j] - o[6 + j]) for j in range(3)]
-        tau = nominal_torque(self.plant, q, qd, qd, v)
+        tau = self._nominal(q, qd, qd, v)
         self.telemetry = {}
         return self.torque_to_action(*tau)
 
@@ -89,9 +124,10 @@ class NominalSMCAgent(SlidingModeAgent):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         self.k_max = three_non_negative("k_max", k_max)
         self.plant = env.unwrapped.nominal_plant
+        self._nominal = NominalTorque(self.plant)
 
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
-        return nominal_torque(self.plant, q, qd, qd_r, qdd_r)
+        return self._nominal(q, qd, qd_r, qdd_r)
 
     def switching_gains(self, s, ds):
         return self.k_max
@@ -107,9 +143,10 @@ class FuzzyVSCNominalAgent(SlidingModeAgent):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
         self.plant = env.unwrapped.nominal_plant
+        self._nominal = NominalTorque(self.plant)
 
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
-        return nominal_torque(self.plant, q, qd, qd_r, qdd_r)
+        return self._nominal(q, qd, qd_r, qdd_r)
 
     def switching_gains(self, s, ds):
         return self.fuzzy.gains(s, ds)
