@@ -6,9 +6,13 @@ With ``action_map: inertia`` (a training YAML key, recorded in the agent's metad
     u = clip(M̂(q2) (a_lim * clip(a, -1, 1)) / tau_lim, -1, 1)
 
 with ``M̂`` the nominal inertia (``env.unwrapped.nominal_plant``, the model every classical agent has),
-``tau_lim`` the torque limit and ``a_lim = tau_lim / diag M̂`` at cos q2 = 0 (the acceleration the torque
-limit gives each joint alone with the elbow at a right angle). ``q2`` is the observed one (float32, noise
-included) at the decision, and the torque is held as any action is.
+``tau_lim`` the torque limit and ``a_lim`` the acceleration the torque limit gives the arm's heaviest mode:
+``tau_lim / lambda_max`` for the coupled joints 1 and 2, with ``lambda_max`` the largest eigenvalue of M̂'s
+upper 2x2 block over all q2 (at q2 = 0: about 4.0 kg m², so 25 rad/s², above the reference families'
+accelerations), and ``tau_lim / m3`` for joint 3. A larger ``a_lim`` for joint 2 (its own inertia alone
+allows 200 rad/s²) makes every unit of its command cost joint 1 about 250 N m at q2 = 0 through the
+coupling: a first probe with it learned nothing (``notes/wide.md``). ``q2`` is the observed one (float32,
+noise included) at the decision, and the torque is held as any action is.
 
 Why: a memoryless policy's stiffness, measured (``notes/wide.md``), stays within 1.4-1.9x over the arm's
 configurations, where the inertia, and with it the loop's margin, changes 3.9x; it chatters where the arm
@@ -45,7 +49,9 @@ class InertiaMap:
     def __init__(self, plant, torque_limit):
         self.a, self.b, self.c, self.m3 = (float(plant.a), float(plant.b), float(plant.c), float(plant.m3))
         self.limit = np.asarray(torque_limit, dtype=np.float64).reshape(3)
-        self.acceleration_limit = self.limit / np.array([self.a, self.c, self.m3])
+        # M̂'s 2x2 block is heaviest at cos q2 = 1: M11 = a + 2b and |M12| = c + b are largest there
+        heaviest = np.linalg.eigvalsh([[self.a + 2.0 * self.b, -(self.c + self.b)], [-(self.c + self.b), self.c]])[-1]
+        self.acceleration_limit = self.limit / np.array([heaviest, heaviest, self.m3])
 
     def torque(self, q2, action) -> np.ndarray:
         """The normalised torque (float32, shape ``(..., 3)``) for actions ``action`` (shape ``(..., 3)``) at

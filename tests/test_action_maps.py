@@ -27,7 +27,7 @@ def test_the_torque_divided_by_the_nominal_inertia_is_the_commanded_acceleration
     inertia = InertiaMap(plant, limit)
     rng = np.random.default_rng(0)
     q2 = rng.uniform(-np.pi, np.pi, 200).astype(np.float32)
-    action = rng.uniform(-0.1, 0.1, (200, 3)).astype(np.float32)
+    action = rng.uniform(-0.3, 0.3, (200, 3)).astype(np.float32)
     torque = inertia.torque(q2, action).astype(np.float64) * limit
     assert np.abs(torque / limit).max() < 1.0  # none saturated
     q = np.zeros((200, 3))
@@ -35,7 +35,8 @@ def test_the_torque_divided_by_the_nominal_inertia_is_the_commanded_acceleration
     acceleration = np.linalg.solve(plant.mass_matrix(q), torque[..., None])[..., 0]
     # float32 torques, through an inverse whose condition number reaches about 50 near q2 = 0
     np.testing.assert_allclose(acceleration, inertia.acceleration_limit * action, rtol=1e-5, atol=1e-5)
-    np.testing.assert_allclose(inertia.acceleration_limit, limit / np.diag(plant.mass_matrix([0.0, np.pi / 2, 0.0])))
+    heaviest = max(np.linalg.eigvalsh(plant.mass_matrix([0.0, q, 0.0])[:2, :2])[-1] for q in np.linspace(-np.pi, np.pi, 721))
+    np.testing.assert_allclose(inertia.acceleration_limit, limit / [heaviest, heaviest, plant.m3], rtol=1e-12)
 
 
 def test_commands_and_torques_saturate_at_their_limits(nominal):
