@@ -1,39 +1,40 @@
-"""An acceleration action for learning agents: the nominal inertia maps the policy's action to torque.
+"""An acceleration action for learning agents: the nominal model's inverse dynamics maps the policy's action
+to torque.
 
-With ``action_map: inertia`` (a training YAML key, recorded in the agent's metadata) the policy's action
-``a`` in [-1, 1]^3 is a joint-acceleration command, and the arm gets the normalised torque
+With ``action_map: inverse-dynamics`` (a training YAML key, recorded in the agent's metadata) the policy's
+action ``a`` in [-1, 1]^3 is a joint-acceleration command, and the arm gets the normalised torque
 
-    u = clip(M̂(q2) (a_lim * clip(a, -1, 1)) / tau_lim, -1, 1)
+    u = clip((M̂(q) x + Ĉ(q, q') q' + Ĝ + F̂(q')) / tau_lim, -1, 1),   x = a_lim clip(a, -1, 1)
 
-with ``M̂`` the nominal inertia (``env.unwrapped.nominal_plant``, the model every classical agent has),
-``tau_lim`` the torque limit and ``a_lim`` the acceleration the torque limit gives the arm's heaviest mode:
-``tau_lim / lambda_max`` for the coupled joints 1 and 2, with ``lambda_max`` the largest eigenvalue of M̂'s
-upper 2x2 block over all q2 (at q2 = 0: about 4.0 kg m², so 25 rad/s², above the reference families'
-accelerations), and ``tau_lim / m3`` for joint 3. A larger ``a_lim`` for joint 2 (its own inertia alone
-allows 200 rad/s²) makes every unit of its command cost joint 1 about 250 N m at q2 = 0 through the
-coupling: a first probe with it learned nothing (``notes/wide.md``). ``q2`` is the observed one (float32,
-noise included) at the decision, and the torque is held as any action is.
+with the nominal model of every classical agent (``env.unwrapped.nominal_plant``; computed-torque's
+feedforward with the policy's command for its acceleration), ``q, q'`` the observed ones (float32, noise
+included) at the decision, and ``a_lim = tau_lim / lambda_max``, the acceleration the torque limit gives the
+arm's heaviest mode (``lambda_max`` the largest eigenvalue of M̂ over all q2: about 4.0 kg m² at q2 = 0, so
+25 rad/s², above the reference families' accelerations). The torque is held as any action is.
 
 Why: a memoryless policy's stiffness, measured (``notes/wide.md``), stays within 1.4-1.9x over the arm's
 configurations, where the inertia, and with it the loop's margin, changes 3.9x; it chatters where the arm
 is light. In acceleration units a uniform gain is a stiffness that follows ``M(q)``, as a model-based
-law's ``M(q) K`` does. It uses the nominal model's inertia: an agent trained with it is not model-free, and
-the fairness table says so.
+law's ``M(q) K`` does. The friction and gravity terms are there because the inertia alone was not enough
+(``notes/wide.md``): joint 2's viscous friction (12 N m s/rad, about 38 N m at the paper's reference) is
+more than its inertia times 25 rad/s² (12 N m), so through ``M̂ x`` alone joint 2 could not follow.
+It uses the nominal model: an agent trained with it is not model-free, and the fairness table says so.
 
-One method, :meth:`InertiaMap.torque`, serves the training env (:class:`sarf_gym.envs.sb3.InertiaScaledActions`)
-and the trained agent (:class:`sarf_gym.agents.rl.SB3Agent`): the same bits on each row.
+One method, :meth:`InverseDynamicsMap.torque`, serves the training env
+(:class:`sarf_gym.envs.sb3.InverseDynamicsActions`) and the trained agent
+(:class:`sarf_gym.agents.rl.SB3Agent`), row by row: the same bits on each.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-__all__ = ["ACTION_MAPS", "InertiaMap", "check_action_map"]
+from sarf_gym.agents.classical import NominalTorque
+
+__all__ = ["ACTION_MAPS", "InverseDynamicsMap", "check_action_map"]
 
 #: The action maps a trained agent may have (None: the action is the normalised torque).
-ACTION_MAPS = ("inertia",)
+ACTION_MAPS = ("inverse-dynamics",)
 
 
 def check_action_map(value, where: str = "action_map") -> str | None:
@@ -43,24 +44,27 @@ def check_action_map(value, where: str = "action_map") -> str | None:
     return value
 
 
-class InertiaMap:
-    """The inertia map of one nominal plant and torque limit (their floats taken once)."""
+def heaviest_mode(plant) -> float:
+    """The largest eigenvalue of the plant's M(q) over all q: at cos q2 = 1, where M11 = a + 2b and
+    |M12| = c + b are largest (M33 = m3 is decoupled)."""
+    a, b, c = float(plant.a), float(plant.b), float(plant.c)
+    return max(float(np.linalg.eigvalsh([[a + 2.0 * b, -(c + b)], [-(c + b), c]])[-1]), float(plant.m3))
+
+
+class InverseDynamicsMap:
+    """The inverse-dynamics action map of one nominal plant and torque limit."""
 
     def __init__(self, plant, torque_limit):
-        self.a, self.b, self.c, self.m3 = (float(plant.a), float(plant.b), float(plant.c), float(plant.m3))
         self.limit = np.asarray(torque_limit, dtype=np.float64).reshape(3)
-        # M̂'s 2x2 block is heaviest at cos q2 = 1: M11 = a + 2b and |M12| = c + b are largest there
-        heaviest = np.linalg.eigvalsh([[self.a + 2.0 * self.b, -(self.c + self.b)], [-(self.c + self.b), self.c]])[-1]
-        self.acceleration_limit = self.limit / np.array([heaviest, heaviest, self.m3])
+        self.acceleration_limit = self.limit / heaviest_mode(plant)
+        self._nominal = NominalTorque(plant)
 
-    def torque(self, q2, action) -> np.ndarray:
-        """The normalised torque (float32, shape ``(..., 3)``) for actions ``action`` (shape ``(..., 3)``) at
-        observed elbow angles ``q2`` (shape ``(...)``). Elementwise, with cos from :mod:`math` on each row:
-        row i's bits do not depend on the other rows."""
+    def torque(self, obs, action) -> np.ndarray:
+        """The normalised torques (float32, shape ``(N, 3)``) for actions ``action`` (shape ``(N, 3)``) at the
+        observations ``obs`` (shape ``(N, k)``, k >= 6: q and q' first, as the standard and featured
+        observations have them), one row at a time."""
+        obs = np.asarray(obs, dtype=np.float32)
         x = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0).astype(np.float64) * self.acceleration_limit
-        q2 = np.asarray(q2, dtype=np.float32).astype(np.float64)
-        cos2 = np.fromiter(map(math.cos, q2.ravel().tolist()), float, q2.size).reshape(q2.shape)
-        m11, m12 = self.a + 2.0 * self.b * cos2, -(self.c + self.b * cos2)
-        tau = np.stack([m11 * x[..., 0] + m12 * x[..., 1], m12 * x[..., 0] + self.c * x[..., 1],
-                        self.m3 * x[..., 2]], axis=-1)
-        return np.clip(tau / self.limit, -1.0, 1.0).astype(np.float32)
+        states = obs[:, 0:6].astype(np.float64).tolist()
+        tau = [self._nominal(s[0:3], s[3:6], s[3:6], row) for s, row in zip(states, x.tolist())]
+        return np.clip(np.array(tau).reshape(-1, 3) / self.limit, -1.0, 1.0).astype(np.float32)

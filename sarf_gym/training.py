@@ -11,8 +11,9 @@ passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP
 sarf_gym -conf sarf_gym/hyperparams/sac.yml`` reads the same file (``agents/hyperparams`` links to it).
 Two keys are ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
 (:class:`sarf_gym.smoothness.SmoothPPO`); the zoo would hand it to PPO, which refuses it. ``action_map:
-inertia`` (``--batched`` only) makes the action an acceleration command that the nominal inertia maps to
-torque (:mod:`sarf_gym.action_maps`); the metadata records it and the trained agent applies it.
+inverse-dynamics`` (``--batched`` only) makes the action an acceleration command that the nominal model's
+inverse dynamics maps to torque (:mod:`sarf_gym.action_maps`); the metadata records it and the trained
+agent applies it.
 
 Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
 EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
@@ -314,7 +315,7 @@ def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batche
         return thunk
 
     if batched:
-        from sarf_gym.envs.sb3 import InertiaScaledActions, SB3VecEnv
+        from sarf_gym.envs.sb3 import InverseDynamicsActions, SB3VecEnv
         from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
         from sarf_gym.wrappers import BatchedResidualAction
 
@@ -323,7 +324,7 @@ def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batche
         if residual is not None:
             vector_env = BatchedResidualAction(vector_env, repeat=action_repeat(specs), **residual)
         venv = SB3VecEnv(vector_env)
-        venv = VecMonitor(InertiaScaledActions(venv) if action_map == "inertia" else venv)
+        venv = VecMonitor(InverseDynamicsActions(venv) if action_map == "inverse-dynamics" else venv)
     else:
         venv = DummyVecEnv([make_one(i) for i in range(n_envs)])
     venv.seed(seed)
@@ -518,7 +519,7 @@ def _checked_action_map(hp: dict, batched: bool, residual_meta, config) -> str |
     if residual_meta is not None:
         raise ValueError(f"action_map: {action_map} maps a policy's whole action; a residual adds to a base's")
     if config.invariant_positions:
-        raise ValueError(f"action_map: {action_map} reads q2 from the observation, which invariant_positions hides")
+        raise ValueError(f"action_map: {action_map} reads q from the observation, which invariant_positions hides")
     return action_map
 
 

@@ -1,4 +1,4 @@
-"""The acceleration action (``action_map: inertia``): the map's physics, its rows, the training env against
+"""The acceleration action (``action_map: inverse-dynamics``): the map's physics, its rows, the training env against
 the trained agent, and the refusals."""
 
 import json
@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from sarf_gym.action_maps import InertiaMap, check_action_map
+from sarf_gym.action_maps import InverseDynamicsMap, check_action_map
 from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env
 from sarf_gym.scenarios import make_config
@@ -20,41 +20,45 @@ def nominal():
     return config.nominal_plant(), np.asarray(config.torque_limit)
 
 
-def test_the_torque_divided_by_the_nominal_inertia_is_the_commanded_acceleration(nominal):
-    """Below saturation ``M̂(q2)^-1 tau = a_lim a`` at every elbow angle: a uniform gain in the action is a
-    stiffness that follows the inertia (what a model-based law's M(q) K gives)."""
+def test_the_torque_is_the_nominal_inverse_dynamics_of_the_commanded_acceleration(nominal):
+    """Below saturation ``M̂(q)^-1 (tau - Ĉ q' - Ĝ - F̂) = a_lim a`` at every state: a uniform gain in the
+    action is a stiffness that follows the inertia (what a model-based law's M(q) K gives)."""
     plant, limit = nominal
-    inertia = InertiaMap(plant, limit)
+    inverse = InverseDynamicsMap(plant, limit)
     rng = np.random.default_rng(0)
-    q2 = rng.uniform(-np.pi, np.pi, 200).astype(np.float32)
+    obs = np.zeros((200, 15), dtype=np.float32)
+    obs[:, 0:3] = rng.uniform(-np.pi, np.pi, (200, 3))
+    obs[:, 3:6] = rng.uniform(-1.0, 1.0, (200, 3))
     action = rng.uniform(-0.3, 0.3, (200, 3)).astype(np.float32)
-    torque = inertia.torque(q2, action).astype(np.float64) * limit
+    torque = inverse.torque(obs, action).astype(np.float64) * limit
     assert np.abs(torque / limit).max() < 1.0  # none saturated
-    q = np.zeros((200, 3))
-    q[:, 1] = q2
-    acceleration = np.linalg.solve(plant.mass_matrix(q), torque[..., None])[..., 0]
+    q, qd = obs[:, 0:3].astype(float), obs[:, 3:6].astype(float)
+    rest = (plant.coriolis_matrix(q, qd) @ qd[..., None])[..., 0] + plant.gravity(q) + plant.friction(qd, 0.0)
+    acceleration = np.linalg.solve(plant.mass_matrix(q), (torque - rest)[..., None])[..., 0]
     # float32 torques, through an inverse whose condition number reaches about 50 near q2 = 0
-    np.testing.assert_allclose(acceleration, inertia.acceleration_limit * action, rtol=1e-5, atol=1e-5)
-    heaviest = max(np.linalg.eigvalsh(plant.mass_matrix([0.0, q, 0.0])[:2, :2])[-1] for q in np.linspace(-np.pi, np.pi, 721))
-    np.testing.assert_allclose(inertia.acceleration_limit, limit / [heaviest, heaviest, plant.m3], rtol=1e-12)
+    np.testing.assert_allclose(acceleration, inverse.acceleration_limit * action, rtol=1e-5, atol=1e-4)
+    heaviest = max(np.linalg.eigvalsh(plant.mass_matrix([0.0, q, 0.0]))[-1] for q in np.linspace(-np.pi, np.pi, 721))
+    np.testing.assert_allclose(inverse.acceleration_limit, limit / heaviest, rtol=1e-12)
 
 
 def test_commands_and_torques_saturate_at_their_limits(nominal):
-    inertia = InertiaMap(*nominal)
-    q2 = np.float32([0.0, 0.0, 1.3])
-    big = inertia.torque(q2, np.float32([[3.0, -2.0, 1.5], [1.0, -1.0, 1.0], [1.0, 0.0, -1.0]]))
+    inverse = InverseDynamicsMap(*nominal)
+    obs = np.zeros((3, 15), dtype=np.float32)
+    obs[2, 1] = 1.3
+    big = inverse.torque(obs, np.float32([[3.0, -2.0, 9.0], [1.0, -1.0, 1.0], [1.0, 0.0, -0.1]]))
     np.testing.assert_array_equal(big[0], big[1])  # the command is clipped to [-1, 1] first
     assert big.dtype == np.float32 and np.abs(big).max() == 1.0
-    assert big[0, 2] == 1.0 and big[2, 2] == -1.0  # joint 3: m3 a_lim = the limit
+    m3, g = nominal[0].m3, nominal[0].g  # joint 3 at rest: m3 (a_lim a - g), normalised
+    np.testing.assert_allclose(big[2, 2], m3 * (-0.1 * inverse.acceleration_limit[2] - g) / nominal[1][2], rtol=1e-6)
 
 
 def test_a_rows_torque_does_not_depend_on_the_other_rows(nominal):
-    inertia = InertiaMap(*nominal)
+    inverse = InverseDynamicsMap(*nominal)
     rng = np.random.default_rng(1)
-    q2 = rng.uniform(-2, 2, 33).astype(np.float32)
+    obs = rng.uniform(-2, 2, (33, 27)).astype(np.float32)
     action = rng.uniform(-1.2, 1.2, (33, 3)).astype(np.float32)
-    rows = np.stack([inertia.torque(q2[i], action[i]) for i in range(33)])
-    np.testing.assert_array_equal(inertia.torque(q2, action), rows)
+    rows = np.concatenate([inverse.torque(obs[i:i + 1], action[i:i + 1]) for i in range(33)])
+    np.testing.assert_array_equal(inverse.torque(obs, action), rows)
 
 
 class _FixedPolicy:
@@ -68,15 +72,15 @@ class _FixedPolicy:
 
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
 def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario):
-    """Three batched arms at 100 Hz under :class:`InertiaScaledActions` against three :class:`SB3Agent`
+    """Three batched arms at 100 Hz under :class:`InverseDynamicsActions` against three :class:`SB3Agent`
     on the standard env at 100 Hz: the same observations bit for bit (so the same torques, and the agent's
     previous action is the torque its training env observed)."""
-    from sarf_gym.envs.sb3 import InertiaScaledActions, SB3VecEnv
+    from sarf_gym.envs.sb3 import InverseDynamicsActions, SB3VecEnv
     from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
     slow = {"dt": 0.01, "substeps": 10}
     policy = _FixedPolicy(30)
-    venv = InertiaScaledActions(SB3VecEnv(ScaraRRPVectorEnv(
+    venv = InverseDynamicsActions(SB3VecEnv(ScaraRRPVectorEnv(
         num_envs=3, autoreset_mode="same_step", scenario=scenario, start="random", **slow, **SPEC)))
     venv.seed(7)
     obs = venv.reset()
@@ -86,7 +90,7 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
         batched.append(obs[:, :15].copy())
     for arm in range(3):
         env = make_eval_env(scenario, 0, "random", **slow)
-        agent = SB3Agent(env, policy, action_repeat=1, observation=SPEC, action_map="inertia")
+        agent = SB3Agent(env, policy, action_repeat=1, observation=SPEC, action_map="inverse-dynamics")
         obs, info = env.reset(seed=7 + arm)
         agent.reset()
         single = [obs]
@@ -99,15 +103,15 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
 def test_bad_action_maps_are_refused_before_training(tmp_path):
     from sarf_gym.training import train
 
-    cases = [({"action_map": "torque"}, True, r"action_map must be null or one of \['inertia'\], got 'torque'"),
-             ({"action_map": "inertia"}, False, "action_map: inertia trains only on the batched env"),
-             ({"action_map": "inertia", "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat"}},
+    cases = [({"action_map": "torque"}, True, r"action_map must be null or one of \['inverse-dynamics'\], got 'torque'"),
+             ({"action_map": "inverse-dynamics"}, False, "action_map: inverse-dynamics trains only on the batched env"),
+             ({"action_map": "inverse-dynamics", "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat"}},
                                                        {"sarf_gym.wrappers.ActionRepeat": {"repeat": 10}}],
                "env_kwargs": {"scenario": "randomised", "tracking_features": True}},
               True, "maps a policy's whole action; a residual adds to a base's"),
-             ({"action_map": "inertia", "env_kwargs": {"scenario": "randomised", "tracking_features": True,
+             ({"action_map": "inverse-dynamics", "env_kwargs": {"scenario": "randomised", "tracking_features": True,
                                                        "invariant_positions": True}},
-              True, "reads q2 from the observation, which invariant_positions hides")]
+              True, "reads q from the observation, which invariant_positions hides")]
     for overrides, batched, message in cases:
         with pytest.raises(ValueError, match=message):
             train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, batched=batched,
@@ -122,20 +126,20 @@ def test_a_trained_inertia_agent_records_its_map_loads_with_it_and_warm_starts_o
 
     tiny = {"eval_freq": 10**9, "progress_bar": False, "batched": True, "timesteps": 256}
     path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia",
-                 hyperparam_overrides={"action_map": "inertia", "n_envs": 2}, **tiny)
+                 hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
     meta = json.loads((path / "metadata.json").read_text())
-    assert meta["action_map"] == "inertia"
+    assert meta["action_map"] == "inverse-dynamics"
     env = make_eval_env("paper-disturbed", 0)
     agent = SB3Agent.load(path, env=env)
-    assert isinstance(agent.action_map, InertiaMap)
-    with pytest.raises(WarmStartError, match="its action_map is 'inertia', this training's None"):
+    assert isinstance(agent.action_map, InverseDynamicsMap)
+    with pytest.raises(WarmStartError, match="its action_map is 'inverse-dynamics', this training's None"):
         train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-torque", trained_agent=path,
               hyperparam_overrides={"n_envs": 2}, **tiny)
     train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia-again", trained_agent=path,
-          hyperparam_overrides={"action_map": "inertia", "n_envs": 2}, **tiny)
+          hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
     meta["action_map"] = "newton"
     (path / "metadata.json").write_text(json.dumps(meta))
-    with pytest.raises(ValueError, match=r"action_map must be null or one of \['inertia'\], got 'newton'"):
+    with pytest.raises(ValueError, match=r"action_map must be null or one of \['inverse-dynamics'\], got 'newton'"):
         SB3Agent.load(path, env=env)
     with pytest.raises(ValueError, match="maps a policy's whole action"):
-        SB3Agent(env, _FixedPolicy(15), residual={"base": "smc-sat", "scale": 0.05}, action_map="inertia")
+        SB3Agent(env, _FixedPolicy(15), residual={"base": "smc-sat", "scale": 0.05}, action_map="inverse-dynamics")

@@ -13,8 +13,8 @@ with a residual base it adds ``scale * action`` to the base controller's action 
 trained with ``tracking_features`` computes them itself (:func:`sarf_gym.features.tracking_features`)
 from the standard 15-entry observation and, with ``observe_previous_action``, its own previous action
 (clipped, as the env clips it): the evaluation env is the same for every agent. A policy trained with
-``action_map: inertia`` commands accelerations: the agent maps its action to torque with the nominal
-inertia at the decision (:mod:`sarf_gym.action_maps`, as the training env did) and holds that torque; its
+``action_map: inverse-dynamics`` commands accelerations: the agent maps its action to torque with the
+nominal model's inverse dynamics at the decision (:mod:`sarf_gym.action_maps`, as the training env did) and holds that torque; its
 previous action is then that torque, what the env was given.
 
 SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. Load only files you trust
@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarf_gym.action_maps import InertiaMap, check_action_map
+from sarf_gym.action_maps import InverseDynamicsMap, check_action_map
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.features import (
     FEATURE_ONLY_OPTIONS,
@@ -118,7 +118,7 @@ def _check_metadata(meta: dict, meta_file: Path) -> None:
     try:
         check_action_map(meta.get("action_map"))
     except ValueError:
-        raise bad("action_map", "null or one of ['inertia']") from None
+        raise bad("action_map", "null or one of ['inverse-dynamics']") from None
 
 
 def _trained_repeat(meta: dict) -> int | None:
@@ -223,7 +223,7 @@ class SB3Agent(Agent):
         if check_action_map(action_map) is not None:
             if residual:
                 raise ValueError(f"action_map {action_map!r} maps a policy's whole action; a residual adds to a base's")
-            self.action_map = InertiaMap(env.unwrapped.nominal_plant, env.unwrapped.config.torque_limit)
+            self.action_map = InverseDynamicsMap(env.unwrapped.nominal_plant, env.unwrapped.config.torque_limit)
         if residual:
             from sarf_gym import agents
 
@@ -312,7 +312,7 @@ class SB3Agent(Agent):
                 action = deterministic_action(self._policy, x, self._device, self._forward)
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
             if self.action_map is not None:  # the torque the training env applied for this action
-                self._held = self.action_map.torque(np.float32(obs[1]), self._held)
+                self._held = self.action_map.torque(obs[None], self._held[None])[0]
             self._previous = np.clip(self._held, -1.0, 1.0)
         self._k += 1
         if self.base is None:

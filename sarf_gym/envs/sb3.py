@@ -16,7 +16,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
-__all__ = ["SB3VecEnv", "InertiaScaledActions", "make_sb3_vec_env"]
+__all__ = ["SB3VecEnv", "InverseDynamicsActions", "make_sb3_vec_env"]
 
 
 class SB3VecEnv(VecEnv):
@@ -64,30 +64,29 @@ class SB3VecEnv(VecEnv):
         return [False] * len(self._get_indices(indices))
 
 
-class InertiaScaledActions(VecEnvWrapper):
+class InverseDynamicsActions(VecEnvWrapper):
     """The policy's actions as acceleration commands (:mod:`sarf_gym.action_maps`): each arm gets
-    ``InertiaMap.torque`` at the elbow angle of its last observation (entry 1, the observed q2), the
-    nominal plant's and torque limit of the batched env ``venv`` wraps."""
+    ``InverseDynamicsMap.torque`` at the q and q' of its last observation (entries 0-5), with the nominal
+    plant and torque limit of the batched env ``venv`` wraps."""
 
     def __init__(self, venv: SB3VecEnv):
-        from sarf_gym.action_maps import InertiaMap
+        from sarf_gym.action_maps import InverseDynamicsMap
 
         super().__init__(venv)
         batched = venv.venv
-        self.map = InertiaMap(batched.nominal_plant, batched.config.torque_limit)
-        self._q2 = None
+        self.map = InverseDynamicsMap(batched.nominal_plant, batched.config.torque_limit)
+        self._obs = None
 
     def reset(self):
-        obs = self.venv.reset()
-        self._q2 = obs[:, 1].copy()
-        return obs
+        self._obs = self.venv.reset()
+        return self._obs
 
     def step_async(self, actions) -> None:
-        self.venv.step_async(self.map.torque(self._q2, actions))
+        self.venv.step_async(self.map.torque(self._obs, actions))
 
     def step_wait(self):
         obs, reward, dones, infos = self.venv.step_wait()
-        self._q2 = obs[:, 1].copy()  # same-step autoreset: a new episode's first observation where one ended
+        self._obs = obs  # same-step autoreset: a new episode's first observation where one ended
         return obs, reward, dones, infos
 
 

@@ -1,7 +1,7 @@
-# One-seed probe (notes/wide.md): ppo-wide.yml with the action an acceleration command mapped to torque by the nominal inertia (sarf_gym.action_maps).
+# One-seed probe (notes/wide.md): ppo-wide.yml with the action an acceleration command, mapped to torque by the nominal inverse dynamics (sarf_gym.action_maps).
 ScaraRRP-v0:
   n_timesteps: 1000000
-  action_map: inertia  # the nominal M(q2) maps the action (an acceleration) to torque
+  action_map: inverse-dynamics  # the nominal M, C, G, F map the action (an acceleration) to torque
   policy: MlpPolicy
   n_envs: 4
   env_kwargs:
