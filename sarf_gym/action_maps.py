@@ -4,23 +4,29 @@ to torque.
 With ``action_map: inverse-dynamics`` (a training YAML key, recorded in the agent's metadata) the policy's
 action ``a`` in [-1, 1]^3 is a joint-acceleration command, and the arm gets the normalised torque
 
-    u = clip((M̂(q) x + Ĉ(q, q') q' + Ĝ + F̂(q')) / tau_lim, -1, 1),   x = a_lim clip(a, -1, 1)
+    u = clip((M̂(q) x + Ĉ(q, q_d') q_d' + Ĝ + F̂(q_d')) / tau_lim, -1, 1),   x = a_lim clip(a, -1, 1)
 
-with the nominal model of every classical agent (``env.unwrapped.nominal_plant``; computed-torque's
-feedforward with the policy's command for its acceleration), ``q, q'`` the observed ones (float32, noise
-included) at the decision, and ``a_lim = tau_lim / lambda_max``, the acceleration the torque limit gives the
-arm's heaviest mode (``lambda_max`` the largest eigenvalue of M̂ over all q2: about 4.0 kg m² at q2 = 0, so
-25 rad/s², above the reference families' accelerations). The torque is held as any action is.
+with the nominal model of every classical agent (``env.unwrapped.nominal_plant``), ``q`` and the reference
+velocity ``q_d'`` as observed at the decision (float32), ``a_lim`` = 400 rad/s² (m/s² on joint 3), and the
+torque held as any action is. The policy's command is then the arm's acceleration up to the model's error
+and the disturbances: computed-torque's feedforward with the feedback left to the policy.
 
-Why: a memoryless policy's stiffness, measured (``notes/wide.md``), stays within 1.4-1.9x over the arm's
-configurations, where the inertia, and with it the loop's margin, changes 3.9x; it chatters where the arm
-is light. In acceleration units a uniform gain is a stiffness that follows ``M(q)``, as a model-based
-law's ``M(q) K`` does. The friction and gravity terms are there because the inertia alone was not enough
-(``notes/wide.md``): joint 2's viscous friction (12 N m s/rad, about 38 N m at the paper's reference) is
-more than its inertia times 25 rad/s² (12 N m), so through ``M̂ x`` alone joint 2 could not follow.
-It uses the nominal model: an agent trained with it is not model-free, and the fairness table says so.
+Why (``notes/wide.md``): a memoryless policy's stiffness, measured, stays within 1.4-1.9x over the arm's
+configurations, where the inertia, and with it the sampled loop's margin, changes 3.9x; the policies
+chatter where the arm is light. In acceleration units a uniform gain is a stiffness that follows ``M(q)``,
+as a model-based law's ``M(q) K`` does. Measured choices:
 
-One method, :meth:`InverseDynamicsMap.torque`, serves the training env
+- ``M̂ x + Ĝ`` alone left joint 2 unable to follow: its viscous friction (12 N m s/rad, 38 N m at the
+  paper's reference) needs more than the command could give it through its small inertia.
+- Ĉ and F̂ at the measured velocity, held 10 ms, cancel the arm's own viscous damping, which is most of the
+  light mode's (inertia 0.07 kg m² at q2 = 0, time constant 6 ms against the 10 ms hold): an acceleration
+  PD through that map did not track at any gain; at the reference velocity it does.
+- ``a_lim``: an acceleration PD through this map at k_p = 2e4 /s², k_v = 150 /s reaches 1.1e-3 on
+  paper-disturbed with 1 torque reversal a second (1.8e-3 and 4 on multi-sine); with ``a_lim`` = 25 (the
+  heaviest mode's) the clip held it at 2.5e-2. 400 and 1500 gave the same.
+
+It uses the nominal model and the reference: an agent trained with it is not model-free, and the fairness
+table says so. One method, :meth:`InverseDynamicsMap.torque`, serves the training env
 (:class:`sarf_gym.envs.sb3.InverseDynamicsActions`) and the trained agent
 (:class:`sarf_gym.agents.rl.SB3Agent`), row by row: the same bits on each.
 """
@@ -31,7 +37,7 @@ import numpy as np
 
 from sarf_gym.agents.classical import NominalTorque
 
-__all__ = ["ACTION_MAPS", "InverseDynamicsMap", "check_action_map"]
+__all__ = ["ACTION_MAPS", "ACCELERATION_LIMIT", "InverseDynamicsMap", "check_action_map"]
 
 #: The action maps a trained agent may have (None: the action is the normalised torque).
 ACTION_MAPS = ("inverse-dynamics",)
@@ -44,11 +50,8 @@ def check_action_map(value, where: str = "action_map") -> str | None:
     return value
 
 
-def heaviest_mode(plant) -> float:
-    """The largest eigenvalue of the plant's M(q) over all q: at cos q2 = 1, where M11 = a + 2b and
-    |M12| = c + b are largest (M33 = m3 is decoupled)."""
-    a, b, c = float(plant.a), float(plant.b), float(plant.c)
-    return max(float(np.linalg.eigvalsh([[a + 2.0 * b, -(c + b)], [-(c + b), c]])[-1]), float(plant.m3))
+#: The acceleration (rad/s², m/s² on joint 3) that an action of 1 commands.
+ACCELERATION_LIMIT = 400.0
 
 
 class InverseDynamicsMap:
@@ -56,15 +59,15 @@ class InverseDynamicsMap:
 
     def __init__(self, plant, torque_limit):
         self.limit = np.asarray(torque_limit, dtype=np.float64).reshape(3)
-        self.acceleration_limit = self.limit / heaviest_mode(plant)
+        self.acceleration_limit = np.full(3, ACCELERATION_LIMIT)
         self._nominal = NominalTorque(plant)
 
     def torque(self, obs, action) -> np.ndarray:
         """The normalised torques (float32, shape ``(N, 3)``) for actions ``action`` (shape ``(N, 3)``) at the
-        observations ``obs`` (shape ``(N, k)``, k >= 6: q and q' first, as the standard and featured
-        observations have them), one row at a time."""
+        observations ``obs`` (shape ``(N, k)``, k >= 15: the standard observation first, as the featured one
+        has it; q is entries 0-2, q_d' 9-11), one row at a time."""
         obs = np.asarray(obs, dtype=np.float32)
         x = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0).astype(np.float64) * self.acceleration_limit
-        states = obs[:, 0:6].astype(np.float64).tolist()
-        tau = [self._nominal(s[0:3], s[3:6], s[3:6], row) for s, row in zip(states, x.tolist())]
+        states = obs[:, 0:12].astype(np.float64).tolist()
+        tau = [self._nominal(s[0:3], s[9:12], s[9:12], row) for s, row in zip(states, x.tolist())]
         return np.clip(np.array(tau).reshape(-1, 3) / self.limit, -1.0, 1.0).astype(np.float32)

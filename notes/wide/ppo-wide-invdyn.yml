@@ -25,4 +25,4 @@ ScaraRRP-v0:
   learning_rate: lin_3e-4  # the zoo's linear schedule: 3e-4 decaying to 0 at the end of training
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-3.5)"  # 0.03 of a_lim: 12 rad/s², about the torque noise of log_std -1 on the heavy mode
