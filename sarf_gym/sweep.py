@@ -52,12 +52,14 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import io
 import itertools
 import json
 import math
 import os
 import shutil
 import sys
+import tarfile
 import tempfile
 import time
 from contextlib import nullcontext
@@ -94,6 +96,11 @@ TRAINING_DEFAULTS = {"noise_std": 0.1}
 VARIANT_OPTIONS = {"timesteps": int, "batched": lambda v: v.lower() in ("1", "true", "yes"), "residual": str,
                    "residual_scale": float, "eval_freq": int, "yaml": str}
 FINAL = "agent"  # the directory of a trial's last checkpoint that holds its saved agent
+TRIAL_KEYS = ("kind", "algo", "seed", "scenario", "label", "options")  # of every trial's config (_trial_config)
+#: sarf-sweep's own files in a sweep's Tune directory: a subdirectory, because Tune copies every top-level
+#: .json and .pkl file of it down on a restore and back up, in place, at every save (tearable by a kill)
+STATE_DIR = "sarf_sweep"
+PIN = "tune_state.tar"  # in STATE_DIR: Tune's state files of its last save (_tune_state_pin)
 OBJECTIVE = "worst-joint rms_error_after_1s of the final agent, benchmark episode (training scenario, start reference)"
 
 
@@ -348,7 +355,12 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
     trainable = tune.with_resources(run_trial, {"cpu": 1})
     path = storage / name
     if tune.Tuner.can_restore(str(path)):
-        print(f"resuming sweep {name} from {path}", file=sys.stderr)
+        pinned = _unpin_tune_state(path)
+        _check_tune_state(path)
+        print(f"resuming sweep {name} from {path}" + (" (Tune's state as pinned at its last save)" if pinned else ""),
+              file=sys.stderr)
+        # no param_space: were Tune still to fall back to a new experiment, it would rerun every trial from
+        # scratch; without one that fallback runs an empty config, which _trial_config and _check_results refuse
         return tune.Tuner.restore(str(path), trainable=trainable, resume_errored=True)
     budget = spec.budget()
     common = {"kind": spec.kind, "hyperparams": spec.hyperparams, "checkpoint_freq": spec.checkpoint_freq,
@@ -371,27 +383,153 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
     run_config = tune.RunConfig(
         name=name, storage_path=str(storage), verbose=1,
         failure_config=tune.FailureConfig(max_failures=max_failures),
-        checkpoint_config=tune.CheckpointConfig(num_to_keep=2))
+        checkpoint_config=tune.CheckpointConfig(num_to_keep=2), callbacks=[_tune_state_pin()])
     tune_config = tune.TuneConfig(num_samples=spec.num_samples if spec.kind == "search" else 1, search_alg=search_alg,
                                   max_concurrent_trials=max_concurrent, trial_dirname_creator=_trial_dirname)
     return tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config)
 
 
 def _trial_config(config: dict) -> dict:
-    """A grid trial's config has its algo/seed/scenario/label under ``trial``; a search trial's at the top."""
-    return {**config, **config.get("trial", {})}
+    """A grid trial's config has its algo/seed/scenario/label under ``trial``; a search trial's at the top.
+    A config without them is refused: Ray Tune runs one when it gives up restoring a sweep and starts a new
+    experiment without the sweep's param_space (it does not keep it in ``tuner.pkl``)."""
+    merged = {**config, **config.get("trial", {})}
+    missing = [key for key in TRIAL_KEYS if key not in merged]
+    if missing:
+        shown = sorted(key for key in config if not key.startswith("__"))
+        raise ValueError(f"trial config with keys {shown} lacks {missing} (a sweep trial has {list(TRIAL_KEYS)}): "
+                         "Ray Tune did not restore the sweep's trials; look for 'Failed to restore the run state' "
+                         "in the driver's log")
+    return merged
+
+
+def _check_results(spec: SweepSpec, configs: list[dict], path: Path) -> None:
+    """The trials Tune returns must be the sweep's: a grid's every trial once, a search's ``num_samples`` draws
+    of its template. Anything else means Tune ran another experiment than the one it restored."""
+    if spec.kind == "grid":
+        got = sorted(json.dumps(config["trial"], sort_keys=True) for config in configs)
+        want = sorted(json.dumps(trial, sort_keys=True) for trial in spec.trials)
+        ok = got == want
+    else:
+        (template,) = spec.trials
+        ok = len(configs) == spec.num_samples and all(
+            all(config[key] == value for key, value in template.items()) for config in configs)
+    if not ok:
+        raise RuntimeError(f"Ray Tune returned {len(configs)} trial(s) from {path} that are not the sweep's "
+                           f"{spec.kind} of {spec.num_samples if spec.kind == 'search' else len(spec.trials)} trial(s); "
+                           "look for 'Failed to restore the run state' in the driver's log")
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def _claim(path: Path, spec: SweepSpec) -> None:
     """Record the sweep's definition in its directory, or check it against the one recorded: a name
     resumes the sweep it was given to, not another one."""
-    record = path / "sarf_sweep_spec.json"
+    record, legacy = path / STATE_DIR / "spec.json", path / "sarf_sweep_spec.json"
+    # sweeps started before the record moved out of Tune's reach (see STATE_DIR) are checked against theirs
+    existing = record if record.is_file() or not legacy.is_file() else legacy
     text = json.dumps(asdict(spec), sort_keys=True, indent=1, default=str) + "\n"
-    if record.is_file() and record.read_text() != text:
-        raise ValueError(f"sweep {path.name!r} in {path.parent} was started with other trials ({record}); "
+    if existing.is_file() and existing.read_text() != text:
+        raise ValueError(f"sweep {path.name!r} in {path.parent} was started with other trials ({existing}); "
                          "rerun its own command to resume it, or choose another --name")
-    path.mkdir(parents=True, exist_ok=True)
-    record.write_text(text)
+    record.parent.mkdir(parents=True, exist_ok=True)
+    _write_atomic(record, text.encode())
+
+
+def _session_files(directory: Path) -> list[Path]:
+    """Tune's experiment state of the newest session in ``directory`` and what Tune saved beside it in the
+    same save (the searcher's state: ``basic-variant-state-S.json``, ``search_gen_state-S.json``, ...)."""
+    states = sorted(directory.glob("experiment_state-*.json"))
+    if not states:
+        return []
+    session = states[-1].name[len("experiment_state-"):-len(".json")]
+    return sorted(p for p in directory.iterdir() if p.is_file() and p.name.endswith((f"-{session}.json", f"-{session}.pkl")))
+
+
+def _pin_tune_state(staging: Path, experiment: Path) -> None:
+    """Copy Tune's state files of one save from the driver's staging directory into one tar in the
+    experiment directory, replaced atomically: a pair that can never be torn or mixed."""
+    files = _session_files(staging)
+    if not files:
+        return
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w") as tar:
+        for file in files:
+            tar.add(file, arcname=file.name)
+    (experiment / STATE_DIR).mkdir(parents=True, exist_ok=True)
+    _write_atomic(experiment / STATE_DIR / PIN, buffer.getvalue())
+
+
+def _unpin_tune_state(path: Path) -> bool:
+    """Put the pinned state files (:func:`_pin_tune_state`) back in place of Tune's uploaded ones; False if
+    the sweep has no pin (started before pinning)."""
+    pin = path / STATE_DIR / PIN
+    if not pin.is_file():
+        return False
+    with tarfile.open(pin) as tar:
+        for member in tar.getmembers():
+            if not member.isfile() or Path(member.name).name != member.name or member.name.startswith("."):
+                raise ValueError(f"{pin}: unexpected member {member.name!r}; it holds only Tune's state files")
+            _write_atomic(path / member.name, tar.extractfile(member).read())
+    return True
+
+
+def _check_tune_state(path: Path) -> None:
+    """Refuse to restore from state files that do not load: Tune would log the error and start a new
+    experiment with empty trial configs instead of resuming."""
+    import ray.cloudpickle
+
+    files = _session_files(path)
+    if not files:
+        raise ValueError(f"sweep state in {path} has no experiment_state-*.json: Tune cannot restore it; "
+                         "remove the directory to start the sweep again, or choose another --name")
+    for file in files:
+        try:
+            if file.name.startswith("experiment_state-"):
+                for trial_state, _ in json.loads(file.read_text())["trial_data"]:
+                    _trial_config(json.loads(trial_state)["config"])
+            else:
+                ray.cloudpickle.loads(file.read_bytes())
+        except Exception as exc:  # whatever Tune would fail on, named with its file
+            raise ValueError(f"sweep state file {file} does not load ({type(exc).__name__}: {exc}): the driver was "
+                             f"probably killed while Ray Tune was writing it (a sweep started before sarf-sweep "
+                             f"pinned Tune's state in {STATE_DIR}/{PIN} has no copy to restore it from); "
+                             "remove the directory to start the sweep again, or choose another --name") from None
+
+
+def _tune_state_pin():
+    """A Tune callback that pins Tune's state (:func:`_pin_tune_state`) at every experiment save.
+
+    Tune writes its experiment state and its searcher's state into the driver's staging directory and then
+    uploads them, file by file and in place, from a background thread: a driver killed during that upload
+    leaves a torn file, or an experiment state newer than the searcher state beside it. Restoring from
+    the first, Tune gives up and starts a new experiment with an empty config; from the second, a grid
+    with ``--max-concurrent`` waits forever for a trial its searcher still counts as running. Tune calls
+    its callbacks' ``get_state`` after writing both files and before uploading them, which is the one
+    moment at which the pair in the staging directory is whole.
+
+    Defined here, not at module level, because the class subclasses Ray's and sarf_gym.sweep imports
+    without Ray; ``tuner.pkl`` keeps it (Ray's cloudpickle stores the class by value)."""
+    from ray import tune
+
+    class TuneStatePin(tune.Callback):
+        def __init__(self):
+            self._trials = []
+
+        def on_step_begin(self, iteration, trials, **info):
+            self._trials = trials  # Tune's own list: it holds every trial added later too
+
+        def get_state(self):
+            if self._trials:
+                storage = self._trials[0].storage
+                _pin_tune_state(Path(storage.experiment_driver_staging_path), Path(storage.experiment_fs_path))
+            return None  # nothing of its own to save
+
+    return TuneStatePin()
 
 
 def _install(src: Path, dest: Path) -> None:
@@ -431,9 +569,10 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
             import ray
 
             ray.shutdown()
+    configs = [_trial_config(result.config or {}) for result in results]
+    _check_results(spec, configs, storage / name)
     trials, errors = [], []
-    for result in results:
-        config = _trial_config(result.config)
+    for result, config in zip(results, configs):
         entry = {"algo": config["algo"], "scenario": config["scenario"], "seed": config["seed"],
                  "options": config["options"], "search": config.get("search"), "path": str(result.path)}
         if result.error is not None or not (result.metrics or {}).get("final"):

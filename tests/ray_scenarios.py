@@ -60,6 +60,19 @@ def wait_for(predicate, proc, what: str):
     raise TimeoutError(f"no {what} within {DEADLINE_S} s")
 
 
+def tear_tune_state(experiment: Path) -> list[str]:
+    """Cut Tune's newest experiment state and the searcher state saved with it to half their bytes: what a
+    driver killed while Tune uploads them leaves (it writes them in place, from a background thread, just
+    after the state the test waits for appears). The kill lands there only now and then; the torn files, always."""
+    states = sorted(experiment.glob("experiment_state-*.json"))
+    session = states[-1].name[len("experiment_state-"):-len(".json")]
+    torn = sorted(p for p in experiment.iterdir() if p.name.endswith((f"-{session}.json", f"-{session}.pkl")))
+    for path in torn:
+        data = path.read_bytes()
+        path.write_bytes(data[:len(data) // 2])
+    return [p.name for p in torn]
+
+
 def end_session(proc) -> None:
     """Wait for the driver's process group (Ray's processes share the driver's fate) to be gone; end what is left."""
     deadline = time.monotonic() + 30
@@ -102,13 +115,14 @@ def resume(work: Path) -> dict:
     os.kill(first.pid, signal.SIGKILL)  # the driver only: Ray's processes share its fate
     first.wait()
     end_session(first)
+    torn = tear_tune_state(storage / "resume")
     before = results(storage, "resume")
     final = sorted((storage / "resume" / finished).glob("checkpoint_*/agent/metadata.json"))[-1]
     snapshot = json.loads(final.read_text())
     second = sweep(args, log)
     code = second.wait(timeout=DEADLINE_S)
     end_session(second)
-    return {"finished_trial": finished, "reports_before": len(before[finished]),
+    return {"finished_trial": finished, "torn": torn, "reports_before": len(before[finished]),
             "reports_after": len(results(storage, "resume")[finished]), "finished_metadata": snapshot,
             "second_code": code, "log": log.read_text()[-4000:]}
 

@@ -161,6 +161,69 @@ def test_a_sweep_name_resumes_only_the_sweep_it_was_given_to(tmp_path):
     other = SweepSpec("grid", grid_trials(["ppo"], [0, 1, 2], ["paper-disturbed"], [parse_variant("{algo}")]))
     with pytest.raises(ValueError, match="sweep 'mine' in .* was started with other trials"):
         _claim(tmp_path / "mine", other)
+    # the record lives out of reach of Tune's in-place uploads; a sweep from before keeps its old record
+    assert not (tmp_path / "mine" / "sarf_sweep_spec.json").exists()
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "sarf_sweep_spec.json").write_text((tmp_path / "mine" / "sarf_sweep" / "spec.json").read_text())
+    _claim(tmp_path / "old", first)
+    with pytest.raises(ValueError, match=r"was started with other trials \(.*old/sarf_sweep/spec.json\)"):
+        _claim(tmp_path / "old", other)
+
+
+def test_a_trial_config_without_the_sweeps_keys_is_refused_by_name():
+    from sarf_gym.sweep import _trial_config
+
+    grid = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo",
+                                      "options": {}}}
+    assert _trial_config(grid)["algo"] == "ppo"
+    # what Ray Tune runs when it gives up restoring and starts a new experiment without a param_space
+    with pytest.raises(ValueError, match=r"trial config with keys \[\] lacks \['kind', 'algo', .*Failed to restore"):
+        _trial_config({"__trial_info__": object()})
+
+
+def test_the_results_must_be_the_sweeps_trials():
+    from sarf_gym.sweep import _check_results, _trial_config
+
+    trials = grid_trials(["ppo"], [0, 1], ["paper-disturbed"], [parse_variant("{algo}")])
+    spec = SweepSpec("grid", trials)
+    configs = [_trial_config({"kind": "grid", "trial": trial}) for trial in reversed(trials)]
+    _check_results(spec, configs, Path("x"))
+    for wrong in (configs[:1], [], configs + configs[:1]):
+        with pytest.raises(RuntimeError, match=r"not the sweep's grid of 2 trial\(s\)"):
+            _check_results(spec, wrong, Path("x"))
+    template = {"algo": "sac", "seed": 0, "scenario": "paper-disturbed", "label": "sac-search", "options": {}}
+    search = SweepSpec("search", [template], num_samples=2)
+    _check_results(search, [{**template, "kind": "search"}] * 2, Path("x"))
+    with pytest.raises(RuntimeError, match="not the sweep's search of 2"):
+        _check_results(search, [{**template, "kind": "search", "seed": 1}] * 2, Path("x"))
+
+
+def test_tunes_state_is_restored_from_its_pin_and_a_torn_one_is_refused(tmp_path):
+    from sarf_gym.sweep import PIN, STATE_DIR, _check_tune_state, _pin_tune_state, _unpin_tune_state
+
+    staging, experiment = tmp_path / "staging", tmp_path / "experiment"
+    staging.mkdir(), experiment.mkdir()
+    config = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo",
+                                        "options": {}}}
+    state = json.dumps({"trial_data": [[json.dumps({"config": config}), "{}"]]})
+    for session, text in (("2026-01-01_00-00-00", "old"), ("2026-01-02_00-00-00", state)):
+        (staging / f"experiment_state-{session}.json").write_text(text)
+        (staging / f"basic-variant-state-{session}.json").write_bytes(b"\x80\x04N.")  # pickle of None
+    (staging / "tuner.pkl").write_bytes(b"not a session file")
+    assert not _unpin_tune_state(experiment)  # a sweep from before pinning
+    _pin_tune_state(staging, experiment)
+    newest = ["basic-variant-state-2026-01-02_00-00-00.json", "experiment_state-2026-01-02_00-00-00.json"]
+    for name in newest:  # Tune's upload, cut by a kill
+        (experiment / name).write_bytes((staging / name).read_bytes()[:3])
+    with pytest.raises(ValueError, match=r"state-2026-01-02_00-00-00.json does not load .*killed"):
+        _check_tune_state(experiment)
+    assert _unpin_tune_state(experiment)
+    assert sorted(p.name for p in experiment.iterdir() if p.is_file()) == newest
+    _check_tune_state(experiment)
+    (experiment / newest[1]).write_text(json.dumps({"trial_data": [[json.dumps({"config": {}}), "{}"]]}))
+    with pytest.raises(ValueError, match=r"does not load \(ValueError: trial config with keys \[\] lacks"):
+        _check_tune_state(experiment)
+    assert (experiment / STATE_DIR / PIN).is_file()
 
 
 # --- with Ray, in a loopback-only network namespace --------------------------------------------------------
@@ -185,8 +248,11 @@ def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
 def test_a_killed_driver_resumes_the_sweep_without_rerunning_finished_trials(tmp_path):
     seen = in_namespace("resume", tmp_path)
     assert seen["second_code"] == 0, seen["log"]
+    # the scenario tore Tune's uploaded state (a kill during its upload): the rerun resumes from the pinned copy
+    assert {name.split("-")[0] for name in seen["torn"]} >= {"experiment_state", "basic"}, seen["torn"]
     log = (tmp_path / "sweep.log").read_text()
     assert log.count("resuming sweep resume from") == 1
+    assert "(Tune's state as pinned at its last save)" in log and "Failed to restore the run state" not in log, log
     # the restored experiment starts with the finished trial TERMINATED (the other may be PENDING or
     # already RUNNING when Tune prints its first status line: that is timing, not the contract)
     resumed = log[log.index("resuming sweep resume from"):]
