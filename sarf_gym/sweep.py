@@ -37,7 +37,9 @@ Where trials run: ``--address`` (default: a local Ray instance of ``--cpus`` CPU
 Resumable: the sweep's state lives in ``--storage`` (default ``agents/logs/sweeps``) under ``--name``
 (default: a hash of everything that defines the trials, so the same command finds the same sweep).
 Rerunning a killed driver's command restores the sweep (``Tuner.restore``): finished trials are not
-rerun, unfinished and errored ones continue from their last checkpoint. Fault tolerant: every
+rerun, unfinished and errored ones continue from their last checkpoint. Tune's state is restored from the copy
+the driver pins at every save (``sarf_sweep/tune_state.tar``), not from Tune's own upload, which a kill can leave
+torn (notes/reliability.md). Fault tolerant: every
 ``--checkpoint-freq`` agent steps a trial reports a checkpoint (model, optimiser, normalisation, replay
 buffer; :func:`sarf_gym.training.save_checkpoint`); a trial whose worker dies is retried from it, up to
 ``--max-failures`` times. A retried trial's metadata records ``resumed_from_timesteps``; its
