@@ -4,28 +4,27 @@ to torque.
 With ``action_map: inverse-dynamics`` (a training YAML key, recorded in the agent's metadata) the policy's
 action ``a`` in [-1, 1]^3 is a joint-acceleration command, and the arm gets the normalised torque
 
-    u = clip((M̂(q) x + Ĉ(q, q_d') q_d' + Ĝ + F̂(q_d')) / tau_lim, -1, 1),   x = a_lim clip(a, -1, 1)
+    u = clip((M̂(q) x + Ĉ(q, q') q' + Ĝ + F̂(q')) / tau_lim, -1, 1),   x = a_lim clip(a, -1, 1)
 
-with the nominal model of every classical agent (``env.unwrapped.nominal_plant``), ``q`` and the reference
-velocity ``q_d'`` as observed at the decision (float32), ``a_lim`` = 400 rad/s² (m/s² on joint 3), and the
-torque held as any action is. The policy's command is then the arm's acceleration up to the model's error
-and the disturbances: computed-torque's feedforward with the feedback left to the policy.
+with the nominal model of every classical agent (``env.unwrapped.nominal_plant``), ``q`` and ``q'`` as
+observed at the decision (float32, noise included), ``a_lim`` = 400 rad/s² (m/s² on joint 3), and the
+torque held as any action is: the nominal inverse dynamics, so that the policy's command is the arm's
+acceleration up to the model's error, the disturbances and the hold.
 
 Why (``notes/wide.md``): a memoryless policy's stiffness, measured, stays within 1.4-1.9x over the arm's
 configurations, where the inertia, and with it the sampled loop's margin, changes 3.9x; the policies
 chatter where the arm is light. In acceleration units a uniform gain is a stiffness that follows ``M(q)``,
 as a model-based law's ``M(q) K`` does. Measured choices:
 
-- ``M̂ x + Ĝ`` alone left joint 2 unable to follow: its viscous friction (12 N m s/rad, 38 N m at the
-  paper's reference) needs more than the command could give it through its small inertia.
-- Ĉ and F̂ at the measured velocity, held 10 ms, cancel the arm's own viscous damping, which is most of the
-  light mode's (inertia 0.07 kg m² at q2 = 0, time constant 6 ms against the 10 ms hold): an acceleration
-  PD through that map did not track at any gain; at the reference velocity it does.
+- ``M̂ x + Ĝ`` alone: an acceleration PD through it leaves joint 2 behind on paper-disturbed (0.75 rad at
+  k_p = 2e4 /s²): its viscous friction (12 N m s/rad, about 38 N m at the paper's reference) is left to the
+  command, which reaches joint 2 through its small inertia. Two PPO probes with it learned nothing.
 - ``a_lim``: an acceleration PD through this map at k_p = 2e4 /s², k_v = 150 /s reaches 1.1e-3 on
-  paper-disturbed with 1 torque reversal a second (1.8e-3 and 4 on multi-sine); with ``a_lim`` = 25 (the
-  heaviest mode's) the clip held it at 2.5e-2. 400 and 1500 gave the same.
+  paper-disturbed with 1 torque reversal a second (1.8e-3 and 3 on multi-sine); with ``a_lim`` = 25
+  rad/s² (the torque limit over the heaviest mode's inertia) it did not track. These are
+  ``python notes/wide/acceleration_pd.py``.
 
-It uses the nominal model and the reference: an agent trained with it is not model-free, and the fairness
+It uses the nominal model: an agent trained with it is not model-free, and the fairness
 table says so. One method, :meth:`InverseDynamicsMap.torque`, serves the training env
 (:class:`sarf_gym.envs.sb3.InverseDynamicsActions`) and the trained agent
 (:class:`sarf_gym.agents.rl.SB3Agent`), row by row: the same bits on each.
@@ -64,10 +63,10 @@ class InverseDynamicsMap:
 
     def torque(self, obs, action) -> np.ndarray:
         """The normalised torques (float32, shape ``(N, 3)``) for actions ``action`` (shape ``(N, 3)``) at the
-        observations ``obs`` (shape ``(N, k)``, k >= 15: the standard observation first, as the featured one
-        has it; q is entries 0-2, q_d' 9-11), one row at a time."""
+        observations ``obs`` (shape ``(N, k)``, k >= 6: q and q' first, as the standard and featured observations
+        have them), one row at a time."""
         obs = np.asarray(obs, dtype=np.float32)
         x = np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0).astype(np.float64) * self.acceleration_limit
-        states = obs[:, 0:12].astype(np.float64).tolist()
-        tau = [self._nominal(s[0:3], s[9:12], s[9:12], row) for s, row in zip(states, x.tolist())]
+        states = obs[:, 0:6].astype(np.float64).tolist()
+        tau = [self._nominal(s[0:3], s[3:6], s[3:6], row) for s, row in zip(states, x.tolist())]
         return np.clip(np.array(tau).reshape(-1, 3) / self.limit, -1.0, 1.0).astype(np.float32)

@@ -21,7 +21,7 @@ def nominal():
 
 
 def test_the_torque_is_the_nominal_inverse_dynamics_of_the_commanded_acceleration(nominal):
-    """Below saturation ``M̂(q)^-1 (tau - Ĉ(q, q_d') q_d' - Ĝ - F̂(q_d')) = a_lim a`` at every state: a uniform
+    """Below saturation ``M̂(q)^-1 (tau - Ĉ(q, q') q' - Ĝ - F̂(q')) = a_lim a`` at every state: a uniform
     gain in the action is a stiffness that follows the inertia (what a model-based law's M(q) K gives)."""
     plant, limit = nominal
     inverse = InverseDynamicsMap(plant, limit)
@@ -31,8 +31,8 @@ def test_the_torque_is_the_nominal_inverse_dynamics_of_the_commanded_acceleratio
     action = rng.uniform(-0.02, 0.02, (200, 3)).astype(np.float32)
     torque = inverse.torque(obs, action).astype(np.float64) * limit
     assert np.abs(torque / limit).max() < 1.0  # none saturated
-    q, qd_ref = obs[:, 0:3].astype(float), obs[:, 9:12].astype(float)
-    rest = (plant.coriolis_matrix(q, qd_ref) @ qd_ref[..., None])[..., 0] + plant.gravity(q) + plant.friction(qd_ref, 0.0)
+    q, qd = obs[:, 0:3].astype(float), obs[:, 3:6].astype(float)
+    rest = (plant.coriolis_matrix(q, qd) @ qd[..., None])[..., 0] + plant.gravity(q) + plant.friction(qd, 0.0)
     acceleration = np.linalg.solve(plant.mass_matrix(q), (torque - rest)[..., None])[..., 0]
     # float32 torques, through an inverse whose condition number reaches about 50 near q2 = 0
     np.testing.assert_allclose(acceleration, inverse.acceleration_limit * action, rtol=1e-4, atol=2e-4)
@@ -42,7 +42,7 @@ def test_the_torque_is_the_nominal_inverse_dynamics_of_the_commanded_acceleratio
 def test_commands_and_torques_saturate_at_their_limits(nominal):
     inverse = InverseDynamicsMap(*nominal)
     obs = np.zeros((3, 15), dtype=np.float32)
-    obs[2, 1] = 1.3  # at rest on a resting reference: no C or F
+    obs[2, 1] = 1.3  # at rest: no C or F
     big = inverse.torque(obs, np.float32([[3.0, -2.0, 9.0], [1.0, -1.0, 1.0], [1.0, 0.0, -0.1]]))
     np.testing.assert_array_equal(big[0], big[1])  # the command is clipped to [-1, 1] first
     assert big.dtype == np.float32 and np.abs(big).max() == 1.0

@@ -66,7 +66,7 @@ class SB3VecEnv(VecEnv):
 
 class InverseDynamicsActions(VecEnvWrapper):
     """The policy's actions as acceleration commands (:mod:`sarf_gym.action_maps`): each arm gets
-    ``InverseDynamicsMap.torque`` at its last observation (q and q_d' from its first 15 entries), with the nominal
+    ``InverseDynamicsMap.torque`` at the q and q' of its last observation (entries 0-5), with the nominal
     plant and torque limit of the batched env ``venv`` wraps."""
 
     def __init__(self, venv: SB3VecEnv):
