@@ -21,9 +21,14 @@ BINS = np.array([-1.5, -0.5, -0.1, 0.3, 0.7, 1.1, 1.5, 2.5])
 
 
 def action_at(agent, obs):
+    """The normalised torque the agent decides at ``obs``: its policy's action, through its action map if it has
+    one (an acceleration command, ``sarf_gym.action_maps``)."""
     x = agent.policy_input(obs)
     x = x if agent.normalizer is None else agent.normalizer.normalize_obs(x)
-    return np.asarray(deterministic_action(agent._policy, x, agent._device, agent._forward), dtype=float).reshape(3)
+    action = np.asarray(deterministic_action(agent._policy, x, agent._device, agent._forward), dtype=np.float32).reshape(3)
+    if agent.action_map is not None:
+        action = agent.action_map.torque(obs[None], action[None])[0]
+    return action.astype(float)
 
 
 def loop_gains(path, scenario):
