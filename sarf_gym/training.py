@@ -472,7 +472,7 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
            hyperparam_overrides) -> _Setup:
     """:func:`train`'s settings, or a ValueError naming the bad one (in this order: scenario, label, residual
     with the previous action, batched without a reward scale, an error integral on an env that steps more
-    often than the agent decides)."""
+    often than the agent decides, an action map it cannot train with)."""
     hp = {**load_hyperparams(hyperparams or algo), **(hyperparam_overrides or {})}
     kwargs, normalize, n_envs, n_timesteps = split_hyperparams(hp, algo)
     _check_policy_smoothness(kwargs, algo)
@@ -571,8 +571,7 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
                hyperparam_overrides)
     out = s.models / s.label / s.scenario / f"seed{seed}"
     logs = root / "agents" / "logs" / s.label / s.scenario / f"seed{seed}"
-    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize,
-                              s.action_map)
+    venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize, s.action_map)
     model = model_class(algo, s.kwargs)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
     callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
                                    observation=s.observation, action_map=s.action_map,

@@ -71,12 +71,13 @@ class _FixedPolicy:
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
 def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario):
     """Three batched arms at 100 Hz under :class:`InverseDynamicsActions` against three :class:`SB3Agent`
-    on the standard env at 100 Hz: the same observations bit for bit (so the same torques, and the agent's
-    previous action is the torque its training env observed)."""
+    on the standard env at 100 Hz, through two autoresets (0.3 s episodes): the same observations bit for
+    bit (so the same torques, the map applied at each new episode's first observation, and the agent's
+    previous action the torque its training env observed)."""
     from sarf_gym.envs.sb3 import InverseDynamicsActions, SB3VecEnv
     from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
-    slow = {"dt": 0.01, "substeps": 10}
+    slow = {"dt": 0.01, "substeps": 10, "horizon": 0.3}
     policy = _FixedPolicy(30)
     venv = InverseDynamicsActions(SB3VecEnv(ScaraRRPVectorEnv(
         num_envs=3, autoreset_mode="same_step", scenario=scenario, start="random", **slow, **SPEC)))
@@ -84,17 +85,23 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
     obs = venv.reset()
     batched = [obs[:, :15].copy()]
     for _ in range(80):
-        obs, *_ = venv.step(policy.predict(obs)[0])
-        batched.append(obs[:, :15].copy())
+        obs, _, dones, _ = venv.step(policy.predict(obs)[0])
+        batched.append(obs[:, :15].copy())  # where an arm's episode ended: its next episode's first observation
     for arm in range(3):
         env = make_eval_env(scenario, 0, "random", **slow)
         agent = SB3Agent(env, policy, action_repeat=1, observation=SPEC, action_map="inverse-dynamics")
         obs, info = env.reset(seed=7 + arm)
         agent.reset()
         single = [obs]
+        resets = 0
         for _ in range(80):
-            obs, *_, info = env.step(agent.act(obs, info))
+            obs, _, terminated, truncated, info = env.step(agent.act(obs, info))
+            if terminated or truncated:
+                obs, info = env.reset()
+                agent.reset()
+                resets += 1
             single.append(obs)
+        assert resets == 2
         np.testing.assert_array_equal(np.array(single), np.array(batched)[:, arm])
 
 
@@ -119,21 +126,25 @@ def test_bad_action_maps_are_refused_before_training(tmp_path):
         check_action_map(1)
 
 
-def test_a_trained_inertia_agent_records_its_map_loads_with_it_and_warm_starts_only_with_it(tmp_path):
+def test_a_trained_agent_records_its_map_loads_with_it_is_evaluated_with_it_and_warm_starts_only_with_it(tmp_path):
     from sarf_gym.training import WarmStartError, train
 
     tiny = {"eval_freq": 10**9, "progress_bar": False, "batched": True, "timesteps": 256}
-    path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia",
+    path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-acceleration",
                  hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
     meta = json.loads((path / "metadata.json").read_text())
     assert meta["action_map"] == "inverse-dynamics"
     env = make_eval_env("paper-disturbed", 0)
     agent = SB3Agent.load(path, env=env)
     assert isinstance(agent.action_map, InverseDynamicsMap)
+    from sarf_gym.evaluation.benchmark import Episode, build_agent
+
+    evaluated, _ = build_agent(Episode("ppo-acceleration", str(path), "paper-disturbed", "reference", 0), env)
+    assert isinstance(evaluated.action_map, InverseDynamicsMap)  # the main job's agent too
     with pytest.raises(WarmStartError, match="its action_map is 'inverse-dynamics', this training's None"):
         train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-torque", trained_agent=path,
               hyperparam_overrides={"n_envs": 2}, **tiny)
-    train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-inertia-again", trained_agent=path,
+    train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-acceleration-again", trained_agent=path,
           hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
     meta["action_map"] = "newton"
     (path / "metadata.json").write_text(json.dumps(meta))

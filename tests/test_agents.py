@@ -1,5 +1,7 @@
 """The agents on the paper-disturbed scenario, 5 s at 1 kHz: what the baseline must show."""
 
+import struct
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -309,7 +311,8 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
 @pytest.mark.parametrize("which", ["nominal", "frictionless", "heavy-payload's true arm"])
 def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(which):
     """NominalTorque (the classical agents' hot path) against nominal_torque on the plant's numpy methods:
-    equal bits on random states, on zero and negative-zero velocities and on float32 observation values."""
+    equal bits on random states, on zero and negative-zero velocities, on float32 observation values and on
+    float32 arrays."""
     from sarf_gym.agents.classical import NominalTorque, nominal_torque
 
     env = make_eval_env("heavy-payload", 0).unwrapped
@@ -323,8 +326,9 @@ def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(wh
             qd[rng.integers(3)] = (0.0, -0.0)[k % 8 // 4]
         if k % 3 == 0:  # what an agent gets from the float32 observation
             q, qd, y, x = (v.astype(np.float32).astype(float) for v in (q, qd, y, x))
-        args = [v.tolist() for v in (q, qd, y, x)]
-        assert fast(*args) == nominal_torque(plant, *args), args
+        args = [v.tolist() for v in (q, qd, y, x)] if k % 5 else [v.astype(np.float32) for v in (q, qd, y, x)]
+        # the bytes, so that -0.0 and 0.0 count as different
+        assert struct.pack("3d", *fast(*args)) == struct.pack("3d", *nominal_torque(plant, *args)), args
 
 
 def test_the_measured_loops_nominal_entries_are_the_plants_bit_for_bit():

@@ -3,10 +3,12 @@
     python notes/wide/acceleration_pd.py
 
 The map ``action_map: inverse-dynamics`` (sarf_gym.action_maps) is ``M̂(q) x + Ĉ(q, v) v + Ĝ + F̂(v)`` with
-``v = q'`` (the measured velocity). The others: ``v = q_d'`` (the reference velocity) and the inertia alone
-(``v = 0``: ``M̂ x + Ĝ``, what the first two PPO probes had). The command is ``x = clip(q_d'' - k_v e' - k_p e, -a_lim, a_lim)``,
-recomputed every 10 ms as a policy's would be. Cells: worst-joint RMS error after 1 s / torque reversals per
-second (notes/wide.md, "An acceleration action").
+``v = q'`` (the measured velocity): the "measured" rows, the map's formula at other ``a_lim`` (without its
+float32 cast of the command). The others: ``v = q_d'`` (the reference velocity) and ``v = 0``
+(``M̂ x + Ĝ``: the inertia and gravity; the first PPO probes had the inertia alone, ``M̂ x``).
+The command is ``x = clip(q_d'' - k_v e' - k_p e, -a_lim, a_lim)``, recomputed every 10 ms (10 control
+periods) as a policy's would be. Cells: worst-joint RMS error after 1 s / torque reversals per second
+(notes/wide.md, "An acceleration action").
 """
 
 from __future__ import annotations

@@ -48,7 +48,10 @@ class NominalTorque:
     of the cost. The plant's numpy methods build a dozen small arrays a call; here the entries are the same
     float operations on Python floats, written into two matrices kept between calls, and the two products go
     through numpy's matmul as there (its BLAS may round them otherwise than sequential float arithmetic does,
-    so they are not rewritten). ``tests/test_agents.py`` holds it to :func:`nominal_torque` bit for bit."""
+    so they are not rewritten). Its cos and sin are :mod:`math`'s, equal to numpy's on float64 here (as
+    :class:`~sarf_gym.agents.model_terms.ModelTerms` and :mod:`sarf_gym.agents.batched` assume; numpy's
+    AVX-512 routines may differ by an ulp). ``tests/test_agents.py`` holds it to :func:`nominal_torque` bit
+    for bit."""
 
     def __init__(self, plant):
         self.a, self.b, self.c, self.m3 = float(plant.a), float(plant.b), float(plant.c), float(plant.m3)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarf_gym.action_maps import InverseDynamicsMap, check_action_map
+from sarf_gym.action_maps import ACTION_MAPS, InverseDynamicsMap, check_action_map
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.features import (
     FEATURE_ONLY_OPTIONS,
@@ -118,7 +118,7 @@ def _check_metadata(meta: dict, meta_file: Path) -> None:
     try:
         check_action_map(meta.get("action_map"))
     except ValueError:
-        raise bad("action_map", "null or one of ['inverse-dynamics']") from None
+        raise bad("action_map", f"null or one of {list(ACTION_MAPS)}") from None
 
 
 def _trained_repeat(meta: dict) -> int | None:

@@ -80,7 +80,7 @@ def build_agent(episode: Episode, env):
     # writes them, so sharing them between episodes changes no number (a test holds this)
     agent = SB3Agent(env, loaded.model, normalizer=loaded.normalizer, action_repeat=loaded.action_repeat,
                      residual=loaded.metadata.get("residual"), label=loaded.name, metadata=loaded.metadata,
-                     observation=loaded.metadata.get("observation"))
+                     observation=loaded.metadata.get("observation"), action_map=loaded.metadata.get("action_map"))
     return agent, str(agent.metadata["seed"])
 
 
