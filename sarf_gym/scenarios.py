@@ -32,8 +32,9 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 #: Episodes longer than this (2**53) would lose the exactness of t = k dt and overflow the step counters.
 MAX_EPISODE_STEPS = 2**53
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
-#: The keys of ``reward_weights``: one per term, and "variation", the increment term's total-variation part.
-REWARD_WEIGHT_KEYS = (*REWARD_TERMS, "variation")
+#: The keys of ``reward_weights``: one per term, and "variation" and "acceleration_variation", parts of the
+#: increment term.
+REWARD_WEIGHT_KEYS = (*REWARD_TERMS, "variation", "acceleration_variation")
 REWARD_MODES = ("quadratic", "log")
 
 
@@ -111,8 +112,12 @@ class ScaraRRPConfig:
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
     change of the clipped action from the previous step (0 before the first step), and ``"variation"``
-    (default 0): a cost ``w sum_i |u_k,i - u_{k-1},i|``, the change's total variation (both in the
-    ``increment`` reward term).
+    (default 0): a cost ``w sum_i |u_k,i - u_{k-1},i|``, the change's total variation, and
+    ``"acceleration_variation"`` (default 0): a cost ``w sum_i |x_i|`` on the acceleration the change gives the
+    nominal arm, ``x = M̂(q)^-1 diag(torque_limit) (u_k - u_{k-1}) / 400`` (rad/s² over 400), which prices a
+    torque step of joint 1 or 2 about 5x higher where the arm is stretched (q2 = 0: 1.5 and 4.2 per unit of
+    change at the default limits) than at q2 = pi/2 (0.31 and 0.82) (all three in the ``increment`` reward
+    term; :func:`sarf_gym.task.tracking_cost`).
     """
 
     dt: float = 1e-3
@@ -239,7 +244,8 @@ def _reward_weights(weights) -> dict[str, float]:
     unknown = sorted(set(weights) - set(REWARD_WEIGHT_KEYS))
     if unknown:
         raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_WEIGHT_KEYS)}")
-    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0, "variation": 0.0}
+    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0, "variation": 0.0,
+              "acceleration_variation": 0.0}
     for key, value in weights.items():
         merged[key] = non_negative(f"reward_weights[{key!r}]", value)
     return merged
@@ -256,6 +262,17 @@ def _check_inertia(cfg: ScaraRRPConfig) -> None:
         raise ValueError(f"payload={cfg.payload!r} and mass_uncertainty={cfg.mass_uncertainty!r} make the arm's mass "
                          f"matrix numerically singular (det(M) at q2 = 0 is {ratio:.1e} of M11 M22, at least 1e-8 is "
                          "needed): keep payload and mass_uncertainty below about 1e7 kg")
+
+
+def _largest_acceleration_variation(cfg: ScaraRRPConfig) -> float:
+    """A bound on the ``acceleration_variation`` cost of one step (action changes of at most 2 per joint): the
+    nominal mass matrix's 2x2 block has its smallest determinant at cos q2 = +-1 and its entries are at most
+    a + 2b, c + b and c in size."""
+    plant = cfg.nominal_plant()
+    s1, s2, s3 = (float(v) / 400.0 for v in np.broadcast_to(np.asarray(cfg.torque_limit, dtype=float), (3,)))
+    det = plant.a * plant.c - plant.c ** 2 - plant.b ** 2
+    entries = (plant.c * s1 + (plant.c + plant.b) * (s1 + s2) + (plant.a + 2.0 * plant.b) * s2) / det
+    return 2.0 * (entries + s3 / plant.m3)
 
 
 def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
@@ -280,7 +297,8 @@ def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
         # the log reward's position term grows as log(e / sigma): a tiny sigma can overflow it
         tracking = float(np.sum(np.log1p(e / cfg.reward_sigma))) if cfg.reward == "log" else float(np.sum(e * e))
         cost = (weights["position"] * tracking + weights["velocity"] * float(np.sum(f * f))
-                + 3.0 * weights["torque"] + 12.0 * weights["increment"] + 6.0 * weights["variation"])
+                + 3.0 * weights["torque"] + 12.0 * weights["increment"] + 6.0 * weights["variation"]
+                + weights["acceleration_variation"] * _largest_acceleration_variation(cfg))
         # in the envs' order: the penalty's steps first, then the scale (a scale < 1 cannot undo an overflow)
         penalised = cost * (1.0 + cfg.max_episode_steps)
         cost = penalised * cfg.reward_scale if math.isfinite(penalised) else math.inf

@@ -218,7 +218,10 @@ def test_bad_formulation_options_are_named():
              ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0"),
              ({"reward_weights": {"variation": -1}}, r"reward_weights\['variation'\] must be a finite number >= 0"),
              ({"reward_weights": {"jerk": 1}}, r"unknown reward_weights key\(s\) \['jerk'\]; allowed: \['position', "
-                                               r"'velocity', 'torque', 'increment', 'variation'\]")]
+                                               r"'velocity', 'torque', 'increment', 'variation', "
+                                               r"'acceleration_variation'\]"),
+             ({"reward_weights": {"acceleration_variation": float("nan")}},
+              r"reward_weights\['acceleration_variation'\] must be a finite number >= 0")]
     for kwargs, message in cases:
         with pytest.raises(ValueError, match=message):
             make_config(**kwargs)
@@ -319,6 +322,41 @@ def test_the_wide_family_is_the_narrow_one_about_offsets_over_minus_1_to_2_and_m
     assert np.mean((q2 >= low) & (q2 <= high)) > 0.1  # the narrow family: 0.02
     # the chirp stays a kind outside both: a sweep, from below either family's lowest frequency
     assert min(j[2] for j in chirp_reference().joints) < wide.omega[0]
+
+
+def test_the_acceleration_variation_is_the_nominal_arms_acceleration_of_the_change():
+    """Against numpy's solve of the nominal mass matrix (an independent path: the plant's own M(q)), on the
+    single env and the batched one, at the state the reward sees, with non-default torque limits."""
+    w = {"position": 0.0, "velocity": 0.0, "torque": 0.0, "acceleration_variation": 0.7}
+    limit = np.array([80.0, 60.0, 40.0])
+    env = gym.make("ScaraRRP-v0", start="random", reward_weights=w, torque_limit=tuple(limit), reward_scale=0.5)
+    venv = gym.make_vec("ScaraRRP-v0", num_envs=1, vectorization_mode="vector_entry_point", start="random",
+                        reward_weights=w, torque_limit=tuple(limit), reward_scale=0.5)
+    env.reset(seed=4)
+    venv.reset(seed=4)
+    nominal = env.unwrapped.nominal_plant
+    previous = np.zeros(3)
+    for a in ([0.2, -0.4, 1.7], [0.1, 0.1, 0.1], [-0.3, 0.0, 0.2]):
+        action = np.array(a, np.float32)
+        _, reward, _, _, info = env.step(action)
+        _, batched_reward, *_ = venv.step(action[None])
+        u = np.clip(action.astype(float), -1, 1)
+        x = np.linalg.solve(nominal.mass_matrix(info["q"]), limit * (u - previous)) / 400.0
+        assert reward == pytest.approx(-0.5 * 0.7 * np.sum(np.abs(x)), rel=1e-12)
+        assert batched_reward[0] == reward
+        previous = u
+
+
+def test_the_acceleration_variation_prices_a_change_most_where_the_arm_is_light():
+    """A step of joint 2's torque costs 4.9x more with the arm stretched (q2 = 0) than folded to pi/2."""
+    def cost(q2):
+        env = gym.make("ScaraRRP-v0", reward_weights={"position": 0.0, "velocity": 0.0, "torque": 0.0,
+                                                      "acceleration_variation": 1.0}, friction=False,
+                       disturbance=False)
+        env.reset(seed=0, options={"q0": [0.0, q2, 0.0], "qd0": [0.0, 0.0, 0.0]})
+        return -env.step(np.array([0.0, 0.1, 0.0], np.float32))[4]["reward_terms"]["increment"]
+
+    assert cost(0.0) / cost(np.pi / 2) == pytest.approx(4.2180 / 0.8161, rel=1e-3)
 
 
 def test_the_variation_weight_prices_a_zigzag_that_the_squared_increment_leaves_nearly_free():

@@ -12,6 +12,7 @@ import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv, observe, observe_compiled
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
 from sarf_gym.scenarios import make_config
+from sarf_gym.task import inertia_constants
 
 BACKENDS = ["numba", "numpy"]
 
@@ -25,12 +26,15 @@ def singles(n, autoreset_mode="next_step", **kw):
     return gym.vector.SyncVectorEnv([lambda: gym.make("ScaraRRP-v0", **kw) for _ in range(n)], autoreset_mode=mode)
 
 
+#: The paper arm's nominal constants and torque limits, as the envs pass them to the reward's kernel.
+INERTIA = inertia_constants(make_config().nominal_plant(), (100.0, 100.0, 100.0))
 INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged")
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
 #: The learning formulation's options, all at once: random references, masses and mixed starts (the
 #: "randomised" scenario), the log reward with an increment penalty, features with the previous action.
 FORMULATION = {"scenario": "randomised", "reward": "log", "reward_sigma": 0.01, "reward_scale": 0.2,
-               "reward_weights": {"increment": 0.3, "variation": 0.1, "velocity": 0.0}, "tracking_features": True,
+               "reward_weights": {"increment": 0.3, "variation": 0.1, "acceleration_variation": 0.2, "velocity": 0.0},
+               "tracking_features": True,
                "observe_previous_action": True}
 
 
@@ -268,7 +272,7 @@ def test_compiled_kernels_equal_their_numpy_references():
         for name, fill in (("numpy", observe), ("numba", observe_compiled())):
             arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n), np.empty((n, 4))]
             fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), previous, inside, k,
-                 np.array([1.0, 0.01, 0.001, 0.5, 0.2]), sigma, scale, 3, *arrays)
+                 np.array([1.0, 0.01, 0.001, 0.5, 0.2, 0.3]), np.array(INERTIA), sigma, scale, 3, *arrays)
             outs[name] = arrays
         for x, y in zip(outs["numpy"], outs["numba"]):
             np.testing.assert_array_equal(x, y)

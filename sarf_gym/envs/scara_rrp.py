@@ -20,7 +20,7 @@ from sarf_gym.features import error_integral_step, feature_bounds, integral_deca
 from sarf_gym.integrator import make_scalar_stepper, saturate
 from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
-from sarf_gym.task import tracking_cost
+from sarf_gym.task import inertia_constants, tracking_cost
 from sarf_gym.trajectories import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 from sarf_gym.validation import non_negative
 
@@ -291,12 +291,13 @@ class ScaraRRPEnv(gym.Env):
     clipped to [-1, 1], ``u_prev`` the previous step's (0 after a reset) and the weights ``reward_weights``::
 
         r = -reward_scale * (w_position * P(e) + w_velocity * |e'|^2 + w_torque * |u|^2 + w_increment * |u - u_prev|^2
-                             + w_variation * sum_i |u_i - u_prev,i|)
+                             + w_variation * sum_i |u_i - u_prev,i| + w_acceleration_variation * sum_i |x_i|)
 
-    with ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
-    (``reward="log"``). Default weights 1, 0.01, 0.001, 0, 0; ``reward_scale`` 1. The reward uses the true
+    with ``x = M̂(q)^-1 diag(torque_limit) (u - u_prev) / 400`` (the acceleration the change gives the nominal arm,
+    over 400 rad/s²), ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
+    (``reward="log"``). Default weights 1, 0.01, 0.001, 0, 0, 0; ``reward_scale`` 1. The reward uses the true
     state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
-    (``position``, ``velocity``, ``torque``, ``increment``, the last with both change costs; they sum to the
+    (``position``, ``velocity``, ``torque``, ``increment``, the last with the three change costs; they sum to the
     reward up to rounding). The one definition of the cost is :func:`sarf_gym.task.tracking_cost`. A
     diverged step costs that step's cost times the steps left in the episode (see Episode End), so ending
     early never pays.
@@ -386,7 +387,8 @@ class ScaraRRPEnv(gym.Env):
         self._torque_limit = cfg.torque_limit
         w = cfg.reward_weights
         self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
-                                       w["variation"],
+                                       w["variation"], w["acceleration_variation"],
+                                       inertia_constants(self.nominal_plant, cfg.torque_limit),
                                        cfg.reward_sigma if cfg.reward == "log" else 0.0)
         self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
@@ -515,7 +517,7 @@ class ScaraRRPEnv(gym.Env):
         e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
         obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, (e1, e2, e3))
         position, velocity, effort, increment = self._cost(
-            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3)
+            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3, math.cos(q2))
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
         factor = float(1 + max(self.max_episode_steps - k, 0)) if terminated else 1.0

@@ -37,7 +37,7 @@ from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.features import error_integral_step, integral_decay, tracking_features
 from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
 from sarf_gym.scenarios import REWARD_TERMS, make_config
-from sarf_gym.task import observe, observe_compiled
+from sarf_gym.task import inertia_constants, observe, observe_compiled
 from sarf_gym.trajectories import SineFamily, sine_rows
 from sarf_gym.validation import integer
 
@@ -187,8 +187,9 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._h = cfg.dt / cfg.substeps
         self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
         w = cfg.reward_weights
-        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"], w["variation"]],
-                                 dtype=np.float64)
+        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"], w["variation"],
+                                  w["acceleration_variation"]], dtype=np.float64)
+        self._inertia = np.array(inertia_constants(self.nominal_plant, cfg.torque_limit), dtype=np.float64)
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
@@ -491,7 +492,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         reward = np.empty(n)
         terms = np.empty((n, 4))
         self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, previous, inside, self._k,
-                         self._weights, self._sigma, self.config.reward_scale, self._penalty_steps, buf, obs,
+                         self._weights, self._inertia, self._sigma, self.config.reward_scale, self._penalty_steps, buf, obs,
                          reward, terms)
         if rows is not None:
             terms[:] = 0.0
