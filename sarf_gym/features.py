@@ -44,6 +44,12 @@ constant ``tau`` (``error_integral_time``). A memoryless policy leaves an error 
 disturbance ``d`` it cannot see; the integral lets it cancel ``d`` as a PI law does. The zoom bounds the wind-up
 after a large error (a start at rest), and the leak forgets it in a few ``tau``. :func:`error_integral_step`
 is the one definition, used by the single env, the batched env and :class:`sarf_gym.agents.rl.SB3Agent`.
+
+The velocity change is a frame of memory (option ``observe_velocity_change``): the observed ``q'`` minus the
+one observed at the agent's previous step (0 on an episode's first observation), last in the vector. Over
+one decision it is the arm's acceleration times the decision period, so with the previous action (the
+torque that caused it) a policy can see the disturbance, as a disturbance observer does, within one step
+instead of through the error it leaves. A trained agent takes its previous decision's observation.
 """
 
 from __future__ import annotations
@@ -62,10 +68,10 @@ OBS_SIZE = 15
 OBSERVATION_DEFAULTS = MappingProxyType({
     "tracking_features": False, "feature_scales": [0.02, 0.2], "observe_previous_action": False,
     "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
-    "scheduled_errors": False})
+    "scheduled_errors": False, "observe_velocity_change": False})
 OBSERVATION_OPTIONS = tuple(OBSERVATION_DEFAULTS)
 #: The options that change the featured observation only: each needs ``tracking_features``.
-FEATURE_ONLY_OPTIONS = ("observe_error_integral", "invariant_positions", "scheduled_errors")
+FEATURE_ONLY_OPTIONS = ("observe_error_integral", "invariant_positions", "scheduled_errors", "observe_velocity_change")
 #: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
 _KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 
@@ -77,11 +83,12 @@ def observation_options(config) -> dict:
 
 
 def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False,
-                 scheduled_errors: bool = False) -> int:
+                 scheduled_errors: bool = False, velocity_change: bool = False) -> int:
     """Length of the observation with the features (27, or 23 with invariant positions; 3 more with the
-    previous action, 3 with the integral, 6 with the scheduled errors)."""
+    previous action, 3 with the integral, 6 with the scheduled errors, 3 with the velocity change)."""
     base = OBS_SIZE - 4 if invariant_positions else OBS_SIZE
-    return base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0) + (6 if scheduled_errors else 0)
+    return (base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0) + (6 if scheduled_errors else 0)
+            + (3 if velocity_change else 0))
 
 
 def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -94,14 +101,16 @@ def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None,
-                      invariant_positions: bool = False, scheduled_errors: bool = False) -> np.ndarray:
+                      invariant_positions: bool = False, scheduled_errors: bool = False,
+                      previous_velocity=None) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
     ``previous_action`` (shape ``(..., 3)``, the agent's previous clipped action; zeros before its first)
     is appended when given, then ``error_integral`` (shape ``(..., 3)``, from :func:`error_integral_step`
     on this ``obs``); ``scales`` are ``(s_e, s_v)``. ``invariant_positions`` replaces ``q`` and ``q_d`` by
-    ``cos q2, sin q2``; ``scheduled_errors`` adds the zoomed errors times ``cos q2`` (see the module's
-    docstring).
+    ``cos q2, sin q2``; ``scheduled_errors`` adds the zoomed errors times ``cos q2``; with
+    ``previous_velocity`` (the float32 q' of the agent's previous observation; this one's before its first)
+    the change ``q' - previous_velocity`` comes last (see the module's docstring).
     """
     x, e, ed = _errors(obs)
     cos_q2 = np.cos(x[..., 1:2]) if invariant_positions or scheduled_errors else None  # per decision: only if used
@@ -111,6 +120,8 @@ def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integ
     for extra in (previous_action, error_integral):
         if extra is not None:
             parts.append(np.broadcast_to(np.asarray(extra, dtype=np.float64), e.shape))
+    if previous_velocity is not None:
+        parts.append(x[..., 3:6] - np.asarray(previous_velocity, dtype=np.float32).astype(np.float64))
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
@@ -128,7 +139,8 @@ def error_integral_step(integral, obs, decay: float, error_scale: float) -> np.n
 
 
 def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool, error_integral: bool = False,
-                   invariant_positions: bool = False, scheduled_errors: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                   invariant_positions: bool = False, scheduled_errors: bool = False,
+                   velocity_change: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]
@@ -138,4 +150,7 @@ def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool, err
     head_low = [low] if not invariant_positions else [-np.ones(2), low[_KEPT_BY_INVARIANT]]
     hi = [*head_high, e_high, ed_high, unit, unit] + extra
     lo = [*head_low, -e_high, -ed_high, -unit, -unit] + [-u for u in extra]
+    if velocity_change:
+        hi.append(2.0 * high[3:6])
+        lo.append(-2.0 * high[3:6])
     return np.concatenate(lo), np.concatenate(hi)

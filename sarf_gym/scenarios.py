@@ -100,7 +100,7 @@ class ScaraRRPConfig:
     observe_previous_action  False         append the previous (clipped) action (3 more entries)
     observe_error_integral   False         append a leaky integral of tanh(e / s_e), in [-1, 1]
                                            (3 more entries, after the previous action; needs
-                                           tracking_features): the formulation's one memory
+                                           tracking_features): a memory of the errors
     error_integral_time      1.0           the integral's time constant tau (s)
     invariant_positions      False         replace q and q_d in the features by cos q2, sin q2
                                            (23 entries; the dynamics depend on nothing else of
@@ -108,6 +108,9 @@ class ScaraRRPConfig:
     scheduled_errors         False         append tanh(e / s_e), tanh(e' / s_v) times cos q2 (6
                                            more entries, after the zoomed errors; needs
                                            tracking_features): the inertia is affine in cos q2
+    observe_velocity_change  False         append q' minus the q' observed at the previous step (3
+                                           more entries, last; needs tracking_features): one frame
+                                           of memory, the acceleration over a step
     =======================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
@@ -153,6 +156,7 @@ class ScaraRRPConfig:
     error_integral_time: float = 1.0
     invariant_positions: bool = False
     scheduled_errors: bool = False
+    observe_velocity_change: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, ScaraPlant):
@@ -203,7 +207,7 @@ class ScaraRRPConfig:
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions",
-                     "scheduled_errors"):
+                     "scheduled_errors", "observe_velocity_change"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
         for name in FEATURE_ONLY_OPTIONS:

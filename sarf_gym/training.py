@@ -499,9 +499,10 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
                              f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
                              f"{repeat} changes the reward's scale")
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
-    if config.observe_error_integral and repeat > 1 and not (batched and residual_meta is None):
-        # the env advances it once per env step, a trained agent once per decision (SB3Agent)
-        raise ValueError(f"observe_error_integral with an action repeat of {repeat} trains only on the batched env "
+    per_step = [name for name in ("observe_error_integral", "observe_velocity_change") if getattr(config, name)]
+    if per_step and repeat > 1 and not (batched and residual_meta is None):
+        # the env advances them once per env step, a trained agent once per decision (SB3Agent)
+        raise ValueError(f"{per_step[0]} with an action repeat of {repeat} trains only on the batched env "
                          "(--batched) without a residual, where one env step is one decision")
     action_map = _checked_action_map(hp, batched, residual_meta, config)
     return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,

@@ -27,12 +27,15 @@ def test_check_env_passes_with_every_formulation_option():
                {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True},
                {**FORMULATION, "scenario": "randomised", "scheduled_errors": True},
                {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True,
-                "scheduled_errors": True}):
+                "scheduled_errors": True},
+               {**FORMULATION, "observe_velocity_change": True, "scenario": "noisy"},
+               {"tracking_features": True, "observe_error_integral": True, "observe_velocity_change": True}):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
         obs, _ = env.reset(seed=0)
         expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False),
-                                kw.get("invariant_positions", False), kw.get("scheduled_errors", False))
+                                kw.get("invariant_positions", False), kw.get("scheduled_errors", False),
+                                kw.get("observe_velocity_change", False))
         assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
 
@@ -123,6 +126,30 @@ def _integral_reference(observations, dt, tau, s_e):
         u = [a * u[i] + (1.0 - a) * math.tanh(e[i] / s_e) for i in range(3)]
         out.append(u)
     return np.array(out)
+
+
+@pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])
+def test_the_velocity_change_is_the_observed_velocity_minus_the_last_one_reset_per_episode(scenario):
+    """Last in the featured observation: q' (as observed, noise included) minus the previous observation's,
+    0 at every reset; the rest of the observation is unchanged."""
+    plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10)
+    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10,
+                        tracking_features=True, observe_previous_action=True, observe_error_integral=True,
+                        observe_velocity_change=True)
+    rng = np.random.default_rng(2)
+    for seed in (5, 6):
+        o1, _ = plain.reset(seed=seed)
+        o2, _ = featured.reset(seed=seed)
+        np.testing.assert_array_equal(o2[33:36], 0.0)
+        for _ in range(40):
+            a = rng.uniform(-1.0, 1.0, 3).astype(np.float32)
+            last = o1
+            o1, *_ = plain.step(a)
+            o2, *_ = featured.step(a)
+            np.testing.assert_array_equal(o2[:30], tracking_features(o1, np.clip(a, -1, 1)))
+            np.testing.assert_array_equal(o2[33:36], (o1[3:6].astype(float) - last[3:6]).astype(np.float32))
+            assert featured.observation_space.contains(o2)
+        assert np.abs(o2[33:36]).max() > 1e-3
 
 
 @pytest.mark.parametrize("scenario", ["paper-disturbed", "noisy"])

@@ -296,12 +296,51 @@ def test_an_agent_with_an_error_integral_computes_what_its_training_env_observed
     np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(decisions))
 
 
-def test_an_error_integral_under_an_action_repeat_trains_only_on_the_batched_env(tmp_path):
+def test_an_agent_with_the_velocity_change_computes_what_its_training_env_observed():
+    """On a 100 Hz env (one step one decision, as the batched training env) the agent's velocity change gives
+    the featured env's torques bit for bit; on the 1 kHz evaluation env with a hold of 10 its policy sees q'
+    minus the previous decision's observed q' (0 at the first)."""
+    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
+            "observe_velocity_change": True}
+    policy = _FixedPolicy(33)
+    slow = {"dt": 0.01, "substeps": 10}
+    featured = gym.make("ScaraRRP-v0", scenario="noisy", start="random", **slow, **spec)
+    obs, _ = featured.reset(seed=4)
+    torques = []
+    for _ in range(60):
+        obs, *_, info = featured.step(policy.predict(obs)[0])
+        torques.append(info["torque"])
+    assert np.abs(obs[30:33]).max() > 1e-3
+    env = make_eval_env("noisy", 0, "random", **slow)
+    agent = SB3Agent(env, policy, action_repeat=1, observation=spec)
+    obs, info = env.reset(seed=4)
+    agent.reset()
+    for k in range(60):
+        obs, *_, info = env.step(agent.act(obs, info))
+        np.testing.assert_array_equal(info["torque"], torques[k])
+
+    seen = []
+    recording = _FixedPolicy(33)
+    recording.predict = lambda x, deterministic=True: (seen.append(x) or policy.predict(x))
+    env = make_eval_env("paper-disturbed", 0, "random")
+    agent = SB3Agent(env, recording, action_repeat=10, observation=spec)
+    obs, info = env.reset(seed=2)
+    agent.reset()
+    decisions, last = [], None
+    for k in range(300):
+        if k % 10 == 0:
+            decisions.append((obs[3:6].astype(float) - (obs[3:6] if last is None else last)).astype(np.float32))
+            last = obs[3:6].copy()
+        obs, *_, info = env.step(agent.act(obs, info))
+    np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(decisions))
+
+
+@pytest.mark.parametrize("option", ["observe_error_integral", "observe_velocity_change"])
+def test_a_per_step_memory_under_an_action_repeat_trains_only_on_the_batched_env(tmp_path, option):
     from sarf_gym.training import train
 
-    overrides = {"env_kwargs": {"scenario": "randomised", "tracking_features": True, "observe_error_integral": True}}
-    with pytest.raises(ValueError, match="observe_error_integral with an action repeat of 10 trains only on the "
-                                         "batched env"):
+    overrides = {"env_kwargs": {"scenario": "randomised", "tracking_features": True, option: True}}
+    with pytest.raises(ValueError, match=f"{option} with an action repeat of 10 trains only on the batched env"):
         train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, hyperparam_overrides=overrides)
 
 
@@ -309,7 +348,7 @@ def test_observation_specs_are_checked():
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):
         SB3Agent(env, _FixedPolicy(15), observation={"frames": 4})
-    for option in ("observe_error_integral", "invariant_positions", "scheduled_errors"):
+    for option in ("observe_error_integral", "invariant_positions", "scheduled_errors", "observe_velocity_change"):
         with pytest.raises(ValueError, match=f"a trained agent's {option} needs its tracking_features"):
             SB3Agent(env, _FixedPolicy(15), observation={option: True})
     with pytest.raises(ValueError, match="a residual agent cannot observe its previous action"):

@@ -110,6 +110,8 @@ def assert_same_dicts(a, b):
     {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
     {**FORMULATION, "scenario": "randomised", "start": "mixed", "invariant_positions": True},
     {**FORMULATION, "scenario": "randomised", "start": "mixed", "scheduled_errors": True, "invariant_positions": True},
+    {**FORMULATION, "scenario": "noisy", "dt": 0.01, "substeps": 10, "observe_velocity_change": True,
+     "observe_error_integral": True},
 ])
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6
@@ -130,7 +132,7 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
 
 
 @pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines",
-                                              "observe_error_integral": True}])
+                                              "observe_error_integral": True, "observe_velocity_change": True}])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5

@@ -238,6 +238,7 @@ class SB3Agent(Agent):
         # the integral advances once per decision, as on the batched env it was trained on (one step per hold)
         self._decay = integral_decay(self.action_repeat * self.dt, self.observation["error_integral_time"])
         self._integral = np.zeros(3)
+        self._observed_velocity = None  # q' at the previous decision (observe_velocity_change)
         self._k = 0
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
@@ -271,6 +272,7 @@ class SB3Agent(Agent):
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
         self._integral = np.zeros(3)
+        self._observed_velocity = None
         self._ramp_from = np.zeros(3, dtype=np.float32)
         self._k = 0
         # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is
@@ -294,9 +296,13 @@ class SB3Agent(Agent):
         integral = None
         if spec["observe_error_integral"]:
             self._integral = integral = error_integral_step(self._integral, obs, self._decay, spec["feature_scales"][0])
+        previous_velocity = None
+        if spec["observe_velocity_change"]:  # the change since the previous decision, as the batched env saw it
+            previous_velocity = obs[3:6] if self._observed_velocity is None else self._observed_velocity
+            self._observed_velocity = np.array(obs[3:6], dtype=np.float32)
         return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
                                  spec["feature_scales"], integral, spec["invariant_positions"],
-                                 spec["scheduled_errors"])
+                                 spec["scheduled_errors"], previous_velocity)
 
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness

@@ -409,8 +409,9 @@ class ScaraRRPEnv(gym.Env):
         self._obs_high = high
         if self._features:
             low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral,
-                                       cfg.invariant_positions, cfg.scheduled_errors)
+                                       cfg.invariant_positions, cfg.scheduled_errors, cfg.observe_velocity_change)
         self._integral = np.zeros(3) if cfg.observe_error_integral else None
+        self._observed_velocity = None  # the last observation's q' (observe_velocity_change)
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
@@ -476,6 +477,7 @@ class ScaraRRPEnv(gym.Env):
         self._previous = (0.0, 0.0, 0.0)
         if self._integral is not None:
             self._integral = np.zeros(3)
+        self._observed_velocity = None
         obs, info = self._observe(0.0, ref0, (0.0, 0.0, 0.0), False)
         info["reward_terms"] = dict.fromkeys(REWARD_TERMS, 0.0)
         if self.render_mode == "human":
@@ -575,9 +577,13 @@ class ScaraRRPEnv(gym.Env):
             cfg = self.config
             if self._integral is not None:
                 self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
+            previous_velocity = None
+            if cfg.observe_velocity_change:
+                previous_velocity = obs[3:6] if self._observed_velocity is None else self._observed_velocity
+                self._observed_velocity = obs[3:6].copy()
             obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
                                     cfg.feature_scales, self._integral, cfg.invariant_positions,
-                                    cfg.scheduled_errors)
+                                    cfg.scheduled_errors, previous_velocity)
         self._last_reference = ref
         info = {
             "t": t,

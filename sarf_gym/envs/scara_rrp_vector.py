@@ -233,6 +233,9 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._sine_params = np.zeros((n, 3, 1 + 3 * self._sine_width))
         self._previous = np.zeros((n, 3))
         self._integral = np.zeros((n, 3)) if cfg.observe_error_integral else None
+        # observe_velocity_change: each env's last observed q', and whether its episode has not been observed yet
+        self._observed_velocity = np.zeros((n, 3), dtype=np.float32)
+        self._unobserved = np.ones(n, dtype=bool)
         self._q = np.zeros((n, 3))
         self._qd = np.zeros((n, 3))
         self._k = np.zeros(n, dtype=np.int64)
@@ -301,6 +304,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._previous[rows] = 0.0
         if self._integral is not None:
             self._integral[rows] = 0.0
+        self._unobserved[rows] = True
 
     def reset(self, *, seed=None, options: dict | None = None):
         """Reset every env, or those of ``options["reset_mask"]`` (a bool array, as ``SyncVectorEnv``).
@@ -346,6 +350,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._previous[mask] = 0.0
         if self._integral is not None:
             self._integral[mask] = 0.0
+        self._unobserved[mask] = True
         self._needs_reset[mask] = False
         self._started = True
         previous = self._last_obs
@@ -472,7 +477,8 @@ class ScaraRRPVectorEnv(VectorEnv):
             obs[rows, 0:6] = noisy[rows]
 
     def _featured(self, obs, rows):
-        """The tracking features of ``obs``; the error integral advances for ``rows`` only (all by default)."""
+        """The tracking features of ``obs``; the error integral and the last observed velocity advance for
+        ``rows`` only (all by default)."""
         cfg = self.config
         if self._integral is not None:
             advanced = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
@@ -480,8 +486,15 @@ class ScaraRRPVectorEnv(VectorEnv):
                 self._integral = advanced
             else:
                 self._integral[rows] = advanced[rows]
+        previous_velocity = None
+        if cfg.observe_velocity_change:
+            velocity = obs[:, 3:6]
+            previous_velocity = np.where(self._unobserved[:, None], velocity, self._observed_velocity)
+            sel = slice(None) if rows is None else rows
+            self._observed_velocity[sel] = velocity[sel]
+            self._unobserved[sel] = False
         return tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales,
-                                 self._integral, cfg.invariant_positions, cfg.scheduled_errors)
+                                 self._integral, cfg.invariant_positions, cfg.scheduled_errors, previous_velocity)
 
     def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):
         """Observation, info and reward of every env; observation noise is drawn for ``rows`` only (all by
