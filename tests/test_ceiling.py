@@ -18,6 +18,22 @@ def test_stiffness_buys_precision_and_the_disturbance_is_what_is_left():
     assert plain[1000.0][2] < 10 < unstable[6000.0][2]  # a stable hold reverses at the reference's extrema
 
 
+def test_one_frame_of_memory_reads_most_of_the_disturbance():
+    """The disturbance read from the held torque and the velocity change over one decision (what a policy
+    observing both could compute) buys, at k_p = 1000, a third of the memoryless error, against a sixth for
+    the true disturbance; the two options exclude each other."""
+    kw = {"horizon": 2.0, "max_episode_steps": 2000}
+    plain = ceiling((1000.0,), damping=(12.0, 20.0), **kw)
+    read = ceiling((1000.0,), damping=(12.0, 20.0), estimated_disturbance=True, **kw)
+    known = ceiling((1000.0,), damping=(12.0, 20.0), known_disturbance=True, **kw)
+    assert known[1000.0][0] < read[1000.0][0] < plain[1000.0][0] / 2.5
+    from sarf_gym.evaluation.ceiling import HeldFeedback
+    from sarf_gym.evaluation.rollout import make_eval_env
+
+    with pytest.raises(ValueError, match="known_disturbance and estimated_disturbance exclude each other"):
+        HeldFeedback(make_eval_env("paper-disturbed", 0), 1000.0, known_disturbance=True, estimated_disturbance=True)
+
+
 def test_the_cli_measures_the_scenario_it_is_given(capsys):
     assert main(["--gains", "300", "--scenario", "chirp"]) == 0
     out = capsys.readouterr().out

@@ -284,6 +284,8 @@ class ScaraRRPEnv(gym.Env):
     positions ``q``, ``q_d`` by ``cos q2, sin q2`` (23 entries before the options), what the dynamics depend
     on of them. ``scheduled_errors=True`` puts 6 more after the zoomed errors: ``tanh(e / s_e)`` and
     ``tanh(e' / s_v)`` times ``cos q2``, in which a stiffness that follows the inertia ``M(q)`` is linear.
+    ``observe_velocity_change=True`` appends 3 more, last: the observed ``q'`` minus the previous step's (0
+    after a reset), one frame of memory from which, with the previous action, the disturbance can be read.
 
     ## Rewards
 

@@ -7,7 +7,13 @@ measures that ceiling with the best such law we know, the nominal model plus a s
 
     Gamma = M^(q) q_d'' + C^(q, q') q_d' + G^ + F^(q') - k_p e - k_v e'      (held for ``hold`` periods)
 
-and, as the bound memory could buy, the same law told the true disturbance (``known_disturbance``).
+and, as the bound memory could buy, the same law told the true disturbance (``known_disturbance``), or
+given one frame of memory (``estimated_disturbance``): the disturbance read, as a disturbance observer
+reads it, from the torque it held over the last decision and the velocity change over it,
+
+    d^ = Gamma_prev - (M^(q) (q'_k - q'_k-1) / (hold dt) + C^(q, q') q' + G^ + F^(q'))
+
+what a policy that observes its previous action and ``observe_velocity_change`` could compute.
 ``python -m sarf_gym.evaluation.ceiling [--scenario S]`` prints the worst-joint RMS error after 1 s on
 paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
 velocity gain on a grid and that law's torque reversals per second (the figures in notes/rl.md).
@@ -34,12 +40,19 @@ class HeldFeedback(Agent):
 
     name = "held-feedback"
 
-    def __init__(self, env, k_p: float, k_v: float = 10.0, hold: int = 10, known_disturbance: bool = False):
+    def __init__(self, env, k_p: float, k_v: float = 10.0, hold: int = 10, known_disturbance: bool = False,
+                 estimated_disturbance: bool = False):
         super().__init__(env)
+        if known_disturbance and estimated_disturbance:
+            raise ValueError("known_disturbance and estimated_disturbance exclude each other: choose one")
         self.k_p, self.k_v, self.hold = float(k_p), float(k_v), int(hold)
         self.plant = env.unwrapped.nominal_plant
         self.true_plant = env.unwrapped.plant
         self.known_disturbance = known_disturbance
+        self.estimated_disturbance = estimated_disturbance
+        self._period = self.hold * env.unwrapped.dt
+        self._limit = np.asarray(env.unwrapped.config.torque_limit, dtype=float)
+        self._last_velocity = None
         self.uses_privileged_info = known_disturbance
         self.needs_info = known_disturbance
         self._held, self._k = None, 0
@@ -47,6 +60,7 @@ class HeldFeedback(Agent):
     def reset(self, seed=None) -> None:
         super().reset(seed)
         self._held, self._k = None, 0
+        self._last_velocity = None
 
     def act(self, obs, info) -> np.ndarray:
         if self._k % self.hold == 0:
@@ -56,14 +70,26 @@ class HeldFeedback(Agent):
             if self.known_disturbance:  # what a memory of the disturbance could at best supply
                 p, t = self.true_plant, info["t"]
                 tau += p.disturbance(t) + p.friction_disturbance * math.sin(p.friction_disturbance_frequency * t)
+            if self.estimated_disturbance:
+                tau += self._estimate(o)
             self._held = self.torque_to_action(*tau)
         self._k += 1
         return self._held.copy()
 
+    def _estimate(self, o) -> np.ndarray:
+        """The disturbance over the last hold, from the torque held and the velocity change (0 at the first)."""
+        velocity = np.array(o[3:6])
+        last, self._last_velocity = self._last_velocity, velocity
+        if last is None:
+            return np.zeros(3)
+        acceleration = (velocity - last) / self._period
+        applied = np.clip(self._held, -1.0, 1.0) * self._limit
+        return applied - np.array(nominal_torque(self.plant, o[0:3], velocity, velocity, acceleration))
+
 
 def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
             scenario: str = "paper-disturbed", start: str = "reference", known_disturbance: bool = False,
-            **env_options) -> dict[float, tuple[float, float, float]]:
+            estimated_disturbance: bool = False, **env_options) -> dict[float, tuple[float, float, float]]:
     """For each stiffness ``k_p`` of ``gains``, ``(error, k_v, reversals)``: the smallest worst-joint RMS error
     after 1 s of :class:`HeldFeedback` over the velocity gains ``damping``, the ``k_v`` that gives it, and that
     law's worst-joint torque reversals per second (the smoothness the RL aims ask beside the precision)."""
@@ -72,7 +98,9 @@ def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0,
         best = (math.inf, math.nan, math.nan)
         for k_v in damping:
             env = make_eval_env(scenario, 0, start, **env_options)
-            metrics = episode_metrics(rollout(env, HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance), 0))
+            agent = HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance,
+                                 estimated_disturbance=estimated_disturbance)
+            metrics = episode_metrics(rollout(env, agent, 0))
             best = min(best, (float(np.nanmax(metrics["rms_error_after_1s"])), float(k_v),
                               float(np.nanmax(metrics["torque_reversals_per_s"]))))
         out[float(k_p)] = best
@@ -86,11 +114,14 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     plain = ceiling(args.gains, scenario=args.scenario)
     known = ceiling(args.gains, scenario=args.scenario, known_disturbance=True)
+    read = ceiling(args.gains, scenario=args.scenario, estimated_disturbance=True)
     print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, action held 10 ms (best k_v of the grid)")
-    print("k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)")
+    print("k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)   "
+          "read from one frame (k_v, reversals/s)")
     for k_p in args.gains:
         print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g}, {plain[k_p][2]:.3g})   "
-              f"{known[k_p][0]:.3e} ({known[k_p][1]:g}, {known[k_p][2]:.3g})")
+              f"{known[k_p][0]:.3e} ({known[k_p][1]:g}, {known[k_p][2]:.3g})   "
+              f"{read[k_p][0]:.3e} ({read[k_p][1]:g}, {read[k_p][2]:.3g})")
     return 0
 
 
