@@ -255,53 +255,30 @@ def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, i
             np.testing.assert_array_equal(info["torque"], torques[k // 10])
 
 
-def test_an_agent_with_an_error_integral_computes_what_its_training_env_observed():
-    """On a 100 Hz env (one step one decision, as the batched training env) the agent's own integral gives
-    the featured env's torques bit for bit; on the 1 kHz evaluation env with a hold of 10 it advances once per
-    decision with h = 10 dt, so its policy sees the recurrence of the decision observations."""
+def _integral_of_decisions(decision_obs):
     from sarf_gym.features import error_integral_step, integral_decay
 
+    u, out = np.zeros(3), []
+    for obs in decision_obs:
+        u = error_integral_step(u, obs, integral_decay(0.01, 0.05), 0.01)
+        out.append(u.astype(np.float32))
+    return out
+
+
+def _velocity_change_of_decisions(decision_obs):
+    last = [decision_obs[0]] + decision_obs[:-1]
+    return [(obs[3:6].astype(float) - before[3:6]).astype(np.float32) for obs, before in zip(decision_obs, last)]
+
+
+@pytest.mark.parametrize("option, reference", [("observe_error_integral", _integral_of_decisions),
+                                               ("observe_velocity_change", _velocity_change_of_decisions)])
+def test_an_agent_with_a_memory_computes_what_its_training_env_observed(option, reference):
+    """On a 100 Hz env (one step one decision, as the batched training env) the agent's own memory (the error
+    integral, the velocity change) gives the featured env's torques bit for bit; on the 1 kHz evaluation env
+    with a hold of 10 it advances once per decision (the integral with h = 10 dt), so its policy sees the
+    recurrence of the decision observations."""
     spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
-            "observe_error_integral": True, "error_integral_time": 0.05}
-    policy = _FixedPolicy(33)
-    slow = {"dt": 0.01, "substeps": 10}
-    featured = gym.make("ScaraRRP-v0", scenario="noisy", start="random", **slow, **spec)
-    obs, _ = featured.reset(seed=4)
-    torques = []
-    for _ in range(60):
-        obs, *_, info = featured.step(policy.predict(obs)[0])
-        torques.append(info["torque"])
-    assert np.abs(obs[30:33]).max() > 0.05
-    env = make_eval_env("noisy", 0, "random", **slow)
-    agent = SB3Agent(env, policy, action_repeat=1, observation=spec)
-    obs, info = env.reset(seed=4)
-    agent.reset()
-    for k in range(60):
-        obs, *_, info = env.step(agent.act(obs, info))
-        np.testing.assert_array_equal(info["torque"], torques[k])
-
-    seen = []
-    recording = _FixedPolicy(33)
-    recording.predict = lambda x, deterministic=True: (seen.append(x) or policy.predict(x))
-    env = make_eval_env("paper-disturbed", 0, "random")
-    agent = SB3Agent(env, recording, action_repeat=10, observation=spec)
-    obs, info = env.reset(seed=2)
-    agent.reset()
-    decisions, u = [], np.zeros(3)
-    for k in range(300):
-        if k % 10 == 0:
-            u = error_integral_step(u, obs, integral_decay(0.01, 0.05), 0.01)
-            decisions.append(u.astype(np.float32))
-        obs, *_, info = env.step(agent.act(obs, info))
-    np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(decisions))
-
-
-def test_an_agent_with_the_velocity_change_computes_what_its_training_env_observed():
-    """On a 100 Hz env (one step one decision, as the batched training env) the agent's velocity change gives
-    the featured env's torques bit for bit; on the 1 kHz evaluation env with a hold of 10 its policy sees q'
-    minus the previous decision's observed q' (0 at the first)."""
-    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
-            "observe_velocity_change": True}
+            option: True, "error_integral_time": 0.05}
     policy = _FixedPolicy(33)
     slow = {"dt": 0.01, "substeps": 10}
     featured = gym.make("ScaraRRP-v0", scenario="noisy", start="random", **slow, **spec)
@@ -326,13 +303,12 @@ def test_an_agent_with_the_velocity_change_computes_what_its_training_env_observ
     agent = SB3Agent(env, recording, action_repeat=10, observation=spec)
     obs, info = env.reset(seed=2)
     agent.reset()
-    decisions, last = [], None
+    decision_obs = []
     for k in range(300):
         if k % 10 == 0:
-            decisions.append((obs[3:6].astype(float) - (obs[3:6] if last is None else last)).astype(np.float32))
-            last = obs[3:6].copy()
+            decision_obs.append(obs.copy())
         obs, *_, info = env.step(agent.act(obs, info))
-    np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(decisions))
+    np.testing.assert_array_equal(np.array(seen)[:, 30:33], np.array(reference(decision_obs)))
 
 
 @pytest.mark.parametrize("option", ["observe_error_integral", "observe_velocity_change"])
