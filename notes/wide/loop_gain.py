@@ -3,7 +3,8 @@
     python notes/wide/loop_gain.py DIR... [--scenario multi-sine]
 
 At every decision (each hold: 10 ms for the labels) after 1 s, J = d torque / d q (3 x 3, N m per rad or
-m: central differences of 1e-5 on the observed q, the reference, the previous action and the rest held)
+m: central differences of 1e-5 on the observed q, the reference, the previous action, the agent's memory
+(error integral, last velocity) and the rest held)
 and the spectral radius of
 M(q)^-1 J (1/s^2), what the policy's stiffness does to the arm's acceleration. A model-based law
 (torque = M(q) k_p e + ...) keeps it at k_p wherever the arm is; a policy that does not scale its gain
@@ -31,14 +32,26 @@ def action_at(agent, obs):
     return action.astype(float)
 
 
+MEMORY = ("_previous", "_integral", "_observed_velocity")
+
+
+def _memory(agent):
+    return {name: None if getattr(agent, name) is None else np.copy(getattr(agent, name)) for name in MEMORY}
+
+
+def _restore(agent, memory):
+    for name, value in memory.items():
+        setattr(agent, name, None if value is None else value.copy())
+
+
 def loop_gains(path, scenario):
     env = make_eval_env(scenario, 0, "reference")
     agent = SB3Agent.load(path, env=env)
     observations, previous, decide = [], [], agent.policy_input
 
-    def recording(obs):  # the decision's observation and the previous action it sees
+    def recording(obs):  # the decision's observation and the memory it sees: previous action, integral, velocity
         observations.append(obs.copy())
-        previous.append(None if agent._previous is None else agent._previous.copy())
+        previous.append(_memory(agent))
         return decide(obs)
 
     agent.policy_input = recording
@@ -53,7 +66,7 @@ def loop_gains(path, scenario):
             for sign in (1, -1):
                 shifted = obs.copy()
                 shifted[j] += sign * 1e-5
-                agent._previous = prev
+                _restore(agent, prev)  # policy_input advances the integral and the last velocity
                 columns.append(action_at(agent, shifted))
             jac[:, j] = (columns[0] - columns[1]) / 2e-5 * limit
         q = obs[0:3].astype(float)
