@@ -427,10 +427,11 @@ def _committed_models():
 
 @pytest.mark.parametrize("which", ["ppo", "sac", "td3", "residual", "committed"])
 def test_the_evaluation_forward_gives_predicts_bits(trained, which):
-    """``deterministic_action`` is the evaluation's shortcut past ``predict``: it must give the same bits
-    as SB3's own predict (the reference), for every algorithm (squashed and clipped action spaces), on the
+    """``deterministic_action`` is the evaluation's shortcut past ``predict`` (and ``frozen_normalization``
+    past ``VecNormalize.normalize_obs``): it must give the same bits as SB3's own (the reference), for every
+    algorithm (squashed and clipped action spaces), on the
     observations of a real episode (normalised: float64) and on far ones (clipped actions)."""
-    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
+    from sarf_gym.agents.rl import deterministic_action, frozen_normalization, mean_action_forward
 
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.3, max_episode_steps=300)
     paths = _committed_models() if which == "committed" else [trained[1][which]]
@@ -446,8 +447,11 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
                 inputs.append(agent.policy_input(obs))
             obs, *_, info = env.step(agent.act(obs, info))
         inputs += [rng.normal(scale=50.0, size=np.shape(inputs[0])).astype(np.float32) for _ in range(20)]
+        normalize = None if agent.normalizer is None else frozen_normalization(agent.normalizer)
         for x in inputs:
-            x = x if agent.normalizer is None else agent.normalizer.normalize_obs(x)
+            if agent.normalizer is not None:  # the evaluation's frozen copy of SB3's, bit for bit (clips too)
+                np.testing.assert_array_equal(normalize(x), agent.normalizer.normalize_obs(x))
+                x = agent.normalizer.normalize_obs(x)
             expected, _ = agent.model.predict(x, deterministic=True)
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x), expected)
             forward = mean_action_forward(agent.model.policy)

@@ -240,6 +240,7 @@ class SB3Agent(Agent):
         self._integral = np.zeros(3)
         self._observed_velocity = None  # q' at the previous decision (observe_velocity_change)
         self._k = 0
+        self._normalize = None  # set by reset, from the normalizer's statistics then
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
     @classmethod
@@ -283,6 +284,7 @@ class SB3Agent(Agent):
             self._policy.set_training_mode(False)
             self._device = self._policy.device
             self._forward = mean_action_forward(self._policy)
+        self._normalize = None if self.normalizer is None else frozen_normalization(self.normalizer)
         if self.base is not None:
             self.base.reset(seed)
 
@@ -311,7 +313,7 @@ class SB3Agent(Agent):
             if self.ramp and self._held is not None:
                 self._ramp_from = self.scale * self._held
             x = self.policy_input(obs)
-            x = x if self.normalizer is None else self.normalizer.normalize_obs(x)
+            x = x if self._normalize is None else self._normalize(x)
             if self._policy is None:
                 action, _ = self.model.predict(x, deterministic=True)
             else:
@@ -328,6 +330,22 @@ class SB3Agent(Agent):
             residual = self._ramp_from + (residual - self._ramp_from) * np.float32((k + 1) / self.action_repeat)
         combined = self.base.act(obs, info) + residual
         return np.clip(combined, -1.0, 1.0).astype(np.float32)
+
+
+def frozen_normalization(normalizer):
+    """``normalizer.normalize_obs`` (SB3's ``VecNormalize``) for one Box observation with the statistics it has
+    now: the same operations on the same values (so the same bits: ``tests/test_rl.py``), without its
+    per-call deep copy of the observation and square root of the variance, which a 100 Hz evaluation pays
+    500 times an episode. Its clip is ``minimum(maximum(.))``, which is what ``np.clip`` computes."""
+    if not normalizer.norm_obs:
+        return lambda obs: obs
+    mean = np.array(normalizer.obs_rms.mean)
+    std = np.sqrt(normalizer.obs_rms.var + normalizer.epsilon)
+    bound = normalizer.clip_obs
+
+    def normalize(obs):
+        return np.minimum(np.maximum((obs - mean) / std, -bound), bound).astype(np.float32)
+    return normalize
 
 
 def mean_action_forward(policy):
