@@ -1,8 +1,5 @@
-# rl-baselines3-zoo format. ppo-tracking-smooth.yml (the wide reference family, 3 s episodes, the annealed
-# learning rate) with one frame of memory (observe_velocity_change: q' minus the previous decision's, from
-# which with the previous action the disturbance can be read), a quarter of the starts near the reference,
-# the variation weight 4 and 2 M agent steps, chosen by one-seed probes (notes/wide.md).
-# sarf-train --algo ppo --hyperparams ppo-tracking-memory --batched --seed N --eval-freq 100000
+# Five-seed probe (notes/wide.md): notes/wide/ppo-velchange-share25-var4.yml at 2 M agent steps, trained as the
+# label ppo-tracking-memory and not adopted (it lost the reach from rest on 4 of 5 seeds).
 ScaraRRP-v0:
   n_timesteps: 2000000
   policy: MlpPolicy
