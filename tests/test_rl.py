@@ -387,7 +387,7 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
         assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
                                        "observe_previous_action": previous, "observe_error_integral": False,
                                        "error_integral_time": 1.0, "invariant_positions": False,
-                                       "scheduled_errors": False}
+                                       "scheduled_errors": False, "observe_velocity_change": False}
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
         curve = (path / "learning_curve.csv").read_text().splitlines()
