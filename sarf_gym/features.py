@@ -59,7 +59,8 @@ from types import MappingProxyType
 import numpy as np
 
 __all__ = ["tracking_features", "error_integral_step", "integral_decay", "feature_size", "feature_bounds",
-           "observation_options", "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS", "FEATURE_ONLY_OPTIONS"]
+           "observation_options", "velocity_memory_step",
+           "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS", "FEATURE_ONLY_OPTIONS"]
 
 OBS_SIZE = 15
 #: The env options that shape what a policy observes, with their defaults (the standard observation) as
@@ -123,6 +124,14 @@ def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integ
     if previous_velocity is not None:
         parts.append(x[..., 3:6] - np.asarray(previous_velocity, dtype=np.float32).astype(np.float64))
     return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+def velocity_memory_step(last_velocity, obs) -> tuple[np.ndarray, np.ndarray]:
+    """``(previous_velocity, last_velocity)`` for :func:`tracking_features` and the next call: the q' observed
+    before ``obs`` (``obs``'s own when ``last_velocity`` is None, at an episode's first observation, so that the
+    change starts at 0), and ``obs``'s q' (float32, a copy) to remember."""
+    velocity = np.array(obs[3:6], dtype=np.float32)
+    return (velocity if last_velocity is None else last_velocity), velocity
 
 
 def integral_decay(period: float, time_constant: float) -> float:

@@ -20,6 +20,7 @@ import numpy as np
 
 from sarf_gym.features import FEATURE_ONLY_OPTIONS
 from sarf_gym.plant import PAPER_PLANT, ScaraPlant
+from sarf_gym.task import inertia_constants
 from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference, make_reference
 from sarf_gym.validation import flag, integer, is_real, non_negative, positive, real, reals, three_positive
 
@@ -272,11 +273,10 @@ def _largest_acceleration_variation(cfg: ScaraRRPConfig) -> float:
     """A bound on the ``acceleration_variation`` cost of one step (action changes of at most 2 per joint): the
     nominal mass matrix's 2x2 block has its smallest determinant at cos q2 = +-1 and its entries are at most
     a + 2b, c + b and c in size."""
-    plant = cfg.nominal_plant()
-    s1, s2, s3 = (float(v) / 400.0 for v in np.broadcast_to(np.asarray(cfg.torque_limit, dtype=float), (3,)))
-    det = plant.a * plant.c - plant.c ** 2 - plant.b ** 2
-    entries = (plant.c * s1 + (plant.c + plant.b) * (s1 + s2) + (plant.a + 2.0 * plant.b) * s2) / det
-    return 2.0 * (entries + s3 / plant.m3)
+    a, b, c, m3, s1, s2, s3 = inertia_constants(cfg.nominal_plant(), cfg.torque_limit)
+    det = a * c - c ** 2 - b ** 2
+    entries = (c * s1 + (c + b) * (s1 + s2) + (a + 2.0 * b) * s2) / det
+    return 2.0 * (entries + s3 / m3)
 
 
 def _check_worst_cost(cfg: ScaraRRPConfig) -> None:

@@ -14,7 +14,7 @@ kernel's source file.
 from __future__ import annotations
 
 import math
-from math import log1p
+from math import cos, log1p
 
 import numpy as np
 
@@ -23,11 +23,11 @@ __all__ = ["ACCELERATION_UNIT", "acceleration_variation", "inertia_constants", "
 
 
 def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, e1, e2, e3, f1, f2, f3, a1, a2, a3,
-                  p1, p2, p3, c2):
+                  p1, p2, p3, q2):
     """The cost terms ``(position, velocity, torque, increment)`` of one step.
 
     ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
-    clipped action, ``c2`` cos q2. The increment term is
+    clipped action, ``q2`` joint 2's angle. The increment term is
     ``w_inc |a - p|^2 + w_var sum_i |a_i - p_i| + w_acc sum_i |x_i|``: the squared change, the change's total
     variation (which prices a small zigzag as much as one large step of the same length, where the square
     makes it nearly free), and the total variation of the acceleration that the change gives the nominal
@@ -48,13 +48,15 @@ def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, e1, 
     d1, d2, d3 = a1 - p1, a2 - p2, a3 - p3
     increment = w_inc * (d1 * d1 + d2 * d2 + d3 * d3) + w_var * (abs(d1) + abs(d2) + abs(d3))
     if w_acc > 0.0:
-        increment = increment + w_acc * acceleration_variation(inertia, c2, d1, d2, d3)
+        increment = increment + w_acc * acceleration_variation(inertia, q2, d1, d2, d3)
     return position, velocity, torque, increment
 
 
-def acceleration_variation(inertia, c2, d1, d2, d3):
-    """``sum_i |x_i|`` for ``x = M(q)^-1 diag(tau_lim / 400) d``, M the nominal arm's mass matrix at cos q2 = ``c2``
-    (its 2x2 block inverted in closed form; see :func:`tracking_cost`)."""
+def acceleration_variation(inertia, q2, d1, d2, d3):
+    """``sum_i |x_i|`` for ``x = M(q)^-1 diag(tau_lim / 400) d``, M the nominal arm's mass matrix at joint 2's
+    angle ``q2`` (its 2x2 block inverted in closed form; see :func:`tracking_cost`). Called only when its
+    weight is set, so that the cosine is not paid on every step."""
+    c2 = cos(q2)
     m11 = inertia[0] + 2.0 * inertia[1] * c2
     m12 = -(inertia[2] + inertia[1] * c2)
     m22 = inertia[2]
@@ -89,8 +91,10 @@ def _rebound(function, **names):
     return types.FunctionType(function.__code__, {**globals(), **names}, function.__name__, function.__defaults__)
 
 
-#: :func:`tracking_cost` on arrays of shape ``(N,)`` (libm's log1p element by element).
-tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p)
+#: :func:`tracking_cost` on arrays of shape ``(N,)`` (libm's log1p element by element; numpy's cos, which
+#: equals libm's on float64 here, as the batched env's backends already assume).
+tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p,
+                                acceleration_variation=_rebound(acceleration_variation, cos=np.cos))
 
 
 def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, scale, max_steps, buf, obs,
@@ -114,7 +118,7 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, 
     a, p = clipped, previous
     parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma,
                                  e[:, 0], e[:, 1], e[:, 2], f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2],
-                                 p[:, 0], p[:, 1], p[:, 2], np.cos(q[:, 1]))
+                                 p[:, 0], p[:, 1], p[:, 2], q[:, 1])
     factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
     total = parts[0] + parts[1] + parts[2] + parts[3]
     reward[:] = -(total * factor) * scale
@@ -140,7 +144,7 @@ def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, in
         f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
         position, velocity, torque_cost, increment = tracking_cost(
             weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma, e1, e2, e3, f1, f2, f3,
-            clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2], math.cos(q[i, 1]))
+            clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2], q[i, 1])
         factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
         total = position + velocity + torque_cost + increment
         reward[i] = -(total * factor) * scale

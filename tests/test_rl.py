@@ -460,6 +460,19 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x, forward=forward), expected)
 
 
+def test_a_normalised_agent_acts_the_same_before_its_first_reset(trained):
+    """The frozen normalisation exists from construction: an agent called before reset normalises its input as
+    after one (without it the policy would see the raw observation)."""
+    env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.2, max_episode_steps=200)
+    obs, info = env.reset(seed=0)
+    fresh = SB3Agent.load(trained[1]["ppo"], env=env)
+    assert fresh.normalizer is not None
+    before = fresh.act(obs, info)
+    after = SB3Agent.load(trained[1]["ppo"], env=env)
+    after.reset(0)
+    np.testing.assert_array_equal(before, after.act(obs, info))
+
+
 def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extractor():
     import warnings
 

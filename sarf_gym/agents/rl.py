@@ -41,6 +41,7 @@ from sarf_gym.features import (
     error_integral_step,
     integral_decay,
     tracking_features,
+    velocity_memory_step,
 )
 from sarf_gym.validation import integer, positive
 
@@ -240,7 +241,8 @@ class SB3Agent(Agent):
         self._integral = np.zeros(3)
         self._observed_velocity = None  # q' at the previous decision (observe_velocity_change)
         self._k = 0
-        self._normalize = None  # set by reset, from the normalizer's statistics then
+        # the normalizer's statistics as they are now, read again at each reset (act before reset: the same bits)
+        self._normalize = None if normalizer is None else frozen_normalization(normalizer)
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
     @classmethod
@@ -300,8 +302,7 @@ class SB3Agent(Agent):
             self._integral = integral = error_integral_step(self._integral, obs, self._decay, spec["feature_scales"][0])
         previous_velocity = None
         if spec["observe_velocity_change"]:  # the change since the previous decision, as the batched env saw it
-            previous_velocity = obs[3:6] if self._observed_velocity is None else self._observed_velocity
-            self._observed_velocity = np.array(obs[3:6], dtype=np.float32)
+            previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
         return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
                                  spec["feature_scales"], integral, spec["invariant_positions"],
                                  spec["scheduled_errors"], previous_velocity)

@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.features import error_integral_step, feature_bounds, integral_decay, tracking_features
+from sarf_gym.features import error_integral_step, feature_bounds, integral_decay, tracking_features, velocity_memory_step
 from sarf_gym.integrator import make_scalar_stepper, saturate
 from sarf_gym.plant import ScaraPlant
 from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
@@ -521,7 +521,7 @@ class ScaraRRPEnv(gym.Env):
         e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
         obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, (e1, e2, e3))
         position, velocity, effort, increment = self._cost(
-            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3, math.cos(q2))
+            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3, q2)
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
         factor = float(1 + max(self.max_episode_steps - k, 0)) if terminated else 1.0
@@ -581,8 +581,7 @@ class ScaraRRPEnv(gym.Env):
                 self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
             previous_velocity = None
             if cfg.observe_velocity_change:
-                previous_velocity = obs[3:6] if self._observed_velocity is None else self._observed_velocity
-                self._observed_velocity = obs[3:6].copy()
+                previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
             obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
                                     cfg.feature_scales, self._integral, cfg.invariant_positions,
                                     cfg.scheduled_errors, previous_velocity)
