@@ -1,5 +1,5 @@
-# Five-seed probe (notes/wide.md): notes/wide/ppo-velchange-share25-var4.yml at 2 M agent steps, trained as the
-# label ppo-tracking-memory and not adopted (it lost the reach from rest on 4 of 5 seeds).
+# Five-seed probe (notes/wide.md): notes/wide/ppo-velchange-share25-var4.yml at 2 M agent steps, trained under the
+# name ppo-tracking-memory (since taken by another config) and not adopted (it lost the reach from rest on 4 of 5 seeds).
 ScaraRRP-v0:
   n_timesteps: 2000000
   policy: MlpPolicy

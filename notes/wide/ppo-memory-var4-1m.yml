@@ -1,5 +1,5 @@
-# Five-seed probe (notes/wide.md): notes/wide/ppo-velchange-share25-var4.yml at its 1 M agent steps, trained as the
-# label ppo-tracking-memory and not adopted (median seed 1.59e-3 from the reference, 18-31 reversals/s on 3 seeds).
+# Five-seed probe (notes/wide.md): notes/wide/ppo-velchange-share25-var4.yml at its 1 M agent steps, trained under the
+# name ppo-tracking-memory (since taken by another config) and not adopted (median seed 1.59e-3 from the reference, 18-31 reversals/s on 3 seeds).
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy
