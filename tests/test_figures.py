@@ -72,3 +72,35 @@ def test_the_animation_shows_a_pure_rl_label_not_a_residual():
     residuals = [name for name in saved if name.startswith("ppo-residual-")]
     assert residuals and pure and not set(pure) & set(residuals)
     assert set(pure) | set(residuals) == set(saved)
+
+
+def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs):
+    from matplotlib.colors import to_rgb
+
+    from sarf_gym.evaluation.learning_curves import learning_curve_figure
+    from sarf_gym.evaluation.rl_statistics import performance_profile_figure
+
+    run_agents = ["pd", "smc-sat"] + [f"ppo-{k:02d}" for k in range(12)]
+    styles = report.agent_styles(run_agents)
+    assert len(set(styles.values())) == len(run_agents)
+    error = error_comparison_figure({"classical": {"smc-sat": runs["smc-sat"]}, "RL": {"pd": runs["pd"]}}, "t", styles)
+    errors = np.array([1e-3, 1e-2])
+    profiles = {"ppo-11": np.array([0.5, 1.0]), "pd": np.array([0.0, 1.0])}
+    profile = performance_profile_figure(errors, profiles, {k: (p, p) for k, p in profiles.items()}, styles=styles)
+    seed = {"agent_steps": np.array([1.0, 2.0]), "wall_time_s": np.array([1.0, 2.0]), "error": np.array([1e-2, 1e-3])}
+    curves = learning_curve_figure({"ppo-11": {("chirp", "reference"): [seed]}, "ppo-03": {("chirp", "reference"): [seed]}},
+                                   "agent_steps", styles)
+    looks = {}
+    for fig in (error, profile, curves):
+        for ax in fig.get_axes():
+            for line in ax.get_lines():
+                name = line.get_label().split(" (")[0]  # the learning curves add "(n seeds)"
+                looks.setdefault(name, set()).add((to_rgb(line.get_color()), line.get_linestyle()))
+    assert set(looks) == {"pd", "smc-sat", "ppo-11", "ppo-03"}
+    for name, seen in looks.items():
+        colour, style = styles[name]
+        assert seen == {(to_rgb(colour), {"-": "-", "--": "--", "-.": "-.", ":": ":"}[style])}, name
+    # without the run's styles the error figure restarts its colours in each column: pd would look like smc-sat
+    alone = error_comparison_figure({"classical": {"smc-sat": runs["smc-sat"]}, "RL": {"pd": runs["pd"]}}, "t")
+    first = [ax.get_lines()[0].get_color() for ax in alone.get_axes()[:2]]
+    assert first[0] == first[1]

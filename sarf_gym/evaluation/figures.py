@@ -116,10 +116,11 @@ def summary_figure(scores: dict, agents, scenarios, title: str, metric: str = "w
     return fig
 
 
-def error_comparison_figure(groups: dict, title: str) -> Figure:
+def error_comparison_figure(groups: dict, title: str, styles: dict | None = None) -> Figure:
     """``|e|`` (its running maximum over 20 ms) on a log axis, one column per group of agents
     (``groups = {"classical": {name: traj}, "RL": {...}}``), one row per joint. The axis starts below the
-    smallest errors after the first 0.1 s."""
+    smallest errors after the first 0.1 s. ``styles`` (name -> (colour, line style), the run's one
+    :func:`distinct_styles`) keeps an agent's look the same in every figure; default: per column."""
     import numpy as np
 
     groups = {g: trajs for g, trajs in groups.items() if trajs}
@@ -128,10 +129,10 @@ def error_comparison_figure(groups: dict, title: str) -> Figure:
     fig.suptitle(title)
     floor = np.inf
     for col, (group, trajs) in enumerate(groups.items()):
-        styles = distinct_styles(trajs)
+        column_styles = distinct_styles(trajs) if styles is None else styles
         for name, traj in trajs.items():
             envelope = _envelope(traj.t, traj.q - traj.q_des)
-            colour, style = styles[name]
+            colour, style = column_styles[name]
             for j in range(3):
                 axes[j, col].plot(traj.t, envelope[:, j], color=colour, ls=style, lw=1.0, label=name)
             # the lower limit follows the data after the first 0.1 s (at t = 0 a start on the reference has e = 0)

@@ -45,9 +45,10 @@ def load_learning_curves(models_root) -> dict:
     return {label: dict(cases) for label, cases in curves.items()}
 
 
-def learning_curve_figure(curves: dict, x: str = "agent_steps"):
+def learning_curve_figure(curves: dict, x: str = "agent_steps", styles: dict | None = None):
     """One panel per evaluation case; per label the median over seeds (on the first seed's x grid) and the
-    min-max band. A matplotlib Figure (no pyplot)."""
+    min-max band. A matplotlib Figure (no pyplot). ``styles`` as in
+    :func:`sarf_gym.evaluation.figures.error_comparison_figure` (default: the labels', sorted)."""
     from matplotlib.figure import Figure
 
     from sarf_gym.evaluation.figures import distinct_styles
@@ -58,7 +59,7 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps"):
     legend_rows = math.ceil(len(curves) / 4)  # the legend below the panels, 4 labels a row
     fig = Figure(figsize=(4.2 * max(len(cases), 1), 3.8 + 0.25 * legend_rows), layout="constrained")
     axes = fig.subplots(1, max(len(cases), 1), squeeze=False)[0]
-    styles = distinct_styles(sorted(curves))
+    styles = distinct_styles(sorted(curves)) if styles is None else styles
     for ax, case in zip(axes, cases):
         for label, per_case in sorted(curves.items()):
             seeds = per_case.get(case)

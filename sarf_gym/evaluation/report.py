@@ -173,6 +173,7 @@ def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_name
     """The figures of :func:`figure_files` as independent ``(function, args)`` jobs, each function returning
     ``{path: bytes}`` from its arguments alone (so a job draws the same bytes in any process)."""
     jobs = []
+    styles = agent_styles(agents)
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
     for start in starts:
         scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
@@ -186,7 +187,7 @@ def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_name
         for start in starts:
             group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
             if len(group) >= 2:
-                jobs.append((comparison_pngs, (scenario, start, group, [a for a in group if a in rl_names])))
+                jobs.append((comparison_pngs, (scenario, start, group, [a for a in group if a in rl_names], styles)))
     runs = animation_runs(kept, rows, rl_names if pure_rl_names is None else pure_rl_names)
     if runs:
         jobs.append((animation_gif, (runs,)))
@@ -233,14 +234,22 @@ def paper_pngs(scenario, start, traj) -> dict[str, bytes]:
             for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items()}
 
 
-def comparison_pngs(scenario, start, group: dict, rl_names) -> dict[str, bytes]:
+def agent_styles(agents) -> dict:
+    """The run's one (colour, line style) per agent, in the run's agent order: every figure draws an agent
+    alike, and no two agents of a run alike."""
+    from sarf_gym.evaluation.figures import distinct_styles
+
+    return distinct_styles(agents)
+
+
+def comparison_pngs(scenario, start, group: dict, rl_names, styles: dict | None = None) -> dict[str, bytes]:
     """The error figure (classical and RL agents in separate columns) and the torques of one (scenario, start)."""
     from sarf_gym.evaluation.figures import error_comparison_figure, torque_small_multiples
 
     split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
              "RL": {a: t for a, t in group.items() if a in rl_names}}
     return {f"figures/compare_{scenario}_{start}_error.png":
-            _png(error_comparison_figure(split, f"Position errors: {scenario}, start {start}")),
+            _png(error_comparison_figure(split, f"Position errors: {scenario}, start {start}", styles)),
             f"figures/compare_{scenario}_{start}_torque.png":
             _png(torque_small_multiples(group, f"Torques: {scenario}, start {start}"))}
 
@@ -291,11 +300,11 @@ def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, fig
         chosen = {name: scores[name] for name in scores if name in rl_names or name in PROFILE_REFERENCES}
         errors, profiles, cis = rl_statistics.performance_profiles(chosen)
         files["figures/performance_profile.png"] = _png(rl_statistics.performance_profile_figure(
-            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks"))
+            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks", agent_styles(agents)))
         curves = {label: c for label, c in load_learning_curves(models_dir).items() if label in rl_names}
         for x, name in (("agent_steps", "steps"), ("wall_time_s", "wall")):
             if curves:
-                files[f"figures/learning_curves_{name}.png"] = _png(learning_curve_figure(curves, x))
+                files[f"figures/learning_curves_{name}.png"] = _png(learning_curve_figure(curves, x, agent_styles(agents)))
     return files
 
 

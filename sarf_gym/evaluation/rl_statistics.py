@@ -128,15 +128,18 @@ def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: 
     return errors, profiles, cis
 
 
-def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile"):
-    """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label."""
+def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile",
+                               styles: dict | None = None):
+    """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label;
+    ``styles`` as in :func:`sarf_gym.evaluation.figures.error_comparison_figure` (default: the labels')."""
     from matplotlib.figure import Figure
 
     from sarf_gym.evaluation.figures import distinct_styles
 
     fig = Figure(figsize=(9.5, max(4.5, 0.22 * len(profiles))), layout="constrained")
     ax = fig.add_subplot()
-    styles = distinct_styles(profiles)  # more labels than tab10 has colours must not share a line's look
+    # more labels than tab10 has colours must not share a line's look
+    styles = distinct_styles(profiles) if styles is None else styles
     for label, profile in profiles.items():
         colour, style = styles[label]
         ax.plot(errors, profile, label=label, color=colour, ls=style)
