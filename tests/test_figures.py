@@ -7,7 +7,7 @@ import pytest
 
 from sarf_gym import agents
 from sarf_gym.evaluation import make_eval_env, report, rollout
-from sarf_gym.evaluation.figures import error_comparison_figure, summary_figure, torque_small_multiples
+from sarf_gym.evaluation.figures import distinct_styles, error_comparison_figure, summary_figure, torque_small_multiples
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +81,7 @@ def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs)
     from sarf_gym.evaluation.rl_statistics import performance_profile_figure
 
     run_agents = ["pd", "smc-sat"] + [f"ppo-{k:02d}" for k in range(12)]
-    styles = report.agent_styles(run_agents)
+    styles = distinct_styles(run_agents)
     assert len(set(styles.values())) == len(run_agents)
     error = error_comparison_figure({"classical": {"smc-sat": runs["smc-sat"]}, "RL": {"pd": runs["pd"]}}, "t", styles)
     errors = np.array([1e-3, 1e-2])
@@ -99,7 +99,7 @@ def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs)
     assert set(looks) == {"pd", "smc-sat", "ppo-11", "ppo-03"}
     for name, seen in looks.items():
         colour, style = styles[name]
-        assert seen == {(to_rgb(colour), {"-": "-", "--": "--", "-.": "-.", ":": ":"}[style])}, name
+        assert seen == {(to_rgb(colour), style)}, name
     # without the run's styles the error figure restarts its colours in each column: pd would look like smc-sat
     alone = error_comparison_figure({"classical": {"smc-sat": runs["smc-sat"]}, "RL": {"pd": runs["pd"]}}, "t")
     first = [ax.get_lines()[0].get_color() for ax in alone.get_axes()[:2]]

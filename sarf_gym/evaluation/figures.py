@@ -67,7 +67,8 @@ ENVELOPE = 0.02  # s: |e| is drawn as its running maximum over this window (a lo
 
 
 def distinct_styles(names) -> dict:
-    """A distinct (colour, line style) per name: tab10 colours, then the same colours dashed, and so on."""
+    """A distinct (colour, line style) per name: tab10 colours, then the same colours dashed, and so on. The
+    report builds it once from the run's agents, so that an agent looks alike in every figure of a run."""
     import matplotlib
 
     colours = matplotlib.colormaps["tab10"].colors

@@ -172,8 +172,10 @@ def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | No
 def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None) -> list[tuple]:
     """The figures of :func:`figure_files` as independent ``(function, args)`` jobs, each function returning
     ``{path: bytes}`` from its arguments alone (so a job draws the same bytes in any process)."""
+    from sarf_gym.evaluation.figures import distinct_styles
+
     jobs = []
-    styles = agent_styles(agents)
+    styles = distinct_styles(agents)
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
     for start in starts:
         scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
@@ -234,14 +236,6 @@ def paper_pngs(scenario, start, traj) -> dict[str, bytes]:
             for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items()}
 
 
-def agent_styles(agents) -> dict:
-    """The run's one (colour, line style) per agent, in the run's agent order: every figure draws an agent
-    alike, and no two agents of a run alike."""
-    from sarf_gym.evaluation.figures import distinct_styles
-
-    return distinct_styles(agents)
-
-
 def comparison_pngs(scenario, start, group: dict, rl_names, styles: dict | None = None) -> dict[str, bytes]:
     """The error figure (classical and RL agents in separate columns) and the torques of one (scenario, start)."""
     from sarf_gym.evaluation.figures import error_comparison_figure, torque_small_multiples
@@ -295,16 +289,18 @@ def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, fig
         "RMS error after 1 s (mean over the noisy scenario's seeds); `sarf_gym/evaluation/rl_statistics.py`.", "",
         rl_statistics.iqm_markdown(rl_statistics.iqm_summary(scores), scores, tasks)]).encode()}
     if figures:
+        from sarf_gym.evaluation.figures import distinct_styles
         from sarf_gym.evaluation.learning_curves import learning_curve_figure, load_learning_curves
 
         chosen = {name: scores[name] for name in scores if name in rl_names or name in PROFILE_REFERENCES}
         errors, profiles, cis = rl_statistics.performance_profiles(chosen)
+        styles = distinct_styles(agents)  # the run's, as in figure_jobs: an agent looks alike in every figure
         files["figures/performance_profile.png"] = _png(rl_statistics.performance_profile_figure(
-            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks", agent_styles(agents)))
+            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks", styles))
         curves = {label: c for label, c in load_learning_curves(models_dir).items() if label in rl_names}
         for x, name in (("agent_steps", "steps"), ("wall_time_s", "wall")):
             if curves:
-                files[f"figures/learning_curves_{name}.png"] = _png(learning_curve_figure(curves, x, agent_styles(agents)))
+                files[f"figures/learning_curves_{name}.png"] = _png(learning_curve_figure(curves, x, styles))
     return files
 
 
