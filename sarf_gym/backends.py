@@ -1,18 +1,16 @@
 """The one rule that picks a compute backend, numpy or numba, for every part that has both.
 
-The batched env's step (:mod:`sarf_gym.envs.scara_rrp_vector`) and the learners' sample steps
-(:mod:`sarf_gym.learning.gap_ekf_step`, :mod:`sarf_gym.learning.gap_ls_step`) each come as a numpy
-reference and a numba-compiled transcription that tests hold to it. Each takes a ``backend`` keyword
-and asks :func:`resolve_backend` which of the two to run:
+The single and the batched env's step (:mod:`sarf_gym.envs.scara_rrp`, :mod:`sarf_gym.envs.scara_rrp_vector`)
+and the learners' sample steps (:mod:`sarf_gym.learning.gap_ekf_step`, :mod:`sarf_gym.learning.gap_ls_step`)
+each come as a numpy reference (for the single env, the same transcription on Python floats) and a
+numba-compiled one that tests hold to it. Each takes a ``backend`` keyword and asks :func:`resolve_backend`
+which of the two to run:
 
 =========  =====================================================================================
 "auto"     the default: "numba" when numba imports, else "numpy"
 "numba"    the compiled transcription; an ImportError naming the pip command without numba
 "numpy"    the reference
 =========  =====================================================================================
-
-The single env has no backend: one arm's step runs on Python floats, faster than a call into a
-compiled kernel (about 4x faster than numpy on 3-vectors).
 """
 
 from __future__ import annotations

@@ -7,9 +7,10 @@ Two transcriptions of the same arithmetic:
 - :func:`rk4_period` (with :func:`rk4_substep` and :func:`substep_disturbance`) is the same RK4 written
   out on scalars, one arm: the environments' hot path (numpy on 3-vectors costs ~4x more than the
   arithmetic itself). A test holds it to :func:`rk4_step` within 1e-12. It is written once and runs three
-  ways: on Python floats (the single env, :func:`make_scalar_stepper`), on numpy arrays of shape ``(N,)``
-  (the same code objects with numpy's ufuncs in place of ``math``: the batched env's numpy backend), and
-  compiled by numba inside :func:`advance_arms_compiled` (the batched env's default backend). All three
+  ways: on Python floats (the single env's numpy backend, :func:`make_scalar_stepper`), on numpy arrays of
+  shape ``(N,)`` (the same code objects with numpy's ufuncs in place of ``math``: the batched env's numpy
+  backend), and compiled by numba, for one arm (:func:`rk4_period_compiled`: the single env's default
+  backend) or inside :func:`advance_arms_compiled` (the batched env's default backend). All three
   do the same IEEE operations in the same order, so they agree bit for bit where their trigonometry
   does: numba calls libm as ``math`` does, and numpy's float64 sin/cos equal libm's on the machines
   measured so far; ``tests/test_vector_env.py`` would show a platform where they do not. At an
@@ -39,7 +40,7 @@ from sarf_gym.plant import ScaraPlant
 
 __all__ = [
     "rk4_step", "integrate", "plant_constants", "substep_disturbance", "rk4_substep", "rk4_period",
-    "make_scalar_stepper", "saturate", "constants_rows", "advance_arms", "advance_arms_compiled",
+    "make_scalar_stepper", "saturate", "constants_rows", "advance_arms", "advance_arms_compiled", "rk4_period_compiled",
 ]
 
 
@@ -220,15 +221,19 @@ _ARRAY_TRANSCRIPTION = _rebound((substep_disturbance, rk4_substep, rk4_period), 
 rk4_period_arrays = _ARRAY_TRANSCRIPTION["rk4_period"]
 
 
-def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False) -> Callable:
+def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False,
+                        compiled: bool = False) -> Callable:
     """A fast ``step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t) -> (q1, q2, q3, v1, v2, v3)``.
 
     Advances one control period ``dt`` in ``substeps`` RK4 substeps with the torque held, in Python
     floats (:func:`rk4_period`). It performs the same floating-point operations as :func:`rk4_step` up to
-    the association of a few sums, so the two agree to about 1e-15 relative. With ``vectorised=True`` the
-    same code runs on numpy arrays of shape ``(N,)`` (one entry per arm, ``t`` an array or a float).
+    the association of a few sums, so the two agree to about 1e-15 relative. With ``compiled=True`` the
+    same code runs compiled (:func:`rk4_period_compiled`, the same bits), with ``vectorised=True`` on numpy
+    arrays of shape ``(N,)`` (one entry per arm, ``t`` an array or a float).
     """
-    period = rk4_period_arrays if vectorised else rk4_period
+    if vectorised and compiled:
+        raise ValueError("a stepper is vectorised (numpy arrays) or compiled (one arm), not both")
+    period = rk4_period_arrays if vectorised else (rk4_period_compiled() if compiled else rk4_period)
     # a partial, not a closure: one Python call less per step on the single env's hot path
     return functools.partial(period, plant_constants(plant), dt / substeps, substeps)
 
@@ -353,12 +358,34 @@ def advance_arms_compiled():
     global _compiled_advance
     if _compiled_advance is None:
         import numba
-        from numba.extending import register_jitable
 
-        # numba's np.sign on a float equals _sign except at NaN, where the state is discarded anyway
-        jit_namespace = _rebound((substep_disturbance, rk4_substep, _clip, saturate), _sign=np.sign)
-        for function in jit_namespace.values():
-            register_jitable(function)
-        kernel = _rebound((_advance_arms_loops,), **jit_namespace)["_advance_arms_loops"]
+        kernel = _rebound((_advance_arms_loops,), **_jitable_physics())["_advance_arms_loops"]
         _compiled_advance = numba.njit(cache=True)(kernel)
     return _compiled_advance
+
+
+_compiled_period = None
+
+
+def rk4_period_compiled():
+    """:func:`rk4_period` compiled (numba, compiled on first use, cached on disk): the single env's step with
+    the ``"numba"`` backend, the same bits as on Python floats at a fifth of the time (about 1.2 us against
+    6 us a period here; ``tests/test_integrator.py`` holds the two equal)."""
+    global _compiled_period
+    if _compiled_period is None:
+        import numba
+
+        kernel = _rebound((rk4_period,), **_jitable_physics())["rk4_period"]
+        _compiled_period = numba.njit(cache=True)(kernel)
+    return _compiled_period
+
+
+def _jitable_physics() -> dict:
+    """The scalar transcription registered for numba's compiled kernels to call (inlined into them)."""
+    from numba.extending import register_jitable
+
+    # numba's np.sign on a float equals _sign except at NaN, where the state is discarded anyway
+    namespace = _rebound((substep_disturbance, rk4_substep, _clip, saturate), _sign=np.sign)
+    for function in namespace.values():
+        register_jitable(function)
+    return namespace

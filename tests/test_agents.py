@@ -144,6 +144,24 @@ def test_nan_observation_is_a_clear_error():
             agent.act(obs[:10], info)
 
 
+@pytest.mark.parametrize("entries, message", [
+    ({4: np.inf}, "observation entry 4 is inf"),
+    ({2: -np.inf, 9: np.inf}, "observation entry 2 is -inf"),  # a NaN sum, the first bad entry named
+    ({0: 1e308, 1: 1e308}, None),  # finite entries whose sum overflows: accepted
+])
+def test_split_observation_names_the_first_non_finite_entry(entries, message):
+    from sarf_gym.agents.base import split_observation
+
+    obs = np.zeros(15)
+    for i, v in entries.items():
+        obs[i] = v
+    if message is None:
+        assert split_observation(obs) == obs.tolist()
+    else:
+        with pytest.raises(ValueError, match=message):
+            split_observation(obs)
+
+
 def test_predict_follows_sb3_and_refuses_without_info():
     env = make_eval_env("paper-disturbed", 0)
     obs, info = env.reset(seed=0)

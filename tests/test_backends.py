@@ -5,10 +5,12 @@ import sys
 import pytest
 
 from sarf_gym import backends
+from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 from sarf_gym.learning import GapEkfRBF, GapLsRBF
 
 SITES = {
+    "single env": lambda backend: ScaraRRPEnv(backend=backend).backend,
     "batched env": lambda backend: ScaraRRPVectorEnv(2, backend=backend).backend,
     "GapEkfRBF": lambda backend: GapEkfRBF(2, 1, backend=backend).backend,
     "GapLsRBF": lambda backend: GapLsRBF(2, 1, backend=backend).backend,

@@ -408,7 +408,7 @@ def test_the_signatures_show_every_option_with_its_default():
 
     defaults = ScaraRRPConfig()
     vector_own = ["num_envs", "scenario", "max_episode_steps", "autoreset_mode", "render_mode", "backend"]
-    for cls, own in ((ScaraRRPEnv, ["render_mode", "scenario"]), (ScaraRRPVectorEnv, vector_own)):
+    for cls, own in ((ScaraRRPEnv, ["render_mode", "scenario", "backend"]), (ScaraRRPVectorEnv, vector_own)):
         params = inspect.signature(cls).parameters
         options = [f.name for f in dataclasses.fields(ScaraRRPConfig)]
         assert list(params) == own + options

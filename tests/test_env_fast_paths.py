@@ -1,4 +1,5 @@
-"""The single env's fast paths equal the one definition they skip (:func:`sarf_gym.integrator.saturate`)."""
+"""The single env's fast paths equal the one definition they skip (:func:`sarf_gym.integrator.saturate`), and its
+compiled step the reference on Python floats."""
 
 import gymnasium as gym
 import numpy as np
@@ -52,3 +53,33 @@ def test_a_non_finite_action_is_refused_on_either_path(bad):
     with pytest.raises(ValueError, match="action must be finite"):
         env.step(np.array([0.0, bad, 0.0]))
     assert env._state == state
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"scenario": "paper-disturbed"},
+    {"scenario": "noisy", "start": "rest"},
+    {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True},
+    {"dt": 0.03, "horizon": 30.0},  # RK4 outside its stability region: the episode diverges
+])
+def test_the_numba_backend_steps_as_the_reference_on_python_floats(kwargs):
+    """Whole episodes (resets with drawn references and arms included) of the two backends: every observation,
+    reward, flag and info entry the same bits."""
+    envs = [gym.make("ScaraRRP-v0", backend=backend, **kwargs) for backend in ("numba", "numpy")]
+    assert [env.unwrapped.backend for env in envs] == ["numba", "numpy"]
+    rng = np.random.default_rng(5)
+    outs = [env.reset(seed=3) for env in envs]
+    for k in range(1500):
+        action = rng.uniform(-1.2, 1.2, 3).astype(np.float32)
+        outs = [env.step(action) for env in envs]
+        (obs, reward, terminated, truncated, info), (obs2, reward2, terminated2, truncated2, info2) = outs
+        np.testing.assert_array_equal(obs, obs2)
+        assert (reward, terminated, truncated) == (reward2, terminated2, truncated2)
+        for key in ("t", "q", "qd", "torque", "diverged"):
+            np.testing.assert_array_equal(info[key], info2[key])
+        assert info["reward_terms"] == info2["reward_terms"]
+        if terminated or truncated:
+            if kwargs.get("dt"):
+                assert terminated and info["diverged"]
+                return
+            outs = [env.reset(seed=k) for env in envs]
+    assert not kwargs.get("dt"), "the unstable step size should have diverged"

@@ -82,6 +82,33 @@ def test_work_energy_balance_with_torque_and_friction():
 
 @pytest.mark.parametrize("substeps", [1, 4])
 @pytest.mark.parametrize("plant", [PAPER_PLANT, PAPER_PLANT.replace(disturbance_sign=-1.0, m2=1.3)])
+def test_the_compiled_period_gives_the_bits_of_python_floats(plant, substeps):
+    """The single env's numba backend against its reference: the same transcription on Python floats, bit for
+    bit, on ordinary states, at sign(0) and on states whose step overflows (both non-finite there; Python's
+    math raises at an infinite argument where numba returns NaN, and the env treats both as divergence)."""
+    rng = np.random.default_rng(11)
+    python = make_scalar_stepper(plant, 1e-3, substeps)
+    compiled = make_scalar_stepper(plant, 1e-3, substeps, compiled=True)
+    for scale in (1.0, 1e3, 1e150):
+        for _ in range(300):
+            state = rng.uniform(-3, 3, 6) * np.r_[1.0, 1.0, 1.0, scale, scale, scale]
+            state[rng.integers(3, 6)] = 0.0
+            args = (*state.tolist(), *rng.uniform(-80, 80, 3).tolist(), float(rng.uniform(0, 5)))
+            try:
+                expected = python(*args)
+            except (ValueError, ZeroDivisionError):
+                expected = None
+            got = compiled(*args)
+            if expected is None or not all(np.isfinite(expected)):
+                assert not all(np.isfinite(got))
+            else:
+                assert got == expected
+    with pytest.raises(ValueError, match="vectorised .* or compiled"):
+        make_scalar_stepper(plant, 1e-3, substeps, vectorised=True, compiled=True)
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+@pytest.mark.parametrize("plant", [PAPER_PLANT, PAPER_PLANT.replace(disturbance_sign=-1.0, m2=1.3)])
 def test_scalar_fast_path_matches_the_numpy_reference(plant, substeps):
     rng = np.random.default_rng(7)
     dt = 1e-3

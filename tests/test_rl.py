@@ -455,8 +455,8 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
             expected, _ = agent.model.predict(x, deterministic=True)
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x), expected)
             forward = mean_action_forward(agent.model.policy)
-            # PPO's and SAC's take the short path (TD3's _predict is already the actor alone)
-            assert (forward.__name__ == "forward") == (agent.model.policy.__class__.__name__ != "TD3Policy")
+            # every MlpPolicy takes the functional ops of its layers, past the modules and the distribution
+            assert forward.__qualname__ == "_plain_mlp.<locals>.forward"
             np.testing.assert_array_equal(deterministic_action(agent.model.policy, x, forward=forward), expected)
 
 
@@ -486,6 +486,33 @@ def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extra
             expected, _ = model.predict(x, deterministic=True)
             np.testing.assert_array_equal(deterministic_action(model.policy, x, forward=mean_action_forward(model.policy)),
                                           expected)
+
+
+@pytest.mark.parametrize("activation, plain", [("Tanh", True), ("ReLU", True), ("ELU", False)])
+def test_the_evaluation_forward_runs_plain_mlps_as_functional_ops_and_others_as_modules(activation, plain):
+    """An MlpPolicy of Linear and Tanh/ReLU layers takes the functional path; any other layer keeps the modules.
+    Both give predict's bits, and the functional path gives the modules' gradients (``sarf_gym.smoothness``
+    trains through it)."""
+    import torch as th
+
+    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
+
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"activation_fn": getattr(th.nn, activation)},
+                device="cpu", seed=0)
+    forward = mean_action_forward(model.policy)
+    assert (forward.__qualname__ == "_plain_mlp.<locals>.forward") == plain
+    xs = np.random.default_rng(0).normal(scale=3.0, size=(20, 3)).astype(np.float32)
+    for x in xs:
+        expected, _ = model.predict(x, deterministic=True)
+        np.testing.assert_array_equal(deterministic_action(model.policy, x, forward=forward), expected)
+    batch = th.as_tensor(xs)
+    grads = []
+    for path in (forward, lambda obs: model.policy.get_distribution(obs).distribution.mean):
+        model.policy.zero_grad()
+        path(batch).square().sum().backward()
+        grads.append([p.grad.clone() for p in model.policy.mlp_extractor.policy_net.parameters()])
+    for functional, modules in zip(*grads):
+        th.testing.assert_close(functional, modules, rtol=0, atol=0)
 
 
 def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):

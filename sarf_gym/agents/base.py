@@ -44,9 +44,12 @@ def split_observation(obs) -> list[float]:
         raise ValueError(f"observation must be a numpy array of real numbers, got {type(obs).__name__} of dtype "
                          f"{getattr(obs, 'dtype', None)}")
     values = obs.tolist()
-    for i, v in enumerate(values):
-        if not math.isfinite(v):
-            raise ValueError(f"observation entry {i} is {v}: agents need finite observations")
+    # one sum per step instead of 15 tests: NaN and inf propagate through it, so a finite sum proves every
+    # entry finite (a sum that overflows sends finite entries to the test of each, which passes them)
+    if not math.isfinite(sum(values)):
+        for i, v in enumerate(values):
+            if not math.isfinite(v):
+                raise ValueError(f"observation entry {i} is {v}: agents need finite observations")
     return values
 
 

@@ -330,7 +330,8 @@ class SB3Agent(Agent):
         if self.ramp:
             residual = self._ramp_from + (residual - self._ramp_from) * np.float32((k + 1) / self.action_repeat)
         combined = self.base.act(obs, info) + residual
-        return np.clip(combined, -1.0, 1.0).astype(np.float32)
+        # np.clip's bits (float32 in, float32 out, NaN kept) without its Python wrapper
+        return np.minimum(np.maximum(combined, -1.0), 1.0).astype(np.float32, copy=False)
 
 
 def frozen_normalization(normalizer):
@@ -350,15 +351,26 @@ def frozen_normalization(normalizer):
 
 
 def mean_action_forward(policy):
-    """The shortest path to ``policy._predict(obs, deterministic=True)``: the same modules in the same order
+    """The shortest path to ``policy._predict(obs, deterministic=True)``: the same operations in the same order
     (so the same bits), without building the action distribution whose mode is the mean. PPO/A2C's
-    Gaussian and SAC's squashed Gaussian (without gSDE) take it; any other policy keeps ``_predict``."""
+    Gaussian, SAC's squashed Gaussian (without gSDE) and TD3's actor take it; any other policy keeps
+    ``_predict``. Where the path is a plain MLP on a flattened vector (SB3's ``MlpPolicy``) it runs as the
+    functional ops of its layers (:func:`_plain_mlp`), without ``nn.Module``'s call machinery: a third of
+    the time of a [64, 64] policy's modules. Gradients flow as through the modules (``sarf_gym.smoothness``
+    trains through it)."""
     import torch as th
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+    from stable_baselines3.common.torch_layers import MlpExtractor
     from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
 
     if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
+        if type(policy.mlp_extractor) is MlpExtractor:
+            mlp = _plain_mlp(policy, policy.pi_features_extractor, [*policy.mlp_extractor.policy_net, policy.action_net])
+            if mlp is not None:
+                return mlp
+
         def forward(obs):
             # the base class's extract_features: the actor's extractor, shared with the value net or not (the
             # subclass's returns both nets' features when they are not shared)
@@ -367,11 +379,49 @@ def mean_action_forward(policy):
         return forward
     if isinstance(policy, SACPolicy) and not policy.actor.use_sde:
         actor = policy.actor
+        mlp = _plain_mlp(policy, actor.features_extractor, [*actor.latent_pi, actor.mu, th.nn.Tanh()])
+        if mlp is not None:
+            return mlp
 
         def forward(obs):
             return th.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
         return forward
+    if isinstance(policy, TD3Policy) and isinstance(policy.actor.mu, th.nn.Sequential):
+        mlp = _plain_mlp(policy, policy.actor.features_extractor, list(policy.actor.mu))
+        if mlp is not None:
+            return mlp
     return lambda obs: policy._predict(obs, deterministic=True)
+
+
+def _plain_mlp(policy, extractor, layers):
+    """``forward(obs)`` computing ``layers`` (``nn.Linear``, ``nn.Tanh``, ``nn.ReLU``) on the observation as SB3's
+    ``FlattenExtractor`` passes it (a float tensor of shape (n, d): ``preprocess_obs`` is ``obs.float()``, the
+    flatten a view), with each module's own functional op on its own parameters; None if the policy is any
+    other (an image or non-vector observation, another extractor or layer)."""
+    import torch as th
+    from gymnasium import spaces
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    space = policy.observation_space
+    if type(extractor) is not FlattenExtractor or not isinstance(space, spaces.Box) or len(space.shape) != 1:
+        return None
+    activations = {th.nn.Tanh: th.tanh, th.nn.ReLU: th.relu}  # what their forward calls (ReLU: not in place)
+    steps = []
+    for layer in layers:
+        if type(layer) is th.nn.Linear:
+            steps.append((layer.weight, layer.bias))
+        elif type(layer) in activations and not getattr(layer, "inplace", False):
+            steps.append(activations[type(layer)])
+        else:
+            return None
+    linear = th.nn.functional.linear
+
+    def forward(obs):
+        x = obs.float()
+        for step in steps:
+            x = linear(x, *step) if type(step) is tuple else step(x)
+        return x
+    return forward
 
 
 def deterministic_action(policy, observation, device=None, forward=None) -> np.ndarray:
@@ -385,7 +435,9 @@ def deterministic_action(policy, observation, device=None, forward=None) -> np.n
     import torch as th
 
     device = policy.device if device is None else device
-    obs = th.as_tensor(np.asarray(observation).reshape((1, *policy.observation_space.shape)), device=device)
+    obs = np.asarray(observation).reshape((1, *policy.observation_space.shape))
+    # the same tensor as_tensor makes of it (the array's own memory), at a third of its cost
+    obs = th.from_numpy(obs) if device.type == "cpu" and obs.dtype.kind == "f" else th.as_tensor(obs, device=device)
     with th.no_grad():
         actions = policy._predict(obs, deterministic=True) if forward is None else forward(obs)
     actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))

@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sarf_gym.backends import resolve_backend
 from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.features import error_integral_step, feature_bounds, integral_decay, tracking_features, velocity_memory_step
 from sarf_gym.integrator import make_scalar_stepper, saturate
@@ -345,13 +346,18 @@ class ScaraRRPEnv(gym.Env):
 
     ## Arguments
 
-    ``gym.make("ScaraRRP-v0", render_mode=None, scenario=None, **options)``:
+    ``gym.make("ScaraRRP-v0", render_mode=None, scenario=None, backend="auto", **options)``:
 
     ``render_mode``
         ``None``, ``"rgb_array"`` (headless) or ``"human"`` (a pygame window).
     ``scenario``
         a name of :data:`sarf_gym.scenarios.SCENARIOS` (each with a description of what it tests), or
         ``None`` for the defaults; explicit options override its values.
+    ``backend``
+        ``"auto"`` (the default), ``"numba"`` or ``"numpy"``, by the one rule of
+        :func:`sarf_gym.backends.resolve_backend`: "numba" runs each control period's RK4 compiled
+        (:func:`sarf_gym.integrator.rk4_period_compiled`, about 5x faster), "numpy", the reference, the
+        same transcription on Python floats. Tests hold the two bit-equal.
     ``options``
         every field of :class:`sarf_gym.scenarios.ScaraRRPConfig`, keyword-only (``inspect.signature``
         lists them with their defaults). Its table follows.
@@ -369,10 +375,11 @@ class ScaraRRPEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(self, render_mode: str | None = None, scenario: str | None = None, **options):
+    def __init__(self, render_mode: str | None = None, scenario: str | None = None, backend: str = "auto", **options):
         self.config: ScaraRRPConfig = make_config(scenario, **options)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.backend = resolve_backend(backend)
         self.render_mode = render_mode
         self.scenario = scenario
         cfg = self.config
@@ -385,7 +392,7 @@ class ScaraRRPEnv(gym.Env):
         family = isinstance(self._reference_option, SineFamily)
         self.reference = paper_reference() if family else self._reference_option
         self._redraws = family or cfg.mass_randomisation != (0.0, 0.0)
-        self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps)
+        self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps, compiled=self.backend == "numba")
         self._torque_limit = cfg.torque_limit
         w = cfg.reward_weights
         self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
@@ -472,7 +479,8 @@ class ScaraRRPEnv(gym.Env):
             )
         if plant is not self.plant:
             self.plant = plant
-            self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps)
+            self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps,
+                                                compiled=self.backend == "numba")
         self.reference = reference
         self._state = q0 + qd0
         self._k = 0

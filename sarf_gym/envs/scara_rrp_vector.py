@@ -180,7 +180,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         self.scenario = scenario
         self.backend, self._advance, self._observe_fn = _select_backend(backend)
         # one single env for its spaces and plants: the batched env must expose exactly the same
-        template = ScaraRRPEnv(scenario=scenario, **options)
+        template = ScaraRRPEnv(scenario=scenario, backend="numpy", **options)  # never stepped: no kernel to load
         self._copy_single_env(template)
         self._set_time_limits(max_episode_steps)
         cfg = self.config
