@@ -405,12 +405,12 @@ def _plain_mlp(policy, extractor, layers):
     space = policy.observation_space
     if type(extractor) is not FlattenExtractor or not isinstance(space, spaces.Box) or len(space.shape) != 1:
         return None
-    activations = {th.nn.Tanh: th.tanh, th.nn.ReLU: th.relu}  # what their forward calls (ReLU: not in place)
+    activations = {th.nn.Tanh: th.tanh, th.nn.ReLU: th.relu}  # what their forward calls (in place or not: the same values)
     steps = []
     for layer in layers:
         if type(layer) is th.nn.Linear:
             steps.append((layer.weight, layer.bias))
-        elif type(layer) in activations and not getattr(layer, "inplace", False):
+        elif type(layer) in activations:
             steps.append(activations[type(layer)])
         else:
             return None
