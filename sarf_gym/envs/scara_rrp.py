@@ -370,7 +370,8 @@ class ScaraRRPEnv(gym.Env):
       options of the tracking formulation (off by default; the invariant positions the latest),
       ``info["reward_terms"]``, the horizon as the
       only time limit (the registration's 5000-step TimeLimit removed: a default episode still ends at
-      step 5000), the explicit signature built from ``ScaraRRPConfig``.
+      step 5000), the explicit signature built from ``ScaraRRPConfig``, the ``backend`` option (the compiled step
+      gives the reference's bits).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
