@@ -9,11 +9,13 @@ The YAML is rl-baselines3-zoo's format (``n_timesteps``, ``policy``, ``n_envs``,
 ``env_wrapper``, ``normalize``, ``policy_kwargs`` as a string, ``noise_type``/``noise_std``, the rest
 passed to the algorithm), so ``python -m rl_zoo3.train --algo sac --env ScaraRRP-v0 --gym-packages
 sarf_gym -conf sarf_gym/hyperparams/sac.yml`` reads the same file (``agents/hyperparams`` links to it).
-Two keys are ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
+Three keys are ours, not the zoo's: ``policy_smoothness`` (PPO only) trains with CAPS's smoothness phase
 (:class:`sarf_gym.smoothness.SmoothPPO`); the zoo would hand it to PPO, which refuses it. ``action_map:
 inverse-dynamics`` (``--batched`` only) makes the action an acceleration command that the nominal model's
 inverse dynamics maps to torque (:mod:`sarf_gym.action_maps`); the metadata records it and the trained
-agent applies it.
+agent applies it. ``log_std_ceiling: {start: c0, end: c1}`` (PPO only) clips the exploration noise's
+``log_std`` before each rollout to a ceiling falling linearly from c0 to c1 over the training
+(:mod:`sarf_gym.exploration`).
 
 Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/logs/``, not committed), an
 EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
@@ -98,6 +100,8 @@ ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "nor
             "noise_type", "noise_std")
 #: Keys of ours that shape the training env, not the algorithm (see the module docstring).
 ENV_SHAPING_KEYS = ("action_map",)
+#: Keys of ours that a callback applies during training (see the module docstring).
+CALLBACK_KEYS = ("log_std_ceiling",)
 #: Entries that may be a schedule, written as the zoo writes them: ``lin_3e-4`` decays linearly to 0.
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -145,7 +149,7 @@ def action_repeat(specs) -> int:
 
 def split_hyperparams(hp: dict, algo: str):
     """(algo kwargs, normalize kwargs or None, n_envs, timesteps) from a zoo-format entry."""
-    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS + ENV_SHAPING_KEYS}
+    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS + ENV_SHAPING_KEYS + CALLBACK_KEYS}
     kwargs["policy"] = hp.get("policy", "MlpPolicy")
     if "policy_kwargs" in hp:
         from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
@@ -466,6 +470,7 @@ class _Setup:
     models: Path
     observation: dict
     action_map: str | None = None
+    log_std_ceiling: object = None  # a sarf_gym.exploration.LogStdCeiling
 
 
 def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
@@ -506,7 +511,20 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
                          "(--batched) without a residual, where one env step is one decision")
     action_map = _checked_action_map(hp, batched, residual_meta, config)
     return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,
-                  residual_meta, repeat, label, models, observation, action_map)
+                  residual_meta, repeat, label, models, observation, action_map, _checked_log_std_ceiling(hp, algo))
+
+
+def _checked_log_std_ceiling(hp: dict, algo: str):
+    """The YAML's ``log_std_ceiling`` (:mod:`sarf_gym.exploration`), or a ValueError naming why it cannot train."""
+    if "log_std_ceiling" not in hp:
+        return None
+    if algo != "ppo":
+        raise ValueError(f"log_std_ceiling is a PPO option (a learned state-independent log_std); algo is {algo!r}")
+    if hp.get("use_sde"):
+        raise ValueError("log_std_ceiling bounds white exploration noise; with use_sde the noise is state-dependent")
+    from sarf_gym.exploration import LogStdCeiling
+
+    return LogStdCeiling.from_config(hp["log_std_ceiling"])
 
 
 def _checked_action_map(hp: dict, batched: bool, residual_meta, config) -> str | None:
@@ -579,7 +597,8 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
                                    eval_freq=max(eval_freq // s.n_envs, 1),
                                    best_model_save_path=str(logs), verbose=0)
     started_from = warm_start(Path(trained_agent), model, algo, s) if trained_agent is not None else None
-    callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from)
+    callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from,
+                                         _exploration_hooks(s))
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
     model.learn(total_timesteps=s.n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
@@ -620,11 +639,22 @@ def _base_restarts(venv) -> dict:
     return {}
 
 
-def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_from):
-    """The callbacks of :func:`train` (the evaluation, and the checkpoint hook if asked) and the agent steps
-    already trained (0, or a checkpoint's). With a resume, ``wall_time_s`` and ``fps`` count this run only."""
+def _exploration_hooks(s: _Setup) -> list:
+    """The YAML's ``log_std_ceiling`` as a callback (none without it)."""
+    if s.log_std_ceiling is None:
+        return []
+    from sarf_gym.exploration import LogStdCeilingCallback
+
+    return [LogStdCeilingCallback(s.log_std_ceiling, s.n_timesteps)]
+
+
+def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_from, extra=()):
+    """The callbacks of :func:`train` (``extra``, then the evaluation, and the checkpoint hook if asked) and the
+    agent steps already trained (0, or a checkpoint's). With a resume, ``wall_time_s`` and ``fps`` count this
+    run only."""
     resumed_at = load_checkpoint(Path(resume_from), model) if resume_from is not None else 0
-    hooks = [eval_callback] + ([CheckpointHook(checkpoint_freq, on_checkpoint)] if on_checkpoint and checkpoint_freq else [])
+    checkpoints = [CheckpointHook(checkpoint_freq, on_checkpoint)] if on_checkpoint and checkpoint_freq else []
+    hooks = [*extra, eval_callback, *checkpoints]
     return CallbackList(hooks), resumed_at
 
 

@@ -1,0 +1,31 @@
+# Probe (notes/wide.md): ppo-tracking-memory.yml with the exploration noise's log std clipped to a ceiling falling from -1
+# to -6.0 over the training, so that the variation price sees the mean's zigzag at the end (the label ends at 0.013-0.027).
+ScaraRRP-v0:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    reference: random-sines-wide  # offsets over -1 to 2 instead of 0.3 to 1.3
+    horizon: 3.0  # 3 s episodes instead of 5: 1.7x the starts, and so the reaches, per agent step
+    reference_start_share: 0.25  # instead of 0.5: more reaches per agent step
+    reward: log
+    reward_sigma: 0.01
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0, variation: 2.0, acceleration_variation: 1.0}
+    tracking_features: true
+    observe_previous_action: true
+    observe_velocity_change: true  # one frame of memory: q' minus the previous decision's observed q'
+  env_wrapper:
+    - sarf_gym.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4  # the zoo's linear schedule: 3e-4 decaying to 0 at the end of training
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+  log_std_ceiling: {start: -1.0, end: -6.0}  # ours (sarf_gym.exploration): the noise's std at most 0.0025 at the end
