@@ -597,8 +597,7 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
                                    eval_freq=max(eval_freq // s.n_envs, 1),
                                    best_model_save_path=str(logs), verbose=0)
     started_from = warm_start(Path(trained_agent), model, algo, s) if trained_agent is not None else None
-    callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from,
-                                         _exploration_hooks(s))
+    callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from, _exploration_hooks(s))
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
     model.learn(total_timesteps=s.n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
