@@ -381,7 +381,7 @@ def rk4_period_compiled():
 
 
 def _jitable_physics() -> dict:
-    """The scalar transcription registered for numba's compiled kernels to call (inlined into them)."""
+    """The scalar transcription registered for numba's compiled kernels to call (compiled into each of them)."""
     from numba.extending import register_jitable
 
     # numba's np.sign on a float equals _sign except at NaN, where the state is discarded anyway
