@@ -393,7 +393,7 @@ class ScaraRRPEnv(gym.Env):
         family = isinstance(self._reference_option, SineFamily)
         self.reference = paper_reference() if family else self._reference_option
         self._redraws = family or cfg.mass_randomisation != (0.0, 0.0)
-        self._step_fn = make_scalar_stepper(self.plant, cfg.dt, cfg.substeps, compiled=self.backend == "numba")
+        self._step_fn = self._stepper(self.plant)
         self._torque_limit = cfg.torque_limit
         w = cfg.reward_weights
         self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
@@ -480,8 +480,7 @@ class ScaraRRPEnv(gym.Env):
             )
         if plant is not self.plant:
             self.plant = plant
-            self._step_fn = make_scalar_stepper(plant, self.config.dt, self.config.substeps,
-                                                compiled=self.backend == "numba")
+            self._step_fn = self._stepper(plant)
         self.reference = reference
         self._state = q0 + qd0
         self._k = 0
@@ -494,6 +493,10 @@ class ScaraRRPEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, info
+
+    def _stepper(self, plant):
+        """One control period of ``plant`` on this env's backend (compiled, or the Python-float reference)."""
+        return make_scalar_stepper(plant, self.config.dt, self.config.substeps, compiled=self.backend == "numba")
 
     def step(self, action):
         if self._state is None:
