@@ -94,6 +94,8 @@ class ScaraRRPConfig:
     reward                   "quadratic"   "quadratic": ``w_position |e|^2``; "log":
                                            ``w_position sum_i log(1 + |e_i| / reward_sigma)``
     reward_sigma             0.01          the log reward's error scale (rad, rad, m)
+    reward_tolerance         0.0           either position term prices ``max(|e_i| - tolerance, 0)``:
+                                           precision within it earns nothing more (rad, rad, m)
     reward_scale             1.0           the reward is multiplied by it (about 1 per step)
     tracking_features        False         append e, e', tanh(e / s_e), tanh(e' / s_v) to the
                                            observation (27 entries)
@@ -149,6 +151,7 @@ class ScaraRRPConfig:
     mass_randomisation: Any = (0.0, 0.0)
     reward: str = "quadratic"
     reward_sigma: float = 0.01
+    reward_tolerance: float = 0.0
     reward_scale: float = 1.0
     tracking_features: bool = False
     feature_scales: Any = (0.02, 0.2)
@@ -207,6 +210,7 @@ class ScaraRRPConfig:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
+        object.__setattr__(self, "reward_tolerance", non_negative("reward_tolerance", self.reward_tolerance))
         for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions",
                      "scheduled_errors", "observe_velocity_change"):
             object.__setattr__(self, name, flag(name, getattr(self, name)))

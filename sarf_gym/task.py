@@ -18,12 +18,12 @@ from math import cos, log1p
 
 import numpy as np
 
-__all__ = ["ACCELERATION_UNIT", "acceleration_variation", "inertia_constants", "tracking_cost", "tracking_cost_arrays",
+__all__ = ["ACCELERATION_UNIT", "acceleration_variation", "excess", "inertia_constants", "tracking_cost", "tracking_cost_arrays",
            "observe", "observe_compiled"]
 
 
-def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, e1, e2, e3, f1, f2, f3, a1, a2, a3,
-                  p1, p2, p3, q2):
+def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, tolerance, e1, e2, e3, f1, f2, f3, a1, a2,
+                  a3, p1, p2, p3, q2):
     """The cost terms ``(position, velocity, torque, increment)`` of one step.
 
     ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
@@ -38,7 +38,11 @@ def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, e1, 
     ``sigma > 0``: the log term
     ``w_pos sum_i log(1 + |e_i| / sigma)`` (linear for errors well below sigma, so that precision pays;
     logarithmic for large ones, so that a transient does not swamp the return).
+    ``tolerance > 0``: either term prices each ``|e_i|`` beyond it only, ``max(|e_i| - tolerance, 0)``, so
+    that precision within the tolerance earns nothing more (0: every error counts, bit for bit as before).
     """
+    if tolerance > 0.0:
+        e1, e2, e3 = excess(e1, tolerance), excess(e2, tolerance), excess(e3, tolerance)
     if sigma > 0.0:
         position = w_pos * (log1p(abs(e1) / sigma) + log1p(abs(e2) / sigma) + log1p(abs(e3) / sigma))
     else:
@@ -50,6 +54,16 @@ def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, e1, 
     if w_acc > 0.0:
         increment = increment + w_acc * acceleration_variation(inertia, q2, d1, d2, d3)
     return position, velocity, torque, increment
+
+
+def excess(e, tolerance):
+    """``max(|e| - tolerance, 0)``: the part of an error beyond the reward's tolerance."""
+    d = abs(e) - tolerance
+    return d if d > 0.0 else 0.0
+
+
+def _excess_arrays(e, tolerance):
+    return np.maximum(np.abs(e) - tolerance, 0.0)
 
 
 def acceleration_variation(inertia, q2, d1, d2, d3):
@@ -93,19 +107,20 @@ def _rebound(function, **names):
 
 #: :func:`tracking_cost` on arrays of shape ``(N,)`` (libm's log1p element by element; numpy's cos, which
 #: equals libm's on float64 here, as the batched env's backends already assume).
-tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p,
+tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p, excess=_excess_arrays,
                                 acceleration_variation=_rebound(acceleration_variation, cos=np.cos))
 
 
-def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, scale, max_steps, buf, obs,
-            reward, terms):
+def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, tolerance, scale, max_steps, buf,
+            obs, reward, terms):
     """Fill the info buffer, the observation, the reward and its terms of N arms (numpy reference).
 
     ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
     gets q, qd, the reference, ``q - q_des`` and the torque; ``obs (N, 15)`` float32 its first 15 columns.
     ``weights`` are the position, velocity, torque, increment, variation and acceleration-variation weights,
     ``inertia`` the nominal arm's constants of :func:`tracking_cost`, ``sigma`` the log reward's scale
-    (0: quadratic). ``reward (N,)`` gets ``-scale`` times the cost, times the steps left (plus one) for an
+    (0: quadratic), ``tolerance`` the error it does not price (0: none). ``reward (N,)`` gets ``-scale`` times
+    the cost, times the steps left (plus one) for an
     arm not ``inside``; ``terms (N, 4)`` each term's share of it.
     """
     buf[:, 0:3] = q
@@ -117,7 +132,7 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, 
     f = qd - buf[:, 9:12]
     a, p = clipped, previous
     parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma,
-                                 e[:, 0], e[:, 1], e[:, 2], f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2],
+                                 tolerance, e[:, 0], e[:, 1], e[:, 2], f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2],
                                  p[:, 0], p[:, 1], p[:, 2], q[:, 1])
     factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
     total = parts[0] + parts[1] + parts[2] + parts[3]
@@ -128,8 +143,8 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, 
     obs[:] = buf[:, :15]
 
 
-def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, scale, max_steps, buf,
-                   obs, reward, terms):
+def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, tolerance, scale,
+                   max_steps, buf, obs, reward, terms):
     shared = ref.shape[0] == 1
     for i in range(q.shape[0]):
         r = 0 if shared else i
@@ -143,7 +158,8 @@ def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, in
         buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
         f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
         position, velocity, torque_cost, increment = tracking_cost(
-            weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma, e1, e2, e3, f1, f2, f3,
+            weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma, tolerance, e1, e2, e3,
+            f1, f2, f3,
             clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2], q[i, 1])
         factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
         total = position + velocity + torque_cost + increment
@@ -168,6 +184,6 @@ def observe_compiled():
         from numba.extending import register_jitable
 
         variation = register_jitable(acceleration_variation)
-        cost = register_jitable(_rebound(tracking_cost, acceleration_variation=variation))
+        cost = register_jitable(_rebound(tracking_cost, acceleration_variation=variation, excess=register_jitable(excess)))
         _compiled_observe = numba.njit(cache=True)(_rebound(_observe_loops, tracking_cost=cost))
     return _compiled_observe

@@ -211,6 +211,31 @@ def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
         previous = u
 
 
+@pytest.mark.parametrize("reward", ["log", "quadratic"])
+def test_the_reward_tolerance_prices_only_the_error_beyond_it(reward):
+    tolerance, sigma = 2e-3, 0.01
+    env = gym.make("ScaraRRP-v0", start="reference", reward=reward, reward_sigma=sigma, reward_tolerance=tolerance,
+                   reward_weights={"velocity": 0.0, "torque": 0.0})
+    env.reset(seed=0, options={"q0": [1.0 + 0.001, 1.0 - 0.01, 1.0 + 0.0015], "qd0": [np.pi, np.pi, 0.0]})
+    seen = []
+    for _ in range(30):  # the arm drifts off the reference: errors inside and beyond the tolerance
+        _, reward_value, _, _, info = env.step(np.zeros(3, np.float32))
+        beyond = np.maximum(np.abs(info["tracking_error"]) - tolerance, 0.0)
+        expected = np.sum(np.log1p(beyond / sigma)) if reward == "log" else beyond @ beyond
+        assert -reward_value == pytest.approx(expected, rel=1e-12, abs=1e-300)
+        seen.append(np.abs(info["tracking_error"]) <= tolerance)
+    assert np.any(seen) and not np.all(seen)  # both sides of the tolerance were priced
+
+
+def test_a_zero_reward_tolerance_keeps_the_reward_bit_for_bit():
+    rewards = []
+    for options in ({}, {"reward_tolerance": 0.0}):
+        env = gym.make("ScaraRRP-v0", start="random", reward="log", **options)
+        env.reset(seed=4)
+        rewards.append([env.step(np.full(3, 0.1 * k, np.float32))[1] for k in range(-5, 5)])
+    assert rewards[0] == rewards[1]
+
+
 def test_the_log_reward_pays_for_precision_where_the_quadratic_does_not():
     """From 1e-2 to 1e-3 the log reward gains about 2/3 of its value per joint; the quadratic one 1e-4."""
     def cost(mode, error):
@@ -233,6 +258,8 @@ def test_bad_formulation_options_are_named():
     cases = [({"reward": "l1"}, r"reward must be one of \['quadratic', 'log'\], got 'l1'"),
              ({"reward_sigma": 0.0}, "reward_sigma must be a finite number > 0, got 0.0"),
              ({"reward_scale": -1}, "reward_scale must be a finite number > 0, got -1"),
+             ({"reward_tolerance": -1e-3}, "reward_tolerance must be a finite number >= 0, got -0.001"),
+             ({"reward_tolerance": float("inf")}, "reward_tolerance must be a finite number >= 0, got inf"),
              ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
              ({"invariant_positions": True}, r"invariant_positions=True needs tracking_features=True"),
              ({"tracking_features": True, "invariant_positions": "yes"}, "invariant_positions must be True or False"),

@@ -105,7 +105,9 @@ def assert_same_dicts(a, b):
      "reward_weights": {"increment": 1.0}},  # the divergence penalty on scaled reward terms
     FORMULATION,
     {**FORMULATION, "scenario": "noisy", "start": "random", "mass_randomisation": (0.2, 0.3), "reward": "quadratic",
-     "observe_previous_action": False, "feature_scales": (0.002, 0.05), "observe_error_integral": True},
+     "observe_previous_action": False, "feature_scales": (0.002, 0.05), "observe_error_integral": True,
+     "reward_tolerance": 0.3},
+    {"scenario": "paper-disturbed", "start": "reference", "reward": "log", "reward_tolerance": 0.05},
     {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
     {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
     {**FORMULATION, "scenario": "randomised", "start": "mixed", "invariant_positions": True},
@@ -267,14 +269,15 @@ def test_compiled_kernels_equal_their_numpy_references():
                        np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)) == 42
         np.testing.assert_array_equal(q1, q)  # nothing touched
     previous = rng.uniform(-1, 1, (n, 3))
-    for ref, sigma, scale in ((rng.normal(size=(1, 9)), 0.0, 1.0), (rng.normal(size=(n, 9)), 0.0, 0.3),
-                              (rng.normal(size=(n, 9)), 0.01, 0.2)):
+    for ref, sigma, tolerance, scale in ((rng.normal(size=(1, 9)), 0.0, 0.0, 1.0), (rng.normal(size=(n, 9)), 0.0, 0.0, 0.3),
+                                         (rng.normal(size=(n, 9)), 0.01, 0.0, 0.2), (rng.normal(size=(n, 9)), 0.01, 0.5, 0.2),
+                                         (rng.normal(size=(n, 9)), 0.0, 0.7, 1.0)):
         inside = rng.random(n) < 0.8
         outs = {}
         for name, fill in (("numpy", observe), ("numba", observe_compiled())):
             arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n), np.empty((n, 4))]
             fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), previous, inside, k,
-                 np.array([1.0, 0.01, 0.001, 0.5, 0.2, 0.3]), np.array(INERTIA), sigma, scale, 3, *arrays)
+                 np.array([1.0, 0.01, 0.001, 0.5, 0.2, 0.3]), np.array(INERTIA), sigma, tolerance, scale, 3, *arrays)
             outs[name] = arrays
         for x, y in zip(outs["numpy"], outs["numba"]):
             np.testing.assert_array_equal(x, y)

@@ -298,7 +298,8 @@ class ScaraRRPEnv(gym.Env):
 
     with ``x = M̂(q)^-1 diag(torque_limit) (u - u_prev) / 400`` (the acceleration the change gives the nominal arm,
     over 400 rad/s²), ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
-    (``reward="log"``). Default weights 1, 0.01, 0.001, 0, 0, 0; ``reward_scale`` 1. The reward uses the true
+    (``reward="log"``), each ``|e_i|`` less ``reward_tolerance`` (0 by default) and not below 0.
+    Default weights 1, 0.01, 0.001, 0, 0, 0; ``reward_scale`` 1. The reward uses the true
     state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
     (``position``, ``velocity``, ``torque``, ``increment``, the last with the three change costs; they sum to the
     reward up to rounding). The one definition of the cost is :func:`sarf_gym.task.tracking_cost`. A
@@ -399,7 +400,7 @@ class ScaraRRPEnv(gym.Env):
         self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
                                        w["variation"], w["acceleration_variation"],
                                        inertia_constants(self.nominal_plant, cfg.torque_limit),
-                                       cfg.reward_sigma if cfg.reward == "log" else 0.0)
+                                       cfg.reward_sigma if cfg.reward == "log" else 0.0, cfg.reward_tolerance)
         self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit

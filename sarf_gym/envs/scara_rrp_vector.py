@@ -191,6 +191,7 @@ class ScaraRRPVectorEnv(VectorEnv):
                                   w["acceleration_variation"]], dtype=np.float64)
         self._inertia = np.array(inertia_constants(self.nominal_plant, cfg.torque_limit), dtype=np.float64)
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
+        self._tolerance = float(cfg.reward_tolerance)
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self._allocate_arms(template.reference)
@@ -505,8 +506,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         reward = np.empty(n)
         terms = np.empty((n, 4))
         self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, previous, inside, self._k,
-                         self._weights, self._inertia, self._sigma, self.config.reward_scale, self._penalty_steps, buf, obs,
-                         reward, terms)
+                         self._weights, self._inertia, self._sigma, self._tolerance, self.config.reward_scale,
+                         self._penalty_steps, buf, obs, reward, terms)
         if rows is not None:
             terms[:] = 0.0
         if self._noisy:
