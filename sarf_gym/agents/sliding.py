@@ -59,25 +59,29 @@ class SlidingModeAgent(Agent):
         return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
 
     def act(self, obs, info) -> np.ndarray:
+        # written out per joint: this runs at 1 kHz, and list comprehensions over range(3) cost more than the law
         o = split_observation(obs)
-        lam = self.lam
-        q, qd = o[0:3], o[3:6]
-        e = [o[0] - o[6], o[1] - o[7], o[2] - o[8]]
-        ed = [o[3] - o[9], o[4] - o[10], o[5] - o[11]]
-        s = [ed[j] + lam[j] * e[j] for j in range(3)]
-        qd_r = [o[9 + j] - lam[j] * e[j] for j in range(3)]
-        qdd_r = [o[12 + j] - lam[j] * ed[j] for j in range(3)]
-        prev = self._s_prev
-        ds = [0.0, 0.0, 0.0] if prev is None else [(s[j] - prev[j]) / self.dt for j in range(3)]
+        l0, l1, l2 = self.lam
+        e0, e1, e2 = o[0] - o[6], o[1] - o[7], o[2] - o[8]
+        f0, f1, f2 = o[3] - o[9], o[4] - o[10], o[5] - o[11]
+        s = [f0 + l0 * e0, f1 + l1 * e1, f2 + l2 * e2]
+        qd_r = [o[9] - l0 * e0, o[10] - l1 * e1, o[11] - l2 * e2]
+        qdd_r = [o[12] - l0 * f0, o[13] - l1 * f1, o[14] - l2 * f2]
+        prev, dt = self._s_prev, self.dt
+        ds = [0.0, 0.0, 0.0] if prev is None else [(s[0] - prev[0]) / dt, (s[1] - prev[1]) / dt, (s[2] - prev[2]) / dt]
         self._s_prev = s
-        eq = self.equivalent_torque(q, qd, qd_r, qdd_r, obs, info)
+        eq = self.equivalent_torque(o[0:3], o[3:6], qd_r, qdd_r, obs, info)
         k = self.switching_gains(s, ds)
-        tau = [eq[j] - k[j] * self._switch(j, s[j]) - self.k_d[j] * s[j] for j in range(3)]
-        if not all(math.isfinite(v) for v in tau):
-            raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {tau} (its model diverged)")
+        kd, sw = self.k_d, self._switch
+        tau0 = eq[0] - k[0] * sw(0, s[0]) - kd[0] * s[0]
+        tau1 = eq[1] - k[1] * sw(1, s[1]) - kd[1] * s[1]
+        tau2 = eq[2] - k[2] * sw(2, s[2]) - kd[2] * s[2]
+        if not (math.isfinite(tau0) and math.isfinite(tau1) and math.isfinite(tau2)):
+            raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {[tau0, tau1, tau2]} "
+                                     "(its model diverged)")
         self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
         self._extra_telemetry()
-        return self.torque_to_action(*tau)
+        return self.torque_to_action(tau0, tau1, tau2)
 
     def _extra_telemetry(self) -> None:
         """Hook: subclasses add to ``self.telemetry``."""
