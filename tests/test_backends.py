@@ -5,6 +5,7 @@ import sys
 import pytest
 
 from sarf_gym import backends
+from sarf_gym.control import FuzzyGain
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 from sarf_gym.learning import GapEkfRBF, GapLsRBF
@@ -14,6 +15,7 @@ SITES = {
     "batched env": lambda backend: ScaraRRPVectorEnv(2, backend=backend).backend,
     "GapEkfRBF": lambda backend: GapEkfRBF(2, 1, backend=backend).backend,
     "GapLsRBF": lambda backend: GapLsRBF(2, 1, backend=backend).backend,
+    "FuzzyGain": lambda backend: FuzzyGain(1.0, 1.0, 1.0, backend=backend).backend,
 }
 
 

@@ -51,3 +51,29 @@ def test_bad_parameters(kwargs, match):
     args = {"k_max": 1.0, "s_scale": 1.0, "ds_scale": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
         FuzzyGain(**args)
+
+
+def test_the_compiled_gains_are_the_python_floats_bit_for_bit():
+    k_max, s_scale, ds_scale = (20.0, 15.0, 8.0), (0.3, 0.2, 0.5), (1000.0, 50.0, 5.0)
+    compiled = FuzzyGain(k_max, s_scale, ds_scale, backend="numba")
+    reference = FuzzyGain(k_max, s_scale, ds_scale, backend="numpy")
+    assert (compiled.backend, reference.backend) == ("numba", "numpy")
+    rng = np.random.default_rng(1)
+    peaks = [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0]
+    normalised = [(a, b) for a in peaks + [-3.0, 3.0] for b in peaks + [-3.0, 3.0]]  # cell edges and beyond
+    normalised += [tuple(v) for v in rng.uniform(-1.5, 1.5, (2000, 2))]
+    normalised += [(np.nextafter(-1.0, 0.0), np.nextafter(1.0, 0.0)), (5e-324, -5e-324), (-0.0, 0.0)]
+    for k in range(0, len(normalised) - 2, 3):
+        triple = normalised[k:k + 3]
+        s = [x * sc for (x, _), sc in zip(triple, s_scale)]
+        ds = [y * sc for (_, y), sc in zip(triple, ds_scale)]
+        got = compiled.gains(s, ds)
+        assert got == reference.gains(s, ds) == tuple(reference.gain(j, s[j], ds[j]) for j in range(3))
+        assert all(type(v) is float for v in got)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_a_nan_input_gives_a_nan_gain(backend):
+    gain = FuzzyGain(1.0, 1.0, 1.0, backend=backend)
+    k = gain.gains([float("nan"), 0.1, 0.2], [0.0, float("nan"), 0.3])
+    assert np.isnan(k[0]) and np.isnan(k[1]) and k[2] == gain.gain(2, 0.2, 0.3)

@@ -108,7 +108,8 @@ SCALES = {"M": 4.0, "C": 4.0, "F": 50.0, "G": 10.0}
 _M_ENTRIES = np.array([0, 1, 4, 8])
 _C_ENTRIES = np.array([0, 1, 3])
 #: 1 / scale of each entry of ModelTerms.entries (M 4, C 3, F 3, G3)
-_INVERSE_SCALES = [1.0 / SCALES["M"]] * 4 + [1.0 / SCALES["C"]] * 3 + [1.0 / SCALES["F"]] * 3 + [1.0 / SCALES["G"]]
+_INVERSE_SCALES = np.array([1.0 / SCALES["M"]] * 4 + [1.0 / SCALES["C"]] * 3 + [1.0 / SCALES["F"]] * 3 + [1.0 / SCALES["G"]])
+_ZEROS = (0.0, 0.0, 0.0, 0.0)
 #: network -> (input, number of outputs)
 SHAPES = {"M": ("q", 4), "C": ("qc", 3), "F": ("qd", 3), "G": ("q", 1)}
 #: squared scale over the number of outputs: a normalised squared error -> physical MSE over the entries
@@ -166,7 +167,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                                    None: True with privileged training, False with measured
     blend_steps    20              time constant of that blend, control steps
     sample_memory  5000            training samples kept for :meth:`frozen_errors` (the last ones)
-    backend        "auto"          learner step backend: "auto", "numba" or "numpy"
+    backend        "auto"          backend of the learner steps and the fuzzy gain: "auto", "numba" or
+                                   "numpy"
     =============  ==============  ===============================================================
     """
 
@@ -205,7 +207,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._nominal_terms = ModelTerms(self.nominal)
         self._alpha = self.dt / (filter_time + self.dt)
         self.learn_gravity = learn_gravity
-        self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
+        self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale, backend=backend)
         self.blend = BumplessBlend(blend_steps) if bumpless else None
         self.sample_memory = sample_memory
         cls, defaults = LEARNERS[learner]
@@ -232,6 +234,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                          for name in names}
         # one row per training sample: the normalised state (the networks' inputs) and every target
         self._target_row = np.zeros(sum(net.n_outputs for net in self.networks.values()))
+        self._inverse_scales = _INVERSE_SCALES[:len(self._target_row)]
+        self._network_items = [(name, net, _MSE_FACTOR[name]) for name, net in self.networks.items()]
         self._targets, start = {}, 0
         for name, net in self.networks.items():  # views into the row, in the networks' order
             self._targets[name] = self._target_row[start:start + net.n_outputs]
@@ -282,12 +286,13 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     @staticmethod
     def _entries(out):
         """Network outputs (normalised) as physical entries, lists of floats (M 4, C 3, F 3) and G3; a missing
-        network gives zeros."""
-        m = [v * 4.0 for v in out["M"].tolist()] if "M" in out else [0.0] * 4
-        c = [v * 4.0 for v in out["C"].tolist()] if "C" in out else [0.0] * 3
-        f = [v * 50.0 for v in out["F"].tolist()] if "F" in out else [0.0] * 3
-        g3 = float(out["G"][0]) * 10.0 if "G" in out else 0.0
-        return m, c, f, g3
+        network gives zeros. (Unpacked and scaled one by one: this runs every control step.)"""
+        m0, m1, m2, m3 = out["M"].tolist() if "M" in out else _ZEROS[:4]
+        c0, c1, c2 = out["C"].tolist() if "C" in out else _ZEROS[:3]
+        f0, f1, f2 = out["F"].tolist() if "F" in out else _ZEROS[:3]
+        g3 = out["G"].item() * SCALES["G"] if "G" in out else 0.0
+        sm, sc, sf = SCALES["M"], SCALES["C"], SCALES["F"]
+        return [m0 * sm, m1 * sm, m2 * sm, m3 * sm], [c0 * sc, c1 * sc, c2 * sc], [f0 * sf, f1 * sf, f2 * sf], g3
 
     def _predict_all(self, inputs):
         # the inputs are built here from a checked observation (finite float64 vectors)
@@ -364,7 +369,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if type(privileged) is PrivilegedTerms and self._true_terms is not None:
             entries = self._true_terms.entries(info["q"].tolist(), info["qd"].tolist(), info["t"])
             row = self._target_row
-            row[:] = [v * k for v, k in zip(entries[:len(row)], _INVERSE_SCALES)]  # without G3 if G is not learned
+            np.multiply(entries[:len(row)], self._inverse_scales, out=row)  # without G3 if G is not learned
         else:
             privileged["M"].take(_M_ENTRIES, out=targets["M"])
             privileged["C"].take(_C_ENTRIES, out=targets["C"])
@@ -382,20 +387,23 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         m, c, f, g3 = self._estimates
         t = self.telemetry
         t["M_hat"], t["C_hat"], t["F_hat"], t["G3_hat"] = m, c, f, g3
-        t["n_neurons"] = {name: net.n_neurons for name, net in self.networks.items()}
+        neurons, prior = {}, {}
+        t["n_neurons"] = neurons  # filled below, in one pass over the networks with the errors
         if self.training == "privileged":
             # squared error of each network on this step's sample, physical units, mean over its outputs:
             # before the update (a priori) and after it (a posteriori)
-            prior, posterior = {}, {}
-            for name, net in self.networks.items():
-                k = _MSE_FACTOR[name]
+            posterior = {}
+            for name, net, k in self._network_items:
+                neurons[name] = net.n_neurons
                 before, after = net.last_squared_errors.tolist()
                 prior[name] = before * k
                 posterior[name] = after * k
             t["prior_mse"], t["posterior_mse"] = prior, posterior
         else:  # the a-priori torque residual each network saw, N^2 m^2
-            t["prior_mse"] = {name: float(net.last_error @ net.last_error) / len(net.last_error)
-                              for name, net in self.networks.items()}
+            for name, net, _ in self._network_items:
+                neurons[name] = net.n_neurons
+                prior[name] = float(net.last_error @ net.last_error) / len(net.last_error)
+            t["prior_mse"] = prior
         if self.blend is not None:
             t["blend_offset"] = self.blend.offset
 
