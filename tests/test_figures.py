@@ -54,6 +54,16 @@ def test_the_arm_animation_is_a_gif_of_both_runs_and_the_same_bytes_twice(runs):
     assert frames.shape[0] == len(range(0, len(runs["pd"].t), 50)) and frames.shape[2] == 2 * 340
 
 
+def test_a_label_of_two_lines_gets_a_caption_line_more(runs):
+    pytest.importorskip("pygame")
+    iio = pytest.importorskip("imageio.v3")
+    from sarf_gym.evaluation.animation import LINE_HEIGHT, arm_animation
+
+    one = iio.imread(arm_animation(runs, fps=20), extension=".gif", index=None)
+    two = iio.imread(arm_animation({f"{k}\n(a case)": v for k, v in runs.items()}, fps=20), extension=".gif", index=None)
+    assert two.shape[1] == one.shape[1] + LINE_HEIGHT and two.shape[2] == one.shape[2]
+
+
 def test_the_best_rl_agent_is_the_one_with_the_lowest_mean_error():
     rows = [(a, "paper-disturbed", st, 0, j, "rms_error_after_1s", v * j, ts)
             for a, v, ts in (("x", 1e-2, "0"), ("x", 3e-2, "1"), ("y", 1.5e-2, "0")) for st in ("reference", "rest")

@@ -2,8 +2,8 @@
 
 Each frame is what ``env.render()`` returns in ``render_mode="rgb_array"`` at the recorded state (the
 env's own :class:`~sarf_gym.rendering.ArmRenderer`: the arm in blue, the reference pose as a grey ghost,
-joint 3 on the gauge), with the agent's name, the time and its largest ``|e|`` written above. Needs the
-``render`` extra (pygame, imageio).
+joint 3 on the gauge), with the run's label (one line per ``"\n"`` in it), the time and its largest ``|e|``
+written above. Needs the ``render`` extra (pygame, imageio).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from sarf_gym.plant import PAPER_PLANT
 
 __all__ = ["arm_animation"]
 
-CAPTION_HEIGHT = 44
+#: pixels of a caption line and of the caption's margins
+LINE_HEIGHT, CAPTION_MARGIN = 19, 6
 
 
 def _stroke(trajectories) -> tuple[float, float]:
@@ -26,11 +27,12 @@ def _stroke(trajectories) -> tuple[float, float]:
     return min(0.0, float(q3.min())), float(q3.max()) + 0.2
 
 
-def _caption(pygame, font, frame: np.ndarray, lines) -> np.ndarray:
-    surface = pygame.Surface((frame.shape[1], CAPTION_HEIGHT))
+def _caption(pygame, font, frame: np.ndarray, lines, n_lines: int) -> np.ndarray:
+    """``frame`` under a white caption of ``n_lines`` lines (the same height for every panel of a frame)."""
+    surface = pygame.Surface((frame.shape[1], CAPTION_MARGIN + LINE_HEIGHT * n_lines))
     surface.fill((255, 255, 255))
     for i, text in enumerate(lines):
-        surface.blit(font.render(text, True, (20, 20, 20)), (8, 4 + 19 * i))
+        surface.blit(font.render(text, True, (20, 20, 20)), (8, 4 + LINE_HEIGHT * i))
     head = np.transpose(np.asarray(pygame.surfarray.pixels3d(surface)), axes=(1, 0, 2))
     return np.concatenate([head, frame], axis=0)
 
@@ -43,7 +45,7 @@ def _resize(image: np.ndarray, size: int) -> np.ndarray:
 
 def arm_animation(trajectories: dict, fps: int = 20, size: int = 340) -> bytes:
     """A looping GIF of ``trajectories = {label: Trajectory}`` side by side, at ``fps`` frames per
-    simulated second (the runs must share their time grid)."""
+    simulated second (the runs must share their time grid); a label may hold several lines (``"\n"``)."""
     from sarf_gym.rendering import ArmRenderer
 
     pygame = require("pygame", "render", "The arm animation")
@@ -53,13 +55,15 @@ def arm_animation(trajectories: dict, fps: int = 20, size: int = 340) -> bytes:
     renderer = ArmRenderer(PAPER_PLANT, "rgb_array", fps, _stroke(trajectories.values()))
     first = next(iter(trajectories.values()))
     every = max(int(round(1.0 / (fps * first.dt))), 1)
+    n_lines = 1 + max(label.count("\n") + 1 for label in trajectories)
     frames = []
     for k in range(0, len(first.t), every):
         panels = []
         for label, traj in trajectories.items():
             image = _resize(renderer.draw(traj.q[k], traj.q_des[k]), size)
             error = float(np.max(np.abs(traj.q[k] - traj.q_des[k])))
-            panel = _caption(pygame, font, image, (label, f"t = {traj.t[k]:.2f} s   max |e| = {error:.1e}"))
+            lines = (*label.split("\n"), f"t = {traj.t[k]:.2f} s   max |e| = {error:.1e}")
+            panel = _caption(pygame, font, image, lines, n_lines)
             panel[:, -2:] = 160  # a grey rule between the panels
             panels.append(panel)
         frames.append(np.concatenate(panels, axis=1))

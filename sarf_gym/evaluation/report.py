@@ -255,7 +255,8 @@ def animation_runs(kept, rows, rl_names) -> dict:
     """The runs of the arm animation: rbf-fuzzy-vsc beside the best of the RL labels ``rl_names`` (its first
     trained seed), from rest on paper-disturbed; empty if either run is missing."""
     best = best_rl_agent(rows, rl_names)
-    runs = {f"{name} ({ANIMATION_KEY[0]}, from rest)": kept[(name, *ANIMATION_KEY)] for name in ("rbf-fuzzy-vsc", best)
+    # the case on a line of its own: a long agent name and the case do not fit one panel's width
+    runs = {f"{name}\n({ANIMATION_KEY[0]}, from rest)": kept[(name, *ANIMATION_KEY)] for name in ("rbf-fuzzy-vsc", best)
             if name is not None and (name, *ANIMATION_KEY) in kept}
     return runs if len(runs) == 2 else {}
 
