@@ -2,8 +2,8 @@
 
 Each frame is what ``env.render()`` returns in ``render_mode="rgb_array"`` at the recorded state (the
 env's own :class:`~sarf_gym.rendering.ArmRenderer`: the arm in blue, the reference pose as a grey ghost,
-joint 3 on the gauge), with the run's label (one line per ``"\n"`` in it), the time and its largest ``|e|``
-written above. Needs the ``render`` extra (pygame, imageio).
+joint 3 on the gauge), with the run's label (a line of the caption per line of the label), the time and its
+largest ``|e|`` written above. Needs the ``render`` extra (pygame, imageio).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def _resize(image: np.ndarray, size: int) -> np.ndarray:
 
 def arm_animation(trajectories: dict, fps: int = 20, size: int = 340) -> bytes:
     """A looping GIF of ``trajectories = {label: Trajectory}`` side by side, at ``fps`` frames per
-    simulated second (the runs must share their time grid); a label may hold several lines (``"\n"``)."""
+    simulated second (the runs must share their time grid); a label may hold several lines."""
     from sarf_gym.rendering import ArmRenderer
 
     pygame = require("pygame", "render", "The arm animation")
