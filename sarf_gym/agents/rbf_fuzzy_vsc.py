@@ -89,6 +89,7 @@ import inspect
 
 import numpy as np
 
+from sarf_gym.agents import measured_signal
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_LAMBDA, DEFAULT_S_SCALE
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.agents.sliding import SlidingModeAgent
@@ -117,6 +118,9 @@ _MSE_FACTOR = {name: SCALES[name] ** 2 / shape[1] for name, shape in SHAPES.item
 #: The measured loop's torque maps of F and G: constant (the learners only read the maps they are given)
 _F_MAP = np.eye(3) * SCALES["F"]
 _G_MAP = np.array([[0.0], [0.0], [1.0]]) * SCALES["G"]
+_NO_PRIOR = np.zeros(0)  # the G network's prior when there is none
+#: the input normalisation and the map scales, packed for the measured signal (measured_signal's order)
+_MEASURED_CONSTANTS = np.array((Q_OFFSET, Q_RANGE, QD_OFFSET, QD_RANGE, SCALES["C"], SCALES["M"]))
 
 #: The paper's GAP-EKF settings with its typos corrected and no departure (inputs and outputs normalised).
 PAPER_NETWORK = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
@@ -206,6 +210,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         # the same formulas as the plant's numpy methods, in floats (the measured loop needs them twice a step)
         self._nominal_terms = ModelTerms(self.nominal)
         self._alpha = self.dt / (filter_time + self.dt)
+        self._measured_glue = measured_signal.select(backend)
         self.learn_gravity = learn_gravity
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale, backend=backend)
         self.blend = BumplessBlend(blend_steps) if bumpless else None
@@ -266,9 +271,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             self._learn_measured(q, qd)
             out = self._predict_all(inputs)
             learned = self._entries(out)
-            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, qd)
-            entries = ([a + b for a, b in zip(learned[0], m_nom.tolist())], [a + b for a, b in zip(learned[1], c_nom.tolist())],
-                       [a + b for a, b in zip(learned[2], f_nom.tolist())], learned[3] + g_nom)
+            nominal = self._nominal_terms.entries(q, qd, 0.0)  # as _nominal_entries, without its arrays
+            entries = ([a + b for a, b in zip(learned[0], nominal[0:4])], [a + b for a, b in zip(learned[1], nominal[4:7])],
+                       [a + b for a, b in zip(learned[2], nominal[7:10])], learned[3] + self.nominal_gravity[2])
         self._estimates = entries
         tau = model_torque(*entries, qd_r, qdd_r)
         if self.blend is None:
@@ -323,38 +328,30 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             return
         alpha = self._alpha
         v_prev = self._v_filtered
-        v = v_prev + alpha * (qd - v_prev)
-        acc = (v - v_prev) / self.dt
         if self._tau_filtered is None:
             # start the torque filter where the velocity filter starts, at an unaccelerated state: the
             # nominal torque that holds q'_0 (else the residual starts at the whole applied torque)
             m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev.tolist())
             self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
                                            c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
-        tau = self._tau_filtered + alpha * (self._tau_prev - self._tau_filtered)
+        glue = self._measured_glue
+        v, tau, xq, xv, xc, map_c, map_m = glue.filtered_sample(np.array(q, dtype=float), qd, v_prev, self._tau_filtered,
+                                                                self._tau_prev, alpha, self.dt, _MEASURED_CONSTANTS)
         self._v_filtered, self._tau_filtered = v, tau
-        xq = (np.asarray(q, dtype=float) + Q_OFFSET) / Q_RANGE
-        xv = (v + QD_OFFSET) / QD_RANGE
-        inputs = {"M": xq, "C": np.concatenate((xq, xv)), "F": xv, "G": xq}
-        maps = {
-            "F": _F_MAP,
-            "C": np.array([[v[0], v[1], 0.0], [0.0, 0.0, v[0]], [0.0, 0.0, 0.0]]) * SCALES["C"],
-            "M": np.array([[acc[0], acc[1], 0.0, 0.0], [0.0, acc[0], acc[1], 0.0], [0.0, 0.0, 0.0, acc[2]]]) * SCALES["M"],
-            "G": _G_MAP,
-        }
-        m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v.tolist())
-        nominal_torque = (maps["M"] @ m_nom / SCALES["M"] + maps["C"] @ c_nom / SCALES["C"] + f_nom
-                          + np.array((0.0, 0.0, g_nom)))
+        inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
+        maps = {"F": _F_MAP, "C": map_c, "M": map_m, "G": _G_MAP}
+        nominal = np.array(self._nominal_terms.entries(q, v.tolist(), 0.0))
         priors = self._predict_all(inputs)
-        residual = tau - nominal_torque - sum(maps[name] @ priors[name] for name in self.networks)
+        residual = glue.torque_residual(tau, nominal, self.nominal_gravity[2], map_m, map_c, _F_MAP, _G_MAP, priors["M"],
+                                        priors["C"], priors["F"], priors.get("G", _NO_PRIOR), _MEASURED_CONSTANTS)
         if not np.all(np.isfinite(residual)):
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {residual}")
         for name in ("F", "C", "M", "G"):
             if name not in self.networks:
                 continue
-            h = maps[name]
-            posterior = self.networks[name].update_unchecked(inputs[name], residual + h @ priors[name], h)
-            residual = residual - h @ (posterior - priors[name])
+            h, prior = maps[name], priors[name]
+            posterior = self.networks[name].update_unchecked(inputs[name], glue.seen_through(residual, h, prior), h)
+            residual = glue.left_after(residual, h, posterior, prior)
 
     def _learn_privileged(self, inputs, info):
         """One update of each network on the true terms (into the target buffers ``self._targets``); returns
