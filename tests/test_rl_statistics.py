@@ -9,6 +9,7 @@ from sarf_gym.evaluation.rl_statistics import (
     iqm_summary,
     performance_profile_figure,
     performance_profiles,
+    score_distribution,
     score_matrices,
 )
 
@@ -69,6 +70,30 @@ def test_performance_profile_is_the_fraction_of_episodes_within_each_error():
     assert np.all(cis["good"][0] <= profiles["good"] + 1e-12) and np.all(profiles["good"] <= cis["good"][1] + 1e-12)
     fig = performance_profile_figure(errors, profiles, cis)
     assert len(fig.axes[0].lines) == 2
+
+
+def test_the_score_distribution_is_rliables_to_the_bit(monkeypatch):
+    """The one-comparison score distribution gives rliable's numbers, ties at a threshold and NaN included,
+    and so the same bootstrapped profiles and bands."""
+    from rliable import library as rly
+
+    rng = np.random.default_rng(5)
+    taus = np.linspace(-1, 4, 41)
+    for shape in ((5, 16), (1, 1), (3, 7)):
+        scores = rng.uniform(-1, 4, shape)
+        scores.flat[: shape[1]] = taus[rng.integers(0, 41, shape[1])]  # exactly at a threshold
+        if scores.size > 3:
+            scores.flat[3] = np.nan
+        assert score_distribution(scores, taus).tobytes() == rly.score_distributions(scores, taus).tobytes()
+    matrices, _ = score_matrices(synthetic_rows(), labels={"good", "bad"})
+    ours = performance_profiles(matrices, reps=100)
+    import sarf_gym.evaluation.rl_statistics as module
+
+    monkeypatch.setattr(module, "score_distribution", rly.score_distributions)
+    theirs = performance_profiles(matrices, reps=100)
+    for label in matrices:
+        assert ours[1][label].tobytes() == theirs[1][label].tobytes()
+        assert ours[2][label].tobytes() == theirs[2][label].tobytes()
 
 
 def test_the_command_writes_the_table_and_the_profile_from_a_metrics_csv(tmp_path):

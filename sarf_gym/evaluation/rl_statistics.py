@@ -23,7 +23,7 @@ from collections import defaultdict
 
 import numpy as np
 
-__all__ = ["score_matrices", "iqm_summary", "performance_profiles", "performance_profile_figure",
+__all__ = ["score_matrices", "iqm_summary", "performance_profiles", "score_distribution", "performance_profile_figure",
            "iqm_markdown", "read_metrics_csv", "METRIC"]
 
 METRIC = "rms_error_after_1s"
@@ -118,14 +118,20 @@ def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: 
                          task_bootstrap: bool = False):
     """``(errors, profiles, cis)``: for each error threshold, the fraction of (run, task) episodes of each
     label that track within it (rliable's score distribution), with 95 % stratified-bootstrap bands."""
-    from rliable import library as rly
-
     errors = np.logspace(-4, 0, 41) if errors is None else np.asarray(errors, dtype=float)
     taus = -np.log10(errors)
     # "score > tau" in rliable is "error < threshold"; the 1e-12 keeps an error exactly at a threshold inside
-    profiles, cis = _intervals(score_dict, lambda x: rly.score_distributions(x, taus - 1e-12), reps, seed,
-                               task_bootstrap)
+    shifted = taus - 1e-12
+    profiles, cis = _intervals(score_dict, lambda x: score_distribution(x, shifted), reps, seed, task_bootstrap)
     return errors, profiles, cis
+
+
+def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """rliable's ``score_distributions`` (the fraction of ``scores`` above each tau) in one comparison: its
+    ``np.vectorize`` over the taus cost 13 s of the benchmark's bootstraps. The same numbers: a count over the
+    size, as ``np.mean`` of booleans gives it (tests/test_rl_statistics.py holds the two equal)."""
+    flat = np.asarray(scores).reshape(-1, 1)
+    return np.count_nonzero(flat > np.asarray(taus).reshape(1, -1), axis=0) / flat.shape[0]
 
 
 def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile",
