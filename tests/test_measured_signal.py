@@ -48,6 +48,14 @@ def test_the_filtered_sample_and_the_residual_are_the_references_bits():
                              reference.left_after(residual, h, posterior, prior))
 
 
+def test_the_agent_takes_the_transcription_of_its_backend():
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    assert agents.make("rbf-fuzzy-vsc-measured", env, backend="numpy")._measured_glue is measured_signal.NUMPY
+    assert agents.make("rbf-fuzzy-vsc-measured", env, backend="numba")._measured_glue.backend == "numba"
+    with pytest.raises(ValueError, match="backend must be one of"):
+        agents.make("rbf-fuzzy-vsc-measured", env, backend="cuda")
+
+
 def test_a_non_finite_sample_stays_non_finite_on_both():
     s = random_sample(np.random.default_rng(0))
     s["qd"][1] = np.inf

@@ -3,14 +3,15 @@ transcriptions with the same bits.
 
 Each control step the measured loop filters q' and the applied torque, builds the output maps through which
 the networks see the torque (q''_f for M, q'_f for C), subtracts the nominal model and the networks'
-a-priori outputs, and passes what is left from network to network (:class:`~sarf_gym.agents.rbf_fuzzy_vsc.
-RbfFuzzyVscAgent` describes the method). On 3-vectors this is some 35 numpy calls a step (about 70 us); the
-numba transcription does the same operations in three kinds of call of about 1 us.
+a-priori outputs, and passes what is left from network to network (the agent's module,
+:mod:`sarf_gym.agents.rbf_fuzzy_vsc`, describes the method). On 3-vectors this is some 35 numpy calls a
+step (about 60 us); compiled, the same operations take 8 calls of about 1 us around the networks' own steps.
 
-:data:`NUMPY` is the reference. :data:`NUMBA` (built on first use) is the same functions compiled; their
-matrix-vector products go through ``np.dot``, which numba sends to the same OpenBLAS ``dgemv`` as numpy's
-``@``, so that the two agree bit for bit (a loop of float sums would not: ``notes/scale/blas_dot.py``).
-``tests/test_measured_signal.py`` holds them equal on random samples and over whole episodes.
+:data:`NUMPY` is the reference; ``select("numba")`` gives the same functions compiled by numba (on first
+use). Their matrix-vector products go through ``np.dot``, which numba sends to the same OpenBLAS ``dgemv``
+as numpy's ``@``, so that the two agree bit for bit (a loop of float sums need not: on dense 3x4 products
+it rounds differently in 77 % of them, ``notes/scale/blas_dot.py``). ``tests/test_measured_signal.py``
+holds them equal on random samples and over whole episodes.
 
 ``constants`` packs the networks' input normalisation and the maps' scales:
 ``(q offset, q range, q' offset, q' range, C scale, M scale)``.
