@@ -68,7 +68,8 @@ Training signals (``training=``):
   each taking one EKF step *through its output map* (q''_f for M, q'_f for C, the identity for F;
   :meth:`GapEkfRBF.update` with ``output_map``), and the next network sees what is left. Gamma_d and the
   3 sin 3t wobble end up in f_F, which can follow them only as functions of q'. This is a departure
-  from the paper, which trains on the true terms.
+  from the paper, which trains on the true terms. (The arithmetic of each step, compiled and as its numpy
+  reference: :mod:`sarf_gym.agents.measured_signal`.)
 
 Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
 structural changes** (``bumpless=True``, the default with privileged training; not in the paper): when a
