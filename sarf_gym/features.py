@@ -120,7 +120,8 @@ def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integ
     parts = [*head, e, ed, *zoomed, *([z * cos_q2 for z in zoomed] if scheduled_errors else [])]
     for extra in (previous_action, error_integral):
         if extra is not None:
-            parts.append(np.broadcast_to(np.asarray(extra, dtype=np.float64), e.shape))
+            extra = np.asarray(extra, dtype=np.float64)
+            parts.append(extra if extra.shape == e.shape else np.broadcast_to(extra, e.shape))
     if previous_velocity is not None:
         parts.append(x[..., 3:6] - np.asarray(previous_velocity, dtype=np.float32).astype(np.float64))
     return np.concatenate(parts, axis=-1).astype(np.float32)

@@ -322,7 +322,7 @@ class SB3Agent(Agent):
             self._held = np.asarray(action, dtype=np.float32).reshape(3)
             if self.action_map is not None:  # the torque the training env applied for this action
                 self._held = self.action_map.torque(obs[None], self._held[None])[0]
-            self._previous = np.clip(self._held, -1.0, 1.0)
+            self._previous = np.minimum(np.maximum(self._held, -1.0), 1.0)  # np.clip's bits, without its wrapper
         self._k += 1
         if self.base is None:
             return self._held.copy()
@@ -444,7 +444,7 @@ def deterministic_action(policy, observation, device=None, forward=None) -> np.n
     if policy.squash_output:
         actions = policy.unscale_action(actions)
     else:
-        actions = np.clip(actions, policy.action_space.low, policy.action_space.high)
+        actions = np.minimum(np.maximum(actions, policy.action_space.low), policy.action_space.high)  # np.clip's bits
     return actions[0]
 
 
