@@ -272,7 +272,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             self._learn_measured(q, qd)
             out = self._predict_all(inputs)
             learned = self._entries(out)
-            nominal = self._nominal_terms.entries(q, qd, 0.0)  # as _nominal_entries, without its arrays
+            nominal = self._nominal_entry_list(q, qd)
             entries = ([a + b for a, b in zip(learned[0], nominal[0:4])], [a + b for a, b in zip(learned[1], nominal[4:7])],
                        [a + b for a, b in zip(learned[2], nominal[7:10])], learned[3] + self.nominal_gravity[2])
         self._estimates = entries
@@ -314,10 +314,15 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             self._tau_prev = np.array([min(max(float(a), -1.0), 1.0) * lim[j] for j, a in enumerate(action)])
         return action
 
+    def _nominal_entry_list(self, q, qd) -> list[float]:
+        """The nominal model's 11 entries at floats q, qd (:meth:`~sarf_gym.agents.model_terms.ModelTerms.entries`): the model has no
+        friction wobble, so its F is that of t = 0."""
+        return self._nominal_terms.entries(q, qd, 0.0)
+
     def _nominal_entries(self, q, qd):
-        """The nominal model's learned entries at floats q, qd: (M11, M12, M22, M33), (C11, C12, C21), F, G3
-        (the nominal model has no friction wobble, so its F is that of t = 0)."""
-        e = self._nominal_terms.entries(q, qd, 0.0)
+        """The nominal model's learned entries at floats q, qd as arrays: (M11, M12, M22, M33), (C11, C12, C21),
+        F, G3."""
+        e = self._nominal_entry_list(q, qd)
         return np.array(e[0:4]), np.array(e[4:7]), np.array(e[7:10]), self.nominal_gravity[2]
 
     def _learn_measured(self, q, qd):
@@ -341,7 +346,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._v_filtered, self._tau_filtered = v, tau
         inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
         maps = {"F": _F_MAP, "C": map_c, "M": map_m, "G": _G_MAP}
-        nominal = np.array(self._nominal_terms.entries(q, v.tolist(), 0.0))
+        nominal = np.array(self._nominal_entry_list(q, v.tolist()))
         priors = self._predict_all(inputs)
         residual = glue.torque_residual(tau, nominal, self.nominal_gravity[2], map_m, map_c, _F_MAP, _G_MAP, priors["M"],
                                         priors["C"], priors["F"], priors.get("G", _NO_PRIOR), _MEASURED_CONSTANTS)
