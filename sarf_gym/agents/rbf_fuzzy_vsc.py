@@ -315,8 +315,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         return action
 
     def _nominal_entry_list(self, q, qd) -> list[float]:
-        """The nominal model's 11 entries at floats q, qd (:meth:`~sarf_gym.agents.model_terms.ModelTerms.entries`): the model has no
-        friction wobble, so its F is that of t = 0."""
+        """The nominal model's 11 entries at floats q, qd
+        (:meth:`~sarf_gym.agents.model_terms.ModelTerms.entries`): the model has no friction wobble, so its F
+        is that of t = 0."""
         return self._nominal_terms.entries(q, qd, 0.0)
 
     def _nominal_entries(self, q, qd):
