@@ -5,6 +5,7 @@ import pytest
 from scipy import stats
 
 from sarf_gym.evaluation.rl_statistics import (
+    interquartile_mean,
     iqm_markdown,
     iqm_summary,
     performance_profile_figure,
@@ -94,6 +95,37 @@ def test_the_score_distribution_is_rliables_to_the_bit(monkeypatch):
     for label in matrices:
         assert ours[1][label].tobytes() == theirs[1][label].tobytes()
         assert ours[2][label].tobytes() == theirs[2][label].tobytes()
+
+
+def test_the_interquartile_mean_is_rliables_to_the_bit(monkeypatch):
+    """The IQM without scipy's wrapper gives rliable's bytes (ties, inf, NaN, a single score, no score), and
+    so the same bootstrapped summary."""
+    import warnings
+
+    from rliable import metrics
+
+    rng = np.random.default_rng(11)
+    for shape in ((5, 16), (1, 1), (3, 7), (4, 4), (13, 2), (0, 3)):
+        for case in ("plain", "ties", "inf", "nan"):
+            scores = rng.normal(size=shape) * 10.0 ** rng.integers(-6, 6, shape)
+            if scores.size > 2:
+                if case == "ties":
+                    scores.flat[::2] = scores.flat[1]
+                elif case == "inf":
+                    scores.flat[1] = np.inf
+                elif case == "nan":
+                    scores.flat[2] = np.nan
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # scipy warns on the empty matrix
+                expected = metrics.aggregate_iqm(scores)
+            ours = interquartile_mean(scores)
+            assert type(ours) is type(expected) and np.array(ours).tobytes() == np.array(expected).tobytes(), (shape, case)
+    matrices, _ = score_matrices(synthetic_rows(), labels={"good", "bad"})
+    ours = iqm_summary(matrices, reps=300, seed=2, task_bootstrap=True)
+    import sarf_gym.evaluation.rl_statistics as module
+
+    monkeypatch.setattr(module, "interquartile_mean", metrics.aggregate_iqm)
+    assert iqm_summary(matrices, reps=300, seed=2, task_bootstrap=True) == ours
 
 
 def test_the_command_writes_the_table_and_the_profile_from_a_metrics_csv(tmp_path):

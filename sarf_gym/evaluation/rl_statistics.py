@@ -23,7 +23,8 @@ from collections import defaultdict
 
 import numpy as np
 
-__all__ = ["score_matrices", "iqm_summary", "performance_profiles", "score_distribution", "performance_profile_figure",
+__all__ = ["score_matrices", "iqm_summary", "interquartile_mean", "performance_profiles", "score_distribution",
+           "performance_profile_figure",
            "iqm_markdown", "read_metrics_csv", "METRIC"]
 
 METRIC = "rms_error_after_1s"
@@ -106,12 +107,21 @@ def iqm_summary(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstra
     """Per label ``(IQM error, CI low, CI high)``: the interquartile mean of the log scores over runs and
     tasks with its 95 % stratified-bootstrap interval (runs resampled within each task; tasks too with
     ``task_bootstrap``), converted back to errors (so ``CI low`` is the smaller error)."""
-    from rliable import metrics
-
-    point, interval = _intervals(score_dict, lambda x: np.array([metrics.aggregate_iqm(x)]), reps, seed,
-                                 task_bootstrap)
+    point, interval = _intervals(score_dict, lambda x: np.array([interquartile_mean(x)]), reps, seed, task_bootstrap)
     return {label: (10.0 ** -float(point[label][0]), 10.0 ** -float(interval[label][1, 0]),
                     10.0 ** -float(interval[label][0, 0])) for label in score_dict}
+
+
+def interquartile_mean(scores: np.ndarray) -> np.float64:
+    """rliable's ``aggregate_iqm`` (scipy's ``trim_mean(scores, 0.25, axis=None)``) without scipy's
+    argument-checking wrapper, which took 150 of its 160 us, and 8 s of the benchmark's 2001 x 26 IQMs. The
+    same operations (the same partition, the same slice, the same mean), so the same bits; NaN (or no
+    score) gives NaN, as scipy's default ``nan_policy`` does (tests/test_rl_statistics.py holds the two equal)."""
+    flat = np.ravel(np.asarray(scores, dtype=float))
+    if flat.size == 0 or np.isnan(flat).any():
+        return np.float64(np.nan)
+    cut = int(0.25 * flat.size)
+    return np.mean(np.partition(flat, (cut, flat.size - cut - 1), 0)[cut:flat.size - cut], axis=0)
 
 
 def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: int = 0,
