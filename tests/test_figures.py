@@ -35,6 +35,23 @@ def test_the_torques_are_small_multiples_with_one_scale_per_joint(runs):
         assert axes[0, j].get_ylim() == axes[1, j].get_ylim()
 
 
+def test_the_torque_figure_shows_every_name_whole(runs):
+    """The left margin grows with the longest name: a residual's name was cut at the figure's edge."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    long_names = {"ppo-residual-rbf-fuzzy-vsc-measured": runs["pd"], "pd": runs["pd"]}
+    for group in (runs, long_names):
+        fig = torque_small_multiples(group, "t")
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()  # as savefig draws it: the labels' extents in pixels
+        renderer = canvas.get_renderer()
+        axes = np.array(fig.get_axes()).reshape(len(group), 3)
+        for ax in axes[:, 0]:
+            assert ax.yaxis.label.get_window_extent(renderer).x0 >= 0.05 * fig.dpi, ax.get_ylabel()  # 0.05 in clear
+        assert axes[0, 0].get_position().width * fig.get_figwidth() == pytest.approx(
+            axes[0, 1].get_position().width * fig.get_figwidth())
+
+
 def test_the_summary_figure_draws_one_dot_per_agent_and_scenario_and_intervals_for_trained_seeds():
     scores = {("a", "s1"): (1e-3, 1e-3, 1e-3), ("b", "s1"): (1e-2, 5e-3, 2e-2), ("a", "s2"): (np.nan,) * 3}
     fig = summary_figure(scores, ["a", "b"], ["s1", "s2"], "t")

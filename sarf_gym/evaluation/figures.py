@@ -155,11 +155,16 @@ def error_comparison_figure(groups: dict, title: str, styles: dict | None = None
 
 def torque_small_multiples(trajectories: dict, title: str) -> Figure:
     """One row per agent, one column per joint, the same scale down each column."""
+    from matplotlib.textpath import TextPath
+
     names = list(trajectories)
     height = 0.4 + 0.85 * len(names)
-    # margins in inches, fixed: a constrained layout of 3 n axes costs twice the drawing itself
-    fig = Figure(figsize=(9.0, height))
-    fig.subplots_adjust(left=1.9 / 9.0, right=1 - 0.15 / 9.0, top=1 - 0.75 / height, bottom=0.45 / height,
+    # margins in inches, set here: a constrained layout of 3 n axes costs twice the drawing itself. The left
+    # one holds the longest name (7 pt, its outline's width) beside the tick labels; the panels keep their width.
+    left = max(1.9, max(TextPath((0, 0), name, size=7).get_extents().width for name in names) / 72.0 + 0.65)
+    width = 7.1 + left
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height, bottom=0.45 / height,
                         wspace=0.22, hspace=0.3)
     axes = fig.subplots(len(names), 3, sharex=True, sharey="col", squeeze=False)
     fig.suptitle(title, y=1 - 0.1 / height, va="top")
