@@ -7,6 +7,7 @@ import pytest
 
 import sarf_gym  # noqa: F401
 from sarf_gym.integrator import saturate
+from sarf_gym.scenarios import SCENARIOS
 
 EDGES = [0.0, -0.0, 0.5, -0.999999, 1.0, -1.0, np.nextafter(1.0, 0.0), np.nextafter(1.0, 2.0), 1.5, -7.0, 1e4, -1e-30]
 
@@ -83,3 +84,40 @@ def test_the_numba_backend_steps_as_the_reference_on_python_floats(kwargs):
                 return
             outs = [env.reset(seed=k) for env in envs]
     assert not kwargs.get("dt"), "the unstable step size should have diverged"
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_the_noisy_observation_clip_is_np_clip(scenario):
+    """The observation's clip is ``minimum(maximum(.))``, which equals ``np.clip`` bit for bit except for a zero
+    whose sign differs from a zero bound: no scenario has a zero bound, and on every other value they agree
+    (the bounds themselves, both zeros, values beyond them, NaN)."""
+    env = gym.make("ScaraRRP-v0", scenario=scenario).unwrapped
+    low, high = env._obs_low, env._obs_high
+    assert np.all(low != 0.0) and np.all(high != 0.0)
+    rng = np.random.default_rng(3)
+    rows = [rng.uniform(2 * low - 1, 2 * high + 1) for _ in range(200)]
+    rows += [low.copy(), high.copy(), np.zeros(15), -np.zeros(15), np.full(15, np.nan), np.nextafter(high, np.inf)]
+    for x in rows:
+        ours = np.minimum(np.maximum(x, low), high)
+        assert ours.tobytes() == np.clip(x, low, high).tobytes()
+
+
+def test_the_noise_of_an_observation_is_its_std_times_its_standard_normal():
+    """Each noisy observation is q, q' plus std x the block's standard normal of that step, from the env's
+    generator, clipped: the block is scaled once, which gives the same products."""
+    from sarf_gym.envs.scara_rrp import NOISE_BLOCK
+
+    env = gym.make("ScaraRRP-v0", scenario="noisy", position_noise=0.2, velocity_noise=3.0).unwrapped
+    obs, info = env.reset(seed=4)
+    generator = np.random.default_rng()
+    generator.bit_generator.state = env.np_random.bit_generator.state  # after the reset's draws
+    for k in range(1, 3 * NOISE_BLOCK + 5):
+        obs, _, terminated, truncated, info = env.step(np.array([0.3, -0.2, 0.1], np.float32))
+        if k % NOISE_BLOCK == 0 or k == 1:
+            block = generator.standard_normal((NOISE_BLOCK, 6)) if k % NOISE_BLOCK == 0 else None
+        if block is None:
+            continue  # the reset's block, drawn before the copy
+        true = np.concatenate([info["q"], info["qd"], info["q_des"], info["qd_des"], info["qdd_des"]])
+        true[0:6] += np.repeat([0.2, 3.0], 3) * block[k % NOISE_BLOCK]
+        assert obs.tobytes() == np.clip(true, env._obs_low, env._obs_high).astype(np.float32).tobytes()
+        assert not (terminated or truncated)

@@ -580,11 +580,12 @@ class ScaraRRPEnv(gym.Env):
         qd = buf[3:6]
         if self._noisy:
             row = self._k % NOISE_BLOCK
-            if row == 0:
-                self._noise = noise_block(self.np_random)
+            if row == 0:  # the block's noise, scaled once: the same products as one row at a time
+                self._noise = self._noise_std * noise_block(self.np_random)
             obs64 = buf[:15].copy()
-            obs64[0:6] += self._noise_std * self._noise[row]
-            np.clip(obs64, self._obs_low, self._obs_high, out=obs64)
+            obs64[0:6] += self._noise[row]
+            # np.clip's bits without its Python wrapper (no bound is 0, where the two differ in the sign of a zero)
+            np.minimum(np.maximum(obs64, self._obs_low, out=obs64), self._obs_high, out=obs64)
             obs = obs64.astype(np.float32)
         else:
             obs = buf[:15].astype(np.float32)
