@@ -25,7 +25,7 @@ from sarf_gym.task import inertia_constants, tracking_cost
 from sarf_gym.trajectories import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 from sarf_gym.validation import non_negative
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "initial_state", "check_reset_options",
+__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "STEP_BUFFER", "initial_state", "check_reset_options",
            "draw_episode", "reference_bounds", "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
@@ -34,6 +34,10 @@ MIXED_START_SPREAD = (0.05, 0.5)
 #: Observation noise is drawn from the env's generator in blocks of this many observations (6 standard
 #: normals each), so that the batched env draws once per block per env instead of once per step per env.
 NOISE_BLOCK = 64
+#: Where each array of a step's ``info`` lies in the one float64 buffer of 21 that holds them all
+#: (``info[name]`` is ``buffer[STEP_BUFFER[name]]``, a view): the rollout records that buffer whole.
+STEP_BUFFER = {"q": slice(0, 3), "qd": slice(3, 6), "q_des": slice(6, 9), "qd_des": slice(9, 12), "qdd_des": slice(12, 15),
+               "tracking_error": slice(15, 18), "torque": slice(18, 21)}
 
 
 class PrivilegedTerms(Mapping):

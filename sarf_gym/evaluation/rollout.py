@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
+from sarf_gym.envs.scara_rrp import STEP_BUFFER, ScaraRRPEnv
 from sarf_gym.scenarios import SCENARIOS
 
 __all__ = ["make_eval_env", "rollout", "Trajectory", "EVAL_SCENARIOS", "RANDOM_SCENARIOS", "STARTS"]
@@ -87,6 +88,38 @@ def _stack_telemetry(records: list[dict]) -> dict:
     return out
 
 
+#: The info arrays a trajectory keeps, in the order of :data:`~sarf_gym.envs.scara_rrp.STEP_BUFFER`.
+_RECORDED = ("q", "qd", "q_des", "qd_des", "qdd_des", "torque")
+#: The wrappers ``gym.make`` adds, which hand a step's ``info`` on as the env returned it.
+_INFO_AS_RETURNED = (gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker, gym.wrappers.TimeLimit)
+
+
+def _records_step_buffer(env) -> bool:
+    """Whether every ``info`` of ``env`` holds its arrays as views of ScaraRRPEnv's one step buffer (the env
+    itself, under wrappers that pass ``info`` on): the rollout then keeps that buffer, one list append and
+    one conversion instead of six (about 2 us of a 10-20 us step)."""
+    while type(env) in _INFO_AS_RETURNED:
+        env = env.env
+    return type(env) is ScaraRRPEnv
+
+
+def _state(info: dict, whole_buffer: bool):
+    """What the rollout keeps of one ``info``: the step buffer, or the ``_RECORDED`` arrays (a reset's
+    ``info`` need not have a torque)."""
+    if whole_buffer:
+        return info["q"].base
+    return (*(info[name] for name in _RECORDED[:-1]), info.get("torque"))
+
+
+def _recorded_arrays(states: list, whole_buffers: bool) -> dict:
+    """The ``_RECORDED`` signals: ``(T + 1, 3)`` each, from the reset on, and the torque ``(T, 3)`` of the steps."""
+    if whole_buffers:
+        record = np.array(states)
+        return {name: np.ascontiguousarray(record[1 if name == "torque" else 0:, STEP_BUFFER[name]]) for name in _RECORDED}
+    return {name: np.array([state[i] for state in (states[1:] if name == "torque" else states)])
+            for i, name in enumerate(_RECORDED)}
+
+
 def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None = None) -> Trajectory:
     """Run one episode of ``agent`` on ``env`` from ``env.reset(seed=seed, options=options)``.
 
@@ -95,9 +128,9 @@ def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None =
     """
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(seed=seed)
-    ts, qs, qds = [info["t"]], [info["q"]], [info["qd"]]
-    qdes, qddes, qdddes = [info["q_des"]], [info["qd_des"]], [info["qdd_des"]]
-    torques, actions, rewards, times, records = [], [], [], [], []
+    whole = _records_step_buffer(env)
+    ts, states = [info["t"]], [_state(info, whole)]
+    actions, rewards, times, records = [], [], [], []
     terminated = truncated = False
     clock = time.perf_counter
     while not (terminated or truncated):
@@ -108,17 +141,12 @@ def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None =
         obs, reward, terminated, truncated, info = env.step(action)
         actions.append(action)
         rewards.append(reward)
-        torques.append(info["torque"])
         ts.append(info["t"])
-        qs.append(info["q"])
-        qds.append(info["qd"])
-        qdes.append(info["q_des"])
-        qddes.append(info["qd_des"])
-        qdddes.append(info["qdd_des"])
+        states.append(info["q"].base if whole else _state(info, False))
+    signals = _recorded_arrays(states, whole)
     base = env.unwrapped
     traj = Trajectory(
-        t=np.array(ts), q=np.array(qs), qd=np.array(qds), q_des=np.array(qdes), qd_des=np.array(qddes),
-        qdd_des=np.array(qdddes), torque=np.array(torques), action=np.array(actions), reward=np.array(rewards),
+        t=np.array(ts), **signals, action=np.array(actions), reward=np.array(rewards),
         compute_time=np.array(times), terminated=bool(terminated), diverged=bool(info.get("diverged", False)),
         torque_limit=tuple(base.config.torque_limit), dt=float(base.dt), telemetry=_stack_telemetry(records),
     )
