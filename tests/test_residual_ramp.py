@@ -61,3 +61,24 @@ def test_ramp_needs_the_batched_wrapper_and_a_bool():
         ResidualAction(gym.make("ScaraRRP-v0"), base="smc-sat", scale=0.05, ramp=True)
     with pytest.raises(ValueError, match="ramp must be True or False, got 1"):
         BatchedResidualAction(ScaraRRPVectorEnv(1, autoreset_mode="same_step"), ramp=1)
+
+
+@pytest.mark.parametrize("ramp", [True, False])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])  # an action map may hand back either
+def test_a_holds_residuals_are_the_one_step_formula_at_each_step(ramp, dtype):
+    """The residuals of a hold, computed at its decision, equal to the bit what each step of it computed
+    before (``scale`` x held, or ``from + (that - from) x float32((k + 1) / repeat)``)."""
+    env = gym.make("ScaraRRP-v0")
+    agent = SB3Agent(env, _LinearPolicy(), action_repeat=7,
+                     residual={"base": "smc-dob", "scale": 0.05, **({"ramp": True} if ramp else {})})
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        agent._held = rng.uniform(-1, 1, 3).astype(dtype)
+        agent._ramp_from = (agent.scale * rng.uniform(-1, 1, 3)).astype(np.float32)
+        rows = agent._hold_residuals()
+        assert rows.shape == (7, 3)
+        for k in range(7):
+            step = agent.scale * agent._held
+            if ramp:
+                step = agent._ramp_from + (step - agent._ramp_from) * np.float32((k + 1) / 7)
+            assert rows[k].dtype == step.dtype and rows[k].tobytes() == step.tobytes()
