@@ -347,7 +347,8 @@ class ScaraRRPEnv(gym.Env):
     ``reward_terms`` (see Rewards; zeros after a reset), and ``privileged``: a read-only mapping with the
     true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
     at the reported state. It is computed only when read, and it is never part of the observation: only
-    simulation has it.
+    simulation has it. The arrays from ``q`` to ``torque`` are views of one new float64 buffer per step
+    (:data:`STEP_BUFFER` says where each lies), so a caller may keep them.
 
     ## Arguments
 
