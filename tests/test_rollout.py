@@ -81,3 +81,28 @@ def test_a_wrapper_that_edits_info_is_recorded_as_it_edited_it():
     shifted = rollout(wrapped, agents.make("pd", wrapped), 1)
     np.testing.assert_array_equal(shifted.q, plain.q + 1.0)
     np.testing.assert_array_equal(shifted.torque, plain.torque)
+
+
+class NoTorque(gym.Wrapper):
+    """Drops the applied torque from a step's ``info`` (a reset's may lack it)."""
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return obs, {k: v for k, v in info.items() if k != "torque"}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {k: v for k, v in info.items() if k != "torque"}
+
+
+class ResetWithoutTorque(NoTorque):
+    step = gym.Wrapper.step
+
+
+def test_a_step_without_the_torque_is_an_error_but_a_reset_may_lack_it():
+    wrapped = NoTorque(short_env("paper-nominal"))
+    with pytest.raises(KeyError, match="torque"):
+        rollout(wrapped, agents.make("pd", wrapped), 1)
+    env, reset_only = short_env("paper-nominal"), ResetWithoutTorque(short_env("paper-nominal"))
+    plain = rollout(env, agents.make("pd", env), 1)
+    assert rollout(reset_only, agents.make("pd", reset_only), 1).torque.tobytes() == plain.torque.tobytes()

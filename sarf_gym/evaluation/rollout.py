@@ -103,12 +103,12 @@ def _records_step_buffer(env) -> bool:
     return type(env) is ScaraRRPEnv
 
 
-def _state(info: dict, whole_buffer: bool):
+def _state(info: dict, whole_buffer: bool, reset: bool = False):
     """What the rollout keeps of one ``info``: the step buffer, or the ``_RECORDED`` arrays (a reset's
-    ``info`` need not have a torque)."""
+    ``info`` need not have a torque; a step's must)."""
     if whole_buffer:
         return info["q"].base
-    return (*(info[name] for name in _RECORDED[:-1]), info.get("torque"))
+    return (*(info[name] for name in _RECORDED[:-1]), info.get("torque") if reset else info["torque"])
 
 
 def _recorded_arrays(states: list, whole_buffers: bool) -> dict:
@@ -129,7 +129,7 @@ def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None =
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(seed=seed)
     whole = _records_step_buffer(env)
-    ts, states = [info["t"]], [_state(info, whole)]
+    ts, states = [info["t"]], [_state(info, whole, reset=True)]
     actions, rewards, times, records = [], [], [], []
     terminated = truncated = False
     clock = time.perf_counter
