@@ -21,7 +21,7 @@ import numpy as np
 
 from sarf_gym.validation import integer, positive
 
-__all__ = ["ActionRepeat", "ResidualAction", "BatchedResidualAction"]
+__all__ = ["ActionRepeat", "ResidualAction", "BatchedResidualAction", "hold_residuals"]
 
 
 class ActionRepeat(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -75,6 +75,17 @@ class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, terminated, truncated, info = self.env.step(np.clip(combined, -1.0, 1.0).astype(np.float32))
         self._obs, self._info = obs, info
         return obs, reward, terminated, truncated, info
+
+
+def hold_residuals(previous: np.ndarray, residual: np.ndarray, repeat: int, ramp: bool) -> np.ndarray:
+    """The residual applied at each of the ``repeat`` periods of a hold, row k for period k: ``residual``
+    itself, or with ``ramp`` the share ``float32((k + 1) / repeat)`` of the way there from ``previous``
+    (reached on the last period). Training (:class:`BatchedResidualAction`) and evaluation
+    (:class:`sarf_gym.agents.rl.SB3Agent`) both take it, so that they apply the same bits."""
+    if not ramp:
+        return np.broadcast_to(residual, (repeat, *np.shape(residual)))
+    shares = np.array([np.float32((k + 1) / repeat) for k in range(repeat)], dtype=np.float32)
+    return previous + (residual - previous) * shares.reshape(repeat, *([1] * np.ndim(residual)))
 
 
 class BatchedResidualAction(gym.vector.VectorWrapper):
@@ -133,10 +144,9 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
         ended = np.zeros(n, dtype=bool)
         terminated, truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         final_obs, final_info = None, None
-        previous = self._residual
+        applied = hold_residuals(self._residual, residual, self.repeat, self.ramp)
         for k in range(self.repeat):
-            applied = previous + (residual - previous) * np.float32((k + 1) / self.repeat) if self.ramp else residual
-            combined = np.clip(self.base.act(self._obs[:, :15]) + applied, -1.0, 1.0).astype(np.float32)
+            combined = np.clip(self.base.act(self._obs[:, :15]) + applied[k], -1.0, 1.0).astype(np.float32)
             obs, reward, term, trunc, info = self.env.step(combined)
             total += np.where(ended, 0.0, reward)
             now = (term | trunc) & ~ended

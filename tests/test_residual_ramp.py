@@ -65,20 +65,18 @@ def test_ramp_needs_the_batched_wrapper_and_a_bool():
 
 @pytest.mark.parametrize("ramp", [True, False])
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])  # an action map may hand back either
-def test_a_holds_residuals_are_the_one_step_formula_at_each_step(ramp, dtype):
+@pytest.mark.parametrize("shape", [(3,), (5, 3)])  # one arm in evaluation, N in training
+def test_a_holds_residuals_are_the_one_step_formula_at_each_step(ramp, dtype, shape):
     """The residuals of a hold, computed at its decision, equal to the bit what each step of it computed
-    before (``scale`` x held, or ``from + (that - from) x float32((k + 1) / repeat)``)."""
-    env = gym.make("ScaraRRP-v0")
-    agent = SB3Agent(env, _LinearPolicy(), action_repeat=7,
-                     residual={"base": "smc-dob", "scale": 0.05, **({"ramp": True} if ramp else {})})
+    before (``residual``, or ``from + (residual - from) x float32((k + 1) / repeat)``)."""
+    from sarf_gym.wrappers import hold_residuals
+
     rng = np.random.default_rng(2)
     for _ in range(50):
-        agent._held = rng.uniform(-1, 1, 3).astype(dtype)
-        agent._ramp_from = (agent.scale * rng.uniform(-1, 1, 3)).astype(np.float32)
-        rows = agent._hold_residuals()
-        assert rows.shape == (7, 3)
+        residual = (0.05 * rng.uniform(-1, 1, shape).astype(dtype))
+        previous = (0.05 * rng.uniform(-1, 1, shape)).astype(np.float32)
+        rows = hold_residuals(previous, residual, 7, ramp)
+        assert rows.shape == (7, *shape)
         for k in range(7):
-            step = agent.scale * agent._held
-            if ramp:
-                step = agent._ramp_from + (step - agent._ramp_from) * np.float32((k + 1) / 7)
+            step = previous + (residual - previous) * np.float32((k + 1) / 7) if ramp else residual
             assert rows[k].dtype == step.dtype and rows[k].tobytes() == step.tobytes()

@@ -44,6 +44,7 @@ from sarf_gym.features import (
     velocity_memory_step,
 )
 from sarf_gym.validation import integer, positive
+from sarf_gym.wrappers import hold_residuals
 
 __all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata"]
 
@@ -234,10 +235,7 @@ class SB3Agent(Agent):
         # the residual ramps from its previous value over the hold, as BatchedResidualAction(ramp=True) did
         self.ramp = bool(residual.get("ramp", False)) if residual else False
         self._ramp_from = np.zeros(3, dtype=np.float32)
-        # step k of a hold takes the share (k + 1) / repeat of the way, as a float32 (one row per step)
-        self._ramp_shares = np.array([np.float32((k + 1) / self.action_repeat) for k in range(self.action_repeat)],
-                                     dtype=np.float32)[:, None]
-        self._residuals = None
+        self._residuals = None  # the current hold's, one row per step (hold_residuals)
         self._held = None
         self._previous = np.zeros(3, dtype=np.float32)
         # the integral advances once per decision, as on the batched env it was trained on (one step per hold)
@@ -328,22 +326,13 @@ class SB3Agent(Agent):
                 self._held = self.action_map.torque(obs[None], self._held[None])[0]
             self._previous = np.minimum(np.maximum(self._held, -1.0), 1.0)  # np.clip's bits, without its wrapper
             if self.base is not None:
-                self._residuals = self._hold_residuals()
+                self._residuals = hold_residuals(self._ramp_from, self.scale * self._held, self.action_repeat, self.ramp)
         self._k += 1
         if self.base is None:
             return self._held.copy()
         combined = self.base.act(obs, info) + self._residuals[k]
         # np.clip's bits (float32 in, float32 out, NaN kept) without its Python wrapper
         return np.minimum(np.maximum(combined, -1.0), 1.0).astype(np.float32, copy=False)
-
-    def _hold_residuals(self) -> np.ndarray:
-        """The residual of each step of the hold that starts, row k for its k-th step: ``scale`` x the held
-        action, or with the ramp the share (k + 1) / repeat of the way there from the last one. The same
-        operations, element by element, as one step at a time (so the same bits), once per decision."""
-        residual = self.scale * self._held
-        if not self.ramp:
-            return np.broadcast_to(residual, (self.action_repeat, *residual.shape))
-        return self._ramp_from + (residual - self._ramp_from) * self._ramp_shares
 
 
 def frozen_normalization(normalizer):
