@@ -24,8 +24,7 @@ from collections import defaultdict
 import numpy as np
 
 __all__ = ["score_matrices", "iqm_summary", "interquartile_mean", "performance_profiles", "score_distribution",
-           "performance_profile_figure",
-           "iqm_markdown", "read_metrics_csv", "METRIC"]
+           "performance_profile_figure", "iqm_markdown", "read_metrics_csv", "METRIC"]
 
 METRIC = "rms_error_after_1s"
 #: An error floor for the log score: a perfect (0) or diverged (NaN, inf) episode is clipped into [1e-9, 1e3].
