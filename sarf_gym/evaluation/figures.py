@@ -6,6 +6,8 @@ selected, no GUI is touched, and nothing global changes when this module is impo
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from matplotlib.figure import Figure
 
 __all__ = ["paper_figures", "summary_figure", "error_comparison_figure", "torque_small_multiples", "comparison_figure"]
@@ -155,13 +157,11 @@ def error_comparison_figure(groups: dict, title: str, styles: dict | None = None
 
 def torque_small_multiples(trajectories: dict, title: str) -> Figure:
     """One row per agent, one column per joint, the same scale down each column."""
-    from matplotlib.textpath import TextPath
-
     names = list(trajectories)
     height = 0.4 + 0.85 * len(names)
     # margins in inches, set here: a constrained layout of 3 n axes costs twice the drawing itself. The left
     # one holds the longest name (7 pt, its outline's width) beside the tick labels; the panels keep their width.
-    left = max(1.9, max(TextPath((0, 0), name, size=7).get_extents().width for name in names) / 72.0 + 0.65)
+    left = max(1.9, max(_label_width_pt(name) for name in names) / 72.0 + 0.65)
     width = 7.1 + left
     fig = Figure(figsize=(width, height))
     fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height, bottom=0.45 / height,
@@ -179,6 +179,15 @@ def torque_small_multiples(trajectories: dict, title: str) -> Figure:
         axes[0, j].set_title(f"joint {j + 1} torque [{unit}]", fontsize=9)
         axes[-1, j].set_xlabel("t [s]")
     return fig
+
+
+@lru_cache(maxsize=256)
+def _label_width_pt(name: str) -> float:
+    """The width in points of ``name``'s outline at 7 pt. Kept per process: an outline costs about 30 ms,
+    and the same names label every torque figure of a run."""
+    from matplotlib.textpath import TextPath
+
+    return TextPath((0, 0), name, size=7).get_extents().width
 
 
 def comparison_figure(trajectories: dict, quantity: str, title: str) -> Figure:
