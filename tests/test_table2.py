@@ -62,3 +62,22 @@ def test_a_one_neuron_tracker_prints_paper_like_columns_and_learns_nothing():
         assert posterior < 1e-10 < prior
         assert frozen > 1e-2  # frozen at the end, the network knows nothing of the run
     assert "M 1," in text and "4.65 (N m)^2" in text
+
+
+def test_table2_inputs_keep_what_table2_reads_and_send_nothing_else():
+    from sarf_gym.evaluation.report import table2_file, table2_inputs
+
+    unlearned = FakeTrajectory()
+    unlearned.extras = {}  # a classical agent: no frozen scores
+    scaled = FakeTrajectory()
+    scaled.extras = {"frozen_mse": {n: 3e-2 * np.ones(5000) for n in NETWORKS}}
+    kept = {("rbf-fuzzy-vsc", "paper-nominal", "reference"): FakeTrajectory(),
+            ("rbf-fuzzy-vsc", "paper-disturbed", "reference"): scaled,
+            ("rbf-fuzzy-vsc", "paper-disturbed", "rest"): FakeTrajectory(),
+            ("rbf-fuzzy-vsc-kd", "payload", "reference"): scaled,
+            ("rbf-fuzzy-vsc-kd", "payload", "rest"): scaled,
+            ("pd", "paper-disturbed", "reference"): unlearned}
+    inputs = table2_inputs(kept)
+    assert set(inputs) == {("rbf-fuzzy-vsc", "paper-nominal", "reference"), ("rbf-fuzzy-vsc", "paper-disturbed", "reference"),
+                           ("rbf-fuzzy-vsc-kd", "payload", "reference")}
+    assert table2_file(inputs, "provenance", "tracker") == table2_file(kept, "provenance", "tracker")

@@ -127,27 +127,21 @@ def pure_rl_labels(rl_agents: dict) -> list[str]:
 
 
 def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
-    """Every file of the result set, by path relative to the output directory."""
-    files = {"metrics.csv": report.metrics_csv(rows).encode(),
-             "summary.md": report.summary_markdown(rows, args.agents, args.scenarios, args.starts, args.seeds,
-                                                   provenance).encode()}
-    tracker = None
-    if "rbf-fuzzy-vsc" in args.agents and "paper-disturbed" in args.scenarios and "reference" in args.starts:
-        from sarf_gym.evaluation.table2 import tracker_report
-
-        tracker = tracker_report("paper-disturbed")  # one more episode: the paper's GAP-EKF as a tracker
-    table2 = report.table2_file(kept, provenance, tracker)
-    if table2 is not None:
-        files["table2.md"] = table2.encode()
+    """Every file of the result set, by path relative to the output directory. All but the two cheapest
+    are jobs run in ``args.workers`` processes, the longest first: the statistics (a bootstrap), then the
+    figures, Table 2 (with the tracker's episode) and the summary."""
+    files = {"metrics.csv": report.metrics_csv(rows).encode()}
     gains = report.gains_file(rows, provenance)
     if gains is not None:
         files["gains.md"] = gains.encode()
-    # the statistics (a bootstrap, the longest job) run first, beside the figures
     jobs = [(report.rl_statistics_files, (rows, args.agents, list(args.rl_agents), args.models, provenance,
                                           not args.no_figures))]
     if not args.no_figures:
         jobs += report.figure_jobs(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents),
                                    pure_rl_labels(args.rl_agents))
+    tracker = "rbf-fuzzy-vsc" in args.agents and "paper-disturbed" in args.scenarios and "reference" in args.starts
+    jobs += [(report.table2_files, (report.table2_inputs(kept), provenance, "paper-disturbed" if tracker else None)),
+             (report.summary_file, (rows, args.agents, args.scenarios, args.starts, args.seeds, provenance))]
     files.update(report.run_jobs(jobs, args.workers))
     return files
 

@@ -19,10 +19,10 @@ from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
 from sarf_gym.evaluation.table2 import frozen_markdown, table2_header, table2_markdown, table2_rows
 from sarf_gym.provenance import stamp
 
-__all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown",
-           "table2_file", "gains_file", "provenance_line", "figure_files", "figure_jobs", "run_jobs", "animation_files",
-           "animation_runs", "best_rl_agent",
-           "worst_by_train_seed", "write_outputs", "output_problem", "TABLE2_BEGIN", "TABLE2_AGENTS"]
+__all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown", "summary_file",
+           "table2_file", "table2_inputs", "table2_files", "gains_file", "provenance_line", "figure_files", "figure_jobs",
+           "run_jobs", "animation_files", "animation_runs", "best_rl_agent", "worst_by_train_seed", "write_outputs",
+           "output_problem", "TABLE2_BEGIN", "TABLE2_AGENTS"]
 
 output_problem = transaction.output_problem
 
@@ -123,6 +123,30 @@ def table2_file(kept, provenance: str, tracker: str | None = None) -> str | None
     return "\n".join(body)
 
 
+def table2_inputs(kept) -> dict:
+    """The kept trajectories :func:`table2_file` reads (runs from the reference start): what a job drawing
+    it in another process needs to be sent, not every trajectory of the run."""
+    return {key: traj for key, traj in kept.items() if key[2] == "reference"
+            and (key[0] in TABLE2_AGENTS or ("frozen_mse" in traj.extras and traj.extras["frozen_mse"]))}
+
+
+def table2_files(kept, provenance: str, tracker_scenario: str | None = None) -> dict[str, bytes]:
+    """``{"table2.md": bytes}`` (nothing without a Table 2 agent's run), with the tracker report of
+    ``tracker_scenario`` (:func:`~sarf_gym.evaluation.table2.tracker_report`: one more episode) if given."""
+    tracker = None
+    if tracker_scenario is not None:
+        from sarf_gym.evaluation.table2 import tracker_report
+
+        tracker = tracker_report(tracker_scenario)
+    table2 = table2_file(kept, provenance, tracker)
+    return {} if table2 is None else {"table2.md": table2.encode()}
+
+
+def summary_file(rows, agents, scenarios, starts, seeds, provenance: str) -> dict[str, bytes]:
+    """``{"summary.md": bytes}``: :func:`summary_markdown` as a job of :func:`run_jobs`."""
+    return {"summary.md": summary_markdown(rows, agents, scenarios, starts, seeds, provenance).encode()}
+
+
 def gains_file(rows, provenance: str) -> str | None:
     """``gains.md``: per scenario and start, each learning agent against the same law on the nominal model."""
     gains = learning_gains(rows)
@@ -171,29 +195,30 @@ def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | No
 
 def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None) -> list[tuple]:
     """The figures of :func:`figure_files` as independent ``(function, args)`` jobs, each function returning
-    ``{path: bytes}`` from its arguments alone (so a job draws the same bytes in any process)."""
+    ``{path: bytes}`` from its arguments alone (so a job draws the same bytes in any process). The longest
+    come first (a comparison's 78 torque panels take about 4 s, a summary 2 s), so that no worker is left
+    with a long job while the others have finished."""
     from sarf_gym.evaluation.figures import distinct_styles
 
-    jobs = []
     styles = distinct_styles(agents)
-    worst = worst_by_train_seed(rows, "rms_error_after_1s")
-    for start in starts:
-        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
-                  if (a, s, start) in worst}
-        jobs.append((summary_png, (start, scores, agents, scenarios)))
-    for scenario in ("paper-nominal", "paper-disturbed"):
-        for start in starts:
-            if ("rbf-fuzzy-vsc", scenario, start) in kept:
-                jobs.append((paper_pngs, (scenario, start, kept[("rbf-fuzzy-vsc", scenario, start)])))
+    comparisons, paper, summaries = [], [], []
     for scenario in scenarios:
         for start in starts:
             group = {a: kept[(a, scenario, start)] for a in agents if (a, scenario, start) in kept}
             if len(group) >= 2:
-                jobs.append((comparison_pngs, (scenario, start, group, [a for a in group if a in rl_names], styles)))
+                comparisons.append((comparison_pngs, (scenario, start, group, [a for a in group if a in rl_names], styles)))
     runs = animation_runs(kept, rows, rl_names if pure_rl_names is None else pure_rl_names)
-    if runs:
-        jobs.append((animation_gif, (runs,)))
-    return jobs
+    animation = [(animation_gif, (runs,))] if runs else []
+    for scenario in ("paper-nominal", "paper-disturbed"):
+        for start in starts:
+            if ("rbf-fuzzy-vsc", scenario, start) in kept:
+                paper.append((paper_pngs, (scenario, start, kept[("rbf-fuzzy-vsc", scenario, start)])))
+    worst = worst_by_train_seed(rows, "rms_error_after_1s")
+    for start in starts:
+        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
+                  if (a, s, start) in worst}
+        summaries.append((summary_png, (start, scores, agents, scenarios)))
+    return comparisons + animation + paper + summaries
 
 
 def figure_files(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_names=None, workers: int = 1) -> dict[str, bytes]:
