@@ -89,7 +89,7 @@ from sarf_gym.agents.rl import ALGOS, SB3Agent, _algo_class, load_metadata  # no
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
 from sarf_gym.features import OBSERVATION_DEFAULTS, observation_options  # noqa: E402
 
-__all__ = ["train", "main", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
+__all__ = ["train", "main", "silent_logger", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
            "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
            "CheckpointHook", "warm_start", "WarmStartError", "model_class"]
 
@@ -242,6 +242,14 @@ class MetricsEvalCallback(EvalCallback):
             if self.best_model_save_path is not None:
                 self.model.save(os.path.join(self.best_model_save_path, "best_model"))
         return True
+
+
+def silent_logger():
+    """An SB3 logger that writes nothing and makes no directory, for a ``learn`` whose logs nobody reads
+    (a benchmark): SB3's default makes an empty ``<tmp>/SB3-<date-time>`` directory at every ``learn``."""
+    from stable_baselines3.common.logger import Logger
+
+    return Logger(folder=None, output_formats=[])
 
 
 def git_commit(root: Path) -> str:

@@ -5,6 +5,15 @@
 import pytest
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_pytest_tmp(tmp_path_factory):
+    """SB3 makes a log directory at every ``learn`` (``$SB3_LOGDIR``, else a new ``/tmp/SB3-<date-time>``):
+    the tests' go under pytest's own temporary directory, which it cleans, not into /tmp."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3-logs")))
+        yield
+
+
 def pytest_addoption(parser):
     parser.addoption("--slow", choices=("none", "sample", "all"), default="sample",
                      help="which @pytest.mark.slow tests run: none, the CI sample (default), or all")

@@ -65,9 +65,14 @@ def test_the_sweep_projection_runs_on_the_committed_agents(capsys):
     assert "full RL sweep" in capsys.readouterr().out
 
 
-def test_sb3_fps_benchmark_runs(capsys):
+def test_sb3_fps_benchmark_runs_and_leaves_no_log_directory(capsys, tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)  # SB3's default: a new directory in the temporary one
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     result = load("sb3_fps").main(["--steps", "200", "--algos", "ppo", "td3"])
     assert result["ppo"]["scara"] > 0 and result["td3"]["pendulum"] > 0
+    assert [p.name for p in tmp_path.glob("SB3-*")] == []
 
 
 @pytest.mark.parametrize("script", THIN, ids=[p.name for p in THIN])

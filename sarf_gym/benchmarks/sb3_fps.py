@@ -45,6 +45,7 @@ def fps(train, algo: str, env_id: str, steps: int) -> float:
     if normalize is not None:
         venv = vec_env.VecNormalize(venv, **normalize)
     model = train._algo_class(algo)(env=venv, seed=0, device="cpu", **kwargs)
+    model.set_logger(train.silent_logger())
     t0 = time.perf_counter()
     model.learn(steps)
     return steps / (time.perf_counter() - t0)

@@ -38,10 +38,12 @@ def rate(venv, n_envs: int, seconds: float) -> float:
 def ppo_fps(venv, timesteps: int) -> float:
     torch = require("torch", "rl", "The PPO benchmark")
     PPO = require("stable_baselines3", "rl", "The PPO benchmark").PPO
+    from sarf_gym.training import silent_logger
 
     torch.set_num_threads(1)
     n = venv.num_envs
     model = PPO("MlpPolicy", venv, n_steps=max(2048 // n, 8), batch_size=256, n_epochs=2, seed=0, device="cpu")
+    model.set_logger(silent_logger())
     t0 = time.perf_counter()
     model.learn(timesteps)
     return timesteps / (time.perf_counter() - t0)
