@@ -3,6 +3,9 @@ errors, atomic writes; the README step; and the rollout."""
 
 import csv
 import importlib.util
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +46,7 @@ def test_small_run_writes_long_form_csv_summary_table2_and_figures(evaluate, tmp
 
 
 def test_a_registered_agent_joins_the_benchmark(evaluate, tmp_path, monkeypatch):
-    """The recipe of baselines/README.md: register a factory, then call evaluate.main."""
+    """A factory registered in the driver, then evaluate.main (the recipe of baselines/README.md)."""
     from sarf_gym.agents.classical import PDAgent
 
     monkeypatch.setattr(agents, "_REGISTRY", dict(agents._REGISTRY))  # undone after the test
@@ -55,6 +58,19 @@ def test_a_registered_agent_joins_the_benchmark(evaluate, tmp_path, monkeypatch)
         rms = {r["agent"]: float(r["value"]) for r in csv.DictReader(f)
                if r["metric"] == "rms_error_after_1s" and r["joint"] == "1"}
     assert set(rms) == {"my-pd", "pd"} and rms["my-pd"] != rms["pd"]  # it ran, with its own gains
+
+
+def test_the_recipe_of_baselines_readme_runs_as_a_script(tmp_path):
+    """As a user saves and runs it: in a fresh interpreter, with the episodes in worker processes."""
+    text = (ROOT / "baselines" / "README.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert '"/tmp/mine"' in code
+    script = tmp_path / "mine.py"
+    script.write_text(code.replace('"/tmp/mine"', repr(str(tmp_path / "mine"))))
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    with open(tmp_path / "mine" / "metrics.csv") as f:
+        assert {r["agent"] for r in csv.DictReader(f)} == {"my-pd", "pd"}
 
 
 def test_outputs_name_the_commit_read_before_the_run(evaluate, tmp_path, monkeypatch):
