@@ -4,9 +4,10 @@
     python baselines/evaluate.py --agents pd rbf-fuzzy-vsc --scenarios paper-disturbed --no-figures --out /tmp/r
 
 A thin entry point: the benchmark is :mod:`sarf_gym.evaluation.cli` (installed as ``sarf-evaluate``), run
-with this checkout as its root (``agents/models``, ``results``). After a default run (no arguments) it
-also rewrites the README's results section from the new results (:mod:`sarf_gym.evaluation.readme`), in the
-same commit: a kill leaves both old or both new.
+with this checkout as its root (``agents/models``, ``results``). After a full run into ``results/`` (any
+``--workers`` or ``--ray``) it also rewrites the README's results section from the new results
+(:mod:`sarf_gym.evaluation.readme`), in the same commit: a kill leaves both old or both new. A partial
+selection (``--agents``, ``--scenarios``...) needs its own ``--out``: it would replace the full set.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    # a default run also rewrites the README's results section, in the same commit as results/
-    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=None if argv else ROOT / "README.md")
+    # a full run into results/ also rewrites the README's results section, in the same commit
+    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=ROOT / "README.md")
 
 
 if __name__ == "__main__":

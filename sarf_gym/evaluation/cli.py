@@ -16,7 +16,10 @@ Writes (atomically: a crash leaves the previous results intact):
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
 with all its trained seeds. Rewriting the project README's results section is a separate step
-(:mod:`sarf_gym.evaluation.readme`) that ``python baselines/evaluate.py`` runs after a default run.
+(:mod:`sarf_gym.evaluation.readme`) that ``python baselines/evaluate.py`` runs after a full run into
+``results/``; there, a partial selection (``--agents``, ``--scenarios``, ``--starts``, ``--seeds``,
+``--models``, ``--no-figures``) is refused without its own ``--out``, so that it cannot replace the full
+set the README quotes.
 
 Where the episodes run (the outputs are the same bytes however they ran, except the timing metric):
 
@@ -52,7 +55,7 @@ from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.provenance import git_commit
 from sarf_gym.validation import int_argument
 
-__all__ = ["main", "parse_args", "add_execution_args"]
+__all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
 
 def add_execution_args(parser: argparse.ArgumentParser) -> None:
@@ -66,9 +69,10 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
                              "'cluster' extra)")
 
 
-def parse_args(argv, root: Path, prog: str):
+def parse_args(argv, root: Path, prog: str, readme: Path | None = None):
     """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
-    the value and what is allowed, without a traceback."""
+    the value and what is allowed, without a traceback. With ``readme`` (the checkout's main job, whose
+    ``results/`` that README quotes), a partial selection must name its own ``--out``."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--models", default=str(root / "agents" / "models"))
     models = pre.parse_known_args(argv)[0].models
@@ -105,6 +109,11 @@ def parse_args(argv, root: Path, prog: str):
         repeated = sorted({str(v) for v in values if values.count(v) > 1})
         if repeated:
             parser.error(f"--{option} names {', '.join(repeated)} more than once")
+    args.partial = partial_selection(parser, args)
+    args.into_results = Path(args.out).resolve() == (root / "results").resolve()
+    if readme is not None and args.partial and args.into_results:
+        parser.error(f"with {' '.join(args.partial)} the run writes part of the result set, which would replace "
+                     f"results/ (the full set the README quotes): give it its own --out DIR")
     problem = report.output_problem(Path(args.out))
     if problem:
         parser.error(f"--out {args.out!r}: {problem}")
@@ -116,6 +125,16 @@ def parse_args(argv, root: Path, prog: str):
             except (ValueError, OSError) as exc:
                 parser.error(str(exc))
     return args
+
+
+#: the options that choose what the result set holds (``--workers`` and ``--ray`` only choose where it runs)
+SELECTION = ("agents", "scenarios", "starts", "seeds", "models", "no_figures")
+
+
+def partial_selection(parser: argparse.ArgumentParser, args) -> list[str]:
+    """The options of :data:`SELECTION` that differ from their defaults, as flags (``--agents``...): a run
+    with any of them writes only part of the result set."""
+    return [f"--{name.replace('_', '-')}" for name in SELECTION if getattr(args, name) != parser.get_default(name)]
 
 
 def pure_rl_labels(rl_agents: dict) -> list[str]:
@@ -149,11 +168,14 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", readme: Path | None = None) -> int:
     """Run the benchmark. ``root`` is where ``agents/models`` and ``results`` are by default (the current
     directory for the installed command, the checkout for ``python baselines/evaluate.py``). With
-    ``readme``, that file's results section is rewritten from the new set in the same commit
-    (:mod:`sarf_gym.evaluation.readme`): both change, or neither."""
+    ``readme``, a full run into ``results/`` (whatever ``--workers`` or ``--ray``) rewrites that file's
+    results section from the new set in the same commit (:mod:`sarf_gym.evaluation.readme`): both change,
+    or neither; a partial selection must then be written elsewhere (``--out``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     root = Path.cwd() if root is None else Path(root)
-    args = parse_args(argv, root, prog)
+    args = parse_args(argv, root, prog, readme)
+    if args.partial or not args.into_results:
+        readme = None  # the README quotes the full set in results/, nothing else
     commit, dirty = git_commit(root)  # before the run: the code that runs, not what HEAD is by its end
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
     started = time.perf_counter()
