@@ -719,13 +719,30 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
             load_metadata(args.trained_agent)
         except (ValueError, OSError) as exc:
             parser.error(f"--trained-agent: {exc}")
-    if args.batched:
-        name = args.hyperparams or args.algo
+    _check_yaml(parser, args, models, root)
+
+
+def _check_yaml(parser: argparse.ArgumentParser, args, models: Path, root: Path) -> None:
+    """The YAML: it must load, and pass every check :func:`train` makes of it and of the flags with it (its
+    ``_setup``: nothing is built), else a usage error naming it."""
+    name = args.hyperparams or args.algo
+    shown = Path(name).name if str(name).endswith((".yml", ".yaml")) else f"{name}.yml"
+    try:
         hp = load_hyperparams(name)
+    except (ValueError, OSError, yaml.YAMLError) as exc:
+        parser.error(f"--hyperparams: {exc}")
+    if args.batched:
         normalize = split_hyperparams(hp, args.algo)[1]
         if (normalize is None or not normalize.get("norm_reward", True)) and "reward_scale" not in (hp.get("env_kwargs") or {}):
-            parser.error(f"--batched needs reward normalisation or an explicit reward_scale, which {name}.yml does "
+            parser.error(f"--batched needs reward normalisation or an explicit reward_scale, which {shown} does "
                          "not set (normalize: norm_reward: True, or env_kwargs: reward_scale)")
+    try:
+        _setup(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models, args.batched,
+               args.label, root, args.hyperparams, None)
+    except KeyError as exc:  # an entry every YAML needs (n_timesteps)
+        parser.error(f"{shown} has no {exc} entry")
+    except (ValueError, TypeError, SyntaxError, NameError) as exc:  # the last two from policy_kwargs' text
+        parser.error(f"{shown}: {exc}")
 
 
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train") -> int:

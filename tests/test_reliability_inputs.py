@@ -397,6 +397,9 @@ TRAIN = [
     (["--algo", "ppo", "--out", "README.md"], "--out 'README.md' exists and is not a directory"),
     (["--algo", "a2c"], "invalid choice: 'a2c'"),
     (["--algo", "ppo", "--scenario", "moon"], "invalid choice: 'moon'"),
+    (["--algo", "ppo", "--hyperparams", "nope"], "--hyperparams: no hyperparameters 'nope': no file"),
+    (["--algo", "ppo", "--hyperparams", "nope", "--batched"], "known: ['ppo', 'ppo-residual-fuzzy-vsc-nominal-kd'"),
+    (["--algo", "ppo", "--hyperparams", "ppo-tracking-integral"], "ppo-tracking-integral.yml: observe_error_integral with an action repeat of 10 trains only on the batched env"),
 ]
 
 
@@ -411,14 +414,38 @@ def test_training_cli_refuses_bad_arguments_before_any_work(argv, named, capsys,
     assert info.value.code == 2 and named in err and "Traceback" not in err, err
 
 
+def yaml_commands() -> list[list[str]]:
+    """Each committed YAML's own command: the ``sarf-train`` line of its header (seed 0), else ``--algo NAME``."""
+    commands = []
+    for path in sorted((ROOT / "sarf_gym" / "hyperparams").glob("*.yml")):
+        line = next((line for line in path.read_text().splitlines() if line.startswith("# sarf-train ")), None)
+        commands.append(line[len("# sarf-train "):].replace(" N", " 0").split() if line else ["--algo", path.stem])
+    return commands
+
+
+@pytest.mark.parametrize("argv", yaml_commands(), ids=" ".join)
+def test_every_committed_yaml_passes_the_training_cli_checks(argv, monkeypatch):
+    training = pytest.importorskip("sarf_gym.training")
+    calls = []
+    monkeypatch.setattr(training, "train", lambda *a, **k: calls.append(k["hyperparams"]))
+    assert training.main(argv, root=ROOT) == 0 and len(calls) == 1
+
+
+ENTRY_POINTS = [
+    ("baselines/evaluate.py", ["--seeds", "0", "-1"], "got -1"),
+    ("agents/train.py", ["--algo", "ppo", "--seed", "-1"], "got -1"),
+    ("agents/train.py", ["--algo", "ppo", "--hyperparams", "nope"], "no hyperparameters 'nope'"),
+]
+
+
 def test_the_entry_points_exit_2_without_a_traceback():
-    for script, argv in (("baselines/evaluate.py", ["--seeds", "0", "-1"]), ("agents/train.py", ["--algo", "ppo", "--seed", "-1"])):
+    for script, argv, named in ENTRY_POINTS:
         result = subprocess.run([sys.executable, script, *argv], cwd=ROOT, capture_output=True, text=True, check=False)
-        assert result.returncode == 2 and "got -1" in result.stderr and "Traceback" not in result.stderr, result.stderr
+        assert result.returncode == 2 and named in result.stderr and "Traceback" not in result.stderr, result.stderr
 
 
 def test_count_of_inputs_tried():
     """The number the notes quote (rows of the tables above)."""
-    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + 2
+    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ENTRY_POINTS)
     print(f"\nbad inputs tried: {total}")
     assert total >= 100
