@@ -88,6 +88,15 @@ def test_the_best_rl_agent_is_the_one_with_the_lowest_mean_error():
     assert report.best_rl_agent(rows, ["x", "y"]) == "y" and report.best_rl_agent(rows, []) is None
 
 
+def test_a_label_without_runs_of_the_scenario_is_no_candidate_and_no_warning():
+    import warnings
+
+    rows = [("x", "chirp", "reference", 0, j, "rms_error_after_1s", 1e-2, "0") for j in (1, 2, 3)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "Mean of empty slice" was raised for such a label
+        assert report.best_rl_agent(rows, ["x"]) is None and report.best_rl_agent(rows, ["x"], "chirp") == "x"
+
+
 def test_the_animation_shows_a_pure_rl_label_not_a_residual():
     from pathlib import Path
 

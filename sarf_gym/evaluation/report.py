@@ -187,8 +187,10 @@ def _centre_and_interval(values) -> tuple[float, float, float]:
 def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | None:
     """The RL label with the lowest mean worst-joint RMS error after 1 s on ``scenario`` (both starts)."""
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
-    means = {name: np.mean([v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals])
-             for name in rl_names}
+    scores = {name: [v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals]
+              for name in rl_names}
+    # a label without runs of the scenario has no score (a run of other scenarios only), not a NaN mean
+    means = {name: np.mean(values) for name, values in scores.items() if values}
     finite = {name: m for name, m in means.items() if np.isfinite(m)}
     return min(finite, key=finite.get) if finite else None
 
