@@ -110,6 +110,21 @@ def test_the_animation_shows_a_pure_rl_label_not_a_residual():
     assert set(pure) | set(residuals) == set(saved)
 
 
+def test_the_agents_of_one_panel_have_colours_of_their_own():
+    """A panel shows a run's classical agents or its RL labels (13 each in the default run): no two of one
+    group share a colour, whatever their line styles (tab10's ten gave three RL pairs one colour)."""
+    from matplotlib.colors import to_rgb
+
+    from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS
+
+    rl = [f"rl-label-{k:02d}" for k in range(13)]
+    styles = distinct_styles(list(CLASSICAL_AGENTS) + rl)
+    for group in (list(CLASSICAL_AGENTS), rl):
+        colours = [to_rgb(styles[name][0]) for name in group]
+        assert len(group) == 13 and len(set(colours)) == len(colours)
+    assert len(set(styles.values())) == len(styles)
+
+
 def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs):
     from matplotlib.colors import to_rgb
 

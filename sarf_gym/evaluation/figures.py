@@ -68,13 +68,23 @@ LINE_STYLES = ("-", "--", "-.", ":")
 ENVELOPE = 0.02  # s: |e| is drawn as its running maximum over this window (a log axis has no zero)
 
 
-def distinct_styles(names) -> dict:
-    """A distinct (colour, line style) per name: tab10 colours, then the same colours dashed, and so on. The
-    report builds it once from the run's agents, so that an agent looks alike in every figure of a run."""
+def distinct_colours() -> tuple:
+    """14 colours that stay apart as thin lines on white: tab10, three dark ones of tab20b (navy, olive,
+    plum) and black. A figure shows at most 13 agents in one panel (the classical or the RL ones), so
+    each of them has a colour of its own; tab10 alone gave three pairs of RL labels one colour."""
     import matplotlib
 
-    colours = matplotlib.colormaps["tab10"].colors
-    return {name: (colours[i % 10], LINE_STYLES[(i // 10) % len(LINE_STYLES)]) for i, name in enumerate(names)}
+    dark = matplotlib.colormaps["tab20b"].colors
+    return (*matplotlib.colormaps["tab10"].colors, dark[0], dark[4], dark[16], (0.0, 0.0, 0.0))
+
+
+def distinct_styles(names) -> dict:
+    """A distinct (colour, line style) per name: the 14 :func:`distinct_colours`, then the same colours
+    dashed, and so on. The report builds it once from the run's agents, so that an agent looks alike in
+    every figure of a run."""
+    colours = distinct_colours()
+    n = len(colours)
+    return {name: (colours[i % n], LINE_STYLES[(i // n) % len(LINE_STYLES)]) for i, name in enumerate(names)}
 
 
 def _envelope(t, x, window: float = ENVELOPE):
