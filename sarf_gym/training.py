@@ -91,7 +91,7 @@ from sarf_gym.features import OBSERVATION_DEFAULTS, observation_options  # noqa:
 
 __all__ = ["train", "main", "silent_logger", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
            "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
-           "CheckpointHook", "warm_start", "WarmStartError", "model_class"]
+           "CheckpointHook", "warm_start", "WarmStartError", "model_class", "check_algo_kwargs"]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
@@ -723,26 +723,77 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
 
 
 def _check_yaml(parser: argparse.ArgumentParser, args, models: Path, root: Path) -> None:
-    """The YAML: it must load, and pass every check :func:`train` makes of it and of the flags with it (its
-    ``_setup``: nothing is built), else a usage error naming it."""
+    """The YAML: it must load, pass every check :func:`train` makes of it and of the flags with it (its
+    ``_setup``: nothing is built), and give the algorithm only keyword arguments it takes, else a usage error
+    naming it."""
     name = args.hyperparams or args.algo
     shown = Path(name).name if str(name).endswith((".yml", ".yaml")) else f"{name}.yml"
     try:
-        hp = load_hyperparams(name)
+        load_hyperparams(name)
     except (ValueError, OSError, yaml.YAMLError) as exc:
         parser.error(f"--hyperparams: {exc}")
-    if args.batched:
-        normalize = split_hyperparams(hp, args.algo)[1]
-        if (normalize is None or not normalize.get("norm_reward", True)) and "reward_scale" not in (hp.get("env_kwargs") or {}):
-            parser.error(f"--batched needs reward normalisation or an explicit reward_scale, which {shown} does "
-                         "not set (normalize: norm_reward: True, or env_kwargs: reward_scale)")
     try:
-        _setup(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models, args.batched,
-               args.label, root, args.hyperparams, None)
+        s = _setup(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models, args.batched,
+                   args.label, root, args.hyperparams, None)
     except KeyError as exc:  # an entry every YAML needs (n_timesteps)
         parser.error(f"{shown} has no {exc} entry")
     except (ValueError, TypeError, SyntaxError, NameError) as exc:  # the last two from policy_kwargs' text
         parser.error(f"{shown}: {exc}")
+    try:
+        check_algo_kwargs(args.algo, s.kwargs, shown)
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+#: What :func:`train` gives the algorithm's constructor itself: a YAML that set one would give it twice.
+TRAIN_SETS = ("env", "seed", "device", "verbose", "tensorboard_log")
+#: What each algorithm gives its policy's constructor itself, besides the spaces and the learning rate.
+ALGO_SETS_POLICY = {"ppo": ("use_sde",)}
+
+
+def keyword_names(cls) -> list[str] | None:
+    """The keyword arguments ``cls(...)`` takes: its ``__init__``'s, and through a ``**kwargs`` its bases' (the
+    way SmoothPPO passes on to PPO); None if the chain ends in a ``**kwargs`` nobody names."""
+    import inspect
+
+    names = []
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass) or klass is object:
+            continue
+        params = inspect.signature(klass.__init__).parameters.values()
+        names += [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"]
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            return sorted(set(names))
+    return None
+
+
+def check_algo_kwargs(algo: str, kwargs: dict, source: str) -> None:
+    """The algorithm's keyword arguments of a YAML (``kwargs`` as :func:`split_hyperparams` gives them, after
+    ``_setup``'s checks) against the constructor of the class that trains them (:func:`model_class`), and its
+    ``policy_kwargs`` against the policy's: a ValueError naming the unknown keys, the algorithm and ``source``
+    (the YAML), where SB3 would raise a TypeError only once the training envs are built."""
+    cls = model_class(algo, kwargs)
+    allowed = keyword_names(cls)
+    if allowed is not None:
+        allowed = [k for k in allowed if k not in TRAIN_SETS and not k.startswith("_")]
+        unknown = sorted(set(kwargs) - set(allowed))
+        if unknown:
+            raise ValueError(f"{source} gives {algo} ({cls.__name__}) unknown keyword argument(s) {unknown}; "
+                             f"it takes {allowed} (sarf-train sets {list(TRAIN_SETS)} itself)")
+    policy_kwargs = kwargs.get("policy_kwargs") or {}
+    if not isinstance(policy_kwargs, dict):
+        raise ValueError(f"{source}: policy_kwargs must be a dict, got {policy_kwargs!r}")
+    policy = kwargs.get("policy", "MlpPolicy")
+    aliases = getattr(cls, "policy_aliases", {})
+    if isinstance(policy, str) and policy not in aliases:
+        raise ValueError(f"{source}: policy {policy!r} is not one of {algo}'s {sorted(aliases)}")
+    allowed = keyword_names(aliases[policy] if isinstance(policy, str) else policy)
+    if allowed is not None:
+        set_by = ("observation_space", "action_space", "lr_schedule", *ALGO_SETS_POLICY.get(algo, ()))
+        allowed = [k for k in allowed if k not in set_by]
+        unknown = sorted(set(policy_kwargs) - set(allowed))
+        if unknown:
+            raise ValueError(f"{source} gives {algo}'s policy unknown policy_kwargs {unknown}; it takes {allowed}")
 
 
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train") -> int:

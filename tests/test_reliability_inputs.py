@@ -400,6 +400,8 @@ TRAIN = [
     (["--algo", "ppo", "--hyperparams", "nope"], "--hyperparams: no hyperparameters 'nope': no file"),
     (["--algo", "ppo", "--hyperparams", "nope", "--batched"], "known: ['ppo', 'ppo-residual-fuzzy-vsc-nominal-kd'"),
     (["--algo", "ppo", "--hyperparams", "ppo-tracking-integral"], "ppo-tracking-integral.yml: observe_error_integral with an action repeat of 10 trains only on the batched env"),
+    (["--algo", "sac", "--hyperparams", "ppo-tracking", "--batched", "--label", "sac-probe"], "ppo-tracking.yml gives sac (SAC) unknown keyword argument(s) ['clip_range', 'gae_lambda', 'n_epochs']; it takes ['action_noise'"),
+    (["--algo", "ppo", "--hyperparams", "sac-tracking", "--label", "ppo-probe"], "sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size', 'gradient_steps', 'learning_starts', 'tau', 'train_freq']"),
 ]
 
 
@@ -412,6 +414,35 @@ def test_training_cli_refuses_bad_arguments_before_any_work(argv, named, capsys,
         training.main(argv, root=ROOT)
     err = capsys.readouterr().err
     assert info.value.code == 2 and named in err and "Traceback" not in err, err
+
+
+ALGO_KWARGS = [
+    ("seed", "ppo", {"seed": 3}, "x.yml gives ppo (PPO) unknown keyword argument(s) ['seed']; it takes ['batch_size'"),
+    ("_init_setup_model", "sac", {"_init_setup_model": False}, "unknown keyword argument(s) ['_init_setup_model']"),
+    ("n_epoch (a typo)", "ppo", {"n_epoch": 5}, "['n_epoch']"),
+    ("policy_kwargs key", "td3", {"policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.0)"}, "x.yml gives td3's policy unknown policy_kwargs ['log_std_init']; it takes ['activation_fn'"),
+    ("policy_kwargs use_sde (PPO sets it)", "ppo", {"policy_kwargs": {"use_sde": True}}, "unknown policy_kwargs ['use_sde']"),
+    ("policy_kwargs a list", "ppo", {"policy_kwargs": "[64, 64]"}, "x.yml: policy_kwargs must be a dict, got [64, 64]"),
+    ("policy 'LstmPolicy'", "ppo", {"policy": "LstmPolicy"}, "x.yml: policy 'LstmPolicy' is not one of ppo's ['CnnPolicy', 'MlpPolicy', 'MultiInputPolicy']"),
+]
+
+
+@pytest.mark.parametrize("what, algo, entries, named", ALGO_KWARGS, ids=[row[0] for row in ALGO_KWARGS])
+def test_a_yamls_algorithm_arguments_are_checked_against_the_constructor(what, algo, entries, named):
+    training = pytest.importorskip("sarf_gym.training")
+    kwargs = training.split_hyperparams({"n_timesteps": 100, **entries}, algo)[0]
+    with pytest.raises(ValueError) as info:
+        training.check_algo_kwargs(algo, kwargs, "x.yml")
+    assert named in str(info.value), f"{what}: {info.value}"
+
+
+def test_smooth_ppo_takes_ppos_arguments_and_its_own():
+    training = pytest.importorskip("sarf_gym.training")
+    kwargs = training.split_hyperparams({"n_timesteps": 100, "n_epochs": 5, "policy_smoothness": {}}, "ppo")[0]
+    assert training.model_class("ppo", kwargs).__name__ == "SmoothPPO"
+    training.check_algo_kwargs("ppo", kwargs, "x.yml")
+    with pytest.raises(ValueError, match=r"gives ppo \(SmoothPPO\) unknown keyword argument\(s\) \['tau'\]"):
+        training.check_algo_kwargs("ppo", {**kwargs, "tau": 0.01}, "x.yml")
 
 
 def yaml_commands() -> list[list[str]]:
@@ -446,6 +477,6 @@ def test_the_entry_points_exit_2_without_a_traceback():
 
 def test_count_of_inputs_tried():
     """The number the notes quote (rows of the tables above)."""
-    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ENTRY_POINTS)
+    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(ENTRY_POINTS)
     print(f"\nbad inputs tried: {total}")
     assert total >= 100
