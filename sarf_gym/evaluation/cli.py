@@ -12,7 +12,11 @@ Writes (atomically: a crash leaves the previous results intact):
 - ``table2.md``: the paper's Table 2 next to the measured per-second network MSE (a priori, a posteriori,
   frozen), the frozen scores of the learning agents, and the tracker finding
 - ``gains.md``: per scenario, each learning agent's gain over the same law on the nominal model
-- ``figures/*.png``: the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper scenarios, and comparisons
+- ``rl_statistics.md``: rliable's interquartile mean over trained seeds and tasks, with bootstrap CIs
+- ``figures/*.png``: the summary per start, the paper's Figs. 7-20 for rbf-fuzzy-vsc on both paper
+  scenarios, the error and torque comparisons per scenario and start, the RL labels' performance profile
+  and learning curves; ``figures/arm_paper-disturbed_rest.gif``: the arm under the paper's controller
+  beside the best pure RL agent (``results/README.md`` describes each file)
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
 with all its trained seeds. Rewriting the project README's results section is a separate step

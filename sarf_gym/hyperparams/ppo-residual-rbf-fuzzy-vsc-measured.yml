@@ -19,7 +19,7 @@ ScaraRRP-v0:
     - sarf_gym.wrappers.ResidualAction:
         base: rbf-fuzzy-vsc-measured
         scale: 0.05
-        ramp: true  # not a step: 42 -> 1 reversals/s on smc-sat, paper-disturbed (notes/residual.md)
+        ramp: true  # not a step: 42 -> 1.1 reversals/s on smc-sat, paper-disturbed, 5 seeds (notes/residual.md)
     - sarf_gym.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
