@@ -72,9 +72,10 @@ import sarf_gym
 from sarf_gym.agents.rl import ALGOS
 from sarf_gym.cluster import LOCAL, address_argument, connect
 from sarf_gym.scenarios import SCENARIOS
+from sarf_gym.validation import choice, distinct, flag, int_argument, integer, positive
 
 __all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "record_tuning", "Variant",
-           "parse_variant", "grid_trials", "SweepSpec", "run_sweep", "run_trial", "sweep_name", "main"]
+           "parse_variant", "grid_trials", "SweepSpec", "check_sweep", "run_sweep", "run_trial", "sweep_name", "main"]
 
 #: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
 #: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
@@ -94,9 +95,18 @@ SEARCH_SPACES = {
 #: Values of searched hyperparameters a YAML may leave out, where :func:`sarf_gym.training.train` (not
 #: the algorithm's constructor) supplies the default.
 TRAINING_DEFAULTS = {"noise_std": 0.1}
-#: Training options a grid label may set (keyword arguments of :func:`sarf_gym.training.train`).
-VARIANT_OPTIONS = {"timesteps": int, "batched": lambda v: v.lower() in ("1", "true", "yes"), "residual": str,
-                   "residual_scale": float, "eval_freq": int, "yaml": str}
+
+
+def _boolean(text: str) -> bool:
+    if text.lower() not in ("1", "true", "yes", "0", "false", "no"):
+        raise ValueError(text)  # "maybe" was read as False
+    return text.lower() in ("1", "true", "yes")
+
+
+#: Training options a grid label may set (keyword arguments of :func:`sarf_gym.training.train`), each read
+#: from its text here and its value checked by :func:`check_sweep` (:data:`OPTION_CHECKS`).
+VARIANT_OPTIONS = {"timesteps": int, "batched": _boolean, "residual": str, "residual_scale": float, "eval_freq": int,
+                   "yaml": str}
 FINAL = "agent"  # the directory of a trial's last checkpoint that holds its saved agent
 TRIAL_KEYS = ("kind", "algo", "seed", "scenario", "label", "options")  # of every trial's config (_trial_config)
 #: sarf-sweep's own files in a sweep's Tune directory: a subdirectory, because Tune copies every top-level
@@ -140,7 +150,10 @@ def parse_hyperparams(items) -> dict:
         key, sep, value = item.partition(":")
         if not sep or not key:
             raise ValueError(f"hyperparameter {item!r}: use key:value, e.g. learning_rate:0.001")
-        out[key] = yaml.safe_load(value)
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ValueError(f"hyperparameter {item!r}: {value!r} is not a YAML value") from None
     return out
 
 
@@ -259,7 +272,7 @@ def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | N
     """Write :func:`tuning_entry` into the ``metadata.json`` of every saved agent below each of ``labels``
     (only that entry changes: the model and normalisation files the loader checks are left alone)."""
     summary = json.loads(Path(summary_file).read_text())
-    written = []
+    entries = []
     for label in labels:
         files = sorted(Path(label).glob("**/metadata.json"))
         if not files:
@@ -267,9 +280,10 @@ def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | N
         for meta_file in files:
             meta = json.loads(meta_file.read_text())
             meta["tuning"] = tuning_entry(summary, meta, str(summary_file), searched_yaml)
-            meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
-            written.append(meta_file)
-    return written
+            entries.append((meta_file, meta))
+    for meta_file, meta in entries:  # only once every entry is made: a refused agent leaves every file as it was
+        meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    return [meta_file for meta_file, _ in entries]
 
 
 def _final_score(path: Path, scenario: str) -> float:
@@ -428,9 +442,9 @@ def _write_atomic(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _claim(path: Path, spec: SweepSpec) -> None:
-    """Record the sweep's definition in its directory, or check it against the one recorded: a name
-    resumes the sweep it was given to, not another one."""
+def _claim_record(path: Path, spec: SweepSpec) -> tuple[Path, str]:
+    """``(file, text)`` of the sweep's definition in its directory, checked against the one recorded there (a
+    name resumes the sweep it was given to, not another one); reads only."""
     record, legacy = path / STATE_DIR / "spec.json", path / "sarf_sweep_spec.json"
     # sweeps started before the record moved out of Tune's reach (see STATE_DIR) are checked against theirs
     existing = record if record.is_file() or not legacy.is_file() else legacy
@@ -438,6 +452,12 @@ def _claim(path: Path, spec: SweepSpec) -> None:
     if existing.is_file() and existing.read_text() != text:
         raise ValueError(f"sweep {path.name!r} in {path.parent} was started with other trials ({existing}); "
                          "rerun its own command to resume it, or choose another --name")
+    return record, text
+
+
+def _claim(path: Path, spec: SweepSpec) -> None:
+    """Record the sweep's definition in its directory, or check it against the one recorded (:func:`_claim_record`)."""
+    record, text = _claim_record(path, spec)
     record.parent.mkdir(parents=True, exist_ok=True)
     _write_atomic(record, text.encode())
 
@@ -534,6 +554,104 @@ def _tune_state_pin():
     return TuneStatePin()
 
 
+#: The value checks of the label options (:data:`VARIANT_OPTIONS`), as :func:`sarf_gym.training.train` takes them.
+OPTION_CHECKS = {"timesteps": lambda v: integer("timesteps", v, 1), "eval_freq": lambda v: integer("eval_freq", v, 1),
+                 "batched": lambda v: flag("batched", v), "residual_scale": lambda v: positive("residual_scale", v),
+                 "residual": lambda v: choice("residual", v, _agent_names()), "yaml": lambda v: _yaml_name(v)}
+
+
+def _agent_names() -> list[str]:
+    from sarf_gym import agents
+
+    return agents.names()
+
+
+def _yaml_name(value) -> str:
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"yaml must be a YAML's name or path, got {value!r}")
+    return value
+
+
+def check_sweep(spec: SweepSpec, *, out: Path, storage: Path, name: str | None = None, cpus: int | None = None,
+                max_failures: int = 2, max_concurrent: int | None = None, eval_freq: int = 5000) -> str:
+    """Everything :func:`run_sweep` would refuse, as a ValueError naming the value and what is allowed, before
+    any file is written or Ray is contacted; returns the sweep's name. Checked: the counts (``max_failures``
+    is Ray Tune's: -1 retries without end; ``checkpoint_freq`` 0 makes no checkpoint before the last), the
+    name, the directories, every trial as :func:`sarf_gym.training.train` would take it (its YAML, the
+    overrides against the algorithm's constructor, the label options, the label), each trial once, and that
+    the name does not hold another sweep."""
+    integer("cpus", cpus, 1, allow_none=True)
+    integer("max_concurrent", max_concurrent, 1, allow_none=True)
+    integer("max_failures", max_failures, -1)
+    integer("eval_freq", eval_freq, 1)
+    integer("checkpoint_freq", spec.checkpoint_freq, 0)
+    integer("num_samples", spec.num_samples, 1)
+    choice("kind", spec.kind, ["grid", "search"])
+    if spec.kind == "search" and len(spec.trials) != 1:
+        raise ValueError(f"a search has one trial template, got {len(spec.trials)}")
+    from sarf_gym.training import LABEL_CHARACTERS
+
+    name = name or sweep_name(spec)
+    if not LABEL_CHARACTERS.fullmatch(name):
+        raise ValueError(f"sweep name must be letters, digits, '.', '_' or '-' (not first), got {name!r}")
+    for what, directory in (("out", out), ("storage", storage), ("storage", storage / name)):
+        if directory.exists() and not directory.is_dir():
+            raise ValueError(f"{what} {str(directory)!r} exists and is not a directory")
+    _check_trials(spec, out)
+    _claim_record(storage / name, spec)
+    return name
+
+
+def _check_trials(spec: SweepSpec, out: Path) -> None:
+    """Each trial once, with an algorithm, scenario and seed ``train`` takes, each label of one algorithm, and
+    its YAML, label and options through the training's own checks (:func:`_check_training`), once per distinct
+    training."""
+    seen, trainings, algo_of = set(), set(), {}
+    for trial in spec.trials:
+        if trial["algo"] not in ALGOS:
+            raise ValueError(f"unknown algo {trial['algo']!r}; known: {list(ALGOS)}")
+        if trial["scenario"] not in SCENARIOS:
+            raise ValueError(f"unknown scenario {trial['scenario']!r}; known scenarios: {list(SCENARIOS)}")
+        integer("seed", trial["seed"], 0)
+        key = (trial["algo"], trial["label"], trial["scenario"], trial["seed"])
+        if key in seen:
+            raise ValueError(f"the sweep has the trial {trial['algo']} {trial['label']!r} on {trial['scenario']}, "
+                             f"seed {trial['seed']}, more than once: each saves into the same directory")
+        seen.add(key)
+        other = algo_of.setdefault(trial["label"], trial["algo"])
+        if other != trial["algo"]:
+            raise ValueError(f"label {trial['label']!r} would hold {other} and {trial['algo']} agents; a label groups "
+                             "the seeds of one algorithm (put {algo} in it)")
+        training = json.dumps([trial["algo"], trial["label"], trial["scenario"], trial["options"]], sort_keys=True)
+        if training not in trainings:
+            trainings.add(training)
+            _check_training(trial, spec.hyperparams, out)
+
+
+def _check_training(trial: dict, hyperparams: dict, out: Path) -> None:
+    """A trial's training as :func:`sarf_gym.training.train` would refuse it, before anything is built."""
+    from sarf_gym import training
+
+    options = trial["options"]
+    where = f"{trial['algo']} label {trial['label']!r} on {trial['scenario']}"
+    unknown = sorted(set(options) - set(OPTION_CHECKS))
+    if unknown:
+        raise ValueError(f"{where}: unknown label option(s) {unknown}; allowed: {list(OPTION_CHECKS)}")
+    yaml = options.get("yaml") or trial["algo"]
+    shown = Path(yaml).name if str(yaml).endswith((".yml", ".yaml")) else f"{yaml}.yml"
+    try:
+        for key, value in options.items():
+            OPTION_CHECKS[key](value)
+        s = training._setup(trial["algo"], trial["scenario"], options.get("timesteps"), options.get("residual"),
+                            options.get("residual_scale", 0.2), out, options.get("batched", False), trial["label"], out,
+                            options.get("yaml"), hyperparams)
+        training.check_algo_kwargs(trial["algo"], s.kwargs, shown + (" with --hyperparams" if hyperparams else ""))
+    except KeyError as exc:  # an entry every YAML needs (n_timesteps)
+        raise ValueError(f"{where}: {shown} has no {exc} entry") from None
+    except (ValueError, TypeError, SyntaxError, NameError, OSError) as exc:  # the 2 from policy_kwargs' text
+        raise ValueError(f"{where}: {exc}") from None
+
+
 def _install(src: Path, dest: Path) -> None:
     """Copy a saved agent into the models directory, replacing what was there as a whole."""
     staging = dest.with_name(dest.name + ".incoming")
@@ -551,13 +669,8 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
     ``out/sweeps/{name}.json``. Returns that summary."""
     from sarf_gym import training
 
-    name = name or sweep_name(spec)
-    for trial in spec.trials:  # refused before anything runs
-        if trial["algo"] not in ALGOS:
-            raise ValueError(f"unknown algo {trial['algo']!r}; known: {list(ALGOS)}")
-        if trial["scenario"] not in SCENARIOS:
-            raise ValueError(f"unknown scenario {trial['scenario']!r}; known scenarios: {list(SCENARIOS)}")
-        training.check_label(trial["label"], trial["algo"], out)
+    name = check_sweep(spec, out=out, storage=storage, name=name, cpus=cpus, max_failures=max_failures,
+                       max_concurrent=max_concurrent, eval_freq=eval_freq)
     _claim(storage / name, spec)
     commit = training.git_commit(root)
     started = connect(address, cpus)
@@ -610,15 +723,17 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="kind", required=True)
     grid = sub.add_parser("grid", help="algorithm x seed x scenario x label")
     grid.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
-    grid.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    grid.add_argument("--seeds", nargs="+", type=int_argument(0), default=[0, 1, 2],
+                      help="training seeds, integers >= 0, each once (default: 0 1 2)")
     grid.add_argument("--scenarios", nargs="+", default=["paper-disturbed"], choices=list(SCENARIOS))
     grid.add_argument("--labels", nargs="+", default=["{algo}"], metavar="LABEL[:key=value,...]",
                       help="saved agents' names, {algo} for the algorithm, with options "
                            f"({', '.join(VARIANT_OPTIONS)}), e.g. '{{algo}}-long:timesteps=1000000'")
     search = sub.add_parser("search", help="an Optuna search (TPE) over the algorithm's hyperparameters")
     search.add_argument("--algo", required=True, choices=ALGOS)
-    search.add_argument("--trials", type=int, default=16, help="trials drawn (default 16)")
-    search.add_argument("--seed", type=int, default=0, help="training seed of every trial (and the sampler's)")
+    search.add_argument("--trials", type=int_argument(1), default=16, help="trials drawn, >= 1 (default 16)")
+    search.add_argument("--seed", type=int_argument(0), default=0,
+                        help="training seed of every trial (and the sampler's), >= 0 (default 0)")
     search.add_argument("--scenario", default=None, choices=list(SCENARIOS),
                         help="training scenario (default: the YAML's, else paper-disturbed)")
     search.add_argument("--label", default=None, help="prefix of the trials' labels (default: YAML-search)")
@@ -634,21 +749,30 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     record.add_argument("--variant-of", default=None, metavar="YAML",
                         help="the search's YAML, of which the labels' YAML is a variant (e.g. ppo-tracking for "
                              "ppo-tracking-integral)")
+    for p in (grid, search, record):
+        p.set_defaults(subparser=p)  # the subcommand's own usage line in main's errors
     for p in (grid, search):
-        p.add_argument("--timesteps", type=int, default=None, help="agent steps per trial (default: the YAML's)")
+        p.add_argument("--timesteps", type=int_argument(1), default=None,
+                       help="agent steps per trial, >= 1 (default: the YAML's)")
         p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
                        help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)")
         p.add_argument("--address", default=LOCAL, type=address_argument,
                        help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray "
                             "instance on 127.0.0.1)")
-        p.add_argument("--cpus", type=int, default=None, help="CPUs of the local Ray instance (default: all)")
-        p.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: one per CPU)")
+        p.add_argument("--cpus", type=int_argument(1), default=None, help="CPUs of the local Ray instance, >= 1 (default: all)")
+        p.add_argument("--max-concurrent", type=int_argument(1), default=None,
+                       help="trials at once, >= 1 (default: one per CPU)")
         p.add_argument("--storage", default=None, help="sweep state directory (default: agents/logs/sweeps)")
         p.add_argument("--name", default=None, help="sweep name (default: a hash of the trials' definition)")
         p.add_argument("--out", default=None, help="models directory (default: agents/models)")
-        p.add_argument("--checkpoint-freq", type=int, default=10_000, help="agent steps between trial checkpoints")
-        p.add_argument("--max-failures", type=int, default=2, help="retries of a trial whose worker died")
-        p.add_argument("--eval-freq", type=int, default=5000, help="agent steps between evaluations (as sarf-train)")
+        p.add_argument("--checkpoint-freq", type=int_argument(0), default=10_000,
+                       help="agent steps between trial checkpoints, >= 0; 0: none, a retried trial starts over "
+                            "(default 10000)")
+        p.add_argument("--max-failures", type=int_argument(-1), default=2,
+                       help="retries of a trial whose worker died (Ray Tune's FailureConfig): 0 none, -1 without "
+                            "end, N at most N (default 2)")
+        p.add_argument("--eval-freq", type=int_argument(1), default=5000,
+                       help="agent steps between evaluations, >= 1 (as sarf-train; default 5000)")
     return parser
 
 
@@ -659,26 +783,25 @@ def _yaml_scenario(yaml: str) -> str:
 
 
 def spec_from_args(args) -> SweepSpec:
+    """The sweep the parsed arguments define; a ValueError names a bad value (:func:`main` makes it a usage error)."""
     from sarf_gym.training import yaml_label
 
-    try:
-        hyperparams = parse_hyperparams(args.hyperparams)
-        if args.kind == "grid":
-            variants = [parse_variant(text) for text in args.labels]
-            trials = grid_trials(args.algos, args.seeds, args.scenarios, variants)
-            num_samples = 1
-        else:
-            if args.trials < 1:
-                raise ValueError(f"--trials must be >= 1, got {args.trials}")
-            options = {**({"yaml": args.yaml} if args.yaml else {}), **({"batched": True} if args.batched else {})}
-            scenario = args.scenario or _yaml_scenario(args.yaml or args.algo)
-            trials = [{"algo": args.algo, "seed": args.seed, "scenario": scenario,
-                       "label": args.label or f"{yaml_label(args.yaml) if args.yaml else args.algo}-search",
-                       "options": options}]
-            num_samples = args.trials
-            points = [yaml_point(args.algo, args.yaml)] if args.evaluate_yaml else []
-    except ValueError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    hyperparams = parse_hyperparams(args.hyperparams)
+    if args.kind == "grid":
+        for option in ("algos", "seeds", "scenarios"):
+            distinct(f"--{option}", getattr(args, option))
+        variants = [parse_variant(text) for text in args.labels]
+        distinct("--labels", [variant.label for variant in variants])
+        trials = grid_trials(args.algos, args.seeds, args.scenarios, variants)
+        num_samples = 1
+    else:
+        options = {**({"yaml": args.yaml} if args.yaml else {}), **({"batched": True} if args.batched else {})}
+        scenario = args.scenario or _yaml_scenario(args.yaml or args.algo)
+        trials = [{"algo": args.algo, "seed": args.seed, "scenario": scenario,
+                   "label": args.label or f"{yaml_label(args.yaml) if args.yaml else args.algo}-search",
+                   "options": options}]
+        num_samples = args.trials
+        points = [yaml_point(args.algo, args.yaml)] if args.evaluate_yaml else []
     if args.timesteps is not None:
         for trial in trials:
             trial["options"].setdefault("timesteps", args.timesteps)
@@ -694,16 +817,23 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
     if args.kind == "record-tuning":
         try:
             written = record_tuning(Path(args.summary), [Path(label) for label in args.labels], args.variant_of)
+        except KeyError as exc:
+            args.subparser.error(f"{args.summary} (a sweep's summary) or an agent's metadata.json lacks the entry {exc}")
         except (ValueError, OSError) as exc:
-            raise SystemExit(f"error: {exc}") from None
+            args.subparser.error(str(exc))
         print(f"tuning of {args.summary} recorded in {len(written)} agents' metadata")
         return 0
-    spec = spec_from_args(args)
-    summary = run_sweep(
-        spec, root=root, out=Path(args.out) if args.out else root / "agents" / "models",
-        storage=Path(args.storage) if args.storage else root / "agents" / "logs" / "sweeps", name=args.name,
-        address=args.address, cpus=args.cpus, max_failures=args.max_failures, max_concurrent=args.max_concurrent,
-        eval_freq=args.eval_freq, command=" ".join([prog, *argv]))
+    out = Path(args.out) if args.out else root / "agents" / "models"
+    storage = Path(args.storage) if args.storage else root / "agents" / "logs" / "sweeps"
+    run = {"name": args.name, "cpus": args.cpus, "max_failures": args.max_failures,
+           "max_concurrent": args.max_concurrent, "eval_freq": args.eval_freq}
+    try:  # every refusal a usage error here, before run_sweep writes the sweep's state or contacts Ray
+        spec = spec_from_args(args)
+        check_sweep(spec, out=out, storage=storage, **run)
+    except (ValueError, OSError) as exc:
+        args.subparser.error(str(exc))
+    summary = run_sweep(spec, root=root, out=out, storage=storage, address=args.address, **run,
+                        command=" ".join([prog, *argv]))
     done = sum(t["status"] == "done" for t in summary["trials"])
     print(f"sweep {summary['name']}: {done} trials done; agents in {args.out or root / 'agents' / 'models'}; "
           f"summary in sweeps/{summary['name']}.json")

@@ -20,7 +20,7 @@ from collections.abc import Mapping
 import numpy as np
 
 __all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
-           "positive_argument",
+           "positive_argument", "distinct",
            "three_non_negative", "is_real", "reals"]
 
 
@@ -164,3 +164,11 @@ def positive_argument(text: str) -> float:
         return positive("value", float(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}") from None
+
+
+def distinct(option: str, values) -> None:
+    """A ValueError ``OPTION names X more than once`` if ``values`` (a CLI's list option) repeats one."""
+    values = list(values)
+    repeated = sorted({str(v) for v in values if values.count(v) > 1})
+    if repeated:
+        raise ValueError(f"{option} names {', '.join(repeated)} more than once")

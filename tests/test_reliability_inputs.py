@@ -462,6 +462,77 @@ def test_every_committed_yaml_passes_the_training_cli_checks(argv, monkeypatch):
     assert training.main(argv, root=ROOT) == 0 and len(calls) == 1
 
 
+MODELS_DIR, README = str(ROOT / "agents" / "models"), str(ROOT / "README.md")
+SWEEP = [
+    (["grid", "--algos", "ppo", "--seeds", "-1", "--timesteps", "0", "--checkpoint-freq", "-5", "--cpus", "0", "--max-failures", "-1"], "argument --seeds: must be an integer >= 0, got -1"),
+    (["grid", "--seeds", "0", "0"], "--seeds names 0 more than once"),
+    (["grid", "--algos", "ppo", "ppo"], "--algos names ppo more than once"),
+    (["grid", "--seeds", "x"], "argument --seeds: must be an integer >= 0, got 'x'"),
+    (["grid", "--timesteps", "0"], "argument --timesteps: must be an integer >= 1, got 0"),
+    (["grid", "--checkpoint-freq", "-5"], "argument --checkpoint-freq: must be an integer >= 0, got -5"),
+    (["grid", "--cpus", "0"], "argument --cpus: must be an integer >= 1, got 0"),
+    (["grid", "--max-concurrent", "0"], "argument --max-concurrent: must be an integer >= 1, got 0"),
+    (["grid", "--max-failures", "-2"], "argument --max-failures: must be an integer >= -1, got -2"),
+    (["grid", "--eval-freq", "0"], "argument --eval-freq: must be an integer >= 1, got 0"),
+    (["search", "--algo", "ppo", "--trials", "0"], "argument --trials: must be an integer >= 1, got 0"),
+    (["search", "--algo", "ppo", "--seed", "-1"], "argument --seed: must be an integer >= 0, got -1"),
+    (["search", "--algo", "ppo", "--yaml", "nope"], "no hyperparameters 'nope': no file"),
+    (["search", "--algo", "ppo", "--yaml", "sac-tracking"], "ppo label 'sac-tracking-search' on randomised: sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size'"),
+    (["grid", "--labels", "x:timesteps=0"], "ppo label 'x' on paper-disturbed: timesteps must be an integer >= 1, got 0"),
+    (["grid", "--labels", "x:eval_freq=-5"], "eval_freq must be an integer >= 1, got -5"),
+    (["grid", "--labels", "x:residual_scale=0"], "residual_scale must be a finite number > 0, got 0.0"),
+    (["grid", "--labels", "x:batched=maybe"], "label option 'batched=maybe' in 'x:batched=maybe': 'maybe' is not a valid batched"),
+    (["grid", "--labels", "x:yaml=nope"], "ppo label 'x' on paper-disturbed: no hyperparameters 'nope'"),
+    (["grid", "--labels", "x:residual=nope"], "residual must be one of ['rbf-fuzzy-vsc'"),
+    (["grid", "--labels", "x", "x:timesteps=5"], "--labels names x more than once"),
+    (["grid", "--algos", "ppo", "sac", "--labels", "x"], "label 'x' would hold ppo and sac agents; a label groups the seeds of one algorithm"),
+    (["grid", "--labels", "x:epochs=3"], "label option 'epochs=3' in 'x:epochs=3': use key=value"),
+    (["grid", "--algos", "ppo", "--hyperparams", "n_epoch:3"], "ppo.yml with --hyperparams gives ppo (PPO) unknown keyword argument(s) ['n_epoch']"),
+    (["grid", "--hyperparams", "n_epochs:["], "hyperparameter 'n_epochs:[': '[' is not a YAML value"),
+    (["grid", "--hyperparams", "n_epochs=3"], "hyperparameter 'n_epochs=3': use key:value"),
+    (["grid", "--name", "../x"], "sweep name must be letters, digits, '.', '_' or '-' (not first), got '../x'"),
+    (["grid", "--storage", README], f"storage {README!r} exists and is not a directory"),
+    (["grid", "--out", README], f"out {README!r} exists and is not a directory"),
+    (["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR], "sac label 'ppo-tracking' on paper-disturbed: label 'ppo-tracking' already holds ppo agents"),
+    (["record-tuning", "/nonexistent-sarf.json", MODELS_DIR + "/td3-tracking"], "No such file or directory: '/nonexistent-sarf.json'"),
+]
+
+
+@pytest.mark.parametrize("argv, named", SWEEP, ids=[" ".join(a) for a, _ in SWEEP])
+def test_sweep_cli_refuses_bad_arguments_before_any_work(argv, named, tmp_path, capsys, monkeypatch):
+    """A usage error (exit 2) naming the value, before the sweep's state is written or Ray is contacted."""
+    pytest.importorskip("sarf_gym.training")
+    from sarf_gym import sweep
+
+    monkeypatch.setattr(sweep, "connect", lambda *a, **k: pytest.fail("Ray contacted"))
+    monkeypatch.setattr(sweep, "_make_tuner", lambda *a, **k: pytest.fail("Tune started"))
+    kind, *rest = argv
+    # the row's own --out or --storage comes after these, and argparse keeps the last
+    own = [] if kind == "record-tuning" else ["--storage", str(tmp_path / "storage"), "--out", str(tmp_path / "models")]
+    with pytest.raises(SystemExit) as info:
+        sweep.main([kind, *own, *rest], root=tmp_path)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and named in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sweep_name_that_holds_another_sweep_is_a_usage_error_and_changes_nothing(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("sarf_gym.training")
+    from sarf_gym import sweep
+
+    monkeypatch.setattr(sweep, "connect", lambda *a, **k: pytest.fail("Ray contacted"))
+    common = ["--storage", str(tmp_path / "storage"), "--out", str(tmp_path / "models"), "--name", "mine"]
+    spec = sweep.spec_from_args(sweep.build_parser("sarf-sweep").parse_args(["grid", "--algos", "ppo", "--seeds", "0"]))
+    sweep._claim(tmp_path / "storage" / "mine", spec)
+    record = tmp_path / "storage" / "mine" / "sarf_sweep" / "spec.json"
+    before = record.read_text()
+    with pytest.raises(SystemExit) as info:
+        sweep.main(["grid", *common, "--algos", "ppo", "--seeds", "0", "1"], root=tmp_path)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "sweep 'mine' in " in err and "was started with other trials" in err, err
+    assert record.read_text() == before and not (tmp_path / "models").exists()
+
+
 ENTRY_POINTS = [
     ("baselines/evaluate.py", ["--seeds", "0", "-1"], "got -1"),
     ("agents/train.py", ["--algo", "ppo", "--seed", "-1"], "got -1"),
@@ -477,6 +548,6 @@ def test_the_entry_points_exit_2_without_a_traceback():
 
 def test_count_of_inputs_tried():
     """The number the notes quote (rows of the tables above)."""
-    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(ENTRY_POINTS)
+    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(SWEEP) + len(ENTRY_POINTS)
     print(f"\nbad inputs tried: {total}")
     assert total >= 100

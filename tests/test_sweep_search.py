@@ -128,5 +128,26 @@ def test_record_tuning_changes_only_the_tuning_entry_of_each_agents_metadata(tmp
     assert {k: v for k, v in written.items() if k != "tuning"} == meta
     assert written["tuning"]["config_is_search_best"] and written["tuning"]["sweep"] == "s"
     assert (seed / "model.zip").read_bytes() == b"zip"
-    with pytest.raises(SystemExit, match="no saved agent below"):
-        main(["record-tuning", str(summary), str(tmp_path / "nothing")])
+
+
+def test_record_tuning_refuses_up_front_and_writes_no_agent_if_any_is_refused(tmp_path, capsys):
+    """A usage error (exit 2), and the agents of the labels before the refused one are left as they were."""
+    seed = tmp_path / "td3-tracking" / "randomised" / "seed0"
+    seed.mkdir(parents=True)
+    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
+            "hyperparameters": load_hyperparams("td3-tracking"), "timesteps": 5}
+    (seed / "metadata.json").write_text(json.dumps(meta))
+    other = tmp_path / "sac-tracking" / "randomised" / "seed0"
+    other.mkdir(parents=True)
+    (other / "metadata.json").write_text(json.dumps({**meta, "algo": "sac", "label": "sac-tracking"}))
+    summary = tmp_path / "s.json"
+    point = yaml_point("td3", "td3-tracking")
+    summary.write_text(json.dumps(_summary(point, {**point, "tau": 0.02})))
+    before = (seed / "metadata.json").read_text()
+    for labels, named in (([tmp_path / "td3-tracking", tmp_path / "nothing"], "no saved agent below"),
+                          ([tmp_path / "td3-tracking", tmp_path / "sac-tracking"], "is not a search of sac")):
+        with pytest.raises(SystemExit) as info:
+            main(["record-tuning", str(summary), *map(str, labels)])
+        err = capsys.readouterr().err
+        assert info.value.code == 2 and named in err and "Traceback" not in err, err
+        assert (seed / "metadata.json").read_text() == before
