@@ -13,11 +13,12 @@ import argparse
 import sys
 
 from sarf_gym.evaluation.table2 import tracker_report
+from sarf_gym.scenarios import scenario_names
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="paper-disturbed")
+    parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
     args = parser.parse_args(argv)
     print(tracker_report(args.scenario))
     return 0

@@ -20,7 +20,7 @@ from collections.abc import Mapping
 import numpy as np
 
 __all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
-           "positive_argument", "distinct",
+           "positive_argument", "number_argument", "distinct",
            "three_non_negative", "is_real", "reals"]
 
 
@@ -164,6 +164,24 @@ def positive_argument(text: str) -> float:
         return positive("value", float(text))
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}") from None
+
+
+def number_argument(*, gt: float | None = None, ge: float | None = None):
+    """An argparse ``type`` for finite numbers with these bounds (``gt``: >, ``ge``: >=, as :func:`real`): a bad
+    value is a usage error naming it."""
+    import argparse
+
+    bounds = " and ".join(f"{op} {bound}" for op, bound in ((">", gt), (">=", ge)) if bound is not None)
+    allowed = f"a finite number {bounds}".strip()
+
+    def convert(text: str) -> float:
+        try:
+            return real("value", float(text), gt=gt, ge=ge)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
+
+    convert.__name__ = allowed
+    return convert
 
 
 def distinct(option: str, values) -> None:

@@ -82,3 +82,11 @@ def test_the_checkout_scripts_are_thin_entry_points(script):
     assert "sys.path" not in source and "from sarf_gym.benchmarks." in source
     result = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, cwd="/")
     assert result.returncode == 0 and "usage:" in result.stdout, result.stderr
+
+
+def test_the_evaluate_benchmark_passes_on_the_evaluation_clis_usage_error(capsys):
+    """Bad ``--args`` end in the evaluation CLI's own usage error and exit code, not a CalledProcessError."""
+    with pytest.raises(SystemExit) as info:
+        load("evaluate").main(["--workers", "1", "--args", "--agents", "nope"], root=ROOT)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "unknown agent 'nope'" in err and "Traceback" not in err, err

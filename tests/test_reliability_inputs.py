@@ -533,10 +533,75 @@ def test_a_sweep_name_that_holds_another_sweep_is_a_usage_error_and_changes_noth
     assert record.read_text() == before and not (tmp_path / "models").exists()
 
 
+# the benchmarks (python -m sarf_gym.benchmarks.NAME) and baselines/table2_tracker.py: module, argv, text named
+BENCHMARK_WORK = {"baseline": ["measure"], "env_step": ["steps_per_second"], "evaluate": ["run"],
+                  "observation_noise": ["rate"], "run_all": ["run_benchmarks"], "sb3_fps": ["fps"],
+                  "sweep": ["measure_overhead", "per_trial_costs"], "vector_env": ["rate", "ppo_fps"],
+                  "table2_tracker": ["tracker_report"]}
+BENCHMARKS = [
+    ("baseline", ["--agents", "pd"], "argument --agents: invalid choice: 'pd' (choose from 'rbf-fuzzy-vsc', 'rbf-fuzzy-vsc-kd'"),
+    ("baseline", ["--agents", "smc-dob"], "invalid choice: 'smc-dob'"),
+    ("baseline", ["--agents", "nope"], "invalid choice: 'nope'"),
+    ("baseline", ["--agents", "rbf-fuzzy-vsc", "rbf-fuzzy-vsc"], "--agents names rbf-fuzzy-vsc more than once"),
+    ("baseline", ["--repeats", "0"], "argument --repeats: must be an integer >= 1, got 0"),
+    ("baseline", ["--horizon", "0"], "argument --horizon: must be a finite number >= 0.001, got '0'"),
+    ("baseline", ["--horizon", "nan"], "got 'nan'"),
+    ("env_step", ["--steps", "0"], "argument --steps: must be an integer >= 1, got 0"),
+    ("env_step", ["--repeats", "-1"], "argument --repeats: must be an integer >= 1, got -1"),
+    ("evaluate", ["--workers", "0"], "argument --workers: must be an integer >= 1, got 0"),
+    ("evaluate", ["--workers", "1", "1"], "--workers names 1 more than once"),
+    ("observation_noise", ["--envs", "0"], "argument --envs: must be an integer >= 1, got 0"),
+    ("observation_noise", ["--seconds", "0"], "argument --seconds: must be a finite number > 0, got '0'"),
+    ("observation_noise", ["--repeats", "0"], "argument --repeats: must be an integer >= 1, got 0"),
+    ("observation_noise", ["--backends", "gpu"], "argument --backends: invalid choice: 'gpu' (choose from 'auto', 'numba', 'numpy')"),
+    ("run_all", ["--out", "/"], "--out '/': a file to write (or - for stdout), not a directory"),
+    ("run_all", ["--out", "README.md/table.md"], "not below a file"),
+    ("sb3_fps", ["--steps", "0"], "argument --steps: must be an integer >= 1, got 0"),
+    ("sb3_fps", ["--algos", "a2c"], "argument --algos: invalid choice: 'a2c' (choose from 'ppo', 'sac', 'td3')"),
+    ("sweep", ["--timesteps", "1"], "argument --timesteps: must be an integer >= 2, got 1"),
+    ("sweep", ["--machines", "0"], "argument --machines: must be an integer >= 1, got 0"),
+    ("sweep", ["--no-measure", "--machines", "8", "8"], "--machines names 8 more than once"),
+    ("vector_env", ["--sizes", "0"], "argument --sizes: must be an integer >= 1, got 0"),
+    ("vector_env", ["--sizes", "8", "8"], "--sizes names 8 more than once"),
+    ("vector_env", ["--sync-max", "0"], "argument --sync-max: must be an integer >= 1, got 0"),
+    ("vector_env", ["--seconds", "-1"], "argument --seconds: must be a finite number > 0, got '-1'"),
+    ("vector_env", ["--ppo-envs", "0"], "argument --ppo-envs: must be an integer >= 1, got 0"),
+    ("vector_env", ["--ppo-steps", "0"], "argument --ppo-steps: must be an integer >= 1, got 0"),
+    ("table2_tracker", ["--scenario", "nope"], "argument --scenario: invalid choice: 'nope' (choose from 'paper-nominal'"),
+]
+
+
+def benchmark_module(name):
+    if name == "table2_tracker":  # a script of the checkout, not a module of the package
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location("table2_tracker", ROOT / "baselines" / "table2_tracker.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+    import importlib
+
+    return importlib.import_module(f"sarf_gym.benchmarks.{name}")
+
+
+@pytest.mark.parametrize("name, argv, named", BENCHMARKS, ids=[f"{n} {' '.join(a)}" for n, a, _ in BENCHMARKS])
+def test_benchmark_clis_refuse_bad_arguments_before_any_work(name, argv, named, capsys, monkeypatch):
+    module = benchmark_module(name)
+    monkeypatch.chdir(ROOT)
+    for work in BENCHMARK_WORK[name]:
+        monkeypatch.setattr(module, work, lambda *a, **k: pytest.fail("work started"))
+    with pytest.raises(SystemExit) as info:
+        module.main(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and named in err and "Traceback" not in err, err
+
+
 ENTRY_POINTS = [
     ("baselines/evaluate.py", ["--seeds", "0", "-1"], "got -1"),
     ("agents/train.py", ["--algo", "ppo", "--seed", "-1"], "got -1"),
     ("agents/train.py", ["--algo", "ppo", "--hyperparams", "nope"], "no hyperparameters 'nope'"),
+    ("baselines/table2_tracker.py", ["--scenario", "nope"], "invalid choice: 'nope'"),
+    ("benchmarks/bench_baseline.py", ["--agents", "pd"], "invalid choice: 'pd'"),
 ]
 
 
@@ -548,6 +613,6 @@ def test_the_entry_points_exit_2_without_a_traceback():
 
 def test_count_of_inputs_tried():
     """The number the notes quote (rows of the tables above)."""
-    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(SWEEP) + len(ENTRY_POINTS)
+    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(SWEEP) + len(BENCHMARKS) + len(ENTRY_POINTS)
     print(f"\nbad inputs tried: {total}")
     assert total >= 100

@@ -22,14 +22,23 @@ import time
 from sarf_gym import agents
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.evaluation import make_eval_env
+from sarf_gym.validation import distinct, int_argument, number_argument
 
-__all__ = ["DEFAULT_AGENTS", "one_episode", "measure", "main"]
+__all__ = ["DEFAULT_AGENTS", "measurable", "one_episode", "measure", "main"]
 
 DEFAULT_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-ls")
+DT = 1e-3  # the paper episode's control period: the shortest horizon is one step
+
+
+def measurable() -> list[str]:
+    """The agents this benchmark can time: the learning ones, which take network hyperparameters (the
+    rbf-fuzzy-vsc family). It replays their networks' updates and times their fuzzy gain; the others have
+    no networks (and the PD and computed-torque agents no sliding surface either)."""
+    return [name for name in agents.names() if "network" in (agents.parameters(name) or [])]
 
 
 def one_episode(name: str, horizon: float):
-    env = make_eval_env("paper-disturbed", 0, "reference", horizon=horizon, max_episode_steps=int(round(horizon / 1e-3)))
+    env = make_eval_env("paper-disturbed", 0, "reference", horizon=horizon, max_episode_steps=int(round(horizon / DT)))
     agent = agents.make(name, env)
     obs, info = env.reset(seed=0)
     agent.reset()
@@ -111,10 +120,16 @@ def measure(name: str, horizon: float, repeats: int) -> dict:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--horizon", type=float, default=5.0, help="simulated seconds per episode")
-    parser.add_argument("--agents", nargs="+", default=list(DEFAULT_AGENTS))
+    parser.add_argument("--repeats", type=int_argument(1), default=3, help="episodes per agent (median reported)")
+    parser.add_argument("--horizon", type=number_argument(ge=DT), default=5.0,
+                        help=f"simulated seconds per episode, >= {DT:g} (one step)")
+    parser.add_argument("--agents", nargs="+", default=list(DEFAULT_AGENTS), choices=measurable(), metavar="AGENT",
+                        help=f"learning agents to time, among {', '.join(measurable())} (default: {' '.join(DEFAULT_AGENTS)})")
     args = parser.parse_args(argv)
+    try:
+        distinct("--agents", args.agents)
+    except ValueError as exc:
+        parser.error(str(exc))
     results = {}
     for name in args.agents:
         r = measure(name, args.horizon, args.repeats)

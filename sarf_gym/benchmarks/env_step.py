@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
+from sarf_gym.validation import int_argument
 
 __all__ = ["steps_per_second", "main"]
 
@@ -35,8 +36,8 @@ def steps_per_second(env, action, n_steps: int) -> float:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20000, help="steps per timed block")
-    parser.add_argument("--repeats", type=int, default=7, help="timed blocks per env (median reported)")
+    parser.add_argument("--steps", type=int_argument(1), default=20000, help="steps per timed block, >= 1")
+    parser.add_argument("--repeats", type=int_argument(1), default=7, help="timed blocks per env (median reported), >= 1")
     args = parser.parse_args(argv)
 
     scara = gym.make("ScaraRRP-v0").unwrapped

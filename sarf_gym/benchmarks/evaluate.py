@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from sarf_gym.validation import distinct, int_argument
+
 __all__ = ["TIMING", "evaluate_command", "run", "untimed", "main"]
 
 TIMING = "compute_time_per_step_us"
@@ -41,8 +43,11 @@ def evaluate_command(root: Path) -> tuple[list[str], str]:
 
 def run(command: list[str], root: Path, workers: int, out: Path, extra: list[str]) -> float:
     started = time.perf_counter()
-    subprocess.run([*command, *extra, "--workers", str(workers), "--out", str(out)], check=True, cwd=root,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    done = subprocess.run([*command, *extra, "--workers", str(workers), "--out", str(out)], check=False, cwd=root,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:  # its own message (a usage error for bad --args) and exit code, not a traceback here
+        print(done.stderr, end="", file=sys.stderr)
+        raise SystemExit(done.returncode)
     return time.perf_counter() - started
 
 
@@ -68,9 +73,14 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     root = Path.cwd() if root is None else Path(root)
     executable, label = evaluate_command(root)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", nargs="+", type=int, default=[1, 2], help="worker counts; the first is the reference")
+    parser.add_argument("--workers", nargs="+", type=int_argument(1), default=[1, 2],
+                        help="worker counts, each >= 1 and once; the first is the reference")
     parser.add_argument("--args", nargs=argparse.REMAINDER, default=[], help="arguments of evaluate.py (default: none)")
     args = parser.parse_args(argv)
+    try:
+        distinct("--workers", args.workers)
+    except ValueError as exc:
+        parser.error(str(exc))
     walls, outputs, loads = {}, {}, {}
     with tempfile.TemporaryDirectory(prefix="bench-evaluate-") as tmp:
         for workers in args.workers:

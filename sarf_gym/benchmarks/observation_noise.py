@@ -17,7 +17,9 @@ import argparse
 import gymnasium as gym
 
 import sarf_gym  # noqa: F401
+from sarf_gym.backends import BACKENDS
 from sarf_gym.benchmarks.vector_env import rate
+from sarf_gym.validation import distinct, int_argument, positive_argument
 
 __all__ = ["NOISE", "rate", "main"]
 
@@ -26,11 +28,15 @@ NOISE = {"position_noise": 1e-3, "velocity_noise": 1e-2}
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", type=int, default=1024)
-    parser.add_argument("--seconds", type=float, default=2.0, help="timing window per measurement")
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--backends", nargs="+", default=["numba", "numpy"])
+    parser.add_argument("--envs", type=int_argument(1), default=1024, help="batched envs, >= 1")
+    parser.add_argument("--seconds", type=positive_argument, default=2.0, help="timing window per measurement, > 0")
+    parser.add_argument("--repeats", type=int_argument(1), default=3, help="measurements per env (best kept), >= 1")
+    parser.add_argument("--backends", nargs="+", default=["numba", "numpy"], choices=BACKENDS)
     args = parser.parse_args(argv)
+    try:
+        distinct("--backends", args.backends)
+    except ValueError as exc:
+        parser.error(str(exc))
     n = args.envs
     results = {}
     print(f"N = {n}; env-steps/s (best of {args.repeats}); noise cost = noise-free rate / noisy rate")

@@ -121,6 +121,11 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-bench")
                         help="file to write, or - for stdout (default: benchmarks/README.md)")
     parser.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that everything runs")
     args = parser.parse_args(argv)
+    out = Path(args.out)
+    if args.out != "-" and (out.is_dir() or next((p for p in out.parents if p.exists()), out).is_file()):
+        # refused now, not after the minutes of the runs
+        parser.error(f"--out {args.out!r}: a file to write (or - for stdout), not "
+                     f"{'a directory' if out.is_dir() else 'below a file'}")
     commit, dirty = git_commit(root)  # before the runs: the code measured, not what HEAD is by their end
     results, logs = run_benchmarks(args.quick, root)
     write(table(results, logs, prog + (" --quick" if args.quick else ""), commit, dirty), args.out)

@@ -15,7 +15,9 @@ import time
 import gymnasium as gym
 import numpy as np
 
+from sarf_gym.agents.rl import ALGOS  # names only: SB3 and torch are imported by main, after the arguments
 from sarf_gym.optional import require
+from sarf_gym.validation import distinct, int_argument
 
 __all__ = ["fps", "main"]
 
@@ -53,9 +55,13 @@ def fps(train, algo: str, env_id: str, steps: int) -> float:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000, help="agent steps per measurement")
-    parser.add_argument("--algos", nargs="+", default=["ppo", "sac", "td3"])
+    parser.add_argument("--steps", type=int_argument(1), default=3000, help="agent steps per measurement, >= 1")
+    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
     args = parser.parse_args(argv)
+    try:
+        distinct("--algos", args.algos)
+    except ValueError as exc:
+        parser.error(str(exc))
     require("torch", "rl", PURPOSE).set_num_threads(1)
     from sarf_gym import training as train
     results = {}

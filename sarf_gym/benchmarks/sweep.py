@@ -34,6 +34,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from sarf_gym.validation import distinct, int_argument
+
 __all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_trial_costs", "makespan", "measure_overhead",
            "main"]
 
@@ -97,10 +99,16 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     directory)."""
     root = Path.cwd() if root is None else Path(root)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--timesteps", type=int, default=20_000, help="agent steps of each measured trial")
+    parser.add_argument("--timesteps", type=int_argument(2), default=20_000,
+                        help="agent steps of each measured trial, >= 2 (one checkpoint halfway)")
     parser.add_argument("--no-measure", action="store_true", help="skip the measured sweep")
-    parser.add_argument("--machines", nargs="+", type=int, default=[1, 8, 64])
+    parser.add_argument("--machines", nargs="+", type=int_argument(1), default=[1, 8, 64],
+                        help="machine counts to project on, each >= 1 and once; the first is the reference")
     args = parser.parse_args(argv)
+    try:
+        distinct("--machines", args.machines)
+    except ValueError as exc:
+        parser.error(str(exc))
     measured = LAST_MEASURED if args.no_measure else measure_overhead(args.timesteps)
     if not args.no_measure:
         print(f"2-trial PPO grid of {args.timesteps} agent steps on a local Ray (2 CPUs): "

@@ -19,6 +19,7 @@ import numpy as np
 
 import sarf_gym  # noqa: F401
 from sarf_gym.optional import require
+from sarf_gym.validation import distinct, int_argument, positive_argument
 
 __all__ = ["rate", "ppo_fps", "main"]
 
@@ -51,12 +52,17 @@ def ppo_fps(venv, timesteps: int) -> float:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096, 16384])
-    parser.add_argument("--sync-max", type=int, default=256)
-    parser.add_argument("--seconds", type=float, default=2.0, help="timing window per measurement")
-    parser.add_argument("--ppo-envs", type=int, default=16)
-    parser.add_argument("--ppo-steps", type=int, default=16384)
+    parser.add_argument("--sizes", type=int_argument(1), nargs="+", default=[1, 64, 1024, 4096, 16384],
+                        help="batched env sizes N, each >= 1 and once")
+    parser.add_argument("--sync-max", type=int_argument(1), default=256, help="largest SyncVectorEnv measured, >= 1")
+    parser.add_argument("--seconds", type=positive_argument, default=2.0, help="timing window per measurement, > 0")
+    parser.add_argument("--ppo-envs", type=int_argument(1), default=16, help="envs of the PPO measurement, >= 1")
+    parser.add_argument("--ppo-steps", type=int_argument(1), default=16384, help="agent steps of the PPO measurement, >= 1")
     args = parser.parse_args(argv)
+    try:
+        distinct("--sizes", args.sizes)
+    except ValueError as exc:
+        parser.error(str(exc))
 
     results = {"batched": {}, "numpy": {}, "sync": {}}
     print("env-steps/s; ratio = batched / SyncVectorEnv")
