@@ -14,10 +14,11 @@ import sys
 
 from sarf_gym.evaluation.table2 import tracker_report
 from sarf_gym.scenarios import scenario_names
+from sarf_gym.validation import description
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
     args = parser.parse_args(argv)
     print(tracker_report(args.scenario))

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from collections.abc import Mapping
 
 import numpy as np
 
 __all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
-           "positive_argument", "number_argument", "distinct",
+           "positive_argument", "number_argument", "distinct", "description",
            "three_non_negative", "is_real", "reals"]
 
 
@@ -190,3 +191,10 @@ def distinct(option: str, values) -> None:
     repeated = sorted({str(v) for v in values if values.count(v) > 1})
     if repeated:
         raise ValueError(f"{option} names {', '.join(repeated)} more than once")
+
+
+def description(doc: str) -> str:
+    """A module docstring's first paragraph as one line of plain text, for ``argparse``'s ``description``: its
+    first line alone stops mid-sentence. Inline literals and roles (such as :mod:) keep only their text."""
+    paragraph = " ".join(doc.strip().split("\n\n")[0].split())
+    return re.sub(r"(?::[\w:]+:)?`{1,2}~?([^`]+)`{1,2}", r"\1", paragraph)

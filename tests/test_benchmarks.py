@@ -90,3 +90,19 @@ def test_the_evaluate_benchmark_passes_on_the_evaluation_clis_usage_error(capsys
         load("evaluate").main(["--workers", "1", "--args", "--agents", "nope"], root=ROOT)
     err = capsys.readouterr().err
     assert info.value.code == 2 and "unknown agent 'nope'" in err and "Traceback" not in err, err
+
+
+MODULES = ["baseline", "env_step", "evaluate", "observation_noise", "run_all", "sb3_fps", "sweep", "vector_env"]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_each_benchmarks_help_describes_it_with_its_docstrings_whole_first_paragraph(name, capsys, monkeypatch):
+    """``--help`` of each benchmark opens with the docstring's first paragraph, whole (not its first line)."""
+    monkeypatch.setenv("COLUMNS", "80")
+    module = load(name)
+    with pytest.raises(SystemExit) as info:
+        module.main(["--help"], **({"root": ROOT} if name in ("evaluate", "run_all", "sweep") else {}))
+    out = capsys.readouterr().out
+    shown = " ".join(out.split("\n\n")[1].split())  # the block after the usage lines
+    paragraph = " ".join(module.__doc__.split("\n\n")[0].split()).replace("``", "").replace(":mod:", "").replace("`", "")
+    assert info.value.code == 0 and shown == paragraph and shown.endswith("."), shown

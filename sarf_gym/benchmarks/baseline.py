@@ -22,7 +22,7 @@ import time
 from sarf_gym import agents
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.evaluation import make_eval_env
-from sarf_gym.validation import distinct, int_argument, number_argument
+from sarf_gym.validation import description, distinct, int_argument, number_argument
 
 __all__ = ["DEFAULT_AGENTS", "measurable", "one_episode", "measure", "main"]
 
@@ -119,7 +119,7 @@ def measure(name: str, horizon: float, repeats: int) -> dict:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--repeats", type=int_argument(1), default=3, help="episodes per agent (median reported)")
     parser.add_argument("--horizon", type=number_argument(ge=DT), default=5.0,
                         help=f"simulated seconds per episode, >= {DT:g} (one step)")

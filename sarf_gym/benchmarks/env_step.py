@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
-from sarf_gym.validation import int_argument
+from sarf_gym.validation import description, int_argument
 
 __all__ = ["steps_per_second", "main"]
 
@@ -35,7 +35,7 @@ def steps_per_second(env, action, n_steps: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--steps", type=int_argument(1), default=20000, help="steps per timed block, >= 1")
     parser.add_argument("--repeats", type=int_argument(1), default=7, help="timed blocks per env (median reported), >= 1")
     args = parser.parse_args(argv)

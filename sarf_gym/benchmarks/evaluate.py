@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sarf_gym.validation import distinct, int_argument
+from sarf_gym.validation import description, distinct, int_argument
 
 __all__ = ["TIMING", "evaluate_command", "run", "untimed", "main"]
 
@@ -72,7 +72,7 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     current directory)."""
     root = Path.cwd() if root is None else Path(root)
     executable, label = evaluate_command(root)
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--workers", nargs="+", type=int_argument(1), default=[1, 2],
                         help="worker counts, each >= 1 and once; the first is the reference")
     parser.add_argument("--args", nargs=argparse.REMAINDER, default=[], help="arguments of evaluate.py (default: none)")

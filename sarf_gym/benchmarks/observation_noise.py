@@ -19,7 +19,7 @@ import gymnasium as gym
 import sarf_gym  # noqa: F401
 from sarf_gym.backends import BACKENDS
 from sarf_gym.benchmarks.vector_env import rate
-from sarf_gym.validation import distinct, int_argument, positive_argument
+from sarf_gym.validation import description, distinct, int_argument, positive_argument
 
 __all__ = ["NOISE", "rate", "main"]
 
@@ -27,7 +27,7 @@ NOISE = {"position_noise": 1e-3, "velocity_noise": 1e-2}
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--envs", type=int_argument(1), default=1024, help="batched envs, >= 1")
     parser.add_argument("--seconds", type=positive_argument, default=2.0, help="timing window per measurement, > 0")
     parser.add_argument("--repeats", type=int_argument(1), default=3, help="measurements per env (best kept), >= 1")

@@ -20,6 +20,7 @@ from contextlib import redirect_stdout
 from pathlib import Path
 
 from sarf_gym.provenance import git_commit, stamp
+from sarf_gym.validation import description
 
 __all__ = ["main", "run_benchmarks", "table", "BENCHMARKS"]
 
@@ -116,7 +117,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-bench")
     """Run every benchmark and write the table; ``root`` is where ``benchmarks/README.md`` goes by default and
     the commit is read (the current directory unless given)."""
     root = Path.cwd() if root is None else Path(root)
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=prog, description=description(__doc__))
     parser.add_argument("--out", default=str(root / "benchmarks" / "README.md"),
                         help="file to write, or - for stdout (default: benchmarks/README.md)")
     parser.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that everything runs")

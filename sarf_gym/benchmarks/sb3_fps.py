@@ -17,7 +17,7 @@ import numpy as np
 
 from sarf_gym.agents.rl import ALGOS  # names only: SB3 and torch are imported by main, after the arguments
 from sarf_gym.optional import require
-from sarf_gym.validation import distinct, int_argument
+from sarf_gym.validation import description, distinct, int_argument
 
 __all__ = ["fps", "main"]
 
@@ -54,7 +54,7 @@ def fps(train, algo: str, env_id: str, steps: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--steps", type=int_argument(1), default=3000, help="agent steps per measurement, >= 1")
     parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
     args = parser.parse_args(argv)

@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sarf_gym.validation import distinct, int_argument
+from sarf_gym.validation import description, distinct, int_argument
 
 __all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_trial_costs", "makespan", "measure_overhead",
            "main"]
@@ -98,7 +98,7 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     """Measure (unless ``--no-measure``) and project; ``root`` holds ``agents/models`` (default: the current
     directory)."""
     root = Path.cwd() if root is None else Path(root)
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--timesteps", type=int_argument(2), default=20_000,
                         help="agent steps of each measured trial, >= 2 (one checkpoint halfway)")
     parser.add_argument("--no-measure", action="store_true", help="skip the measured sweep")

@@ -19,7 +19,7 @@ import numpy as np
 
 import sarf_gym  # noqa: F401
 from sarf_gym.optional import require
-from sarf_gym.validation import distinct, int_argument, positive_argument
+from sarf_gym.validation import description, distinct, int_argument, positive_argument
 
 __all__ = ["rate", "ppo_fps", "main"]
 
@@ -51,7 +51,7 @@ def ppo_fps(venv, timesteps: int) -> float:
 
 
 def main(argv=None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--sizes", type=int_argument(1), nargs="+", default=[1, 64, 1024, 4096, 16384],
                         help="batched env sizes N, each >= 1 and once")
     parser.add_argument("--sync-max", type=int_argument(1), default=256, help="largest SyncVectorEnv measured, >= 1")
