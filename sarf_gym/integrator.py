@@ -20,7 +20,9 @@ Two transcriptions of the same arithmetic:
 The Coulomb term ``coulomb sign(q')`` is discontinuous at ``q' = 0``. Within one RK4 substep the sign is
 frozen at its value at the start of the substep (``sign(0) = 0``), so the right-hand side is smooth
 inside the substep and RK4 keeps its fourth order away from velocity reversals; at a reversal the local
-error is O(h * coulomb), i.e. about 2e-5 h per crossing with the paper's 0.02 N m. No event location or
+error is O(coulomb h / m) in the velocity (the sign is wrong for the rest of the substep): with the paper's
+0.02 N m, about 4e-5 (rad/s or m/s) per crossing at the 1 ms default and 1e-8 in the position (one step
+across a mid-substep reversal of joint 3, against 2000 substeps). No event location or
 stiction model: the paper's Coulomb level is tiny next to the viscous term. The stiffness of the viscous
 term (largest eigenvalue of viscous M^-1 is about 169 1/s) keeps h*lambda near 0.17 at the 1 ms default,
 far inside RK4's stability region (2.78).

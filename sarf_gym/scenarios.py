@@ -386,8 +386,9 @@ SCENARIOS: dict[str, Scenario] = {
         {**_DISTURBED, "mass_uncertainty": 0.2},
     ),
     "heavy-payload": Scenario(
-        "paper-disturbed plus a 2 kg payload on joint 3 (m3 = 2.5 kg): the nominal G3 is 19.6 N short, more "
-        "than k_max, so a controller must learn gravity (the paper's 'G is constant' holds for its masses only).",
+        "paper-disturbed plus a 2 kg payload on joint 3 (m3 = 2.5 kg): the nominal G3 is 19.6 N short, which "
+        "with the inertia error (2 kg x pi^2 = 19.7 N at the reference's peak) and Gamma_d is more than k_max = 20 "
+        "can hold, so a controller must learn gravity (the paper's 'G is constant' holds for its masses only).",
         {**_DISTURBED, "payload": 2.0},
     ),
 }

@@ -118,7 +118,8 @@ def test_telemetry_exposes_s_k_and_network_outputs(vsc_reference):
         assert key in tel
     assert tel["s"].shape == (5000, 3) and tel["K"].shape == (5000, 3) and tel["M_hat"].shape == (5000, 4)
     assert np.all(tel["K"] >= 0) and np.all(tel["K"] <= DEFAULT_K_MAX)
-    # the learned inertia is close to the true one along the run
+    # M_hat's first column is M11 in kg m^2 (the telemetry's entry order and scale): within 5 % of the true
+    # M11 along the run. (Not a test of learning: the nominal M11 is as close here; see the Table 2 tests.)
     m_true = make_eval_env("paper-disturbed").unwrapped.plant.mass_matrix(vsc_reference.q[:-1])
     np.testing.assert_allclose(tel["M_hat"][1000:, 0], m_true[1000:, 0, 0], rtol=0.05)
 

@@ -20,6 +20,19 @@ def test_fast_path_matches_the_scikit_fuzzy_reference_inside_and_outside_the_uni
             assert gain.gain(0, s_n * 0.3, ds_n * 1000) == pytest.approx(gain.reference(0, s_n * 0.3, ds_n * 1000), abs=1e-12)
 
 
+#: the paper's Table 1 as printed (rows ds/dt N, Z, P; columns s NB, NS, ZE, PS, PB), copied here so that a
+#: typo in the package's TABLE_1 cannot pass by comparing it with itself
+PAPER_TABLE_1 = """
+KB KB KM KS KB
+KB KM KS KM KB
+KB KS KM KB KB
+"""
+
+
+def test_the_table_is_the_papers():
+    assert TABLE_1 == tuple(tuple(row.split()) for row in PAPER_TABLE_1.strip().splitlines())
+
+
 def test_the_table_is_reproduced_at_the_set_peaks():
     gain = FuzzyGain(k_max=10.0, s_scale=1.0, ds_scale=1.0)
     values = {"KS": 0.0, "KM": 5.0, "KB": 10.0}

@@ -248,3 +248,53 @@ def test_numba_step_equals_the_numpy_reference_with_the_departures():
     np.testing.assert_allclose(a.bias, b.bias, rtol=1e-9, atol=1e-10)
     for x, h, y in projected_samples(500, 12):
         np.testing.assert_allclose(a.update(x, y, output_map=h), b.update(x, y, output_map=h), rtol=1e-9, atol=1e-9)
+
+
+def ekf_step_by_hand(a, mu, sigma, p, x, y, r_noise, q0):
+    """One adjust step of a single neuron written out from eqs. (22)-(25) (corrected), with numpy's linear
+    algebra: w = [a, mu, sigma], B^T = d yhat / d w, K = P B (R I + B^T P B)^-1, w += K e,
+    P = (I - K B^T) P + q0 I, then symmetrised."""
+    diff = x - mu
+    d2 = float(diff @ diff)
+    phi = np.exp(-d2 / sigma**2)
+    e = y - a * phi
+    bt = np.hstack([phi * np.eye(len(a)), np.outer(a, 2 * phi * diff / sigma**2), (a * 2 * phi * d2 / sigma**3)[:, None]])
+    k = p @ bt.T @ np.linalg.inv(r_noise * np.eye(len(a)) + bt @ p @ bt.T)
+    w = np.concatenate([a, mu, [sigma]]) + k @ e
+    p_new = (np.eye(len(w)) - k @ bt) @ p + q0 * np.eye(len(w))
+    return w, 0.5 * (p_new + p_new.T)
+
+
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not numba_available(), reason="numba not installed"))])
+def test_one_adjust_step_is_the_ekf_update_written_out(backend):
+    """The EKF arithmetic itself, not one transcription against the other: a half Kalman correction or a
+    missing covariance shrink passes the convergence tests but not this."""
+    net = GapEkfRBF(2, 2, eps_max=1.0, gamma=0.999, kappa=0.87, r=0.05, q0=1e-3, backend=backend)
+    x0, y0 = np.array([0.4, 0.6]), np.array([0.7, -0.3])
+    net.update(x0, y0)  # the first neuron: a = y0, mu = x0, sigma = kappa eps_max, P = p0 I
+    x1, y1 = np.array([0.55, 0.5]), np.array([0.2, 0.4])  # 0.18 away, inside eps_n: the nearest neuron adjusts
+    w, p = ekf_step_by_hand(y0, x0, 0.87, np.eye(5), x1, y1, 0.05, 1e-3)  # z = 2 + 2 + 1
+    net.update(x1, y1)
+    assert [event.kind for event in net.events] == ["grow"]  # the first neuron's, no other
+    np.testing.assert_allclose(net.weights[0], w[:2], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(net.centres[0], w[2:4], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(net.widths[0], w[4], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(net._p[0], p, rtol=0, atol=1e-12)
+    assert np.abs(w[:2] - y0).max() > 0.05  # the step is not a small one that a wrong gain would also pass
+
+
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not numba_available(), reason="numba not installed"))])
+def test_the_growth_criterion_counts_the_new_neurons_volume_in_the_sum(backend):
+    """Eq. (18): |e| V_new / (sum_k V_k + V_new) > e_growth. A sample at d = eps_max from one neuron of
+    width kappa eps_max gives V_new = V_1 (exponent 1), so the share is |e| / 2 = 0.5 with |e| = 1 (without
+    V_new in the sum it would be 1): the neuron is born for e_growth 0.4, not for 0.75."""
+    grown = {}
+    for e_growth in (0.4, 0.75):
+        net = GapEkfRBF(1, 1, eps_max=0.5, eps_min=0.1, gamma=0.999, kappa=0.8, e_growth=e_growth,
+                        influence_exponent=1, backend=backend)
+        net.update([0.0], [0.0])
+        net.update([0.5], [1.0])  # d = 0.5 = eps_max > eps_n, error 1
+        grown[e_growth] = net.n_neurons
+    assert grown == {0.4: 2, 0.75: 1}

@@ -162,6 +162,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     ds_scale       1000            ``|s'|`` at the edge of the universe, rad/s^2
     k_d            0               linear term -k_d s (not in the paper), N m s/rad
     switching      "sign"          "sign" (the paper) or "sat" (boundary layer ``boundary``)
+    boundary       0.05            width of that boundary layer, rad/s (m/s)
     training       "privileged"    "privileged" (paper: true M, C, F from info) or "measured"
     learner        "paper"         "paper" (GapEkfRBF) or "joint-ls" (GapLsRBF)
     filter_time    0.05            measured mode: time constant of the q' and torque filter, s

@@ -37,8 +37,10 @@ Two options that depart from the paper, both off by default (the controller turn
 :mod:`sarf_gym.agents.rbf_fuzzy_vsc`):
 
 - ``bias=True``: an output offset ``b`` (``yhat = b + sum_k ...``), one more block of the EKF updated with
-  the nearest neuron from the same innovation (no random walk). The first sample sets it (a Kalman step
-  from zero) instead of growing a neuron; later samples grow neurons as usual. Without it, a constant
+  the nearest neuron from the same innovation (no random walk). The first sample sets it instead of
+  growing a neuron: to the sample itself (the paper's rule for a first neuron, its covariance left at
+  ``p0 I`` as a new neuron's), or through an output map by one Kalman step from zero; later samples grow
+  neurons as usual. Without it, a constant
   target (M22, M33, G3) must be carried by the same Gaussian bumps as the varying ones.
 - ``influence_exponent``: the exponent of ``1.8 sigma`` in eqs. 16, 18 and 27 (the paper: ``Nx``, the
   input dimension). On inputs that move along a curve in a 3-D or 6-D space the volume ``(1.8 sigma)^Nx``
