@@ -46,3 +46,16 @@ def test_docstring_is_valid_restructuredtext(where, doc):
 
 def test_the_checker_finds_a_malformed_table():
     assert rst_problems("====  ====\na     b\n====  ====\nlonger than the column  x\n====  ====\n")
+
+
+def test_no_command_describes_itself_with_its_docstrings_first_line_alone():
+    """A docstring's first line stops mid-sentence in ``--help`` ("...against 5 s of"): every parser takes
+    ``sarf_gym.validation.description(__doc__)``, the whole first paragraph."""
+    from pathlib import Path
+
+    root = Path(sarf_gym.__file__).resolve().parents[1]
+    sources = [*root.joinpath("sarf_gym").rglob("*.py"), *root.glob("baselines/*.py"), *root.glob("agents/*.py"),
+               *root.glob("benchmarks/*.py")]
+    assert len(sources) > 50
+    cut = [str(p.relative_to(root)) for p in sources if "__doc__.splitlines()[0]" in p.read_text()]
+    assert cut == []

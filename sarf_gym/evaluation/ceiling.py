@@ -30,6 +30,7 @@ from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import nominal_torque
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import make_eval_env, rollout
+from sarf_gym.validation import description
 from sarf_gym.scenarios import scenario_names
 
 __all__ = ["HeldFeedback", "ceiling"]
@@ -108,7 +109,7 @@ def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0,
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--gains", nargs="+", type=float, default=[300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0])
     parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
     args = parser.parse_args(argv)

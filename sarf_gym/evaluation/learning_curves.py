@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sarf_gym.validation import description
+
 __all__ = ["load_learning_curves", "learning_curve_figure", "write_learning_curve_figures"]
 
 X_AXES = {"agent_steps": "agent steps", "wall_time_s": "training wall time [s] (evaluations excluded)"}
@@ -102,7 +104,7 @@ def write_learning_curve_figures(models_root, out_dir) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--models", default="agents/models")
     parser.add_argument("--out", default="results/figures")
     args = parser.parse_args(argv)

@@ -17,6 +17,7 @@ import numpy as np
 import sarf_gym  # noqa: F401
 from sarf_gym import agents
 from sarf_gym.wrappers import ActionRepeat
+from sarf_gym.validation import description
 
 __all__ = ["episode_returns", "precision_gap"]
 
@@ -55,7 +56,7 @@ def precision_gap(reward: str, coarse: float = 0.05, fine: float = 0.01) -> floa
 
 
 def main(argv=None) -> int:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
+    argparse.ArgumentParser(description=description(__doc__)).parse_args(argv)
     for reward in REWARDS:
         print(f"{reward} reward (paper-disturbed, random starts, 500 agent steps of 10 ms, 4 seeds)")
         lows, highs = [], []
