@@ -30,8 +30,8 @@ from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import nominal_torque
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import make_eval_env, rollout
-from sarf_gym.validation import description
 from sarf_gym.scenarios import scenario_names
+from sarf_gym.validation import description
 
 __all__ = ["HeldFeedback", "ceiling"]
 
