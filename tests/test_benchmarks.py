@@ -53,6 +53,32 @@ def test_run_all_writes_the_benchmark_table(tmp_path, monkeypatch):
     assert "| `python baselines/evaluate.py --agents pd" in text  # the checkout's command, timed in a fresh process
 
 
+def test_the_floor_is_the_learning_agents_episodes_alone(tmp_path, monkeypatch):
+    """The agents whose networks learn within an episode, and the residuals on them; timed alone, each of
+    their runs counted once (per trained seed)."""
+    evaluate = load("evaluate")
+    assert evaluate.learning_agents(ROOT) == ["rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured",
+                                              "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
+                                              "ppo-residual-rbf-fuzzy-vsc-measured"]
+    commands = []
+
+    def fake_run(command, root, workers, out, extra):  # a run's metrics.csv: 2 runs of a, 1 of b
+        commands.append(extra)
+        out.mkdir(parents=True)
+        rows = [("a", "noisy", "rest", 0, j, "m", 0.0, "") for j in (1, 2, 3)] + [("a", "noisy", "rest", 1, 1, "m", 0.0, ""),
+                                                                                 ("b", "chirp", "rest", 0, 1, "m", 0.0, "3")]
+        (out / "metrics.csv").write_text("agent,scenario,start,seed,joint,metric,value,train_seed\n"
+                                         + "".join(",".join(map(str, r)) + "\n" for r in rows))
+        return 7.0
+
+    monkeypatch.setattr(evaluate, "run", fake_run)
+    low = evaluate.floor(["x"], ROOT, 2, tmp_path)
+    assert low["episodes"] == 3 and low["wall"] == 7.0 and commands == [["--agents", *low["agents"], "--no-figures"]]
+    row = load("run_all")._floor_rows({"floor": low, "walls": {1: 20.0, 2: 10.0}})
+    assert row == ["| its 3 episodes of learning agents alone, `--workers 2` | 7.0 s wall | the whole run 10.0 s | 0.70 "
+                   "| a floor under the run's wall time |"]
+
+
 def test_the_evaluate_benchmark_times_the_installed_command_outside_a_checkout(tmp_path):
     evaluate = load("evaluate")
     assert evaluate.evaluate_command(ROOT)[1] == "python baselines/evaluate.py"

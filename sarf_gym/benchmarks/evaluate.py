@@ -12,6 +12,11 @@ of the workers' time, and no ratio measured beside them reaches the core count. 
 reference is the serial run (``--workers 1``) in the same invocation; the runs' outputs are compared
 too (every file but the timing metric and the command in the provenance lines must be equal). Aim:
 the default run within 60 s on this 2-core machine (compass: 30 s).
+
+After the default run it also times the episodes of the learning agents alone (``--floor``, on by default
+when ``--args`` is empty): the classical agents whose networks grow and prune within each episode and the
+residuals on such a base, without figures, on the largest worker count. Those episodes run one by one
+whatever else is batched or made faster, so their wall time is a floor under the default run's.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from pathlib import Path
 
 from sarf_gym.validation import description, distinct, int_argument
 
-__all__ = ["TIMING", "evaluate_command", "run", "untimed", "main"]
+__all__ = ["TIMING", "evaluate_command", "run", "untimed", "learning_agents", "floor", "main"]
 
 TIMING = "compute_time_per_step_us"
 
@@ -67,6 +72,29 @@ def untimed(out: Path) -> dict[str, object]:
     return files
 
 
+def learning_agents(root: Path) -> list[str]:
+    """The agents of the default run whose ``act`` learns within an episode: the classical agents that take
+    network settings (the rbf-fuzzy-vsc family) and the trained residuals on one of them."""
+    from sarf_gym import agents
+    from sarf_gym.agents.rl import load_metadata
+    from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, saved_rl_agents
+
+    learning = [name for name in CLASSICAL_AGENTS if "network" in (agents.parameters(name) or [])]
+    residuals = [label for label, paths in saved_rl_agents(root / "agents" / "models").items()
+                 if (load_metadata(paths[0]).get("residual") or {}).get("base") in learning]
+    return learning + residuals
+
+
+def floor(command: list[str], root: Path, workers: int, tmp: Path) -> dict:
+    """The wall time of the learning agents' episodes alone (no figures) on ``workers`` workers."""
+    names = learning_agents(root)
+    out = tmp / "floor"
+    wall = run(command, root, workers, out, ["--agents", *names, "--no-figures"])
+    with open(out / "metrics.csv") as f:
+        runs = {tuple(row[:4]) + (row[7],) for row in csv.reader(f) if row[0] != "agent"}
+    return {"agents": names, "episodes": len(runs), "workers": workers, "wall": wall}
+
+
 def main(argv=None, *, root: Path | str | None = None) -> dict:
     """Measure, print and return the walls by worker count; ``root`` as :func:`evaluate_command` (default: the
     current directory)."""
@@ -75,8 +103,11 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--workers", nargs="+", type=int_argument(1), default=[1, 2],
                         help="worker counts, each >= 1 and once; the first is the reference")
+    parser.add_argument("--floor", action=argparse.BooleanOptionalAction, default=None,
+                        help="also time the learning agents' episodes alone (default: with the default run only)")
     parser.add_argument("--args", nargs=argparse.REMAINDER, default=[], help="arguments of evaluate.py (default: none)")
     args = parser.parse_args(argv)
+    with_floor = not args.args if args.floor is None else args.floor
     try:
         distinct("--workers", args.workers)
     except ValueError as exc:
@@ -89,6 +120,7 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
             walls[workers] = run(executable, root, workers, out, args.args)
             loads[workers] = (before, os.getloadavg()[0])
             outputs[workers] = untimed(out)
+        low = floor(executable, root, max(args.workers), Path(tmp)) if with_floor else None
     reference = args.workers[0]
     same = all(outputs[w] == outputs[reference] for w in args.workers)
     command = label + ("" if not args.args else " " + " ".join(args.args))
@@ -97,9 +129,12 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
         print(f"  --workers {workers:<3d} {wall:7.1f} s   speed-up {walls[reference] / wall:.2f}   "
               f"(load average {loads[workers][0]:.1f} before, {loads[workers][1]:.1f} after, on {os.cpu_count()} cores)")
     print(f"  outputs equal but for the timing metric: {same}")
+    if low is not None:
+        print(f"  the learning agents alone ({low['episodes']} episodes of {', '.join(low['agents'])}; no figures), "
+              f"--workers {low['workers']}: {low['wall']:.1f} s, a floor under the default run's wall time")
     if not same:
         raise SystemExit("the outputs differ between worker counts")
-    return {"command": command, "walls": walls, "reference": reference, "same": same, "loads": loads}
+    return {"command": command, "walls": walls, "reference": reference, "same": same, "loads": loads, "floor": low}
 
 
 if __name__ == "__main__":

@@ -79,7 +79,18 @@ def _episode_rows(base: dict, sb3: dict, evaluate: dict) -> list[str]:
         *[f"| `{evaluate['command']}`, `--workers {w}` | {wall:.1f} s wall | `--workers {evaluate['reference']}` "
           f"{serial:.1f} s | {serial / wall:.2f} | <= 60 s (compass 30 s) |"
           for w, wall in evaluate["walls"].items() if w != evaluate["reference"]],
+        *_floor_rows(evaluate),
     ]
+
+
+def _floor_rows(evaluate: dict) -> list[str]:
+    low = evaluate.get("floor")
+    if low is None:
+        return []
+    wall = evaluate["walls"][low["workers"]]
+    return [f"| its {low['episodes']} episodes of learning agents alone, `--workers {low['workers']}` | "
+            f"{low['wall']:.1f} s wall | the whole run {wall:.1f} s | {low['wall'] / wall:.2f} | "
+            f"a floor under the run's wall time |"]
 
 
 def table(results: dict, logs: dict, command: str, commit: str, dirty: bool) -> str:
