@@ -827,6 +827,9 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
     storage = Path(args.storage) if args.storage else root / "agents" / "logs" / "sweeps"
     run = {"name": args.name, "cpus": args.cpus, "max_failures": args.max_failures,
            "max_concurrent": args.max_concurrent, "eval_freq": args.eval_freq}
+    if args.cpus is not None and args.address != LOCAL:  # a cluster has the CPUs its nodes were started with
+        args.subparser.error(f"--cpus {args.cpus} sizes a local Ray instance; with --address {args.address} the "
+                             "cluster's nodes have the CPUs they were started with (ray start --num-cpus)")
     try:  # every refusal a usage error here, before run_sweep writes the sweep's state or contacts Ray
         spec = spec_from_args(args)
         check_sweep(spec, out=out, storage=storage, **run)

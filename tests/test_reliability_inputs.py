@@ -471,6 +471,7 @@ SWEEP = [
     (["grid", "--timesteps", "0"], "argument --timesteps: must be an integer >= 1, got 0"),
     (["grid", "--checkpoint-freq", "-5"], "argument --checkpoint-freq: must be an integer >= 0, got -5"),
     (["grid", "--cpus", "0"], "argument --cpus: must be an integer >= 1, got 0"),
+    (["grid", "--cpus", "4", "--address", "auto"], "--cpus 4 sizes a local Ray instance; with --address auto"),
     (["grid", "--max-concurrent", "0"], "argument --max-concurrent: must be an integer >= 1, got 0"),
     (["grid", "--max-failures", "-2"], "argument --max-failures: must be an integer >= -1, got -2"),
     (["grid", "--eval-freq", "0"], "argument --eval-freq: must be an integer >= 1, got 0"),
