@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     # a full run into results/ also rewrites the README's results section, in the same commit
-    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=ROOT / "README.md")
+    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=ROOT / "README.md", full_set=True)
 
 
 if __name__ == "__main__":

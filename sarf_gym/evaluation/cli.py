@@ -73,10 +73,10 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
                              "'cluster' extra)")
 
 
-def parse_args(argv, root: Path, prog: str, readme: Path | None = None):
+def parse_args(argv, root: Path, prog: str, full_set: bool = False):
     """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
-    the value and what is allowed, without a traceback. With ``readme`` (the checkout's main job, whose
-    ``results/`` that README quotes), a partial selection must name its own ``--out``."""
+    the value and what is allowed, without a traceback. With ``full_set`` (the checkout's main job, whose
+    ``results/`` the README quotes as the full set), a partial selection must name its own ``--out``."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--models", default=str(root / "agents" / "models"))
     models = pre.parse_known_args(argv)[0].models
@@ -115,7 +115,7 @@ def parse_args(argv, root: Path, prog: str, readme: Path | None = None):
             parser.error(f"--{option} names {', '.join(repeated)} more than once")
     args.partial = partial_selection(parser, args)
     args.into_results = Path(args.out).resolve() == (root / "results").resolve()
-    if readme is not None and args.partial and args.into_results:
+    if full_set and args.partial and args.into_results:
         parser.error(f"with {' '.join(args.partial)} the run writes part of the result set, which would replace "
                      f"results/ (the full set the README quotes): give it its own --out DIR")
     problem = report.output_problem(Path(args.out))
@@ -169,16 +169,18 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     return files
 
 
-def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", readme: Path | None = None) -> int:
+def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", readme: Path | None = None,
+         full_set: bool = False) -> int:
     """Run the benchmark. ``root`` is where ``agents/models`` and ``results`` are by default (the current
     directory for the installed command, the checkout for ``python baselines/evaluate.py``). With
-    ``readme``, a full run into ``results/`` (whatever ``--workers`` or ``--ray``) rewrites that file's
-    results section from the new set in the same commit (:mod:`sarf_gym.evaluation.readme`): both change,
-    or neither; a partial selection must then be written elsewhere (``--out``)."""
+    ``readme``, that file's results section is rewritten from the new set in the same commit
+    (:mod:`sarf_gym.evaluation.readme`): both change, or neither. With ``full_set`` too (the checkout's
+    main job: its README quotes the full set), only a full run into ``results/`` (whatever ``--workers`` or
+    ``--ray``) rewrites it, and a partial selection must be written elsewhere (``--out``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     root = Path.cwd() if root is None else Path(root)
-    args = parse_args(argv, root, prog, readme)
-    if args.partial or not args.into_results:
+    args = parse_args(argv, root, prog, full_set)
+    if full_set and (args.partial or not args.into_results):
         readme = None  # the README quotes the full set in results/, nothing else
     commit, dirty = git_commit(root)  # before the run: the code that runs, not what HEAD is by its end
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
