@@ -523,3 +523,25 @@ def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):
                  "--no-progress-bar", "--out", str(tmp_path)], root=tmp_path) == 0
     meta = load_metadata(tmp_path / "ppo-residual-pd" / "paper-disturbed" / "seed0")
     assert meta["residual"]["base"] == "pd" and meta["batched_env"]
+
+
+@pytest.mark.parametrize("label", ["ppo-tracking-memory", "ppo-residual-smc-sat", "td3-tracking"])
+def test_a_committed_agent_runs_under_sb3_evaluate_policy_on_several_arms(label):
+    """A batch of n arms copies the agent per arm (its memory, hold and base), sharing the frozen policy and
+    statistics: two arms give one arm's return. (The copy deep-copied the loaded VecNormalize, which recursed.)"""
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def make():
+        return Monitor(gym.make("ScaraRRP-v0", scenario="paper-disturbed", start="reference", horizon=0.1))
+
+    path = next(p for p in _committed_models() if p.parts[-3] == label)
+    one, _ = evaluate_policy(SB3Agent.load(path, env=make()), DummyVecEnv([make]), n_eval_episodes=1)
+    agent = SB3Agent.load(path, env=make())
+    two, spread = evaluate_policy(agent, DummyVecEnv([make, make]), n_eval_episodes=2)
+    assert np.isfinite(one) and two == pytest.approx(one, rel=1e-6) and spread == pytest.approx(0.0, abs=1e-6 * abs(one))
+    other = agent._batch_arms[1]
+    assert other.model is agent.model and other.normalizer is agent.normalizer  # shared, not copied
+    assert other._integral is not agent._integral and (agent.base is None or other.base is not agent.base)

@@ -89,7 +89,8 @@ class Agent:
         ``obs`` is one observation ``(15,)`` or a batch ``(n, 15)`` from a VecEnv of n arms (as SB3's
         ``evaluate_policy`` passes it); ``episode_start`` (a bool or ``(n,)`` bools) resets the arms whose
         episode starts. An agent with memory (a sliding surface's s', learned networks) keeps one copy of
-        its state per arm: the arms of a batch are independent episodes.
+        its state per arm: the arms of a batch are independent episodes. ``deterministic`` is taken for
+        SB3's signature only: every agent here acts deterministically (a trained policy by its mean action).
         """
         if self.needs_info:
             raise TypeError(f"agent {self.name!r} needs the env's info: call act(obs, info) instead of predict")

@@ -23,6 +23,7 @@ SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. L
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import pickle
@@ -271,6 +272,21 @@ class SB3Agent(Agent):
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
                    residual=meta.get("residual"), label=meta["label"], metadata=meta,
                    observation=meta.get("observation"), action_map=meta.get("action_map"))
+
+    #: What the arms of a batch share (:meth:`~sarf_gym.agents.base.Agent.predict` copies the agent per arm):
+    #: the policy and the frozen normalisation, which evaluation only reads; the rest is each arm's own state.
+    _SHARED = ("model", "normalizer", "metadata", "_policy", "_forward", "_normalize", "_device")
+
+    def __deepcopy__(self, memo):
+        """A copy for another arm: the policy and the statistics shared, the memory, hold and base copied. (A
+        loaded VecNormalize cannot be deep-copied at all: its ``__getattr__`` recurses.)"""
+        clone = object.__new__(type(self))
+        memo[id(self)] = clone
+        for key, value in vars(self).items():
+            shared = key in self._SHARED or key == "_batch_arms"
+            setattr(clone, key, value if shared else copy.deepcopy(value, memo))
+        clone._batch_arms = None
+        return clone
 
     def reset(self, seed=None) -> None:
         super().reset(seed)
