@@ -637,18 +637,13 @@ def _check_training(trial: dict, hyperparams: dict, out: Path) -> None:
     unknown = sorted(set(options) - set(OPTION_CHECKS))
     if unknown:
         raise ValueError(f"{where}: unknown label option(s) {unknown}; allowed: {list(OPTION_CHECKS)}")
-    yaml = options.get("yaml") or trial["algo"]
-    shown = Path(yaml).name if str(yaml).endswith((".yml", ".yaml")) else f"{yaml}.yml"
     try:
         for key, value in options.items():
             OPTION_CHECKS[key](value)
-        s = training._setup(trial["algo"], trial["scenario"], options.get("timesteps"), options.get("residual"),
-                            options.get("residual_scale", 0.2), out, options.get("batched", False), trial["label"], out,
-                            options.get("yaml"), hyperparams)
-        training.check_algo_kwargs(trial["algo"], s.kwargs, shown + (" with --hyperparams" if hyperparams else ""))
-    except KeyError as exc:  # an entry every YAML needs (n_timesteps)
-        raise ValueError(f"{where}: {shown} has no {exc} entry") from None
-    except (ValueError, TypeError, SyntaxError, NameError, OSError) as exc:  # the 2 from policy_kwargs' text
+        training.check_training(trial["algo"], trial["scenario"], options.get("timesteps"), options.get("residual"),
+                                options.get("residual_scale", 0.2), out, options.get("batched", False), trial["label"],
+                                out, options.get("yaml"), hyperparams)
+    except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
 
 

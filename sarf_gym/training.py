@@ -91,7 +91,7 @@ from sarf_gym.features import OBSERVATION_DEFAULTS, observation_options  # noqa:
 
 __all__ = ["train", "main", "silent_logger", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
            "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
-           "CheckpointHook", "warm_start", "WarmStartError", "model_class", "check_algo_kwargs"]
+           "CheckpointHook", "warm_start", "WarmStartError", "model_class", "check_algo_kwargs", "check_training"]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym") / "hyperparams"
@@ -726,23 +726,32 @@ def _check_yaml(parser: argparse.ArgumentParser, args, models: Path, root: Path)
     """The YAML: it must load, pass every check :func:`train` makes of it and of the flags with it (its
     ``_setup``: nothing is built), and give the algorithm only keyword arguments it takes, else a usage error
     naming it."""
-    name = args.hyperparams or args.algo
-    shown = Path(name).name if str(name).endswith((".yml", ".yaml")) else f"{name}.yml"
     try:
-        load_hyperparams(name)
+        load_hyperparams(args.hyperparams or args.algo)
     except (ValueError, OSError, yaml.YAMLError) as exc:
         parser.error(f"--hyperparams: {exc}")
     try:
-        s = _setup(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models, args.batched,
-                   args.label, root, args.hyperparams, None)
-    except KeyError as exc:  # an entry every YAML needs (n_timesteps)
-        parser.error(f"{shown} has no {exc} entry")
-    except (ValueError, TypeError, SyntaxError, NameError) as exc:  # the last two from policy_kwargs' text
-        parser.error(f"{shown}: {exc}")
-    try:
-        check_algo_kwargs(args.algo, s.kwargs, shown)
+        check_training(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models,
+                       args.batched, args.label, root, args.hyperparams)
     except ValueError as exc:
         parser.error(str(exc))
+
+
+def check_training(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
+                   hyperparam_overrides=None) -> None:
+    """What :func:`train` would refuse of these arguments (its ``_setup``, and the algorithm's keyword arguments
+    against its constructor), before anything is built: a ValueError naming the YAML and the value. The one
+    check of ``sarf-train``'s arguments and of each trial of ``sarf-sweep``."""
+    name = hyperparams or algo
+    shown = Path(name).name if str(name).endswith((".yml", ".yaml")) else f"{name}.yml"
+    try:
+        s = _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
+                   hyperparam_overrides)
+    except KeyError as exc:  # an entry every YAML needs (n_timesteps)
+        raise ValueError(f"{shown} has no {exc} entry") from None
+    except (ValueError, TypeError, SyntaxError, NameError, OSError) as exc:  # the 2 from policy_kwargs' text
+        raise ValueError(f"{shown}: {exc}") from None
+    check_algo_kwargs(algo, s.kwargs, shown + (" with --hyperparams" if hyperparam_overrides else ""))
 
 
 #: What :func:`train` gives the algorithm's constructor itself: a YAML that set one would give it twice.

@@ -483,7 +483,7 @@ SWEEP = [
     (["grid", "--labels", "x:eval_freq=-5"], "eval_freq must be an integer >= 1, got -5"),
     (["grid", "--labels", "x:residual_scale=0"], "residual_scale must be a finite number > 0, got 0.0"),
     (["grid", "--labels", "x:batched=maybe"], "label option 'batched=maybe' in 'x:batched=maybe': 'maybe' is not a valid batched"),
-    (["grid", "--labels", "x:yaml=nope"], "ppo label 'x' on paper-disturbed: no hyperparameters 'nope'"),
+    (["grid", "--labels", "x:yaml=nope"], "ppo label 'x' on paper-disturbed: nope.yml: no hyperparameters 'nope'"),
     (["grid", "--labels", "x:residual=nope"], "residual must be one of ['rbf-fuzzy-vsc'"),
     (["grid", "--labels", "x", "x:timesteps=5"], "--labels names x more than once"),
     (["grid", "--algos", "ppo", "sac", "--labels", "x"], "label 'x' would hold ppo and sac agents; a label groups the seeds of one algorithm"),
@@ -494,7 +494,7 @@ SWEEP = [
     (["grid", "--name", "../x"], "sweep name must be letters, digits, '.', '_' or '-' (not first), got '../x'"),
     (["grid", "--storage", README], f"storage {README!r} exists and is not a directory"),
     (["grid", "--out", README], f"out {README!r} exists and is not a directory"),
-    (["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR], "sac label 'ppo-tracking' on paper-disturbed: label 'ppo-tracking' already holds ppo agents"),
+    (["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR], "sac label 'ppo-tracking' on paper-disturbed: sac.yml: label 'ppo-tracking' already holds ppo agents"),
     (["record-tuning", "/nonexistent-sarf.json", MODELS_DIR + "/td3-tracking"], "No such file or directory: '/nonexistent-sarf.json'"),
 ]
 
