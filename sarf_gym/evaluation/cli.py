@@ -57,7 +57,7 @@ from sarf_gym.evaluation import report
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.provenance import git_commit
-from sarf_gym.validation import int_argument
+from sarf_gym.validation import distinct, int_argument
 
 __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
@@ -109,10 +109,10 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
         if name not in EVAL_SCENARIOS:
             parser.error(f"unknown scenario {name!r}; known scenarios: {', '.join(EVAL_SCENARIOS)}")
     for option in ("agents", "scenarios", "starts", "seeds"):
-        values = getattr(args, option)
-        repeated = sorted({str(v) for v in values if values.count(v) > 1})
-        if repeated:
-            parser.error(f"--{option} names {', '.join(repeated)} more than once")
+        try:
+            distinct(f"--{option}", getattr(args, option))
+        except ValueError as exc:
+            parser.error(str(exc))
     args.partial = partial_selection(parser, args)
     args.into_results = Path(args.out).resolve() == (root / "results").resolve()
     if full_set and args.partial and args.into_results:
