@@ -28,16 +28,38 @@ def test_the_error_figure_splits_classical_from_rl_on_a_log_axis_that_starts_nea
     assert axes[0].get_ylim()[0] > 1e-3 * smallest  # not pulled down to the exact zero at t = 0
 
 
-def test_the_torques_are_small_multiples_with_one_scale_per_joint(runs):
+def _bands(ax):
+    """The torque lines of one column (not the bands' separators), top band first."""
+    return [line for line in ax.get_lines() if len(line.get_xdata()) > 2]
+
+
+def test_the_torques_are_bands_with_one_scale_per_joint(runs):
+    """One band per agent, all of one height down a column, each holding its agent's whole torque, and
+    its tick labels reading that band's own torque."""
+    from sarf_gym.evaluation.figures import BAND_PITCH
+
     fig = torque_small_multiples(runs, "t")
-    axes = np.array(fig.get_axes()).reshape(2, 3)
-    for j in range(3):
-        assert axes[0, j].get_ylim() == axes[1, j].get_ylim()
+    axes = fig.get_axes()
+    assert len(axes) == 3
+    for j, ax in enumerate(axes):
+        torques = [traj.torque[:, j] for traj in runs.values()]
+        top = ax.get_ylim()[1]
+        low = top - (ax.get_ylim()[1] - ax.get_ylim()[0]) / (1 + (len(runs) - 1) * BAND_PITCH)
+        pitch = (top - low) * BAND_PITCH
+        assert low <= min(t.min() for t in torques) and max(t.max() for t in torques) <= top
+        for row, (line, torque) in enumerate(zip(_bands(ax), torques, strict=True)):
+            np.testing.assert_allclose(line.get_ydata(), torque - row * pitch, rtol=0, atol=1e-9 * pitch)
+        ticks = ax.yaxis.get_major_locator()()
+        labels = [float(text.get_text()) for text in ax.get_yticklabels()]
+        rows = np.floor((top - np.asarray(ticks)) / pitch)
+        np.testing.assert_allclose(np.asarray(ticks) + rows * pitch, labels, atol=1e-9 * pitch)
 
 
 def test_the_torque_figure_shows_every_name_whole(runs):
-    """The left margin grows with the longest name: a residual's name was cut at the figure's edge."""
+    """The left margin grows with the longest name, which stays clear of the tick labels: a residual's
+    name was cut at the figure's edge."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Annotation
 
     long_names = {"ppo-residual-rbf-fuzzy-vsc-measured": runs["pd"], "pd": runs["pd"]}
     for group in (runs, long_names):
@@ -45,11 +67,15 @@ def test_the_torque_figure_shows_every_name_whole(runs):
         canvas = FigureCanvasAgg(fig)
         canvas.draw()  # as savefig draws it: the labels' extents in pixels
         renderer = canvas.get_renderer()
-        axes = np.array(fig.get_axes()).reshape(len(group), 3)
-        for ax in axes[:, 0]:
-            assert ax.yaxis.label.get_window_extent(renderer).x0 >= 0.05 * fig.dpi, ax.get_ylabel()  # 0.05 in clear
-        assert axes[0, 0].get_position().width * fig.get_figwidth() == pytest.approx(
-            axes[0, 1].get_position().width * fig.get_figwidth())
+        first = fig.get_axes()[0]
+        names = [t for t in first.texts if isinstance(t, Annotation)]
+        assert [t.get_text() for t in names] == list(group)
+        ticks = min(label.get_window_extent(renderer).x0 for label in first.get_yticklabels() if label.get_text())
+        for name in names:
+            extent = name.get_window_extent(renderer)
+            assert extent.x0 >= 0.05 * fig.dpi and extent.x1 < ticks, name.get_text()
+        widths = [ax.get_position().width * fig.get_figwidth() for ax in fig.get_axes()]
+        assert widths == pytest.approx([widths[0]] * 3)
 
 
 def test_the_summary_figure_draws_one_dot_per_agent_and_scenario_and_intervals_for_trained_seeds():

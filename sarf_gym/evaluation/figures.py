@@ -166,29 +166,74 @@ def error_comparison_figure(groups: dict, title: str, styles: dict | None = None
 
 
 def torque_small_multiples(trajectories: dict, title: str) -> Figure:
-    """One row per agent, one column per joint, the same scale down each column."""
+    """One band per agent, one column per joint, the same scale down each column.
+
+    The bands of a column are drawn in one axes, each shifted by a fixed pitch, with its own tick labels
+    and grid: the same picture as 3 n axes of their own (one scale per column), at a fraction of the cost.
+    matplotlib spent 2.9 of a figure's 4 s creating and drawing the ticks of 78 axes (26 agents)."""
+    from matplotlib.ticker import FixedFormatter, FixedLocator, MaxNLocator
+
     names = list(trajectories)
     height = 0.4 + 0.85 * len(names)
-    # margins in inches, set here: a constrained layout of 3 n axes costs twice the drawing itself. The left
-    # one holds the longest name (7 pt, its outline's width) beside the tick labels; the panels keep their width.
-    left = max(1.9, max(_label_width_pt(name) for name in names) / 72.0 + 0.65)
-    width = 7.1 + left
-    fig = Figure(figsize=(width, height))
-    fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height, bottom=0.45 / height,
-                        wspace=0.22, hspace=0.3)
-    axes = fig.subplots(len(names), 3, sharex=True, sharey="col", squeeze=False)
+    fig = Figure(figsize=(7.1 + _torque_margin(names), height))
+    width = fig.get_figwidth()
+    # margins in inches, set here: a constrained layout costs more than the drawing itself
+    fig.subplots_adjust(left=_torque_margin(names) / width, right=1 - 0.15 / width, top=1 - 0.75 / height,
+                        bottom=0.45 / height, wspace=0.22)
+    axes = fig.subplots(1, 3, sharex=True)
     fig.suptitle(title, y=1 - 0.1 / height, va="top")
-    for row, name in enumerate(names):
-        traj = trajectories[name]
-        for j in range(3):
-            axes[row, j].plot(traj.step_times, traj.torque[:, j], lw=0.5, color="tab:blue")
-            axes[row, j].grid(True, alpha=0.3)
-            axes[row, j].tick_params(labelsize=6)
-        axes[row, 0].set_ylabel(name, fontsize=7, rotation=0, ha="right", va="center")
-    for j, unit in enumerate(("N m", "N m", "N")):
-        axes[0, j].set_title(f"joint {j + 1} torque [{unit}]", fontsize=9)
-        axes[-1, j].set_xlabel("t [s]")
+    for j, (ax, unit) in enumerate(zip(axes, ("N m", "N m", "N"))):
+        low, high = _column_limits([trajectories[name].torque[:, j] for name in names])
+        pitch = (high - low) * BAND_PITCH
+        ticks = [v for v in MaxNLocator(nbins=2, steps=[1, 2, 2.5, 5, 10]).tick_values(low, high) if low <= v <= high]
+        positions, labels = [], []
+        for row, name in enumerate(names):
+            offset = -row * pitch
+            traj = trajectories[name]
+            ax.plot(traj.step_times, traj.torque[:, j] + offset, lw=0.5, color="tab:blue")
+            positions += [v + offset for v in ticks]
+            labels += [f"{v:g}" for v in ticks]
+            if row:  # the gap between two bands, as between two panels
+                ax.axhspan(offset + high, offset + high + pitch - (high - low), color="white", zorder=1.8, lw=0)
+                ax.axhline(offset + high, color="black", lw=0.8, zorder=2.5)
+                ax.axhline(offset + high + pitch - (high - low), color="black", lw=0.8, zorder=2.5)
+            if j == 0:
+                ax.annotate(name, (0.0, offset + 0.5 * (low + high)), xycoords=ax.get_yaxis_transform(),
+                            xytext=(-TORQUE_NAME_PAD, 0), textcoords="offset points", ha="right", va="center",
+                            fontsize=7)
+        ax.yaxis.set_major_locator(FixedLocator(positions))
+        ax.yaxis.set_major_formatter(FixedFormatter(labels))
+        ax.set_ylim(low - (len(names) - 1) * pitch, high)
+        ax.tick_params(labelsize=6)
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"joint {j + 1} torque [{unit}]", fontsize=9)
+        ax.set_xlabel("t [s]")
     return fig
+
+
+#: the pitch of the bands, in band heights: a band and the gap below it
+BAND_PITCH = 1.3
+#: points between the axis and a band's name: the tick labels (6 pt) and their ticks
+TORQUE_NAME_PAD = 28.0
+
+
+def _column_limits(columns) -> tuple[float, float]:
+    """The y-limits one axes shared by these signals would take: their range and matplotlib's 5 % margins."""
+    import numpy as np
+
+    finite = [c[np.isfinite(c)] for c in columns]
+    finite = [c for c in finite if c.size]
+    low = min(float(c.min()) for c in finite) if finite else -1.0
+    high = max(float(c.max()) for c in finite) if finite else 1.0
+    if high - low <= 0:
+        low, high = low - 1.0, high + 1.0
+    margin = 0.05 * (high - low)
+    return low - margin, high + margin
+
+
+def _torque_margin(names) -> float:
+    """The figure's left margin in inches: the longest name (7 pt, its outline's width) beside the tick labels."""
+    return max(1.9, max(_label_width_pt(name) for name in names) / 72.0 + (TORQUE_NAME_PAD + 12.0) / 72.0)
 
 
 @lru_cache(maxsize=256)
