@@ -10,6 +10,7 @@ COMPILED = {
     ("sarf_gym/learning/gap_ekf_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
     ("sarf_gym/learning/gap_ls_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
     ("sarf_gym/integrator.py", "rk4_substep"),  # the single env's hot path on floats, and numba's
+    ("sarf_gym/agents/measured_step.py", "learn"),  # numba: the measured learning step in one call
 }
 
 

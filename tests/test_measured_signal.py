@@ -68,6 +68,7 @@ def episode(scenario, start, glue, **kwargs):
     env = make_eval_env(scenario, 0, start, horizon=1.5, max_episode_steps=1500)
     agent = agents.make("rbf-fuzzy-vsc-measured", env, **kwargs)
     agent._measured_glue = glue
+    agent._whole_step = False  # by parts, each part on the transcription under test (the whole step: test_measured_step)
     obs, info = env.reset(seed=0)
     agent.reset()
     actions, estimates, done = [], [], False

@@ -25,7 +25,10 @@ import numpy as np
 
 from sarf_gym.backends import resolve_backend
 
-__all__ = ["NUMPY", "select"]
+__all__ = ["NUMPY", "select", "CHAIN"]
+
+#: the order in which the networks share the torque residual, each seeing what the ones before it left
+CHAIN = ("F", "C", "M", "G")
 
 
 def filtered_sample(q, qd, v_prev, tau_filtered, tau_prev, alpha, dt, constants):

@@ -69,7 +69,8 @@ Training signals (``training=``):
   :meth:`GapEkfRBF.update` with ``output_map``), and the next network sees what is left. Gamma_d and the
   3 sin 3t wobble end up in f_F, which can follow them only as functions of q'. This is a departure
   from the paper, which trains on the true terms. (The arithmetic of each step, compiled and as its numpy
-  reference: :mod:`sarf_gym.agents.measured_signal`.)
+  reference: :mod:`sarf_gym.agents.measured_signal`; on the numba backend the whole step, the networks'
+  steps included, runs as one compiled call with the same bits: :mod:`sarf_gym.agents.measured_step`.)
 
 Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
 structural changes** (``bumpless=True``, the default with privileged training; not in the paper): when a
@@ -213,6 +214,10 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._nominal_terms = ModelTerms(self.nominal)
         self._alpha = self.dt / (filter_time + self.dt)
         self._measured_glue = measured_signal.select(backend)
+        # the measured step compiled whole on the numba backend (a flag: an agent is deep-copied per arm)
+        self._whole_step = training == "measured" and self._measured_glue.backend == "numba"
+        if self._whole_step:
+            self._whole_step_buffers()
         self.learn_gravity = learn_gravity
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale, backend=backend)
         self.blend = BumplessBlend(blend_steps) if bumpless else None
@@ -231,6 +236,17 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._true_terms = ModelTerms(true_plant) if training == "privileged" and isinstance(true_plant, ScaraPlant) else None
         self.networks: dict = {}
         self.reset()  # builds the networks: a bad setting fails here, before any step
+
+    def _whole_step_buffers(self) -> None:
+        """What ``measured_step.learn`` reads and writes besides the networks' own arrays."""
+        from sarf_gym.agents import measured_step
+
+        self._nominal_model = measured_step.model_array(self._nominal_terms)
+        self._chain_sample = np.empty(measured_step.SAMPLE_SIZE)
+        self._chain_counts = np.zeros(8, dtype=np.int64)
+        self._chain_errors = [np.empty(3) for _ in measured_signal.CHAIN]  # each network's a-priori error
+        self._chain_maps = {"C": np.zeros((3, 3)), "M": np.zeros((3, 4))}
+        self._chain_fields = {name: slice(start, stop) for name, (start, stop) in measured_step.SAMPLE.items()}
 
     def reset(self, seed: int | None = None) -> None:
         """A new episode starts with empty networks, as in the paper."""
@@ -253,6 +269,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self._v_filtered = None
         self._tau_filtered = None
         self._tau_prev = None
+        self._chain_arrays = None  # the networks' arrays as measured_step.learn takes them
+        self._chain_names = [name for name in measured_signal.CHAIN if name in self.networks]
+        self._chain_nets = [self.networks[name] for name in self._chain_names]
 
     # --- the model terms ---------------------------------------------------------------------------
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
@@ -270,10 +289,8 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 entries = (*entries[:3], self.nominal_gravity[2])
         else:
             before = self._predict_all(inputs) if self.blend is not None else None
-            self._learn_measured(q, qd)
-            out = self._predict_all(inputs)
+            out, nominal = self._learn_measured(q, qd, x, inputs)
             learned = self._entries(out)
-            nominal = self._nominal_entry_list(q, qd)
             entries = ([a + b for a, b in zip(learned[0], nominal[0:4])], [a + b for a, b in zip(learned[1], nominal[4:7])],
                        [a + b for a, b in zip(learned[2], nominal[7:10])], learned[3] + self.nominal_gravity[2])
         self._estimates = entries
@@ -327,24 +344,41 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         e = self._nominal_entry_list(q, qd)
         return np.array(e[0:4]), np.array(e[4:7]), np.array(e[7:10]), self.nominal_gravity[2]
 
-    def _learn_measured(self, q, qd):
-        qd = np.asarray(qd, dtype=float)
+    def _learn_measured(self, q, qd, x, inputs):
+        """One step of the measured loop (module docs); returns the networks' a-posteriori outputs at the
+        control's ``inputs`` and the nominal entries at the observed (q, q'). Compiled whole
+        (:mod:`~sarf_gym.agents.measured_step`) on the numba backend once every network has a neuron, by
+        parts otherwise (and to complete a step in which a network grows or prunes): the same bits."""
+        qd_array = np.asarray(qd, dtype=float)
         for net in self.networks.values():
             net.last_structure_change = False
         if self._v_filtered is None or self._tau_prev is None:
-            self._v_filtered = qd.copy()
-            return
-        alpha = self._alpha
+            self._v_filtered = qd_array.copy()
+        else:
+            if self._tau_filtered is None:
+                self._start_torque_filter(q)
+            if self._whole_step and all(net.n_neurons for net in self.networks.values()):
+                done = self._learn_whole(q, qd, x)
+                if done is not None:
+                    return done
+            else:
+                self._learn_by_parts(q, qd_array)
+        self._chain_arrays = None  # by parts, a network may have grown
+        return self._predict_all(inputs), self._nominal_entry_list(q, qd)
+
+    def _start_torque_filter(self, q) -> None:
+        """Start the torque filter where the velocity filter starts, at an unaccelerated state: the nominal
+        torque that holds q'_0 (else the residual starts at the whole applied torque)."""
         v_prev = self._v_filtered
-        if self._tau_filtered is None:
-            # start the torque filter where the velocity filter starts, at an unaccelerated state: the
-            # nominal torque that holds q'_0 (else the residual starts at the whole applied torque)
-            m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev.tolist())
-            self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
-                                           c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
+        m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev.tolist())
+        self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
+                                       c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
+
+    def _learn_by_parts(self, q, qd):
         glue = self._measured_glue
-        v, tau, xq, xv, xc, map_c, map_m = glue.filtered_sample(np.array(q, dtype=float), qd, v_prev, self._tau_filtered,
-                                                                self._tau_prev, alpha, self.dt, _MEASURED_CONSTANTS)
+        v, tau, xq, xv, xc, map_c, map_m = glue.filtered_sample(np.array(q, dtype=float), qd, self._v_filtered,
+                                                                self._tau_filtered, self._tau_prev, self._alpha, self.dt,
+                                                                _MEASURED_CONSTANTS)
         self._v_filtered, self._tau_filtered = v, tau
         inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
         maps = {"F": _F_MAP, "C": map_c, "M": map_m, "G": _G_MAP}
@@ -354,9 +388,64 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                                         priors["C"], priors["F"], priors.get("G", _NO_PRIOR), _MEASURED_CONSTANTS)
         if not np.all(np.isfinite(residual)):
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {residual}")
-        for name in ("F", "C", "M", "G"):
-            if name not in self.networks:
-                continue
+        self._chain_by_parts(self._chain_names, inputs, maps, priors, residual)
+
+    def _learn_whole(self, q, qd, x):
+        """:meth:`_learn_by_parts` and the control's outputs in one compiled call (``measured_step.learn``):
+        ``(outputs, nominal entries)``, or None when a network grew or pruned and the step was completed by
+        parts (the outputs are then to be predicted)."""
+        from sarf_gym.agents import measured_step as step
+
+        names, nets = self._chain_names, self._chain_nets
+        counts, errors = self._chain_counts, self._chain_errors
+        counts[:2 * len(nets)] = [value for net in nets for value in (net.n_neurons, net.n_samples + 1)]
+        if self._chain_arrays is None:  # the networks' arrays, until a structural change may reallocate them
+            flat = []
+            for net, error in zip(nets, errors):
+                mu, sigma, a, p, bias, p_bias, settings, posterior, squared = net.step_arrays()
+                flat += (mu, sigma, a, p, bias, p_bias, settings, posterior, error, squared)
+            self._chain_arrays = flat + flat[:10] if len(nets) == 3 else flat  # G's place, not read without G
+        sample = self._chain_sample
+        status = step.learn(np.array((*q, *qd)), x, self._v_filtered, self._tau_filtered, self._tau_prev, self._alpha,
+                            self.dt, _MEASURED_CONSTANTS, self._nominal_model, self.nominal_gravity[2], _F_MAP, _G_MAP,
+                            counts, len(nets) == 4, *self._chain_arrays, self._chain_maps["C"], self._chain_maps["M"],
+                            sample)
+        self._v_filtered, self._tau_filtered = sample[0:3].copy(), sample[3:6].copy()
+        if status == step.NOT_FINITE:
+            raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {sample[18:21].copy()}")
+        results = sample[self._chain_fields["result"]].tolist()
+        if status == step.DONE:
+            for i, net in enumerate(nets):
+                net.n_samples += 1
+                net.finish_step(int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], None, None, None, False,
+                                errors[i])
+            out = {name: sample[self._chain_fields[f"out_{name}"]] for name in self.networks}
+            return out, sample[self._chain_fields["nominal"]].tolist()
+        self._complete_by_parts(status, names, results)
+        return None
+
+    def _complete_by_parts(self, status: int, names, results) -> None:
+        """After ``measured_step.learn`` stopped at network ``names[status]``: that network grows or prunes,
+        and the networks after it take their steps by parts."""
+        self._chain_arrays = None
+        sample = self._chain_sample
+        field = {name: sample[where].copy() for name, where in self._chain_fields.items()}
+        inputs = {"M": field["xq"], "C": field["xc"], "F": field["xv"], "G": field["xq"]}
+        maps = {"F": _F_MAP, "C": self._chain_maps["C"].copy(), "M": self._chain_maps["M"].copy(), "G": _G_MAP}
+        for i, name in enumerate(names[:status + 1]):
+            net = self.networks[name]
+            net.n_samples += 1
+            posterior = net.finish_step(int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], inputs[name],
+                                        field["target"], maps[name], False, self._chain_errors[i])
+        priors = {name: field[f"prior_{name}"] for name in names}
+        h, prior = maps[names[status]], priors[names[status]]
+        residual = self._measured_glue.left_after(field["residual"], h, posterior, prior)
+        self._chain_by_parts(names[status + 1:], inputs, maps, priors, residual)
+
+    def _chain_by_parts(self, names, inputs, maps, priors, residual) -> None:
+        """The networks ``names`` in turn, each stepped on what the ones before it left of ``residual``."""
+        glue = self._measured_glue
+        for name in names:
             h, prior = maps[name], priors[name]
             posterior = self.networks[name].update_unchecked(inputs[name], glue.seen_through(residual, h, prior), h)
             residual = glue.left_after(residual, h, posterior, prior)

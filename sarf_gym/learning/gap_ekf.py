@@ -212,6 +212,13 @@ class GapEkfRBF:
         """The output offset (zeros unless ``bias=True``)."""
         return self._bias.copy()
 
+    def step_arrays(self) -> tuple:
+        """``(mu, sigma, a, p, bias, p_bias, settings, posterior, squared_errors)``: the arrays the compiled
+        sample step works on, for a caller that runs it inside a compiled step of its own. Valid until the
+        network grows (growth may reallocate them)."""
+        return (self._mu, self._sigma, self._a, self._p, self._bias, self._p_bias, self._settings, self._posterior,
+                self.last_squared_errors)
+
     def influences(self) -> np.ndarray:
         """``|a_j| (1.8 sigma_j)^Nx / sum_k (1.8 sigma_k)^Nx`` of every neuron (eq. 16, corrected)."""
         n = self._n
@@ -276,15 +283,23 @@ class GapEkfRBF:
         sq = self.last_squared_errors
         code, r, d = self._step(self._mu, self._sigma, self._a, self._p, n, self._bias, self._p_bias, x, y, h,
                                 self._settings, self.n_samples, posterior, error, sq)
+        return self.finish_step(code, r, d, x, y, h, output_map is None, error)
+
+    def finish_step(self, code: int, r: int, d: float, x, y, h, identity: bool, error) -> np.ndarray:
+        """What follows the compiled step of a network with neurons (``code, r, d`` as it returns them,
+        ``error`` the a-priori error it wrote): the decision recorded, and a growth or a pruning carried out.
+        :meth:`update_unchecked` calls it; so does a caller that ran the step inside a compiled step of its
+        own (:mod:`sarf_gym.agents.measured_step`) and counted the sample."""
+        posterior = self._posterior
         self.last_error = error
         self.last_structure_change = code != ADJUST or r != self._nearest
         self._nearest = r if code == ADJUST else -1
         if code == GROW:
-            amplitude = error if output_map is None else self._amplitude_through(h, error)
+            amplitude = error if identity else self._amplitude_through(h, error)
             self._add(x, amplitude, max(self.kappa * d, self.sigma_min))
             posterior += amplitude
             left = y - h @ posterior
-            sq[1] = left @ left
+            self.last_squared_errors[1] = left @ left
         elif code == PRUNE:
             self._remove(r)
         return posterior
