@@ -452,3 +452,26 @@ def test_every_agent_without_info_runs_under_sb3_evaluate_policy(name):
     one, _ = evaluate_policy(agent, DummyVecEnv([make]), n_eval_episodes=1)
     two, spread = evaluate_policy(agents.make(name, make()), DummyVecEnv([make, make]), n_eval_episodes=2)
     assert np.isfinite(one) and two == pytest.approx(one, rel=1e-6) and spread == pytest.approx(0.0, abs=1e-6 * abs(one))
+
+
+@pytest.mark.parametrize("name", agents.names())
+def test_an_agent_that_records_no_telemetry_acts_alike(name):
+    """``records_telemetry = False`` (a residual's base) leaves the telemetry empty and changes no action."""
+    runs = []
+    for records in (True, False):
+        env = make_eval_env("noisy", 0, "rest", horizon=0.3)
+        agent = agents.make(name, env)
+        agent.records_telemetry = records
+        obs, info = env.reset(seed=0)
+        agent.reset(seed=0)
+        actions, telemetry = [], []
+        for _ in range(300):
+            action = agent.act(obs, info)
+            actions.append(action)
+            telemetry.append(agent.telemetry)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        runs.append((np.array(actions), telemetry))
+    assert runs[0][0].tobytes() == runs[1][0].tobytes()
+    assert all(t == {} for t in runs[1][1])

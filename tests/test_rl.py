@@ -320,6 +320,20 @@ def test_a_per_step_memory_under_an_action_repeat_trains_only_on_the_batched_env
         train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, hyperparam_overrides=overrides)
 
 
+def test_a_residuals_base_records_no_telemetry():
+    """Nothing reads it: the residual's own telemetry is empty, and the base skips its own (10 us a step of
+    the paper's controller); test_agents holds that this changes no action."""
+    env = make_eval_env("paper-disturbed", 0)
+    for base in ("rbf-fuzzy-vsc-measured", "smc-dob", "smc-sat", "fuzzy-vsc-nominal-kd"):
+        agent = SB3Agent(env, _FixedPolicy(15), residual={"base": base, "scale": 0.05})
+        assert agent.base.records_telemetry is False
+        obs, info = env.reset(seed=0)
+        agent.reset(seed=0)
+        for _ in range(20):
+            obs, _, _, _, info = env.step(agent.act(obs, info))
+        assert agent.base.telemetry == {} and agent.telemetry == {}
+
+
 def test_observation_specs_are_checked():
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown observation option\(s\) \['frames'\]"):

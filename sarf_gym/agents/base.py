@@ -62,6 +62,8 @@ class Agent:
     needs_info = False
     #: True if the agent reads ``info["privileged"]`` (simulation-only ground truth)
     uses_privileged_info = False
+    #: False where nothing reads :attr:`telemetry` (a residual's base): an agent may then leave it empty
+    records_telemetry = True
 
     def __init__(self, env):
         check_env(env)

@@ -89,5 +89,6 @@ class SmcDobAgent(SlidingModeAgent):
         lim = self.torque_limit
         applied = [min(max(float(a), -1.0), 1.0) * lim[j] for j, a in enumerate(action.tolist())]
         self._previous = (*self._state, applied)
-        self.telemetry["d_hat"] = self.d_hat
+        if self.records_telemetry:
+            self.telemetry["d_hat"] = self.d_hat
         return action

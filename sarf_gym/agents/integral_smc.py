@@ -69,7 +69,8 @@ class IntegralSmcAgent(Agent):
         tau = [eq[j] - k[j] * ((s[j] > 0.0) - (s[j] < 0.0)) - self.k_d[j] * s[j] for j in range(3)]
         if not all(math.isfinite(v) for v in tau):
             raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {tau}")
-        self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
+        if self.records_telemetry:
+            self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
         lim = self.torque_limit
         self._saturated = tuple(abs(tau[j]) >= lim[j] for j in range(3))
         return self.torque_to_action(*tau)

@@ -231,6 +231,7 @@ class SB3Agent(Agent):
             from sarf_gym import agents
 
             self.base = agents.make(residual["base"], env)
+            self.base.records_telemetry = False  # nothing reads a base's telemetry (10 us a step of the paper's)
             self.scale = float(residual["scale"])
             self.needs_info = self.base.needs_info
         # the residual ramps from its previous value over the hold, as BatchedResidualAction(ramp=True) did

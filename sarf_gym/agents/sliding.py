@@ -79,8 +79,9 @@ class SlidingModeAgent(Agent):
         if not (math.isfinite(tau0) and math.isfinite(tau1) and math.isfinite(tau2)):
             raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {[tau0, tau1, tau2]} "
                                      "(its model diverged)")
-        self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
-        self._extra_telemetry()
+        if self.records_telemetry:
+            self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
+            self._extra_telemetry()
         return self.torque_to_action(tau0, tau1, tau2)
 
     def _extra_telemetry(self) -> None:
