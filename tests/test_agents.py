@@ -9,6 +9,7 @@ import pytest
 from sarf_gym import agents
 from sarf_gym.agents.classical import DEFAULT_K_MAX
 from sarf_gym.agents.rbf_fuzzy_vsc import PAPER_NETWORK
+from sarf_gym.backends import numba_available
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout
 from sarf_gym.evaluation.table2 import per_second_mse
 
@@ -327,17 +328,20 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
         np.testing.assert_allclose(nominal_terms.torque(q.tolist(), qd.tolist(), x, y), reference, rtol=1e-13, atol=1e-12)
 
 
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
+    not numba_available(), reason="numba not installed"))])
 @pytest.mark.parametrize("which", ["nominal", "frictionless", "heavy-payload's true arm"])
-def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(which):
+def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(which, backend):
     """NominalTorque (the classical agents' hot path) against nominal_torque on the plant's numpy methods:
     equal bits on random states, on zero and negative-zero velocities, on float32 observation values and on
-    float32 arrays."""
+    float32 arrays, in Python floats and compiled."""
     from sarf_gym.agents.classical import NominalTorque, nominal_torque
 
     env = make_eval_env("heavy-payload", 0).unwrapped
     plant = {"nominal": env.nominal_plant, "frictionless": env.nominal_plant.without_friction(),
              "heavy-payload's true arm": env.plant}[which]
-    fast = NominalTorque(plant)
+    fast = NominalTorque(plant, backend=backend)
+    assert (fast._compiled is None) == (backend == "numpy")
     rng = np.random.default_rng(3)
     for k in range(20000):
         q, qd, y, x = (rng.uniform(-lim, lim, 3) for lim in (4.0, 6.0, 6.0, 300.0))

@@ -20,6 +20,7 @@ import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.sliding import SlidingModeAgent
+from sarf_gym.backends import resolve_backend
 from sarf_gym.control.fuzzy import FuzzyGain
 from sarf_gym.validation import three_non_negative, three_positive
 
@@ -45,15 +46,17 @@ def nominal_torque(plant, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
 
 class NominalTorque:
     """:func:`nominal_torque` of one plant, for controllers that call it every step: the same bits at a fifth
-    of the cost. The plant's numpy methods build a dozen small arrays a call; here the entries are the same
-    float operations on Python floats, written into two matrices kept between calls, and the two products go
-    through numpy's matmul as there (its BLAS may round them otherwise than sequential float arithmetic does,
-    so they are not rewritten). Its cos and sin are :mod:`math`'s, equal to numpy's on float64 here (as
-    :class:`~sarf_gym.agents.model_terms.ModelTerms` and :mod:`sarf_gym.agents.batched` assume; numpy's
-    AVX-512 routines may differ by an ulp). ``tests/test_agents.py`` holds it to :func:`nominal_torque` bit
+    of the cost (a twentieth compiled). The plant's numpy methods build a dozen small arrays a call; here the
+    entries are the same float operations on Python floats, written into two matrices kept between calls, and
+    the two products go through numpy's matmul as there (its BLAS may round them otherwise than sequential
+    float arithmetic does, so they are not rewritten). Its cos and sin are :mod:`math`'s, equal to numpy's on
+    float64 here (as :class:`~sarf_gym.agents.model_terms.ModelTerms` and :mod:`sarf_gym.agents.batched`
+    assume; numpy's AVX-512 routines may differ by an ulp). On the numba backend the same operations run as
+    one compiled call, its products through ``np.dot``: numba's call of the same OpenBLAS ``dgemv`` as numpy's
+    matmul (``notes/scale/blas_dot.py``). ``tests/test_agents.py`` holds both to :func:`nominal_torque` bit
     for bit."""
 
-    def __init__(self, plant):
+    def __init__(self, plant, backend: str = "auto"):
         self.a, self.b, self.c, self.m3 = float(plant.a), float(plant.b), float(plant.c), float(plant.m3)
         self.gravity = -float(plant.m3) * float(plant.g)
         self.viscous, self.coulomb = float(plant.viscous), float(plant.coulomb)
@@ -61,8 +64,15 @@ class NominalTorque:
         self.wobble = float(plant.friction_disturbance * np.sin(plant.friction_disturbance_frequency * np.asarray(0.0)))
         self._m = np.zeros((3, 3))
         self._c = np.zeros((3, 3))
+        self._constants = np.array((self.a, self.b, self.c, self.m3, self.gravity, self.viscous, self.coulomb,
+                                    self.wobble))
+        self._compiled = _compiled_nominal_torque() if resolve_backend(backend) == "numba" else None
 
     def __call__(self, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
+        if self._compiled is not None:
+            return self._compiled(self._constants, float(q[1]), float(qd[0]), float(qd[1]), float(qd[2]),
+                                  float(qdd_r[0]), float(qdd_r[1]), float(qdd_r[2]), float(qd_r[0]), float(qd_r[1]),
+                                  float(qd_r[2]), self._m, self._c)
         q2, (v0, v1, v2) = float(q[1]), (float(v) for v in qd)
         b, m, c = self.b, self._m, self._c
         cos2, h = math.cos(q2), b * math.sin(q2)
@@ -75,6 +85,36 @@ class NominalTorque:
         visc, coul, wobble = self.viscous, self.coulomb, self.wobble
         f = [visc * v + coul * ((v > 0.0) - (v < 0.0)) + wobble for v in (v0, v1, v2)]
         return (mv[0] + cv[0] + 0.0 + f[0], mv[1] + cv[1] + 0.0 + f[1], mv[2] + cv[2] + self.gravity + f[2])
+
+
+def _nominal_torque_loops(constants, q2, v0, v1, v2, x0, x1, x2, y0, y1, y2, m, c):
+    """:meth:`NominalTorque.__call__`'s operations on its packed constants, for numba (``m``, ``c`` its matrices)."""
+    a, b, c_entry, m3, gravity = constants[0], constants[1], constants[2], constants[3], constants[4]
+    visc, coul, wobble = constants[5], constants[6], constants[7]
+    cos2, h = math.cos(q2), b * math.sin(q2)
+    m[0, 0] = a + 2 * b * cos2
+    m[0, 1] = -(c_entry + b * cos2)
+    m[1, 0] = m[0, 1]
+    m[1, 1], m[2, 2] = c_entry, m3
+    c[0, 0], c[0, 1], c[1, 0] = -h * v1, h * (v1 - v0), h * v0
+    mv = np.dot(m, np.array((x0, x1, x2)))
+    cv = np.dot(c, np.array((y0, y1, y2)))
+    f0 = visc * v0 + coul * (1.0 if v0 > 0.0 else (-1.0 if v0 < 0.0 else 0.0)) + wobble
+    f1 = visc * v1 + coul * (1.0 if v1 > 0.0 else (-1.0 if v1 < 0.0 else 0.0)) + wobble
+    f2 = visc * v2 + coul * (1.0 if v2 > 0.0 else (-1.0 if v2 < 0.0 else 0.0)) + wobble
+    return mv[0] + cv[0] + 0.0 + f0, mv[1] + cv[1] + 0.0 + f1, mv[2] + cv[2] + gravity + f2
+
+
+_compiled = None
+
+
+def _compiled_nominal_torque():
+    global _compiled
+    if _compiled is None:
+        import numba
+
+        _compiled = numba.njit(cache=True, error_model="numpy")(_nominal_torque_loops)
+    return _compiled
 
 
 class _PositionGainsAgent(Agent):
