@@ -405,22 +405,22 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 mu, sigma, a, p, bias, p_bias, settings, posterior, squared = net.step_arrays()
                 flat += (mu, sigma, a, p, bias, p_bias, settings, posterior, error, squared)
             self._chain_arrays = flat + flat[:10] if len(nets) == 3 else flat  # G's place, not read without G
-        sample = self._chain_sample
+        sample, fields = self._chain_sample, self._chain_fields
         status = step.learn(np.array((*q, *qd)), x, self._v_filtered, self._tau_filtered, self._tau_prev, self._alpha,
                             self.dt, _MEASURED_CONSTANTS, self._nominal_model, self.nominal_gravity[2], _F_MAP, _G_MAP,
                             counts, len(nets) == 4, *self._chain_arrays, self._chain_maps["C"], self._chain_maps["M"],
                             sample)
-        self._v_filtered, self._tau_filtered = sample[0:3].copy(), sample[3:6].copy()
+        self._v_filtered, self._tau_filtered = sample[fields["v"]].copy(), sample[fields["tau"]].copy()
         if status == step.NOT_FINITE:
-            raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {sample[18:21].copy()}")
-        results = sample[self._chain_fields["result"]].tolist()
-        if status == step.DONE:
+            raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {sample[fields['residual']]}")
+        results = sample[fields["result"]].tolist()
+        if status == step.DONE:  # every network adjusted its nearest neuron: the decisions recorded
             for i, net in enumerate(nets):
                 net.n_samples += 1
                 net.finish_step(int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], None, None, None, False,
                                 errors[i])
-            out = {name: sample[self._chain_fields[f"out_{name}"]] for name in self.networks}
-            return out, sample[self._chain_fields["nominal"]].tolist()
+            out = {name: sample[fields[f"out_{name}"]] for name in self.networks}
+            return out, sample[fields["nominal"]].tolist()
         self._complete_by_parts(status, names, results)
         return None
 
