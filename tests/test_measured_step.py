@@ -70,8 +70,10 @@ def _same_trajectory(a, b) -> bool:
     return ta.keys() == tb.keys() and all(same_bits(ta[k], tb[k]) for k in ta)
 
 
-@pytest.mark.parametrize("scenario, start, kwargs", [("noisy", "reference", {}), ("paper-disturbed", "rest", {}),
-                                                     ("payload", "rest", {"learn_gravity": True, "bumpless": True})])
+@pytest.mark.parametrize("scenario, start, kwargs", [
+    ("noisy", "reference", {}), ("paper-disturbed", "rest", {}),
+    ("payload", "rest", {"learn_gravity": True, "bumpless": True}),
+    ("heavy-payload", "reference", {"network": {"bias": True, "influence_exponent": 1, "eps_max": 0.3}})])
 def test_whole_episodes_have_the_bits_of_the_step_by_parts(scenario, start, kwargs, monkeypatch):
     """Every action, state, reward and telemetry array, and every growth and pruning at the same sample, with
     the networks growing and pruning (the compiled call stops there and the step goes on by parts)."""
@@ -81,7 +83,7 @@ def test_whole_episodes_have_the_bits_of_the_step_by_parts(scenario, start, kwar
     assert _same_trajectory(whole, parts)
     assert events == parts_events
     assert sum(len(e) for e in events.values()) > 5  # structural changes happened
-    assert calls.count(-1) > 0.8 * len(whole.action)  # the whole step ran on most steps
+    assert calls.count(-1) > 0.5 * len(whole.action)  # the whole step ran on most steps (not while a network is empty)
     assert any(status >= 0 for status in calls)  # and stopped at a structural change
 
 
