@@ -214,8 +214,9 @@ class GapEkfRBF:
 
     def step_arrays(self) -> tuple:
         """``(mu, sigma, a, p, bias, p_bias, settings, posterior, squared_errors)``: the arrays the compiled
-        sample step works on, for a caller that runs it inside a compiled step of its own. Valid until the
-        network grows (growth may reallocate them)."""
+        sample step works on, for a caller that runs it inside a compiled step of its own. Valid until an
+        update that does not merely adjust a neuron: a growth may reallocate them, and a network's first
+        sample through an output map replaces the bias's covariance."""
         return (self._mu, self._sigma, self._a, self._p, self._bias, self._p_bias, self._settings, self._posterior,
                 self.last_squared_errors)
 
