@@ -349,11 +349,10 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         control's ``inputs`` and the nominal entries at the observed (q, q'). Compiled whole
         (:mod:`~sarf_gym.agents.measured_step`) on the numba backend once every network has a neuron, by
         parts otherwise (and to complete a step in which a network grows or prunes): the same bits."""
-        qd_array = np.asarray(qd, dtype=float)
         for net in self.networks.values():
             net.last_structure_change = False
         if self._v_filtered is None or self._tau_prev is None:
-            self._v_filtered = qd_array.copy()
+            self._v_filtered = np.array(qd, dtype=float)
         else:
             if self._tau_filtered is None:
                 self._start_torque_filter(q)
@@ -362,7 +361,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 if done is not None:
                     return done
             else:
-                self._learn_by_parts(q, qd_array)
+                self._learn_by_parts(q, np.asarray(qd, dtype=float))
         self._chain_arrays = None  # by parts, a network may have grown
         return self._predict_all(inputs), self._nominal_entry_list(q, qd)
 

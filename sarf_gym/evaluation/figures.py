@@ -175,10 +175,11 @@ def torque_small_multiples(trajectories: dict, title: str) -> Figure:
 
     names = list(trajectories)
     height = 0.4 + 0.85 * len(names)
-    fig = Figure(figsize=(7.1 + _torque_margin(names), height))
-    width = fig.get_figwidth()
+    left = _torque_margin(names)
+    width = 7.1 + left
+    fig = Figure(figsize=(width, height))
     # margins in inches, set here: a constrained layout costs more than the drawing itself
-    fig.subplots_adjust(left=_torque_margin(names) / width, right=1 - 0.15 / width, top=1 - 0.75 / height,
+    fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height,
                         bottom=0.45 / height, wspace=0.22)
     axes = fig.subplots(1, 3, sharex=True)
     fig.suptitle(title, y=1 - 0.1 / height, va="top")
