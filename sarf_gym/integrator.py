@@ -38,6 +38,7 @@ from typing import Callable
 
 import numpy as np
 
+from sarf_gym.backends import compiled_kernel
 from sarf_gym.plant import ScaraPlant
 
 __all__ = [
@@ -353,16 +354,15 @@ _compiled_advance = None
 def advance_arms_compiled():
     """:func:`advance_arms` as one compiled loop over arms (numba, compiled on first use, cached on disk).
 
-    It calls the scalar transcription (:func:`substep_disturbance`, :func:`rk4_substep`) arm by arm. It
-    lives in this module so that numba's on-disk cache, which watches only the kernel's source file, is
-    invalidated by any change to the physics it inlines.
+    It calls the scalar transcription (:func:`substep_disturbance`, :func:`rk4_substep`) arm by arm, and
+    lives beside it; its on-disk cache follows every source it inlines
+    (:func:`~sarf_gym.backends.compiled_kernel`).
     """
     global _compiled_advance
     if _compiled_advance is None:
-        import numba
 
         kernel = _rebound((_advance_arms_loops,), **_jitable_physics())["_advance_arms_loops"]
-        _compiled_advance = numba.njit(cache=True)(kernel)
+        _compiled_advance = compiled_kernel(kernel)
     return _compiled_advance
 
 
@@ -375,10 +375,9 @@ def rk4_period_compiled():
     6 us a period here; ``tests/test_integrator.py`` holds the two equal)."""
     global _compiled_period
     if _compiled_period is None:
-        import numba
 
         kernel = _rebound((rk4_period,), **_jitable_physics())["rk4_period"]
-        _compiled_period = numba.njit(cache=True)(kernel)
+        _compiled_period = compiled_kernel(kernel)
     return _compiled_period
 
 

@@ -7,8 +7,8 @@
 reward's ``log1p`` is libm's in all three: numpy's own ``log1p`` differs from libm's in the last bit for
 about 1 value in 10, so the numpy backend calls libm element by element (slow, but it is the reference).
 
-The kernels live here, beside the cost they inline, because numba's on-disk cache watches only the
-kernel's source file.
+The kernels live here, beside the cost they inline; their on-disk cache follows every source they inline
+(:func:`~sarf_gym.backends.compiled_kernel`).
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import math
 from math import cos, log1p
 
 import numpy as np
+
+from sarf_gym.backends import compiled_kernel
 
 __all__ = ["ACCELERATION_UNIT", "acceleration_variation", "excess", "inertia_constants", "tracking_cost", "tracking_cost_arrays",
            "observe", "observe_compiled"]
@@ -180,10 +182,9 @@ def observe_compiled():
     """:func:`observe` as one compiled loop over arms (numba, compiled on first use, cached on disk)."""
     global _compiled_observe
     if _compiled_observe is None:
-        import numba
         from numba.extending import register_jitable
 
         variation = register_jitable(acceleration_variation)
         cost = register_jitable(_rebound(tracking_cost, acceleration_variation=variation, excess=register_jitable(excess)))
-        _compiled_observe = numba.njit(cache=True)(_rebound(_observe_loops, tracking_cost=cost))
+        _compiled_observe = compiled_kernel(_rebound(_observe_loops, tracking_cost=cost))
     return _compiled_observe

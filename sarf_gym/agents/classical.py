@@ -20,7 +20,7 @@ import numpy as np
 
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.sliding import SlidingModeAgent
-from sarf_gym.backends import resolve_backend
+from sarf_gym.backends import compiled_kernel, resolve_backend
 from sarf_gym.control.fuzzy import FuzzyGain
 from sarf_gym.validation import three_non_negative, three_positive
 
@@ -111,9 +111,7 @@ _compiled = None
 def _compiled_nominal_torque():
     global _compiled
     if _compiled is None:
-        import numba
-
-        _compiled = numba.njit(cache=True, error_model="numpy")(_nominal_torque_loops)
+        _compiled = compiled_kernel(_nominal_torque_loops, error_model="numpy")
     return _compiled
 
 

@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sarf_gym.backends import resolve_backend
+from sarf_gym.backends import compiled_kernel, resolve_backend
 
 __all__ = ["NUMPY", "select", "CHAIN"]
 
@@ -83,9 +83,9 @@ _numba = None
 def _compiled() -> SimpleNamespace:
     global _numba
     if _numba is None:
-        import numba
+        def jit(function):  # inf and nan as numpy gives them, never an exception
+            return compiled_kernel(function, error_model="numpy")
 
-        jit = numba.njit(cache=True, error_model="numpy")  # inf and nan as numpy gives them, never an exception
         _numba = SimpleNamespace(backend="numba", filtered_sample=jit(filtered_sample), torque_residual=jit(torque_residual),
                                  seen_through=jit(seen_through), left_after=jit(left_after))
     return _numba

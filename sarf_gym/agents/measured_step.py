@@ -23,12 +23,13 @@ takes about 9 s, once per checkout: numba caches it on disk, and a process then 
 
 from __future__ import annotations
 
+import functools
 import math
 
-import numba
 import numpy as np
 
 from sarf_gym.agents.measured_signal import select
+from sarf_gym.backends import compiled_kernel
 from sarf_gym.learning.gap_ekf_step import ADJUST, compiled_predict, compiled_step
 
 __all__ = ["learn", "model_array", "nominal_entries", "SAMPLE", "SAMPLE_SIZE", "DONE", "NOT_FINITE"]
@@ -83,7 +84,7 @@ def nominal_entries(model, q, v, t, out) -> None:
     out[10] = g3
 
 
-_jit = numba.njit(cache=True, error_model="numpy")  # inf and nan as numpy gives them, never an exception
+_jit = functools.partial(compiled_kernel, error_model="numpy")  # inf and nan as numpy gives them, never an exception
 _glue = select("numba")
 _filtered_sample, _torque_residual = _glue.filtered_sample, _glue.torque_residual
 _seen_through, _left_after = _glue.seen_through, _glue.left_after

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from sarf_gym.backends import resolve_backend
+from sarf_gym.backends import compiled_kernel, resolve_backend
 from sarf_gym.validation import three_positive
 
 __all__ = ["FuzzyGain", "TABLE_1", "S_SETS", "DS_SETS", "K_SINGLETONS", "table_gain"]
@@ -87,12 +87,11 @@ def compiled_gains():
     if _compiled_gains is None:
         import types
 
-        import numba
         from numba.extending import register_jitable
 
         names = {**globals(), "table_gain": register_jitable(table_gain)}
         body = types.FunctionType(_three_gains.__code__, names, _three_gains.__name__)
-        _compiled_gains = numba.njit(cache=True)(body)
+        _compiled_gains = compiled_kernel(body)
     return _compiled_gains
 
 

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from sarf_gym.backends import numba_available, resolve_backend  # noqa: F401  (numba_available: kept importable here)
+from sarf_gym.backends import compiled_kernel, numba_available, resolve_backend  # noqa: F401  (numba_available: kept importable here)
 
 ADJUST, GROW, PRUNE = 0, 1, 2
 #: the entries of the ``settings`` array, in order (flags as 0.0 / 1.0; max_neurons inf for no cap)
@@ -404,9 +404,8 @@ def compiled_step():
     """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
-        import numba
 
-        _compiled = numba.njit(cache=True, error_model="numpy")(_step_loops)  # inf/nan, as numpy, never raise
+        _compiled = compiled_kernel(_step_loops, error_model="numpy")  # inf/nan, as numpy, never raise
     return _compiled
 
 
@@ -418,9 +417,8 @@ def compiled_bias_step():
     """:func:`bias_step_numpy`'s loop transcription, compiled by numba on first use."""
     global _compiled_bias
     if _compiled_bias is None:
-        import numba
 
-        _compiled_bias = numba.njit(cache=True, error_model="numpy")(_bias_step_loops)
+        _compiled_bias = compiled_kernel(_bias_step_loops, error_model="numpy")
     return _compiled_bias
 
 
@@ -428,9 +426,8 @@ def compiled_predict():
     """:func:`predict_numpy`'s loop transcription, compiled by numba on first use."""
     global _compiled_predict
     if _compiled_predict is None:
-        import numba
 
-        _compiled_predict = numba.njit(cache=True, error_model="numpy")(_predict_loops)
+        _compiled_predict = compiled_kernel(_predict_loops, error_model="numpy")
     return _compiled_predict
 
 

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from sarf_gym.backends import resolve_backend
+from sarf_gym.backends import compiled_kernel, resolve_backend
 
 ADJUST, GROW = 0, 1
 #: the entries of the ``settings`` array, in order (max_neurons inf for no cap)
@@ -169,9 +169,8 @@ def compiled_step():
     """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
-        import numba
 
-        _compiled = numba.njit(cache=True, error_model="numpy")(_step_loops)  # inf/nan, as numpy, never raise
+        _compiled = compiled_kernel(_step_loops, error_model="numpy")  # inf/nan, as numpy, never raise
     return _compiled
 
 

@@ -1,0 +1,105 @@
+"""The compiled kernels' on-disk cache follows every source they inline (sarf_gym.backends.compiled_kernel)."""
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("numba")
+
+from sarf_gym.backends import compiled_kernel, kernel_sources  # noqa: E402
+
+PACKAGE = Path(__file__).resolve().parents[1] / "sarf_gym"
+
+CALLEE = """
+from numba.extending import register_jitable
+
+OFFSET = {offset}
+
+
+@register_jitable
+def shifted(x):
+    return x + OFFSET
+"""
+
+KERNELS = """
+import numba
+
+from sarf_gym.backends import compiled_kernel
+from kernelpkg import callee
+
+
+def doubled(x):
+    return callee.shifted(x) * 2.0
+
+
+def tripler():
+    from kernelpkg.callee import shifted
+
+    def tripled(x):  # reaches the callee through its closure
+        return shifted(x) * 3.0
+    return tripled
+
+
+kernel = compiled_kernel(doubled)
+closure = compiled_kernel(tripler())
+plain = numba.njit(cache=True)(doubled)  # numba's own cache: its file only
+"""
+
+RUN = ("from kernelpkg.kernels import closure, kernel, plain; "
+       "print(kernel(1.0), closure(1.0), plain(1.0), kernel.stats.cache_hits[kernel.signatures[0]] > 0)")
+
+
+def _run(root: Path) -> list[str]:
+    out = subprocess.run([sys.executable, "-c", RUN], cwd=root, capture_output=True, text=True, check=True)
+    return out.stdout.split()
+
+
+def test_a_change_in_an_inlined_module_compiles_the_kernel_afresh(tmp_path):
+    package = tmp_path / "kernelpkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "kernels.py").write_text(textwrap.dedent(KERNELS))
+    (package / "callee.py").write_text(CALLEE.format(offset=1.0))
+    assert _run(tmp_path) == ["4.0", "6.0", "4.0", "False"]  # compiled, and written to __pycache__
+    assert _run(tmp_path) == ["4.0", "6.0", "4.0", "True"]  # loaded from disk
+    (package / "callee.py").write_text(CALLEE.format(offset=100.0))
+    kernel, closure, plain, loaded = _run(tmp_path)
+    assert (kernel, closure, loaded) == ("202.0", "303.0", "False")
+    # the hazard the helper exists for: numba's own cache still runs the old callee (if a numba release
+    # tracks other files, this fails, and compiled_kernel may go back to numba.njit(cache=True))
+    assert plain == "4.0"
+
+
+def test_the_measured_step_is_keyed_on_the_modules_it_inlines():
+    from sarf_gym.agents import measured_step
+
+    names = {path.relative_to(PACKAGE).as_posix() for path in kernel_sources(measured_step.learn.py_func)}
+    assert names == {"agents/measured_step.py", "agents/measured_signal.py", "learning/gap_ekf_step.py"}
+
+
+def test_kernel_sources_stay_within_the_top_level_package():
+    from sarf_gym.integrator import rk4_substep
+
+    def stepped(x):  # this test module is its own top-level package: sarf_gym is outside it
+        return rk4_substep(x)
+
+    assert kernel_sources(stepped) == [Path(__file__).resolve()]
+
+
+def test_a_kernel_keeps_its_name_in_the_cache_and_its_behaviour():
+    def halved(x, y=4.0):
+        return x / y
+
+    kernel = compiled_kernel(halved, error_model="numpy")
+    assert kernel.py_func.__qualname__.startswith(halved.__qualname__ + "_")
+    assert kernel(2.0) == 0.5 and kernel(1.0, 0.0) == float("inf")  # numpy's error model: no ZeroDivisionError
+    assert halved.__qualname__.endswith("halved")  # the function itself is not renamed
+
+
+def test_every_cached_kernel_goes_through_compiled_kernel():
+    offenders = [str(path.relative_to(PACKAGE)) for path in sorted(PACKAGE.rglob("*.py"))
+                 if path.name != "backends.py" and "cache=True" in path.read_text()]
+    assert offenders == []
