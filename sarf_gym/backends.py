@@ -23,7 +23,10 @@ import sys
 import types
 from pathlib import Path
 
-__all__ = ["BACKENDS", "compiled_kernel", "kernel_sources", "numba_available", "resolve_backend"]
+import numpy as np
+
+__all__ = ["BACKENDS", "compiled_kernel", "kernel_digest", "kernel_functions", "kernel_sources", "numba_available",
+           "resolve_backend"]
 
 BACKENDS = ("auto", "numba", "numpy")
 
@@ -51,43 +54,67 @@ def resolve_backend(backend) -> str:
 
 
 def compiled_kernel(function, **options):
-    """``numba.njit(cache=True, **options)(function)``, with its on-disk cache keyed on every source file of its
-    package that it can reach (:func:`kernel_sources`).
+    """``numba.njit(cache=True, **options)(function)``, with its on-disk cache keyed on everything it compiles:
+    the code of every function of its package that it can reach and the values those read (:func:`kernel_digest`).
 
     numba's cache is checked against the kernel's own file only ("Cache invalidation fails to recognize
     changes in symbols defined in a different file", numba's notes on caching): a kernel that inlines a
     function of another module would go on running the old code after that function changed, in every
-    process that loads it from disk. Here the digest of the reachable sources is part of the name numba
-    files the kernel under, so any such change compiles it afresh (old entries stay in ``__pycache__``
-    until it is cleared, as numba leaves them when a kernel moves line)."""
+    process that loads it from disk. Here the digest is part of the name numba files the kernel under, so
+    any such change compiles it afresh. The digest is of the code in memory, not of the files on disk, so
+    that a file edited after its module was imported cannot file the old code under the new source's name
+    (old entries stay in ``__pycache__`` until it is cleared, as numba leaves them when a kernel moves line)."""
     import numba
 
-    digest = hashlib.sha256()
-    for path in kernel_sources(function):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     kernel = types.FunctionType(function.__code__, function.__globals__, function.__name__, function.__defaults__,
                                 function.__closure__)
-    kernel.__qualname__ = f"{function.__qualname__}_{digest.hexdigest()[:16]}"
+    kernel.__qualname__ = f"{function.__qualname__}_{kernel_digest(function)[:16]}"
     kernel.__doc__, kernel.__module__, kernel.__kwdefaults__ = function.__doc__, function.__module__, function.__kwdefaults__
     return numba.njit(cache=True, **options)(kernel)
 
 
+def kernel_digest(function) -> str:
+    """SHA-256 of what a compiled ``function`` is made of: for each function of :func:`kernel_functions`, its
+    code (bytecode, constants, names, nested code), defaults, and the plain values (numbers, strings, tuples,
+    arrays) it reads from its globals and closure, which numba freezes into the kernel."""
+    digest = hashlib.sha256()
+    for item in kernel_functions(function):
+        digest.update(f"{item.__module__}.{item.__qualname__}".encode())
+        digest.update(_code_bytes(item.__code__) + _value_bytes(item.__defaults__))
+        names = sorted(_names(item.__code__))
+        for name in names:
+            value = item.__globals__.get(name)
+            if isinstance(value, types.ModuleType):
+                values = [(f"{name}.{attribute}", getattr(value, attribute)) for attribute in names if hasattr(value, attribute)]
+            else:
+                values = [(name, value)]
+            for label, value in values:
+                digest.update(label.encode() + b"=" + _value_bytes(value))
+        for cell in item.__closure__ or ():
+            digest.update(b"cell=" + _value_bytes(_contents(cell)))
+    return digest.hexdigest()
+
+
 def kernel_sources(function) -> list[Path]:
-    """The source files of ``function`` and of every function it can reach through its globals and closure
-    (a numba kernel's Python function, a module's attributes it names), within the top-level package of
-    ``function``'s module: what a compiled ``function`` inlines."""
+    """The source files of :func:`kernel_functions`: what a compiled ``function`` inlines, file by file."""
+    return sorted({Path(item.__code__.co_filename).resolve() for item in kernel_functions(function)})
+
+
+def kernel_functions(function) -> list[types.FunctionType]:
+    """``function`` and every function it can reach through its globals and closure (a numba kernel's Python
+    function, a module's attributes it names), within the top-level package of ``function``'s module, in
+    the order of their files and lines."""
     root = Path(sys.modules[function.__module__.partition(".")[0]].__file__).resolve().parent
-    files, seen, stack = set(), set(), [function]
+    found, seen, stack = [], set(), [function]
     while stack:
         item = stack.pop()
         item = getattr(item, "py_func", item)  # a numba dispatcher: the function it compiles
         if not isinstance(item, types.FunctionType) or id(item) in seen:
             continue
         seen.add(id(item))
-        path = Path(item.__code__.co_filename).resolve()
-        if root not in path.parents:
+        if item is not function and root not in Path(item.__code__.co_filename).resolve().parents:
             continue
-        files.add(path)
+        found.append(item)
         names = _names(item.__code__)
         for name in names:
             value = item.__globals__.get(name)
@@ -96,7 +123,7 @@ def kernel_sources(function) -> list[Path]:
             elif value is not None:
                 stack.append(value)
         stack += [_contents(cell) for cell in item.__closure__ or ()]
-    return sorted(files)
+    return sorted(found, key=lambda f: (f.__code__.co_filename, f.__code__.co_firstlineno, f.__qualname__))
 
 
 def _names(code) -> set[str]:
@@ -106,6 +133,27 @@ def _names(code) -> set[str]:
         if isinstance(constant, types.CodeType):
             names |= _names(constant)
     return names
+
+
+def _code_bytes(code) -> bytes:
+    parts = [code.co_code, repr((code.co_argcount, code.co_kwonlyargcount, code.co_names, code.co_varnames)).encode()]
+    parts += [_code_bytes(c) if isinstance(c, types.CodeType) else _value_bytes(c) for c in code.co_consts]
+    return b"\0".join(parts)
+
+
+def _value_bytes(value) -> bytes:
+    """What numba would freeze of a global or constant: plain values by their repr (a frozenset's in sorted
+    order, as its repr follows string hashing), arrays by dtype, shape and bytes; anything else (functions,
+    classes) by its type's name, since the functions are hashed as code."""
+    if value is None or isinstance(value, (bool, int, float, complex, str, bytes, np.generic)):
+        return repr(value).encode()
+    if isinstance(value, (tuple, list)):
+        return b"(" + b",".join(_value_bytes(v) for v in value) + b")"
+    if isinstance(value, frozenset):
+        return b"{" + b",".join(sorted(_value_bytes(v) for v in value)) + b"}"
+    if isinstance(value, np.ndarray):
+        return repr((value.dtype.str, value.shape)).encode() + np.ascontiguousarray(value).tobytes()
+    return type(value).__qualname__.encode()
 
 
 def _contents(cell):

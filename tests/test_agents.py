@@ -176,6 +176,27 @@ def test_predict_follows_sb3_and_refuses_without_info():
         agents.make("rbf-fuzzy-vsc", env).act(obs, {})
 
 
+def test_arms_for_a_new_batch_size_are_copied_without_the_old_arms(monkeypatch):
+    import copy
+
+    from sarf_gym.agents import base
+
+    env = make_eval_env("paper-disturbed", 0)
+    obs, _ = env.reset(seed=0)
+    agent = agents.make("smc-sat", env)
+    agent.predict(np.stack([obs] * 4))
+    copied = []
+    real_deepcopy = copy.deepcopy
+
+    def recording(value, memo=None):
+        copied.append(getattr(value, "_batch_arms", None))
+        return real_deepcopy(value, memo)
+
+    monkeypatch.setattr(base.copy, "deepcopy", recording)
+    actions, _ = agent.predict(np.stack([obs] * 6))
+    assert actions.shape == (6, 3) and copied == [None] * 5  # five new arms, none carrying the four old ones
+
+
 def test_a_small_ds_scale_makes_the_fuzzy_gain_chatter():
     # the README's argument for ds_scale = 1000: with 20, s' from a 1 kHz backward difference switches K
     smooth = episode_metrics(run("fuzzy-vsc-nominal", "reference"))

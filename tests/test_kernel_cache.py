@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-from sarf_gym.backends import compiled_kernel, kernel_sources  # noqa: E402
+from sarf_gym.backends import compiled_kernel, kernel_digest, kernel_sources  # noqa: E402
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sarf_gym"
 
@@ -52,17 +52,34 @@ RUN = ("from kernelpkg.kernels import closure, kernel, plain; "
        "print(kernel(1.0), closure(1.0), plain(1.0), kernel.stats.cache_hits[kernel.signatures[0]] > 0)")
 
 
-def _run(root: Path) -> list[str]:
-    out = subprocess.run([sys.executable, "-c", RUN], cwd=root, capture_output=True, text=True, check=True)
+#: the callee imported, then its file edited, then the kernel made: the process compiles the code it holds
+EDITED_AFTER_IMPORT = """
+import pathlib
+import kernelpkg.callee as callee
+path = pathlib.Path(callee.__file__)
+path.write_text(path.read_text().replace("OFFSET = 1.0", "OFFSET = 100.0"))
+from kernelpkg.kernels import kernel
+print(kernel(1.0))
+"""
+
+
+def _run(root: Path, code: str = RUN, **env) -> list[str]:
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True,
+                         env={**__import__("os").environ, **env})
     return out.stdout.split()
 
 
-def test_a_change_in_an_inlined_module_compiles_the_kernel_afresh(tmp_path):
-    package = tmp_path / "kernelpkg"
+def _package(root: Path) -> Path:
+    package = root / "kernelpkg"
     package.mkdir()
     (package / "__init__.py").write_text("")
     (package / "kernels.py").write_text(textwrap.dedent(KERNELS))
     (package / "callee.py").write_text(CALLEE.format(offset=1.0))
+    return package
+
+
+def test_a_change_in_an_inlined_module_compiles_the_kernel_afresh(tmp_path):
+    package = _package(tmp_path)
     assert _run(tmp_path) == ["4.0", "6.0", "4.0", "False"]  # compiled, and written to __pycache__
     assert _run(tmp_path) == ["4.0", "6.0", "4.0", "True"]  # loaded from disk
     (package / "callee.py").write_text(CALLEE.format(offset=100.0))
@@ -71,6 +88,30 @@ def test_a_change_in_an_inlined_module_compiles_the_kernel_afresh(tmp_path):
     # the hazard the helper exists for: numba's own cache still runs the old callee (if a numba release
     # tracks other files, this fails, and compiled_kernel may go back to numba.njit(cache=True))
     assert plain == "4.0"
+
+
+def test_a_file_edited_after_its_import_does_not_key_the_old_code(tmp_path):
+    _package(tmp_path)
+    assert _run(tmp_path, EDITED_AFTER_IMPORT) == ["4.0"]  # the old callee, as this process holds it
+    kernel, closure, plain, loaded = _run(tmp_path)  # the new callee on disk and in memory
+    assert (kernel, closure, loaded) == ("202.0", "303.0", "False")
+
+
+def test_the_digest_is_the_same_in_every_process():
+    code = ("from sarf_gym.agents import measured_step; from sarf_gym.backends import kernel_digest; "
+            "print(kernel_digest(measured_step.learn.py_func))")
+    digests = {_run(Path.cwd(), code, PYTHONHASHSEED=str(seed))[0] for seed in (0, 1, 2)}
+    assert len(digests) == 1  # else every process would compile the kernel anew
+
+
+def test_the_digest_follows_code_and_frozen_values_not_lines():
+    def make(offset, body):
+        namespace = {"__name__": __name__, "OFFSET": offset}
+        exec(compile("\n" * body + "def shifted(x):\n    return x + OFFSET\n", __file__, "exec"), namespace)
+        return namespace["shifted"]
+
+    assert kernel_digest(make(1.0, 0)) == kernel_digest(make(1.0, 5))  # moved down five lines
+    assert kernel_digest(make(1.0, 0)) != kernel_digest(make(2.0, 0))  # a global numba freezes
 
 
 def test_the_measured_step_is_keyed_on_the_modules_it_inlines():

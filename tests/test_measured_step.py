@@ -109,3 +109,19 @@ def test_the_numpy_backend_and_privileged_training_take_no_compiled_step():
     assert not agents.make("rbf-fuzzy-vsc-measured", env, backend="numpy")._whole_step
     assert not agents.make("rbf-fuzzy-vsc", env)._whole_step
     assert agents.make("rbf-fuzzy-vsc-measured", env)._whole_step
+
+
+def test_an_integer_observation_compiles_no_second_step():
+    """``split_observation`` takes integer observations; the compiled step must still see float64 states
+    (an int64 state would compile ``learn`` a second time, about 10 s, for the same bits)."""
+    from sarf_gym.agents import measured_step
+
+    env = make_eval_env("paper-disturbed", 0, "reference")
+    agent = agents.make("rbf-fuzzy-vsc-measured", env)
+    obs, info = env.reset(seed=0)
+    agent.reset(seed=0)
+    for _ in range(5):  # every network has a neuron after the first steps: the whole step runs
+        obs, *_, info = env.step(agent.act(obs, info))
+    before = list(measured_step.learn.signatures)
+    agent.act(np.rint(obs).astype(np.int64), info)
+    assert list(measured_step.learn.signatures) == before

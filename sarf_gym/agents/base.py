@@ -116,6 +116,7 @@ class Agent:
         """This agent for arm 0 and fresh copies of it for arms 1..n-1 (made once per batch size)."""
         copies = getattr(self, "_batch_arms", None)
         if copies is None or len(copies) != n:
+            self._batch_arms = None  # the arms of another batch size are not copied into the new ones
             copies = [self] + [copy.deepcopy(self) for _ in range(n - 1)]
             for arm in copies[1:]:
                 arm._batch_arms = None

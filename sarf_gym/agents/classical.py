@@ -52,9 +52,10 @@ class NominalTorque:
     float arithmetic does, so they are not rewritten). Its cos and sin are :mod:`math`'s, equal to numpy's on
     float64 here (as :class:`~sarf_gym.agents.model_terms.ModelTerms` and :mod:`sarf_gym.agents.batched`
     assume; numpy's AVX-512 routines may differ by an ulp). On the numba backend the same operations run as
-    one compiled call, its products through ``np.dot``: numba's call of the same OpenBLAS ``dgemv`` as numpy's
-    matmul (``notes/scale/blas_dot.py``). ``tests/test_agents.py`` holds both to :func:`nominal_torque` bit
-    for bit."""
+    one compiled call, its products through ``np.dot``, which numba sends to the OpenBLAS ``dgemv`` of scipy's
+    copy (0.3.30 here) where numpy's matmul calls its own (0.3.31): they round these products alike here
+    (``notes/scale/blas_dot.py``), with both pinned; another version or CPU could part them, and
+    ``tests/test_agents.py``, which holds both backends to :func:`nominal_torque` bit for bit, would say so."""
 
     def __init__(self, plant, backend: str = "auto"):
         self.a, self.b, self.c, self.m3 = float(plant.a), float(plant.b), float(plant.c), float(plant.m3)

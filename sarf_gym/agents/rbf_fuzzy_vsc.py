@@ -405,10 +405,10 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 flat += (mu, sigma, a, p, bias, p_bias, settings, posterior, error, squared)
             self._chain_arrays = flat + flat[:10] if len(nets) == 3 else flat  # G's place, not read without G
         sample, fields = self._chain_sample, self._chain_fields
-        status = step.learn(np.array((*q, *qd)), x, self._v_filtered, self._tau_filtered, self._tau_prev, self._alpha,
-                            self.dt, _MEASURED_CONSTANTS, self._nominal_model, self.nominal_gravity[2], _F_MAP, _G_MAP,
-                            counts, len(nets) == 4, *self._chain_arrays, self._chain_maps["C"], self._chain_maps["M"],
-                            sample)
+        state = np.array((*q, *qd), dtype=float)  # float64 whatever the observation's type: one compiled signature
+        status = step.learn(state, x, self._v_filtered, self._tau_filtered, self._tau_prev, self._alpha, self.dt,
+                            _MEASURED_CONSTANTS, self._nominal_model, self.nominal_gravity[2], _F_MAP, _G_MAP, counts,
+                            len(nets) == 4, *self._chain_arrays, self._chain_maps["C"], self._chain_maps["M"], sample)
         self._v_filtered, self._tau_filtered = sample[fields["v"]].copy(), sample[fields["tau"]].copy()
         if status == step.NOT_FINITE:
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {sample[fields['residual']]}")
