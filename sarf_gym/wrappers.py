@@ -58,6 +58,7 @@ class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.Wrapper.__init__(self, env)
         self.base_name = base
         self.base = agents.make(base, env, **base_kwargs)
+        self.base.records_telemetry = False  # nothing reads a base's telemetry (about 10 us a step of the measured one)
         self.scale = float(scale)
         self._obs = None
         self._info = None

@@ -500,3 +500,17 @@ def test_an_agent_that_records_no_telemetry_acts_alike(name):
         runs.append((np.array(actions), telemetry))
     assert runs[0][0].tobytes() == runs[1][0].tobytes()
     assert all(t == {} for t in runs[1][1])
+
+
+def test_the_training_wrappers_bases_record_no_telemetry():
+    """Nothing reads the telemetry of a residual's base in training, as in evaluation (``SB3Agent``)."""
+    import gymnasium as gym
+
+    from sarf_gym.agents.batched import make_batched
+    from sarf_gym.wrappers import ResidualAction
+
+    wrapper = ResidualAction(make_eval_env("paper-disturbed", 0), base="rbf-fuzzy-vsc-measured")
+    assert wrapper.base.records_telemetry is False
+    vector_env = gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    looped = make_batched("rbf-fuzzy-vsc-measured", vector_env)
+    assert [agent.records_telemetry for agent in looped.agents] == [False, False]

@@ -202,6 +202,8 @@ class BatchedSingleAgents:
 
     def __init__(self, singles: list):
         self.agents = list(singles)
+        for agent in self.agents:  # a batched agent has no telemetry: its arms need not record any
+            agent.records_telemetry = False
         self.name = self.agents[0].name
         self.num_envs = len(self.agents)
         #: Agents restarted by :meth:`act` after their model diverged, since construction.
