@@ -12,8 +12,8 @@ which of the two to run:
 "numpy"    the reference
 =========  =====================================================================================
 
-Every compiled kernel is made by :func:`compiled_kernel`, numba's ``njit(cache=True)`` keyed on the sources
-it inlines (numba's own cache checks only the kernel's file).
+Every compiled kernel is made by :func:`compiled_kernel`, numba's ``njit(cache=True)`` keyed on the code it
+inlines (numba's own cache checks only the kernel's file).
 """
 
 from __future__ import annotations
