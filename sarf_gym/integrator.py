@@ -360,7 +360,6 @@ def advance_arms_compiled():
     """
     global _compiled_advance
     if _compiled_advance is None:
-
         kernel = _rebound((_advance_arms_loops,), **_jitable_physics())["_advance_arms_loops"]
         _compiled_advance = compiled_kernel(kernel)
     return _compiled_advance
@@ -375,7 +374,6 @@ def rk4_period_compiled():
     6 us a period here; ``tests/test_integrator.py`` holds the two equal)."""
     global _compiled_period
     if _compiled_period is None:
-
         kernel = _rebound((rk4_period,), **_jitable_physics())["rk4_period"]
         _compiled_period = compiled_kernel(kernel)
     return _compiled_period

@@ -404,7 +404,6 @@ def compiled_step():
     """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
-
         _compiled = compiled_kernel(_step_loops, error_model="numpy")  # inf/nan, as numpy, never raise
     return _compiled
 
@@ -417,7 +416,6 @@ def compiled_bias_step():
     """:func:`bias_step_numpy`'s loop transcription, compiled by numba on first use."""
     global _compiled_bias
     if _compiled_bias is None:
-
         _compiled_bias = compiled_kernel(_bias_step_loops, error_model="numpy")
     return _compiled_bias
 
@@ -426,7 +424,6 @@ def compiled_predict():
     """:func:`predict_numpy`'s loop transcription, compiled by numba on first use."""
     global _compiled_predict
     if _compiled_predict is None:
-
         _compiled_predict = compiled_kernel(_predict_loops, error_model="numpy")
     return _compiled_predict
 

@@ -169,7 +169,6 @@ def compiled_step():
     """The loop transcription compiled by numba (on first use; cached on disk by numba)."""
     global _compiled
     if _compiled is None:
-
         _compiled = compiled_kernel(_step_loops, error_model="numpy")  # inf/nan, as numpy, never raise
     return _compiled
 
