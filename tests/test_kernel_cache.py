@@ -1,5 +1,6 @@
 """The compiled kernels' on-disk cache follows every source they inline (sarf_gym.backends.compiled_kernel)."""
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -65,7 +66,7 @@ print(kernel(1.0))
 
 def _run(root: Path, code: str = RUN, **env) -> list[str]:
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True,
-                         env={**__import__("os").environ, **env})
+                         env={**os.environ, **env})
     return out.stdout.split()
 
 
