@@ -4,7 +4,7 @@
     python agents/train.py --algo ppo --residual computed-torque     # residual RL on a classical base
     python agents/train.py --algo ppo --hyperparams ppo-tracking --batched --seed 1   # a committed label
 
-A thin entry point: the training is :mod:`sarf_gym.training` (installed as ``sarf-train``), run with this
+A thin entry point: the training is :mod:`sarf_gym.rl.training` (installed as ``sarf-train``), run with this
 checkout as its root (models into ``agents/models``, logs into ``agents/logs``). ``--help`` lists the flags.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from sarf_gym.training import main
+from sarf_gym.rl.training import main
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,13 +1,12 @@
 """The benchmark, the project's main job: every agent, every scenario, both starts, into ``results/``.
 
-    python baselines/evaluate.py                       # everything, into results/ and the README's results section
+    python baselines/evaluate.py                       # everything, into results/
     python baselines/evaluate.py --agents pd rbf-fuzzy-vsc --scenarios paper-disturbed --no-figures --out /tmp/r
 
 A thin entry point: the benchmark is :mod:`sarf_gym.evaluation.cli` (installed as ``sarf-evaluate``), run
-with this checkout as its root (``agents/models``, ``results``). After a full run into ``results/`` (any
-``--workers`` or ``--ray``) it also rewrites the README's results section from the new results
-(:mod:`sarf_gym.evaluation.readme`), in the same commit: a kill leaves both old or both new. A partial
-selection (``--agents``, ``--scenarios``...) needs its own ``--out``: it would replace the full set.
+with this checkout as its root (``agents/models``, ``results``). It writes ``results/`` and nothing else
+(the docs are built from those files). A partial selection (``--agents``, ``--scenarios``...) needs its
+own ``--out``: it would replace the full set.
 """
 
 from __future__ import annotations
@@ -22,8 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    # a full run into results/ also rewrites the README's results section, in the same commit
-    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", readme=ROOT / "README.md", full_set=True)
+    return cli.main(argv, root=ROOT, prog="python baselines/evaluate.py", full_set=True)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sarf_gym._utils.validation import description
 from sarf_gym.evaluation.table2 import tracker_report
-from sarf_gym.scenarios import scenario_names
-from sarf_gym.validation import description
+from sarf_gym.tasks.scenarios import scenario_names
 
 
 def main(argv=None) -> int:

@@ -87,7 +87,7 @@ def end_session(proc) -> None:
 
 def sweep(args, log: Path):
     """``sarf-sweep ARGS`` in its own process group, with the log's directory as its root (TensorBoard logs)."""
-    return subprocess.Popen([sys.executable, "-m", "sarf_gym.sweep", *args], start_new_session=True, cwd=log.parent,
+    return subprocess.Popen([sys.executable, "-m", "sarf_gym.rl.sweep", *args], start_new_session=True, cwd=log.parent,
                             stdout=log.open("ab"), stderr=subprocess.STDOUT)
 
 

@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from sarf_gym.action_maps import InverseDynamicsMap, check_action_map
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env
-from sarf_gym.scenarios import make_config
+from sarf_gym.rl.action_maps import InverseDynamicsMap, check_action_map
+from sarf_gym.rl.sb3_agent import SB3Agent
+from sarf_gym.tasks.scenarios import make_config
 
 SPEC = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True}
 
@@ -74,8 +74,8 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
     on the standard env at 100 Hz, through two autoresets (0.3 s episodes): the same observations bit for
     bit (so the same torques, the map applied at each new episode's first observation, and the agent's
     previous action the torque its training env observed)."""
-    from sarf_gym.envs.sb3 import InverseDynamicsActions, SB3VecEnv
     from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
+    from sarf_gym.rl.vec_env import InverseDynamicsActions, SB3VecEnv
 
     slow = {"dt": 0.01, "substeps": 10, "horizon": 0.3}
     policy = _FixedPolicy(30)
@@ -106,12 +106,12 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
 
 
 def test_bad_action_maps_are_refused_before_training(tmp_path):
-    from sarf_gym.training import train
+    from sarf_gym.rl.training import train
 
     cases = [({"action_map": "torque"}, True, r"action_map must be null or one of \['inverse-dynamics'\], got 'torque'"),
              ({"action_map": "inverse-dynamics"}, False, "action_map: inverse-dynamics trains only on the batched env"),
-             ({"action_map": "inverse-dynamics", "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat"}},
-                                                       {"sarf_gym.wrappers.ActionRepeat": {"repeat": 10}}],
+             ({"action_map": "inverse-dynamics", "env_wrapper": [{"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat"}},
+                                                       {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}}],
                "env_kwargs": {"scenario": "randomised", "tracking_features": True}},
               True, "maps a policy's whole action; a residual adds to a base's"),
              ({"action_map": "inverse-dynamics", "env_kwargs": {"scenario": "randomised", "tracking_features": True,
@@ -127,7 +127,7 @@ def test_bad_action_maps_are_refused_before_training(tmp_path):
 
 
 def test_a_trained_agent_records_its_map_loads_with_it_is_evaluated_with_it_and_warm_starts_only_with_it(tmp_path):
-    from sarf_gym.training import WarmStartError, train
+    from sarf_gym.rl.training import WarmStartError, train
 
     tiny = {"eval_freq": 10**9, "progress_bar": False, "batched": True, "timesteps": 256}
     path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-acceleration",

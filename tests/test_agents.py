@@ -9,9 +9,9 @@ import pytest
 from sarf_gym import agents
 from sarf_gym.agents.classical import DEFAULT_K_MAX
 from sarf_gym.agents.rbf_fuzzy_vsc import PAPER_NETWORK
-from sarf_gym.backends import numba_available
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout
 from sarf_gym.evaluation.table2 import per_second_mse
+from sarf_gym.physics.backends import numba_available
 
 
 def run(name, start, scenario="paper-disturbed", seed=0, **kwargs):
@@ -305,7 +305,7 @@ def test_the_bumpless_blend_leaves_the_steady_output_unchanged(case):
 
 
 def test_the_blend_offset_decays_over_its_steps():
-    from sarf_gym.control.bumpless import BumplessBlend
+    from sarf_gym.agents.rbf_fuzzy_vsc.bumpless import BumplessBlend
 
     blend = BumplessBlend(20)
     assert blend.step((1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)  # no change: the output passes unchanged
@@ -407,7 +407,7 @@ def test_the_agent_reads_any_other_privileged_mapping_as_it_is():
 def constant_disturbance_env(payload=0.5):
     """Only a known constant disturbance: the payload's unmodelled weight on joint 3 (-payload g), a
     constant reference started on it, no friction, no Gamma_d."""
-    from sarf_gym.trajectories import SineReference
+    from sarf_gym.tasks.references import SineReference
 
     hold = SineReference((1.0, 1.0, 0.5), (((0.0, 1.0, 0.0),),) * 3)
     return make_eval_env("paper-nominal", 0, "reference", friction=False, payload=payload, reference=hold)
@@ -507,7 +507,7 @@ def test_the_training_wrappers_bases_record_no_telemetry():
     import gymnasium as gym
 
     from sarf_gym.agents.batched import make_batched
-    from sarf_gym.wrappers import ResidualAction
+    from sarf_gym.rl.wrappers import ResidualAction
 
     wrapper = ResidualAction(make_eval_env("paper-disturbed", 0), base="rbf-fuzzy-vsc-measured")
     assert wrapper.base.records_telemetry is False

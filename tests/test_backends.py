@@ -1,14 +1,14 @@
-"""One backend rule (:func:`sarf_gym.backends.resolve_backend`), the same answer at every site that has both."""
+"""One backend rule (:func:`sarf_gym.physics.backends.resolve_backend`), the same answer at every site that has both."""
 
 import sys
 
 import pytest
 
-from sarf_gym import backends
-from sarf_gym.control import FuzzyGain
+from sarf_gym.agents.fuzzy import FuzzyGain
+from sarf_gym.agents.rbf_fuzzy_vsc import GapEkfRBF, GapLsRBF
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-from sarf_gym.learning import GapEkfRBF, GapLsRBF
+from sarf_gym.physics import backends
 
 SITES = {
     "single env": lambda backend: ScaraRRPEnv(backend=backend).backend,

@@ -1,5 +1,5 @@
-"""Ray: the benchmark's episodes as Ray tasks, and the training sweeps as Ray Tune trials (sarf_gym.cluster,
-sarf_gym.sweep).
+"""Ray: the benchmark's episodes as Ray tasks, and the training sweeps as Ray Tune trials (sarf_gym.rl.cluster,
+sarf_gym.rl.sweep).
 
 Every test that starts Ray runs ``tests/ray_scenarios.py`` inside a network namespace that has only ``lo``
 (``unshare -n``, as root: CI runs as root), with a local Ray on 127.0.0.1, 2 CPUs and no dashboard, so
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from sarf_gym.cluster import check_address
-from sarf_gym.sweep import SweepSpec, grid_trials, parse_hyperparams, parse_variant, sweep_name
+from sarf_gym.rl.cluster import check_address
+from sarf_gym.rl.sweep import SweepSpec, grid_trials, parse_hyperparams, parse_variant, sweep_name
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "tests" / "ray_scenarios.py"
@@ -55,8 +55,8 @@ def read_rows(path: Path):
 
 
 def load_agent(path: Path):
-    from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation import make_eval_env
+    from sarf_gym.rl.sb3_agent import SB3Agent
 
     return SB3Agent.load(path, env=make_eval_env("paper-disturbed"))
 
@@ -74,7 +74,7 @@ env.reset(seed=0)
 env.step(env.action_space.sample())
 cli.main(["--agents", "pd", "smc-sat", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures",
           "--workers", "2", "--out", {str(tmp_path / "out")!r}], root={str(tmp_path)!r})
-import sarf_gym.cluster  # the glue module itself imports Ray only when used
+import sarf_gym.rl.cluster  # the glue module itself imports Ray only when used
 print("imported:", ",".join(sorted(m for m in ("ray", "optuna") if m in sys.modules)))
 """
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
@@ -141,7 +141,7 @@ def test_the_budget_counts_trials_and_steps_and_the_name_follows_the_definition(
 
 
 def test_a_sweep_refuses_a_label_that_holds_another_algorithm_before_starting(tmp_path):
-    from sarf_gym.sweep import run_sweep
+    from sarf_gym.rl.sweep import run_sweep
 
     seed_dir = tmp_path / "models" / "mine" / "paper-disturbed" / "seed0"
     seed_dir.mkdir(parents=True)
@@ -153,7 +153,7 @@ def test_a_sweep_refuses_a_label_that_holds_another_algorithm_before_starting(tm
 
 
 def test_a_sweep_name_resumes_only_the_sweep_it_was_given_to(tmp_path):
-    from sarf_gym.sweep import _claim
+    from sarf_gym.rl.sweep import _claim
 
     first = SweepSpec("grid", grid_trials(["ppo"], [0, 1], ["paper-disturbed"], [parse_variant("{algo}")]))
     _claim(tmp_path / "mine", first)
@@ -171,7 +171,7 @@ def test_a_sweep_name_resumes_only_the_sweep_it_was_given_to(tmp_path):
 
 
 def test_a_trial_config_without_the_sweeps_keys_is_refused_by_name():
-    from sarf_gym.sweep import _trial_config
+    from sarf_gym.rl.sweep import _trial_config
 
     grid = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo",
                                       "options": {}}}
@@ -182,7 +182,7 @@ def test_a_trial_config_without_the_sweeps_keys_is_refused_by_name():
 
 
 def test_the_results_must_be_the_sweeps_trials():
-    from sarf_gym.sweep import _check_results, _trial_config
+    from sarf_gym.rl.sweep import _check_results, _trial_config
 
     trials = grid_trials(["ppo"], [0, 1], ["paper-disturbed"], [parse_variant("{algo}")])
     spec = SweepSpec("grid", trials)
@@ -199,7 +199,7 @@ def test_the_results_must_be_the_sweeps_trials():
 
 
 def test_tunes_state_is_restored_from_its_pin_and_a_torn_one_is_refused(tmp_path):
-    from sarf_gym.sweep import PIN, STATE_DIR, _check_tune_state, _pin_tune_state, _unpin_tune_state
+    from sarf_gym.rl.sweep import PIN, STATE_DIR, _check_tune_state, _pin_tune_state, _unpin_tune_state
 
     staging, experiment = tmp_path / "staging", tmp_path / "experiment"
     staging.mkdir(), experiment.mkdir()

@@ -50,7 +50,7 @@ def test_the_checker_finds_a_malformed_table():
 
 def test_no_command_describes_itself_with_its_docstrings_first_line_alone():
     """A docstring's first line stops mid-sentence in ``--help`` ("...against 5 s of"): every parser takes
-    ``sarf_gym.validation.description(__doc__)``, the whole first paragraph."""
+    ``sarf_gym._utils.validation.description(__doc__)``, the whole first paragraph."""
     from pathlib import Path
 
     root = Path(sarf_gym.__file__).resolve().parents[1]

@@ -11,8 +11,8 @@ import pytest
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv
-from sarf_gym.integrator import integrate
-from sarf_gym.scenarios import SCENARIOS
+from sarf_gym.physics.integrator import integrate
+from sarf_gym.tasks.scenarios import SCENARIOS
 
 
 def make(**kwargs):
@@ -364,7 +364,7 @@ def test_human_render_runs_headless(monkeypatch):
 def test_limits_up_to_float32_max_keep_observations_finite_and_divergence_flagged():
     """The largest limits allowed (float32's max) still give finite observations inside the space: an
     unstable step size drives the state to overflow, and the episode ends as diverged."""
-    from sarf_gym.scenarios import FLOAT32_MAX
+    from sarf_gym.tasks.scenarios import FLOAT32_MAX
 
     env = make(dt=0.05, horizon=100.0, position_limit=FLOAT32_MAX, velocity_limit=FLOAT32_MAX,
                reward_weights={"position": 0.0, "velocity": 0.0, "torque": 1.0})
@@ -404,7 +404,7 @@ def test_the_signatures_show_every_option_with_its_default():
     import inspect
 
     from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-    from sarf_gym.scenarios import ScaraRRPConfig
+    from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
     defaults = ScaraRRPConfig()
     vector_own = ["num_envs", "scenario", "max_episode_steps", "autoreset_mode", "render_mode", "backend"]

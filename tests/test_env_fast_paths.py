@@ -1,4 +1,4 @@
-"""The single env's fast paths equal the one definition they skip (:func:`sarf_gym.integrator.saturate`), and its
+"""The single env's fast paths equal the one definition they skip (:func:`sarf_gym.physics.integrator.saturate`), and its
 compiled step the reference on Python floats."""
 
 import gymnasium as gym
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import sarf_gym  # noqa: F401
-from sarf_gym.integrator import saturate
-from sarf_gym.scenarios import SCENARIOS
+from sarf_gym.physics.integrator import saturate
+from sarf_gym.tasks.scenarios import SCENARIOS
 
 EDGES = [0.0, -0.0, 0.5, -0.999999, 1.0, -1.0, np.nextafter(1.0, 0.0), np.nextafter(1.0, 2.0), 1.5, -7.0, 1e4, -1e-30]
 

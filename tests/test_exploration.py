@@ -1,4 +1,4 @@
-"""The falling ceiling on PPO's exploration noise (``log_std_ceiling``, sarf_gym.exploration): its schedule, what
+"""The falling ceiling on PPO's exploration noise (``log_std_ceiling``, sarf_gym.rl.exploration): its schedule, what
 it refuses, and that every rollout of a training is collected under it."""
 
 from pathlib import Path
@@ -8,7 +8,7 @@ import torch as th
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sarf_gym.exploration import LogStdCeiling
+from sarf_gym.rl.exploration import LogStdCeiling
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,7 +46,7 @@ def test_every_rollout_of_a_training_is_collected_under_the_ceiling(tmp_path, mo
     to the ceiling of its agent step, and the metadata records the key."""
     import json
 
-    import sarf_gym.training as training
+    import sarf_gym.rl.training as training
 
     seen = []
 
@@ -71,7 +71,7 @@ def test_every_rollout_of_a_training_is_collected_under_the_ceiling(tmp_path, mo
 
 
 def test_a_misplaced_ceiling_stops_training_before_anything_is_built(tmp_path):
-    from sarf_gym.training import train
+    from sarf_gym.rl.training import train
 
     with pytest.raises(ValueError, match="log_std_ceiling is a PPO option .*algo is 'sac'"):
         train("sac", hyperparam_overrides={"log_std_ceiling": {"start": -1.0, "end": -3.0}}, timesteps=64,

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from sarf_gym import agents
-from sarf_gym.evaluation import make_eval_env, report, rollout
-from sarf_gym.evaluation.figures import distinct_styles, error_comparison_figure, summary_figure, torque_small_multiples
+from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.reporting import report
+from sarf_gym.reporting.figures import distinct_styles, error_comparison_figure, summary_figure, torque_small_multiples
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def _bands(ax):
 def test_the_torques_are_bands_with_one_scale_per_joint(runs):
     """One band per agent, all of one height down a column, each holding its agent's whole torque, and
     its tick labels reading that band's own torque."""
-    from sarf_gym.evaluation.figures import BAND_PITCH
+    from sarf_gym.reporting.figures import BAND_PITCH
 
     fig = torque_small_multiples(runs, "t")
     axes = fig.get_axes()
@@ -89,7 +90,7 @@ def test_the_summary_figure_draws_one_dot_per_agent_and_scenario_and_intervals_f
 def test_the_arm_animation_is_a_gif_of_both_runs_and_the_same_bytes_twice(runs):
     pytest.importorskip("pygame")
     iio = pytest.importorskip("imageio.v3")
-    from sarf_gym.evaluation.animation import arm_animation
+    from sarf_gym.reporting.animation import arm_animation
 
     data = arm_animation(runs, fps=20)
     assert data[:6] == b"GIF89a" and data == arm_animation(runs, fps=20)
@@ -100,7 +101,7 @@ def test_the_arm_animation_is_a_gif_of_both_runs_and_the_same_bytes_twice(runs):
 def test_a_label_of_two_lines_gets_a_caption_line_more(runs):
     pytest.importorskip("pygame")
     iio = pytest.importorskip("imageio.v3")
-    from sarf_gym.evaluation.animation import LINE_HEIGHT, arm_animation
+    from sarf_gym.reporting.animation import LINE_HEIGHT, arm_animation
 
     one = iio.imread(arm_animation(runs, fps=20), extension=".gif", index=None)
     two = iio.imread(arm_animation({f"{k}\n(a case)": v for k, v in runs.items()}, fps=20), extension=".gif", index=None)
@@ -126,8 +127,8 @@ def test_a_label_without_runs_of_the_scenario_is_no_candidate_and_no_warning():
 def test_the_animation_shows_a_pure_rl_label_not_a_residual():
     from pathlib import Path
 
-    from sarf_gym.agents.rl import find_saved_agents
     from sarf_gym.evaluation.cli import pure_rl_labels
+    from sarf_gym.rl.sb3_agent import find_saved_agents
 
     saved = find_saved_agents(Path(__file__).parents[1] / "agents" / "models")
     pure = pure_rl_labels(saved)
@@ -154,8 +155,8 @@ def test_the_agents_of_one_panel_have_colours_of_their_own():
 def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs):
     from matplotlib.colors import to_rgb
 
-    from sarf_gym.evaluation.learning_curves import learning_curve_figure
     from sarf_gym.evaluation.rl_statistics import performance_profile_figure
+    from sarf_gym.reporting.learning_curves import learning_curve_figure
 
     run_agents = ["pd", "smc-sat"] + [f"ppo-{k:02d}" for k in range(12)]
     styles = distinct_styles(run_agents)

@@ -11,9 +11,16 @@ from gymnasium.utils.env_checker import check_env
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import MIXED_START_SPREAD
-from sarf_gym.features import error_integral_step, feature_size, integral_decay, tracking_features
-from sarf_gym.scenarios import SCENARIOS, make_config
-from sarf_gym.trajectories import REFERENCE_FAMILIES, ChirpReference, SineFamily, SineReference, chirp_reference, paper_reference
+from sarf_gym.tasks.features import error_integral_step, feature_size, integral_decay, tracking_features
+from sarf_gym.tasks.references import (
+    REFERENCE_FAMILIES,
+    ChirpReference,
+    SineFamily,
+    SineReference,
+    chirp_reference,
+    paper_reference,
+)
+from sarf_gym.tasks.scenarios import SCENARIOS, make_config
 
 FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True,
                "observe_previous_action": True}
@@ -87,7 +94,7 @@ def test_invariant_positions_replace_q_and_q_d_by_cos_and_sin_of_q2():
 
 
 def test_the_observation_defaults_are_the_configs():
-    from sarf_gym.features import OBSERVATION_DEFAULTS, OBSERVATION_OPTIONS, observation_options
+    from sarf_gym.tasks.features import OBSERVATION_DEFAULTS, OBSERVATION_OPTIONS, observation_options
 
     assert observation_options(make_config()) == dict(OBSERVATION_DEFAULTS)
     assert OBSERVATION_OPTIONS == tuple(OBSERVATION_DEFAULTS)
@@ -107,7 +114,7 @@ def test_scheduled_errors_are_the_zoomed_errors_times_cos_q2_after_them():
     np.testing.assert_array_equal(scheduled[:, :27], plain[:, :27])
     np.testing.assert_array_equal(scheduled[:, 27:33], (zoomed * cos_q2).astype(np.float32))
     np.testing.assert_array_equal(scheduled[:, 33:], plain[:, 27:])
-    from sarf_gym.plant import ScaraPlant
+    from sarf_gym.physics.plant import ScaraPlant
 
     plant, gain = ScaraPlant(), np.diag([3.0, 2.0, 1.0])
     m0, m1 = plant.mass_matrix([0.0, np.pi / 2, 0.0]), plant.mass_matrix([0.0, 0.0, 0.0]) - plant.mass_matrix(

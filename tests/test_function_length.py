@@ -7,10 +7,10 @@ ROOT = Path(__file__).resolve().parents[1]
 LIMIT = 60
 #: (file, function): kept whole, each with a comment above it giving the reason
 COMPILED = {
-    ("sarf_gym/learning/gap_ekf_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
-    ("sarf_gym/learning/gap_ls_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
-    ("sarf_gym/integrator.py", "rk4_substep"),  # the single env's hot path on floats, and numba's
-    ("sarf_gym/agents/measured_step.py", "learn"),  # numba: the measured learning step in one call
+    ("sarf_gym/agents/rbf_fuzzy_vsc/gap_ekf_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
+    ("sarf_gym/agents/rbf_fuzzy_vsc/gap_ls_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
+    ("sarf_gym/physics/integrator.py", "rk4_substep"),  # the single env's hot path on floats, and numba's
+    ("sarf_gym/agents/rbf_fuzzy_vsc/measured_step.py", "learn"),  # numba: the measured learning step in one call
 }
 
 

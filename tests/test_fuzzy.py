@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sarf_gym.control import TABLE_1, FuzzyGain
+from sarf_gym.agents.fuzzy import TABLE_1, FuzzyGain
 
 
 def test_fast_path_matches_the_scikit_fuzzy_reference_inside_and_outside_the_universes():

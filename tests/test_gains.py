@@ -2,7 +2,7 @@
 
 import math
 
-from sarf_gym.evaluation.gains import NOMINAL_COUNTERPART, gains_markdown, learning_gains
+from sarf_gym.reporting.gains import NOMINAL_COUNTERPART, gains_markdown, learning_gains
 
 
 def rows(agent, scenario, values, start="reference", metric="rms_error_after_1s", seeds=(0,)):

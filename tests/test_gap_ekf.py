@@ -4,8 +4,8 @@ the printed one; the compiled step equals the numpy reference."""
 import numpy as np
 import pytest
 
-from sarf_gym.learning import GapEkfRBF
-from sarf_gym.learning.gap_ekf_step import numba_available
+from sarf_gym.agents.rbf_fuzzy_vsc import GapEkfRBF
+from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import numba_available
 
 
 def target(x):
@@ -113,7 +113,7 @@ def test_numba_step_equals_the_numpy_reference():
 @pytest.mark.skipif(not numba_available(), reason="numba not installed")
 @pytest.mark.parametrize("n", [0, 1, 4, 37])
 def test_the_compiled_prediction_equals_the_numpy_reference(n):
-    from sarf_gym.learning.gap_ekf_step import compiled_predict, predict_numpy
+    from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import compiled_predict, predict_numpy
 
     rng = np.random.default_rng(n)
     cap, nx, ny = 40, 6, 3

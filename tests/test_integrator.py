@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sarf_gym.integrator import integrate, make_scalar_stepper, rk4_step
-from sarf_gym.plant import PAPER_PLANT
+from sarf_gym.physics.integrator import integrate, make_scalar_stepper, rk4_step
+from sarf_gym.physics.plant import PAPER_PLANT
 
 Q0 = np.array([0.3, -0.8, 0.2])
 QD0 = np.array([2.0, -3.0, 1.0])

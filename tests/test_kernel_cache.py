@@ -1,4 +1,4 @@
-"""The compiled kernels' on-disk cache follows every source they inline (sarf_gym.backends.compiled_kernel)."""
+"""The compiled kernels' on-disk cache follows every source they inline (sarf_gym.physics.backends.compiled_kernel)."""
 
 import os
 import subprocess
@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-from sarf_gym.backends import compiled_kernel, kernel_digest, kernel_sources  # noqa: E402
+from sarf_gym.physics.backends import compiled_kernel, kernel_digest, kernel_sources  # noqa: E402
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sarf_gym"
 
@@ -28,7 +28,7 @@ def shifted(x):
 KERNELS = """
 import numba
 
-from sarf_gym.backends import compiled_kernel
+from sarf_gym.physics.backends import compiled_kernel
 from kernelpkg import callee
 
 
@@ -99,7 +99,7 @@ def test_a_file_edited_after_its_import_does_not_key_the_old_code(tmp_path):
 
 
 def test_the_digest_is_the_same_in_every_process():
-    code = ("from sarf_gym.agents import measured_step; from sarf_gym.backends import kernel_digest; "
+    code = ("from sarf_gym.agents.rbf_fuzzy_vsc import measured_step; from sarf_gym.physics.backends import kernel_digest; "
             "print(kernel_digest(measured_step.learn.py_func))")
     digests = {_run(Path.cwd(), code, PYTHONHASHSEED=str(seed))[0] for seed in (0, 1, 2)}
     assert len(digests) == 1  # else every process would compile the kernel anew
@@ -116,14 +116,14 @@ def test_the_digest_follows_code_and_frozen_values_not_lines():
 
 
 def test_the_measured_step_is_keyed_on_the_modules_it_inlines():
-    from sarf_gym.agents import measured_step
+    from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     names = {path.relative_to(PACKAGE).as_posix() for path in kernel_sources(measured_step.learn.py_func)}
     assert names == {"agents/measured_step.py", "agents/measured_signal.py", "learning/gap_ekf_step.py"}
 
 
 def test_kernel_sources_stay_within_the_top_level_package():
-    from sarf_gym.integrator import rk4_substep
+    from sarf_gym.physics.integrator import rk4_substep
 
     def stepped(x):  # this test module is its own top-level package: sarf_gym is outside it
         return rk4_substep(x)

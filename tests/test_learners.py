@@ -5,8 +5,8 @@ least-squares learner promises (its amplitudes are the ridge fit of its kept sam
 import numpy as np
 import pytest
 
-from sarf_gym.learning import GapEkfRBF, GapLsRBF
-from sarf_gym.learning.gap_ekf_step import numba_available
+from sarf_gym.agents.rbf_fuzzy_vsc import GapEkfRBF, GapLsRBF
+from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import numba_available
 
 LEARNERS = {
     "paper": (GapEkfRBF, dict(gamma=0.997)),

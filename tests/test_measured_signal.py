@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 
 from sarf_gym import agents
-from sarf_gym.agents import measured_signal
-from sarf_gym.agents.rbf_fuzzy_vsc import _F_MAP, _G_MAP, _MEASURED_CONSTANTS, _NO_PRIOR
-from sarf_gym.backends import numba_available
+from sarf_gym.agents.rbf_fuzzy_vsc import _F_MAP, _G_MAP, _MEASURED_CONSTANTS, _NO_PRIOR, measured_signal
 from sarf_gym.evaluation import make_eval_env
+from sarf_gym.physics.backends import numba_available
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba not installed")
 

@@ -7,9 +7,9 @@ import pytest
 
 from sarf_gym import agents
 from sarf_gym.agents.model_terms import ModelTerms
-from sarf_gym.backends import numba_available
 from sarf_gym.evaluation import make_eval_env, rollout
-from sarf_gym.plant import ScaraPlant
+from sarf_gym.physics.backends import numba_available
+from sarf_gym.physics.plant import ScaraPlant
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba not installed")
 
@@ -21,7 +21,7 @@ def same_bits(a, b) -> bool:
 
 def test_the_compiled_nominal_entries_are_model_terms_bits():
     """Every entry, the sign of zero and the Coulomb step at v = 0 included, on random states and times."""
-    from sarf_gym.agents import measured_step
+    from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     rng = np.random.default_rng(5)
     plant = ScaraPlant()
@@ -42,7 +42,7 @@ def test_the_compiled_nominal_entries_are_model_terms_bits():
 
 
 def episode(scenario, start, whole: bool, monkeypatch, **kwargs):
-    from sarf_gym.agents import measured_step
+    from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     env = make_eval_env(scenario, 0, start, horizon=1.5, max_episode_steps=1500)
     agent = agents.make("rbf-fuzzy-vsc-measured", env, **kwargs)
@@ -114,7 +114,7 @@ def test_the_numpy_backend_and_privileged_training_take_no_compiled_step():
 def test_an_integer_observation_compiles_no_second_step():
     """``split_observation`` takes integer observations; the compiled step must still see float64 states
     (an int64 state would compile ``learn`` a second time, about 10 s, for the same bits)."""
-    from sarf_gym.agents import measured_step
+    from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     env = make_eval_env("paper-disturbed", 0, "reference")
     agent = agents.make("rbf-fuzzy-vsc-measured", env)

@@ -73,8 +73,8 @@ def test_a_policy_trained_elsewhere_runs_in_the_benchmark(tmp_path):
 
 @pytest.mark.slow(sample=True)
 def test_an_rl_agent_trained_from_a_copied_yaml_is_found_by_its_label(tmp_path, monkeypatch):
-    from sarf_gym import training
     from sarf_gym.evaluation import cli
+    from sarf_gym.rl import training
 
     copy, train, evaluate = [shlex.split(line) for line in section_blocks()[1][1].splitlines()]
     assert copy[0] == "cp" and train[:2] == ["python", "agents/train.py"] and evaluate[:2] == ["python", "baselines/evaluate.py"]

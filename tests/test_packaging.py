@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 CORE_MODULES = ["sarf_gym", "sarf_gym.envs.scara_rrp", "sarf_gym.envs.scara_rrp_vector", "sarf_gym.agents",
-                "sarf_gym.evaluation", "sarf_gym.evaluation.cli", "sarf_gym.wrappers"]
+                "sarf_gym.evaluation", "sarf_gym.evaluation.cli", "sarf_gym.rl.wrappers"]
 
 
 def test_the_core_package_imports_neither_sb3_nor_torch_nor_matplotlib_nor_ray():
@@ -23,7 +23,7 @@ def test_the_core_package_imports_neither_sb3_nor_torch_nor_matplotlib_nor_ray()
 
 def test_the_figures_use_no_pyplot_and_select_no_backend():
     code = ("import sys, matplotlib\nmatplotlib.use = None  # any call at import would fail\n"
-            "import sarf_gym.evaluation.figures\nprint('matplotlib.pyplot' in sys.modules)")
+            "import sarf_gym.reporting.figures\nprint('matplotlib.pyplot' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
 
@@ -31,7 +31,7 @@ def test_the_figures_use_no_pyplot_and_select_no_backend():
 def test_a_missing_optional_dependency_names_the_pip_command(monkeypatch):
     from gymnasium.error import DependencyNotInstalled
 
-    from sarf_gym.optional import require
+    from sarf_gym._utils.optional import require
 
     with pytest.raises(DependencyNotInstalled, match=r"pip install 'sarf-gym\[rl\]'"):
         require("no_such_module_for_sarf", "rl", "Training")

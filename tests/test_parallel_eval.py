@@ -10,7 +10,7 @@ import pytest
 from sarf_gym import agents
 from sarf_gym.evaluation import cli, make_eval_env
 from sarf_gym.evaluation.benchmark import Episode, build_agent, episodes, kept_episodes, run_episode, run_episodes, serial_runner
-from sarf_gym.evaluation.report import HEADLINE
+from sarf_gym.reporting.report import HEADLINE
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "agents" / "models"
@@ -120,8 +120,8 @@ def test_kept_episodes_are_the_first_seed_and_first_trained_seed_of_each_group()
 
 
 def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
-    from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation import make_eval_env, rollout
+    from sarf_gym.rl.sb3_agent import SB3Agent
 
     path = MODELS / "ppo-residual-smc-sat" / "randomised" / "seed0"
     episode = Episode("ppo-residual-smc-sat", str(path), "noisy", "reference", 1)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from sarf_gym.plant import PAPER_PLANT, ScaraPlant
+from sarf_gym.physics.plant import PAPER_PLANT, ScaraPlant
 
 rng = np.random.default_rng(12345)
 Q = rng.uniform(-4, 4, size=(200, 3))
@@ -172,7 +172,7 @@ def test_power_balance_with_friction_and_torque():
 
 
 def test_torques_along_the_paper_reference_have_the_documented_size():
-    from sarf_gym.trajectories import paper_reference
+    from sarf_gym.tasks.references import paper_reference
 
     t = np.linspace(0.0, 5.0, 5001)
     q, qd, qdd = paper_reference().evaluate(t)

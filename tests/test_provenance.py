@@ -1,9 +1,9 @@
-"""sarf_gym.provenance: the commit that outputs are stamped with, and whether the checkout was modified."""
+"""sarf_gym._utils.provenance: the commit that outputs are stamped with, and whether the checkout was modified."""
 
 import os
 import subprocess
 
-from sarf_gym.provenance import git_commit
+from sarf_gym._utils.provenance import git_commit
 
 
 def test_commit_and_dirty_flag_of_a_checkout(tmp_path):
@@ -30,7 +30,7 @@ def test_outside_a_checkout_the_commit_is_unknown(tmp_path):
 
 
 def test_the_machine_names_its_cpu():
-    from sarf_gym import provenance
+    from sarf_gym._utils import provenance
 
     model = provenance.cpu_model()
     assert model and model in provenance.machine() and f"{os.cpu_count()} CPUs" in provenance.machine()

@@ -22,7 +22,7 @@ import sarf_gym  # noqa: F401
 
 pytest.importorskip("stable_baselines3")
 
-from sarf_gym.agents.rl import SB3Agent  # noqa: E402
+from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[1] / "agents" / "models"
 AGENTS = {label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"

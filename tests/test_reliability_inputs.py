@@ -21,7 +21,7 @@ import sarf_gym  # noqa: F401
 from sarf_gym import agents
 from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-from sarf_gym.trajectories import SineFamily
+from sarf_gym.tasks.references import SineFamily
 
 ROOT = Path(__file__).resolve().parents[1]
 NAN, INF = float("nan"), float("inf")
@@ -86,7 +86,7 @@ ENV_OPTIONS = [
     ("position_limit=1e39", lambda: make(position_limit=1e39), "position_limit must be a finite number > 0 and <= 3.4028234663852886e+38, got 1e+39"),
     ("velocity_limit=1e300", lambda: make(velocity_limit=1e300), "got 1e+300"),
     ("velocity_limit=0", lambda: make(velocity_limit=0), "velocity_limit must be a finite number > 0"),
-    ("plant='paper'", lambda: make(plant="paper"), "plant must be a sarf_gym.plant.ScaraPlant, got str"),
+    ("plant='paper'", lambda: make(plant="paper"), "plant must be a sarf_gym.physics.plant.ScaraPlant, got str"),
     ("scenario='mars'", lambda: make(scenario="mars"), "unknown scenario 'mars'"),
     ("render_mode='x'", lambda: ScaraRRPEnv(render_mode="x"), "got 'x'"),
     ("unknown option", lambda: make(dtt=1), "unknown option(s) ['dtt']"),
@@ -316,7 +316,7 @@ LOAD_CASES = [
 
 @pytest.mark.parametrize("what, algo, meta, replace, named", LOAD_CASES, ids=[c[0] for c in LOAD_CASES])
 def test_a_bad_saved_agent_is_refused_naming_the_file_and_value(saved, tmp_path, what, algo, meta, replace, named):
-    from sarf_gym.agents.rl import SB3Agent
+    from sarf_gym.rl.sb3_agent import SB3Agent
 
     path = copy_agent(saved[algo], tmp_path / "agent", **(meta or {}))
     if replace is not None:
@@ -327,7 +327,7 @@ def test_a_bad_saved_agent_is_refused_naming_the_file_and_value(saved, tmp_path,
 
 
 def test_load_takes_sb3s_order_and_the_old_one_with_a_warning(saved):
-    from sarf_gym.agents.rl import SB3Agent
+    from sarf_gym.rl.sb3_agent import SB3Agent
 
     env = make()
     new = SB3Agent.load(saved["td3"], env=env)
@@ -407,7 +407,7 @@ TRAIN = [
 
 @pytest.mark.parametrize("argv, named", TRAIN, ids=[" ".join(a) for a, _ in TRAIN])
 def test_training_cli_refuses_bad_arguments_before_any_work(argv, named, capsys, monkeypatch):
-    training = pytest.importorskip("sarf_gym.training")
+    training = pytest.importorskip("sarf_gym.rl.training")
     monkeypatch.chdir(ROOT)
     monkeypatch.setattr(training, "train", lambda *a, **k: pytest.fail("work started"))
     with pytest.raises(SystemExit) as info:
@@ -429,7 +429,7 @@ ALGO_KWARGS = [
 
 @pytest.mark.parametrize("what, algo, entries, named", ALGO_KWARGS, ids=[row[0] for row in ALGO_KWARGS])
 def test_a_yamls_algorithm_arguments_are_checked_against_the_constructor(what, algo, entries, named):
-    training = pytest.importorskip("sarf_gym.training")
+    training = pytest.importorskip("sarf_gym.rl.training")
     kwargs = training.split_hyperparams({"n_timesteps": 100, **entries}, algo)[0]
     with pytest.raises(ValueError) as info:
         training.check_algo_kwargs(algo, kwargs, "x.yml")
@@ -437,7 +437,7 @@ def test_a_yamls_algorithm_arguments_are_checked_against_the_constructor(what, a
 
 
 def test_smooth_ppo_takes_ppos_arguments_and_its_own():
-    training = pytest.importorskip("sarf_gym.training")
+    training = pytest.importorskip("sarf_gym.rl.training")
     kwargs = training.split_hyperparams({"n_timesteps": 100, "n_epochs": 5, "policy_smoothness": {}}, "ppo")[0]
     assert training.model_class("ppo", kwargs).__name__ == "SmoothPPO"
     training.check_algo_kwargs("ppo", kwargs, "x.yml")
@@ -456,7 +456,7 @@ def yaml_commands() -> list[list[str]]:
 
 @pytest.mark.parametrize("argv", yaml_commands(), ids=" ".join)
 def test_every_committed_yaml_passes_the_training_cli_checks(argv, monkeypatch):
-    training = pytest.importorskip("sarf_gym.training")
+    training = pytest.importorskip("sarf_gym.rl.training")
     calls = []
     monkeypatch.setattr(training, "train", lambda *a, **k: calls.append(k["hyperparams"]))
     assert training.main(argv, root=ROOT) == 0 and len(calls) == 1
@@ -502,8 +502,8 @@ SWEEP = [
 @pytest.mark.parametrize("argv, named", SWEEP, ids=[" ".join(a) for a, _ in SWEEP])
 def test_sweep_cli_refuses_bad_arguments_before_any_work(argv, named, tmp_path, capsys, monkeypatch):
     """A usage error (exit 2) naming the value, before the sweep's state is written or Ray is contacted."""
-    pytest.importorskip("sarf_gym.training")
-    from sarf_gym import sweep
+    pytest.importorskip("sarf_gym.rl.training")
+    from sarf_gym.rl import sweep
 
     monkeypatch.setattr(sweep, "connect", lambda *a, **k: pytest.fail("Ray contacted"))
     monkeypatch.setattr(sweep, "_make_tuner", lambda *a, **k: pytest.fail("Tune started"))
@@ -518,8 +518,8 @@ def test_sweep_cli_refuses_bad_arguments_before_any_work(argv, named, tmp_path, 
 
 
 def test_a_sweep_name_that_holds_another_sweep_is_a_usage_error_and_changes_nothing(tmp_path, capsys, monkeypatch):
-    pytest.importorskip("sarf_gym.training")
-    from sarf_gym import sweep
+    pytest.importorskip("sarf_gym.rl.training")
+    from sarf_gym.rl import sweep
 
     monkeypatch.setattr(sweep, "connect", lambda *a, **k: pytest.fail("Ray contacted"))
     common = ["--storage", str(tmp_path / "storage"), "--out", str(tmp_path / "models"), "--name", "mine"]

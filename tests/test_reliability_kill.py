@@ -1,8 +1,8 @@
 """SIGKILL the evaluation CLI (a subprocess) at every step of its commit, and at random instants of its
 run, and check that the result set is entirely old or entirely new, that after recovery (what the next
-run does first) the README section matches it, and that no staging is left.
+run does first) it still is, that nothing outside the result directory changed, and that no staging is left.
 
-The subprocess runs ``cli.main(..., readme=README)`` with the commit's file operations counted (writes,
+The subprocess runs ``cli.main(...)`` with the commit's file operations counted (writes,
 fsyncs, renames, the exchange, unlinks, removals made by :mod:`sarf_gym.evaluation.transaction`); it
 kills itself just before or just after operation K. The old set is ``pd`` without figures, the new one
 ``computed-torque`` and ``smc-sat`` with figures, so that a mix of the two is visible in every file.
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sarf_gym.evaluation import readme, transaction
+from sarf_gym.evaluation import transaction
 
 ROOT = Path(__file__).resolve().parents[1]
 OLD = ["--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures"]
@@ -35,6 +35,7 @@ NEW_FILES = {"metrics.csv", "summary.md", "README.md", "figures/summary_referenc
              "figures/compare_paper-nominal_reference_error.png",
              "figures/compare_paper-nominal_reference_torque.png"}
 COUNTS = {"kills": 0}
+PROJECT_README = "# project\n\nprose that no run rewrites\n"
 
 DRIVER = r'''
 import os, shutil, signal, sys, json
@@ -64,7 +65,7 @@ for module, name in ((os, "rename"), (os, "replace"), (shutil, "rmtree")):
     setattr(module, name, counted(name, getattr(module, name), True))
 Path.unlink = counted("unlink", Path.unlink, True)
 root = Path(sys.argv[1])
-code = cli.main(sys.argv[2:], root=root, readme=root / "README.md")
+code = cli.main(sys.argv[2:], root=root)
 print(json.dumps({"operations": count[0]}))
 sys.exit(code)
 '''
@@ -97,13 +98,12 @@ def which_set(root: Path, old: dict) -> str:
 
 def check_after_recovery(root: Path, old: dict) -> str:
     """Old or new right after the kill; after recovery still old or new (a journaled commit rolls forward
-    from old to new, never back), with the README section matching the set."""
+    from old to new, never back); the project's README beside it is never touched."""
     before = which_set(root, old)
-    transaction.recover(root / "results", root / "README.md")  # what the next run does first
+    transaction.recover(root / "results")  # what the next run does first
     kind = which_set(root, old)
     assert (before, kind) in (("old", "old"), ("old", "new"), ("new", "new"))
-    page = (root / "README.md").read_text()
-    assert readme.results_section(root / "results") in page  # the README section matches the set
+    assert (root / "README.md").read_text() == PROJECT_README  # a run writes its result directory only
     assert sorted(p.name for p in root.iterdir()) == ["README.md", "results"], sorted(p.name for p in root.iterdir())
     COUNTS["kills"] += 1
     return kind
@@ -111,9 +111,9 @@ def check_after_recovery(root: Path, old: dict) -> str:
 
 @pytest.fixture(scope="module")
 def old_state(tmp_path_factory):
-    """A directory with a README (with the markers) and the old result set committed with it."""
+    """A directory with a project README and the old result set."""
     root = tmp_path_factory.mktemp("old")
-    (root / "README.md").write_text(f"# project\n\n{readme.BEGIN}\nnothing yet\n{readme.END}\nmore text\n")
+    (root / "README.md").write_text(PROJECT_README)
     (root / "results").mkdir()
     (root / "results" / "README.md").write_text("What each file is (hand-written).\n")
     result = run(root, OLD)

@@ -31,8 +31,8 @@ from hypothesis import strategies as st
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-from sarf_gym.scenarios import FLOAT32_MAX, REWARD_MODES, REWARD_TERMS, REWARD_WEIGHT_KEYS, SCENARIOS, START_MODES
-from sarf_gym.trajectories import REFERENCE_FAMILIES, REFERENCES
+from sarf_gym.tasks.references import REFERENCE_FAMILIES, REFERENCES
+from sarf_gym.tasks.scenarios import FLOAT32_MAX, REWARD_MODES, REWARD_TERMS, REWARD_WEIGHT_KEYS, SCENARIOS, START_MODES
 
 SOAK = os.environ.get("SARF_FUZZ") == "soak"
 EXAMPLES = {"single": 3000 if SOAK else 120, "batched": 600 if SOAK else 24}

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import sarf_gym  # noqa: F401
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-from sarf_gym.wrappers import BatchedResidualAction, ResidualAction
+from sarf_gym.rl.sb3_agent import SB3Agent
+from sarf_gym.rl.wrappers import BatchedResidualAction, ResidualAction
 
 
 class _LinearPolicy:
@@ -69,7 +69,7 @@ def test_ramp_needs_the_batched_wrapper_and_a_bool():
 def test_a_holds_residuals_are_the_one_step_formula_at_each_step(ramp, dtype, shape):
     """The residuals of a hold, computed at its decision, equal to the bit what each step of it computed
     before (``residual``, or ``from + (residual - from) x float32((k + 1) / repeat)``)."""
-    from sarf_gym.wrappers import hold_residuals
+    from sarf_gym.rl.wrappers import hold_residuals
 
     rng = np.random.default_rng(2)
     for _ in range(50):

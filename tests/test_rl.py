@@ -13,9 +13,9 @@ from stable_baselines3 import PPO
 
 import sarf_gym  # noqa: F401
 from sarf_gym import agents
-from sarf_gym.agents.rl import SB3Agent, find_saved_agents, load_metadata
 from sarf_gym.evaluation import make_eval_env, rollout
-from sarf_gym.wrappers import ActionRepeat, ResidualAction
+from sarf_gym.rl.sb3_agent import SB3Agent, find_saved_agents, load_metadata
+from sarf_gym.rl.wrappers import ActionRepeat, ResidualAction
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,7 +29,7 @@ def load_script(rel, name):
 
 @pytest.fixture(scope="module")
 def train_module():
-    from sarf_gym import training
+    from sarf_gym.rl import training
 
     return training
 
@@ -108,7 +108,7 @@ def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_modu
     assert meta["train_env_kwargs"]["dt"] == pytest.approx(0.01) and meta["train_env_kwargs"]["substeps"] == 10
     assert paths["batched"].parts[-3] == "ppo-batched"
     kwargs, repeat = train_module.batched_env_kwargs({"scenario": "payload", "start": "random"},
-                                                     [("sarf_gym.wrappers.ActionRepeat", {"repeat": 10})])
+                                                     [("sarf_gym.rl.wrappers.ActionRepeat", {"repeat": 10})])
     held = ActionRepeat(gym.make("ScaraRRP-v0", scenario="payload", start="reference"), repeat=10)
     coarse = gym.make("ScaraRRP-v0", **{**kwargs, "start": "reference"})
     held.reset(seed=0)
@@ -144,7 +144,7 @@ def test_labels_cannot_shadow_other_agents(train_module, trained):
 
 
 def test_a_yamls_label_is_its_file_name_without_the_yaml_suffix():
-    from sarf_gym.training import yaml_label
+    from sarf_gym.rl.training import yaml_label
 
     assert yaml_label("notes/wide/ppo-wide-curv0.25.yml") == "ppo-wide-curv0.25"  # was cut at the first dot
     assert yaml_label("a/ppo-x.yaml") == "ppo-x"
@@ -256,7 +256,7 @@ def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, i
 
 
 def _integral_of_decisions(decision_obs):
-    from sarf_gym.features import error_integral_step, integral_decay
+    from sarf_gym.tasks.features import error_integral_step, integral_decay
 
     u, out = np.zeros(3), []
     for obs in decision_obs:
@@ -313,7 +313,7 @@ def test_an_agent_with_a_memory_computes_what_its_training_env_observed(option, 
 
 @pytest.mark.parametrize("option", ["observe_error_integral", "observe_velocity_change"])
 def test_a_per_step_memory_under_an_action_repeat_trains_only_on_the_batched_env(tmp_path, option):
-    from sarf_gym.training import train
+    from sarf_gym.rl.training import train
 
     overrides = {"env_kwargs": {"scenario": "randomised", "tracking_features": True, option: True}}
     with pytest.raises(ValueError, match=f"{option} with an action repeat of 10 trains only on the batched env"):
@@ -351,9 +351,9 @@ def test_batched_residual_steps_as_single_envs_with_residual_and_action_repeat()
     ActionRepeat(ResidualAction(env)): observations, summed rewards, dones, final observations."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from sarf_gym.envs.sb3 import SB3VecEnv
     from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
-    from sarf_gym.wrappers import BatchedResidualAction
+    from sarf_gym.rl.vec_env import SB3VecEnv
+    from sarf_gym.rl.wrappers import BatchedResidualAction
 
     n, kw = 3, {"scenario": "randomised", "horizon": 0.3, "tracking_features": True, "reward": "log"}
     ours = SB3VecEnv(BatchedResidualAction(ScaraRRPVectorEnv(n, autoreset_mode="same_step", **kw), base="smc-sat",
@@ -386,8 +386,8 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
     (tmp_path / "tiny-tracking.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
     residual = {**hp, "env_kwargs": {**hp["env_kwargs"], "observe_previous_action": False},
-                "env_wrapper": [{"sarf_gym.wrappers.ResidualAction": {"base": "smc-sat", "scale": 0.05}},
-                                {"sarf_gym.wrappers.ActionRepeat": {"repeat": 10}}]}
+                "env_wrapper": [{"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat", "scale": 0.05}},
+                                {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}}]}
     (tmp_path / "tiny-residual.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": residual}))
     out = tmp_path / "models"
     paths = [train_module.train("ppo", hyperparams=str(tmp_path / f"{name}.yml"), timesteps=256, batched=True,
@@ -418,7 +418,7 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
 
 
 def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path):
-    from sarf_gym.evaluation.learning_curves import load_learning_curves, write_learning_curve_figures
+    from sarf_gym.reporting.learning_curves import load_learning_curves, write_learning_curve_figures
 
     hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
@@ -445,7 +445,7 @@ def test_the_evaluation_forward_gives_predicts_bits(trained, which):
     past ``VecNormalize.normalize_obs``): it must give the same bits as SB3's own (the reference), for every
     algorithm (squashed and clipped action spaces), on the
     observations of a real episode (normalised: float64) and on far ones (clipped actions)."""
-    from sarf_gym.agents.rl import deterministic_action, frozen_normalization, mean_action_forward
+    from sarf_gym.rl.sb3_agent import deterministic_action, frozen_normalization, mean_action_forward
 
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.3, max_episode_steps=300)
     paths = _committed_models() if which == "committed" else [trained[1][which]]
@@ -490,7 +490,7 @@ def test_a_normalised_agent_acts_the_same_before_its_first_reset(trained):
 def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extractor():
     import warnings
 
-    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
+    from sarf_gym.rl.sb3_agent import deterministic_action, mean_action_forward
 
     model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"share_features_extractor": False},
                 device="cpu", seed=0)
@@ -505,11 +505,11 @@ def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extra
 @pytest.mark.parametrize("activation, plain", [("Tanh", True), ("ReLU", True), ("ELU", False)])
 def test_the_evaluation_forward_runs_plain_mlps_as_functional_ops_and_others_as_modules(activation, plain):
     """An MlpPolicy of Linear and Tanh/ReLU layers takes the functional path; any other layer keeps the modules.
-    Both give predict's bits, and the functional path gives the modules' gradients (``sarf_gym.smoothness``
+    Both give predict's bits, and the functional path gives the modules' gradients (``sarf_gym.rl.smoothness``
     trains through it)."""
     import torch as th
 
-    from sarf_gym.agents.rl import deterministic_action, mean_action_forward
+    from sarf_gym.rl.sb3_agent import deterministic_action, mean_action_forward
 
     model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"activation_fn": getattr(th.nn, activation)},
                 device="cpu", seed=0)
@@ -531,7 +531,7 @@ def test_the_evaluation_forward_runs_plain_mlps_as_functional_ops_and_others_as_
 
 def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):
     """make_batched's rule at the command line: pd has no vectorised act and runs one per arm."""
-    from sarf_gym.training import main
+    from sarf_gym.rl.training import main
 
     assert main(["--algo", "ppo", "--residual", "pd", "--batched", "--timesteps", "64", "--eval-freq", "1000000",
                  "--no-progress-bar", "--out", str(tmp_path)], root=tmp_path) == 0

@@ -1,4 +1,4 @@
-"""The CAPS smoothness phase of PPO (sarf_gym.smoothness): its pairs, its loss, what it changes, what it
+"""The CAPS smoothness phase of PPO (sarf_gym.rl.smoothness): its pairs, its loss, what it changes, what it
 refuses, and that a model trained with it saves and loads as a plain PPO model."""
 
 import json
@@ -12,9 +12,9 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
-from sarf_gym.smoothness import PolicySmoothness, SmoothPPO, consecutive_steps, smoothness_loss, temporal_pairs
+from sarf_gym.rl.sb3_agent import SB3Agent
+from sarf_gym.rl.smoothness import PolicySmoothness, SmoothPPO, consecutive_steps, smoothness_loss, temporal_pairs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,7 +115,7 @@ def _tiny_yaml(tmp_path, smoothness) -> str:
 
 
 def test_a_bad_or_misplaced_setting_stops_training_before_anything_is_built(tmp_path):
-    from sarf_gym.training import train
+    from sarf_gym.rl.training import train
 
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['weight'\]"):
         train("ppo", hyperparams=_tiny_yaml(tmp_path, {"weight": 1.0}), timesteps=64, batched=True,
@@ -127,7 +127,7 @@ def test_a_bad_or_misplaced_setting_stops_training_before_anything_is_built(tmp_
 
 
 def test_training_with_the_phase_is_seeded_and_saves_a_plain_ppo_model(tmp_path):
-    from sarf_gym.training import train
+    from sarf_gym.rl.training import train
 
     yml = _tiny_yaml(tmp_path, {"temporal": 1.0, "spatial": 0.5, "sigma": 0.05})
     paths = [train("ppo", hyperparams=yml, timesteps=128, batched=True, out=tmp_path / name, eval_freq=10**9,
@@ -149,7 +149,7 @@ def test_training_with_the_phase_is_seeded_and_saves_a_plain_ppo_model(tmp_path)
 
 
 def test_the_yaml_key_picks_the_class():
-    from sarf_gym.training import model_class
+    from sarf_gym.rl.training import model_class
 
     assert model_class("ppo", {"policy_smoothness": PolicySmoothness()}) is SmoothPPO
     assert model_class("ppo", {}) is PPO
@@ -226,7 +226,7 @@ def test_the_curvature_phase_straightens_consecutive_actions():
 def test_the_phase_passes_each_triple_in_order(monkeypatch):
     """The loss gets (s_t, s_t+1, s_t+2) of one run row for row: a swapped or repeated step would still
     smooth, so the wiring is checked itself."""
-    import sarf_gym.smoothness as smoothness
+    import sarf_gym.rl.smoothness as smoothness
 
     model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
                       policy_smoothness={"temporal": 0.0, "curvature": 1.0})
@@ -258,7 +258,7 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     metadata says which, and an agent whose inputs differ is refused by name, before anything is saved."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from sarf_gym.training import _setup, main, make_training_venv, model_class, train, warm_start
+    from sarf_gym.rl.training import _setup, main, make_training_venv, model_class, train, warm_start
 
     first = train("ppo", hyperparams=_tiny_yaml(tmp_path, None), timesteps=128, batched=True, out=tmp_path / "a",
                   eval_freq=10**9, progress_bar=False, root=tmp_path)

@@ -1,4 +1,4 @@
-"""A search that starts from a committed YAML (sarf_gym.sweep: --yaml, --batched, --evaluate-yaml)."""
+"""A search that starts from a committed YAML (sarf_gym.rl.sweep: --yaml, --batched, --evaluate-yaml)."""
 
 import json
 from pathlib import Path
@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from test_cluster import in_namespace, load_agent, needs_namespace
 
-from sarf_gym.sweep import (
+from sarf_gym.rl.sweep import (
     SEARCH_SPACES,
     build_parser,
     main,
@@ -16,7 +16,7 @@ from sarf_gym.sweep import (
     tuning_entry,
     yaml_point,
 )
-from sarf_gym.training import load_hyperparams
+from sarf_gym.rl.training import load_hyperparams
 
 
 def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():

@@ -65,7 +65,7 @@ def test_a_one_neuron_tracker_prints_paper_like_columns_and_learns_nothing():
 
 
 def test_table2_inputs_keep_what_table2_reads_and_send_nothing_else():
-    from sarf_gym.evaluation.report import table2_file, table2_inputs
+    from sarf_gym.reporting.report import table2_file, table2_inputs
 
     unlearned = FakeTrajectory()
     unlearned.extras = {}  # a classical agent: no frozen scores

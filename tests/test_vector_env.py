@@ -10,9 +10,9 @@ import pytest
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv, observe, observe_compiled
-from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
-from sarf_gym.scenarios import make_config
-from sarf_gym.task import inertia_constants
+from sarf_gym.physics.integrator import advance_arms, advance_arms_compiled, constants_rows
+from sarf_gym.tasks.cost import inertia_constants
+from sarf_gym.tasks.scenarios import make_config
 
 BACKENDS = ["numba", "numpy"]
 
@@ -390,7 +390,7 @@ def test_sb3_trains_ppo_on_the_batched_env():
     from stable_baselines3.common.env_checker import check_env  # noqa: F401
     from stable_baselines3.common.vec_env import VecEnv
 
-    from sarf_gym.envs.sb3 import make_sb3_vec_env
+    from sarf_gym.rl.vec_env import make_sb3_vec_env
 
     torch.set_num_threads(1)
     venv = make_sb3_vec_env(4, start="random", horizon=0.05)
@@ -411,7 +411,7 @@ def test_sb3_vec_env_steps_as_a_dummy_vec_env_of_single_envs(kw):
     """Same observations, float32 rewards, dones, terminal observations and TimeLimit.truncated flags."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from sarf_gym.envs.sb3 import make_sb3_vec_env
+    from sarf_gym.rl.vec_env import make_sb3_vec_env
 
     n = 3
     ours = make_sb3_vec_env(n, **kw)
@@ -437,7 +437,7 @@ def test_sb3_vec_env_steps_as_a_dummy_vec_env_of_single_envs(kw):
 
 
 def test_sb3_vec_env_names_a_wrong_action_shape():
-    from sarf_gym.envs.sb3 import make_sb3_vec_env
+    from sarf_gym.rl.vec_env import make_sb3_vec_env
 
     venv = make_sb3_vec_env(2)
     venv.reset()
@@ -457,7 +457,7 @@ def test_an_overflowing_step_terminates_both_envs_alike(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_limits_up_to_float32_max_end_as_diverged_with_finite_observations(backend):
-    from sarf_gym.scenarios import FLOAT32_MAX
+    from sarf_gym.tasks.scenarios import FLOAT32_MAX
 
     kw = {"dt": 0.05, "horizon": 100.0, "position_limit": FLOAT32_MAX, "velocity_limit": FLOAT32_MAX,
           "reward_weights": {"position": 0.0, "velocity": 0.0, "torque": 1.0}, "start": "reference"}

@@ -13,7 +13,7 @@ that learn online, e.g. ``rbf-fuzzy-vsc-measured``) runs as N single agents call
 (:class:`BatchedSingleAgents`). ``tests/test_batched_agents.py`` holds row i of ``act`` to the single agent
 on arm i over whole episodes with resets: bit for bit for ``smc-dob`` and the looped agents, within 1e-12
 in torque for ``smc-sat``/``smc-sign`` (their 3x3 products go through numpy's matmul, which may round
-differently from the single agent's). The residual trainer (:class:`sarf_gym.wrappers.BatchedResidualAction`)
+differently from the single agent's). The residual trainer (:class:`sarf_gym.rl.wrappers.BatchedResidualAction`)
 runs them at 1 kHz under the held residual.
 """
 

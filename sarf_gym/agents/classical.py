@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.validation import three_non_negative, three_positive
 from sarf_gym.agents.base import Agent, split_observation
+from sarf_gym.agents.fuzzy import FuzzyGain
 from sarf_gym.agents.sliding import SlidingModeAgent
-from sarf_gym.backends import compiled_kernel, resolve_backend
-from sarf_gym.control.fuzzy import FuzzyGain
-from sarf_gym.validation import three_non_negative, three_positive
+from sarf_gym.physics.backends import compiled_kernel, resolve_backend
 
 __all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque",
            "NominalTorque"]

@@ -24,9 +24,9 @@ import math
 import numpy as np
 
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_S_SCALE
+from sarf_gym.agents.fuzzy import FuzzyGain
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.agents.sliding import SlidingModeAgent
-from sarf_gym.control.fuzzy import FuzzyGain
 
 __all__ = ["SmcDobAgent"]
 

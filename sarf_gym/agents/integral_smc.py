@@ -20,11 +20,11 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.validation import three_non_negative, three_positive
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_S_SCALE
+from sarf_gym.agents.fuzzy import FuzzyGain
 from sarf_gym.agents.model_terms import ModelTerms
-from sarf_gym.control.fuzzy import FuzzyGain
-from sarf_gym.validation import three_non_negative, three_positive
 
 __all__ = ["IntegralSmcAgent"]
 

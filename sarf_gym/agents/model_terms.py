@@ -2,7 +2,7 @@
 
 ``ScaraPlant``'s numpy methods cost a few microseconds each on 3-vectors; a 1 kHz controller that needs
 them once or twice a step spends more time there than in its own law. :class:`ModelTerms` is the same
-formulas (:mod:`sarf_gym.plant`) on floats; ``tests/test_agents.py`` holds both of its methods to the
+formulas (:mod:`sarf_gym.physics.plant`) on floats; ``tests/test_agents.py`` holds both of its methods to the
 plant's numpy methods to 1e-12.
 """
 
@@ -14,7 +14,7 @@ __all__ = ["ModelTerms"]
 
 
 class ModelTerms:
-    """The terms of one :class:`~sarf_gym.plant.ScaraPlant` (a controller's nominal model, or the true arm
+    """The terms of one :class:`~sarf_gym.physics.plant.ScaraPlant` (a controller's nominal model, or the true arm
     for a controller trained on privileged terms)."""
 
     def __init__(self, plant):

@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.validation import three_non_negative, three_positive
 from sarf_gym.agents.base import Agent, split_observation
-from sarf_gym.validation import three_non_negative, three_positive
 
 __all__ = ["SlidingModeAgent"]
 

@@ -20,9 +20,9 @@ import statistics
 import time
 
 from sarf_gym import agents
+from sarf_gym._utils.validation import description, distinct, int_argument, number_argument
 from sarf_gym.agents.model_terms import ModelTerms
 from sarf_gym.evaluation import make_eval_env
-from sarf_gym.validation import description, distinct, int_argument, number_argument
 
 __all__ = ["DEFAULT_AGENTS", "measurable", "one_episode", "measure", "main"]
 

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
-from sarf_gym.validation import description, int_argument
+from sarf_gym._utils.validation import description, int_argument
 
 __all__ = ["steps_per_second", "main"]
 

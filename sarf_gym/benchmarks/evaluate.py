@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sarf_gym.validation import description, distinct, int_argument
+from sarf_gym._utils.validation import description, distinct, int_argument
 
 __all__ = ["TIMING", "evaluate_command", "run", "untimed", "learning_agents", "floor", "main"]
 
@@ -76,8 +76,8 @@ def learning_agents(root: Path) -> list[str]:
     """The agents of the default run whose ``act`` learns within an episode: the classical agents that take
     network settings (the rbf-fuzzy-vsc family) and the trained residuals on one of them."""
     from sarf_gym import agents
-    from sarf_gym.agents.rl import load_metadata
     from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, saved_rl_agents
+    from sarf_gym.rl.sb3_agent import load_metadata
 
     learning = [name for name in CLASSICAL_AGENTS if "network" in (agents.parameters(name) or [])]
     residuals = [label for label, paths in saved_rl_agents(root / "agents" / "models").items()

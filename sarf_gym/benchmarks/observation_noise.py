@@ -17,9 +17,9 @@ import argparse
 import gymnasium as gym
 
 import sarf_gym  # noqa: F401
-from sarf_gym.backends import BACKENDS
+from sarf_gym._utils.validation import description, distinct, int_argument, positive_argument
 from sarf_gym.benchmarks.vector_env import rate
-from sarf_gym.validation import description, distinct, int_argument, positive_argument
+from sarf_gym.physics.backends import BACKENDS
 
 __all__ = ["NOISE", "rate", "main"]
 

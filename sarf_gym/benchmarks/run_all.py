@@ -19,8 +19,8 @@ import sys
 from contextlib import redirect_stdout
 from pathlib import Path
 
-from sarf_gym.provenance import git_commit, stamp
-from sarf_gym.validation import description
+from sarf_gym._utils.provenance import git_commit, stamp
+from sarf_gym._utils.validation import description
 
 __all__ = ["main", "run_benchmarks", "table", "BENCHMARKS"]
 

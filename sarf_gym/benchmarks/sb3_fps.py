@@ -1,4 +1,4 @@
-"""SB3 training FPS on ScaraRRP-v0 (as :mod:`sarf_gym.training` sets it up) next to the same algorithm and
+"""SB3 training FPS on ScaraRRP-v0 (as :mod:`sarf_gym.rl.training` sets it up) next to the same algorithm and
 hyperparameters on gymnasium's Pendulum-v1, measured in one run.
 
     python -m sarf_gym.benchmarks.sb3_fps [--steps 3000] [--algos ppo sac td3]
@@ -15,9 +15,9 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from sarf_gym.agents.rl import ALGOS  # names only: SB3 and torch are imported by main, after the arguments
-from sarf_gym.optional import require
-from sarf_gym.validation import description, distinct, int_argument
+from sarf_gym._utils.optional import require
+from sarf_gym._utils.validation import description, distinct, int_argument
+from sarf_gym.rl.sb3_agent import ALGOS  # names only: SB3 and torch are imported by main, after the arguments
 
 __all__ = ["fps", "main"]
 
@@ -63,7 +63,7 @@ def main(argv=None) -> dict:
     except ValueError as exc:
         parser.error(str(exc))
     require("torch", "rl", PURPOSE).set_num_threads(1)
-    from sarf_gym import training as train
+    from sarf_gym.rl import training as train
     results = {}
     print(f"{'algo':<5} {'ScaraRRP-v0 FPS':>16} {'Pendulum-v1 FPS':>16} {'ratio':>6}   (torch threads: 1)")
     for algo in args.algos:

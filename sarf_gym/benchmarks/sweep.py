@@ -5,7 +5,7 @@ time projected on 1, 8 and 64 machines from the per-trial costs of the committed
     python -m sarf_gym.benchmarks.sweep --no-measure  # the projection alone, with the last measured overhead
 
 Run in a checkout (or with ``root`` a directory holding ``agents/models``): the committed agents' costs are
-read from there. Measured: a 2-trial PPO grid (``sarf-sweep grid``, run as ``python -m sarf_gym.sweep`` in a
+read from there. Measured: a 2-trial PPO grid (``sarf-sweep grid``, run as ``python -m sarf_gym.rl.sweep`` in a
 temporary directory; the YAML's hyperparameters, ``--timesteps`` agent steps, one checkpoint) on a local Ray
 of 2 CPUs, started as the tests do (``unshare -n``, 127.0.0.1; needs root). A trial's overhead is Tune's
 ``time_total_s`` minus the training's own ``wall_time_s`` (worker start, imports, checkpoints, the final
@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sarf_gym.validation import description, distinct, int_argument
+from sarf_gym._utils.validation import description, distinct, int_argument
 
 __all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_trial_costs", "makespan", "measure_overhead",
            "main"]
@@ -76,7 +76,7 @@ def measure_overhead(timesteps: int) -> dict:
     if shutil.which("unshare") is None:
         raise SystemExit("unshare is not installed: Ray runs only in a loopback-only network namespace here")
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
-        sweep = [sys.executable, "-m", "sarf_gym.sweep", "grid", "--algos", "ppo", "--seeds", "0", "1",
+        sweep = [sys.executable, "-m", "sarf_gym.rl.sweep", "grid", "--algos", "ppo", "--seeds", "0", "1",
                  "--timesteps", str(timesteps), "--checkpoint-freq", str(timesteps // 2), "--eval-freq", "1000000000",
                  "--cpus", "2", "--name", "bench", "--storage", f"{tmp}/storage", "--out", f"{tmp}/models"]
         env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")} | {"RAY_USAGE_STATS_ENABLED": "0"}

@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 import sarf_gym  # noqa: F401
-from sarf_gym.optional import require
-from sarf_gym.validation import description, distinct, int_argument, positive_argument
+from sarf_gym._utils.optional import require
+from sarf_gym._utils.validation import description, distinct, int_argument, positive_argument
 
 __all__ = ["rate", "ppo_fps", "main"]
 
@@ -39,7 +39,7 @@ def rate(venv, n_envs: int, seconds: float) -> float:
 def ppo_fps(venv, timesteps: int) -> float:
     torch = require("torch", "rl", "The PPO benchmark")
     PPO = require("stable_baselines3", "rl", "The PPO benchmark").PPO
-    from sarf_gym.training import silent_logger
+    from sarf_gym.rl.training import silent_logger
 
     torch.set_num_threads(1)
     n = venv.num_envs
@@ -83,7 +83,7 @@ def main(argv=None) -> dict:
               f"{rates['numba'] / sync_rate:>7.1f} {rates['numpy'] / sync_rate:>12.1f}{note}")
 
     DummyVecEnv = require("stable_baselines3.common.vec_env", "rl", "The PPO benchmark").DummyVecEnv
-    from sarf_gym.envs.sb3 import make_sb3_vec_env
+    from sarf_gym.rl.vec_env import make_sb3_vec_env
 
     n = args.ppo_envs
     fps_batched = ppo_fps(make_sb3_vec_env(n), args.ppo_steps)

@@ -15,15 +15,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sarf_gym.backends import resolve_backend
+from sarf_gym._utils.validation import non_negative
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.features import error_integral_step, feature_bounds, integral_decay, tracking_features, velocity_memory_step
-from sarf_gym.integrator import make_scalar_stepper, saturate
-from sarf_gym.plant import ScaraPlant
-from sarf_gym.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
-from sarf_gym.task import inertia_constants, tracking_cost
-from sarf_gym.trajectories import SineFamily, fit_to_torque_limit, make_reference, paper_reference
-from sarf_gym.validation import non_negative
+from sarf_gym.physics.backends import resolve_backend
+from sarf_gym.physics.integrator import make_scalar_stepper, saturate
+from sarf_gym.physics.plant import ScaraPlant
+from sarf_gym.tasks.cost import inertia_constants, tracking_cost
+from sarf_gym.tasks.features import error_integral_step, feature_bounds, integral_decay, tracking_features, velocity_memory_step
+from sarf_gym.tasks.references import SineFamily, fit_to_torque_limit, make_reference, paper_reference
+from sarf_gym.tasks.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
 
 __all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "STEP_BUFFER", "initial_state", "check_reset_options",
            "draw_episode", "reference_bounds", "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
@@ -242,7 +242,7 @@ class ScaraRRPEnv(gym.Env):
 
     ## Description
 
-    The arm follows :mod:`sarf_gym.plant` (the paper's model, corrected: two revolute joints and a prismatic
+    The arm follows :mod:`sarf_gym.physics.plant` (the paper's model, corrected: two revolute joints and a prismatic
     one, with friction), integrated by RK4 with the torque held over each control period ``dt`` (1 ms). The
     task is to track a reference (the paper's ``q_d = 1 + sin(pi t)`` on every joint) despite friction, the
     disturbance Gamma_d = 5 sin(2t) and a mass error that the nominal model does not know. The true plant
@@ -254,7 +254,7 @@ class ScaraRRPEnv(gym.Env):
 
     ``Box(-1, 1, (3,), float32)``: normalised joint torques. ``action * torque_limit`` is applied (N m for
     joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
-    saturates; :func:`sarf_gym.integrator.saturate`); ``info["torque"]`` is what was applied. NaN/inf, a
+    saturates; :func:`sarf_gym.physics.integrator.saturate`); ``info["torque"]`` is what was applied. NaN/inf, a
     shape other than ``(3,)``, or anything but real numbers (strings, bytes, objects) raises a ValueError
     naming the value.
 
@@ -282,10 +282,10 @@ class ScaraRRPEnv(gym.Env):
     With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the
     15 above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)``
     (``feature_scales``) and the previous clipped action, computed from the 15 by
-    :func:`sarf_gym.features.tracking_features`, the function a trained agent calls itself on the standard
+    :func:`sarf_gym.tasks.features.tracking_features`, the function a trained agent calls itself on the standard
     observation at evaluation. ``observe_error_integral=True`` appends 3 more: a leaky integral of
     ``tanh(e / s_e)`` in [-1, 1] with time constant ``error_integral_time``, advanced once per step
-    (:func:`sarf_gym.features.error_integral_step`). ``invariant_positions=True`` replaces the six
+    (:func:`sarf_gym.tasks.features.error_integral_step`). ``invariant_positions=True`` replaces the six
     positions ``q``, ``q_d`` by ``cos q2, sin q2`` (23 entries before the options), what the dynamics depend
     on of them. ``scheduled_errors=True`` puts 6 more after the zoomed errors: ``tanh(e / s_e)`` and
     ``tanh(e' / s_v)`` times ``cos q2``, in which a stiffness that follows the inertia ``M(q)`` is linear.
@@ -306,7 +306,7 @@ class ScaraRRPEnv(gym.Env):
     Default weights 1, 0.01, 0.001, 0, 0, 0; ``reward_scale`` 1. The reward uses the true
     state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
     (``position``, ``velocity``, ``torque``, ``increment``, the last with the three change costs; they sum to the
-    reward up to rounding). The one definition of the cost is :func:`sarf_gym.task.tracking_cost`. A
+    reward up to rounding). The one definition of the cost is :func:`sarf_gym.tasks.cost.tracking_cost`. A
     diverged step costs that step's cost times the steps left in the episode (see Episode End), so ending
     early never pays.
 
@@ -322,7 +322,7 @@ class ScaraRRPEnv(gym.Env):
     refused before anything is drawn.
 
     Per episode, from the env's generator and in this order: the reference, when ``reference`` is a family
-    (``"random-sines"``: :class:`sarf_gym.trajectories.SineFamily`, scaled to need at most 80 % of the
+    (``"random-sines"``: :class:`sarf_gym.tasks.references.SineFamily`, scaled to need at most 80 % of the
     torque limits with the disturbances' bound on top), the masses, when ``mass_randomisation`` is not zero
     (``env.unwrapped.plant`` is then that episode's arm), then the start state.
 
@@ -357,15 +357,15 @@ class ScaraRRPEnv(gym.Env):
     ``render_mode``
         ``None``, ``"rgb_array"`` (headless) or ``"human"`` (a pygame window).
     ``scenario``
-        a name of :data:`sarf_gym.scenarios.SCENARIOS` (each with a description of what it tests), or
+        a name of :data:`sarf_gym.tasks.scenarios.SCENARIOS` (each with a description of what it tests), or
         ``None`` for the defaults; explicit options override its values.
     ``backend``
         ``"auto"`` (the default), ``"numba"`` or ``"numpy"``, by the one rule of
-        :func:`sarf_gym.backends.resolve_backend`: "numba" runs each control period's RK4 compiled
-        (:func:`sarf_gym.integrator.rk4_period_compiled`, about 5x faster), "numpy", the reference, the
+        :func:`sarf_gym.physics.backends.resolve_backend`: "numba" runs each control period's RK4 compiled
+        (:func:`sarf_gym.physics.integrator.rk4_period_compiled`, about 5x faster), "numpy", the reference, the
         same transcription on Python floats. Tests hold the two bit-equal.
     ``options``
-        every field of :class:`sarf_gym.scenarios.ScaraRRPConfig`, keyword-only (``inspect.signature``
+        every field of :class:`sarf_gym.tasks.scenarios.ScaraRRPConfig`, keyword-only (``inspect.signature``
         lists them with their defaults). Its table follows.
 
     OPTIONS_TABLE
@@ -556,7 +556,7 @@ class ScaraRRPEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _clipped_action(self, action) -> tuple[float, float, float, bool]:
-        """The action clipped by :func:`~sarf_gym.integrator.saturate` and whether a joint is at its limit, or a
+        """The action clipped by :func:`~sarf_gym.physics.integrator.saturate` and whether a joint is at its limit, or a
         ValueError naming an action that is not 3 finite real numbers."""
         # tolist() yields Python numbers in one C call (iterating yields numpy scalars: 2.5x slower); those of
         # a float32 or float64 array of shape (3,), the usual action, are floats already
@@ -626,7 +626,7 @@ class ScaraRRPEnv(gym.Env):
             return None
         self._require_reset("render()")
         if self._renderer is None:
-            from sarf_gym.rendering import ArmRenderer
+            from sarf_gym.envs.rendering import ArmRenderer
 
             lo = min(0.0, self.reference.offsets[2] - self.reference.bounds()[0][2])
             hi = self.reference.offsets[2] + self.reference.bounds()[0][2]

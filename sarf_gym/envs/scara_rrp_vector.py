@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sarf_gym.backends import resolve_backend
+from sarf_gym._utils.validation import integer
 from sarf_gym.envs.scara_rrp import (
     NOISE_BLOCK,
     ScaraRRPEnv,
@@ -34,12 +34,12 @@ from sarf_gym.envs.scara_rrp import (
     real_array,
 )
 from sarf_gym.envs.signature import with_option_signature
-from sarf_gym.features import error_integral_step, integral_decay, tracking_features
-from sarf_gym.integrator import advance_arms, advance_arms_compiled, constants_rows
-from sarf_gym.scenarios import REWARD_TERMS, make_config
-from sarf_gym.task import inertia_constants, observe, observe_compiled
-from sarf_gym.trajectories import SineFamily, sine_rows
-from sarf_gym.validation import integer
+from sarf_gym.physics.backends import resolve_backend
+from sarf_gym.physics.integrator import advance_arms, advance_arms_compiled, constants_rows
+from sarf_gym.tasks.cost import inertia_constants, observe, observe_compiled
+from sarf_gym.tasks.features import error_integral_step, integral_decay, tracking_features
+from sarf_gym.tasks.references import SineFamily, sine_rows
+from sarf_gym.tasks.scenarios import REWARD_TERMS, make_config
 
 __all__ = ["ScaraRRPVectorEnv", "observe", "observe_compiled"]
 
@@ -47,7 +47,7 @@ _INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "t
 
 
 def _select_backend(backend):
-    """``(name, advance, observe)`` of the backend :func:`~sarf_gym.backends.resolve_backend` picks."""
+    """``(name, advance, observe)`` of the backend :func:`~sarf_gym.physics.backends.resolve_backend` picks."""
     if resolve_backend(backend) == "numpy":
         return "numpy", advance_arms, observe
     return "numba", advance_arms_compiled(), observe_compiled()
@@ -85,7 +85,7 @@ class ScaraRRPVectorEnv(VectorEnv):
     The task, physics and rules of :class:`~sarf_gym.envs.scara_rrp.ScaraRRPEnv` (its docstring is the full
     spec; only what differs or is batched is said here), for ``N`` envs at once with no Python loop over
     envs in the physics. Both run the one scalar transcription of the RK4 step in
-    :mod:`sarf_gym.integrator` and the one tracking cost of :mod:`sarf_gym.task`. ``self.plant`` and
+    :mod:`sarf_gym.physics.integrator` and the one tracking cost of :mod:`sarf_gym.tasks.cost`. ``self.plant`` and
     ``self.nominal_plant`` are the single env's; ``self.plants`` and ``self.references`` hold each env's
     current arm and reference. ``tests/test_vector_env.py`` compares every observation, reward, flag and
     info entry with a ``SyncVectorEnv`` of single envs, for both backends and both autoreset modes.
@@ -128,7 +128,7 @@ class ScaraRRPVectorEnv(VectorEnv):
     Arrays with one row per env and Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``, ``qd_des``,
     ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged`` and ``reward_terms``; the
     ``(N, 3)`` entries are views of one fresh buffer per step. There is no ``privileged`` entry: use
-    :class:`sarf_gym.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]`` and ``info["qd"]``.
+    :class:`sarf_gym.physics.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]`` and ``info["qd"]``.
 
     ## Arguments
 
@@ -149,12 +149,12 @@ class ScaraRRPVectorEnv(VectorEnv):
         ``None`` only: the batched env does not render (render a single env).
     ``backend``
         ``"auto"`` (the default), ``"numba"`` or ``"numpy"``, by the one rule of
-        :func:`sarf_gym.backends.resolve_backend`: "numba" runs one compiled loop over arms
-        (:func:`sarf_gym.integrator.advance_arms_compiled`, :func:`~sarf_gym.task.observe_compiled`; about 3x
+        :func:`sarf_gym.physics.backends.resolve_backend`: "numba" runs one compiled loop over arms
+        (:func:`sarf_gym.physics.integrator.advance_arms_compiled`, :func:`~sarf_gym.tasks.cost.observe_compiled`; about 3x
         faster than "numpy" at N = 4096); "numpy", the reference, runs the same transcription on arrays of
         shape ``(N,)``. Tests hold the two bit-equal to each other and to N single envs.
     ``options``
-        every field of :class:`sarf_gym.scenarios.ScaraRRPConfig`, per env as in the single env (a reference
+        every field of :class:`sarf_gym.tasks.scenarios.ScaraRRPConfig`, per env as in the single env (a reference
         family draws each env's reference per episode, ``mass_randomisation`` each env's arm). Its table
         follows.
 

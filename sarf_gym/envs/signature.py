@@ -1,4 +1,4 @@
-"""The envs' explicit signatures and options tables, built from :class:`~sarf_gym.scenarios.ScaraRRPConfig`
+"""The envs' explicit signatures and options tables, built from :class:`~sarf_gym.tasks.scenarios.ScaraRRPConfig`
 (the one list of options), so that ``help()``, ``inspect.signature`` and IDEs that read them show every
 option with its default."""
 
@@ -8,7 +8,7 @@ import dataclasses
 import inspect
 import textwrap
 
-from sarf_gym.scenarios import ScaraRRPConfig
+from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
 __all__ = ["with_option_signature", "OPTIONS_MARKER"]
 

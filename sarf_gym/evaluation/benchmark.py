@@ -4,7 +4,7 @@ Every agent (classical, or a trained seed of an RL label) goes through the same 
 (:func:`~sarf_gym.evaluation.rollout.make_eval_env`), rollout and metrics. An episode is identified by
 ``(agent, model path, scenario, start, seed)``; its rows and trajectory depend on nothing else, so the
 episodes can run in any order and in any process: :func:`run_episodes` takes a *runner* (in this process,
-:func:`process_runner` for a pool of worker processes, or :func:`sarf_gym.cluster.ray_runner` for Ray tasks)
+:func:`process_runner` for a pool of worker processes, or :func:`sarf_gym.rl.cluster.ray_runner` for Ray tasks)
 and assembles the results in episode order, so that the output files do not depend on how they ran.
 """
 
@@ -43,7 +43,7 @@ class Episode:
 
 def saved_rl_agents(models_dir) -> dict[str, list[Path]]:
     """Trained agents under ``models_dir`` by label (nothing if the directory does not exist)."""
-    from sarf_gym.agents.rl import find_saved_agents
+    from sarf_gym.rl.sb3_agent import find_saved_agents
 
     return find_saved_agents(models_dir) if Path(models_dir).is_dir() else {}
 
@@ -66,14 +66,9 @@ def build_agent(episode: Episode, env):
     """The episode's agent for ``env`` and its trained seed ("" for a classical agent)."""
     if episode.model is None:
         return agent_registry.make(episode.agent, env), ""
-    import torch
+    from sarf_gym.rl.sb3_agent import SB3Agent, use_one_torch_thread
 
-    from sarf_gym.agents.rl import SB3Agent
-
-    # one thread, as in training: a policy this small gains nothing from more, and on a machine whose cores
-    # the workers share, torch's threads wait on each other (TD3's [256, 256] took 450 us a step, not 10)
-    if torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
+    use_one_torch_thread()
     files = Path(episode.model)
     loaded = _load_saved_agent(str(files), *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
     # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
@@ -88,8 +83,8 @@ def build_agent(episode: Episode, env):
 def _load_saved_agent(path: str, *mtimes):
     """A saved agent loaded once per process (an RL label runs on every scenario and start); the files'
     modification times are part of the key, so a retrained agent is loaded again."""
-    from sarf_gym.agents.rl import SB3Agent
     from sarf_gym.evaluation.rollout import make_eval_env
+    from sarf_gym.rl.sb3_agent import SB3Agent
 
     return SB3Agent.load(path, env=make_eval_env("paper-nominal"))
 
@@ -168,7 +163,7 @@ def process_runner(tasks, workers: int):
                          f"({type(exc).__name__}: {exc}); run with --workers 1") from exc
     context = multiprocessing.get_context("forkserver")
     # imported once by the server, not by every worker (the server starts with the first pool)
-    rl = ["sarf_gym.agents.rl", "stable_baselines3"] if any(episode.model for episode, _ in tasks) else []
+    rl = ["sarf_gym.rl.sb3_agent", "stable_baselines3"] if any(episode.model for episode, _ in tasks) else []
     context.set_forkserver_preload(["sarf_gym.evaluation.benchmark", *rl])
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(pickled,))
     try:

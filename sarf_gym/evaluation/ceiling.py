@@ -26,12 +26,12 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.validation import description
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import nominal_torque
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import make_eval_env, rollout
-from sarf_gym.scenarios import scenario_names
-from sarf_gym.validation import description
+from sarf_gym.tasks.scenarios import scenario_names
 
 __all__ = ["HeldFeedback", "ceiling"]
 

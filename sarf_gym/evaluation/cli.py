@@ -19,11 +19,10 @@ Writes (atomically: a crash leaves the previous results intact):
   beside the best pure RL agent (``results/README.md`` describes each file)
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
-with all its trained seeds. Rewriting the project README's results section is a separate step
-(:mod:`sarf_gym.evaluation.readme`) that ``python baselines/evaluate.py`` runs after a full run into
-``results/``; there, a partial selection (``--agents``, ``--scenarios``, ``--starts``, ``--seeds``,
-``--models``, ``--no-figures``) is refused without its own ``--out``, so that it cannot replace the full
-set the README quotes.
+with all its trained seeds. A run writes its output directory and nothing else. In a checkout
+(``python baselines/evaluate.py``) a partial selection (``--agents``, ``--scenarios``, ``--starts``,
+``--seeds``, ``--models``, ``--no-figures``) is refused without its own ``--out``, so that it cannot replace
+the full set in ``results/`` that the docs are built from.
 
 Where the episodes run (the outputs are the same bytes however they ran, except the timing metric):
 
@@ -51,13 +50,13 @@ import time
 from pathlib import Path
 
 from sarf_gym import agents as agent_registry
-from sarf_gym.agents.rl import check_model_file, load_metadata
-from sarf_gym.cluster import address_argument  # no ray import: the address is checked as text
-from sarf_gym.evaluation import report
+from sarf_gym._utils.provenance import git_commit
+from sarf_gym._utils.validation import distinct, int_argument
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
-from sarf_gym.provenance import git_commit
-from sarf_gym.validation import distinct, int_argument
+from sarf_gym.reporting import report
+from sarf_gym.rl.cluster import address_argument  # no ray import: the address is checked as text
+from sarf_gym.rl.sb3_agent import check_model_file, load_metadata
 
 __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
@@ -76,7 +75,7 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
 def parse_args(argv, root: Path, prog: str, full_set: bool = False):
     """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
     the value and what is allowed, without a traceback. With ``full_set`` (the checkout's main job, whose
-    ``results/`` the README quotes as the full set), a partial selection must name its own ``--out``."""
+    ``results/`` the docs are built from), a partial selection must name its own ``--out``."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--models", default=str(root / "agents" / "models"))
     models = pre.parse_known_args(argv)[0].models
@@ -144,7 +143,7 @@ def partial_selection(parser: argparse.ArgumentParser, args) -> list[str]:
 def pure_rl_labels(rl_agents: dict) -> list[str]:
     """The RL labels whose agents act alone (no residual on a classical base): the animation shows the
     best of them, since a residual's tracking is mostly its base's."""
-    from sarf_gym.agents.rl import load_metadata
+    from sarf_gym.rl.sb3_agent import load_metadata
 
     return [name for name, paths in rl_agents.items() if not load_metadata(paths[0]).get("residual")]
 
@@ -169,33 +168,28 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     return files
 
 
-def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", readme: Path | None = None,
-         full_set: bool = False) -> int:
+def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluate", full_set: bool = False) -> int:
     """Run the benchmark. ``root`` is where ``agents/models`` and ``results`` are by default (the current
     directory for the installed command, the checkout for ``python baselines/evaluate.py``). With
-    ``readme``, that file's results section is rewritten from the new set in the same commit
-    (:mod:`sarf_gym.evaluation.readme`): both change, or neither. With ``full_set`` too (the checkout's
-    main job: its README quotes the full set), only a full run into ``results/`` (whatever ``--workers`` or
-    ``--ray``) rewrites it, and a partial selection must be written elsewhere (``--out``)."""
+    ``full_set`` (the checkout's main job: the docs are built from the full set in ``results/``), a partial
+    selection must be written elsewhere (``--out``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     root = Path.cwd() if root is None else Path(root)
     args = parse_args(argv, root, prog, full_set)
-    if full_set and (args.partial or not args.into_results):
-        readme = None  # the README quotes the full set in results/, nothing else
     commit, dirty = git_commit(root)  # before the run: the code that runs, not what HEAD is by its end
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
     started = time.perf_counter()
     jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents)
     runner = None
     if args.ray is not None:
-        from sarf_gym.cluster import ray_runner
+        from sarf_gym.rl.cluster import ray_runner
 
         def runner(tasks):
             return ray_runner(tasks, args.ray, num_cpus=args.workers)
     rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=runner)
     episodes_done = time.perf_counter()
     files = output_files(rows, kept, args, provenance)
-    report.write_outputs(Path(args.out), files, readme)
+    report.write_outputs(Path(args.out), files)
     done = time.perf_counter()
     print(f"wrote {len(files)} files to {args.out} in {done - started:.0f} s ({len(jobs)} episodes in "
           f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)")

@@ -16,8 +16,8 @@ import numpy as np
 
 import sarf_gym  # noqa: F401
 from sarf_gym import agents
-from sarf_gym.validation import description
-from sarf_gym.wrappers import ActionRepeat
+from sarf_gym._utils.validation import description
+from sarf_gym.rl.wrappers import ActionRepeat
 
 __all__ = ["episode_returns", "precision_gap"]
 

@@ -146,10 +146,10 @@ def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
 def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile",
                                styles: dict | None = None):
     """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label;
-    ``styles`` as in :func:`sarf_gym.evaluation.figures.error_comparison_figure` (default: the labels')."""
+    ``styles`` as in :func:`sarf_gym.reporting.figures.error_comparison_figure` (default: the labels')."""
     from matplotlib.figure import Figure
 
-    from sarf_gym.evaluation.figures import distinct_styles
+    from sarf_gym.reporting.figures import distinct_styles
 
     fig = Figure(figsize=(9.5, max(4.5, 0.22 * len(profiles))), layout="constrained")
     ax = fig.add_subplot()

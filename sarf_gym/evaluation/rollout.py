@@ -10,7 +10,7 @@ import numpy as np
 
 import sarf_gym  # noqa: F401  (registers ScaraRRP-v0)
 from sarf_gym.envs.scara_rrp import STEP_BUFFER, ScaraRRPEnv
-from sarf_gym.scenarios import SCENARIOS
+from sarf_gym.tasks.scenarios import SCENARIOS
 
 __all__ = ["make_eval_env", "rollout", "Trajectory", "EVAL_SCENARIOS", "RANDOM_SCENARIOS", "STARTS"]
 

@@ -1,7 +1,7 @@
-"""Replacing a result set (a directory, and optionally the README section derived from it) all at once.
+"""Replacing a result set (a directory) all at once.
 
-A run that is killed at any instant leaves either the old result set or the new one, never a mix, and
-its README section matches it once the next run (or :func:`recover`) has looked at the directory.
+A run that is killed at any instant leaves either the old result set or the new one, never a mix, once the
+next run (or :func:`recover`) has looked at the directory.
 
 How (why this design, not per-file replaces or a journal alone):
 
@@ -9,30 +9,30 @@ How (why this design, not per-file replaces or a journal alone):
    (``.{name}.staging-*``, same filesystem), with the files of the old directory that no run writes
    (``README.md``, dotfiles) copied over. A kill here leaves the old set untouched; the staging is removed
    by the next run.
-2. The README text is derived from the *staged* set and written beside the README, then a journal
-   (``.{name}.journal``, written by rename, so complete or absent) records the staged directory's inode
-   and the staged README.
+2. A journal (``.{name}.journal``, written by rename, so complete or absent) records the staged
+   directory's inode.
 3. The staged directory and the output directory swap names in one ``renameat2(RENAME_EXCHANGE)`` (Linux
    3.15+, through ctypes): at every instant the output path holds one complete set. Where the kernel,
    filesystem or OS has no exchange, two renames do it and the journal covers the instant between them.
-4. The README is replaced (``os.replace``), the journal removed, the old set deleted.
+4. The journal is removed, the old set deleted.
 
-Recovery rolls forward: a journal means the new set was complete on disk, so the swap (if the output
-directory does not have the staged inode yet) and the README replace are redone; staging without a
-journal is deleted. Runs on the same output directory are serialised by an ``flock`` on its parent.
+Recovery rolls forward: a journal means the new set was complete on disk, so the swap is redone if the
+output directory does not have the staged inode yet; staging without a journal is deleted. Runs on the same
+output directory are serialised by an ``flock`` on its parent where :mod:`fcntl` exists (POSIX), else by a
+lock file made with ``O_EXCL`` beside it (Windows), so that the module imports on every platform.
 """
 
 from __future__ import annotations
 
 import ctypes
 import errno
-import fcntl
 import json
 import os
 import shutil
 import stat
 import sys
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -48,10 +48,6 @@ _RENAME_EXCHANGE = 2
 
 def _staging_prefix(out: Path) -> str:
     return f".{out.name}.staging-"
-
-
-def _readme_prefix(readme: Path, out: Path) -> str:
-    return f".{readme.name}.staging-{out.name}-"
 
 
 def _journal(out: Path) -> Path:
@@ -108,12 +104,44 @@ def _belongs_to_a_result_set(path: Path) -> bool:
 
 @contextmanager
 def _locked(directory: Path):
+    try:
+        import fcntl
+    except ImportError:  # not POSIX (Windows): a lock file instead of flock
+        with _lock_file(directory / ".sarf-results.lock"):
+            yield
+        return
     fd = os.open(directory, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
         os.close(fd)  # releases the lock
+
+
+#: How long a run waits for another run's lock file before it says so (a killed run leaves the file).
+LOCK_TIMEOUT_S = 600.0
+
+
+@contextmanager
+def _lock_file(path: Path, timeout_s: float | None = None):
+    """Exclusive while ``path`` exists: made with ``O_CREAT | O_EXCL``, which is atomic on every OS."""
+    timeout_s = LOCK_TIMEOUT_S if timeout_s is None else timeout_s
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            break
+        except FileExistsError:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{path} has been held for over {timeout_s:.0f} s: another run writes these "
+                                   "results, or a killed run left the lock file (delete it if no run is going)") from None
+            time.sleep(0.05)
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield
+    finally:
+        path.unlink(missing_ok=True)
 
 
 def _fsync(path: Path) -> None:
@@ -159,23 +187,17 @@ def _fill(staging: Path, out: Path, files: dict[str, bytes]) -> None:
     _fsync(staging)
 
 
-def commit(out: Path, files: dict[str, bytes], readme: Path | None = None) -> None:
-    """Replace the result set in directory ``out`` by ``files`` (relative path -> bytes) and, with
-    ``readme``, that file's results section by one derived from the new set, all at once (see the module
-    docstring). An exception before the swap leaves everything as it was."""
+def commit(out: Path, files: dict[str, bytes]) -> None:
+    """Replace the result set in directory ``out`` by ``files`` (relative path -> bytes) all at once (see
+    the module docstring). An exception before the swap leaves everything as it was."""
     out = Path(out).absolute()
     out.parent.mkdir(parents=True, exist_ok=True)
-    readme = None if readme is None else Path(readme).absolute()
     with _locked(out.parent):
-        _recover_locked(out, readme)
-        staging, staged_readme = None, None
+        _recover_locked(out)
+        staging = None
         try:
             staging = _stage(out, files)
-            if readme is not None:
-                staged_readme = _stage_readme(Path(readme).absolute(), staging, out)
-            journal = {"staging": staging.name, "inode": os.stat(staging).st_ino,
-                       "readme": None if readme is None else str(Path(readme).absolute()),
-                       "staged_readme": None if staged_readme is None else str(staged_readme)}
+            journal = {"staging": staging.name, "inode": os.stat(staging).st_ino}
             tmp = _journal(out).with_name(_journal(out).name + ".tmp")
             _write(tmp, json.dumps(journal).encode())
             os.replace(tmp, _journal(out))
@@ -183,22 +205,8 @@ def commit(out: Path, files: dict[str, bytes], readme: Path | None = None) -> No
         except BaseException:
             if staging is not None:
                 shutil.rmtree(staging, ignore_errors=True)
-            if staged_readme is not None:
-                staged_readme.unlink(missing_ok=True)
             raise
         _roll_forward(out, journal)
-
-
-def _stage_readme(readme: Path, staging: Path, out: Path) -> Path | None:
-    from sarf_gym.evaluation.readme import readme_text
-
-    text = readme_text(readme, staging)
-    if text is None:
-        return None
-    fd, name = tempfile.mkstemp(prefix=_readme_prefix(readme, out), dir=readme.parent)
-    os.close(fd)
-    _write(Path(name), text.encode())
-    return Path(name)
 
 
 def _roll_forward(out: Path, journal: dict) -> None:
@@ -212,36 +220,27 @@ def _roll_forward(out: Path, journal: dict) -> None:
             os.rename(staging, out)
             staging = trash
         _fsync(out.parent)
-    if journal["staged_readme"] and Path(journal["staged_readme"]).exists():
-        os.replace(journal["staged_readme"], journal["readme"])
-        _fsync(Path(journal["readme"]).parent)
     _journal(out).unlink()
     _fsync(out.parent)
     shutil.rmtree(staging, ignore_errors=True)  # now the old set
 
 
-def _recover_locked(out: Path, readme: Path | None) -> None:
+def _recover_locked(out: Path) -> None:
     journal_file = _journal(out)
     if journal_file.exists():
         _roll_forward(out, json.loads(journal_file.read_text()))
     for leftover in out.parent.glob(_staging_prefix(out) + "*"):
         shutil.rmtree(leftover, ignore_errors=True)
-    readmes = [out.parent.glob(_readme_prefix(Path("*"), out) + "*")]
-    if readme is not None:
-        readmes.append(readme.parent.glob(_readme_prefix(readme, out) + "*"))
-    for leftover in (p for found in readmes for p in found):
-        leftover.unlink(missing_ok=True)
     journal_file.with_name(journal_file.name + ".tmp").unlink(missing_ok=True)
     if out.is_dir():  # the per-file staging of earlier versions, inside the output directory
         for leftover in out.glob(".staging-*"):
             shutil.rmtree(leftover, ignore_errors=True)
 
 
-def recover(out: Path, readme: Path | None = None) -> None:
-    """Finish or undo what a killed commit to ``out`` left: roll a journaled commit forward (the result set
-    and its README), delete staging that has no journal (also a staged ``readme``). Every commit starts
-    with this."""
+def recover(out: Path) -> None:
+    """Finish or undo what a killed commit to ``out`` left: roll a journaled commit forward, delete staging
+    that has no journal. Every commit starts with this."""
     out = Path(out).absolute()
     if out.parent.is_dir():
         with _locked(out.parent):
-            _recover_locked(out, None if readme is None else Path(readme).absolute())
+            _recover_locked(out)

@@ -1,0 +1,1 @@
+"""Private helpers: argument validation, optional dependencies, provenance stamps, the old import paths."""

@@ -1,0 +1,30 @@
+# rl-baselines3-zoo format. ppo-tracking.yml with the formulation's one memory: the error integral
+# (observe_error_integral, a leaky integral of tanh(e / 0.02) with tau = 1 s, README "The environment"), the
+# same budget and settings otherwise, so that the pair measures what memory gives PPO.
+# sarf-train --algo ppo --hyperparams ppo-tracking-integral --batched --seed N
+ScaraRRP-v0:
+  n_timesteps: 450000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    reward: log
+    reward_sigma: 0.01
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0}
+    tracking_features: true
+    observe_previous_action: true
+    observe_error_integral: true
+    error_integral_time: 1.0
+  env_wrapper:
+    - sarf_gym.rl.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"

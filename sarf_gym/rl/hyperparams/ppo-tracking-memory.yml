@@ -1,0 +1,34 @@
+# rl-baselines3-zoo format. ppo-tracking-smooth.yml (the wide family, 3 s episodes, the annealed rate, the
+# variation weight 2) with one frame of memory (observe_velocity_change: q' minus the previous decision's
+# observed q'), a quarter of the starts near the reference instead of half, and the action change priced in
+# acceleration units too (acceleration_variation 1: about 5x more where the arm is light), chosen by two-seed
+# probes (notes/wide.md, last section).
+# sarf-train --algo ppo --hyperparams ppo-tracking-memory --batched --seed N --eval-freq 100000
+ScaraRRP-v0:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    reference: random-sines-wide  # offsets over -1 to 2 instead of 0.3 to 1.3
+    horizon: 3.0  # 3 s episodes instead of 5: 1.7x the starts, and so the reaches, per agent step
+    reference_start_share: 0.25  # instead of 0.5: more reaches per agent step
+    reward: log
+    reward_sigma: 0.01
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0, variation: 2.0, acceleration_variation: 1.0}
+    tracking_features: true
+    observe_previous_action: true
+    observe_velocity_change: true  # one frame of memory: q' minus the previous decision's observed q'
+  env_wrapper:
+    - sarf_gym.rl.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4  # the zoo's linear schedule: 3e-4 decaying to 0 at the end of training
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"

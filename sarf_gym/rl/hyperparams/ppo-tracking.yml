@@ -1,0 +1,28 @@
+# rl-baselines3-zoo format. The tracking formulation (README "RL agents"; notes in sarf_gym/tasks/features.py,
+# sarf_gym/tasks/cost.py): trained on the randomised scenario (random references and masses, mixed starts) with
+# tracking features and the previous action in the observation, a log reward with an increment penalty.
+# sarf-train --algo ppo --hyperparams ppo-tracking --batched --seed N
+ScaraRRP-v0:
+  n_timesteps: 450000
+  policy: MlpPolicy
+  n_envs: 4
+  env_kwargs:
+    scenario: randomised
+    reward: log
+    reward_sigma: 0.01
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0}
+    tracking_features: true
+    observe_previous_action: true
+  env_wrapper:
+    - sarf_gym.rl.wrappers.ActionRepeat:
+        repeat: 10
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
