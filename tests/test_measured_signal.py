@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from sarf_gym import agents
-from sarf_gym.agents.rbf_fuzzy_vsc import _F_MAP, _G_MAP, _MEASURED_CONSTANTS, _NO_PRIOR, measured_signal
+from sarf_gym.agents.rbf_fuzzy_vsc import measured_signal
+from sarf_gym.agents.rbf_fuzzy_vsc.controller import _F_MAP, _G_MAP, _MEASURED_CONSTANTS, _NO_PRIOR
 from sarf_gym.evaluation import make_eval_env
 from sarf_gym.physics.backends import numba_available
 
