@@ -10,7 +10,7 @@
 :mod:`sarf_gym.agents.disturbance_observer`) written on arrays, with the single agent's parameters (it
 is built from one, so defaults and checks are shared). Every other agent that needs no ``info`` (those
 that learn online, e.g. ``rbf-fuzzy-vsc-measured``) runs as N single agents called in turn
-(:class:`BatchedSingleAgents`). ``tests/test_batched_agents.py`` holds row i of ``act`` to the single agent
+(:class:`BatchedSingleAgents`). ``tests/agents/test_batched_agents.py`` holds row i of ``act`` to the single agent
 on arm i over whole episodes with resets: bit for bit for ``smc-dob`` and the looped agents, within 1e-12
 in torque for ``smc-sat``/``smc-sign`` (their 3x3 products go through numpy's matmul, which may round
 differently from the single agent's). The residual trainer (:class:`sarf_gym.rl.wrappers.BatchedResidualAction`)

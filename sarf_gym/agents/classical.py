@@ -55,7 +55,7 @@ class NominalTorque:
     one compiled call, its products through ``np.dot``, which numba sends to the OpenBLAS ``dgemv`` of scipy's
     copy (0.3.30 here) where numpy's matmul calls its own (0.3.31): they round these products alike here
     (``notes/scale/blas_dot.py``), with both pinned; another version or CPU could part them, and
-    ``tests/test_agents.py``, which holds both backends to :func:`nominal_torque` bit for bit, would say so."""
+    ``tests/agents/test_agents.py``, which holds both backends to :func:`nominal_torque` bit for bit, would say so."""
 
     def __init__(self, plant, backend: str = "auto"):
         self.a, self.b, self.c, self.m3 = float(plant.a), float(plant.b), float(plant.c), float(plant.m3)

@@ -8,7 +8,7 @@ inference, centre-average defuzzification) then reduces, exactly, to a piecewise
 of Table 1 on the grid of set peaks: that is the fast path, :func:`table_gain`, which
 :meth:`FuzzyGain.gains` runs for the three joints in one numba-compiled call (``backend="auto"``, the rule
 of :mod:`sarf_gym.physics.backends`; ``"numpy"`` runs it on Python floats, the reference that
-``tests/test_fuzzy.py`` holds the compiled one to, bit for bit).
+``tests/agents/test_fuzzy.py`` holds the compiled one to, bit for bit).
 
 :meth:`FuzzyGain.reference` evaluates eq. (33) literally from membership functions built with
 scikit-fuzzy (``skfuzzy.trimf`` on a universe, ``skfuzzy.interp_membership``) and is what the fast path

@@ -2,7 +2,7 @@
 
 ``ScaraPlant``'s numpy methods cost a few microseconds each on 3-vectors; a 1 kHz controller that needs
 them once or twice a step spends more time there than in its own law. :class:`ModelTerms` is the same
-formulas (:mod:`sarf_gym.physics.plant`) on floats; ``tests/test_agents.py`` holds both of its methods to the
+formulas (:mod:`sarf_gym.physics.plant`) on floats; ``tests/agents/test_agents.py`` holds both of its methods to the
 plant's numpy methods to 1e-12.
 """
 

@@ -566,7 +566,7 @@ class ScaraRRPEnv(gym.Env):
             a1, a2, a3 = _action_floats(action)
         # The usual case, strictly inside (-1, 1), is its own clip and puts no joint at its limit: it skips the
         # finiteness test (NaN fails every comparison) and saturate() (together ~0.7 us of a ~9 us step).
-        # tests/test_env_fast_paths.py holds this path equal to saturate() on every kind of action.
+        # tests/envs/test_env_fast_paths.py holds this path equal to saturate() on every kind of action.
         if -1.0 < a1 < 1.0 and -1.0 < a2 < 1.0 and -1.0 < a3 < 1.0:
             return a1, a2, a3, False
         if not (math.isfinite(a1) and math.isfinite(a2) and math.isfinite(a3)):

@@ -87,7 +87,7 @@ class ScaraRRPVectorEnv(VectorEnv):
     envs in the physics. Both run the one scalar transcription of the RK4 step in
     :mod:`sarf_gym.physics.integrator` and the one tracking cost of :mod:`sarf_gym.tasks.cost`. ``self.plant`` and
     ``self.nominal_plant`` are the single env's; ``self.plants`` and ``self.references`` hold each env's
-    current arm and reference. ``tests/test_vector_env.py`` compares every observation, reward, flag and
+    current arm and reference. ``tests/envs/test_vector_env.py`` compares every observation, reward, flag and
     info entry with a ``SyncVectorEnv`` of single envs, for both backends and both autoreset modes.
 
     ## Action Space

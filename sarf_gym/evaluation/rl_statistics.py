@@ -115,7 +115,7 @@ def interquartile_mean(scores: np.ndarray) -> np.float64:
     """rliable's ``aggregate_iqm`` (scipy's ``trim_mean(scores, 0.25, axis=None)``) without scipy's
     argument-checking wrapper, which took 150 of its 160 us, and 8 s of the benchmark's 2001 x 26 IQMs. The
     same operations (the same partition, the same slice, the same mean), so the same bits; NaN (or no
-    score) gives NaN, as scipy's default ``nan_policy`` does (tests/test_rl_statistics.py holds the two equal)."""
+    score) gives NaN, as scipy's default ``nan_policy`` does (tests/evaluation/test_rl_statistics.py holds the two equal)."""
     flat = np.ravel(np.asarray(scores, dtype=float))
     if flat.size == 0 or np.isnan(flat).any():
         return np.float64(np.nan)
@@ -138,7 +138,7 @@ def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: 
 def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
     """rliable's ``score_distributions`` (the fraction of ``scores`` above each tau) in one comparison: its
     ``np.vectorize`` over the taus cost 13 s of the benchmark's bootstraps. The same numbers: a count over the
-    size, as ``np.mean`` of booleans gives it (tests/test_rl_statistics.py holds the two equal)."""
+    size, as ``np.mean`` of booleans gives it (tests/evaluation/test_rl_statistics.py holds the two equal)."""
     flat = np.asarray(scores).reshape(-1, 1)
     return np.count_nonzero(flat > np.asarray(taus).reshape(1, -1), axis=0) / flat.shape[0]
 

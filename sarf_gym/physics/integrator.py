@@ -13,7 +13,7 @@ Two transcriptions of the same arithmetic:
   backend) or inside :func:`advance_arms_compiled` (the batched env's default backend). All three
   do the same IEEE operations in the same order, so they agree bit for bit where their trigonometry
   does: numba calls libm as ``math`` does, and numpy's float64 sin/cos equal libm's on the machines
-  measured so far; ``tests/test_vector_env.py`` would show a platform where they do not. At an
+  measured so far; ``tests/envs/test_vector_env.py`` would show a platform where they do not. At an
   infinite argument ``math`` raises where numpy and numba return NaN; the envs treat both as a
   non-finite state.
 
@@ -371,7 +371,7 @@ _compiled_period = None
 def rk4_period_compiled():
     """:func:`rk4_period` compiled (numba, compiled on first use, cached on disk): the single env's step with
     the ``"numba"`` backend, the same bits as on Python floats at a fifth of the time (about 1.2 us against
-    6 us a period here; ``tests/test_integrator.py`` holds the two equal)."""
+    6 us a period here; ``tests/physics/test_integrator.py`` holds the two equal)."""
     global _compiled_period
     if _compiled_period is None:
         kernel = _rebound((rk4_period,), **_jitable_physics())["rk4_period"]

@@ -1,7 +1,7 @@
 """Ray glue: connecting to a cluster (or starting a local Ray), and the benchmark's episodes as Ray tasks.
 
 Ray is the ``cluster`` extra and is imported only inside these functions: the core package, the env and
-the plain CLI paths never import it (``tests/test_cluster.py`` checks ``sys.modules``).
+the plain CLI paths never import it (``tests/rl/test_cluster.py`` checks ``sys.modules``).
 
 Addresses (``--ray`` of the benchmark, ``--address`` of the sweeps):
 

@@ -365,7 +365,7 @@ class SB3Agent(Agent):
 
 def frozen_normalization(normalizer):
     """``normalizer.normalize_obs`` (SB3's ``VecNormalize``) for one Box observation with the statistics it has
-    now: the same operations on the same values (so the same bits: ``tests/test_rl.py``), without its
+    now: the same operations on the same values (so the same bits: ``tests/rl/test_rl.py``), without its
     per-call deep copy of the observation and square root of the variance, which a 100 Hz evaluation pays
     500 times an episode. Its clip is ``minimum(maximum(.))``, which is what ``np.clip`` computes."""
     if not normalizer.norm_obs:
@@ -455,7 +455,7 @@ def _plain_mlp(policy, extractor, layers):
 
 def deterministic_action(policy, observation, device=None, forward=None) -> np.ndarray:
     """``policy.predict(observation, deterministic=True)[0]`` for one Box observation, with the same
-    operations in the same order (so the same bits: ``tests/test_rl.py`` compares them), without predict's
+    operations in the same order (so the same bits: ``tests/rl/test_rl.py`` compares them), without predict's
     per-call work that an evaluation at 100 Hz pays 500 times an episode: setting the training mode (done
     once per episode by :meth:`SB3Agent.reset`), the checks of the observation's type and shape
     (:func:`~sarf_gym.agents.base.split_observation` has checked it) and the action distribution

@@ -3,7 +3,7 @@
 :func:`step_numpy` is the reference, written with numpy array operations. :func:`step_numba` is the same
 algorithm as explicit loops compiled by numba: a step of the reference costs ~40 numpy calls (~40 us),
 the compiled one about 1 us, which is what lets the controller run its networks at 1 kHz many times
-faster than real time. ``tests/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
+faster than real time. ``tests/agents/rbf_fuzzy_vsc/test_gap_ekf.py`` holds the two to the same events and to 1e-10.
 
 Both take the network's arrays (``mu (cap, nx)``, ``sigma (cap,)``, ``a (cap, ny)``, ``p (cap, z, z)``),
 the live size ``n >= 1``, the bias unit (``bias (ny,)`` and its covariance ``pb (ny, ny)``, used only if
@@ -119,7 +119,7 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, poste
 
 
 # Kept whole (about 170 lines): numba compiles it into one kernel of ~1 us a sample; the loops transcribe
-# step_numpy line for line (tests/test_gap_ekf.py holds them to 1e-10), and helpers would add calls.
+# step_numpy line for line (tests/agents/rbf_fuzzy_vsc/test_gap_ekf.py holds them to 1e-10), and helpers would add calls.
 def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
     r_noise, q0, e_growth, e_prune, sigma_min = settings[4], settings[5], settings[6], settings[7], settings[8]

@@ -1,6 +1,6 @@
 """One sample step of :class:`~sarf_gym.agents.rbf_fuzzy_vsc.gap_ls.GapLsRBF`, in two transcriptions of the same
 arithmetic: :func:`step_numpy` (the reference, numpy operations) and :func:`step_numba` (explicit loops
-compiled by numba, about 1-3 us a step). ``tests/test_learners.py`` holds them to the same decisions
+compiled by numba, about 1-3 us a step). ``tests/agents/rbf_fuzzy_vsc/test_learners.py`` holds them to the same decisions
 and outputs.
 
 Both take the network's arrays (centres ``mu (cap, nx)``, widths ``sigma (cap,)``, output weights
@@ -81,7 +81,7 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stat
 
 
 # Kept whole (about 80 lines): numba compiles it into one kernel; it transcribes step_numpy loop for loop
-# (tests/test_learners.py holds them together).
+# (tests/agents/rbf_fuzzy_vsc/test_learners.py holds them together).
 def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
                 error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]

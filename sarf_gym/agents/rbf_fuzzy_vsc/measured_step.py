@@ -7,7 +7,7 @@ networks' outputs for the control as some twenty calls of compiled kernels of ab
 Python: about 60 us a step. :func:`learn` is one numba function (about 15 us) that makes
 the same calls to the same compiled functions (:mod:`~sarf_gym.agents.rbf_fuzzy_vsc.measured_signal`'s, and
 :mod:`~sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step`'s step and prediction) inside one call, so that the arithmetic, and
-therefore every bit, is the same. ``tests/test_measured_step.py`` holds whole episodes of the agent equal
+therefore every bit, is the same. ``tests/agents/rbf_fuzzy_vsc/test_measured_step.py`` holds whole episodes of the agent equal
 on the two paths, the networks growing and pruning, and :func:`nominal_entries` to
 :meth:`~sarf_gym.agents.model_terms.ModelTerms.entries` (its Python-float reference).
 
