@@ -418,9 +418,11 @@ def make_config(scenario: str | None = None, **options) -> ScaraRRPConfig:
     """Options of a scenario (or the defaults), overridden by ``options``; every name is checked."""
     unknown = sorted(set(options) - set(OPTION_NAMES))
     if unknown:
-        raise TypeError(
-            f"ScaraRRP-v0 got unknown option(s) {unknown}; allowed: {['scenario', 'render_mode', *OPTION_NAMES]}"
-        )
+        # Python's own wording first: clients such as torchrl's GymEnv recognise "got an unexpected keyword
+        # argument 'frameskip'" and retry without it; then every unknown name and the allowed ones
+        more = f" (unknown options: {unknown})" if len(unknown) > 1 else ""
+        raise TypeError(f"ScaraRRP-v0 got an unexpected keyword argument {unknown[0]!r}{more}; "
+                        f"allowed: {['scenario', 'render_mode', *OPTION_NAMES]}")
     values: dict[str, Any] = {}
     if scenario is not None:
         if scenario not in SCENARIOS:

@@ -287,7 +287,7 @@ def test_step_before_reset_is_a_clear_error():
 
 
 @pytest.mark.parametrize("kwargs,exc,match", [
-    ({"dtt": 1e-3}, TypeError, r"unknown option\(s\) \['dtt'\].*allowed"),
+    ({"dtt": 1e-3}, TypeError, r"got an unexpected keyword argument 'dtt'; allowed"),
     ({"scenario": "paper"}, ValueError, r"unknown scenario 'paper'.*paper-nominal"),
     ({"dt": 0.0}, ValueError, "dt must be"),
     ({"dt": float("nan")}, ValueError, "dt must be"),
@@ -314,7 +314,7 @@ def test_bad_options_name_the_value_and_what_is_allowed(kwargs, exc, match):
 
 
 def test_bad_options_through_gym_make_keep_their_message():
-    with pytest.raises(TypeError, match="unknown option"):
+    with pytest.raises(TypeError, match="unexpected keyword argument"):
         gym.make("ScaraRRP-v0", dtt=1)
 
 
@@ -417,3 +417,12 @@ def test_the_signatures_show_every_option_with_its_default():
             assert params[name].kind is inspect.Parameter.KEYWORD_ONLY
             assert params[name].default == getattr(defaults, name)
     assert "horizon: 'float' = 5.0" in str(inspect.signature(ScaraRRPEnv))
+
+
+def test_an_unknown_option_is_refused_in_pythons_own_words():
+    """torchrl's GymEnv passes frameskip and retries without it when the error says, as Python does, "got an
+    unexpected keyword argument 'frameskip'"; several unknown names are all listed, then the allowed ones."""
+    with pytest.raises(TypeError, match=r"got an unexpected keyword argument 'frameskip'; allowed: \['scenario'"):
+        gym.make("ScaraRRP-v0", frameskip=4)
+    with pytest.raises(TypeError, match=r"argument 'a' \(unknown options: \['a', 'b'\]\); allowed"):
+        gym.make("ScaraRRP-v0", b=1, a=2)

@@ -347,7 +347,7 @@ def test_bad_actions_name_the_env(backend):
         venv.step(np.zeros((5, 3), complex))
     with pytest.raises(ValueError, match="actions must be real numbers, got dtype object"):
         venv.step(np.full((5, 3), None))
-    with pytest.raises(TypeError, match="unknown option"):
+    with pytest.raises(TypeError, match="unexpected keyword argument"):
         batched(2, dtt=1)
     with pytest.raises(RuntimeError, match="reset"):
         ScaraRRPVectorEnv(2).step(np.zeros((2, 3), np.float32))

@@ -157,3 +157,35 @@ def test_the_main_job_writes_results_only_and_refuses_a_partial_set_there(evalua
             evaluate.main(argv)
         assert refused.value.code == 2
     assert len(written) == 3
+
+
+def test_the_results_commit_works_where_fcntl_is_missing(tmp_path):
+    """On Windows there is no fcntl: the CLI still imports, and a commit serialises on a lock file that it
+    removes afterwards (fcntl hidden in a fresh process, as an ImportError)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['fcntl'] = None\n"
+        "from pathlib import Path\n"
+        "from sarf_gym.evaluation import cli, transaction\n"
+        f"out = Path({str(tmp_path / 'res')!r})\n"
+        "transaction.commit(out, {'metrics.csv': b'a,b\\n', 'figures/x.png': b'png'})\n"
+        "transaction.commit(out, {'metrics.csv': b'c,d\\n'})\n"
+        "print(sorted(p.name for p in out.parent.iterdir()), (out / 'metrics.csv').read_text().strip())\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["['res']", "c,d"]  # no lock file, no staging left
+
+
+def test_the_lock_file_excludes_a_second_holder_and_names_itself_on_time_out(tmp_path):
+    from sarf_gym.evaluation import transaction
+
+    lock = tmp_path / ".sarf-results.lock"
+    with transaction._lock_file(lock):
+        assert lock.exists()
+        with pytest.raises(TimeoutError, match=r"\.sarf-results\.lock has been held"):
+            with transaction._lock_file(lock, timeout_s=0.2):
+                pass
+    assert not lock.exists()

@@ -89,7 +89,7 @@ ENV_OPTIONS = [
     ("plant='paper'", lambda: make(plant="paper"), "plant must be a sarf_gym.physics.plant.ScaraPlant, got str"),
     ("scenario='mars'", lambda: make(scenario="mars"), "unknown scenario 'mars'"),
     ("render_mode='x'", lambda: ScaraRRPEnv(render_mode="x"), "got 'x'"),
-    ("unknown option", lambda: make(dtt=1), "unknown option(s) ['dtt']"),
+    ("unknown option", lambda: make(dtt=1), "got an unexpected keyword argument 'dtt'"),
     # the learning formulation (issue 10)
     ("reward='LOG'", lambda: make(reward="LOG"), "reward must be one of ['quadratic', 'log'], got 'LOG'"),
     ("reward=['log']", lambda: make(reward=["log"]), "got ['log']"),
@@ -178,7 +178,7 @@ MAKE_VEC = [
     ("autoreset_mode='never'", lambda: ScaraRRPVectorEnv(2, autoreset_mode="never"), "got 'never'"),
     ("max_episode_steps=0", lambda: ScaraRRPVectorEnv(2, max_episode_steps=0), "max_episode_steps must be None or an integer >= 1, got 0"),
     ("render_mode='human'", lambda: ScaraRRPVectorEnv(2, render_mode="human"), "got 'human'"),
-    ("make_vec unknown option", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1), "['dtt']"),
+    ("make_vec unknown option", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1), "argument 'dtt'"),
     ("make_vec reward='l1'", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reward="l1"), "got 'l1'"),
     ("make_vec feature_scales='11'", lambda: ScaraRRPVectorEnv(2, feature_scales="11"), "got '11'"),
     ("make_vec random-sines torque_limit=10", lambda: ScaraRRPVectorEnv(2, reference="random-sines", torque_limit=10), "torque_limit=(10.0, 10.0, 10.0) is too small"),
