@@ -56,7 +56,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import os
 import re
@@ -71,6 +70,7 @@ import numpy as np
 from sarf_gym._utils import provenance
 from sarf_gym._utils.optional import require
 from sarf_gym._utils.validation import int_argument, positive_argument
+from sarf_gym.rl import zoo_yaml
 from sarf_gym.rl.action_maps import check_action_map
 from sarf_gym.tasks.scenarios import SCENARIOS, make_config
 
@@ -125,6 +125,8 @@ def load_hyperparams(algo: str) -> dict:
 
 
 def wrapper_specs(hp: dict) -> list[tuple[str, dict]]:
+    """``(dotted name, kwargs)`` of the YAML's ``env_wrapper`` entries, each name checked against
+    :data:`~sarf_gym.rl.zoo_yaml.ALLOWED_WRAPPERS` (nothing is imported yet)."""
     specs = []
     for item in hp.get("env_wrapper") or []:
         if isinstance(item, str):
@@ -132,13 +134,15 @@ def wrapper_specs(hp: dict) -> list[tuple[str, dict]]:
         else:
             ((name, kwargs),) = item.items()
             specs.append((name, dict(kwargs or {})))
+    for name, _ in specs:
+        if name not in zoo_yaml.ALLOWED_WRAPPERS:
+            zoo_yaml.wrapper_class(name)  # raises, naming the allowed ones
     return specs
 
 
 def wrap(env, specs):
     for name, kwargs in specs:
-        module, cls = name.rsplit(".", 1)
-        env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+        env = zoo_yaml.wrapper_class(name)(env, **kwargs)
     return env
 
 
@@ -149,12 +153,14 @@ def action_repeat(specs) -> int:
 
 def split_hyperparams(hp: dict, algo: str):
     """(algo kwargs, normalize kwargs or None, n_envs, timesteps) from a zoo-format entry."""
+    zoo_yaml.check_no_callback(hp)
     kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS + ENV_SHAPING_KEYS + CALLBACK_KEYS}
     kwargs["policy"] = hp.get("policy", "MlpPolicy")
-    if "policy_kwargs" in hp:
-        from torch import nn  # noqa: F401  (the zoo evaluates policy_kwargs with nn in scope)
-
-        kwargs["policy_kwargs"] = eval(hp["policy_kwargs"]) if isinstance(hp["policy_kwargs"], str) else hp["policy_kwargs"]
+    if "policy_kwargs" in hp:  # the zoo runs eval on it; here it is read (zoo_yaml), never run
+        policy_kwargs = hp["policy_kwargs"]
+        if isinstance(policy_kwargs, str):
+            policy_kwargs = zoo_yaml.literal(policy_kwargs, "policy_kwargs")
+        kwargs["policy_kwargs"] = policy_kwargs
     for key in SCHEDULE_KEYS:
         if isinstance(kwargs.get(key), str):
             kwargs[key] = linear_schedule(key, kwargs[key])
@@ -162,7 +168,7 @@ def split_hyperparams(hp: dict, algo: str):
         kwargs["action_noise"] = NormalActionNoise(np.zeros(3), hp.get("noise_std", 0.1) * np.ones(3))
     normalize = hp.get("normalize", False)
     if isinstance(normalize, str):
-        normalize = eval(normalize)
+        normalize = zoo_yaml.literal(normalize, "normalize")
     if normalize is True:
         normalize = {}
     return kwargs, (normalize or None), int(hp.get("n_envs", 1)), int(hp["n_timesteps"])
