@@ -121,7 +121,8 @@ def test_the_measured_step_is_keyed_on_the_modules_it_inlines():
     from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     names = {path.relative_to(PACKAGE).as_posix() for path in kernel_sources(measured_step.learn.py_func)}
-    assert names == {"agents/measured_step.py", "agents/measured_signal.py", "learning/gap_ekf_step.py"}
+    assert names == {"agents/rbf_fuzzy_vsc/measured_step.py", "agents/rbf_fuzzy_vsc/measured_signal.py",
+                     "agents/rbf_fuzzy_vsc/gap_ekf_step.py"}
 
 
 def test_kernel_sources_stay_within_the_top_level_package():

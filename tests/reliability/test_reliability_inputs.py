@@ -448,7 +448,7 @@ def test_smooth_ppo_takes_ppos_arguments_and_its_own():
 def yaml_commands() -> list[list[str]]:
     """Each committed YAML's own command: the ``sarf-train`` line of its header (seed 0), else ``--algo NAME``."""
     commands = []
-    for path in sorted((ROOT / "sarf_gym" / "hyperparams").glob("*.yml")):
+    for path in sorted((ROOT / "sarf_gym" / "rl" / "hyperparams").glob("*.yml")):
         line = next((line for line in path.read_text().splitlines() if line.startswith("# sarf-train ")), None)
         commands.append(line[len("# sarf-train "):].replace(" N", " 0").split() if line else ["--algo", path.stem])
     return commands

@@ -34,7 +34,7 @@ def test_bad_settings_are_named(config, match):
 
 
 def _tiny_yaml(tmp_path, ceiling) -> str:
-    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking-memory.yml").read_text())["ScaraRRP-v0"]
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / "ppo-tracking-memory.yml").read_text())["ScaraRRP-v0"]
     hp.update({"n_steps": 16, "batch_size": 64, "n_epochs": 1, "learning_rate": 3.0e-4, "log_std_ceiling": ceiling})
     path = tmp_path / "tiny-ceiling.yml"
     path.write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))

@@ -51,7 +51,7 @@ def trained(train_module, tmp_path_factory):
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_hyperparams_are_rl_zoo_format(algo, train_module):
-    data = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / f"{algo}.yml").read_text())
+    data = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / f"{algo}.yml").read_text())
     entry = data["ScaraRRP-v0"]
     assert {"n_timesteps", "policy", "env_kwargs", "env_wrapper", "normalize"} <= set(entry)
     kwargs, normalize, n_envs, steps = train_module.split_hyperparams(entry, algo)
@@ -384,7 +384,7 @@ def test_batched_residual_steps_as_single_envs_with_residual_and_action_repeat()
 def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standard_env(train_module, tmp_path):
     """A YAML per label: the formulation's env options train on the batched env (a pure policy and a
     residual at the base's 1 kHz); the metadata records the observation options and the learning curve."""
-    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
     (tmp_path / "tiny-tracking.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
     residual = {**hp, "env_kwargs": {**hp["env_kwargs"], "observe_previous_action": False},
@@ -422,7 +422,7 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
 def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path):
     from sarf_gym.reporting.learning_curves import load_learning_curves, write_learning_curve_figures
 
-    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
     (tmp_path / "tiny.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
     for seed in (0, 1):

@@ -104,7 +104,7 @@ def test_bad_settings_are_named(config, match):
 
 
 def _tiny_yaml(tmp_path, smoothness) -> str:
-    hp = yaml.safe_load((ROOT / "sarf_gym" / "hyperparams" / "ppo-tracking-wide.yml").read_text())["ScaraRRP-v0"]
+    hp = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / "ppo-tracking-wide.yml").read_text())["ScaraRRP-v0"]
     # a constant rate: the label's lin_3e-4 is 0 at the one update a training this short makes
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1, "learning_rate": 3.0e-4})
     if smoothness is not None:
