@@ -1,12 +1,13 @@
 """A/B of the single env's step: another revision's ``sarf_gym/envs/scara_rrp.py`` against this checkout's,
 with Pendulum-v1, in one process (the machine's load then slows all three alike).
 
-    python notes/contract/ab_env_step.py 2637045 [--blocks 40] [--steps 2000]
+    python experiments/contract/ab_env_step.py 2637045 [--blocks 40] [--steps 2000]
 
 The other revision's env module is loaded beside this checkout's (it uses this checkout's physics, cost and
-signature helpers, so only the env module differs); the three envs are stepped with a zero action in
+signature functions, so only the env module differs); the three envs are stepped with a zero action in
 alternating blocks, each timed in thread CPU time; the minimum per env is printed, with the ratios
-Pendulum-v1 / env (>= 1: faster than Pendulum-v1). A measurement aid for the notes, not a benchmark.
+Pendulum-v1 / env (>= 1: faster than Pendulum-v1). An A/B for a loaded machine (its load slows the three envs
+alike), not a benchmark: ``python benchmarks/bench_env_step.py`` is the benchmark.
 """
 
 import argparse

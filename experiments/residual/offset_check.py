@@ -1,8 +1,10 @@
 """Does a base undo a constant residual? Worst-joint RMS error after 1 s on paper-disturbed (reference start)
 of smc-dob, smc-sat and rbf-fuzzy-vsc-measured (or the agents named) with a constant offset added to
-their action (0.01 = 1 N m on every joint).
+their action: 0, 0.01 and 0.05 of the torque limit (1 and 5 N m on every joint; 0.05 is a residual's whole
+range). A base that estimates the disturbance from the torque it commanded itself cancels the offset, and so
+any residual on top of it (``docs/tried.md``, "Residual RL").
 
-    python notes/residual/offset_check.py [AGENT ...]
+    python experiments/residual/offset_check.py [AGENT ...]
 """
 
 import sys
@@ -33,6 +35,10 @@ def worst_error(name: str, offset: float) -> float:
     return float(np.max(rms_after(traj.step_times, traj.error)))
 
 
-if __name__ == "__main__":
-    for name in sys.argv[1:] or ("smc-dob", "smc-sat", "rbf-fuzzy-vsc-measured"):
+def main(argv=None) -> None:
+    for name in (sys.argv[1:] if argv is None else argv) or ("smc-dob", "smc-sat", "rbf-fuzzy-vsc-measured"):
         print(name, {offset: f"{worst_error(name, offset):.3g}" for offset in (0.0, 0.01, 0.05)})
+
+
+if __name__ == "__main__":
+    main()

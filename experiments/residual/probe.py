@@ -2,7 +2,7 @@
 env, rollout and metrics of ``python baselines/evaluate.py``): worst-joint RMS error after 1 s and torque
 reversals per second, per scenario and start, one line per trained seed.
 
-    python notes/residual/probe.py --agents smc-dob agents/models/ppo-residual-smc-dob/randomised/seed0 \
+    python experiments/residual/probe.py --agents smc-dob agents/models/ppo-residual-smc-dob/randomised/seed0 \
         [--scenarios paper-disturbed] [--starts reference rest]
 
 An argument that is a directory is a trained agent (its label from metadata.json), otherwise a registered agent.
@@ -21,13 +21,13 @@ def worst(rows, metric: str) -> float:
     return max(value for _a, _s, _st, _seed, _j, m, value, _ts in rows if m == metric)
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--agents", nargs="+", required=True)
     parser.add_argument("--scenarios", nargs="+", default=["paper-disturbed"])
     parser.add_argument("--starts", nargs="+", default=["reference", "rest"])
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     print("| agent | train seed | scenario | start | RMS e after 1 s | reversals [/s] | act [us/step] |")
     print("|---|---|---|---|---:|---:|---:|")
     for name in args.agents:

@@ -1,6 +1,7 @@
-"""What a trained tracking policy learned, from its saved files and one benchmark episode (notes/tuning.md).
+"""What a trained tracking policy learned, from its saved files and one benchmark episode (why TD3 failed where
+SAC tracked: ``docs/tried.md``, "An equal tuning budget, and why TD3 fails").
 
-    python notes/tuning/policy_diagnosis.py agents/models/td3-tracking/randomised/seed0 agents/models/sac-tracking/...
+    python experiments/rl/policy_diagnosis.py agents/models/td3-tracking/randomised/seed0 agents/models/sac-tracking/...
 
 Per agent, on paper-disturbed from the reference start (seed 0): the worst-joint RMS error after 1 s, the
 torque reversals per second, the mean |increment| of the held action per 10 ms; along the episode after 1 s,
@@ -60,9 +61,13 @@ def diagnose(path) -> dict:
             "training_e_std": std[ERROR].round(2).tolist()}
 
 
-if __name__ == "__main__":
-    for path in sys.argv[1:]:
+def main(argv=None) -> None:
+    for path in sys.argv[1:] if argv is None else argv:
         d = diagnose(path)
         print(f"{path}: rms {d['worst_rms_after_1s']:.3g}, reversals {d['reversals_per_s']:.1f}/s, "
               f"|du| {d['mean_abs_increment_per_10ms']:.4f}/10 ms, loop gain {d['previous_action_loop_gain_median']:.2f}, "
               f"error gain {d['error_gain_median']:.3g}/rad, training q std {d['training_q_std']}, e std {d['training_e_std']}")
+
+
+if __name__ == "__main__":
+    main()

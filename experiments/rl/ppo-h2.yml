@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-tracking.yml with 2 s training episodes instead of 5 s.
+# Probe (docs/tried.md#tried-reach): ppo-tracking.yml with 2 s training episodes (horizon 2).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-h2.yml --batched --seed 0 --eval-freq 100000 --timesteps 1000000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 450000
   policy: MlpPolicy

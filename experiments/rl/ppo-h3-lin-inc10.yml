@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-tracking-annealed.yml with the increment penalty at 10 instead of 5.
+# Probe (docs/tried.md#tried-reach): ppo-tracking-annealed.yml with the increment weight 10 instead of 5.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-h3-lin-inc10.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

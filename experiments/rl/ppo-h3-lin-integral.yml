@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-tracking-annealed.yml with the error integral (as ppo-tracking-integral.yml).
+# Probe (docs/tried.md#tried-reach): ppo-tracking-annealed.yml with the error integral (1 s).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-h3-lin-integral.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-h5-lin.yml with 80 % random starts.
+# Probe (docs/tried.md#tried-reach): ppo-h5-lin.yml with 80 % random starts (reference_start_share 0.2).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-h5-lin-r02.yml --batched --seed 0 --eval-freq 100000 --timesteps 1000000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 450000
   policy: MlpPolicy

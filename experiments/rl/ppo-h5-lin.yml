@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-tracking.yml with the learning rate decaying linearly (zoo lin_3e-4).
+# Probe (docs/tried.md#tried-reach): ppo-tracking.yml with the learning rate lin_3e-4 (3e-4 decaying linearly to 0).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-h5-lin.yml --batched --seed 0 --eval-freq 100000 --timesteps 1000000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 450000
   policy: MlpPolicy

@@ -1,7 +1,5 @@
-# rl-baselines3-zoo format. The tracking formulation (README "RL agents"; notes in sarf_gym/features.py,
-# sarf_gym/task.py): trained on the randomised scenario (random references and masses, mixed starts) with
-# tracking features and the previous action in the observation, a log reward with an increment penalty.
-# sarf-train --algo ppo --hyperparams ppo-tracking --batched --seed N
+# Probe (docs/tried.md#tried-integral): ppo-tracking-integral.yml with gamma 0.99 instead of 0.98.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-integral-g99.yml --batched --seed 0 --eval-freq 50000 --timesteps 1000000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 450000
   policy: MlpPolicy

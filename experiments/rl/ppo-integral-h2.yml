@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): ppo-tracking-integral.yml with 2 s training episodes instead of 5 s.
+# Probe (docs/tried.md#tried-reach): ppo-tracking-integral.yml with 2 s training episodes.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-integral-h2.yml --batched --seed 0 --eval-freq 100000 --timesteps 1000000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 450000
   policy: MlpPolicy

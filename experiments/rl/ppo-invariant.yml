@@ -1,5 +1,5 @@
-# One-seed probe (notes/invariant.md): ppo-tracking-annealed.yml with invariant_positions (the policy sees
-# cos q2, sin q2 instead of the absolute positions q and q_d).
+# Probe (docs/tried.md#tried-invariant): ppo-tracking-annealed.yml with invariant_positions (cos q2, sin q2 in place of q, q_d).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/rl/ppo-invariant.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,8 +1,5 @@
-# rl-baselines3-zoo format. SAC with the tracking formulation of ppo-tracking.yml (same env options), the
-# reward scaled to about 1 per step (x0.2: SAC does not normalise rewards), 4 batched arms and one
-# gradient step per env step of the 4 arms (1 per 4 transitions: the ratio measured in
-# shared/design/rl-formulation.md's probe; see notes/rl.md).
-# sarf-train --algo sac --hyperparams sac-tracking --batched --seed N
+# Probe (docs/tried.md#tried-integral): sac-tracking.yml with the error integral (observe_error_integral, 1 s).
+# Seed 0. sarf-train --algo sac --hyperparams experiments/rl/sac-integral.yml --batched --seed 0 --eval-freq 25000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 150000
   policy: MlpPolicy

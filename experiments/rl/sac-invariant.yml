@@ -1,6 +1,5 @@
-# One-seed probe (notes/invariant.md): sac-tracking.yml with invariant_positions (the policy sees
-# cos q2, sin q2 instead of the absolute positions q and q_d).
-# sarf-train --algo sac --hyperparams sac-tracking --batched --seed N
+# Probe (docs/tried.md#tried-invariant): sac-tracking.yml with invariant_positions (cos q2, sin q2 in place of q, q_d).
+# Seed 0. sarf-train --algo sac --hyperparams experiments/rl/sac-invariant.yml --batched --seed 0 --eval-freq 25000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 150000
   policy: MlpPolicy

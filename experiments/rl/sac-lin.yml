@@ -1,4 +1,5 @@
-# One-seed probe (notes/reach.md): sac-tracking.yml with the learning rate annealed linearly (zoo lin_3e-4).
+# Probe (docs/tried.md#tried-reach): sac-tracking.yml with the learning rate lin_3e-4.
+# Seed 0. sarf-train --algo sac --hyperparams experiments/rl/sac-lin.yml --batched --seed 0 --eval-freq 25000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 150000
   policy: MlpPolicy

@@ -1,9 +1,6 @@
-# rl-baselines3-zoo format. TD3 with the tracking formulation and budget of sac-tracking.yml, and its learning
-# rate 3e-4 (at the zoo default 1e-3 two seeds ended at 0.66 and 0.25 on paper-disturbed: notes/rl.md).
-# Exploration noise 0.3 of the action range (was 0.1): TD3's rollouts run away from the reference at low
-# noise (its training data spread 5-11 rad against SAC's 0.3-1); after 100 k agent steps, seed 0, the search's
-# objective was 5.0 at noise 0.02, 1.14 at 0.1, 0.19 at 0.3 (notes/tuning.md).
-# sarf-train --algo td3 --hyperparams td3-tracking --batched --seed N
+# Probe (docs/tried.md#tried-integral): td3-tracking.yml (the equal-budget search's best trial: [256, 256], noise 0.2, tau 0.01,
+# gamma 0.99) at 150 k agent steps and a learning rate of 4.6e-4.
+# Seed 0. sarf-train --algo td3 --hyperparams experiments/rl/td3-256.yml --batched --seed 0 --eval-freq 25000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 150000
   policy: MlpPolicy

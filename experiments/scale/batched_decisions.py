@@ -1,6 +1,6 @@
 """What batching one trained model's decisions over its episodes would give, and whether it keeps the bits.
 
-    python notes/scale/batched_decisions.py [ROWS]
+    python experiments/scale/batched_decisions.py [ROWS] [--labels LABEL ...]
 
 A trained seed runs on 20 episodes of the default run (8 scenarios, 2 starts, 3 noise seeds). Stepped in
 lockstep on their own single envs, the 20 would share one policy forward per decision instead of 20. For the
@@ -10,9 +10,9 @@ row, the policy's own decision path (``mean_action_forward``, what the benchmark
 forward: each linear layer but the last as ``torch.bmm`` of 1-row matrices plus the bias, the last as
 ``torch.addmv`` row by row (``row_invariance.py`` found these equal to a one-row ``F.linear`` on random
 weights). It prints the share of rows whose action differs by a bit, and the time of ROWS single forwards
-against one batched forward (best of 20, one torch thread).
+against one batched forward (best of 20, one torch thread). ``--labels`` chooses fewer labels.
 """
-import sys
+import argparse
 import time
 
 import numpy as np
@@ -84,10 +84,16 @@ def best(function, repeats=20) -> float:
     return min(times)
 
 
-def main() -> None:
-    rows = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("rows", nargs="?", type=int, default=20)
+    parser.add_argument("--labels", nargs="+", default=None, help="default: every committed label")
+    args = parser.parse_args(argv)
+    rows = args.rows
     torch.set_num_threads(1)
     for label, paths in find_saved_agents("agents/models").items():
+        if args.labels and label not in args.labels:
+            continue
         model = str(paths[0])
         env = make_eval_env("paper-disturbed", 0, "rest")
         agent, _ = build_agent(Episode(label, model, "paper-disturbed", "rest", 0), env)

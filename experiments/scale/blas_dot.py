@@ -1,7 +1,7 @@
 """Whether numba's ``np.dot`` rounds a small matrix-vector product as numpy's ``@`` does (both go through an
 OpenBLAS ``dgemv``: numpy's own copy, numba's through scipy's), against a plain loop of float sums.
 
-    python notes/scale/blas_dot.py [--samples 100000]
+    python experiments/scale/blas_dot.py [--samples 100000]
 
 The measured base's glue (``RbfFuzzyVscAgent._learn_measured``) multiplies 3x4, 3x3 and 3x1 output maps by
 3- and 4-vectors with ``@``; compiled with numba's ``np.dot`` it would keep its bits where a loop would not.
@@ -28,10 +28,10 @@ def dot_loop(a, x):
     return y
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=100000)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     rng = np.random.default_rng(0)
     for shape in ((3, 4), (3, 3), (3, 1)):
         numba_differs = loop_differs = 0

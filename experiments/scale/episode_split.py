@@ -1,12 +1,15 @@
-"""Each label's episode split into its act and the rest, alone: python notes/scale/episode_split.py
+"""Each label's episode split into its act and the rest, alone.
+
+    python experiments/scale/episode_split.py [--agents NAME ...] [--labels LABEL ...]
 
 For every registered classical agent and the first trained seed of every RL label, the best of two
 paper-disturbed and of two noisy episodes from the reference start (env built, agent built, rollout and
 metrics, as ``run_episode``), then an estimate of the label's share of the main job: 20 episodes of a
 classical agent, 100 of an RL label (five trained seeds), weighted 0.7 / 0.3 (the run's 14 of 20 runs
 on deterministic scenarios, 6 noisy). An estimate for one process on an idle core: the run's own split is
-``act_share.py``'s.
+``act_share.py``'s. ``--agents`` and ``--labels`` choose fewer (``--labels`` alone: no classical agent).
 """
+import argparse
 import time
 
 from sarf_gym import agents as registry
@@ -30,9 +33,15 @@ def best_episode(name, model, scenario) -> tuple[float, float]:
     return best
 
 
-def main() -> None:
-    labels = [(name, None) for name in registry.names()]
-    labels += [(label, str(paths[0])) for label, paths in saved_rl_agents("agents/models").items()]
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", nargs="*", default=None, help="classical agents (default: every registered one)")
+    parser.add_argument("--labels", nargs="*", default=None, help="RL labels (default: every committed one)")
+    args = parser.parse_args(argv)
+    saved = saved_rl_agents("agents/models")
+    chosen = args.agents is not None or args.labels is not None
+    labels = [(name, None) for name in (args.agents or [] if chosen else registry.names())]
+    labels += [(label, str(saved[label][0])) for label in (args.labels or [] if chosen else saved)]
     total = act_total = 0.0
     for name, model in labels:
         (w1, a1), (w2, a2) = best_episode(name, model, "paper-disturbed"), best_episode(name, model, "noisy")

@@ -1,8 +1,9 @@
 """Probe (not adopted): the benchmark's episodes that differ only in their agent, stepped together on the
 batched env, each agent on its own arm. Measured on 2026-12-23: bit for bit equal to the single-env rollouts,
-and not faster (notes/scale.md, "Lockstep episodes").
+and not faster (``docs/tried.md``, "Scale and speed").
 
-    python notes/scale/lockstep.py [--scenario noisy --start rest --seed 1] [--seeds-per-label 1] [--reps 3]
+    python experiments/scale/lockstep.py [--scenario noisy --start rest --seed 1] [--seeds-per-label 1] [--reps 3]
+        [--agents NAME ...]
 
 The episodes of one scenario, start and seed start from the same state and see the same disturbance and
 noise; only the agent differs. :func:`rollouts_in_lockstep` runs them as the rows of one
@@ -139,7 +140,7 @@ FIELDS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "torque", "action", "rew
           "torque_limit", "dt", "telemetry", "extras")
 
 
-def main() -> None:
+def main(argv=None) -> None:
     import argparse
 
     from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, Episode, build_agent, saved_rl_agents
@@ -152,7 +153,7 @@ def main() -> None:
     parser.add_argument("--seeds-per-label", type=int, default=1)
     parser.add_argument("--agents", nargs="*", help="default: every classical agent and every RL label")
     parser.add_argument("--reps", type=int, default=3)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     rl = saved_rl_agents("agents/models")
     names = args.agents or [*CLASSICAL_AGENTS, *sorted(rl)]
     jobs = [Episode(name, None if name not in rl else str(path), args.scenario, args.start, args.seed)

@@ -1,7 +1,7 @@
 """Probe (not built into the benchmark): one trained seed's episodes stepped together on their own single
 envs, sharing one policy forward per decision; bit for bit against the benchmark's single rollouts, and timed.
 
-    python notes/scale/shared_decisions.py [LABEL ...] [--reps 2]
+    python experiments/scale/shared_decisions.py [LABEL ...] [--reps 2] [--episodes N]
 
 A trained seed runs 20 episodes of the default run (8 scenarios x 2 starts, noisy with 3 seeds). Here they
 run in lockstep: each on its own evaluation env with its own :class:`~sarf_gym.agents.rl.SB3Agent` (built as
@@ -12,7 +12,7 @@ transcribed here (:func:`_decide`, :func:`_finish`), which a real build would sh
 
 For each label it checks every trajectory array (states, references, torques, actions, rewards, flags)
 against ``rollout`` on the single agent, then times the 20 single rollouts and the lockstep run,
-alternating, best of ``--reps``.
+alternating, best of ``--reps``. ``--episodes N`` takes the first N of the 20 only.
 """
 from __future__ import annotations
 
@@ -117,15 +117,16 @@ def single(jobs):
     return out
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("labels", nargs="*")
     parser.add_argument("--reps", type=int, default=2)
-    args = parser.parse_args()
+    parser.add_argument("--episodes", type=int, default=None, help="the first N episodes of each label (default 20)")
+    args = parser.parse_args(argv)
     torch.set_num_threads(1)
     saved = find_saved_agents("agents/models")
     for label in args.labels or list(saved):
-        jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})]
+        jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})][:args.episodes]
         probe = build_agent(jobs[0], make_eval_env("paper-nominal"))[0]
         probe.reset()  # sets its policy
         if mlp_layers(probe._policy) is None:

@@ -1,6 +1,6 @@
 """Whether different trained policies can share one batched call with each row keeping its own bits.
 
-    python notes/scale/stacked_policies.py
+    python experiments/scale/stacked_policies.py [--labels LABEL ...] [--seeds-per-label N]
 
 The route left to the 60 s aim batches the agents themselves: one batched env per (scenario, start, seed)
 whose rows are every trained seed, and one call per decision for all of them. Two things it needs, checked
@@ -18,6 +18,7 @@ of the committed seeds (65 policies) when each stacked weight is its ``w`` viewe
 ``F.linear`` hands BLAS; stacking ``w.T`` itself (a contiguous copy) makes 40-100 % of rows differ. The
 features of 2000 rows at once: 0 % differ.
 """
+import argparse
 import time
 
 import numpy as np
@@ -47,11 +48,14 @@ def stacked_forward(layer_sets, x):
     return x
 
 
-def policies():
-    """``{architecture: [(label, seed path, policy, layers)]}`` over every committed trained seed."""
+def policies(labels=None, seeds_per_label=None):
+    """``{architecture: [(label, seed path, policy, layers)]}`` over the committed trained seeds (of ``labels``,
+    the first ``seeds_per_label`` of each; default all)."""
     groups = {}
     for label, paths in find_saved_agents("agents/models").items():
-        for path in paths:
+        if labels and label not in labels:
+            continue
+        for path in paths[:seeds_per_label]:
             agent, _ = build_agent(Episode(label, str(path), "paper-nominal", "reference", 0), make_eval_env("paper-nominal"))
             agent.reset()
             layers = mlp_layers(agent._policy)
@@ -71,10 +75,14 @@ def check_features() -> None:
     print(f"tracking features of 2000 rows at once: rows differing from each row alone {np.mean((batched != alone).any(1)):.1%}")
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--labels", nargs="+", default=None, help="default: every committed label")
+    parser.add_argument("--seeds-per-label", type=int, default=None, help="default: every trained seed")
+    args = parser.parse_args(argv)
     torch.set_num_threads(1)
     check_features()
-    for shape, members in policies().items():
+    for shape, members in policies(args.labels, args.seeds_per_label).items():
         x = torch.from_numpy(np.concatenate([policy_inputs(label, path, 1) for label, path, _, _ in members]))
         forwards = [mean_action_forward(policy) for _, _, policy, _ in members]
         with torch.no_grad():

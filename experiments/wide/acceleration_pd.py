@@ -1,6 +1,6 @@
 """What an acceleration action can reach: a PD in acceleration units through three maps to torque, held 10 ms.
 
-    python notes/wide/acceleration_pd.py
+    python experiments/wide/acceleration_pd.py [--smoke]
 
 The map ``action_map: inverse-dynamics`` (sarf_gym.action_maps) is ``M̂(q) x + Ĉ(q, v) v + Ĝ + F̂(v)`` with
 ``v = q'`` (the measured velocity): the "measured" rows, the map's formula at other ``a_lim`` (without its
@@ -8,10 +8,12 @@ float32 cast of the command). The others: ``v = q_d'`` (the reference velocity) 
 (``M̂ x + Ĝ``: the inertia and gravity; the first PPO probes had the inertia alone, ``M̂ x``).
 The command is ``x = clip(q_d'' - k_v e' - k_p e, -a_lim, a_lim)``, recomputed every 10 ms (10 control
 periods) as a policy's would be. Cells: worst-joint RMS error after 1 s / torque reversals per second
-(notes/wide.md, "An acceleration action").
+(``docs/tried.md``, "An acceleration action"). ``--smoke`` runs the first row only.
 """
 
 from __future__ import annotations
+
+import argparse
 
 import numpy as np
 
@@ -55,13 +57,16 @@ def cells(k_p, k_v, a_lim, velocity) -> list[str]:
     return out
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="the first row only")
+    args = parser.parse_args(argv)
     print("| velocity in C, F | a_lim | k_p | k_v | " + " | ".join(f"{s} {t}" for s, t in CASES) + " |")
     print("|---|---:|---:|---:|---|---|---|")
     rows = [("none", 25.1, 400, 40), ("measured", 25.1, 400, 40), ("measured", 25.1, 2500, 150),
             ("none", 400, 20000, 150), ("reference", 400, 20000, 150)]
     rows += [("measured", 400, k_p, k_v) for k_p, k_v in ((2500, 100), (10000, 100), (20000, 150), (20000, 250))]
-    for velocity, a_lim, k_p, k_v in rows:
+    for velocity, a_lim, k_p, k_v in rows[:1] if args.smoke else rows:
         print(f"| {velocity} | {a_lim} | {k_p} | {k_v} | " + " | ".join(cells(k_p, k_v, a_lim, velocity)) + " |")
 
 

@@ -1,6 +1,6 @@
 """The RL issue's aims for the pure RL labels, from a results directory's metrics.csv.
 
-    python notes/wide/aims.py [results/metrics.csv] [LABEL ...]
+    python experiments/wide/aims.py [results/metrics.csv] [LABEL ...]
 
 Per label and case (paper-disturbed from both starts, multi-sine and chirp from the reference): the
 worst-joint RMS error after 1 s and the worst-joint torque reversals per second, as the mean over trained
@@ -40,7 +40,8 @@ def case_figures(worst, agent, scenario, start, metric):
     return {seed: float(np.mean(v)) for seed, v in sorted(by_seed.items())}
 
 
-def main(argv):
+def main(argv=None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
     path = argv[0] if argv and argv[0].endswith(".csv") else "results/metrics.csv"
     worst = worst_by_episode(path)
     # by default every trained label that is not a residual (the pure RL agents)
@@ -63,4 +64,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

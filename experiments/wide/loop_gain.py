@@ -1,6 +1,6 @@
 """The policy's position gain seen through the arm's inertia, at each decision of one episode:
 
-    python notes/wide/loop_gain.py DIR... [--scenario multi-sine]
+    python experiments/wide/loop_gain.py DIR... [--scenario multi-sine]
 
 At every decision (each hold: 10 ms for the labels) after 1 s, J = d torque / d q (3 x 3, N m per rad or
 m: central differences of 1e-5 on the observed q, the reference, the previous action, the agent's memory
@@ -79,11 +79,11 @@ def loop_gains(path, scenario):
     return np.asarray(radius), np.asarray(q2), reverses, decisions_per_s
 
 
-def main():
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("paths", nargs="+")
     parser.add_argument("--scenario", default="multi-sine")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     for path in args.paths:
         radius, q2, reverses, decisions_per_s = loop_gains(path, args.scenario)
         after = np.arange(len(radius)) >= decisions_per_s  # after 1 s

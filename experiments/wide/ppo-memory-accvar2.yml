@@ -1,4 +1,5 @@
-# Probe (notes/wide.md): ppo-tracking-memory.yml with the acceleration variation 2 instead of 1.
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-memory.yml with the acceleration variation weight 2 instead of 1.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-accvar2.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,6 +1,5 @@
-# rl-baselines3-zoo format. ppo-tracking-memory.yml with large batches: 64 envs, 256 steps each a rollout
-# (16384 samples), minibatches of 2048, 5 M agent steps, the rate 1e-3 (notes/wide.md, last section).
-# sarf-train --algo ppo --hyperparams notes/wide/ppo-memory-big-lr1e-3.yml --batched --seed N --eval-freq 500000
+# Probe (docs/tried.md#tried-wide-64envs): ppo-tracking-64envs.yml with the learning rate lin_1e-3.
+# Seed 1. sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-big-lr1e-3.yml --batched --seed 1 --eval-freq 500000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 5000000
   policy: MlpPolicy

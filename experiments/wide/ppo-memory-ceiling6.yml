@@ -1,5 +1,5 @@
-# Probe (notes/wide.md): ppo-tracking-memory.yml with the exploration noise's log std clipped to a ceiling falling from -1
-# to -6.0 over the training, so that the variation price sees the mean's zigzag at the end (the label ends at 0.013-0.027).
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-memory.yml with log_std_ceiling falling from -1 to -6.
+# Seeds 1 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-ceiling6.yml --batched --seed 1 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

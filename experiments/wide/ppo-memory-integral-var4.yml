@@ -1,5 +1,5 @@
-# Probe (notes/wide.md): ppo-memory-integral.yml with the variation weight 4: the price lowers the stiffness everywhere
-# (as it did without the integral), the integral recovers the precision the stiffness bought.
+# Probe (docs/tried.md#tried-wide-memory): ppo-memory-integral.yml with the variation weight 4.
+# Seeds 1 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-integral-var4.yml --batched --seed 1 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

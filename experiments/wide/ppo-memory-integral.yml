@@ -1,5 +1,5 @@
-# Probe (notes/wide.md): ppo-tracking-memory.yml with the error integral: a PI law rejects the 2 rad/s disturbance with
-# integral gain instead of stiffness, so the policy may not need the stiffness near q2 = 0 that chatters.
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-memory.yml with the error integral (1 s).
+# Seeds 1 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-integral.yml --batched --seed 1 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

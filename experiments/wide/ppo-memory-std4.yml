@@ -1,6 +1,5 @@
-# Probe (notes/wide.md): ppo-tracking-memory.yml with log_std_init -4.0 (the exploration's std 0.018 of the torque limit at the
-# start, against 0.37): the label's final std (0.013-0.027) is larger than the mean's chatter, so the variation price
-# mostly prices the noise, and a small zigzag of the mean costs it only to second order.
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-memory.yml with log_std_init -4 (stopped at 400 k steps).
+# Seeds 1 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-std4.yml --batched --seed 1 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

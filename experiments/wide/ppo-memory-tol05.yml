@@ -1,5 +1,5 @@
-# rl-baselines3-zoo format. ppo-tracking-memory.yml with reward_tolerance 5.0e-4: errors within it earn nothing more (notes/wide.md, last section).
-# sarf-train --algo ppo --hyperparams notes/wide/FILE.yml --batched --seed N --eval-freq 100000
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-memory.yml with reward_tolerance 5e-4 rad.
+# Seeds 2 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-memory-tol05.yml --batched --seed 2 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,4 +1,5 @@
-# Probe (notes/wide.md): ppo-smooth-velchange.yml with a quarter of the starts near the reference instead of half (more reaches per agent step).
+# Probe (docs/tried.md#tried-wide-memory): ppo-smooth-velchange.yml with reference_start_share 0.25 instead of 0.5.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-smooth-velchange-share25.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,4 +1,5 @@
-# Probe (notes/wide.md): ppo-wide-var2.yml (= ppo-tracking-smooth) with the velocity change observed (observe_velocity_change: one frame of memory, from which with the previous action the disturbance can be read).
+# Probe (docs/tried.md#tried-wide-memory): ppo-tracking-smooth.yml with observe_velocity_change (one frame of memory).
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-smooth-velchange.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

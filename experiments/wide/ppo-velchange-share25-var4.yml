@@ -1,4 +1,5 @@
-# Probe (notes/wide.md): ppo-smooth-velchange-share25.yml with the variation weight 4 instead of 2.
+# Probe (docs/tried.md#tried-wide-memory): ppo-smooth-velchange-share25.yml with the variation weight 4 instead of 2.
+# Seeds 0 (to 4; --timesteps 2000000 for 2 M). sarf-train --algo ppo --hyperparams experiments/wide/ppo-velchange-share25-var4.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

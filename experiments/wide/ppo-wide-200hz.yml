@@ -1,5 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-tracking-wide.yml with the action held 5 ms instead of 10 (a 200 Hz policy; the
-# sampled loop's margin grows as 1/T^2) and gamma 0.99 instead of 0.98 (the same horizon in seconds).
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-wide.yml with the action held 5 ms (ActionRepeat 5) and gamma 0.99.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-200hz.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

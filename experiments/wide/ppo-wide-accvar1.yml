@@ -1,4 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide.yml with acceleration_variation 1 (the action change priced by the acceleration it gives the nominal arm: about 5x more near q2 = 0 than at q2 = pi/2).
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-wide.yml with the acceleration variation weight 1.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-accvar1.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

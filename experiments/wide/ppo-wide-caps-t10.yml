@@ -1,5 +1,5 @@
-# rl-baselines3-zoo format (but for policy_smoothness, ours). Probe: ppo-tracking-wide with the CAPS temporal phase (sarf_gym.smoothness), temporal 10.
-# sarf-train --algo ppo --hyperparams notes/wide/ppo-wide-caps-t10.yml --batched --seed 0 --eval-freq 100000 --out DIR
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-wide.yml with CAPS's temporal term, weight 10 (policy_smoothness).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-caps-t10.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

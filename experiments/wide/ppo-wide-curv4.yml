@@ -1,5 +1,5 @@
-# rl-baselines3-zoo format (but for policy_smoothness, ours). Probe: ppo-tracking-wide with the smoothness phase's curvature term alone (the second difference of the mean over three decisions), weight 4.
-# sarf-train --algo ppo --hyperparams notes/wide/ppo-wide-curv4.yml --batched --seed 0 --eval-freq 100000 --out DIR
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-wide.yml with the curvature term alone, weight 4 (policy_smoothness).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-curv4.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,5 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide-invariant.yml (the wide reference family, cos q2 and sin q2 in place of the
-# positions) with a variation weight 2 beside the increment weight 5.
+# Probe (docs/tried.md#tried-wide): ppo-tracking-smooth.yml with invariant_positions.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-invariant-var2.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

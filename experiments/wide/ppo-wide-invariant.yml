@@ -1,5 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-tracking-annealed.yml with the wide reference family (offsets over -1 to 2)
-# and invariant_positions (the policy sees cos q2, sin q2 instead of the absolute positions q and q_d).
+# Probe (docs/tried.md#tried-wide): ppo-tracking-wide.yml with invariant_positions.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-invariant.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,4 +1,6 @@
-# One-seed probe (notes/wide.md): ppo-wide.yml with the action an acceleration command, mapped to torque by the nominal inverse dynamics (sarf_gym.action_maps).
+# Probe (docs/tried.md#tried-wide-acceleration): ppo-tracking-wide.yml with action_map: inverse-dynamics (an acceleration command) and
+# log_std_init -3.5.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-invdyn.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   action_map: inverse-dynamics  # the nominal M, C, G, F map the action (an acceleration) to torque

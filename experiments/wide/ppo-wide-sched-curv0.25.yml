@@ -1,5 +1,5 @@
-# One-seed probe (notes/wide.md; policy_smoothness is ours, not a zoo key): ppo-wide-sched.yml with the smoothness phase's curvature term, weight 0.25.
-# sarf-train --algo ppo --hyperparams notes/wide/ppo-wide-sched-curv0.25.yml --batched --seed 0 --eval-freq 100000 --out DIR
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-wide-sched.yml with the curvature term, weight 0.25.
+# Seed 3. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-sched-curv0.25.yml --batched --seed 3 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,5 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide.yml (= ppo-tracking-wide) with scheduled_errors (the zoomed errors times cos q2: a stiffness following M(q) is linear in them).
-# sarf-train --algo ppo --hyperparams notes/wide/ppo-wide-sched.yml --batched --seed 0 --eval-freq 100000 --out DIR
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-wide.yml with scheduled_errors (the zoomed errors times cos q2).
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-sched.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,5 +1,6 @@
-# Probe (notes/sde.md): ppo-tracking-wide.yml with gSDE, the state-dependent exploration of Raffin et al. (2021),
-# noise resampled every 4 decisions (40 ms), log_std_init -2.5 for about the white noise's action std.
+# Probe (docs/tried.md#tried-sde): ppo-tracking-wide.yml with gSDE (use_sde, sde_sample_freq 4: the noise held 40 ms) and
+# log_std_init -2.5.
+# Seeds 0 (and 3). sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-sde.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

@@ -1,4 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide-var2.yml with a policy and value net of 256 x 256 instead of 64 x 64 (capacity for the feedforward).
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-smooth.yml with 256 x 256 policy and value nets.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-var2-256.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

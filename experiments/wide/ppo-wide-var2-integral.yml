@@ -1,4 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide-var2.yml with the error integral (memory: integral action against the slow disturbance instead of stiffness).
+# Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-smooth.yml with the error integral (1 s).
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-var2-integral.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

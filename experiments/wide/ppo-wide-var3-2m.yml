@@ -1,4 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-tracking-smooth.yml with the variation weight 3 instead of 2.
+# Probe (docs/tried.md#tried-wide): ppo-tracking-wide.yml with the variation weight 3, 2 M agent steps.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-var3-2m.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 2000000
   policy: MlpPolicy

@@ -1,4 +1,5 @@
-# One-seed probe (notes/wide.md): ppo-wide.yml (the wide reference family) with a variation weight 8 beside the increment weight 5.
+# Probe (docs/tried.md#tried-wide): ppo-tracking-wide.yml with the variation weight 8.
+# Seed 0. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-var8.yml --batched --seed 0 --eval-freq 100000 --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 1000000
   policy: MlpPolicy

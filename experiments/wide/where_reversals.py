@@ -1,7 +1,7 @@
 """Where a trained agent's torque reverses: each joint's reversals per second of time spent in bins of q2
 (multi-sine and chirp, from the reference start, after 1 s).
 
-    python notes/wide/where_reversals.py DIR...
+    python experiments/wide/where_reversals.py DIR...
 """
 import sys
 
@@ -33,11 +33,15 @@ def reversal_rates(path, scenario):
     return time_in_bin / len(q2_inc), np.array(rates)
 
 
-if __name__ == "__main__":
-    for path in sys.argv[1:]:
+def main(argv=None) -> None:
+    for path in sys.argv[1:] if argv is None else argv:
         for scenario in ("multi-sine", "chirp"):
             share, rates = reversal_rates(path, scenario)
             print(f"{path} {scenario}, q2 bins {BINS.tolist()}")
             print("   time share", np.round(share, 2).tolist())
             for j in range(3):
                 print(f"   joint {j + 1} rev/s", np.round(rates[j], 1).tolist())
+
+
+if __name__ == "__main__":
+    main()
