@@ -16,10 +16,10 @@ import sys
 import numpy as np
 import torch
 
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import rollout
+from sarf_gym.rl.sb3_agent import SB3Agent
 
 PREVIOUS_ACTION = slice(27, 30)  # the last 3 entries of the featured observation
 ERROR = slice(15, 18)  # e = q - q_des

@@ -10,8 +10,8 @@ import argparse
 
 import numpy as np
 
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.rl.sb3_agent import SB3Agent
 
 
 def windows(path, scenario: str, start: str, width: float = 0.5) -> list[tuple[float, np.ndarray]]:

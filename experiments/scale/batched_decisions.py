@@ -18,9 +18,9 @@ import time
 import numpy as np
 import torch
 
-from sarf_gym.agents.rl import _plain_mlp, find_saved_agents, mean_action_forward
 from sarf_gym.evaluation.benchmark import Episode, build_agent
 from sarf_gym.evaluation.rollout import make_eval_env
+from sarf_gym.rl.sb3_agent import _plain_mlp, find_saved_agents, mean_action_forward
 
 
 def policy_inputs(label, model, rows):

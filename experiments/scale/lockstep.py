@@ -23,7 +23,7 @@ import numpy as np
 from sarf_gym.envs.scara_rrp import PrivilegedTerms
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 from sarf_gym.evaluation.rollout import Trajectory, _stack_telemetry
-from sarf_gym.scenarios import REWARD_TERMS
+from sarf_gym.tasks.scenarios import REWARD_TERMS
 
 __all__ = ["rollouts_in_lockstep", "row_infos"]
 

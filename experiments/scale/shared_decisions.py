@@ -4,7 +4,7 @@ envs, sharing one policy forward per decision; bit for bit against the benchmark
     python experiments/scale/shared_decisions.py [LABEL ...] [--reps 2] [--episodes N]
 
 A trained seed runs 20 episodes of the default run (8 scenarios x 2 starts, noisy with 3 seeds). Here they
-run in lockstep: each on its own evaluation env with its own :class:`~sarf_gym.agents.rl.SB3Agent` (built as
+run in lockstep: each on its own evaluation env with its own :class:`~sarf_gym.rl.sb3_agent.SB3Agent` (built as
 the benchmark builds it: its own features, holds, normaliser and residual base), and at each decision the
 rows' policy inputs go through one forward (``batched_decisions.batched_forward``: bmm hidden layers, addmv
 output rows), then each row finishes its decision as ``SB3Agent.act`` does. The decision path of ``act`` is
@@ -24,10 +24,10 @@ import torch
 from batched_decisions import batched_forward, mlp_layers
 
 from sarf_gym.agents.base import split_observation
-from sarf_gym.agents.rl import find_saved_agents
 from sarf_gym.evaluation.benchmark import build_agent, episodes
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, STARTS, make_eval_env, rollout
-from sarf_gym.wrappers import hold_residuals
+from sarf_gym.rl.sb3_agent import find_saved_agents
+from sarf_gym.rl.wrappers import hold_residuals
 
 FIELDS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "torque", "action", "reward")
 

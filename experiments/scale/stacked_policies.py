@@ -25,10 +25,10 @@ import numpy as np
 import torch
 from batched_decisions import mlp_layers, policy_inputs
 
-from sarf_gym.agents.rl import find_saved_agents, mean_action_forward
 from sarf_gym.evaluation.benchmark import Episode, build_agent
 from sarf_gym.evaluation.rollout import make_eval_env
-from sarf_gym.features import tracking_features
+from sarf_gym.rl.sb3_agent import find_saved_agents, mean_action_forward
+from sarf_gym.tasks.features import tracking_features
 
 
 def stacked_forward(layer_sets, x):

@@ -2,7 +2,7 @@
 
     python experiments/wide/acceleration_pd.py [--smoke]
 
-The map ``action_map: inverse-dynamics`` (sarf_gym.action_maps) is ``M̂(q) x + Ĉ(q, v) v + Ĝ + F̂(v)`` with
+The map ``action_map: inverse-dynamics`` (sarf_gym.rl.action_maps) is ``M̂(q) x + Ĉ(q, v) v + Ĝ + F̂(v)`` with
 ``v = q'`` (the measured velocity): the "measured" rows, the map's formula at other ``a_lim`` (without its
 float32 cast of the command). The others: ``v = q_d'`` (the reference velocity) and ``v = 0``
 (``M̂ x + Ĝ``: the inertia and gravity; the first PPO probes had the inertia alone, ``M̂ x``).

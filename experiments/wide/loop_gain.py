@@ -15,15 +15,15 @@ import argparse
 
 import numpy as np
 
-from sarf_gym.agents.rl import SB3Agent, deterministic_action
 from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.rl.sb3_agent import SB3Agent, deterministic_action
 
 BINS = np.array([-1.5, -0.5, -0.1, 0.3, 0.7, 1.1, 1.5, 2.5])
 
 
 def action_at(agent, obs):
     """The normalised torque the agent decides at ``obs``: its policy's action, through its action map if it has
-    one (an acceleration command, ``sarf_gym.action_maps``)."""
+    one (an acceleration command, ``sarf_gym.rl.action_maps``)."""
     x = agent.policy_input(obs)
     x = x if agent.normalizer is None else agent.normalizer.normalize_obs(x)
     action = np.asarray(deterministic_action(agent._policy, x, agent._device, agent._forward), dtype=np.float32).reshape(3)

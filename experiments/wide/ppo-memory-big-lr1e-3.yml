@@ -16,7 +16,7 @@ ScaraRRP-v0:
     observe_previous_action: true
     observe_velocity_change: true  # one frame of memory: q' minus the previous decision's observed q'
   env_wrapper:
-    - sarf_gym.wrappers.ActionRepeat:
+    - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 256

@@ -16,7 +16,7 @@ ScaraRRP-v0:
     observe_previous_action: true
     observe_velocity_change: true  # one frame of memory: q' minus the previous decision's observed q'
   env_wrapper:
-    - sarf_gym.wrappers.ActionRepeat:
+    - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512
@@ -28,4 +28,4 @@ ScaraRRP-v0:
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
-  log_std_ceiling: {start: -1.0, end: -6.0}  # ours (sarf_gym.exploration): the noise's std at most 0.0025 at the end
+  log_std_ceiling: {start: -1.0, end: -6.0}  # ours (sarf_gym.rl.exploration): the noise's std at most 0.0025 at the end

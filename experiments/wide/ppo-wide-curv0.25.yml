@@ -14,7 +14,7 @@ ScaraRRP-v0:
     tracking_features: true
     observe_previous_action: true
   env_wrapper:
-    - sarf_gym.wrappers.ActionRepeat:
+    - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512

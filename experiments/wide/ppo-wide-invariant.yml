@@ -15,7 +15,7 @@ ScaraRRP-v0:
     observe_previous_action: true
     invariant_positions: true  # cos q2, sin q2 instead of q and q_d
   env_wrapper:
-    - sarf_gym.wrappers.ActionRepeat:
+    - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512

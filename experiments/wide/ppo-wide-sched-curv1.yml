@@ -15,7 +15,7 @@ ScaraRRP-v0:
     observe_previous_action: true
     scheduled_errors: true
   env_wrapper:
-    - sarf_gym.wrappers.ActionRepeat:
+    - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 512

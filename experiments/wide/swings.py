@@ -7,8 +7,8 @@ import argparse
 
 import numpy as np
 
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.rl.sb3_agent import SB3Agent
 
 
 def swings(path, scenario: str) -> tuple[np.ndarray, list[float]]:

@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 
-from sarf_gym.agents.rl import SB3Agent
 from sarf_gym.evaluation import make_eval_env, rollout
 from sarf_gym.evaluation.metrics import REVERSAL_TOLERANCE, TRANSIENT
+from sarf_gym.rl.sb3_agent import SB3Agent
 
 BINS = np.array([-1.5, -0.5, -0.1, 0.3, 0.7, 1.1, 1.5, 2.5])
 

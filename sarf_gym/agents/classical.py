@@ -54,7 +54,7 @@ class NominalTorque:
     assume; numpy's AVX-512 routines may differ by an ulp). On the numba backend the same operations run as
     one compiled call, its products through ``np.dot``, which numba sends to the OpenBLAS ``dgemv`` of scipy's
     copy (0.3.30 here) where numpy's matmul calls its own (0.3.31): they round these products alike here
-    (``notes/scale/blas_dot.py``), with both pinned; another version or CPU could part them, and
+    (``experiments/scale/blas_dot.py``), with both pinned; another version or CPU could part them, and
     ``tests/agents/test_agents.py``, which holds both backends to :func:`nominal_torque` bit for bit, would say so."""
 
     def __init__(self, plant, backend: str = "auto"):

@@ -16,7 +16,7 @@ reads it, from the torque it held over the last decision and the velocity change
 what a policy that observes its previous action and ``observe_velocity_change`` could compute.
 ``python -m sarf_gym.evaluation.ceiling [--scenario S]`` prints the worst-joint RMS error after 1 s on
 paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
-velocity gain on a grid and that law's torque reversals per second (the figures in notes/rl.md).
+velocity gain on a grid and that law's torque reversals per second (the figures in docs/tried.md#tried-rl).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ observed at the decision (float32, noise included), ``a_lim`` = 400 rad/s² (m/s
 torque held as any action is: the nominal inverse dynamics, so that the policy's command is the arm's
 acceleration up to the model's error, the disturbances and the hold.
 
-Why (``notes/wide.md``): a memoryless policy's stiffness ``M(q)^-1 dtau/dq``, measured, changes 2.1-2.8x
+Why (``docs/tried.md#tried-wide``): a memoryless policy's stiffness ``M(q)^-1 dtau/dq``, measured, changes 2.1-2.8x
 over the arm's configurations (its torque gain falls only 1.4-1.9x where the arm is light), where
 ``M(q)^-1``, and with it the sampled loop's margin, changes 3.9x; the policies
 chatter where the arm is light. In acceleration units a uniform gain is a stiffness that follows ``M(q)``,
@@ -24,7 +24,7 @@ as a model-based law's ``M(q) K`` does. Measured choices:
 - ``a_lim``: an acceleration PD through this map at k_p = 2e4 /s², k_v = 150 /s reaches 1.1e-3 on
   paper-disturbed with 1 torque reversal a second (1.8e-3 and 3 on multi-sine); with ``a_lim`` = 25
   rad/s² (the torque limit over the heaviest mode's inertia) it did not track. These are
-  ``python notes/wide/acceleration_pd.py``.
+  ``python experiments/wide/acceleration_pd.py``.
 
 It uses the nominal model: an agent trained with it is not model-free, and the fairness
 table says so. One method, :meth:`InverseDynamicsMap.torque`, serves the training env

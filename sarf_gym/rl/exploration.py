@@ -10,7 +10,7 @@ action's change (``reward_weights["variation"]``, ``Σ|u - u_prev|``) sees the p
 noise added to it. With white noise of std s on every action, ``E|d + n|`` of a mean zigzag ``d`` much
 smaller than s grows as ``d² / s``: the price mostly prices the noise and a small zigzag of the mean only
 to second order. The trained policies' final std (about 0.02 of the torque limit) is as large as their
-mean's swings where they chatter (``notes/wide.md``), and starting with less noise does not learn at all;
+mean's swings where they chatter (``docs/tried.md#tried-wide``), and starting with less noise does not learn at all;
 a ceiling that falls late keeps the early exploration and lets the price see the mean at the end.
 
 The clip acts on the parameter between PPO's updates (the optimiser's state is kept), before the rollout

@@ -39,7 +39,7 @@ Resumable: the sweep's state lives in ``--storage`` (default ``agents/logs/sweep
 Rerunning a killed driver's command restores the sweep (``Tuner.restore``): finished trials are not
 rerun, unfinished and errored ones continue from their last checkpoint. Tune's state is restored from the copy
 the driver pins at every save (``sarf_sweep/tune_state.tar``), not from Tune's own upload, which a kill can leave
-torn (notes/reliability.md). Fault tolerant: every
+torn (docs/tried.md#tried-reliability). Fault tolerant: every
 ``--checkpoint-freq`` agent steps a trial reports a checkpoint (model, optimiser, normalisation, replay
 buffer; :func:`sarf_gym.rl.training.save_checkpoint`); a trial whose worker dies is retried from it, up to
 ``--max-failures`` times. A retried trial's metadata records ``resumed_from_timesteps``; its
@@ -81,7 +81,7 @@ __all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "re
 #: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
 #: (``noise_std``, of the action in [-1, 1]) and target policy smoothing (``target_policy_noise``) are
 #: searched, and its network size (SB3's TD3 default is [400, 300]; the tracking YAMLs use [64, 64]):
-#: TD3 failed where SAC, same formulation and budget, tracked (notes/tuning.md).
+#: TD3 failed where SAC, same formulation and budget, tracked (docs/tried.md#tried-tuning).
 SEARCH_SPACES = {
     "ppo": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
             "clip_range": ("choice", ([0.1, 0.2, 0.3],)), "n_epochs": ("choice", ([5, 10, 20],))},

@@ -13,7 +13,7 @@ random-sines and chirp references, mass randomisation), reset options (a partial
 
 The CI sample runs 120 single-env and 24 batched-env examples (``@pytest.mark.slow(sample=True)``). The soak, at least 1e6 env
 steps, is ``SARF_FUZZ=soak .venv/bin/python -m pytest -q --slow=all -s tests/reliability/test_reliability_properties.py``;
-it prints the steps fuzzed, the inputs tried and how often each formulation option was drawn (notes/soak.md
+it prints the steps fuzzed, the inputs tried and how often each formulation option was drawn (docs/tried.md#tried-soak
 has the last run's figures).
 """
 

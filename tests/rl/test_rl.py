@@ -148,7 +148,7 @@ def test_labels_cannot_shadow_other_agents(train_module, trained):
 def test_a_yamls_label_is_its_file_name_without_the_yaml_suffix():
     from sarf_gym.rl.training import yaml_label
 
-    assert yaml_label("notes/wide/ppo-wide-curv0.25.yml") == "ppo-wide-curv0.25"  # was cut at the first dot
+    assert yaml_label("experiments/wide/ppo-wide-curv0.25.yml") == "ppo-wide-curv0.25"  # was cut at the first dot
     assert yaml_label("a/ppo-x.yaml") == "ppo-x"
     assert yaml_label("ppo-tracking-wide") == "ppo-tracking-wide"  # a YAML given by its label
 

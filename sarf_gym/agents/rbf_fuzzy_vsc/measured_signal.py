@@ -11,7 +11,7 @@ step (about 60 us); compiled, the same operations take 8 calls of about 1 us aro
 use). Their matrix-vector products go through ``np.dot``, which numba sends to an OpenBLAS ``dgemv``
 (scipy's copy, 0.3.30 here; numpy's ``@`` calls its own, 0.3.31) that rounds them as numpy's does here, so
 that the two agree bit for bit (a loop of float sums need not: on dense 3x4 products it rounds differently
-in 77 % of them, ``notes/scale/blas_dot.py``). ``tests/agents/rbf_fuzzy_vsc/test_measured_signal.py``
+in 77 % of them, ``experiments/scale/blas_dot.py``). ``tests/agents/rbf_fuzzy_vsc/test_measured_signal.py``
 holds them equal on random samples and over whole episodes.
 
 ``constants`` packs the networks' input normalisation and the maps' scales:

@@ -17,7 +17,7 @@ neuron (its first sample).
 
 The buffer ``sample`` the call fills, in :data:`SAMPLE` order, holds what Python needs when it takes over
 and what the control reads after a complete step. The agent's whole act went from about 105 to 80 us a step
-on paper-disturbed (``python notes/scale/act_profile.py rbf-fuzzy-vsc-measured``). Compiling :func:`learn`
+on paper-disturbed (``python experiments/scale/act_profile.py rbf-fuzzy-vsc-measured``). Compiling :func:`learn`
 takes about 9 s, once per checkout: numba caches it on disk, and a process then loads it in about 0.4 s.
 """
 

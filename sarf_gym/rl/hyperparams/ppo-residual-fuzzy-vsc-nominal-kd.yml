@@ -2,7 +2,7 @@
 # sliding mode on the nominal model with a derivative term: it needs no info and reaches from rest within
 # 0.7 s, 9.7e-4 from both starts; smc-sat and rbf-fuzzy-vsc-measured take 4 s), the settings of
 # ppo-residual-smc-sat.yml otherwise (the base at 1 kHz, the
-# residual ramped linearly to each new value over its 10 ms hold: ramp, notes/residual.md), with features
+# residual ramped linearly to each new value over its 10 ms hold: ramp, docs/tried.md#tried-residual), with features
 # zoomed on small errors (0.002 rad, 0.05 rad/s), the log reward at sigma 1e-3, 80 % of the starts near the
 # reference, 16 batched arms.
 # sarf-train --algo ppo --hyperparams ppo-residual-fuzzy-vsc-nominal-kd --batched --seed N
@@ -22,7 +22,7 @@ ScaraRRP-v0:
     - sarf_gym.rl.wrappers.ResidualAction:
         base: fuzzy-vsc-nominal-kd
         scale: 0.05
-        ramp: true  # not a step: 42 -> 1.1 reversals/s on smc-sat, paper-disturbed, 5 seeds (notes/residual.md)
+        ramp: true  # not a step: 42 -> 1.1 reversals/s on smc-sat, paper-disturbed, 5 seeds (docs/tried.md#tried-residual)
     - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"

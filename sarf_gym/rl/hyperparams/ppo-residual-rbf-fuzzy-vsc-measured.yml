@@ -1,5 +1,5 @@
 # rl-baselines3-zoo format. A PPO residual of 5 % of the torque limit on rbf-fuzzy-vsc-measured (the base at 1 kHz, the
-# residual ramped linearly to each new value over its 10 ms hold: ramp, notes/residual.md), with features
+# residual ramped linearly to each new value over its 10 ms hold: ramp, docs/tried.md#tried-residual), with features
 # zoomed on small errors (0.002 rad, 0.05 rad/s), the log reward at sigma 1e-3, 80 % of the starts near the
 # reference, 16 batched arms.
 # sarf-train --algo ppo --hyperparams ppo-residual-rbf-fuzzy-vsc-measured --batched --seed N
@@ -19,7 +19,7 @@ ScaraRRP-v0:
     - sarf_gym.rl.wrappers.ResidualAction:
         base: rbf-fuzzy-vsc-measured
         scale: 0.05
-        ramp: true  # not a step: 42 -> 1.1 reversals/s on smc-sat, paper-disturbed, 5 seeds (notes/residual.md)
+        ramp: true  # not a step: 42 -> 1.1 reversals/s on smc-sat, paper-disturbed, 5 seeds (docs/tried.md#tried-residual)
     - sarf_gym.rl.wrappers.ActionRepeat:
         repeat: 10
   normalize: "{'norm_obs': True, 'norm_reward': True}"

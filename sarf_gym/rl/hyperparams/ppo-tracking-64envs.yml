@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format. ppo-tracking-memory.yml (the wide family, 3 s episodes, one frame of memory, the
 # variation prices, the annealed rate) with large batches: 64 envs on the batched env, rollouts of 256 steps
-# each (16384 samples), minibatches of 2048, 5 M agent steps; chosen by two one-seed probes (notes/wide.md,
+# each (16384 samples), minibatches of 2048, 5 M agent steps; chosen by two one-seed probes (docs/tried.md#tried-wide,
 # last section). About 6 minutes a seed here, two at a time.
 # sarf-train --algo ppo --hyperparams ppo-tracking-64envs --batched --seed N --eval-freq 500000
 ScaraRRP-v0:

@@ -1,5 +1,5 @@
 # rl-baselines3-zoo format. ppo-tracking.yml (the searched config) with three changes chosen by one-seed probes
-# (notes/reach.md): 3 s training episodes (from rest ppo-tracking's reach takes 1-1.5 s; 2 s episodes gave
+# (docs/tried.md#tried-reach): 3 s training episodes (from rest ppo-tracking's reach takes 1-1.5 s; 2 s episodes gave
 # the reach but lost precision), the learning rate annealed linearly to 0, and 1 M agent steps.
 # sarf-train --algo ppo --hyperparams ppo-tracking-annealed --batched --seed N --eval-freq 100000
 ScaraRRP-v0:

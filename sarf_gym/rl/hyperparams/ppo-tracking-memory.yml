@@ -2,7 +2,7 @@
 # variation weight 2) with one frame of memory (observe_velocity_change: q' minus the previous decision's
 # observed q'), a quarter of the starts near the reference instead of half, and the action change priced in
 # acceleration units too (acceleration_variation 1: about 5x more where the arm is light), chosen by two-seed
-# probes (notes/wide.md, last section).
+# probes (docs/tried.md#tried-wide, last section).
 # sarf-train --algo ppo --hyperparams ppo-tracking-memory --batched --seed N --eval-freq 100000
 ScaraRRP-v0:
   n_timesteps: 1000000

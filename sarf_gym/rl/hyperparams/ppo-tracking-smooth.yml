@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format. ppo-tracking-wide.yml (ppo-tracking-annealed's config on the wide reference
 # family) with a cost on the action change's total variation, weight 2 (the squared increment leaves a
-# small zigzag nearly free), chosen by one-seed probes of the weights 1, 2, 3 and 8 (notes/wide.md).
+# small zigzag nearly free), chosen by one-seed probes of the weights 1, 2, 3 and 8 (docs/tried.md#tried-wide).
 # sarf-train --algo ppo --hyperparams ppo-tracking-smooth --batched --seed N --eval-freq 100000
 ScaraRRP-v0:
   n_timesteps: 1000000

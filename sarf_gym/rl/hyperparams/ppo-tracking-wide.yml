@@ -1,6 +1,6 @@
 # rl-baselines3-zoo format. ppo-tracking-annealed.yml on the wide reference family (offsets over -1 to 2
 # instead of 0.3 to 1.3: joint 2 meets the angles of the held-out chirp and of the stretched arm), chosen by
-# one-seed probes (notes/wide.md).
+# one-seed probes (docs/tried.md#tried-wide).
 # sarf-train --algo ppo --hyperparams ppo-tracking-wide --batched --seed N --eval-freq 100000
 ScaraRRP-v0:
   n_timesteps: 1000000

@@ -1,7 +1,7 @@
 # rl-baselines3-zoo format. SAC with the tracking formulation of ppo-tracking.yml (same env options), the
 # reward scaled to about 1 per step (x0.2: SAC does not normalise rewards), 4 batched arms and one
 # gradient step per env step of the 4 arms (1 per 4 transitions: the ratio measured in
-# shared/design/rl-formulation.md's probe; see notes/rl.md).
+# shared/design/rl-formulation.md's probe; see docs/tried.md#tried-rl).
 # sarf-train --algo sac --hyperparams sac-tracking --batched --seed N
 ScaraRRP-v0:
   n_timesteps: 150000

@@ -2,7 +2,7 @@
 # equal-budget search (agents/models/sweeps/tracking-td3.json: [256, 256], noise 0.2, tau 0.01, gamma 0.99,
 # learning rate 4.6e-4; 0.045 on the search's objective at 100 k steps, the committed [64, 64] config 1.14),
 # trained 300 k agent steps: twice SAC's, since its curve still fell at 150 k (7e-3 on paper-disturbed,
-# one probe). TD3's rollouts run away from the reference at low noise (notes/tuning.md).
+# one probe). TD3's rollouts run away from the reference at low noise (docs/tried.md#tried-tuning).
 # sarf-train --algo td3 --hyperparams td3-tracking --batched --seed N
 ScaraRRP-v0:
   n_timesteps: 300000

@@ -13,7 +13,7 @@ import pytest
 
 pytestmark = pytest.mark.integration
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
 PPO = "agents/models/ppo-tracking/randomised/seed0"
 WIDE = "agents/models/ppo-tracking-wide/randomised/seed0"
@@ -89,7 +89,7 @@ YAMLS = sorted(str(p.relative_to(ROOT)) for p in EXPERIMENTS.rglob("*.yml"))
 @pytest.mark.parametrize("path", YAMLS)
 def test_probe_config_passes_sarf_train_checks(path, tmp_path):
     pytest.importorskip("stable_baselines3")
-    from sarf_gym.training import check_training
+    from sarf_gym.rl.training import check_training
 
     text = (ROOT / path).read_text()
     assert text.startswith("# Probe (docs/tried.md#tried-") and f"--hyperparams {path} " in text
