@@ -45,3 +45,44 @@ def pytest_collection_modifyitems(config, items):
     if deselected:  # as -m does: counted as deselected, not reported one by one
         config.hook.pytest_deselected(items=deselected)
         items[:] = kept
+
+
+#: The last commit whose ``agents/models`` held SB3's pickled files (``model.zip``, ``vecnormalize.pkl``), from
+#: which the committed agents were converted to the safe format (``python -m sarf_gym.rl.agent_files convert``).
+PICKLED_AGENTS_COMMIT = "0bc7a976deec9d276e94d5560a17d4631d96a964"
+
+
+@pytest.fixture
+def pickled_agent(tmp_path):
+    """``copy(agent_dir)``: a new directory holding the committed agent's ``metadata.json`` and the SB3 files it
+    was converted from, read from git history (:data:`PICKLED_AGENTS_COMMIT`) and checked against the sha256 its
+    manifest records of them (``converted_from``). Skips where git or that commit is not at hand (a shallow
+    clone)."""
+    import hashlib
+    import json
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    if shutil.which("git") is None:
+        pytest.skip("needs git: the pickled agents are in the history only")
+    if subprocess.run(["git", "-C", str(root), "cat-file", "-e", f"{PICKLED_AGENTS_COMMIT}^{{commit}}"],
+                      capture_output=True).returncode != 0:
+        pytest.skip(f"needs the commit {PICKLED_AGENTS_COMMIT[:10]} (a full clone): the pickled agents are there")
+    count = iter(range(10**6))
+
+    def copy(agent_dir) -> Path:
+        agent_dir = Path(agent_dir).resolve()
+        relative = agent_dir.relative_to(root).as_posix()
+        dest = tmp_path / f"pickled-{next(count)}" / agent_dir.name
+        dest.mkdir(parents=True)
+        shutil.copy(agent_dir / "metadata.json", dest / "metadata.json")
+        recorded = json.loads((agent_dir / "manifest.json").read_text())["converted_from"]
+        for name, digest in recorded.items():
+            data = subprocess.run(["git", "-C", str(root), "show", f"{PICKLED_AGENTS_COMMIT}:{relative}/{name}"],
+                                  capture_output=True, check=True).stdout
+            assert hashlib.sha256(data).hexdigest() == digest, f"{relative}/{name} of {PICKLED_AGENTS_COMMIT[:10]}"
+            (dest / name).write_bytes(data)
+        return dest
+    return copy

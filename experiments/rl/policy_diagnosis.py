@@ -26,12 +26,14 @@ ERROR = slice(15, 18)  # e = q - q_des
 
 
 def deterministic_actor(model):
-    name = type(model).__name__
-    if name == "TD3":
-        return lambda x: model.actor(x)
-    if name == "SAC":
-        return lambda x: model.actor(x, deterministic=True)
-    return lambda x: model.policy.get_distribution(x).distribution.mean.clamp(-1, 1)
+    """The policy's mean action, differentiable (``model`` an SB3 model, or a saved agent's policy)."""
+    policy = model.policy
+    name = type(policy).__name__
+    if name == "TD3Policy":
+        return lambda x: policy.actor(x)
+    if name == "SACPolicy":
+        return lambda x: policy.actor(x, deterministic=True)
+    return lambda x: policy.get_distribution(x).distribution.mean.clamp(-1, 1)
 
 
 def diagnose(path) -> dict:

@@ -32,13 +32,16 @@ CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured
 
 @dataclass(frozen=True)
 class Episode:
-    """One evaluation episode; ``model`` is a trained agent's directory (None for a classical agent)."""
+    """One evaluation episode; ``model`` is a trained agent's directory (None for a classical agent).
+    ``trust_pickle`` lets a directory with SB3's pickled files only be loaded (``--trust-pickle``): it travels
+    with the episode to the worker process or Ray task that loads the agent."""
 
     agent: str
     model: str | None
     scenario: str
     start: str
     seed: int
+    trust_pickle: bool = False
 
 
 def saved_rl_agents(models_dir) -> dict[str, list[Path]]:
@@ -48,9 +51,9 @@ def saved_rl_agents(models_dir) -> dict[str, list[Path]]:
     return find_saved_agents(models_dir) if Path(models_dir).is_dir() else {}
 
 
-def episodes(agents, scenarios, starts, seeds, rl_agents: dict) -> list[Episode]:
+def episodes(agents, scenarios, starts, seeds, rl_agents: dict, trust_pickle: bool = False) -> list[Episode]:
     """Every episode of a run, in the order of the output files. Deterministic scenarios run with the
-    first seed only; an RL label runs once per trained seed."""
+    first seed only; an RL label runs once per trained seed (its episodes carry ``trust_pickle``)."""
     out = []
     for scenario in scenarios:
         scenario_seeds = seeds if scenario in RANDOM_SCENARIOS else seeds[:1]
@@ -58,7 +61,8 @@ def episodes(agents, scenarios, starts, seeds, rl_agents: dict) -> list[Episode]
             for seed in scenario_seeds:
                 for agent in agents:
                     for path in rl_agents.get(agent, [None]):
-                        out.append(Episode(agent, None if path is None else str(path), scenario, start, seed))
+                        out.append(Episode(agent, None if path is None else str(path), scenario, start, seed,
+                                           trust_pickle and path is not None))
     return out
 
 
@@ -70,7 +74,8 @@ def build_agent(episode: Episode, env):
 
     use_one_torch_thread()
     files = Path(episode.model)
-    loaded = _load_saved_agent(str(files), *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
+    loaded = _load_saved_agent(str(files), episode.trust_pickle,
+                               *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
     # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
     # writes them, so sharing them between episodes changes no number (a test holds this)
     agent = SB3Agent(env, loaded.model, normalizer=loaded.normalizer, action_repeat=loaded.action_repeat,
@@ -80,13 +85,14 @@ def build_agent(episode: Episode, env):
 
 
 @lru_cache(maxsize=64)
-def _load_saved_agent(path: str, *mtimes):
-    """A saved agent loaded once per process (an RL label runs on every scenario and start); the files'
-    modification times are part of the key, so a retrained agent is loaded again."""
+def _load_saved_agent(path: str, trust_pickle: bool, *mtimes):
+    """A saved agent loaded once per process (an RL label runs on every scenario and start): from its safe
+    files, or SB3's pickled ones only with ``trust_pickle`` (:meth:`SB3Agent.load`). The files' modification
+    times are part of the key, so a retrained agent is loaded again."""
     from sarf_gym.evaluation.rollout import make_eval_env
     from sarf_gym.rl.sb3_agent import SB3Agent
 
-    return SB3Agent.load(path, env=make_eval_env("paper-nominal"))
+    return SB3Agent.load(path, env=make_eval_env("paper-nominal"), trust_pickle=trust_pickle)
 
 
 def run_episode(episode: Episode, keep_trajectory: bool = True):

@@ -19,10 +19,13 @@ Writes (atomically: a crash leaves the previous results intact):
   beside the best pure RL agent (``results/README.md`` describes each file)
 
 Trained RL agents are found under ``agents/models/`` (``--models DIR``), each label (``sac``, ``ppo``...)
-with all its trained seeds. A run writes its output directory and nothing else. In a checkout
-(``python baselines/evaluate.py``) a partial selection (``--agents``, ``--scenarios``, ``--starts``,
-``--seeds``, ``--models``, ``--no-figures``) is refused without its own ``--out``, so that it cannot replace
-the full set in ``results/`` that the docs are built from.
+with all its trained seeds, and loaded from their safe files (:mod:`sarf_gym.rl.agent_files`: JSON and
+safetensors, each checked against the agent's ``manifest.json`` before any episode). An agent saved in
+SB3's pickled files only (``model.zip``, ``vecnormalize.pkl``) is refused, naming the file and the command
+that converts it, unless ``--trust-pickle`` (unpickling runs any code the files hold). A run writes its
+output directory and nothing else. In a checkout (``python baselines/evaluate.py``) a partial selection
+(``--agents``, ``--scenarios``, ``--starts``, ``--seeds``, ``--models``, ``--no-figures``) is refused without
+its own ``--out``, so that it cannot replace the full set in ``results/`` that the docs are built from.
 
 Where the episodes run (the outputs are the same bytes however they ran, except the timing metric):
 
@@ -55,8 +58,8 @@ from sarf_gym._utils.validation import distinct, int_argument
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.reporting import report
+from sarf_gym.rl.agent_files import CONVERT_COMMAND, check_agent
 from sarf_gym.rl.cluster import address_argument  # no ray import: the address is checked as text
-from sarf_gym.rl.sb3_agent import check_model_file, load_metadata
 
 __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
@@ -97,6 +100,10 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
                         help="where trained RL agents are found (default: agents/models/)")
     parser.add_argument("--out", default=str(root / "results"), help="output directory (default: results/)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    parser.add_argument("--trust-pickle", action="store_true",
+                        help="also load trained agents saved in SB3's pickled files only (model.zip, vecnormalize.pkl), "
+                             "which runs any code they hold: only agents you trust (better, convert them once: "
+                             f"{CONVERT_COMMAND} DIR)")
     add_execution_args(parser)
     args = parser.parse_args(argv)
     if args.models != parser.get_default("models") and not Path(args.models).is_dir():
@@ -123,8 +130,8 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
     args.rl_agents = {name: paths for name, paths in rl_agents.items() if name in args.agents}
     for paths in args.rl_agents.values():
         for path in paths:
-            try:
-                check_model_file(Path(path) / "model.zip", load_metadata(path)["algo"])
+            try:  # the manifest and every file's sha256 (SB3's zip's structure with --trust-pickle)
+                check_agent(path, args.trust_pickle)
             except (ValueError, OSError) as exc:
                 parser.error(str(exc))
     return args
@@ -179,7 +186,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
     commit, dirty = git_commit(root)  # before the run: the code that runs, not what HEAD is by its end
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
     started = time.perf_counter()
-    jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents)
+    jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents, args.trust_pickle)
     runner = None
     if args.ray is not None:
         from sarf_gym.rl.cluster import ray_runner

@@ -1,11 +1,12 @@
 """Trained stable-baselines3 policies as agents of the evaluation's interface.
 
-A saved agent is a directory written by ``agents/train.py``::
-
-    model.zip          the SB3 model
-    vecnormalize.pkl   observation-normalisation statistics (if the run normalised), frozen here
-    metadata.json      algo, seed, timesteps, wall time, machine, commit, hyperparameters, action repeat,
-                       residual base, observation (the features the policy was trained on)
+A saved agent is a directory written by ``sarf-train`` (``agents/train.py``), in the format of
+:mod:`sarf_gym.rl.agent_files`: ``manifest.json`` (the sha256 of every file the loader reads),
+``metadata.json`` (algo, seed, timesteps, wall time, machine, commit, hyperparameters, action repeat,
+residual base, observation: the features the policy was trained on), ``policy.json`` and
+``policy.safetensors`` (the policy, rebuilt from JSON and its weights), ``normalizer.json`` (the frozen
+observation normalisation, if the run normalised). :meth:`SB3Agent.load` reads these and nothing that can
+run code; SB3's pickled ``model.zip`` and ``vecnormalize.pkl`` only with ``trust_pickle=True``.
 
 :class:`SB3Agent` runs such a policy on the ordinary 1 kHz evaluation env: it acts every
 ``action_repeat`` control periods and holds its action in between (as ``ActionRepeat`` did in training);
@@ -16,26 +17,22 @@ from the standard 15-entry observation and, with ``observe_previous_action``, it
 ``action_map: inverse-dynamics`` commands accelerations: the agent maps its action to torque with the
 nominal model's inverse dynamics at the decision (:mod:`sarf_gym.rl.action_maps`, as the training env did)
 and holds that torque; its previous action is then that torque, what the env was given.
-
-SB3 zips and ``vecnormalize.pkl`` hold pickles: loading one runs code from it. Load only files you trust
-(those committed here were written by ``agents/train.py``).
 """
 
 from __future__ import annotations
 
 import copy
-import json
 import os
-import pickle
 import warnings
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from sarf_gym._utils.validation import integer, positive
+from sarf_gym._utils.validation import integer
 from sarf_gym.agents.base import Agent, split_observation
-from sarf_gym.rl.action_maps import ACTION_MAPS, InverseDynamicsMap, check_action_map
+from sarf_gym.rl import agent_files
+from sarf_gym.rl.action_maps import InverseDynamicsMap, check_action_map
+from sarf_gym.rl.agent_files import ALGOS, check_model_file, load_metadata  # here before the format had its module
 from sarf_gym.rl.wrappers import hold_residuals
 from sarf_gym.tasks.features import (
     FEATURE_ONLY_OPTIONS,
@@ -48,17 +45,7 @@ from sarf_gym.tasks.features import (
 )
 
 __all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata",
-           "use_one_torch_thread"]
-
-ALGOS = ("ppo", "sac", "td3")
-METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
-#: What SB3 writes into every model zip (``data`` is JSON; the others are torch files).
-ZIP_MEMBERS = ("data", "policy.pth")
-#: A key of the zip's ``data`` that only this algorithm saves (and its policy module), to tell them apart
-#: without unpickling anything.
-_ALGO_SIGNATURES = {"ppo": ("n_epochs", "stable_baselines3.common.policies"),
-                    "sac": ("target_entropy", "stable_baselines3.sac.policies"),
-                    "td3": ("policy_delay", "stable_baselines3.td3.policies")}
+           "use_one_torch_thread", "check_model_file"]
 
 
 def use_one_torch_thread() -> None:
@@ -69,137 +56,6 @@ def use_one_torch_thread() -> None:
 
     if torch.get_num_threads() != 1:
         torch.set_num_threads(1)
-
-
-def _algo_class(algo: str):
-    import stable_baselines3 as sb3
-
-    try:
-        return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
-    except KeyError:
-        raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}") from None
-
-
-def load_metadata(path) -> dict:
-    """``metadata.json`` of a saved agent directory, checked."""
-    path = Path(path)
-    meta_file = path / "metadata.json"
-    if not meta_file.is_file():
-        raise FileNotFoundError(f"no saved agent at {path}: {meta_file.name} is missing")
-    try:
-        meta = json.loads(meta_file.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"corrupt agent metadata {meta_file}: {exc}") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"agent metadata {meta_file} must be a JSON object, got {type(meta).__name__}")
-    missing = [k for k in METADATA_KEYS if k not in meta]
-    if missing:
-        raise ValueError(f"agent metadata {meta_file} lacks {missing}")
-    _check_metadata(meta, meta_file)
-    return meta
-
-
-def _check_metadata(meta: dict, meta_file: Path) -> None:
-    """The entries the loader uses, each a ValueError naming the file, the value and what is allowed."""
-    def bad(key, allowed):
-        return ValueError(f"agent metadata {meta_file}: {key} must be {allowed}, got {meta[key]!r}")
-
-    if meta["algo"] not in ALGOS:
-        raise bad("algo", f"one of {list(ALGOS)}")
-    for key, allowed in (("label", "a non-empty string"), ("scenario", "a non-empty string")):
-        if not isinstance(meta[key], str) or not meta[key]:
-            raise bad(key, allowed)
-    for key, low in (("seed", 0), ("timesteps", 1), ("action_repeat", 1)):
-        try:
-            integer(key, meta[key], minimum=low)
-        except ValueError:
-            raise bad(key, f"an integer >= {low}") from None
-    repeat = _trained_repeat(meta)
-    if repeat is not None and repeat != meta["action_repeat"]:
-        raise bad("action_repeat", f"{repeat}, the ActionRepeat of its own hyperparameters (env_wrapper)")
-    residual = meta.get("residual")
-    if residual is not None:
-        from sarf_gym import agents
-
-        if not isinstance(residual, dict) or residual.get("base") not in agents.names():
-            raise bad("residual", f"null or {{'base': one of {agents.names()}, 'scale': a number > 0}}")
-        try:
-            positive("scale", residual.get("scale"))
-        except ValueError:
-            raise bad("residual", "a residual whose scale is a finite number > 0") from None
-        if not isinstance(residual.get("ramp", False), bool):
-            raise bad("residual", "a residual whose ramp (if given) is true or false")
-    try:
-        check_action_map(meta.get("action_map"))
-    except ValueError:
-        raise bad("action_map", f"null or one of {list(ACTION_MAPS)}") from None
-
-
-def _trained_repeat(meta: dict) -> int | None:
-    """The action repeat the agent was trained with, from the wrappers its metadata records (None if the
-    metadata records no hyperparameters)."""
-    hp = meta.get("hyperparameters")
-    if not isinstance(hp, dict):
-        return None
-    wrappers = hp.get("env_wrapper") or []
-    wrappers = [wrappers] if isinstance(wrappers, (str, dict)) else wrappers
-    # the zoo's format, as sarf_gym.rl.training reads it: names, or {name: kwargs}; ActionRepeat's default is 10
-    specs = [(item, {}) if isinstance(item, str) else next(iter(item.items()), ("", {}))
-             for item in wrappers if isinstance(item, (str, dict))]
-    return next(((kwargs or {}).get("repeat", 10) for name, kwargs in specs if str(name).endswith("ActionRepeat")), 1)
-
-
-def check_model_file(model_file: Path, algo: str) -> None:
-    """A whole SB3 zip of ``algo``, before anything is unpickled: not empty, a zip, SB3's members present,
-    every member's CRC right (SB3 stores uncompressed, so half a file can still open), and its ``data``
-    that of ``algo``."""
-    if not model_file.is_file():
-        raise FileNotFoundError(f"no model file {model_file}")
-    if model_file.stat().st_size == 0:
-        raise ValueError(f"corrupt model file {model_file}: empty (0 bytes); an SB3 model is a zip written by model.save")
-    if not zipfile.is_zipfile(model_file):
-        raise ValueError(f"corrupt model file {model_file}: not a zip archive (SB3 saves zips), "
-                         f"{model_file.stat().st_size} bytes")
-    try:
-        with zipfile.ZipFile(model_file) as archive:
-            missing = [m for m in ZIP_MEMBERS if m not in archive.namelist()]
-            if missing:
-                raise ValueError(f"corrupt model file {model_file}: lacks {missing} (members: {archive.namelist()}); "
-                                 "SB3 zips hold data and policy.pth")
-            broken = archive.testzip()
-            if broken is not None:
-                raise ValueError(f"corrupt model file {model_file}: member {broken!r} fails its CRC check (truncated or damaged)")
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"corrupt model file {model_file}: {type(exc).__name__}: {exc}") from None
-    saved = next((a for a, (key, module) in _ALGO_SIGNATURES.items()
-                  if key in data and (data.get("policy_class") or {}).get("__module__") == module), None)
-    if saved != algo:
-        raise ValueError(f"model file {model_file} holds a {saved or 'unknown'} model, but its metadata.json says "
-                         f"algo {algo!r}; allowed: the algorithm the zip was saved by")
-
-
-def _read_normalizer(norm_file: Path):
-    """The VecNormalize of ``norm_file``, checked to be one (before the heavier model is loaded)."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    try:
-        with open(norm_file, "rb") as f:
-            normalizer = pickle.load(f)
-    except Exception as exc:  # an unpickler raises whatever the pickled code raises
-        raise ValueError(f"corrupt normalisation file {norm_file}: {type(exc).__name__}: {exc}") from None
-    if not isinstance(normalizer, VecNormalize):
-        raise ValueError(f"normalisation file {norm_file} holds a {type(normalizer).__name__}, not the "
-                         "stable_baselines3 VecNormalize that VecNormalize.save writes")
-    return normalizer
-
-
-def _check_normalizer(normalizer, norm_file: Path, model) -> None:
-    """The normaliser's observation shape is the model's."""
-    shape = getattr(getattr(normalizer, "obs_rms", None), "mean", np.zeros(0)).shape
-    if normalizer.norm_obs and shape != model.observation_space.shape:
-        raise ValueError(f"normalisation file {norm_file} normalises observations of shape {shape}, but the model "
-                         f"takes {model.observation_space.shape}")
 
 
 def _load_arguments(path, env):
@@ -261,26 +117,28 @@ class SB3Agent(Agent):
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
 
     @classmethod
-    def load(cls, path, env=None) -> "SB3Agent":
+    def load(cls, path, env=None, *, trust_pickle: bool = False) -> "SB3Agent":
         """The agent saved in directory ``path`` (see the module docstring), to drive ``env``; SB3's argument
-        order (``load(env, path)`` still works, with a DeprecationWarning). Every file is checked before it
-        is used: a clear error names the file, the value and what is allowed. Only load trusted files."""
+        order (``load(env, path)`` still works, with a DeprecationWarning). The manifest is checked first
+        (a changed or missing file is an error naming it), then every file before it is used: a clear error
+        names the file, the value and what is allowed. Nothing that can run code is read.
+
+        A directory with SB3's pickled files only (no manifest) is refused, naming the file and the command that
+        converts it, unless ``trust_pickle``: then ``model.zip`` and ``vecnormalize.pkl`` are unpickled, which
+        runs any code they hold (a UserWarning names the file). Only for files you trust."""
         path, env = _load_arguments(path, env)
-        meta = load_metadata(path)
-        model_file = path / "model.zip"
-        check_model_file(model_file, meta["algo"])
-        norm_file = path / "vecnormalize.pkl"
-        normalizer = _read_normalizer(norm_file) if norm_file.exists() else None
-        try:
-            model = _algo_class(meta["algo"]).load(model_file, device="cpu")
-        except Exception as exc:  # SB3's loader asserts, and unpickling raises whatever the pickled code raises
-            raise ValueError(f"corrupt model file {model_file}: {type(exc).__name__}: {exc}") from None
+        if trust_pickle and agent_files.has_pickled_files(path):
+            warnings.warn(f"{path / agent_files.MODEL_ZIP}: loading SB3's pickled files (trust_pickle=True), which runs "
+                          f"any code they hold; convert the agent once: {agent_files.CONVERT_COMMAND} {path}",
+                          UserWarning, stacklevel=2)
+            meta, model, normalizer = agent_files.read_pickled(path)
+            source = path / agent_files.MODEL_ZIP
+        else:
+            meta, model, normalizer = agent_files.load(path)
+            source = path / agent_files.POLICY
         if model.action_space.shape != env.action_space.shape:
-            raise ValueError(f"model file {model_file} acts in shape {model.action_space.shape}; "
+            raise ValueError(f"{source}: the saved agent acts in shape {model.action_space.shape}; "
                              f"ScaraRRP-v0 takes {env.action_space.shape}")
-        if normalizer is not None:
-            _check_normalizer(normalizer, norm_file, model)
-            normalizer.training = False
         return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
                    residual=meta.get("residual"), label=meta["label"], metadata=meta,
                    observation=meta.get("observation"), action_map=meta.get("action_map"))

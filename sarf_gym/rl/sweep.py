@@ -206,11 +206,11 @@ def searched_values(algo: str, hp: dict) -> dict:
     entry ``hp`` trains with (the defaults where it leaves one out)."""
     import inspect
 
-    from sarf_gym.rl.sb3_agent import _algo_class
+    from sarf_gym.rl.agent_files import algo_class
 
     if algo not in SEARCH_SPACES:
         raise ValueError(f"unknown algo {algo!r}; known: {list(SEARCH_SPACES)}")
-    defaults = {name: p.default for name, p in inspect.signature(_algo_class(algo)).parameters.items()}
+    defaults = {name: p.default for name, p in inspect.signature(algo_class(algo)).parameters.items()}
     return {name: hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
             for name in SEARCH_SPACES[algo]}
 
@@ -270,7 +270,10 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str, searched_yaml: st
 
 def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | None = None) -> list[Path]:
     """Write :func:`tuning_entry` into the ``metadata.json`` of every saved agent below each of ``labels``
-    (only that entry changes: the model and normalisation files the loader checks are left alone)."""
+    (only that entry changes: the policy and normalisation files are left alone), and its new sha256 into
+    the agent's ``manifest.json`` (:func:`sarf_gym.rl.agent_files.rehash`; the other files' entries are kept)."""
+    from sarf_gym.rl.agent_files import MANIFEST, read_verified, rehash
+
     summary = json.loads(Path(summary_file).read_text())
     entries = []
     for label in labels:
@@ -278,11 +281,14 @@ def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | N
         if not files:
             raise FileNotFoundError(f"no saved agent below {label}")
         for meta_file in files:
+            if (meta_file.parent / MANIFEST).is_file():
+                read_verified(meta_file.parent)  # its files as saved: the new sha256 blesses only this edit
             meta = json.loads(meta_file.read_text())
             meta["tuning"] = tuning_entry(summary, meta, str(summary_file), searched_yaml)
             entries.append((meta_file, meta))
     for meta_file, meta in entries:  # only once every entry is made: a refused agent leaves every file as it was
         meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+        rehash(meta_file.parent)
     return [meta_file for meta_file, _ in entries]
 
 

@@ -21,7 +21,11 @@ Conventions of rl-baselines3-zoo: a progress bar, TensorBoard logs (``agents/log
 EvalCallback on an env from :func:`sarf_gym.evaluation.make_eval_env` scored by the evaluation's metrics
 (worst-joint RMS position error after 1 s; the best model goes to the log directory), and the final model
 saved with its frozen VecNormalize statistics and a ``metadata.json`` under
-``agents/models/{label}/{scenario}/seed{seed}/``, where the benchmark finds it. The final model, not the
+``agents/models/{label}/{scenario}/seed{seed}/``, where the benchmark finds it: in the safe format of
+:mod:`sarf_gym.rl.agent_files` (JSON, safetensors and a manifest of their sha256), which is what the
+benchmark and a warm start read, and SB3's own ``model.zip`` and ``vecnormalize.pkl`` beside it for SB3's
+tools (``PPO.load``, rl-baselines3-zoo), which nothing here reads unless asked (they are pickles; git ignores
+them under ``agents/models/``). The final model, not the
 best one, is what the benchmark evaluates: choosing by the evaluation scenario's score would tune on the
 test. Paths are relative to ``root``: the current directory for ``sarf-train``, the checkout for
 ``python agents/train.py``.
@@ -70,7 +74,7 @@ import numpy as np
 from sarf_gym._utils import provenance
 from sarf_gym._utils.optional import require
 from sarf_gym._utils.validation import int_argument, positive_argument
-from sarf_gym.rl import zoo_yaml
+from sarf_gym.rl import agent_files, zoo_yaml
 from sarf_gym.rl.action_maps import check_action_map
 from sarf_gym.tasks.scenarios import SCENARIOS, make_config
 
@@ -86,7 +90,7 @@ from stable_baselines3.common.utils import LinearSchedule  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize  # noqa: E402
 
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa: E402
-from sarf_gym.rl.sb3_agent import ALGOS, SB3Agent, _algo_class, load_metadata  # noqa: E402
+from sarf_gym.rl.sb3_agent import ALGOS, SB3Agent  # noqa: E402
 from sarf_gym.tasks.features import OBSERVATION_DEFAULTS, observation_options  # noqa: E402
 
 __all__ = ["train", "main", "silent_logger", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
@@ -360,12 +364,16 @@ def write_learning_curve(path: Path, curve: list[dict]) -> None:
 
 
 def save_agent(out: Path, model, venv, normalized: bool, meta: dict) -> None:
-    """``model.zip``, ``vecnormalize.pkl`` (if the run normalised) and ``metadata.json`` into ``out``."""
+    """The trained agent into ``out``: ``metadata.json`` and the safe files (:func:`sarf_gym.rl.agent_files.save`:
+    the policy's weights, the frozen normalisation if the run normalised, the optimisers' state for a warm
+    start, the manifest last), and SB3's own ``model.zip`` and ``vecnormalize.pkl`` beside them for SB3's tools
+    (never read here by default)."""
     out.mkdir(parents=True, exist_ok=True)
-    model.save(out / "model.zip")
+    model.save(out / agent_files.MODEL_ZIP)
     if normalized:
-        venv.save(str(out / "vecnormalize.pkl"))
-    (out / "metadata.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+        venv.save(str(out / agent_files.PICKLED_NORMALIZER))
+    (out / agent_files.METADATA).write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    agent_files.save(out, model, venv if normalized else None, algo=meta["algo"])
 
 
 CHECKPOINT_STATE = "checkpoint.json"
@@ -373,7 +381,11 @@ CHECKPOINT_STATE = "checkpoint.json"
 
 def save_checkpoint(path: Path, model) -> None:
     """Everything :func:`load_checkpoint` needs to continue ``model``'s training: its parameters and
-    optimiser state, the normalisation statistics, the replay buffer (off-policy), and the step count."""
+    optimiser state, the normalisation statistics, the replay buffer (off-policy), and the step count.
+
+    In SB3's own files (pickles): a checkpoint is written and read by the same training (a sweep's trial and
+    its restart, through Ray Tune's storage), never shared or evaluated, unlike a saved agent
+    (:func:`save_agent`, the safe format)."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     model.save(path / "model.zip")
@@ -387,7 +399,8 @@ def save_checkpoint(path: Path, model) -> None:
 
 def load_checkpoint(path: Path, model) -> int:
     """Put the state saved by :func:`save_checkpoint` into a freshly built ``model`` (same algorithm and
-    hyperparameters); returns the agent steps already trained."""
+    hyperparameters); returns the agent steps already trained. It unpickles the checkpoint: only this
+    training's own (see :func:`save_checkpoint`)."""
     path = Path(path)
     state = json.loads((path / CHECKPOINT_STATE).read_text())
     model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
@@ -421,26 +434,37 @@ def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
     optimiser's state comes with the parameters, its settings included: the new YAML's learning rate
     applies (SB3 sets it at every update), its other ``optimizer_kwargs`` do not. Returns what the metadata
     records of the agent it started from. A :class:`WarmStartError` names what does not match: the
-    algorithm, the observation options, the action repeat, the residual, the normalisation, the nets."""
+    algorithm, the observation options, the action repeat, the residual, the normalisation, the nets.
+
+    It reads the agent's safe files (:func:`sarf_gym.rl.agent_files.read_training_state`, checked against
+    its manifest first), never SB3's pickled ones: an agent saved in those only is refused, naming the command
+    that converts it. One saved without the optimisers' state starts with fresh optimisers."""
     path = Path(path)
-    meta = load_metadata(path)
+    try:
+        saved_state = agent_files.read_training_state(path)
+    except (ValueError, OSError) as exc:
+        raise WarmStartError(f"--trained-agent {path}: {exc}") from None
+    meta = saved_state.metadata
     # an option the saved metadata predates was at its default when the agent trained
     observation = {**OBSERVATION_DEFAULTS, **(meta.get("observation") or {})}
     _mismatch(path, {"algo": meta["algo"], "observation": observation,
                      "action_repeat": meta["action_repeat"], "residual": meta.get("residual"),
-                     "action_map": meta.get("action_map"), "normalisation": (path / "vecnormalize.pkl").exists()},
+                     "action_map": meta.get("action_map"), "normalisation": saved_state.normalizer is not None},
               {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
                "residual": setup.residual_meta, "action_map": setup.action_map,
                "normalisation": setup.normalize is not None})
     normalizer = model.get_vec_normalize_env()
     if normalizer is not None:
-        saved = VecNormalize.load(str(path / "vecnormalize.pkl"), normalizer.venv)
+        saved = saved_state.normalizer
         settings = ("norm_obs", "clip_obs", "epsilon")  # what the policy's inputs depend on
         _mismatch(path, {f"normalisation's {k}": getattr(saved, k) for k in settings},
                   {f"normalisation's {k}": getattr(normalizer, k) for k in settings})
     try:
-        model.set_parameters(str(path / "model.zip"), exact_match=True, device="cpu")
-    except (RuntimeError, ValueError) as exc:
+        if saved_state.optimizers is None:
+            model.policy.load_state_dict(saved_state.policy, strict=True)
+        else:
+            model.set_parameters({"policy": saved_state.policy, **saved_state.optimizers}, exact_match=True, device="cpu")
+    except (RuntimeError, ValueError, KeyError) as exc:
         raise WarmStartError(f"--trained-agent {path}: its nets do not fit this YAML's ({exc})") from None
     if normalizer is not None:
         normalizer.obs_rms, normalizer.ret_rms = saved.obs_rms, saved.ret_rms
@@ -574,7 +598,7 @@ def model_class(algo: str, kwargs: dict):
         from sarf_gym.rl.smoothness import SmoothPPO
 
         return SmoothPPO
-    return _algo_class(algo)
+    return agent_files.algo_class(algo)
 
 
 def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
@@ -721,8 +745,8 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
     except (ValueError, OSError) as exc:
         parser.error(f"--label: {exc}")
     if args.trained_agent:
-        try:
-            load_metadata(args.trained_agent)
+        try:  # its manifest and every file's sha256 (a directory of SB3's pickled files only is refused)
+            agent_files.check_agent(args.trained_agent)
         except (ValueError, OSError) as exc:
             parser.error(f"--trained-agent: {exc}")
     _check_yaml(parser, args, models, root)
@@ -798,6 +822,7 @@ def check_algo_kwargs(algo: str, kwargs: dict, source: str) -> None:
     policy_kwargs = kwargs.get("policy_kwargs") or {}
     if not isinstance(policy_kwargs, dict):
         raise ValueError(f"{source}: policy_kwargs must be a dict, got {policy_kwargs!r}")
+    agent_files.check_policy_kwargs(policy_kwargs, source)  # the trained agent is saved in the safe format
     policy = kwargs.get("policy", "MlpPolicy")
     aliases = getattr(cls, "policy_aliases", {})
     if isinstance(policy, str) and policy not in aliases:

@@ -288,15 +288,20 @@ def saved():
 
 
 def copy_agent(src: Path, dst: Path, **meta_changes) -> Path:
+    """A copy of a saved agent with its metadata changed, the manifest rewritten to match: the loader's checks of
+    the content, past its checksums (which any edit fails)."""
+    from sarf_gym.rl.agent_files import rehash
+
     shutil.copytree(src, dst)
     meta = json.loads((dst / "metadata.json").read_text())
     meta.update(meta_changes)
     (dst / "metadata.json").write_text(json.dumps(meta))
+    rehash(dst)
     return dst
 
 
 LOAD_CASES = [
-    ("algo 'sac' for a PPO zip", "ppo", {"algo": "sac"}, None, "holds a ppo model, but its metadata.json says algo 'sac'"),
+    ("algo 'sac' for a PPO policy", "ppo", {"algo": "sac"}, None, "holds a 'ppo' policy, but its metadata.json says algo 'sac'"),
     ("algo 'a2c'", "ppo", {"algo": "a2c"}, None, "algo must be one of ['ppo', 'sac', 'td3'], got 'a2c'"),
     ("action_repeat 0", "ppo", {"action_repeat": 0}, None, "action_repeat must be an integer >= 1, got 0"),
     ("action_repeat -1", "sac", {"action_repeat": -1}, None, "got -1"),
@@ -306,23 +311,63 @@ LOAD_CASES = [
     ("label 7", "ppo", {"label": 7}, None, "label must be a non-empty string, got 7"),
     ("residual base 'nope'", "ppo", {"residual": {"base": "nope", "scale": 0.2}}, None, "residual must be null or"),
     ("residual scale 0", "ppo", {"residual": {"base": "pd", "scale": 0}}, None, "scale is a finite number > 0"),
+    ("normalizer holds other keys", "ppo", {}, ("normalizer.json", b'{"obs_rms": 1}'), "must be a JSON object of format"),
+    ("normalizer negative variance", "ppo", {}, ("normalizer.json", "var"), "variances are >= 0"),
+    ("normalizer empty", "ppo", {}, ("normalizer.json", b""), "corrupt normalisation file"),
+    ("weights empty", "sac", {}, ("policy.safetensors", b""), "empty (0 bytes)"),
+    ("weights not safetensors", "td3", {}, ("policy.safetensors", b"not a safetensors file"), "not a safetensors file"),
+    ("weights of another net", "td3", {}, ("policy.safetensors", "sac"), "does not fit the policy"),
+    ("metadata not an object", "ppo", None, ("metadata.json", b"[1, 2]"), "must be a JSON object, got list"),
+]
+#: SB3's pickled files, loaded with trust_pickle=True: the zip's structure is checked before anything is unpickled.
+PICKLED_CASES = [
+    ("algo 'sac' for a PPO zip", "ppo", {"algo": "sac"}, None, "holds a ppo model, but its metadata.json says algo 'sac'"),
     ("vecnormalize holds a dict", "ppo", {}, ("vecnormalize.pkl", pickle.dumps({"obs_rms": 1})), "holds a dict, not the stable_baselines3 VecNormalize"),
     ("vecnormalize empty", "ppo", {}, ("vecnormalize.pkl", b""), "corrupt normalisation file"),
     ("model.zip empty", "sac", {}, ("model.zip", b""), "empty (0 bytes)"),
     ("model.zip not a zip", "td3", {}, ("model.zip", b"not a zip"), "not a zip archive"),
-    ("metadata not an object", "ppo", None, ("metadata.json", b"[1, 2]"), "must be a JSON object, got list"),
 ]
+
+
+def _replacement(path: Path, name: str, content, saved) -> bytes:
+    """The bytes ``content`` stands for: as given, a normaliser with a negative variance, or another agent's weights."""
+    if content == "var":
+        stats = json.loads((path / name).read_text())
+        stats["obs_rms"]["var"][0] = -1.0
+        return json.dumps(stats).encode()
+    if content == "sac":
+        return (saved["sac"] / name).read_bytes()
+    return content
 
 
 @pytest.mark.parametrize("what, algo, meta, replace, named", LOAD_CASES, ids=[c[0] for c in LOAD_CASES])
 def test_a_bad_saved_agent_is_refused_naming_the_file_and_value(saved, tmp_path, what, algo, meta, replace, named):
+    from sarf_gym.rl.agent_files import rehash
     from sarf_gym.rl.sb3_agent import SB3Agent
 
     path = copy_agent(saved[algo], tmp_path / "agent", **(meta or {}))
     if replace is not None:
-        (path / replace[0]).write_bytes(replace[1])
+        (path / replace[0]).write_bytes(_replacement(path, *replace, saved))
+        rehash(path, [replace[0]])
     with pytest.raises(ValueError) as info:
         SB3Agent.load(path, env=make())
+    assert named in str(info.value) and str(path) in str(info.value), f"{what}: {info.value}"
+
+
+@pytest.mark.parametrize("what, algo, meta, replace, named", PICKLED_CASES, ids=[c[0] for c in PICKLED_CASES])
+def test_a_bad_pickled_agent_is_refused_naming_the_file_and_value(saved, pickled_agent, what, algo, meta, replace, named):
+    import warnings
+
+    from sarf_gym.rl.sb3_agent import SB3Agent
+
+    path = pickled_agent(saved[algo])
+    meta_file = path / "metadata.json"
+    meta_file.write_text(json.dumps({**json.loads(meta_file.read_text()), **(meta or {})}))
+    if replace is not None:
+        (path / replace[0]).write_bytes(replace[1])
+    with warnings.catch_warnings(), pytest.raises(ValueError) as info:
+        warnings.filterwarnings("ignore", r".*\(trust_pickle=True\)", UserWarning)
+        SB3Agent.load(path, env=make(), trust_pickle=True)
     assert named in str(info.value) and str(path) in str(info.value), f"{what}: {info.value}"
 
 
@@ -373,11 +418,11 @@ def test_evaluation_cli_refuses_a_corrupt_saved_agent_up_front(tmp_path, capsys,
     from sarf_gym.evaluation import cli
 
     copy_agent(saved["ppo"], tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0")
-    (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "model.zip").write_bytes(b"")
+    (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "policy.safetensors").write_bytes(b"")
     with pytest.raises(SystemExit) as info:
         cli.main(["--agents", "ppo-tracking", "--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
-    assert info.value.code == 2 and "model.zip: empty (0 bytes)" in err
+    assert info.value.code == 2 and "policy.safetensors fails its checksum" in err
     (tmp_path / "models" / "ppo" / "paper-disturbed" / "seed0" / "metadata.json").write_text("{")
     with pytest.raises(SystemExit):
         cli.main(["--models", str(tmp_path / "models"), "--out", str(tmp_path / "r")])

@@ -8,6 +8,7 @@ import pytest
 
 from sarf_gym.evaluation import make_eval_env
 from sarf_gym.rl.action_maps import InverseDynamicsMap, check_action_map
+from sarf_gym.rl.agent_files import rehash
 from sarf_gym.rl.sb3_agent import SB3Agent
 from sarf_gym.tasks.scenarios import make_config
 
@@ -150,6 +151,7 @@ def test_a_trained_agent_records_its_map_loads_with_it_is_evaluated_with_it_and_
           hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
     meta["action_map"] = "newton"
     (path / "metadata.json").write_text(json.dumps(meta))
+    rehash(path)  # the manifest rewritten to match: the content's own check refuses it
     with pytest.raises(ValueError, match=r"action_map must be null or one of \['inverse-dynamics'\], got 'newton'"):
         SB3Agent.load(path, env=env)
     with pytest.raises(ValueError, match="maps a policy's whole action"):

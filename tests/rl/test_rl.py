@@ -85,7 +85,9 @@ def test_smoke_training_saves_models_with_metadata(trained):
     out, paths = trained
     for path in paths.values():
         meta = load_metadata(path)
-        assert (path / "model.zip").is_file() and (path / "vecnormalize.pkl").is_file()
+        assert {"manifest.json", "policy.json", "policy.safetensors", "normalizer.json", "optimizer.safetensors"} <= {
+            p.name for p in path.iterdir()}
+        assert (path / "model.zip").is_file() and (path / "vecnormalize.pkl").is_file()  # SB3's, for SB3's tools
         for field in ("algo", "seed", "timesteps", "wall_time_s", "machine", "git_commit", "hyperparameters",
                       "action_repeat"):
             assert field in meta
@@ -169,25 +171,38 @@ def test_a_saved_model_is_evaluated_by_the_same_rollout(trained):
 
 
 def test_missing_and_corrupt_files_are_clear_errors(trained, tmp_path):
+    import shutil
+    import warnings
+
+    from sarf_gym.rl.agent_files import rehash
+
     _, paths = trained
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(FileNotFoundError, match="metadata.json is missing"):
         SB3Agent.load(tmp_path / "nothing", env=env)
     bad = tmp_path / "bad"
-    bad.mkdir()
-    (bad / "metadata.json").write_text(Path(paths["sac"], "metadata.json").read_text())
-    (bad / "model.zip").write_bytes(b"this is not a zip")
-    with pytest.raises(ValueError, match="corrupt model file .*not a zip"):
+    shutil.copytree(paths["sac"], bad)
+    (bad / "policy.safetensors").write_bytes(Path(paths["sac"], "policy.safetensors").read_bytes()[:2000])
+    with pytest.raises(ValueError, match="policy.safetensors fails its checksum"):
         SB3Agent.load(bad, env=env)
-    (bad / "model.zip").write_bytes(Path(paths["sac"], "model.zip").read_bytes()[:2000])
-    with pytest.raises(ValueError, match="corrupt model file"):
+    rehash(bad, ["policy.safetensors"])
+    with pytest.raises(ValueError, match="corrupt weights file .*policy.safetensors"):
         SB3Agent.load(bad, env=env)
-    (bad / "metadata.json").write_text("{not json")
-    with pytest.raises(ValueError, match="corrupt agent metadata"):
-        SB3Agent.load(bad, env=env)
-    (bad / "metadata.json").write_text(json.dumps({"algo": "sac"}))
-    with pytest.raises(ValueError, match="lacks"):
-        SB3Agent.load(bad, env=env)
+    for text, named in (("{not json", "corrupt agent metadata"), (json.dumps({"algo": "sac"}), "lacks")):
+        (bad / "metadata.json").write_text(text)
+        rehash(bad)
+        with pytest.raises(ValueError, match=named):
+            SB3Agent.load(bad, env=env)
+    pickled = tmp_path / "pickled"  # SB3's own files, with trust_pickle
+    pickled.mkdir()
+    (pickled / "metadata.json").write_text(Path(paths["sac"], "metadata.json").read_text())
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r".*\(trust_pickle=True\)", UserWarning)
+        for data, named in ((b"this is not a zip", "corrupt model file .*not a zip"),
+                            (Path(paths["sac"], "model.zip").read_bytes()[:2000], "corrupt model file")):
+            (pickled / "model.zip").write_bytes(data)
+            with pytest.raises(ValueError, match=named):
+                SB3Agent.load(pickled, env=env, trust_pickle=True)
 
 
 def test_action_repeat_sums_rewards_and_residual_adds_to_the_base():

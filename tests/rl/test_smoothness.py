@@ -13,6 +13,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 
 from sarf_gym.evaluation import make_eval_env, rollout
+from sarf_gym.rl.agent_files import rehash
 from sarf_gym.rl.sb3_agent import SB3Agent
 from sarf_gym.rl.smoothness import PolicySmoothness, SmoothPPO, consecutive_steps, smoothness_loss, temporal_pairs
 
@@ -278,6 +279,9 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     meta = json.loads(meta_file.read_text())
     del meta["observation"]["scheduled_errors"]
     meta_file.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="metadata.json fails its checksum"):
+        warm_start(first, model, "ppo", s)
+    rehash(first)
     assert warm_start(first, model, "ppo", s)["timesteps"] == 128
 
     out = tmp_path / "c"
