@@ -28,7 +28,8 @@ eq.        printed                                        here
 =========  =============================================  ============================================
 
 Safeguards of our own (departures, documented): ``sigma`` is kept ``>= sigma_min``; ``P`` blocks are
-symmetrised after each update; the Kalman gain uses ``np.linalg.solve``, never an inverse; an optional
+symmetrised after each update; the Kalman gain comes from a Cholesky solve, never an inverse (written out,
+with every sum in order, so that no BLAS kernel's rounding enters: :mod:`sarf_gym._utils.reproducible`); an optional
 ``max_neurons`` stops growth (the sample then trains the nearest neuron). Because only the nearest neuron
 is adjusted, the covariance is block-diagonal (one ``z x z`` block per neuron, ``z = Ny + Nx + 1``), so an
 update costs the same however large the network is, apart from the O(N) distance search.
@@ -57,6 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarf_gym._utils.reproducible import dot, libm_exp, matmul, sequential_sum, solve_spd
 from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import ADJUST, GROW, PRUNE, select_backend, select_predict
 
 __all__ = ["GapEkfRBF", "GapEkfEvent", "check_sample"]
@@ -244,8 +246,9 @@ class GapEkfRBF:
         n = self._n
         if n == 0:
             return np.repeat(self._bias[None, :], x.shape[0], axis=0)
-        d2 = ((x[:, None, :] - self._mu[None, :n, :]) ** 2).sum(axis=-1)
-        return np.exp(-d2 / self._sigma[:n] ** 2) @ self._a[:n] + self._bias
+        diff = x[:, None, :] - self._mu[None, :n, :]
+        phi = libm_exp(-sequential_sum(diff * diff, axis=-1) / (self._sigma[:n] * self._sigma[:n]))
+        return matmul(phi, self._a[:n]) + self._bias
 
     # --- learning -------------------------------------------------------------------------------------
     def update(self, x, y, output_map=None) -> np.ndarray:
@@ -299,8 +302,8 @@ class GapEkfRBF:
             amplitude = error if identity else self._amplitude_through(h, error)
             self._add(x, amplitude, max(self.kappa * d, self.sigma_min))
             posterior += amplitude
-            left = y - h @ posterior
-            self.last_squared_errors[1] = left @ left
+            left = y - matmul(h, posterior)
+            self.last_squared_errors[1] = dot(left, left)
         elif code == PRUNE:
             self._remove(r)
         return posterior
@@ -318,8 +321,8 @@ class GapEkfRBF:
             amplitude = error if output_map is None else self._amplitude_through(h, error)
             self._add(x, amplitude, self.kappa * self.eps_max)
             posterior += amplitude
-            left = y - h @ posterior
-            sq[1] = left @ left
+            left = y - matmul(h, posterior)
+            sq[1] = dot(left, left)
         return posterior
 
     def _first_neuron(self, x, y, h, identity) -> np.ndarray:
@@ -328,11 +331,11 @@ class GapEkfRBF:
         map, a Kalman step from zero); later ones go to :meth:`_bias_only`."""
         self.last_structure_change = True
         self._nearest = -1
-        error = y - h @ self._bias
+        error = y - matmul(h, self._bias)
         self.last_error = error
         posterior = self._first_sample(x, y, h, identity, error)
-        left = y - h @ posterior
-        self.last_squared_errors[:] = error @ error, left @ left
+        left = y - matmul(h, posterior)
+        self.last_squared_errors[:] = dot(error, error), dot(left, left)
         return posterior
 
     def _first_sample(self, x, y, h, identity, error) -> np.ndarray:
@@ -344,12 +347,12 @@ class GapEkfRBF:
             self._bias[:] = y
             self.last_structure_change = False
             return self._bias.copy()
-        pbh = self._p_bias @ h.T
-        innov = h @ pbh
+        pbh = matmul(self._p_bias, h.T)
+        innov = matmul(h, pbh)
         innov.flat[:: h.shape[0] + 1] += self.r
-        gain = np.linalg.solve(innov, pbh.T).T
-        self._bias += gain @ error
-        p_bias = self._p_bias - gain @ pbh.T
+        gain = solve_spd(innov, pbh.T).T
+        self._bias += matmul(gain, error)
+        p_bias = self._p_bias - matmul(gain, pbh.T)
         self._p_bias = 0.5 * (p_bias + p_bias.T)
         self.last_structure_change = False
         return self._bias.copy()
@@ -358,9 +361,9 @@ class GapEkfRBF:
         """A new neuron's amplitude seen through ``h``: the Kalman update of a zero amplitude with prior
         covariance ``p0 I`` and noise ``r I``, ``p0 H^T (p0 H H^T + r I)^-1 e``. Plain least squares
         would explode when ``h`` is nearly zero (an unexcited acceleration, say)."""
-        gram = self.p0 * (h @ h.T)
+        gram = self.p0 * matmul(h, h.T)
         gram.flat[:: h.shape[0] + 1] += self.r
-        return self.p0 * (h.T @ np.linalg.solve(gram, e))
+        return self.p0 * matmul(h.T, solve_spd(gram, e))
 
     def _add(self, x, a, sigma) -> None:
         n = self._n

@@ -344,7 +344,27 @@ def _bias_step_loops(bias, pb, y, h, settings, n_samples, posterior, error, sq):
                 acc += h[i, k] * pbh[k, j]
             innov[i, j] = acc
         innov[i, i] += r_noise
-    gain = np.linalg.solve(innov, pbh.T).T  # numba supports solve on small matrices
+    # gain^T = innov^-1 pbh^T by a Cholesky factor, as the unit step solves it: LAPACK's solve would round by
+    # the kernel OpenBLAS picks for the CPU
+    chol = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            acc = innov[i, j]
+            for k in range(j):
+                acc -= chol[i, k] * chol[j, k]
+            chol[i, j] = math.sqrt(acc) if i == j else acc / chol[j, j]
+    gain = np.zeros((ny, m))
+    for col in range(ny):
+        for i in range(m):  # forward substitution
+            acc = pbh[col, i]
+            for k in range(i):
+                acc -= chol[i, k] * gain[col, k]
+            gain[col, i] = acc / chol[i, i]
+        for i in range(m - 1, -1, -1):  # back substitution
+            acc = gain[col, i]
+            for k in range(i + 1, m):
+                acc -= chol[k, i] * gain[col, k]
+            gain[col, i] = acc / chol[i, i]
     for i in range(ny):
         acc = 0.0
         for j in range(m):

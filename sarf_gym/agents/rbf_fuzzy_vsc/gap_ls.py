@@ -42,8 +42,10 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.reproducible import libm_exp, sequential_sum
 from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf import GapEkfEvent, check_sample
 from sarf_gym.agents.rbf_fuzzy_vsc.gap_ls_step import GROW, select_backend
+from sarf_gym.physics.backends import compiled_kernel
 
 __all__ = ["GapLsRBF"]
 
@@ -175,8 +177,8 @@ class GapLsRBF:
         out = np.empty((x.shape[0], n + 1))
         out[:, 0] = 1.0
         if n:
-            d2 = ((x[:, None, :] - self._mu[None, :n, :]) ** 2).sum(axis=-1)
-            out[:, 1:] = np.exp(-d2 / self._sigma[:n] ** 2)
+            diff = x[:, None, :] - self._mu[None, :n, :]
+            out[:, 1:] = libm_exp(-sequential_sum(diff * diff, axis=-1) / (self._sigma[:n] * self._sigma[:n]))
         return out
 
     def predict(self, x) -> np.ndarray:
@@ -184,15 +186,18 @@ class GapLsRBF:
         return self.predict_unchecked(check_sample(x, "x", self.n_inputs))
 
     def predict_unchecked(self, x: np.ndarray) -> np.ndarray:
-        """:meth:`predict` without input validation (finite float64 ``x`` of shape ``(n_inputs,)``)."""
-        return self.basis(x[None, :])[0] @ self._w[: self._n + 1]
+        """:meth:`predict` without input validation (finite float64 ``x`` of shape ``(n_inputs,)``): the output
+        the sample step computes a priori, with the same bits on either backend."""
+        if self.backend == "numba":
+            return compiled_predict()(self._mu, self._sigma, self._w, self._n, x, np.empty(self.n_outputs))
+        return sequential_sum(self.basis(x[None, :])[0][:, None] * self._w[: self._n + 1], axis=0)
 
     def predict_batch(self, x) -> np.ndarray:
         """Outputs at many inputs, shape ``(m, n_outputs)`` for ``x`` of shape ``(m, n_inputs)``."""
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.n_inputs:
             raise ValueError(f"x must have shape (m, {self.n_inputs}), got {x.shape}")
-        return self.basis(x) @ self._w[: self._n + 1]
+        return sequential_sum(self.basis(x)[:, :, None] * self._w[None, : self._n + 1], axis=1)
 
     # --- learning -------------------------------------------------------------------------------------
     def update(self, x, y, output_map=None) -> np.ndarray:
@@ -221,23 +226,17 @@ class GapLsRBF:
         if code == GROW:
             self._add(x, self.kappa * (d if math.isfinite(d) else self.eps_max))
             self.refit()
-            posterior[:] = self._buf_phi[slot, : self._n + 1] @ self._w[: self._n + 1]
+            posterior[:] = sequential_sum(self._buf_phi[slot, : self._n + 1, None] * self._w[: self._n + 1], axis=0)
             left = y - posterior
-            sq[1] = left @ left
+            sq[1] = sequential_sum(left * left)
         return posterior
 
     def refit(self) -> None:
         """Exact ridge least squares of the current basis on the kept samples:
-        ``A = F^T F / r + I / p0``, ``W = A^-1 F^T Y / r``, ``P = A^-1``."""
-        nb = self._n + 1
-        cap1 = self._stats.shape[0]
-        a = self._stats[:nb, :nb] / self.r
-        a.flat[:: nb + 1] += 1.0 / self.p0
-        chol = np.linalg.cholesky(a)
-        inv_l = np.linalg.solve(chol, np.eye(nb))
-        p = inv_l.T @ inv_l
-        self._p[:nb, :nb] = 0.5 * (p + p.T)
-        self._w[:nb] = self._p[:nb, :nb] @ self._stats[:nb, cap1:] / self.r
+        ``A = F^T F / r + I / p0``, ``W = A^-1 F^T Y / r``, ``P = A^-1``, by a Cholesky factor written out as
+        loops (:func:`refit_loops`, compiled on the numba backend): LAPACK's would round by the CPU's kernel."""
+        refit = compiled_refit() if self.backend == "numba" else refit_loops
+        refit(self._stats, self._n + 1, self.r, self.p0, self._p, self._w)
 
     def _add(self, x, sigma) -> None:
         n = self._n
@@ -260,7 +259,8 @@ class GapLsRBF:
         self._mu[n] = x
         self._sigma[n] = sigma
         kept = self._buf_x[: self._kept]
-        column = np.exp(-((kept - x) ** 2).sum(axis=1) / (sigma * sigma))
+        diff = kept - x
+        column = libm_exp(-sequential_sum(diff * diff, axis=1) / (sigma * sigma))
         self._buf_phi[: self._kept, n + 1] = column
         # the new unit's row and column of the statistics (einsum: plain loops, no threaded BLAS, whose
         # spin-waits cost 30-45 ms a call on a busy 2-core machine against 1 ms idle)
@@ -272,3 +272,72 @@ class GapLsRBF:
         self._n = n + 1
         self.n_grown += 1
         self.events.append(GapEkfEvent(self.n_samples, "grow", self._n))
+
+
+def predict_loops(mu, sigma, w, n, x, out):
+    """The network's output at ``x`` into ``out``: the a-priori output of the sample step, loop for loop."""
+    nx, ny = x.shape[0], w.shape[1]
+    for j in range(ny):
+        out[j] = 0.0 + w[0, j]  # the bias unit, phi_0 = 1, first: the step's order
+    for k in range(n):
+        d2 = 0.0
+        for i in range(nx):
+            t = x[i] - mu[k, i]
+            d2 += t * t
+        phi = math.exp(-d2 / (sigma[k] * sigma[k]))
+        for j in range(ny):
+            out[j] += phi * w[k + 1, j]
+    return out
+
+
+def refit_loops(stats, nb, r, p0, p, w):
+    """``P = A^-1`` and ``W = P F^T Y / r`` for ``A = F^T F / r + I / p0`` (``stats = [F^T F, F^T Y]``), into
+    ``p[:nb, :nb]`` and ``w[:nb]``: the Cholesky factor L of A, its inverse by forward substitution, then
+    ``P = L^-T L^-1``, every sum in order."""
+    cap1, ny = stats.shape[0], w.shape[1]
+    low = np.zeros((nb, nb))
+    for j in range(nb):
+        for i in range(j, nb):
+            acc = stats[i, j] / r + (1.0 / p0 if i == j else 0.0)
+            for k in range(j):
+                acc -= low[i, k] * low[j, k]
+            low[i, j] = math.sqrt(acc) if i == j else acc / low[j, j]
+    inv = np.zeros((nb, nb))
+    for c in range(nb):
+        for i in range(c, nb):
+            acc = 1.0 if i == c else 0.0
+            for k in range(c, i):
+                acc -= low[i, k] * inv[k, c]
+            inv[i, c] = acc / low[i, i]
+    for i in range(nb):
+        for j in range(i, nb):
+            acc = 0.0
+            for k in range(j, nb):
+                acc += inv[k, i] * inv[k, j]
+            p[i, j] = acc
+            p[j, i] = acc
+    for i in range(nb):
+        for j in range(ny):
+            acc = 0.0
+            for k in range(nb):
+                acc += p[i, k] * stats[k, cap1 + j]
+            w[i, j] = acc / r
+
+
+_compiled_predict = _compiled_refit = None
+
+
+def compiled_predict():
+    """:func:`predict_loops` compiled by numba (on first use; cached on disk)."""
+    global _compiled_predict
+    if _compiled_predict is None:
+        _compiled_predict = compiled_kernel(predict_loops, error_model="numpy")
+    return _compiled_predict
+
+
+def compiled_refit():
+    """:func:`refit_loops` compiled by numba (on first use; cached on disk)."""
+    global _compiled_refit
+    if _compiled_refit is None:
+        _compiled_refit = compiled_kernel(refit_loops, error_model="numpy")
+    return _compiled_refit

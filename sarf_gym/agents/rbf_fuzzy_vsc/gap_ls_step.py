@@ -1,7 +1,8 @@
 """One sample step of :class:`~sarf_gym.agents.rbf_fuzzy_vsc.gap_ls.GapLsRBF`, in two transcriptions of the same
 arithmetic: :func:`step_numpy` (the reference, numpy operations) and :func:`step_numba` (explicit loops
-compiled by numba, about 1-3 us a step). ``tests/agents/rbf_fuzzy_vsc/test_learners.py`` holds them to the same decisions
-and outputs.
+compiled by numba, about 1-3 us a step). Neither calls BLAS nor numpy's SIMD ``exp``
+(:mod:`sarf_gym._utils.reproducible`): sums run in order, so both give the same bits on every x86-64 CPU.
+``tests/agents/rbf_fuzzy_vsc/test_learners.py`` holds them to the same decisions and outputs.
 
 Both take the network's arrays (centres ``mu (cap, nx)``, widths ``sigma (cap,)``, output weights
 ``w (cap + 1, ny)`` whose row 0 is the bias unit, the amplitude covariance ``p (cap + 1, cap + 1)``), the
@@ -29,6 +30,7 @@ import math
 
 import numpy as np
 
+from sarf_gym._utils.reproducible import libm_exp, sequential_sum
 from sarf_gym.physics.backends import compiled_kernel, resolve_backend
 
 ADJUST, GROW = 0, 1
@@ -50,33 +52,34 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stat
     buf_x[slot] = x
     buf_y[slot] = y
     diff = x - mu[:n]
-    d2 = np.einsum("ij,ij->i", diff, diff)
+    d2 = sequential_sum(diff * diff, axis=1)
     phi = buf_phi[slot, :nb]
     phi[0] = 1.0
-    phi[1:] = np.exp(-d2 / sigma[:n] ** 2)
+    phi[1:] = libm_exp(-d2 / (sigma[:n] * sigma[:n]))
     stats[:nb, :nb] += np.outer(phi, phi)
     stats[:nb, cap1:] += np.outer(phi, y)
-    yhat = phi @ w[:nb]
+    yhat = sequential_sum(phi[:, None] * w[:nb], axis=0)
     error[:] = y - yhat
-    sq[0] = float(error @ error)
+    sq[0] = float(sequential_sum(error * error))
     d = math.sqrt(float(d2.min())) if n else math.inf
     if can_grow and d > eps_n:
         if n:
             new_vol = (1.8 * kappa * d) ** nexp
-            share = new_vol / (float(((1.8 * sigma[:n]) ** nexp).sum()) + new_vol)
+            share = new_vol / (float(sequential_sum((1.8 * sigma[:n]) ** nexp)) + new_vol)
         else:
             share = 1.0
-        if math.sqrt(float(error @ error)) * share > e_growth:
+        if math.sqrt(float(sequential_sum(error * error))) * share > e_growth:
             posterior[:] = yhat
             return GROW, d
     pn = p[:nb, :nb]
-    pphi = pn @ phi
-    denom = r_noise + float(phi @ pphi)
+    pphi = sequential_sum(pn * phi[None, :], axis=1)
+    quad = float(sequential_sum(phi * pphi))
+    denom = r_noise + quad
     w[:nb] += np.outer(pphi / denom, error)
     pn -= np.outer(pphi, pphi) / denom
-    posterior[:] = yhat + (float(phi @ pphi) / denom) * error
+    posterior[:] = yhat + (quad / denom) * error
     left = y - posterior
-    sq[1] = float(left @ left)
+    sq[1] = float(sequential_sum(left * left))
     return ADJUST, d
 
 

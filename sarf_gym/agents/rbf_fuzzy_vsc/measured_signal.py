@@ -8,11 +8,13 @@ a-priori outputs, and passes what is left from network to network (the agent's m
 step (about 60 us); compiled, the same operations take 8 calls of about 1 us around the networks' own steps.
 
 :data:`NUMPY` is the reference; ``select("numba")`` gives the same functions compiled by numba (on first
-use). Their matrix-vector products go through ``np.dot``, which numba sends to an OpenBLAS ``dgemv``
-(scipy's copy, 0.3.30 here; numpy's ``@`` calls its own, 0.3.31) that rounds them as numpy's does here, so
-that the two agree bit for bit (a loop of float sums need not: on dense 3x4 products it rounds differently
-in 77 % of them, ``experiments/scale/blas_dot.py``). ``tests/agents/rbf_fuzzy_vsc/test_measured_signal.py``
-holds them equal on random samples and over whole episodes.
+use). Their matrix-vector products are :func:`matvec`, a sum over the columns from left to right of exactly
+rounded elementwise products, the same operations in the same order in numpy and in numba, and so the same
+bits on every CPU. A BLAS ``dgemv`` (``np.dot``, ``@``) rounds by the kernel that OpenBLAS picks for the CPU
+(``OPENBLAS_CORETYPE``: its Haswell and SkylakeX kernels part on these products), so no BLAS call is made.
+``tests/agents/rbf_fuzzy_vsc/test_measured_signal.py`` holds the two transcriptions equal on random samples
+and over whole episodes; ``tests/reliability/test_cpu_independence.py`` holds an episode equal under either
+kernel.
 
 ``constants`` packs the networks' input normalisation and the maps' scales:
 ``(q offset, q range, q' offset, q' range, C scale, M scale)``.
@@ -26,10 +28,19 @@ import numpy as np
 
 from sarf_gym.physics.backends import compiled_kernel, resolve_backend
 
-__all__ = ["NUMPY", "select", "CHAIN"]
+__all__ = ["NUMPY", "select", "CHAIN", "matvec"]
 
 #: the order in which the networks share the torque residual, each seeing what the ones before it left
 CHAIN = ("F", "C", "M", "G")
+
+
+def matvec(a, v):
+    """``a @ v`` for a 2-D ``a``: the products of each column summed from left to right, as numba and numpy
+    both round them, whatever BLAS kernel the CPU would pick."""
+    out = a[:, 0] * v[0]
+    for j in range(1, a.shape[1]):
+        out = out + a[:, j] * v[j]
+    return out
 
 
 def filtered_sample(q, qd, v_prev, tau_filtered, tau_prev, alpha, dt, constants):
@@ -56,24 +67,24 @@ def torque_residual(tau, nominal, g_nom, map_m, map_c, map_f, map_g, prior_m, pr
     empty, G (in that order, the networks' own). ``nominal`` is the nominal model's entries at (q, v)
     (:meth:`~sarf_gym.agents.model_terms.ModelTerms.entries`, as an array)."""
     c_scale, m_scale = constants[4], constants[5]
-    nominal_torque = (np.dot(map_m, nominal[0:4]) / m_scale + np.dot(map_c, nominal[4:7]) / c_scale + nominal[7:10]
+    nominal_torque = (matvec(map_m, nominal[0:4]) / m_scale + matvec(map_c, nominal[4:7]) / c_scale + nominal[7:10]
                       + np.array((0.0, 0.0, g_nom)))
-    learned = 0.0 + np.dot(map_m, prior_m)  # the order of Python's sum(), which starts from 0
-    learned = learned + np.dot(map_c, prior_c)
-    learned = learned + np.dot(map_f, prior_f)
+    learned = 0.0 + matvec(map_m, prior_m)  # the order of Python's sum(), which starts from 0
+    learned = learned + matvec(map_c, prior_c)
+    learned = learned + matvec(map_f, prior_f)
     if prior_g.shape[0] > 0:
-        learned = learned + np.dot(map_g, prior_g)
+        learned = learned + matvec(map_g, prior_g)
     return tau - nominal_torque - learned
 
 
 def seen_through(residual, h, prior):
     """The target a network is given: what is left of the torque, plus its own a-priori share ``h prior``."""
-    return residual + np.dot(h, prior)
+    return residual + matvec(h, prior)
 
 
 def left_after(residual, h, posterior, prior):
     """What is left for the next network once this one has moved from ``prior`` to ``posterior``."""
-    return residual - np.dot(h, posterior - prior)
+    return residual - matvec(h, posterior - prior)
 
 
 NUMPY = SimpleNamespace(backend="numpy", filtered_sample=filtered_sample, torque_residual=torque_residual,
@@ -84,8 +95,15 @@ _numba = None
 def _compiled() -> SimpleNamespace:
     global _numba
     if _numba is None:
+        import types
+
+        from numba.extending import register_jitable
+
+        names = {**globals(), "matvec": register_jitable(matvec)}
+
         def jit(function):  # inf and nan as numpy gives them, never an exception
-            return compiled_kernel(function, error_model="numpy")
+            body = types.FunctionType(function.__code__, names, function.__name__, function.__defaults__)
+            return compiled_kernel(body, error_model="numpy")
 
         _numba = SimpleNamespace(backend="numba", filtered_sample=jit(filtered_sample), torque_residual=jit(torque_residual),
                                  seen_through=jit(seen_through), left_after=jit(left_after))
