@@ -12,7 +12,7 @@ import platform
 import subprocess
 from pathlib import Path
 
-__all__ = ["git_commit", "commit_label", "machine", "stamp"]
+__all__ = ["git_commit", "commit_label", "machine", "cpu_features", "stamp"]
 
 
 def git_commit(root: str | Path) -> tuple[str, bool]:
@@ -51,6 +51,19 @@ def cpu_model() -> str:
     return platform.processor() or "unknown CPU"
 
 
+def cpu_features() -> str:
+    """What numpy dispatches to on this CPU and the OpenBLAS kernel asked for, e.g. ``numpy SIMD X86_V2 +
+    X86_V3 X86_V4 AVX512_ICL; OPENBLAS_CORETYPE Haswell``. The agents' numbers do not depend on either
+    (``tests/reliability/test_cpu_independence.py``); the timing figures do."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_baseline__, __cpu_dispatch__, __cpu_features__
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_baseline__, __cpu_dispatch__, __cpu_features__
+    enabled = [name for name in __cpu_dispatch__ if __cpu_features__.get(name)]
+    blas = os.environ.get("OPENBLAS_CORETYPE") or "auto"
+    return f"numpy SIMD {' '.join(__cpu_baseline__[-1:])} + {' '.join(enabled) or 'none'}; OPENBLAS_CORETYPE {blas}"
+
+
 def machine() -> str:
     """``x86_64 (AMD EPYC), 2 CPUs, Python 3.11.7, Linux``: what a figure was measured on."""
     return (f"{platform.machine()} ({cpu_model()}), {os.cpu_count()} CPUs, Python {platform.python_version()}, "
@@ -60,4 +73,4 @@ def machine() -> str:
 def stamp(verb: str, command: str, commit: str, dirty: bool) -> str:
     """The sentence outputs open with: ``{verb} by `command` on DATE, commit C; machine: ...``."""
     return (f"{verb} by `{command}` on {dt.date.today().isoformat()}, commit {commit}"
-            f"{' (with uncommitted changes)' if dirty else ''}; machine: {machine()}.")
+            f"{' (with uncommitted changes)' if dirty else ''}; machine: {machine()}; CPU features: {cpu_features()}.")

@@ -34,3 +34,11 @@ def test_the_machine_names_its_cpu():
 
     model = provenance.cpu_model()
     assert model and model in provenance.machine() and f"{os.cpu_count()} CPUs" in provenance.machine()
+
+
+def test_a_stamp_names_the_cpu_features_the_numbers_were_made_with():
+    from sarf_gym._utils.provenance import cpu_features, stamp
+
+    features = cpu_features()
+    assert features.startswith("numpy SIMD ") and "OPENBLAS_CORETYPE" in features
+    assert stamp("Generated", "cmd", "abc123", False).endswith(f"CPU features: {features}.")
