@@ -14,13 +14,19 @@ import numpy as np
 __all__ = [
     "rms", "rms_after", "max_abs_after", "iae", "ise", "settling_time", "rms_torque", "control_energy",
     "torque_total_variation_rate", "high_frequency_share", "increment_reversal_rate", "saturation_share",
-    "largest_torque_step", "TRANSIENT", "REVERSAL_TOLERANCE", "STEP_WINDOW_START",
+    "largest_torque_step", "significant_reversal_rate", "TRANSIENT", "REVERSAL_TOLERANCE", "STEP_WINDOW_START",
+    "SIGNIFICANT_INCREMENT_SHARE",
 ]
 
 #: The transient excluded by the "after" metrics, s (the paper: errors converge "after 1 s").
 TRANSIENT = 1.0
 #: Torque increments at most this large (N m) count as no change when counting reversals.
 REVERSAL_TOLERANCE = 1e-6
+#: An increment counts for :func:`significant_reversal_rate` when it exceeds this share of the joint's mean
+#: absolute increment after the transient: half the torque's own typical step. A smooth torque's increments
+#: fall below it only near its extrema, where they keep their sign anyway; wiggles far below the typical
+#: step do not count; a sign law's switches are much larger than its mean increment, so they always count.
+SIGNIFICANT_INCREMENT_SHARE = 0.5
 #: The largest torque step is taken over increments from t >= this, s: the first 50 ms hold the controller's
 #: own start-up (its first step from zero torque, the first samples of its filters), not a step of learning.
 STEP_WINDOW_START = 0.05
@@ -134,6 +140,30 @@ def increment_reversal_rate(t, torque, t0: float = TRANSIENT, tol: float = REVER
     return out
 
 
+def significant_reversal_rate(t, torque, t0: float = TRANSIENT,
+                              share: float = SIGNIFICANT_INCREMENT_SHARE) -> np.ndarray:
+    """Sign reversals per second after ``t0`` of the torque increments that are large for this torque.
+
+    :func:`increment_reversal_rate` drops only increments below 1e-6 N m, so it counts wiggles of a
+    millinewton metre on a torque of tens as chattering. Here an increment counts when it exceeds ``share``
+    times the joint's mean ``|torque_{k+1} - torque_k|`` after ``t0`` (and 1e-6): a smooth torque reverses at
+    its extrema only (about 2 f per second, however it is dithered below half its typical step), a
+    sign law at almost every step (its swings are its typical step). The total variation
+    (:func:`torque_total_variation_rate`) gives the size, this the rhythm."""
+    t_after = _after(t, t, t0)
+    x = _after(t, torque, t0)
+    duration = t_after[-1] - t_after[0]
+    if duration <= 0:
+        raise ValueError("need at least two samples after the transient")
+    inc = np.diff(x, axis=0)
+    scale = np.abs(inc).mean(axis=0)
+    out = np.empty(inc.shape[1])
+    for j in range(inc.shape[1]):
+        signs = np.sign(inc[np.abs(inc[:, j]) > max(share * scale[j], REVERSAL_TOLERANCE), j])
+        out[j] = np.count_nonzero(signs[1:] != signs[:-1]) / duration
+    return out
+
+
 def largest_torque_step(t, torque, t0: float = STEP_WINDOW_START) -> np.ndarray:
     """``max_k |torque_{k+1} - torque_k|`` over the increments from samples with ``t_k >= t0`` (N m, N).
 
@@ -172,6 +202,7 @@ METRIC_UNITS = {
     "torque_tv_per_s": "N m/s|N/s",
     "torque_hf_share": "1",
     "torque_reversals_per_s": "1/s",
+    "torque_significant_reversals_per_s": "1/s",
     "max_torque_step_after_50ms": "N m|N",
     "saturation_share": "1",
     "compute_time_per_step_us": "us",
@@ -205,6 +236,7 @@ def episode_metrics(traj) -> dict[str, np.ndarray]:
         "torque_tv_per_s": _or_nan(torque_total_variation_rate, t, tau),
         "torque_hf_share": _or_nan(high_frequency_share, t, tau),
         "torque_reversals_per_s": _or_nan(increment_reversal_rate, t, tau),
+        "torque_significant_reversals_per_s": _or_nan(significant_reversal_rate, t, tau),
         "max_torque_step_after_50ms": _or_nan(largest_torque_step, t, tau),
         "saturation_share": saturation_share(tau, traj.torque_limit),
         "compute_time_per_step_us": np.full(3, 1e6 * float(np.mean(traj.compute_time))),

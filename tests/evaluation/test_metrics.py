@@ -68,3 +68,35 @@ def test_largest_torque_step():
     np.testing.assert_allclose(m.largest_torque_step(T, tau, 0.0), [9.0, 1.0, 0.0])
     with pytest.raises(ValueError, match="no torque increment"):
         m.largest_torque_step(T, tau, 2.5)
+
+
+def _synthetic_torques():
+    """Three torques of the same slow motion (2 N m at 0.5 Hz, 1 kHz samples over 5 s; TV 4 N m/s, as on the
+    slow references): smooth, smooth plus wiggles of at most 0.5 mN m, and a sign law (K sign(s) on a surface
+    that crosses zero with noise: real chattering)."""
+    t = np.arange(5001) * 1e-3
+    smooth = 2.0 * np.sin(np.pi * t)
+    rng = np.random.default_rng(0)
+    wiggled = smooth + rng.uniform(-5e-4, 5e-4, t.shape)
+    surface = 1e-3 * np.sin(2 * np.pi * t) + rng.normal(0.0, 1e-3, t.shape)
+    sign_law = smooth + 15.0 * np.sign(surface)
+    return t, {name: np.repeat(x[:, None], 3, axis=1) for name, x in
+               (("smooth", smooth), ("wiggled", wiggled), ("sign law", sign_law))}
+
+
+def test_significant_reversals_separate_wiggles_from_chattering():
+    t, torques = _synthetic_torques()
+    old = {name: m.increment_reversal_rate(t, x)[0] for name, x in torques.items()}
+    new = {name: m.significant_reversal_rate(t, x)[0] for name, x in torques.items()}
+    # the 1e-6 N m tolerance counts sub-millinewton-metre wiggles as chattering ...
+    assert old["smooth"] == pytest.approx(1.0, abs=0.3) and old["wiggled"] > 20
+    # ... the scale-aware count sees the smooth motion in both, and the sign law's swings
+    assert new["smooth"] == pytest.approx(1.0, abs=0.3) and new["wiggled"] == pytest.approx(1.0, abs=0.3)
+    assert new["sign law"] > 100 * new["wiggled"]
+    # the total variation tells the sizes apart: the wiggles add under 0.1 % to it, the sign law orders more
+    tv = {name: m.torque_total_variation_rate(t, x)[0] for name, x in torques.items()}
+    assert tv["wiggled"] < 1.5 * tv["smooth"] and tv["sign law"] > 100 * tv["smooth"]
+
+
+def test_significant_reversals_is_an_episode_metric():
+    assert "torque_significant_reversals_per_s" in m.METRIC_UNITS
