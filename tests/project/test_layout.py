@@ -119,8 +119,9 @@ def test_python_dash_m_of_an_old_module_runs_the_new_one():
     assert "sarf-train" in result.stdout and "sarf_gym.training moved to sarf_gym.rl.training" in result.stderr
 
 
-#: The alias table, this test and the top-level ``__getattr__`` name the old paths on purpose.
-NAMING_OLD_PATHS = ("sarf_gym/_utils/deprecation.py", "tests/project/test_layout.py", "sarf_gym/__init__.py")
+#: The alias table, this test and the top-level ``__getattr__`` name the old paths on purpose,
+NAMING_OLD_PATHS = ("sarf_gym/_utils/deprecation.py", "tests/project/test_layout.py", "sarf_gym/__init__.py",
+                    "sarf_gym/rl/zoo_yaml.py")  # and the wrapper allow-list, which keeps the 0.1 names of the YAMLs
 
 
 def test_new_code_uses_no_old_path():
