@@ -336,7 +336,7 @@ def test_the_integrations_extra_pins_what_constraints_txt_pins_and_what_is_insta
     extra = {r.name: r for r in map(Requirement, re.findall(r'"([^"]+)"', declared.group(1)))}
     pinned = dict(line.split("==") for line in (ROOT / "constraints.txt").read_text().splitlines()
                   if "==" in line and not line.startswith("#"))
-    assert set(extra) == {"torchrl", "tensordict", "skrl", "torch"}
+    assert set(extra) == {"torchrl", "tensordict", "skrl", "tianshou", "torch"}
     for name, requirement in extra.items():
         assert requirement.specifier.contains(pinned[name]), name  # torch: the pinned CPU wheel, 2.13.0
         try:
@@ -344,3 +344,40 @@ def test_the_integrations_extra_pins_what_constraints_txt_pins_and_what_is_insta
         except metadata.PackageNotFoundError:
             continue  # the extra is not installed: the library's tests skip
         assert requirement.specifier.contains(installed.split("+")[0]) and installed.startswith(pinned[name]), name
+
+
+@pytest.fixture(scope="module")
+def tianshou_envs():
+    return pytest.importorskip("tianshou.env")
+
+
+def test_tianshou_vector_env_steps_as_the_envs_themselves(tianshou_envs):
+    """DummyVectorEnv of two gym.make factories: the same observations, rewards and truncation as the envs
+    made directly, seeded alike, for the same actions. (Tianshou's ``seed`` resets each env with its seed;
+    the ``reset`` after it starts the next episode of that seeded stream.)"""
+    make = lambda: gym.make("ScaraRRP-v0", scenario="noisy", horizon=HORIZON)  # noqa: E731
+    envs = tianshou_envs.DummyVectorEnv([make, make])
+    envs.seed([3, 4])
+    obs, _ = envs.reset()
+    direct = [make(), make()]
+    for env, seed in zip(direct, (3, 4)):
+        env.reset(seed=seed)
+    first = [env.reset()[0] for env in direct]
+    np.testing.assert_array_equal(obs, np.stack(first))
+    assert obs.dtype == np.float32 and obs.shape == (2, 15)
+    rng = np.random.default_rng(0)
+    for step in range(1, STEPS + 1):
+        action = rng.uniform(-1, 1, (2, 3)).astype(np.float32)
+        obs, reward, terminated, truncated, _ = envs.step(action)
+        results = [env.step(a) for env, a in zip(direct, action)]
+        np.testing.assert_array_equal(obs, np.stack([r[0] for r in results]))
+        np.testing.assert_array_equal(reward, [r[1] for r in results])
+        assert np.all(np.isfinite(obs)) and not terminated.any()
+        assert truncated.all() == (step == STEPS)
+
+
+def test_tianshou_page_evaluates_pd_on_two_arms(tianshou_envs, capsys):
+    (code,) = python_blocks("tianshou.md")
+    exec(compile(with_small_budget(code, "horizon=0.5)", "horizon=0.05)"), "tianshou.md", "exec"), {})
+    returns = np.array([float(v) for v in re.findall(r"[-\d.e]+", capsys.readouterr().out)])
+    assert returns.shape == (2,) and np.all(np.isfinite(returns)) and np.all(returns < 0)
