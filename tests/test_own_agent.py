@@ -1,6 +1,7 @@
-"""The README's "Your own agent against the baseline": each of its three recipes runs as written there.
+"""The docs' "Your own agent against the baseline" (``docs/own-agent.md``): each of its three recipes runs as
+written there, and so does the README's short version.
 
-The code blocks are read from the README, so the section cannot drift from what works. The scripts run in
+The code blocks are read from the page and the README, so they cannot drift from what works. The scripts run in
 a fresh interpreter (as a user runs them), in a temporary directory; the shell recipe runs through the
 commands' own ``main`` with test-only arguments appended that keep it small (a short training, no
 figures), never changing the README's own arguments.
@@ -22,11 +23,16 @@ import sarf_gym  # noqa: F401
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def section_blocks() -> list[tuple[str, str]]:
-    """``(language, code)`` of each fenced block of the README's section, in order."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## Your own agent against the baseline\n", 1)[1].split("\n## ", 1)[0]
+def fenced_blocks(path: Path, heading: str) -> list[tuple[str, str]]:
+    """``(language, code)`` of each fenced block of the section ``heading`` (a level-2 heading) of ``path``."""
+    text = path.read_text()
+    section = text.split(f"\n## {heading}\n", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```(\w*)\n(.*?)```", section, re.S)
+
+
+def section_blocks() -> list[tuple[str, str]]:
+    """The three recipes of the docs page, in order."""
+    return fenced_blocks(ROOT / "docs" / "own-agent.md", "Three ways in")
 
 
 def run_script(code: str, cwd: Path) -> None:
@@ -59,6 +65,13 @@ def test_a_registered_controller_runs_in_the_benchmark_beside_the_baseline(tmp_p
     assert "| stiff-pd |" in (out / "summary.md").read_text()
     stiff, pd = rms_after_1s(out, "stiff-pd"), rms_after_1s(out, "pd")
     assert len(stiff) == 6 and all(s < p for s, p in zip(stiff, pd))  # 3 joints x 2 starts; stiffer tracks closer
+
+
+def test_the_readme_agent_runs_in_the_benchmark_beside_the_baseline(tmp_path):
+    (language, code), = fenced_blocks(ROOT / "README.md", "Your own agent against the baseline")
+    assert language == "python"
+    run_script(code, tmp_path)
+    assert result_agents(tmp_path / "my-results") == {"stiff-pd", "pd", "rbf-fuzzy-vsc"}
 
 
 def test_a_policy_trained_elsewhere_runs_in_the_benchmark(tmp_path):
