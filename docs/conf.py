@@ -41,6 +41,7 @@ autodoc_preserve_defaults = True
 
 html_theme = "furo"
 html_title = "sarf-gym"
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["sarf.css"]
 html_show_sourcelink = False
-pygments_style = "sphinx"
+highlight_language = "none"  # unlabelled blocks (commands, raw output) stay plain

@@ -14,6 +14,12 @@ def _sb3_logs_in_pytest_tmp(tmp_path_factory):
         yield
 
 
+def pytest_configure(config):
+    # the integration tier's marker, until pyproject.toml registers it (then this adds nothing)
+    if not any(line.split(":", 1)[0].split("(", 1)[0].strip() == "integration" for line in config.getini("markers")):
+        config.addinivalue_line("markers", "integration: builds or runs the whole of something (the docs, ...)")
+
+
 def pytest_addoption(parser):
     parser.addoption("--slow", choices=("none", "sample", "all"), default="sample",
                      help="which @pytest.mark.slow tests run: none, the CI sample (default), or all")

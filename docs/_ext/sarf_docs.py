@@ -109,7 +109,7 @@ def _default_text(value) -> str:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return f"{type(value).__name__}(...)"
     text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return text if len(text) <= 100 else text[:97] + "..."
 
 
 def env_options(_args) -> str:
@@ -179,14 +179,13 @@ def scenarios(_args) -> str:
     evaluated = _evaluated_scenarios()
     rows = []
     for name, scenario in SCENARIOS.items():
-        settings = []
-        for key, value in scenario.options.items():
-            same = getattr(defaults, key, object()) == value
-            settings.append(f"`{key}={value!r}`" + ("" if not same else " (the default)"))
+        settings = [f"`{key}={value!r}`" for key, value in scenario.options.items()
+                    if getattr(defaults, key, object()) != value]
         n = evaluated.get(name, 0)
         where = "no" if not n else f"yes, {n} seed{'s' if n > 1 else ''}"
-        rows.append(f"| `{name}` | {_md_cell(scenario.description)} | {', '.join(settings) or 'the defaults'} | {where} |")
-    head = "| scenario | what it tests | its options | in `results/` |\n|---|---|---|---|\n"
+        options = ", ".join(settings) or "the env's defaults"
+        rows.append(f"| `{name}` | {_md_cell(scenario.description)} | {options} | {where} |")
+    head = "| scenario | what it tests | options that differ from the env's defaults | in `results/` |\n|---|---|---|---|\n"
     return head + "\n".join(rows) + "\n"
 
 
@@ -218,10 +217,12 @@ def _read_metric(metric: str, start: str):
     return list(agents), list(scen), per_train
 
 
-def _fmt(value: float) -> str:
-    if math.isinf(value):
-        return "inf"
-    return f"{value:.2e}" if abs(value) < 0.01 or abs(value) >= 1000 else f"{value:.3g}"
+def _fmt(value: float, scientific: bool) -> str:
+    if math.isinf(value) or math.isnan(value):
+        return str(value)
+    if scientific:
+        return f"{value:.2e}"
+    return f"{value:.2e}" if abs(value) >= 1e4 else f"{value:.3g}"
 
 
 def metrics(args) -> str:
@@ -234,13 +235,21 @@ def metrics(args) -> str:
         if not agents:
             raise ExtensionError(f"no agent of results/metrics.csv matches {wanted}")
     head = "| agent | " + " | ".join(scenario_list) + " |\n|---|" + "---:|" * len(scenario_list) + "\n"
-    rows = []
+    rows, trained = [], {}
+    scientific = "error" in metric
     for agent in agents:
-        seeds = {len(values[(agent, s)]) for s in scenario_list if (agent, s) in values}
-        label = f"{agent} ({max(seeds)} seeds)" if max(seeds) > 1 else agent
-        cells = [_fmt(statistics.fmean(values[(agent, s)])) if (agent, s) in values else "" for s in scenario_list]
-        rows.append(f"| {label} | " + " | ".join(cells) + " |")
-    return head + "\n".join(rows) + "\n"
+        seeds = max(len(values[(agent, s)]) for s in scenario_list if (agent, s) in values)
+        if seeds > 1:
+            trained[agent] = seeds
+        cells = [_fmt(statistics.fmean(values[(agent, s)]), scientific) if (agent, s) in values else ""
+                 for s in scenario_list]
+        rows.append(f"| {agent} | " + " | ".join(cells) + " |")
+    note = ""
+    if trained:
+        counts = sorted(set(trained.values()))
+        note = (f"\nRL labels: the mean over their {' or '.join(map(str, counts))} trained seeds "
+                f"({len(trained)} of the {len(agents)} agents above).\n")
+    return head + "\n".join(rows) + "\n" + note
 
 
 def figures(args) -> str:
