@@ -37,11 +37,13 @@ myst_heading_anchors = 3
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
-autodoc_preserve_defaults = True
+# gymnasium's Env methods carry Google-style docstrings that do not render as reStructuredText; the env's own
+# behaviour is in its class docstring
+autodoc_inherit_docstrings = False
 
 html_theme = "furo"
 html_title = "sarf-gym"
-html_static_path = ["_static"]
+html_static_path = [str(DOCS / "_static")]
 html_css_files = ["sarf.css"]
 html_show_sourcelink = False
 highlight_language = "none"  # unlabelled blocks (commands, raw output) stay plain
