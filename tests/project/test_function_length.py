@@ -8,6 +8,7 @@ LIMIT = 60
 #: (file, function): kept whole, each with a comment above it giving the reason
 COMPILED = {
     ("sarf_gym/agents/rbf_fuzzy_vsc/gap_ekf_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
+    ("sarf_gym/agents/rbf_fuzzy_vsc/gap_ekf_step.py", "_bias_step_loops"),  # numba kernel, its solve written out
     ("sarf_gym/agents/rbf_fuzzy_vsc/gap_ls_step.py", "_step_loops"),  # numba kernel, a transcription of step_numpy
     ("sarf_gym/physics/integrator.py", "rk4_substep"),  # the single env's hot path on floats, and numba's
     ("sarf_gym/agents/rbf_fuzzy_vsc/measured_step.py", "learn"),  # numba: the measured learning step in one call

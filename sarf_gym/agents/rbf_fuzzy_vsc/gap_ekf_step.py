@@ -314,6 +314,8 @@ def bias_step_numpy(bias, pb, y, h, settings, n_samples, posterior, error, sq):
     return ADJUST
 
 
+# Kept whole (about 70 lines): numba compiles it into one kernel, the bias-only step's loops with the
+# Cholesky solve written out (a call to a helper would cost more than the solve of a 3 x 3 system).
 def _bias_step_loops(bias, pb, y, h, settings, n_samples, posterior, error, sq):
     r_noise, e_growth, max_neurons = settings[4], settings[6], settings[10]
     m, ny = h.shape
