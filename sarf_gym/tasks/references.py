@@ -8,17 +8,21 @@ The paper's (eq. 41) is ``1 + sin(pi t)`` on all three joints (joint 3 in metres
 Python floats for the single environment's hot path; ``evaluate(t)`` takes an array of times for the
 batched environment and for plots. Both evaluate the same expression.
 
-Two more kinds:
+Three more kinds:
 
 - :class:`SineFamily`: random sums of sines, one reference drawn per episode (``reference="random-sines"``,
   the training family; a share of the draws is the paper's reference). Draws are kept within speed and
   acceleration caps and, by :func:`fit_to_torque_limit`, within the arm's torque limits.
 - :class:`ChirpReference`: a frequency sweep per joint, a kind of reference outside that family (the
   held-out evaluation scenario ``chirp``).
+- :class:`MinimumJerkReference`: rest-to-rest moves between waypoints, each the quintic minimum-jerk
+  profile, with dwells between them; another kind outside the family (the held-out distribution of
+  :mod:`sarf_gym.tasks.heldout` draws it).
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -26,7 +30,7 @@ import numpy as np
 
 from sarf_gym._utils.validation import integer, positive, real, reals
 
-__all__ = ["SineReference", "ChirpReference", "SineFamily", "paper_reference", "multisine_reference",
+__all__ = ["SineReference", "ChirpReference", "MinimumJerkReference", "SineFamily", "paper_reference", "multisine_reference",
            "chirp_reference", "make_reference", "fit_to_torque_limit", "sine_rows", "REFERENCES",
            "REFERENCE_FAMILIES"]
 
@@ -197,6 +201,110 @@ class ChirpReference:
         return pos, vel, acc
 
 
+#: Peaks of the minimum-jerk profile ``p(s) = 10 s^3 - 15 s^4 + 6 s^5`` on [0, 1]: ``p'`` at s = 1/2 (15/8) and
+#: ``|p''|`` at s = 1/2 -+ sqrt(3)/6 (10/sqrt(3)), the latter rounded up so that it bounds the float values.
+MINIMUM_JERK_PEAK_SPEED = 1.875
+MINIMUM_JERK_PEAK_ACCELERATION = 5.7736
+
+
+@dataclass(frozen=True)
+class MinimumJerkReference:
+    """Rest-to-rest point-to-point moves: move ``k`` goes from ``waypoints[k]`` to ``waypoints[k + 1]`` over
+    ``[starts[k], starts[k] + durations[k]]`` along ``q = w_k + (w_k+1 - w_k) p(s)``, ``s`` the share of the
+    move done, with the minimum-jerk profile ``p(s) = 10 s^3 - 15 s^4 + 6 s^5``; between moves (and before the
+    first, after the last) the reference rests at its waypoint.
+
+    ``p``, ``p'`` and ``p''`` are 0 at s = 0 and 1, 0 and 0 at s = 1: q_d, q_d' and q_d'' are continuous (C2),
+    with q_d' = q_d'' = 0 exactly at every waypoint. All three joints move together (one duration per move).
+    ``waypoints``: tuples of 3 positions (rad, rad, m); ``starts``, ``durations``: one per move (s).
+    """
+
+    waypoints: tuple[tuple[float, float, float], ...]
+    starts: tuple[float, ...]
+    durations: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        points, starts, durations = self.waypoints, self.starts, self.durations
+        if len(points) < 1 or any(len(w) != 3 for w in points) or len(starts) != len(points) - 1 \
+                or len(durations) != len(points) - 1:
+            raise ValueError(f"a minimum-jerk reference needs 1 or more waypoints of 3 positions and a start and a "
+                             f"duration for each move between them, got waypoints={points!r}, starts={starts!r}, "
+                             f"durations={durations!r}")
+        values = [v for w in points for v in w] + list(starts) + list(durations)
+        if not all(math.isfinite(v) for v in values) or any(d <= 0 for d in durations):
+            raise ValueError(f"waypoints and starts must be finite and durations finite and > 0, got waypoints={points!r}, "
+                             f"starts={starts!r}, durations={durations!r}")
+        ends = [s + d for s, d in zip(starts, durations)]
+        if any(end > later for end, later in zip(ends, starts[1:])):
+            raise ValueError(f"a move must end before the next one starts, got starts={starts!r} and durations={durations!r}")
+        points = tuple(tuple(float(v) for v in w) for w in points)
+        object.__setattr__(self, "waypoints", points)
+        object.__setattr__(self, "starts", tuple(float(s) for s in starts))
+        object.__setattr__(self, "durations", tuple(float(d) for d in durations))
+        # per move: the start, the displacement, and the displacement over T and T^2 (q_d' = delta p' / T ...)
+        moves = []
+        for k, duration in enumerate(self.durations):
+            delta = tuple(b - a for a, b in zip(points[k], points[k + 1]))
+            moves.append((points[k], delta, tuple(d / duration for d in delta),
+                          tuple(d / (duration * duration) for d in delta)))
+        object.__setattr__(self, "_moves", tuple(moves))
+        object.__setattr__(self, "_ends", tuple(s + d for s, d in zip(self.starts, self.durations)))
+        object.__setattr__(self, "_arrays", tuple(np.array(part, dtype=float).reshape(-1, 3) for part in zip(*moves))
+                           if moves else None)
+
+    @property
+    def offsets(self) -> tuple[float, float, float]:
+        """The middle of the waypoints' range per joint (the reference stays within :meth:`bounds` of it)."""
+        return tuple(0.5 * (min(w[i] for w in self.waypoints) + max(w[i] for w in self.waypoints)) for i in range(3))
+
+    def at(self, t: float) -> tuple[float, ...]:
+        """``(q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3)`` at time ``t``, as Python floats."""
+        k = bisect.bisect_right(self.starts, t) - 1
+        if k < 0:
+            return (*self.waypoints[0], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if t >= self._ends[k]:  # from starts[k] + durations[k] on, exactly at the waypoint
+            return (*self.waypoints[k + 1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        s = (t - self.starts[k]) / self.durations[k]
+        p = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+        dp = 30.0 * s * s * (1.0 - s) * (1.0 - s)
+        ddp = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+        (a1, a2, a3), (d1, d2, d3), (v1, v2, v3), (c1, c2, c3) = self._moves[k]
+        return (a1 + d1 * p, a2 + d2 * p, a3 + d3 * p, v1 * dp, v2 * dp, v3 * dp, c1 * ddp, c2 * ddp, c3 * ddp)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration for an array of times, each of shape ``t.shape + (3,)`` (the
+        same operations as :meth:`at`, so the same bits)."""
+        t = np.asarray(t, dtype=float)
+        rest = np.broadcast_to(np.asarray(self.waypoints[0]), t.shape + (3,)).copy()
+        if self._arrays is None:
+            return rest, np.zeros(t.shape + (3,)), np.zeros(t.shape + (3,))
+        start, delta, speed, accel = self._arrays
+        k = np.searchsorted(np.asarray(self.starts), t, side="right") - 1
+        m = np.maximum(k, 0)
+        s = ((t - np.asarray(self.starts)[m]) / np.asarray(self.durations)[m])[..., None]
+        p = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+        dp = 30.0 * s * s * (1.0 - s) * (1.0 - s)
+        ddp = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+        done = ((k >= 0) & (t >= np.asarray(self._ends)[m]))[..., None]
+        moving = (k >= 0)[..., None] & ~done
+        rest = np.where(done, np.asarray(self.waypoints)[m + 1], rest)
+        pos = np.where(moving, start[m] + delta[m] * p, rest)
+        return pos, np.where(moving, speed[m] * dp, 0.0), np.where(moving, accel[m] * ddp, 0.0)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-joint bounds of ``|q_d - offset|`` (half the waypoints' range: a move never overshoots),
+        ``|q_d'|`` and ``|q_d''|`` (the profile's peaks over each move's duration)."""
+        points = np.asarray(self.waypoints)
+        low, high = points.min(axis=0), points.max(axis=0)
+        offsets = np.asarray(self.offsets)
+        pos = np.maximum(high - offsets, offsets - low)
+        if self._arrays is None:
+            return pos, np.zeros(3), np.zeros(3)
+        _, _, speed, accel = self._arrays
+        return (pos, MINIMUM_JERK_PEAK_SPEED * np.abs(speed).max(axis=0),
+                MINIMUM_JERK_PEAK_ACCELERATION * np.abs(accel).max(axis=0))
+
+
 @dataclass(frozen=True)
 class SineFamily:
     """Random references, one per episode: with probability ``paper_share`` the paper's; otherwise per
@@ -318,10 +426,10 @@ REFERENCE_FAMILIES = {"random-sines": SineFamily(), "random-sines-wide": SineFam
 
 
 def make_reference(reference):
-    """A fixed reference from its name (one of :data:`REFERENCES`), a :class:`SineReference` or a
-    :class:`ChirpReference` itself, or a family (a name of :data:`REFERENCE_FAMILIES` or a
-    :class:`SineFamily`)."""
-    if isinstance(reference, (SineReference, ChirpReference, SineFamily)):
+    """A fixed reference from its name (one of :data:`REFERENCES`), a :class:`SineReference`, a
+    :class:`ChirpReference` or a :class:`MinimumJerkReference` itself, or a family (a name of
+    :data:`REFERENCE_FAMILIES` or a :class:`SineFamily`)."""
+    if isinstance(reference, (SineReference, ChirpReference, MinimumJerkReference, SineFamily)):
         return reference
     if isinstance(reference, str) and reference in REFERENCES:
         return REFERENCES[reference]()
@@ -329,5 +437,5 @@ def make_reference(reference):
         return REFERENCE_FAMILIES[reference]
     raise ValueError(
         f"reference must be one of {sorted(REFERENCES) + sorted(REFERENCE_FAMILIES)}, a SineReference, a "
-        f"ChirpReference or a SineFamily, got {reference!r}"
+        f"ChirpReference, a MinimumJerkReference or a SineFamily, got {reference!r}"
     )
