@@ -22,7 +22,15 @@ from sarf_gym._utils.validation import flag, integer, is_real, non_negative, pos
 from sarf_gym.physics.plant import PAPER_PLANT, ScaraPlant
 from sarf_gym.tasks.cost import inertia_constants
 from sarf_gym.tasks.features import FEATURE_ONLY_OPTIONS
-from sarf_gym.tasks.references import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference, make_reference
+from sarf_gym.tasks.references import (
+    REFERENCE_FAMILIES,
+    REFERENCES,
+    ChirpReference,
+    MinimumJerkReference,
+    SineFamily,
+    SineReference,
+    make_reference,
+)
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
            "REWARD_MODES", "REWARD_TERMS", "REWARD_WEIGHT_KEYS"]
@@ -184,11 +192,11 @@ class ScaraRRPConfig:
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
-        if not (isinstance(self.reference, (SineReference, ChirpReference, SineFamily))
+        if not (isinstance(self.reference, (SineReference, ChirpReference, MinimumJerkReference, SineFamily))
                 or (isinstance(self.reference, str) and (self.reference in REFERENCES or self.reference in REFERENCE_FAMILIES))):
             raise ValueError(
                 f"reference must be one of {sorted(REFERENCES) + sorted(REFERENCE_FAMILIES)}, a SineReference, "
-                f"a ChirpReference or a SineFamily, got {self.reference!r}"
+                f"a ChirpReference, a MinimumJerkReference or a SineFamily, got {self.reference!r}"
             )
         if self.start not in START_MODES:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")

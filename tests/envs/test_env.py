@@ -227,7 +227,7 @@ def rollout_digest(seed: int, scenario: str = "noisy") -> str:
 def test_same_seed_same_rollout_in_this_process_and_another():
     assert rollout_digest(11) == rollout_digest(11)
     assert rollout_digest(11) != rollout_digest(12)
-    code = "import sys; sys.path.insert(0, 'tests'); from test_env import rollout_digest; print(rollout_digest(11))"
+    code = "import sys; sys.path.insert(0, 'tests/envs'); from test_env import rollout_digest; print(rollout_digest(11))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert other.stdout.strip() == rollout_digest(11)
 

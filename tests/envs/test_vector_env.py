@@ -309,7 +309,7 @@ def test_same_seed_same_batched_rollout_in_this_process_and_another():
     digest = batched_digest(11)
     assert digest == batched_digest(11) == batched_digest(11, backend="numpy")
     assert digest != batched_digest(12)
-    code = ("import sys; sys.path.insert(0, 'tests'); from test_vector_env import batched_digest; "
+    code = ("import sys; sys.path.insert(0, 'tests/envs'); from test_vector_env import batched_digest; "
             "print(batched_digest(11))")
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert other.stdout.strip() == digest

@@ -15,7 +15,6 @@ import pytest
 
 import sarf_gym  # noqa: F401
 from sarf_gym.envs.scara_rrp import initial_state, reference_bounds, start_extent
-from sarf_gym.tasks import scenarios
 from sarf_gym.tasks.heldout import (
     BAND,
     FAST_SINE,
@@ -262,14 +261,12 @@ def test_a_reference_at_rest_and_make_reference_take_the_new_kind():
 
 
 @pytest.mark.integration
-def test_the_env_runs_each_kind_and_the_nominal_model_tracks_it(monkeypatch):
+def test_the_env_runs_each_kind_and_the_nominal_model_tracks_it():
     """smc-sat (the nominal model) tracks a draw of each kind from the reference without saturating, on the
-    single env; the batched env gives the single env's bits on a minimum-jerk draw. ScaraRRPConfig does not
-    list MinimumJerkReference among the reference types it takes yet: its type check is widened here."""
+    single env; the batched env gives the single env's bits on a minimum-jerk draw."""
     from sarf_gym import agents
     from sarf_gym.evaluation import episode_metrics, rollout
 
-    monkeypatch.setattr(scenarios, "ChirpReference", (ChirpReference, MinimumJerkReference))
     for reference in heldout_references(0, n=3):
         env = gym.make("ScaraRRP-v0", reference=reference, start="reference")
         metrics = episode_metrics(rollout(env, agents.make("smc-sat", env), 0))
