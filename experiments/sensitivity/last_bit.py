@@ -5,7 +5,7 @@
 
 Runs each agent on every scenario and start of the benchmark (seed 0) twice: with its networks on the
 numba backend (the default) and on the numpy reference, the same arithmetic in another order (they agree
-to 1e-10 a step, ``tests/test_gap_ekf.py``). Prints the worst-joint RMS error after 1 s of both and their
+to 1e-10 a step, ``tests/agents/rbf_fuzzy_vsc/test_gap_ekf.py``). Prints the worst-joint RMS error after 1 s of both and their
 ratio. Where the ratio is far from 1, the cell's value is decided by rounding, not by the controller: the
 closed loop amplifies a 1e-16 difference into another outcome.
 """
