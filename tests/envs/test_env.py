@@ -1,6 +1,7 @@
 """ScaraRRP-v0: Gymnasium and SB3 conventions, options, bad input, divergence, determinism."""
 
 import hashlib
+import os
 import subprocess
 import sys
 import warnings
@@ -227,7 +228,8 @@ def rollout_digest(seed: int, scenario: str = "noisy") -> str:
 def test_same_seed_same_rollout_in_this_process_and_another():
     assert rollout_digest(11) == rollout_digest(11)
     assert rollout_digest(11) != rollout_digest(12)
-    code = "import sys; sys.path.insert(0, 'tests'); from test_env import rollout_digest; print(rollout_digest(11))"
+    here = os.path.dirname(os.path.abspath(__file__))  # this file's folder, wherever pytest runs from
+    code = f"import sys; sys.path.insert(0, {here!r}); from test_env import rollout_digest; print(rollout_digest(11))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert other.stdout.strip() == rollout_digest(11)
 

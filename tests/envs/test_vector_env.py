@@ -1,6 +1,7 @@
 """The batched env is the same physics as N single envs, with Gymnasium's vector conventions."""
 
 import hashlib
+import os
 import subprocess
 import sys
 
@@ -309,8 +310,8 @@ def test_same_seed_same_batched_rollout_in_this_process_and_another():
     digest = batched_digest(11)
     assert digest == batched_digest(11) == batched_digest(11, backend="numpy")
     assert digest != batched_digest(12)
-    code = ("import sys; sys.path.insert(0, 'tests'); from test_vector_env import batched_digest; "
-            "print(batched_digest(11))")
+    here = os.path.dirname(os.path.abspath(__file__))  # this file's folder, wherever pytest runs from
+    code = f"import sys; sys.path.insert(0, {here!r}); from test_vector_env import batched_digest; print(batched_digest(11))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert other.stdout.strip() == digest
 
