@@ -256,7 +256,13 @@ class ScaraRRPEnv(gym.Env):
     joints 1-2, N for joint 3); 0 means no torque. Values outside [-1, 1] are clipped (the actuator
     saturates; :func:`sarf_gym.physics.integrator.saturate`); ``info["torque"]`` is what was applied. NaN/inf, a
     shape other than ``(3,)``, or anything but real numbers (strings, bytes, objects) raises a ValueError
-    naming the value.
+    naming the value (at the step it is given, delayed or not).
+
+    ``actuator_delay`` (s, a whole number ``d`` of control periods; 0 by default) puts a transport delay
+    between the action and the arm: the torque applied over step ``k`` is the clipped action given at step
+    ``k - d``. The actuator holds the last command that has arrived, and before the first one arrives
+    (the first ``d`` steps of an episode) it has none: the torque is 0, not the first action held. Each
+    reset empties the delay line.
 
     ## Observation Space
 
@@ -278,6 +284,14 @@ class ScaraRRPEnv(gym.Env):
     in blocks: after the start state, ``NOISE_BLOCK`` (64) rows of 6 standard normals, row ``j`` for the
     ``j``-th observation since the block began, times the std, then clipped to the bounds (the batched env
     draws the same blocks per env).
+
+    ``sensor_delay`` (s, a whole number ``d`` of control periods; 0 by default) delays the measurement: the
+    q and q' entries of the observation at step ``k`` are those measured at step ``k - d``, noise and clip
+    included (the noise is drawn at the measurement, so the stream above is the same with or without
+    delay). Before ``d`` steps have passed, the measurement taken at reset is repeated. The reference
+    entries q_d, q_d', q_d'' are not delayed: the controller knows its own reference at every step. The
+    tracking features below are computed from the delayed q and q' (``e = q(k - d) - q_d(k)``), as a
+    controller computes them from what it measures.
 
     With ``tracking_features=True`` the observation has 27 entries (30 with ``observe_previous_action``): the
     15 above, then ``e = q - q_d``, ``e' = q' - q_d'``, ``tanh(e / s_e)``, ``tanh(e' / s_v)``
@@ -304,11 +318,12 @@ class ScaraRRPEnv(gym.Env):
     over 400 rad/s²), ``P(e) = |e|^2`` (``reward="quadratic"``, the default) or ``P(e) = sum_i log(1 + |e_i| / reward_sigma)``
     (``reward="log"``), each ``|e_i|`` less ``reward_tolerance`` (0 by default) and not below 0.
     Default weights 1, 0.01, 0.001, 0, 0, 0; ``reward_scale`` 1. The reward uses the true
-    state, not the noisy observation. ``info["reward_terms"]`` holds each term's share of the reward
-    (``position``, ``velocity``, ``torque``, ``increment``, the last with the three change costs; they sum to the
-    reward up to rounding). The one definition of the cost is :func:`sarf_gym.tasks.cost.tracking_cost`. A
-    diverged step costs that step's cost times the steps left in the episode (see Episode End), so ending
-    early never pays.
+    state, not the noisy or delayed observation, and ``u`` is the action given at this step, the command,
+    also with ``actuator_delay`` (which delays the torque it becomes). ``info["reward_terms"]`` holds each
+    term's share of the reward (``position``, ``velocity``, ``torque``, ``increment``, the last with the three
+    change costs; they sum to the reward up to rounding). The one definition of the cost is
+    :func:`sarf_gym.tasks.cost.tracking_cost`. A diverged step costs that step's cost times the steps left in
+    the episode (see Episode End), so ending early never pays.
 
     ## Starting State
 
@@ -343,12 +358,14 @@ class ScaraRRPEnv(gym.Env):
     ## Info
 
     ``t``, ``q``, ``qd`` (true state), ``q_des``, ``qd_des``, ``qdd_des``, ``tracking_error`` (q - q_des),
-    ``torque`` (applied, after limits), ``saturated`` (any joint at its torque limit), ``diverged``,
+    ``torque`` (applied, after limits and ``actuator_delay``: 0 while no command has arrived), ``saturated``
+    (any joint of the applied torque at its limit), ``diverged``,
     ``reward_terms`` (see Rewards; zeros after a reset), and ``privileged``: a read-only mapping with the
     true ``M``, ``C``, ``G``, ``F`` and the ``disturbance`` torque (Gamma_d as it enters the left-hand side)
     at the reported state. It is computed only when read, and it is never part of the observation: only
-    simulation has it. The arrays from ``q`` to ``torque`` are views of one new float64 buffer per step
-    (:data:`STEP_BUFFER` says where each lies), so a caller may keep them.
+    simulation has it. ``q``, ``qd``, ``tracking_error`` and ``privileged`` are privileged truth: the state at
+    this step, never delayed by ``sensor_delay`` nor noisy. The arrays from ``q`` to ``torque`` are views of
+    one new float64 buffer per step (:data:`STEP_BUFFER` says where each lies), so a caller may keep them.
 
     ## Arguments
 
@@ -377,7 +394,7 @@ class ScaraRRPEnv(gym.Env):
       ``info["reward_terms"]``, the horizon as the
       only time limit (the registration's 5000-step TimeLimit removed: a default episode still ends at
       step 5000), the explicit signature built from ``ScaraRRPConfig``, the ``backend`` option (the compiled step
-      gives the reference's bits).
+      gives the reference's bits), ``actuator_delay`` and ``sensor_delay`` (0 by default).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -411,6 +428,12 @@ class ScaraRRPEnv(gym.Env):
         self._v_lim = cfg.velocity_limit
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
         self._noise_std = np.repeat([cfg.position_noise, cfg.velocity_noise], 3)
+        # the delay lines: the clipped actions not yet applied (a list of d, made at reset) and the last d + 1
+        # measurements of q and q' (filled at reset), None without a delay
+        self._actuator_delay = cfg.actuator_delay_steps
+        self._commands = None
+        self._sensor_delay = cfg.sensor_delay_steps
+        self._measured = np.empty((self._sensor_delay + 1, 6)) if self._sensor_delay else None
         self._features = cfg.tracking_features
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
@@ -491,6 +514,8 @@ class ScaraRRPEnv(gym.Env):
         self._state = q0 + qd0
         self._k = 0
         self._previous = (0.0, 0.0, 0.0)
+        if self._actuator_delay:  # no command has arrived yet: no torque
+            self._commands = [(0.0, 0.0, 0.0, False)] * self._actuator_delay
         if self._integral is not None:
             self._integral = np.zeros(3)
         self._observed_velocity = None
@@ -509,9 +534,16 @@ class ScaraRRPEnv(gym.Env):
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
         a1, a2, a3, saturated = self._clipped_action(action)  # the actuator saturates: clip, then scale
         lim = self._torque_limit
-        tau1, tau2, tau3 = a1 * lim[0], a2 * lim[1], a3 * lim[2]
-        previous = self._state
         k = self._k
+        if self._commands is None:
+            tau1, tau2, tau3 = a1 * lim[0], a2 * lim[1], a3 * lim[2]
+        else:  # the command of d steps ago arrives now (the slot's last write); this one waits in its place
+            slot = k % self._actuator_delay
+            u1, u2, u3, applied_saturated = self._commands[slot]
+            self._commands[slot] = (a1, a2, a3, saturated)
+            tau1, tau2, tau3 = u1 * lim[0], u2 * lim[1], u3 * lim[2]
+            saturated = applied_saturated
+        previous = self._state
         try:
             new = self._step_fn(*previous, tau1, tau2, tau3, k * self.dt)
         except (ValueError, ZeroDivisionError):  # sin/cos of an overflowed stage, or worse: not finite
@@ -591,6 +623,12 @@ class ScaraRRPEnv(gym.Env):
             obs64[0:6] += self._noise[row]
             # np.clip's bits without its Python wrapper (no bound is 0, where the two differ in the sign of a zero)
             np.minimum(np.maximum(obs64, self._obs_low, out=obs64), self._obs_high, out=obs64)
+            if self._measured is not None:
+                self._delay_measurement(obs64)
+            obs = obs64.astype(np.float32)
+        elif self._measured is not None:
+            obs64 = buf[:15].copy()
+            self._delay_measurement(obs64)
             obs = obs64.astype(np.float32)
         else:
             obs = buf[:15].astype(np.float32)
@@ -619,6 +657,17 @@ class ScaraRRPEnv(gym.Env):
             "privileged": PrivilegedTerms(self.plant, q, qd, t),
         }
         return obs, info
+
+    def _delay_measurement(self, obs64) -> None:
+        """Put this step's measurement (``obs64[0:6]``: q, q' with their noise) into the sensor's delay line and
+        the one of ``sensor_delay`` steps ago in its place; a reset fills the line with its own."""
+        line, k = self._measured, self._k
+        if k == 0:
+            line[:] = obs64[0:6]
+        else:
+            d1 = line.shape[0]  # d + 1 rows: row k % (d + 1) was last written at step k - d
+            line[k % d1] = obs64[0:6]
+            obs64[0:6] = line[(k + 1) % d1]
 
     def render(self):
         if self.render_mode is None:

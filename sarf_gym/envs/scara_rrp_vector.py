@@ -35,7 +35,7 @@ from sarf_gym.envs.scara_rrp import (
 )
 from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.physics.backends import resolve_backend
-from sarf_gym.physics.integrator import advance_arms, advance_arms_compiled, constants_rows
+from sarf_gym.physics.integrator import advance_arms, advance_arms_compiled, constants_rows, saturate_arrays
 from sarf_gym.tasks.cost import inertia_constants, observe, observe_compiled
 from sarf_gym.tasks.features import error_integral_step, integral_decay, tracking_features
 from sarf_gym.tasks.references import SineFamily, sine_rows
@@ -94,13 +94,17 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     ``Box(-1, 1, (N, 3), float32)`` (``batch_space`` of the single env's): one row of normalised torques per
     env, clipped as in the single env. A shape other than ``(N, 3)``, a dtype that is not real numbers, or a
-    non-finite entry (naming the env) raises a ValueError before any arm moves.
+    non-finite entry (naming the env) raises a ValueError before any arm moves. ``actuator_delay`` delays
+    each env's torque as in the single env (0 until the first command arrives), with one delay line per env
+    that its reset empties (a full reset, ``reset_mask``, either autoreset).
 
     ## Observation Space
 
     ``Box((N, 15), float32)`` (``(N, 27)`` or ``(N, 30)`` with the tracking features): one row per env, as
     the single env's, with the same bounds and observation noise drawn from each env's own generator in
-    the same blocks of ``NOISE_BLOCK`` observations.
+    the same blocks of ``NOISE_BLOCK`` observations. ``sensor_delay`` delays each env's measured q and q'
+    (not the reference) as in the single env, one delay line per env, filled with its reset's measurement
+    at each of its resets.
 
     ## Rewards
 
@@ -127,8 +131,10 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     Arrays with one row per env and Gymnasium's ``_key`` masks: ``t``, ``q``, ``qd``, ``q_des``, ``qd_des``,
     ``qdd_des``, ``tracking_error``, ``torque``, ``saturated``, ``diverged`` and ``reward_terms``; the
-    ``(N, 3)`` entries are views of one fresh buffer per step. There is no ``privileged`` entry: use
-    :class:`sarf_gym.physics.plant.ScaraPlant`'s methods, which broadcast, on ``info["q"]`` and ``info["qd"]``.
+    ``(N, 3)`` entries are views of one fresh buffer per step; ``q``, ``qd`` and ``tracking_error`` are the
+    true state, never delayed, and ``torque`` the applied one, as in the single env. There is no
+    ``privileged`` entry: use :class:`sarf_gym.physics.plant.ScaraPlant`'s methods, which broadcast, on
+    ``info["q"]`` and ``info["qd"]``.
 
     ## Arguments
 
@@ -162,7 +168,9 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     ## Version History
 
-    * v0: the only version, as the single env's (the same changes within it).
+    * v0: the only version, as the single env's (the same changes within it). Within it, a partial reset
+      (``reset_mask``) with ``observe_velocity_change`` and no noise leaves the other envs' observation as it
+      was, as ``SyncVectorEnv`` does (it was recomputed with a velocity change of 0).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -193,6 +201,10 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._tolerance = float(cfg.reward_tolerance)
         self._noisy = cfg.position_noise > 0 or cfg.velocity_noise > 0
+        self._actuator_delay, self._sensor_delay = cfg.actuator_delay_steps, cfg.sensor_delay_steps
+        # an env outside a reset's mask keeps its last observation, which its state alone does not give when
+        # it holds noise, delayed measurements or the velocity change of the previous step
+        self._keeps_obs = self._noisy or self._sensor_delay > 0 or cfg.observe_velocity_change
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
         self._allocate_arms(template.reference)
 
@@ -242,7 +254,13 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._k = np.zeros(n, dtype=np.int64)
         self._rngs = [None] * n
         self._needs_reset = np.zeros(n, dtype=bool)
-        self._last_obs = None  # kept only with observation noise (else the observation follows from the state)
+        self._last_obs = None  # kept only when the state does not give it (_keeps_obs)
+        # the delay lines, d + 1 rows each (row s % (d + 1) written at the s-th step of the batch, so that a step
+        # reads the row written d steps before; a reset fills an env's column): the clipped actions, and the
+        # measured q, q' (the observation's float32 entries); None without a delay
+        self._tick = 0
+        self._commands = np.zeros((self._actuator_delay + 1, n, 3)) if self._actuator_delay else None
+        self._measured = np.zeros((self._sensor_delay + 1, n, 6), dtype=np.float32) if self._sensor_delay else None
         self._started = False
 
     # --- seeding and resets --------------------------------------------------------------------------
@@ -303,6 +321,8 @@ class ScaraRRPVectorEnv(VectorEnv):
             self._commit_episode(i, reference, plant)
         self._k[rows] = 0
         self._previous[rows] = 0.0
+        if self._commands is not None:
+            self._commands[:, rows] = 0.0
         if self._integral is not None:
             self._integral[rows] = 0.0
         self._unobserved[rows] = True
@@ -349,6 +369,8 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._q, self._qd = q, qd
         self._k[mask] = 0
         self._previous[mask] = 0.0
+        if self._commands is not None:
+            self._commands[:, mask] = 0.0
         if self._integral is not None:
             self._integral[mask] = 0.0
         self._unobserved[mask] = True
@@ -356,9 +378,9 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._started = True
         previous = self._last_obs
         obs, info, _ = self._observe_at_rest(rows)
-        if previous is not None and not mask.all():  # the other envs keep their (noisy) observation
+        if previous is not None and not mask.all():  # the other envs keep their (noisy, delayed) observation
             obs[~mask] = previous[~mask]
-        if self._noisy:
+        if self._keeps_obs:
             self._last_obs = obs.copy()
         return obs, info
 
@@ -376,6 +398,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         clipped, torque, saturated, inside = self._advance_arms(a, actions)
         previous, self._previous = self._previous, clipped
         self._k += 1
+        self._tick += 1
         terminated = ~inside
         truncated = (self._k >= self._penalty_steps) & inside
         if self._time_limit is not None:
@@ -410,8 +433,22 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     def _advance_arms(self, a: np.ndarray, actions):
         """Advance every arm one control period (the backend's kernel): ``(clipped, torque, saturated, inside)``.
-        A non-finite action is refused (naming the env and its ``actions`` row) before any arm moves."""
+        A non-finite action is refused (naming the env and its ``actions`` row) before any arm moves. With
+        ``actuator_delay`` the clipped actions enter the delay line and the arms get those of d steps before
+        (``torque`` and ``saturated`` are theirs); ``clipped`` is this step's, the reward's and the next
+        previous action."""
         n, cfg = self.num_envs, self.config
+        command = None
+        if self._commands is not None:
+            finite = np.isfinite(a).all(axis=1)
+            if not finite.all():
+                bad = int(np.flatnonzero(~finite)[0])
+                raise ValueError(f"action of env {bad} must be finite, got {np.asarray(actions)[bad]!r}")
+            command = np.empty((n, 3))
+            command[:, 0], command[:, 1], command[:, 2] = saturate_arrays(a[:, 0], a[:, 1], a[:, 2])
+            line, s = self._commands, self._tick + 1  # this is the batch's step s
+            line[s % line.shape[0]] = command
+            a = line[(s + 1) % line.shape[0]]  # written at step s - d (or zeros, d steps after a reset)
         clipped = np.empty((n, 3))  # a fresh array: it becomes the previous action
         torque = np.empty((n, 3))
         saturated = np.empty(n, dtype=bool)
@@ -421,7 +458,7 @@ class ScaraRRPVectorEnv(VectorEnv):
                             clipped, torque, saturated, inside)
         if bad >= 0:
             raise ValueError(f"action of env {bad} must be finite, got {np.asarray(actions)[bad]!r}")
-        return clipped, torque, saturated, inside
+        return (clipped if command is None else command), torque, saturated, inside
 
     def _autoreset_same_step(self, done, clipped, obs, info) -> None:
         """Same-step autoreset, as SyncVectorEnv: the envs that ended reset now; ``obs`` and ``info`` (changed in
@@ -440,7 +477,7 @@ class ScaraRRPVectorEnv(VectorEnv):
             info[key] = np.where(pick, reset_info[key], info[key])
         info["reward_terms"] = {key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_")
                                 else info["reward_terms"][key] for key in info["reward_terms"]}
-        if self._noisy:
+        if self._keeps_obs:
             self._last_obs = obs.copy()
 
     def _reference_rows(self):
@@ -477,6 +514,21 @@ class ScaraRRPVectorEnv(VectorEnv):
         else:
             obs[rows, 0:6] = noisy[rows]
 
+    def _delay_measurements(self, obs, rows) -> None:
+        """Put the measurements of this step (``obs[:, 0:6]``) into the sensor's delay line and those of
+        ``sensor_delay`` steps ago in their place, as the single env; the envs just reset (``rows``, or those
+        at k = 0 in a step: next-step autoreset) fill their column with their own."""
+        line, measured = self._measured, obs[:, 0:6]
+        if rows is not None:
+            line[:, rows] = measured[rows]
+            return
+        s = self._tick
+        line[s % line.shape[0]] = measured
+        fresh = np.flatnonzero(self._k == 0)
+        if fresh.size:
+            line[:, fresh] = measured[fresh]
+        measured[:] = line[(s + 1) % line.shape[0]]
+
     def _featured(self, obs, rows):
         """The tracking features of ``obs``; the error integral and the last observed velocity advance for
         ``rows`` only (all by default)."""
@@ -512,9 +564,11 @@ class ScaraRRPVectorEnv(VectorEnv):
             terms[:] = 0.0
         if self._noisy:
             self._add_noise(buf, obs, rows)
+        if self._measured is not None:
+            self._delay_measurements(obs, rows)
         if self.config.tracking_features:
             obs = self._featured(obs, rows)
-        if self._noisy and rows is None:
+        if self._keeps_obs and rows is None:
             self._last_obs = obs.copy()
         values = {
             "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],

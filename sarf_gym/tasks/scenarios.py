@@ -30,6 +30,9 @@ __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_n
 START_MODES = ("rest", "reference", "random", "mixed")
 #: The largest float32: position_limit and velocity_limit bound the observation, a float32 Box.
 FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: The longest actuator_delay and sensor_delay: in s, and in control periods (their delay lines hold that many).
+MAX_DELAY = 0.1
+MAX_DELAY_PERIODS = 1000
 #: Episodes longer than this (2**53) would lose the exactness of t = k dt and overflow the step counters.
 MAX_EPISODE_STEPS = 2**53
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
@@ -58,6 +61,12 @@ class ScaraRRPConfig:
     torque_limit        (100, 100, 100)  ``|Gamma_i|`` limit, N m, N m, N; action 1.0 maps to it
     position_noise      0.0              std of Gaussian noise on observed q (rad, rad, m)
     velocity_noise      0.0              std of Gaussian noise on observed q' (rad/s, rad/s, m/s)
+    actuator_delay      0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                         torque of step k is the action of step k - d (0 before d
+                                         actions were given)
+    sensor_delay        0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                         observed q and q' (noise included) are those measured d
+                                         steps earlier (the reset's before that); q_d is not delayed
     reward_weights      see below        weights of the tracking cost
     reference           "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
     start               "rest"           default initial state: "rest", "reference" or "random"
@@ -137,6 +146,8 @@ class ScaraRRPConfig:
     torque_limit: Any = (100.0, 100.0, 100.0)
     position_noise: float = 0.0
     velocity_noise: float = 0.0
+    actuator_delay: float = 0.0
+    sensor_delay: float = 0.0
     reward_weights: Mapping[str, float] = field(
         default_factory=lambda: {"position": 1.0, "velocity": 0.01, "torque": 0.001}
     )
@@ -178,6 +189,8 @@ class ScaraRRPConfig:
         if not self.horizon / self.dt <= MAX_EPISODE_STEPS:
             raise ValueError(f"horizon / dt ({self.horizon!r} s / {self.dt!r} s) must be at most "
                              f"{MAX_EPISODE_STEPS} steps")
+        for name in ("actuator_delay", "sensor_delay"):
+            object.__setattr__(self, name, _delay(name, getattr(self, name), self.dt))
         for name in ("disturbance", "friction"):
             flag(name, getattr(self, name))
         if not is_real(self.disturbance_sign) or self.disturbance_sign not in (1, -1):
@@ -227,6 +240,16 @@ class ScaraRRPConfig:
     def max_episode_steps(self) -> int:
         return int(round(self.horizon / self.dt))
 
+    @property
+    def actuator_delay_steps(self) -> int:
+        """``actuator_delay`` in control periods."""
+        return int(round(self.actuator_delay / self.dt))
+
+    @property
+    def sensor_delay_steps(self) -> int:
+        """``sensor_delay`` in control periods."""
+        return int(round(self.sensor_delay / self.dt))
+
     def nominal_plant(self) -> ScaraPlant:
         """The model a controller may know: nominal masses, the known friction coefficients, and neither
         Gamma_d nor the 3 sin(3t) wobble (disturbances are unknown by definition)."""
@@ -245,6 +268,19 @@ class ScaraRRPConfig:
         if not self.disturbance:
             plant = plant.without_disturbance()
         return plant
+
+
+def _delay(name: str, value, dt: float) -> float:
+    """A delay as a float: a whole number of control periods ``dt`` (within 1e-9 of the value), from 0 to
+    :data:`MAX_DELAY` s and :data:`MAX_DELAY_PERIODS` periods, else a ValueError naming the value and what is
+    allowed."""
+    allowed = (f"a whole number of control periods dt = {dt!r} s (0, {dt!r}, {2 * dt!r}, ...), "
+               f"at most {MAX_DELAY} s and {MAX_DELAY_PERIODS} periods")
+    delay = real(name, value, ge=0, le=MAX_DELAY, what=allowed)
+    periods = delay / dt
+    if abs(delay - round(periods) * dt) > 1e-9 * delay or round(periods) > MAX_DELAY_PERIODS:
+        raise ValueError(f"{name} must be {allowed}, got {value!r} ({periods:.6g} periods)")
+    return delay
 
 
 def _reward_weights(weights) -> dict[str, float]:

@@ -136,7 +136,9 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
 
 
 @pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines",
-                                              "observe_error_integral": True, "observe_velocity_change": True}])
+                                              "observe_error_integral": True, "observe_velocity_change": True},
+                                         # no noise: the velocity change alone is what the state does not give
+                                         {**FORMULATION, "observe_velocity_change": True}])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5
