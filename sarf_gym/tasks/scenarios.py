@@ -22,7 +22,15 @@ from sarf_gym._utils.validation import flag, integer, is_real, non_negative, pos
 from sarf_gym.physics.plant import PAPER_PLANT, ScaraPlant
 from sarf_gym.tasks.cost import inertia_constants
 from sarf_gym.tasks.features import FEATURE_ONLY_OPTIONS
-from sarf_gym.tasks.references import REFERENCE_FAMILIES, REFERENCES, ChirpReference, SineFamily, SineReference, make_reference
+from sarf_gym.tasks.references import (
+    REFERENCE_FAMILIES,
+    REFERENCES,
+    ChirpReference,
+    MinimumJerkReference,
+    SineFamily,
+    SineReference,
+    make_reference,
+)
 
 __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
            "REWARD_MODES", "REWARD_TERMS", "REWARD_WEIGHT_KEYS"]
@@ -30,6 +38,9 @@ __all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_n
 START_MODES = ("rest", "reference", "random", "mixed")
 #: The largest float32: position_limit and velocity_limit bound the observation, a float32 Box.
 FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: The longest actuator_delay and sensor_delay: in s, and in control periods (their delay lines hold that many).
+MAX_DELAY = 0.1
+MAX_DELAY_PERIODS = 1000
 #: Episodes longer than this (2**53) would lose the exactness of t = k dt and overflow the step counters.
 MAX_EPISODE_STEPS = 2**53
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
@@ -58,6 +69,12 @@ class ScaraRRPConfig:
     torque_limit        (100, 100, 100)  ``|Gamma_i|`` limit, N m, N m, N; action 1.0 maps to it
     position_noise      0.0              std of Gaussian noise on observed q (rad, rad, m)
     velocity_noise      0.0              std of Gaussian noise on observed q' (rad/s, rad/s, m/s)
+    actuator_delay      0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                         torque of step k is the action of step k - d (0 before d
+                                         actions were given)
+    sensor_delay        0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                         observed q and q' (noise included) are those measured d
+                                         steps earlier (the reset's before that); q_d is not delayed
     reward_weights      see below        weights of the tracking cost
     reference           "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
     start               "rest"           default initial state: "rest", "reference" or "random"
@@ -137,6 +154,8 @@ class ScaraRRPConfig:
     torque_limit: Any = (100.0, 100.0, 100.0)
     position_noise: float = 0.0
     velocity_noise: float = 0.0
+    actuator_delay: float = 0.0
+    sensor_delay: float = 0.0
     reward_weights: Mapping[str, float] = field(
         default_factory=lambda: {"position": 1.0, "velocity": 0.01, "torque": 0.001}
     )
@@ -178,17 +197,19 @@ class ScaraRRPConfig:
         if not self.horizon / self.dt <= MAX_EPISODE_STEPS:
             raise ValueError(f"horizon / dt ({self.horizon!r} s / {self.dt!r} s) must be at most "
                              f"{MAX_EPISODE_STEPS} steps")
+        for name in ("actuator_delay", "sensor_delay"):
+            object.__setattr__(self, name, _delay(name, getattr(self, name), self.dt))
         for name in ("disturbance", "friction"):
             flag(name, getattr(self, name))
         if not is_real(self.disturbance_sign) or self.disturbance_sign not in (1, -1):
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
-        if not (isinstance(self.reference, (SineReference, ChirpReference, SineFamily))
+        if not (isinstance(self.reference, (SineReference, ChirpReference, MinimumJerkReference, SineFamily))
                 or (isinstance(self.reference, str) and (self.reference in REFERENCES or self.reference in REFERENCE_FAMILIES))):
             raise ValueError(
                 f"reference must be one of {sorted(REFERENCES) + sorted(REFERENCE_FAMILIES)}, a SineReference, "
-                f"a ChirpReference or a SineFamily, got {self.reference!r}"
+                f"a ChirpReference, a MinimumJerkReference or a SineFamily, got {self.reference!r}"
             )
         if self.start not in START_MODES:
             raise ValueError(f"start must be one of {list(START_MODES)}, got {self.start!r}")
@@ -227,6 +248,16 @@ class ScaraRRPConfig:
     def max_episode_steps(self) -> int:
         return int(round(self.horizon / self.dt))
 
+    @property
+    def actuator_delay_steps(self) -> int:
+        """``actuator_delay`` in control periods."""
+        return int(round(self.actuator_delay / self.dt))
+
+    @property
+    def sensor_delay_steps(self) -> int:
+        """``sensor_delay`` in control periods."""
+        return int(round(self.sensor_delay / self.dt))
+
     def nominal_plant(self) -> ScaraPlant:
         """The model a controller may know: nominal masses, the known friction coefficients, and neither
         Gamma_d nor the 3 sin(3t) wobble (disturbances are unknown by definition)."""
@@ -245,6 +276,19 @@ class ScaraRRPConfig:
         if not self.disturbance:
             plant = plant.without_disturbance()
         return plant
+
+
+def _delay(name: str, value, dt: float) -> float:
+    """A delay as a float: a whole number of control periods ``dt`` (within 1e-9 of the value), from 0 to
+    :data:`MAX_DELAY` s and :data:`MAX_DELAY_PERIODS` periods, else a ValueError naming the value and what is
+    allowed."""
+    allowed = (f"a whole number of control periods dt = {dt!r} s (0, {dt!r}, {2 * dt!r}, ...), "
+               f"at most {MAX_DELAY} s and {MAX_DELAY_PERIODS} periods")
+    delay = real(name, value, ge=0, le=MAX_DELAY, what=allowed)
+    periods = delay / dt
+    if abs(delay - round(periods) * dt) > 1e-9 * delay or round(periods) > MAX_DELAY_PERIODS:
+        raise ValueError(f"{name} must be {allowed}, got {value!r} ({periods:.6g} periods)")
+    return delay
 
 
 def _reward_weights(weights) -> dict[str, float]:

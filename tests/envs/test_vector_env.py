@@ -1,6 +1,7 @@
 """The batched env is the same physics as N single envs, with Gymnasium's vector conventions."""
 
 import hashlib
+import os
 import subprocess
 import sys
 
@@ -135,7 +136,9 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
 
 
 @pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines",
-                                              "observe_error_integral": True, "observe_velocity_change": True}])
+                                              "observe_error_integral": True, "observe_velocity_change": True},
+                                         # no noise: the velocity change alone is what the state does not give
+                                         {**FORMULATION, "observe_velocity_change": True}])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5
@@ -309,8 +312,8 @@ def test_same_seed_same_batched_rollout_in_this_process_and_another():
     digest = batched_digest(11)
     assert digest == batched_digest(11) == batched_digest(11, backend="numpy")
     assert digest != batched_digest(12)
-    code = ("import sys; sys.path.insert(0, 'tests'); from test_vector_env import batched_digest; "
-            "print(batched_digest(11))")
+    here = os.path.dirname(os.path.abspath(__file__))  # this file's folder, wherever pytest runs from
+    code = f"import sys; sys.path.insert(0, {here!r}); from test_vector_env import batched_digest; print(batched_digest(11))"
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert other.stdout.strip() == digest
 
