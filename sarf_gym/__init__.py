@@ -39,8 +39,7 @@ _LAZY = {
     "SB3Agent": "sarf_gym.rl.sb3_agent",
 }
 
-__all__ = ["ScaraPlant", "PAPER_PLANT", "ScaraRRPConfig", "SCENARIOS", "make_config", "scenario_names",
-           *_LAZY, "__version__"]
+__all__ = ["ScaraPlant", "PAPER_PLANT", "ScaraRRPConfig", "SCENARIOS", "make_config", "scenario_names", *_LAZY, "__version__"]
 
 _OLD_TOP_LEVEL = {old.split(".")[1] for old in _deprecation.MOVED_MODULES if old.count(".") == 1}
 

@@ -24,10 +24,18 @@ def _sb3_logs_in_pytest_tmp(tmp_path_factory):
 
 
 def pytest_addoption(parser):
-    parser.addoption("--tier", choices=("unit", "integration", "all"), default="unit",
-                     help="which tier runs: unit (the default), integration, or all (the README's test command)")
-    parser.addoption("--slow", choices=("none", "sample", "all"), default="sample",
-                     help="which @pytest.mark.slow tests run: none, the CI sample (default), or all")
+    parser.addoption(
+        "--tier",
+        choices=("unit", "integration", "all"),
+        default="unit",
+        help="which tier runs: unit (the default), integration, or all (the README's test command)",
+    )
+    parser.addoption(
+        "--slow",
+        choices=("none", "sample", "all"),
+        default="sample",
+        help="which @pytest.mark.slow tests run: none, the CI sample (default), or all",
+    )
 
 
 def pytest_collection_modifyitems(config, items):
@@ -67,8 +75,12 @@ def pickled_agent(tmp_path):
     root = Path(__file__).resolve().parents[1]
     if shutil.which("git") is None:
         pytest.skip("needs git: the pickled agents are in the history only")
-    if subprocess.run(["git", "-C", str(root), "cat-file", "-e", f"{PICKLED_AGENTS_COMMIT}^{{commit}}"],
-                      capture_output=True).returncode != 0:
+    if (
+        subprocess.run(
+            ["git", "-C", str(root), "cat-file", "-e", f"{PICKLED_AGENTS_COMMIT}^{{commit}}"], capture_output=True
+        ).returncode
+        != 0
+    ):
         pytest.skip(f"needs the commit {PICKLED_AGENTS_COMMIT[:10]} (a full clone): the pickled agents are there")
     count = iter(range(10**6))
 
@@ -80,9 +92,11 @@ def pickled_agent(tmp_path):
         shutil.copy(agent_dir / "metadata.json", dest / "metadata.json")
         recorded = json.loads((agent_dir / "manifest.json").read_text())["converted_from"]
         for name, digest in recorded.items():
-            data = subprocess.run(["git", "-C", str(root), "show", f"{PICKLED_AGENTS_COMMIT}:{relative}/{name}"],
-                                  capture_output=True, check=True).stdout
+            data = subprocess.run(
+                ["git", "-C", str(root), "show", f"{PICKLED_AGENTS_COMMIT}:{relative}/{name}"], capture_output=True, check=True
+            ).stdout
             assert hashlib.sha256(data).hexdigest() == digest, f"{relative}/{name} of {PICKLED_AGENTS_COMMIT[:10]}"
             (dest / name).write_bytes(data)
         return dest
+
     return copy

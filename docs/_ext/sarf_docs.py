@@ -55,6 +55,7 @@ INCLUDED = ("results/", "benchmarks/README.md", "CHANGELOG.md")
 
 # --- the environment page -------------------------------------------------------------------------------
 
+
 def _env_doc() -> str:
     from sarf_gym.envs import ScaraRRPEnv
 
@@ -127,6 +128,7 @@ def env_options(_args) -> str:
 
 # --- the plant -------------------------------------------------------------------------------------------
 
+
 def plant_facts(_args) -> str:
     """Figures of the paper's arm computed now from the default config's nominal plant."""
     import numpy as np
@@ -137,24 +139,31 @@ def plant_facts(_args) -> str:
     plant, dt = config.plant, config.dt
     q2 = np.linspace(-np.pi, np.pi, 721)
     eig = np.array([np.linalg.eigvalsh(plant.mass_matrix(np.array([0.0, x, 0.0]))) for x in q2])
-    stiff = max(np.linalg.eigvals(plant.viscous * np.linalg.inv(plant.mass_matrix(np.array([0.0, x, 0.0])))).real.max()
-                for x in q2)
+    stiff = max(
+        np.linalg.eigvals(plant.viscous * np.linalg.inv(plant.mass_matrix(np.array([0.0, x, 0.0])))).real.max() for x in q2
+    )
     true = plant.replace(m2=plant.m2 + config.mass_uncertainty)
     change = max(abs(getattr(true, k) / getattr(plant, k) - 1) for k in ("a", "b", "c"))
-    return "\n".join([
-        f"- a = {plant.a:.6g}, b = {plant.b:.6g}, c = {plant.c:.6g} (kg m²).",
-        f"- The eigenvalues of M over every q2: {eig.min():.3g} to {eig.max():.3g}; M is positive definite.",
-        f"- The stiffest mode, the largest eigenvalue of {plant.viscous:g} M⁻¹ (viscous friction over inertia): "
-        f"{stiff:.4g} 1/s, so h·λ = {stiff * dt:.2g} at the default period h = {dt:g} s, far inside RK4's "
-        "stability region.",
-        f"- The paper's mass error Δm2 = {config.mass_uncertainty:g} kg changes a, b and c by at most "
-        f"{100 * change:.2g} %.",
-        f"- The Coulomb term's velocity error per reversal is below 2 · {plant.coulomb:g} · h / m_min = "
-        f"{2 * plant.coulomb * dt / eig.min():.2g} m/s (rad/s) at h = {dt:g} s.",
-    ]) + "\n"
+    return (
+        "\n".join(
+            [
+                f"- a = {plant.a:.6g}, b = {plant.b:.6g}, c = {plant.c:.6g} (kg m²).",
+                f"- The eigenvalues of M over every q2: {eig.min():.3g} to {eig.max():.3g}; M is positive definite.",
+                f"- The stiffest mode, the largest eigenvalue of {plant.viscous:g} M⁻¹ (viscous friction over inertia): "
+                f"{stiff:.4g} 1/s, so h·λ = {stiff * dt:.2g} at the default period h = {dt:g} s, far inside RK4's "
+                "stability region.",
+                f"- The paper's mass error Δm2 = {config.mass_uncertainty:g} kg changes a, b and c by at most "
+                f"{100 * change:.2g} %.",
+                f"- The Coulomb term's velocity error per reversal is below 2 · {plant.coulomb:g} · h / m_min = "
+                f"{2 * plant.coulomb * dt / eig.min():.2g} m/s (rad/s) at h = {dt:g} s.",
+            ]
+        )
+        + "\n"
+    )
 
 
 # --- scenarios --------------------------------------------------------------------------------------------
+
 
 def _evaluated_scenarios() -> dict[str, int]:
     """``{scenario: number of evaluation seeds}`` of the committed ``results/metrics.csv``."""
@@ -179,8 +188,7 @@ def scenarios(_args) -> str:
     evaluated = _evaluated_scenarios()
     rows = []
     for name, scenario in SCENARIOS.items():
-        settings = [f"`{key}={value!r}`" for key, value in scenario.options.items()
-                    if getattr(defaults, key, object()) != value]
+        settings = [f"`{key}={value!r}`" for key, value in scenario.options.items() if getattr(defaults, key, object()) != value]
         n = evaluated.get(name, 0)
         where = "no" if not n else f"yes, {n} seed{'s' if n > 1 else ''}"
         options = ", ".join(settings) or "the env's defaults"
@@ -190,6 +198,7 @@ def scenarios(_args) -> str:
 
 
 # --- results ----------------------------------------------------------------------------------------------
+
 
 def _read_metric(metric: str, start: str):
     """``{(agent, scenario): [value per trained seed]}``: worst joint, mean over the scenario's seeds."""
@@ -241,14 +250,15 @@ def metrics(args) -> str:
         seeds = max(len(values[(agent, s)]) for s in scenario_list if (agent, s) in values)
         if seeds > 1:
             trained[agent] = seeds
-        cells = [_fmt(statistics.fmean(values[(agent, s)]), scientific) if (agent, s) in values else ""
-                 for s in scenario_list]
+        cells = [_fmt(statistics.fmean(values[(agent, s)]), scientific) if (agent, s) in values else "" for s in scenario_list]
         rows.append(f"| {agent} | " + " | ".join(cells) + " |")
     note = ""
     if trained:
         counts = sorted(set(trained.values()))
-        note = (f"\nRL labels: the mean over their {' or '.join(map(str, counts))} trained seeds "
-                f"({len(trained)} of the {len(agents)} agents above).\n")
+        note = (
+            f"\nRL labels: the mean over their {' or '.join(map(str, counts))} trained seeds "
+            f"({len(trained)} of the {len(agents)} agents above).\n"
+        )
     return head + "\n".join(rows) + "\n" + note
 
 
@@ -289,20 +299,38 @@ def trained_agents(_args) -> str:
         residual = metas[0].get("residual") or {}
         base = f" on `{residual['base']}`" if residual.get("base") else ""
         budget = ", ".join(f"{_agent_steps(a)} ({_agent_steps(e)})" for a, e in steps)
-        rows.append(f"| `{label}` | {'/'.join(algos)}{base} | {budget} | {min(walls):.1f}-{max(walls):.1f} min | "
-                    f"{len(metas)} | {', '.join(map(str, arms))} | {', '.join(commits)} |")
-    head = ("| label | algorithm | agent steps (env steps) per seed | wall time per seed | seeds | arms | commits |\n"
-            "|---|---|---|---|---:|---|---|\n")
+        rows.append(
+            f"| `{label}` | {'/'.join(algos)}{base} | {budget} | {min(walls):.1f}-{max(walls):.1f} min | "
+            f"{len(metas)} | {', '.join(map(str, arms))} | {', '.join(commits)} |"
+        )
+    head = (
+        "| label | algorithm | agent steps (env steps) per seed | wall time per seed | seeds | arms | commits |\n"
+        "|---|---|---|---|---:|---|---|\n"
+    )
     return head + "\n".join(rows) + "\n"
 
 
-GENERATORS = {"plant-facts": plant_facts, "env-summary": env_summary, "env-spec": env_spec, "env-options": env_options,
-              "scenarios": scenarios, "metrics": metrics, "figures": figures,
-              "trained-agents": trained_agents}
+GENERATORS = {
+    "plant-facts": plant_facts,
+    "env-summary": env_summary,
+    "env-spec": env_spec,
+    "env-options": env_options,
+    "scenarios": scenarios,
+    "metrics": metrics,
+    "figures": figures,
+    "trained-agents": trained_agents,
+}
 #: What each generator reads, so that an edit of it rebuilds the page.
-SOURCES = {"plant-facts": [], "env-summary": ["sarf_gym/envs/scara_rrp.py"], "env-spec": ["sarf_gym/envs/scara_rrp.py"],
-           "env-options": ["sarf_gym/envs/scara_rrp.py"], "scenarios": ["results/metrics.csv"],
-           "metrics": ["results/metrics.csv"], "figures": [], "trained-agents": []}
+SOURCES = {
+    "plant-facts": [],
+    "env-summary": ["sarf_gym/envs/scara_rrp.py"],
+    "env-spec": ["sarf_gym/envs/scara_rrp.py"],
+    "env-options": ["sarf_gym/envs/scara_rrp.py"],
+    "scenarios": ["results/metrics.csv"],
+    "metrics": ["results/metrics.csv"],
+    "figures": [],
+    "trained-agents": [],
+}
 
 
 def _expand(app, docname: str, source: list[str]) -> None:
@@ -323,6 +351,7 @@ def _expand(app, docname: str, source: list[str]) -> None:
 
 
 # --- included Markdown ------------------------------------------------------------------------------------
+
 
 def normalise_headings(text: str) -> str:
     """``text`` without its first level-1 heading, the other headings renumbered to consecutive levels

@@ -28,11 +28,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def env_module_at(revision: str):
-    source = subprocess.run(["git", "show", f"{revision}:sarf_gym/envs/scara_rrp.py"], cwd=ROOT, check=True,
-                            capture_output=True, text=True).stdout
+    source = subprocess.run(
+        ["git", "show", f"{revision}:sarf_gym/envs/scara_rrp.py"], cwd=ROOT, check=True, capture_output=True, text=True
+    ).stdout
     if OPTIONS_MARKER not in source:  # revisions before the docstring spec: give the decorator its marker
-        source = source.replace("class ScaraRRPEnv(gym.Env):\n",
-                                f'class ScaraRRPEnv(gym.Env):\n    """\n    {OPTIONS_MARKER}\n    """\n', 1)
+        source = source.replace(
+            "class ScaraRRPEnv(gym.Env):\n", f'class ScaraRRPEnv(gym.Env):\n    """\n    {OPTIONS_MARKER}\n    """\n', 1
+        )
     path = Path(tempfile.mkdtemp()) / "other_scara_rrp.py"
     path.write_text(source)
     spec = importlib.util.spec_from_file_location("other_scara_rrp", path)
@@ -47,8 +49,11 @@ def main(argv=None) -> dict:
     parser.add_argument("--blocks", type=int, default=40)
     parser.add_argument("--steps", type=int, default=2000)
     args = parser.parse_args(argv)
-    envs = {args.revision: env_module_at(args.revision).ScaraRRPEnv(), "this": ScaraRRPEnv(),
-            "Pendulum-v1": gym.make("Pendulum-v1").unwrapped}
+    envs = {
+        args.revision: env_module_at(args.revision).ScaraRRPEnv(),
+        "this": ScaraRRPEnv(),
+        "Pendulum-v1": gym.make("Pendulum-v1").unwrapped,
+    }
     actions = {name: np.zeros(1 if name == "Pendulum-v1" else 3, np.float32) for name in envs}
     best = dict.fromkeys(envs, float("inf"))
     for _ in range(args.blocks):

@@ -54,21 +54,25 @@ def diagnose(path) -> dict:
         jac = torch.autograd.functional.jacobian(lambda v: actor(v[None])[0], z).numpy() / std
         loop.append(max(abs(np.linalg.eigvals(jac[:, PREVIOUS_ACTION]))))
         gain.append(np.abs(np.diag(jac[:, ERROR])).mean())
-    return {"worst_rms_after_1s": max(metrics["rms_error_after_1s"]),
-            "reversals_per_s": max(metrics["torque_reversals_per_s"]),
-            "mean_abs_increment_per_10ms": float(np.abs(np.diff(u[::10], axis=0)).mean()),
-            "previous_action_loop_gain_median": float(np.median(loop)),
-            "error_gain_median": float(np.median(gain)),
-            "training_q_std": np.sqrt(norm.obs_rms.var[0:3]).round(2).tolist(),
-            "training_e_std": std[ERROR].round(2).tolist()}
+    return {
+        "worst_rms_after_1s": max(metrics["rms_error_after_1s"]),
+        "reversals_per_s": max(metrics["torque_reversals_per_s"]),
+        "mean_abs_increment_per_10ms": float(np.abs(np.diff(u[::10], axis=0)).mean()),
+        "previous_action_loop_gain_median": float(np.median(loop)),
+        "error_gain_median": float(np.median(gain)),
+        "training_q_std": np.sqrt(norm.obs_rms.var[0:3]).round(2).tolist(),
+        "training_e_std": std[ERROR].round(2).tolist(),
+    }
 
 
 def main(argv=None) -> None:
     for path in sys.argv[1:] if argv is None else argv:
         d = diagnose(path)
-        print(f"{path}: rms {d['worst_rms_after_1s']:.3g}, reversals {d['reversals_per_s']:.1f}/s, "
-              f"|du| {d['mean_abs_increment_per_10ms']:.4f}/10 ms, loop gain {d['previous_action_loop_gain_median']:.2f}, "
-              f"error gain {d['error_gain_median']:.3g}/rad, training q std {d['training_q_std']}, e std {d['training_e_std']}")
+        print(
+            f"{path}: rms {d['worst_rms_after_1s']:.3g}, reversals {d['reversals_per_s']:.1f}/s, "
+            f"|du| {d['mean_abs_increment_per_10ms']:.4f}/10 ms, loop gain {d['previous_action_loop_gain_median']:.2f}, "
+            f"error gain {d['error_gain_median']:.3g}/rad, training q std {d['training_q_std']}, e std {d['training_e_std']}"
+        )
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ episode on paper-disturbed, from the reference start and from rest.
 The RMS error after 1 s of an agent that reaches slowly from rest keeps the end of its reach; this table
 shows where the reach ends (``docs/tried.md``, "Reach from rest").
 """
+
 import argparse
 
 import numpy as np

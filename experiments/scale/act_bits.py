@@ -8,6 +8,7 @@ Every speed-up of an agent's ``act`` (``docs/tried.md``, "Scale and speed") was 
 way (130 records: 13 agents x 5 cases x actions and telemetry), besides the tests and the main job's
 ``metrics.csv``. ``--smoke`` records two agents on one case.
 """
+
 import argparse
 import hashlib
 
@@ -16,8 +17,13 @@ import numpy as np
 from sarf_gym import agents
 from sarf_gym.evaluation import make_eval_env
 
-CASES = (("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("noisy", "reference"), ("payload", "rest"),
-         ("multi-sine", "rest"))
+CASES = (
+    ("paper-disturbed", "reference"),
+    ("paper-disturbed", "rest"),
+    ("noisy", "reference"),
+    ("payload", "rest"),
+    ("multi-sine", "rest"),
+)
 
 
 def record(name: str, scenario: str, start: str) -> tuple[np.ndarray, np.ndarray]:

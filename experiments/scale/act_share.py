@@ -7,6 +7,7 @@ Each episode's ``compute_time_per_step_us`` is the mean wall time of its ``act``
 episode's act time. Summed by agent and in all, as core-seconds, to set beside the run's episode time x
 workers (the rest is the env step, the rollout's recording and the metrics).
 """
+
 import argparse
 import collections
 import csv

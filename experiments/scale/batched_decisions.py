@@ -12,6 +12,7 @@ forward: each linear layer but the last as ``torch.bmm`` of 1-row matrices plus 
 weights). It prints the share of rows whose action differs by a bit, and the time of ROWS single forwards
 against one batched forward (best of 20, one torch thread). ``--labels`` chooses fewer labels.
 """
+
 import argparse
 import time
 
@@ -106,13 +107,15 @@ def main(argv=None) -> None:
         x = torch.from_numpy(policy_inputs(label, model, rows))
         forward = mean_action_forward(policy)
         with torch.no_grad():
-            alone = torch.cat([forward(x[i:i + 1]) for i in range(len(x))])
+            alone = torch.cat([forward(x[i : i + 1]) for i in range(len(x))])
             together = batched_forward(layers, x)
-            single = best(lambda forward=forward, x=x: [forward(x[i:i + 1]) for i in range(len(x))])
+            single = best(lambda forward=forward, x=x: [forward(x[i : i + 1]) for i in range(len(x))])
             batch = best(lambda layers=layers, x=x: batched_forward(layers, x))
         differ = (alone != together).any(1).float().mean().item()
-        print(f"{label}: {len(x)} rows, differing {differ:4.0%}; {len(x)} forwards {1e6 * single:6.0f} us, "
-              f"batched {1e6 * batch:5.0f} us ({single / batch:4.1f}x)")
+        print(
+            f"{label}: {len(x)} rows, differing {differ:4.0%}; {len(x)} forwards {1e6 * single:6.0f} us, "
+            f"batched {1e6 * batch:5.0f} us ({single / batch:4.1f}x)"
+        )
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ OpenBLAS ``dgemv``: numpy's own copy, numba's through scipy's), against a plain 
 The measured base's glue (``RbfFuzzyVscAgent._learn_measured``) multiplies 3x4, 3x3 and 3x1 output maps by
 3- and 4-vectors with ``@``; compiled with numba's ``np.dot`` it would keep its bits where a loop would not.
 """
+
 import argparse
 
 import numba
@@ -40,8 +41,10 @@ def main(argv=None) -> None:
             y = a @ x
             numba_differs += not np.array_equal(y, dot_numba(a, x))
             loop_differs += not np.array_equal(y, dot_loop(a, x))
-        print(f"{shape[0]}x{shape[1]} @ {shape[1]}: {args.samples} random products, numba np.dot differs from numpy's @ "
-              f"in {numba_differs}, a loop of float sums in {loop_differs}")
+        print(
+            f"{shape[0]}x{shape[1]} @ {shape[1]}: {args.samples} random products, numba np.dot differs from numpy's @ "
+            f"in {numba_differs}, a loop of float sums in {loop_differs}"
+        )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ An agent whose code did not change measures how much slower or faster the machin
 changed, set beside those, measures the change. The second part counts the non-timing rows that differ: every
 speed-up in ``docs/tried.md`` ("Scale and speed") left them all equal.
 """
+
 import argparse
 import collections
 import csv
@@ -15,8 +16,12 @@ import statistics
 
 def load(path) -> dict[tuple, float]:
     with open(path, newline="") as f:
-        return {(r["agent"], r["scenario"], r["start"], r["seed"], r["joint"], r["metric"], r.get("train_seed", "")):
-                float(r["value"]) for r in csv.DictReader(f)}
+        return {
+            (r["agent"], r["scenario"], r["start"], r["seed"], r["joint"], r["metric"], r.get("train_seed", "")): float(
+                r["value"]
+            )
+            for r in csv.DictReader(f)
+        }
 
 
 def compare(old: dict, new: dict) -> tuple[dict[str, list[float]], collections.Counter, int]:
@@ -42,8 +47,10 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     ratios, changed, compared = compare(load(args.old), load(args.new))
     for agent, values in sorted(ratios.items(), key=lambda kv: statistics.median(kv[1])):
-        print(f"{agent:36s} compute per step new / old: median {statistics.median(values):5.2f} "
-              f"({len(values)} episodes)   non-timing rows changed: {changed[agent]}")
+        print(
+            f"{agent:36s} compute per step new / old: median {statistics.median(values):5.2f} "
+            f"({len(values)} episodes)   non-timing rows changed: {changed[agent]}"
+        )
     print(f"non-timing rows compared {compared}, changed {sum(changed.values())}")
 
 

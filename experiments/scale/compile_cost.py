@@ -8,6 +8,7 @@ its filters) and one trained policy. With an empty cache directory the first epi
 compile; run it again with the same directory for the cost with every kernel loaded from disk.
 ``--agents`` and ``--label`` choose fewer (``--label ''`` runs no trained policy).
 """
+
 import argparse
 import time
 

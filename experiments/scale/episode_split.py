@@ -9,6 +9,7 @@ classical agent, 100 of an RL label (five trained seeds), weighted 0.7 / 0.3 (th
 on deterministic scenarios, 6 noisy). An estimate for one process on an idle core: the run's own split is
 ``act_share.py``'s. ``--agents`` and ``--labels`` choose fewer (``--labels`` alone: no classical agent).
 """
+
 import argparse
 import time
 
@@ -48,8 +49,10 @@ def main(argv=None) -> None:
         count = 20 if model is None else 100
         wall, act = count * (0.7 * w1 + 0.3 * w2), count * (0.7 * a1 + 0.3 * a2)
         total, act_total = total + wall, act_total + act
-        print(f"{name:36s} paper-disturbed {1e3 * w1:4.0f} ms (act {1e3 * a1:3.0f}), noisy {1e3 * w2:4.0f} ms "
-              f"(act {1e3 * a2:3.0f}); in the run about {wall:5.1f} core-s, act {act:4.1f}, the rest {wall - act:4.1f}")
+        print(
+            f"{name:36s} paper-disturbed {1e3 * w1:4.0f} ms (act {1e3 * a1:3.0f}), noisy {1e3 * w2:4.0f} ms "
+            f"(act {1e3 * a2:3.0f}); in the run about {wall:5.1f} core-s, act {act:4.1f}, the rest {wall - act:4.1f}"
+        )
     print(f"all: about {total:.0f} core-s, act {act_total:.0f}, the rest {total - act_total:.0f}")
 
 

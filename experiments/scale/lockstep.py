@@ -43,10 +43,20 @@ def row_infos(info: dict, plants, rows) -> dict[int, dict]:
     terms = np.column_stack([info["reward_terms"][key] for key in REWARD_TERMS]).tolist()
     out = {}
     for i in rows:
-        out[i] = {"t": t[i], "q": q[i], "qd": qd[i], "q_des": q_des[i], "qd_des": qd_des[i], "qdd_des": qdd_des[i],
-                  "tracking_error": error[i], "torque": torque[i], "saturated": saturated[i], "diverged": diverged[i],
-                  "privileged": PrivilegedTerms(plants[i], q[i], qd[i], t[i]),
-                  "reward_terms": dict(zip(REWARD_TERMS, terms[i]))}
+        out[i] = {
+            "t": t[i],
+            "q": q[i],
+            "qd": qd[i],
+            "q_des": q_des[i],
+            "qd_des": qd_des[i],
+            "qdd_des": qdd_des[i],
+            "tracking_error": error[i],
+            "torque": torque[i],
+            "saturated": saturated[i],
+            "diverged": diverged[i],
+            "privileged": PrivilegedTerms(plants[i], q[i], qd[i], t[i]),
+            "reward_terms": dict(zip(REWARD_TERMS, terms[i])),
+        }
     return out
 
 
@@ -66,8 +76,9 @@ def _act_all(agents, obs, infos, rows, actions, record) -> None:
         actions[i] = action
 
 
-def rollouts_in_lockstep(agents: list, scenario: str, start: str = "reference", seed: int | None = None,
-                         **overrides) -> list[Trajectory]:
+def rollouts_in_lockstep(
+    agents: list, scenario: str, start: str = "reference", seed: int | None = None, **overrides
+) -> list[Trajectory]:
     """One episode of each agent on ``scenario`` from ``start``, every env reset with ``seed``: the
     trajectories :func:`~sarf_gym.evaluation.rollout.rollout` gives on ``make_eval_env(scenario, seed, start,
     **overrides)`` for each agent, in order. Each agent must have been built for such an env."""
@@ -103,8 +114,18 @@ def rollouts_in_lockstep(agents: list, scenario: str, start: str = "reference", 
                 ends[i], terminated[i], diverged[i] = k, term[i], info["diverged"][i]
             rows = [i for i in rows if not done[i]]
     env.close()
-    return _trajectories(agents, history, np.array(times), np.array(rewards), record, ends, terminated, diverged,
-                         tuple(env.config.torque_limit), float(env.dt))
+    return _trajectories(
+        agents,
+        history,
+        np.array(times),
+        np.array(rewards),
+        record,
+        ends,
+        terminated,
+        diverged,
+        tuple(env.config.torque_limit),
+        float(env.dt),
+    )
 
 
 def _trajectories(agents, history, times, rewards, record, ends, terminated, diverged, torque_limit, dt):
@@ -115,12 +136,21 @@ def _trajectories(agents, history, times, rewards, record, ends, terminated, div
         end = int(ends[i])
         step_times, records, taken = record[i]
         traj = Trajectory(
-            t=times[:end + 1, i].copy(), q=stacked["q"][i, :end + 1].copy(), qd=stacked["qd"][i, :end + 1].copy(),
-            q_des=stacked["q_des"][i, :end + 1].copy(), qd_des=stacked["qd_des"][i, :end + 1].copy(),
-            qdd_des=stacked["qdd_des"][i, :end + 1].copy(), torque=stacked["torque"][i, :end].copy(),
-            action=np.array(taken), reward=rewards[:end, i].copy(), compute_time=np.array(step_times),
-            terminated=bool(terminated[i]), diverged=bool(diverged[i]), torque_limit=torque_limit,
-            dt=dt, telemetry=_stack_telemetry(records),
+            t=times[: end + 1, i].copy(),
+            q=stacked["q"][i, : end + 1].copy(),
+            qd=stacked["qd"][i, : end + 1].copy(),
+            q_des=stacked["q_des"][i, : end + 1].copy(),
+            qd_des=stacked["qd_des"][i, : end + 1].copy(),
+            qdd_des=stacked["qdd_des"][i, : end + 1].copy(),
+            torque=stacked["torque"][i, :end].copy(),
+            action=np.array(taken),
+            reward=rewards[:end, i].copy(),
+            compute_time=np.array(step_times),
+            terminated=bool(terminated[i]),
+            diverged=bool(diverged[i]),
+            torque_limit=torque_limit,
+            dt=dt,
+            telemetry=_stack_telemetry(records),
         )
         if hasattr(agent, "frozen_errors"):
             traj.extras["frozen_mse"] = agent.frozen_errors()
@@ -136,8 +166,23 @@ def _same(a, b) -> bool:
     return a == b
 
 
-FIELDS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "torque", "action", "reward", "terminated", "diverged",
-          "torque_limit", "dt", "telemetry", "extras")
+FIELDS = (
+    "t",
+    "q",
+    "qd",
+    "q_des",
+    "qd_des",
+    "qdd_des",
+    "torque",
+    "action",
+    "reward",
+    "terminated",
+    "diverged",
+    "torque_limit",
+    "dt",
+    "telemetry",
+    "extras",
+)
 
 
 def main(argv=None) -> None:
@@ -156,8 +201,11 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     rl = saved_rl_agents("agents/models")
     names = args.agents or [*CLASSICAL_AGENTS, *sorted(rl)]
-    jobs = [Episode(name, None if name not in rl else str(path), args.scenario, args.start, args.seed)
-            for name in names for path in (rl[name][:args.seeds_per_label] if name in rl else [None])]
+    jobs = [
+        Episode(name, None if name not in rl else str(path), args.scenario, args.start, args.seed)
+        for name in names
+        for path in (rl[name][: args.seeds_per_label] if name in rl else [None])
+    ]
 
     def built():
         envs = [make_eval_env(e.scenario, e.seed, e.start) for e in jobs]
@@ -171,10 +219,11 @@ def main(argv=None) -> None:
         return rollouts_in_lockstep(built()[1], args.scenario, args.start, args.seed)
 
     first, second = single(), lockstep()  # also the warm-up
-    differ = [f"{e.agent}:{f}" for e, a, b in zip(jobs, first, second) for f in FIELDS
-              if not _same(getattr(a, f), getattr(b, f))]
-    print(f"{len(jobs)} episodes of {args.scenario} from {args.start}, seed {args.seed}: "
-          f"{'every trajectory array equal' if not differ else 'DIFFER: ' + ', '.join(differ)}")
+    differ = [f"{e.agent}:{f}" for e, a, b in zip(jobs, first, second) for f in FIELDS if not _same(getattr(a, f), getattr(b, f))]
+    print(
+        f"{len(jobs)} episodes of {args.scenario} from {args.start}, seed {args.seed}: "
+        f"{'every trajectory array equal' if not differ else 'DIFFER: ' + ', '.join(differ)}"
+    )
     steps = sum(t.steps for t in first)
     for rep in range(args.reps):
         for name, run in (("single", single), ("lockstep", lockstep)):
@@ -182,8 +231,10 @@ def main(argv=None) -> None:
             trajectories = run()
             wall = time.perf_counter() - start
             act = sum(t.compute_time.sum() for t in trajectories)
-            print(f"  {name:8s} rep {rep}: {wall:6.2f} s, {wall / steps * 1e6:5.1f} us an episode step, "
-                  f"of which act {act / steps * 1e6:5.1f}, the rest {(wall - act) / steps * 1e6:5.1f}")
+            print(
+                f"  {name:8s} rep {rep}: {wall:6.2f} s, {wall / steps * 1e6:5.1f} us an episode step, "
+                f"of which act {act / steps * 1e6:5.1f}, the rest {(wall - act) / steps * 1e6:5.1f}"
+            )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ the same agent, reset, on the episode's recorded observations alone (no env step
 check that every replayed action equals the episode's. A batched evaluation that kept an honest per-agent
 compute column would have to time such a replay, so its act cost stays whatever the batch saves.
 """
+
 import argparse
 import time
 
@@ -59,8 +60,10 @@ def main(argv=None) -> None:
         observations, actions = recorded(env, agent)
         inside = min(1e6 * rollout(env, agent, 0).compute_time.mean() for _ in range(args.reps))
         replays = [replayed(agent, observations, actions) for _ in range(args.reps)]
-        print(f"{label}: act {inside:.1f} us a step in its episode, {min(r[0] for r in replays):.1f} replayed; "
-              f"replayed actions equal: {all(r[1] for r in replays)}")
+        print(
+            f"{label}: act {inside:.1f} us a step in its episode, {min(r[0] for r in replays):.1f} replayed; "
+            f"replayed actions equal: {all(r[1] for r in replays)}"
+        )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ differs from the row's ``F.linear`` alone: batched ``F.linear`` (a gemm), ``torc
 and ``torch.mv`` row by row; then a whole tanh MLP with bmm for the hidden layers and ``mv`` row by row for
 the output layer.
 """
+
 import argparse
 
 import torch
@@ -35,17 +36,19 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     torch.manual_seed(0)
     sizes = [(15, 64), (64, 64), (64, 3)]
-    policy = [(torch.randn(o, i) / i ** 0.5, torch.randn(o) * 0.1) for i, o in sizes]
+    policy = [(torch.randn(o, i) / i**0.5, torch.randn(o) * 0.1) for i, o in sizes]
     for (i, o), (w, b) in zip(sizes, policy):
         x = torch.randn(rows, i)
-        alone = torch.cat([linear(x[j:j + 1], w, b) for j in range(rows)])
-        print(f"{i:2d} -> {o:2d}: rows differing from F.linear alone: batched F.linear {share(linear(x, w, b), alone)}, "
-              f"bmm {share(bmm_layer(x, w, b), alone)}, mv row by row {share(mv_layer(x, w, b), alone)}")
+        alone = torch.cat([linear(x[j : j + 1], w, b) for j in range(rows)])
+        print(
+            f"{i:2d} -> {o:2d}: rows differing from F.linear alone: batched F.linear {share(linear(x, w, b), alone)}, "
+            f"bmm {share(bmm_layer(x, w, b), alone)}, mv row by row {share(mv_layer(x, w, b), alone)}"
+        )
     x = torch.randn(rows, 15)
     alone, mixed = x, x
     for k, (w, b) in enumerate(policy):
         last = k == len(policy) - 1
-        alone = torch.cat([linear(alone[j:j + 1], w, b) for j in range(rows)])
+        alone = torch.cat([linear(alone[j : j + 1], w, b) for j in range(rows)])
         mixed = mv_layer(mixed, w, b) if last else bmm_layer(mixed, w, b)
         if not last:
             alone, mixed = torch.tanh(alone), torch.tanh(mixed)

@@ -14,6 +14,7 @@ For each label it checks every trajectory array (states, references, torques, ac
 against ``rollout`` on the single agent, then times the 20 single rollouts and the lockstep run,
 alternating, best of ``--reps``. ``--episodes N`` takes the first N of the 20 only.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -81,8 +82,7 @@ def lockstep(jobs):
         policy = agent._policy
         obs.append(o)
         infos.append(info)
-        records.append({"t": [info["t"]], **{f: [info[f].copy()] for f in FIELDS[1:6]}, "torque": [], "action": [],
-                        "reward": []})
+        records.append({"t": [info["t"]], **{f: [info[f].copy()] for f in FIELDS[1:6]}, "torque": [], "action": [], "reward": []})
     active = list(range(len(jobs)))
     while active:
         k = agents[active[0]]._k % agents[active[0]].action_repeat  # the rows started together: one k
@@ -126,15 +126,18 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     saved = find_saved_agents("agents/models")
     for label in args.labels or list(saved):
-        jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})][:args.episodes]
+        jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})][: args.episodes]
         probe = build_agent(jobs[0], make_eval_env("paper-nominal"))[0]
         probe.reset()  # sets its policy
         if mlp_layers(probe._policy) is None:
             print(f"{label}: not a plain MLP")
             continue
         alone, together = single(jobs), lockstep(jobs)
-        equal = all(a[f].shape == b[f].shape and a[f].dtype == b[f].dtype and a[f].tobytes() == b[f].tobytes()
-                    for a, b in zip(alone, together) for f in FIELDS)
+        equal = all(
+            a[f].shape == b[f].shape and a[f].dtype == b[f].dtype and a[f].tobytes() == b[f].tobytes()
+            for a, b in zip(alone, together)
+            for f in FIELDS
+        )
         times = {"single": [], "lockstep": []}
         for _ in range(args.reps):
             for name, run in (("single", single), ("lockstep", lockstep)):
@@ -142,8 +145,10 @@ def main(argv=None) -> None:
                 run(jobs)
                 times[name].append(time.perf_counter() - start)
         a, b = min(times["single"]), min(times["lockstep"])
-        print(f"{label}: {len(jobs)} episodes, every array equal: {equal}; single rollouts {a:.2f} s, "
-              f"lockstep with a shared forward {b:.2f} s ({a / b:.2f}x)")
+        print(
+            f"{label}: {len(jobs)} episodes, every array equal: {equal}; single rollouts {a:.2f} s, "
+            f"lockstep with a shared forward {b:.2f} s ({a / b:.2f}x)"
+        )
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ of the committed seeds (65 policies) when each stacked weight is its ``w`` viewe
 ``F.linear`` hands BLAS; stacking ``w.T`` itself (a contiguous copy) makes 40-100 % of rows differ. The
 features of 2000 rows at once: 0 % differ.
 """
+
 import argparse
 import time
 
@@ -86,19 +87,21 @@ def main(argv=None) -> None:
         x = torch.from_numpy(np.concatenate([policy_inputs(label, path, 1) for label, path, _, _ in members]))
         forwards = [mean_action_forward(policy) for _, _, policy, _ in members]
         with torch.no_grad():
-            alone = torch.cat([f(x[i:i + 1]) for i, f in enumerate(forwards)])
+            alone = torch.cat([f(x[i : i + 1]) for i, f in enumerate(forwards)])
             together = stacked_forward([layers for *_, layers in members], x)
             start = time.perf_counter()
             for _ in range(20):
-                [f(x[i:i + 1]) for i, f in enumerate(forwards)]
+                [f(x[i : i + 1]) for i, f in enumerate(forwards)]
             own = (time.perf_counter() - start) / 20
             start = time.perf_counter()
             for _ in range(20):
                 stacked_forward([layers for *_, layers in members], x)
             stacked = (time.perf_counter() - start) / 20
         differ = (alone != together).any(1).float().mean().item()
-        print(f"{len(members)} policies of layers {shape}: rows differing {differ:.0%}; their own forwards "
-              f"{1e6 * own:.0f} us, stacked {1e6 * stacked:.0f} us (weights stacked on each call)")
+        print(
+            f"{len(members)} policies of layers {shape}: rows differing {differ:.0%}; their own forwards "
+            f"{1e6 * own:.0f} us, stacked {1e6 * stacked:.0f} us (weights stacked on each call)"
+        )
 
 
 if __name__ == "__main__":

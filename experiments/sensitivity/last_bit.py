@@ -9,6 +9,7 @@ to 1e-10 a step, ``tests/agents/rbf_fuzzy_vsc/test_gap_ekf.py``). Prints the wor
 ratio. Where the ratio is far from 1, the cell's value is decided by rounding, not by the controller: the
 closed loop amplifies a 1e-16 difference into another outcome.
 """
+
 import argparse
 
 import numpy as np

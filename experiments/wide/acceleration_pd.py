@@ -63,8 +63,13 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     print("| velocity in C, F | a_lim | k_p | k_v | " + " | ".join(f"{s} {t}" for s, t in CASES) + " |")
     print("|---|---:|---:|---:|---|---|---|")
-    rows = [("none", 25.1, 400, 40), ("measured", 25.1, 400, 40), ("measured", 25.1, 2500, 150),
-            ("none", 400, 20000, 150), ("reference", 400, 20000, 150)]
+    rows = [
+        ("none", 25.1, 400, 40),
+        ("measured", 25.1, 400, 40),
+        ("measured", 25.1, 2500, 150),
+        ("none", 400, 20000, 150),
+        ("reference", 400, 20000, 150),
+    ]
     rows += [("measured", 400, k_p, k_v) for k_p, k_v in ((2500, 100), (10000, 100), (20000, 150), (20000, 250))]
     for velocity, a_lim, k_p, k_v in rows[:1] if args.smoke else rows:
         print(f"| {velocity} | {a_lim} | {k_p} | {k_v} | " + " | ".join(cells(k_p, k_v, a_lim, velocity)) + " |")

@@ -8,14 +8,14 @@ seeds (and evaluation seeds), with each trained seed's figure; then the aims, me
 <= 1.2e-3 on paper-disturbed from both starts, <= 2.4e-3 on multi-sine and on the chirp, <= 5 reversals
 per second on each of these cases.
 """
+
 import collections
 import csv
 import sys
 
 import numpy as np
 
-CASES = [("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"),
-         ("chirp", "reference")]
+CASES = [("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"), ("chirp", "reference")]
 LIMITS = {"paper-disturbed": 1.2e-3, "multi-sine": 2.4e-3, "chirp": 2.4e-3}
 REVERSALS = 5.0
 
@@ -46,7 +46,8 @@ def main(argv=None) -> None:
     worst = worst_by_episode(path)
     # by default every trained label that is not a residual (the pure RL agents)
     labels = [a for a in argv if not a.endswith(".csv")] or sorted(
-        {key[0] for key in worst if key[3] != "" and "residual" not in key[0]})
+        {key[0] for key in worst if key[3] != "" and "residual" not in key[0]}
+    )
     for agent in labels:
         print(agent)
         met = []

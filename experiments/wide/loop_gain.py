@@ -11,6 +11,7 @@ M(q)^-1 J (1/s^2), what the policy's stiffness does to the arm's acceleration. A
 with M(q) gets its largest loop gain where the arm is lightest (q2 near 0, det M smallest). Printed by q2
 bin, and for the decisions at which the torque reverses against those at which it does not.
 """
+
 import argparse
 
 import numpy as np
@@ -91,8 +92,10 @@ def main(argv=None) -> None:
         for lo, hi in zip(BINS[:-1], BINS[1:]):
             m = after & (q2 >= lo) & (q2 < hi)
             if m.any():
-                print(f"  q2 in [{lo:+.1f}, {hi:+.1f}): {np.median(radius[m]):8.0f}  ({m.sum()} decisions, "
-                      f"{reverses[m].mean():.0%} reversing)")
+                print(
+                    f"  q2 in [{lo:+.1f}, {hi:+.1f}): {np.median(radius[m]):8.0f}  ({m.sum()} decisions, "
+                    f"{reverses[m].mean():.0%} reversing)"
+                )
         for name, m in (("reversing", after & reverses), ("not reversing", after & ~reverses)):
             if m.any():
                 print(f"  {name:13s}: {np.median(radius[m]):8.0f}  ({m.sum()} decisions)")

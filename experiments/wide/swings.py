@@ -3,6 +3,7 @@ which the torque reverses and the median swing at a reversal (N m), from the ref
 
     python experiments/wide/swings.py DIR... [--scenarios paper-disturbed multi-sine chirp]
 """
+
 import argparse
 
 import numpy as np
@@ -32,8 +33,10 @@ def main(argv=None) -> None:
     for path in args.paths:
         for scenario in args.scenarios:
             share, medians = swings(path, scenario)
-            print(f"{path} {scenario}: holds reversing {np.round(share, 2).tolist()}, "
-                  f"median swing at a reversal {np.round(medians, 3).tolist()} N m")
+            print(
+                f"{path} {scenario}: holds reversing {np.round(share, 2).tolist()}, "
+                f"median swing at a reversal {np.round(medians, 3).tolist()} N m"
+            )
 
 
 if __name__ == "__main__":

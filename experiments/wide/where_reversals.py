@@ -3,6 +3,7 @@
 
     python experiments/wide/where_reversals.py DIR...
 """
+
 import sys
 
 import numpy as np

@@ -66,8 +66,7 @@ _OLD_PACKAGES = ("sarf_gym.control", "sarf_gym.learning")
 def moved_module(old: str):
     """Import ``old``'s new module with a :class:`DeprecationWarning` naming both paths."""
     new = MOVED_MODULES[old]
-    warnings.warn(f"{old} moved to {new} in sarf-gym 0.2.0; the old path goes in {_REMOVED_IN}",
-                  DeprecationWarning, stacklevel=3)
+    warnings.warn(f"{old} moved to {new} in sarf-gym 0.2.0; the old path goes in {_REMOVED_IN}", DeprecationWarning, stacklevel=3)
     return importlib.import_module(new)
 
 
@@ -90,8 +89,10 @@ class _AliasLoader(importlib.abc.Loader):
     def get_code(self, fullname):
         # python -m OLD: run the new module as __main__ (runpy asks the loader for code)
         new = MOVED_MODULES[fullname]
-        source = (f"import warnings\nwarnings.warn({fullname!r} ' moved to ' {new!r}, DeprecationWarning)\n"
-                  f"import runpy\nrunpy.run_module({new!r}, run_name='__main__', alter_sys=True)\n")
+        source = (
+            f"import warnings\nwarnings.warn({fullname!r} ' moved to ' {new!r}, DeprecationWarning)\n"
+            f"import runpy\nrunpy.run_module({new!r}, run_name='__main__', alter_sys=True)\n"
+        )
         return compile(source, f"<moved module {fullname}>", "exec")
 
     def is_package(self, fullname):

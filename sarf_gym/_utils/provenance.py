@@ -23,8 +23,9 @@ def git_commit(root: str | Path) -> tuple[str, bool]:
     """
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True)
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                                capture_output=True, text=True)
+        status = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True
+        )
     except OSError:  # no git
         return "unknown", False
     if head.returncode != 0:
@@ -66,11 +67,12 @@ def cpu_features() -> str:
 
 def machine() -> str:
     """``x86_64 (AMD EPYC), 2 CPUs, Python 3.11.7, Linux``: what a figure was measured on."""
-    return (f"{platform.machine()} ({cpu_model()}), {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-            f"{platform.system()}")
+    return f"{platform.machine()} ({cpu_model()}), {os.cpu_count()} CPUs, Python {platform.python_version()}, {platform.system()}"
 
 
 def stamp(verb: str, command: str, commit: str, dirty: bool) -> str:
     """The sentence outputs open with: ``{verb} by `command` on DATE, commit C; machine: ...``."""
-    return (f"{verb} by `{command}` on {dt.date.today().isoformat()}, commit {commit}"
-            f"{' (with uncommitted changes)' if dirty else ''}; machine: {machine()}; CPU features: {cpu_features()}.")
+    return (
+        f"{verb} by `{command}` on {dt.date.today().isoformat()}, commit {commit}"
+        f"{' (with uncommitted changes)' if dirty else ''}; machine: {machine()}; CPU features: {cpu_features()}."
+    )

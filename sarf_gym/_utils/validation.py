@@ -20,9 +20,24 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["real", "positive", "non_negative", "finite", "integer", "flag", "choice", "three_positive", "int_argument",
-           "positive_argument", "number_argument", "distinct", "description",
-           "three_non_negative", "is_real", "reals"]
+__all__ = [
+    "real",
+    "positive",
+    "non_negative",
+    "finite",
+    "integer",
+    "flag",
+    "choice",
+    "three_positive",
+    "int_argument",
+    "positive_argument",
+    "number_argument",
+    "distinct",
+    "description",
+    "three_non_negative",
+    "is_real",
+    "reals",
+]
 
 
 def is_real(value) -> bool:
@@ -30,8 +45,9 @@ def is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
-def real(name: str, value, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
-         what: str | None = None) -> float:
+def real(
+    name: str, value, *, gt: float | None = None, ge: float | None = None, le: float | None = None, what: str | None = None
+) -> float:
     """``value`` as a finite float with the bounds given (``gt``: >, ``ge``: >=, ``le``: <=)."""
     bounds = [f"{op} {bound}" for op, bound in ((">", gt), (">=", ge), ("<=", le)) if bound is not None]
     allowed = what or " ".join(["a finite number", " and ".join(bounds)]).strip()
@@ -102,14 +118,14 @@ def _three(name: str, value, allow_zero: bool) -> tuple[float, float, float]:
     except ValueError:  # a ragged sequence
         ndim = -1
     values = (value,) * 3 if ndim == 0 else tuple(value) if ndim == 1 else ()
-    if len(values) != 3 or not all(is_real(v) and math.isfinite(v) and (v >= 0 if allow_zero else v > 0)
-                                   for v in values):
+    if len(values) != 3 or not all(is_real(v) and math.isfinite(v) and (v >= 0 if allow_zero else v > 0) for v in values):
         raise ValueError(message)
     return tuple(float(v) for v in values)
 
 
-def reals(name: str, value, count: int, *, gt: float | None = None, ge: float | None = None,
-          what: str | None = None) -> tuple[float, ...]:
+def reals(
+    name: str, value, count: int, *, gt: float | None = None, ge: float | None = None, what: str | None = None
+) -> tuple[float, ...]:
     """``value`` as ``count`` finite floats with the bounds given (each as in :func:`real`): a sequence or
     array of real numbers, not a string, bytes, a mapping (whose keys would be read) nor a bool among them."""
     bounds = [f"{op} {bound}" for op, bound in ((">", gt), (">=", ge)) if bound is not None]

@@ -1,8 +1,8 @@
 """Agents that drive ScaraRRP-v0 through one interface (see :mod:`sarf_gym.agents.base`).
 
-    from sarf_gym import agents
-    agent = agents.make("rbf-fuzzy-vsc", env)
-    agents.names()
+from sarf_gym import agents
+agent = agents.make("rbf-fuzzy-vsc", env)
+agents.names()
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ __all__ = ["Agent", "make", "names", "parameters", "register", "split_observatio
 def _preset(cls, name: str, **defaults):
     """A factory of ``cls`` with other defaults, registered under ``name``; ``make`` checks the keyword
     arguments against ``cls``'s own."""
+
     def factory(env, **kwargs):
         agent = cls(env, **{**defaults, **kwargs})
         agent.name = name

@@ -30,9 +30,10 @@ def check_env(env) -> None:
     from sarf_gym.envs.scara_rrp import ScaraRRPEnv
 
     if not isinstance(getattr(env, "unwrapped", None), ScaraRRPEnv):
-        raise ValueError(f"agents drive one ScaraRRP-v0 env (gym.make('ScaraRRP-v0', ...), wrapped or not), got {env!r}"
-                         + (" (a vector env: build the agent on one of its single envs)" if hasattr(env, "num_envs")
-                            else ""))
+        raise ValueError(
+            f"agents drive one ScaraRRP-v0 env (gym.make('ScaraRRP-v0', ...), wrapped or not), got {env!r}"
+            + (" (a vector env: build the agent on one of its single envs)" if hasattr(env, "num_envs") else "")
+        )
 
 
 def split_observation(obs) -> list[float]:
@@ -41,8 +42,9 @@ def split_observation(obs) -> list[float]:
     if shape != (OBS_SIZE,):
         raise ValueError(f"observation must have shape ({OBS_SIZE},), got {shape if shape is not None else type(obs).__name__}")
     if not isinstance(obs, np.ndarray) or obs.dtype.kind not in "fiu":
-        raise ValueError(f"observation must be a numpy array of real numbers, got {type(obs).__name__} of dtype "
-                         f"{getattr(obs, 'dtype', None)}")
+        raise ValueError(
+            f"observation must be a numpy array of real numbers, got {type(obs).__name__} of dtype {getattr(obs, 'dtype', None)}"
+        )
     values = obs.tolist()
     # one sum per step instead of 15 tests: NaN and inf propagate through it, so a finite sum proves every
     # entry finite (a sum that overflows sends finite entries to the test of each, which passes them)

@@ -127,8 +127,9 @@ def _fuzzy_gains(fuzzy, s, ds) -> np.ndarray:
     v = y + 1.0
     j = np.minimum(v.astype(np.int64), 1)
     fy = v - j
-    k = ((1.0 - fy) * ((1.0 - fx) * values[j, i] + fx * values[j, i + 1])
-         + fy * ((1.0 - fx) * values[j + 1, i] + fx * values[j + 1, i + 1]))
+    k = (1.0 - fy) * ((1.0 - fx) * values[j, i] + fx * values[j, i + 1]) + fy * (
+        (1.0 - fx) * values[j + 1, i] + fx * values[j + 1, i + 1]
+    )
     return np.asarray(fuzzy.k_max) * k
 
 
@@ -256,9 +257,11 @@ def make_batched(name: str, vector_env, loop: bool = False, **kwargs):
     single_env = ScaraRRPEnv(**{f.name: getattr(base.config, f.name) for f in dataclasses.fields(base.config)})
     single = agents.make(name, single_env, **kwargs)
     if single.needs_info:
-        raise ValueError(f"agent {name!r} has no batched act; batched agents: {batched_names()} (vectorised) and "
-                         f"every agent that needs no info ({name!r} reads the env's info, which the batched "
-                         f"env's arms do not pass to their base)")
+        raise ValueError(
+            f"agent {name!r} has no batched act; batched agents: {batched_names()} (vectorised) and "
+            f"every agent that needs no info ({name!r} reads the env's info, which the batched "
+            f"env's arms do not pass to their base)"
+        )
     if name in _BATCHED and not loop:
         return _BATCHED[name](single, base.num_envs)
     return BatchedSingleAgents([single] + [agents.make(name, single_env, **kwargs) for _ in range(base.num_envs - 1)])

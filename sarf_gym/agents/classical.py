@@ -24,8 +24,7 @@ from sarf_gym.agents.fuzzy import FuzzyGain
 from sarf_gym.agents.sliding import SlidingModeAgent
 from sarf_gym.physics.backends import compiled_kernel, resolve_backend
 
-__all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque",
-           "NominalTorque"]
+__all__ = ["PDAgent", "ComputedTorqueAgent", "NominalSMCAgent", "FuzzyVSCNominalAgent", "nominal_torque", "NominalTorque"]
 
 # Defaults shared with the paper's controller (sarf_gym.agents.rbf_fuzzy_vsc), chosen by measurement
 # (README, "Baseline gains").
@@ -39,8 +38,12 @@ def nominal_torque(plant, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
     """``M(q) q''_r + C(q, q') q'_r + G(q) + F(q')`` of a model plant, as three floats."""
     q = np.asarray(q)
     qd = np.asarray(qd)
-    tau = (plant.mass_matrix(q) @ np.asarray(qdd_r) + plant.coriolis_matrix(q, qd) @ np.asarray(qd_r)
-           + plant.gravity(q) + plant.friction(qd, 0.0))
+    tau = (
+        plant.mass_matrix(q) @ np.asarray(qdd_r)
+        + plant.coriolis_matrix(q, qd) @ np.asarray(qd_r)
+        + plant.gravity(q)
+        + plant.friction(qd, 0.0)
+    )
     return float(tau[0]), float(tau[1]), float(tau[2])
 
 
@@ -65,15 +68,26 @@ class NominalTorque:
         self.wobble = float(plant.friction_disturbance * np.sin(plant.friction_disturbance_frequency * np.asarray(0.0)))
         self._m = np.zeros((3, 3))
         self._c = np.zeros((3, 3))
-        self._constants = np.array((self.a, self.b, self.c, self.m3, self.gravity, self.viscous, self.coulomb,
-                                    self.wobble))
+        self._constants = np.array((self.a, self.b, self.c, self.m3, self.gravity, self.viscous, self.coulomb, self.wobble))
         self._compiled = _compiled_nominal_torque() if resolve_backend(backend) == "numba" else None
 
     def __call__(self, q, qd, qd_r, qdd_r) -> tuple[float, float, float]:
         if self._compiled is not None:
-            return self._compiled(self._constants, float(q[1]), float(qd[0]), float(qd[1]), float(qd[2]),
-                                  float(qdd_r[0]), float(qdd_r[1]), float(qdd_r[2]), float(qd_r[0]), float(qd_r[1]),
-                                  float(qd_r[2]), self._m, self._c)
+            return self._compiled(
+                self._constants,
+                float(q[1]),
+                float(qd[0]),
+                float(qd[1]),
+                float(qd[2]),
+                float(qdd_r[0]),
+                float(qdd_r[1]),
+                float(qdd_r[2]),
+                float(qd_r[0]),
+                float(qd_r[1]),
+                float(qd_r[2]),
+                self._m,
+                self._c,
+            )
         q2, (v0, v1, v2) = float(q[1]), (float(v) for v in qd)
         b, m, c = self.b, self._m, self._c
         cos2, h = math.cos(q2), b * math.sin(q2)
@@ -180,8 +194,17 @@ class FuzzyVSCNominalAgent(SlidingModeAgent):
 
     name = "fuzzy-vsc-nominal"
 
-    def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
-                 ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05):
+    def __init__(
+        self,
+        env,
+        lam=DEFAULT_LAMBDA,
+        k_max=DEFAULT_K_MAX,
+        s_scale=DEFAULT_S_SCALE,
+        ds_scale=DEFAULT_DS_SCALE,
+        k_d=0.0,
+        switching="sign",
+        boundary=0.05,
+    ):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
         self.plant = env.unwrapped.nominal_plant

@@ -48,11 +48,24 @@ class SmcDobAgent(SlidingModeAgent):
 
     name = "smc-dob"
 
-    def __init__(self, env, lam=150.0, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE, ds_scale=DEFAULT_DS_SCALE,
-                 k_d=30.0, switching="sign", boundary=0.05, filter_time: float = 0.002):
+    def __init__(
+        self,
+        env,
+        lam=150.0,
+        k_max=DEFAULT_K_MAX,
+        s_scale=DEFAULT_S_SCALE,
+        ds_scale=DEFAULT_DS_SCALE,
+        k_d=30.0,
+        switching="sign",
+        boundary=0.05,
+        filter_time: float = 0.002,
+    ):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
-        if isinstance(filter_time, bool) or not isinstance(filter_time, (int, float)) or not (
-                math.isfinite(filter_time) and filter_time >= 0):
+        if (
+            isinstance(filter_time, bool)
+            or not isinstance(filter_time, (int, float))
+            or not (math.isfinite(filter_time) and filter_time >= 0)
+        ):
             raise ValueError(f"filter_time must be a finite number >= 0, got {filter_time!r}")
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale)
         self.model = ModelTerms(env.unwrapped.nominal_plant)

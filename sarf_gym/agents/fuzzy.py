@@ -73,9 +73,11 @@ def table_gain(values, k_max, inv_s, inv_ds, s, ds):
 
 
 def _three_gains(values, k_max, inv_s, inv_ds, s0, s1, s2, ds0, ds1, ds2):
-    return (table_gain(values, k_max[0], inv_s[0], inv_ds[0], s0, ds0),
-            table_gain(values, k_max[1], inv_s[1], inv_ds[1], s1, ds1),
-            table_gain(values, k_max[2], inv_s[2], inv_ds[2], s2, ds2))
+    return (
+        table_gain(values, k_max[0], inv_s[0], inv_ds[0], s0, ds0),
+        table_gain(values, k_max[1], inv_s[1], inv_ds[1], s1, ds1),
+        table_gain(values, k_max[2], inv_s[2], inv_ds[2], s2, ds2),
+    )
 
 
 _compiled_gains = None

@@ -35,8 +35,7 @@ class IntegralSmcAgent(Agent):
 
     name = "smc-integral"
 
-    def __init__(self, env, lam=80.0, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE, ds_scale=DEFAULT_DS_SCALE,
-                 k_d=30.0):
+    def __init__(self, env, lam=80.0, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE, ds_scale=DEFAULT_DS_SCALE, k_d=30.0):
         super().__init__(env)
         self.lam = three_positive("lam", lam)
         self.k_d = three_non_negative("k_d", k_d)

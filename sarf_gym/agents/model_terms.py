@@ -32,9 +32,11 @@ class ModelTerms:
         m11, m12 = self.a + 2.0 * b * cos2, -(self.c + b * cos2)
         visc, coul = self.viscous, self.coulomb
         f = [visc * v[j] + coul * ((v[j] > 0.0) - (v[j] < 0.0)) for j in range(3)]
-        return (m11 * x[0] + m12 * x[1] - h * v[1] * y[0] + h * (v[1] - v[0]) * y[1] + f[0],
-                m12 * x[0] + self.c * x[1] + h * v[0] * y[0] + f[1],
-                self.m3 * x[2] + self.g3 + f[2])
+        return (
+            m11 * x[0] + m12 * x[1] - h * v[1] * y[0] + h * (v[1] - v[0]) * y[1] + f[0],
+            m12 * x[0] + self.c * x[1] + h * v[0] * y[0] + f[1],
+            self.m3 * x[2] + self.g3 + f[2],
+        )
 
     def entries(self, q, v, t: float) -> list[float]:
         """The entries that can be non-zero, at state (q, v) and time t: ``[M11, M12, M22, M33, C11, C12, C21,
@@ -43,9 +45,16 @@ class ModelTerms:
         cos2, h = math.cos(q[1]), b * math.sin(q[1])
         wobble = self.wobble * math.sin(self.wobble_frequency * t)
         visc, coul = self.viscous, self.coulomb
-        return [self.a + 2.0 * b * cos2, -(self.c + b * cos2), self.c, self.m3,
-                -h * v[1], h * (v[1] - v[0]), h * v[0],
-                visc * v[0] + coul * ((v[0] > 0.0) - (v[0] < 0.0)) + wobble,
-                visc * v[1] + coul * ((v[1] > 0.0) - (v[1] < 0.0)) + wobble,
-                visc * v[2] + coul * ((v[2] > 0.0) - (v[2] < 0.0)) + wobble,
-                self.g3]
+        return [
+            self.a + 2.0 * b * cos2,
+            -(self.c + b * cos2),
+            self.c,
+            self.m3,
+            -h * v[1],
+            h * (v[1] - v[0]),
+            h * v[0],
+            visc * v[0] + coul * ((v[0] > 0.0) - (v[0] < 0.0)) + wobble,
+            visc * v[1] + coul * ((v[1] > 0.0) - (v[1] < 0.0)) + wobble,
+            visc * v[2] + coul * ((v[2] > 0.0) - (v[2] < 0.0)) + wobble,
+            self.g3,
+        ]

@@ -77,8 +77,9 @@ class SlidingModeAgent(Agent):
         tau1 = eq[1] - k[1] * sw(1, s[1]) - kd[1] * s[1]
         tau2 = eq[2] - k[2] * sw(2, s[2]) - kd[2] * s[2]
         if not (math.isfinite(tau0) and math.isfinite(tau1) and math.isfinite(tau2)):
-            raise FloatingPointError(f"agent {self.name!r} computed a non-finite torque {[tau0, tau1, tau2]} "
-                                     "(its model diverged)")
+            raise FloatingPointError(
+                f"agent {self.name!r} computed a non-finite torque {[tau0, tau1, tau2]} (its model diverged)"
+            )
         if self.records_telemetry:
             self.telemetry = {"s": s, "ds": ds, "K": k, "tau_eq": eq}
             self._extra_telemetry()

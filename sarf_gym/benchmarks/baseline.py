@@ -109,22 +109,39 @@ def measure(name: str, horizon: float, repeats: int) -> dict:
             agent.fuzzy.gains(s, ds)
         fuzzies.append((time.perf_counter() - t0) / steps)
     wall, cpu = statistics.median(walls), statistics.median(cpus)
-    return {"agent": name, "horizon": horizon, "steps": steps, "wall": wall, "real_time_factor": horizon / wall,
-            "cpu": cpu, "cpu_real_time_factor": horizon / cpu, "terms_us": 1e6 * statistics.median(terms),
-            "env_us": 1e6 * statistics.median(envs), "act_us": 1e6 * statistics.median(acts),
-            "networks_us": None if None in nets else 1e6 * statistics.median(nets),
-            "privileged_us": 1e6 * statistics.median(privs),
-            "fuzzy_us": 1e6 * statistics.median(fuzzies), "n_networks": len(agent.networks),
-            "backend": next(iter(agent.networks.values())).backend}
+    return {
+        "agent": name,
+        "horizon": horizon,
+        "steps": steps,
+        "wall": wall,
+        "real_time_factor": horizon / wall,
+        "cpu": cpu,
+        "cpu_real_time_factor": horizon / cpu,
+        "terms_us": 1e6 * statistics.median(terms),
+        "env_us": 1e6 * statistics.median(envs),
+        "act_us": 1e6 * statistics.median(acts),
+        "networks_us": None if None in nets else 1e6 * statistics.median(nets),
+        "privileged_us": 1e6 * statistics.median(privs),
+        "fuzzy_us": 1e6 * statistics.median(fuzzies),
+        "n_networks": len(agent.networks),
+        "backend": next(iter(agent.networks.values())).backend,
+    }
 
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--repeats", type=int_argument(1), default=3, help="episodes per agent (median reported)")
-    parser.add_argument("--horizon", type=number_argument(ge=DT), default=5.0,
-                        help=f"simulated seconds per episode, >= {DT:g} (one step)")
-    parser.add_argument("--agents", nargs="+", default=list(DEFAULT_AGENTS), choices=measurable(), metavar="AGENT",
-                        help=f"learning agents to time, among {', '.join(measurable())} (default: {' '.join(DEFAULT_AGENTS)})")
+    parser.add_argument(
+        "--horizon", type=number_argument(ge=DT), default=5.0, help=f"simulated seconds per episode, >= {DT:g} (one step)"
+    )
+    parser.add_argument(
+        "--agents",
+        nargs="+",
+        default=list(DEFAULT_AGENTS),
+        choices=measurable(),
+        metavar="AGENT",
+        help=f"learning agents to time, among {', '.join(measurable())} (default: {' '.join(DEFAULT_AGENTS)})",
+    )
     args = parser.parse_args(argv)
     try:
         distinct("--agents", args.agents)
@@ -142,8 +159,10 @@ def main(argv=None) -> dict:
         print(f"  per step: agent.act      {r['act_us']:8.1f} us, of which")
         updates = "     n/a (no kept samples to replay)" if r["networks_us"] is None else f"{r['networks_us']:8.1f} us"
         print(f"    {r['n_networks']} network updates      {updates}")
-        print(f"    true terms (ModelTerms) {r['terms_us']:7.1f} us   (the env's info['privileged'] "
-              f"mapping: {r['privileged_us']:.1f} us)")
+        print(
+            f"    true terms (ModelTerms) {r['terms_us']:7.1f} us   (the env's info['privileged'] "
+            f"mapping: {r['privileged_us']:.1f} us)"
+        )
         print(f"    fuzzy gain (3 joints)  {r['fuzzy_us']:8.1f} us")
     first = results[args.agents[0]]
     return {**first, "agents": results}

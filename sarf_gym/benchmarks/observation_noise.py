@@ -42,17 +42,27 @@ def main(argv=None) -> dict:
     print(f"N = {n}; env-steps/s (best of {args.repeats}); noise cost = noise-free rate / noisy rate")
     print(f"{'backend':>8} {'noise-free':>12} {'noisy':>12} {'us/env-step free':>17} {'noisy':>8} {'noise cost':>11}")
     for backend in args.backends:
-        envs = {kind: gym.make_vec("ScaraRRP-v0", num_envs=n, vectorization_mode="vector_entry_point",
-                                   scenario="paper-disturbed", backend=backend, **options)
-                for kind, options in (("free", {}), ("noisy", NOISE))}
+        envs = {
+            kind: gym.make_vec(
+                "ScaraRRP-v0",
+                num_envs=n,
+                vectorization_mode="vector_entry_point",
+                scenario="paper-disturbed",
+                backend=backend,
+                **options,
+            )
+            for kind, options in (("free", {}), ("noisy", NOISE))
+        }
         best = {"free": 0.0, "noisy": 0.0}
         for _ in range(args.repeats):
             for kind, venv in envs.items():
                 best[kind] = max(best[kind], rate(venv, n, args.seconds))
         cost = best["free"] / best["noisy"]
         results[backend] = {**best, "cost": cost}
-        print(f"{backend:>8} {best['free']:>12.4g} {best['noisy']:>12.4g} {1e6 / best['free']:>17.3f} "
-              f"{1e6 / best['noisy']:>8.3f} {cost:>10.2f}x")
+        print(
+            f"{backend:>8} {best['free']:>12.4g} {best['noisy']:>12.4g} {1e6 / best['free']:>17.3f} "
+            f"{1e6 / best['noisy']:>8.3f} {cost:>10.2f}x"
+        )
     return results
 
 

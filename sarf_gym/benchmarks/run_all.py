@@ -58,11 +58,15 @@ def _vector_rows(vec: dict) -> list[str]:
             m = min(n, max(vec["sync"]))
             sync = vec["sync"].get(n, vec["sync"][m])
             aim = "N = 4096: >= 100 and >= 1e6 env-steps/s" if backend == "batched" else ""
-            rows.append(f"| {label}, N = {n} | {rate:,.0f} env-steps/s | SyncVectorEnv (N = {m}) "
-                        f"{sync:,.0f} env-steps/s | {rate / sync:.1f} | {aim} |")
+            rows.append(
+                f"| {label}, N = {n} | {rate:,.0f} env-steps/s | SyncVectorEnv (N = {m}) "
+                f"{sync:,.0f} env-steps/s | {rate / sync:.1f} | {aim} |"
+            )
     ppo = vec["ppo"]
-    rows.append(f"| SB3 PPO on the batched env | {ppo['batched']:,.0f} FPS | DummyVecEnv {ppo['dummy']:,.0f} FPS | "
-                f"{ppo['batched'] / ppo['dummy']:.2f} | > 1 |")
+    rows.append(
+        f"| SB3 PPO on the batched env | {ppo['batched']:,.0f} FPS | DummyVecEnv {ppo['dummy']:,.0f} FPS | "
+        f"{ppo['batched'] / ppo['dummy']:.2f} | > 1 |"
+    )
     return rows
 
 
@@ -74,11 +78,17 @@ def _episode_rows(base: dict, sb3: dict, evaluate: dict) -> list[str]:
         f"{base['real_time_factor']:.1f}x real time | >= 15x (50x wished) |",
         f"| per step: env / agent.act / 4 network updates | {base['env_us']:.1f} / {base['act_us']:.1f} / "
         f"{base['networks_us']:.1f} us | | | |",
-        *[f"| SB3 {algo.upper()} training (ActionRepeat 10) | {r['scara']:,.0f} FPS | Pendulum-v1 {r['pendulum']:,.0f} FPS "
-          f"| {r['scara'] / r['pendulum']:.2f} | |" for algo, r in sb3.items()],
-        *[f"| `{evaluate['command']}`, `--workers {w}` | {wall:.1f} s wall | `--workers {evaluate['reference']}` "
-          f"{serial:.1f} s | {serial / wall:.2f} | <= 60 s (compass 30 s) |"
-          for w, wall in evaluate["walls"].items() if w != evaluate["reference"]],
+        *[
+            f"| SB3 {algo.upper()} training (ActionRepeat 10) | {r['scara']:,.0f} FPS | Pendulum-v1 {r['pendulum']:,.0f} FPS "
+            f"| {r['scara'] / r['pendulum']:.2f} | |"
+            for algo, r in sb3.items()
+        ],
+        *[
+            f"| `{evaluate['command']}`, `--workers {w}` | {wall:.1f} s wall | `--workers {evaluate['reference']}` "
+            f"{serial:.1f} s | {serial / wall:.2f} | <= 60 s (compass 30 s) |"
+            for w, wall in evaluate["walls"].items()
+            if w != evaluate["reference"]
+        ],
         *_floor_rows(evaluate),
     ]
 
@@ -88,26 +98,36 @@ def _floor_rows(evaluate: dict) -> list[str]:
     if low is None:
         return []
     wall = evaluate["walls"][low["workers"]]
-    return [f"| its {low['episodes']} episodes of learning agents alone, `--workers {low['workers']}` | "
-            f"{low['wall']:.1f} s wall | the whole run {wall:.1f} s | {low['wall'] / wall:.2f} | "
-            f"a floor under the run's wall time |"]
+    return [
+        f"| its {low['episodes']} episodes of learning agents alone, `--workers {low['workers']}` | "
+        f"{low['wall']:.1f} s wall | the whole run {wall:.1f} s | {low['wall'] / wall:.2f} | "
+        f"a floor under the run's wall time |"
+    ]
 
 
 def table(results: dict, logs: dict, command: str, commit: str, dirty: bool) -> str:
     """The text of ``benchmarks/README.md``: the figures against their references, then the raw output."""
     step = results["env_step"]
     lines = [
-        "# Benchmarks", "",
+        "# Benchmarks",
+        "",
         stamp("Regenerated", command, commit, dirty) + " Each figure is "
         "compared with a reference measured in the same run; absolute rates drift 1.5-2x between runs on a "
-        "shared machine, ratios much less.", "",
+        "shared machine, ratios much less.",
+        "",
         "| benchmark | figure | reference (same run) | ratio | aim |",
         "|---|---:|---:|---:|---|",
         f"| single env `env.unwrapped.step` | {step['scara']:,.0f} steps/s | Pendulum-v1 {step['pendulum']:,.0f} steps/s "
         f"| {step['ratio']:.2f} | >= 1 |",
         *_vector_rows(results["vector_env"]),
         *_episode_rows(results["baseline"], results["sb3_fps"], results["evaluate"]),
-        "", "Raw output:", "", "```", *"".join(logs.values()).rstrip().splitlines(), "```", "",
+        "",
+        "Raw output:",
+        "",
+        "```",
+        *"".join(logs.values()).rstrip().splitlines(),
+        "```",
+        "",
     ]
     return "\n".join(lines)
 
@@ -129,15 +149,19 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-bench")
     the commit is read (the current directory unless given)."""
     root = Path.cwd() if root is None else Path(root)
     parser = argparse.ArgumentParser(prog=prog, description=description(__doc__))
-    parser.add_argument("--out", default=str(root / "benchmarks" / "README.md"),
-                        help="file to write, or - for stdout (default: benchmarks/README.md)")
+    parser.add_argument(
+        "--out",
+        default=str(root / "benchmarks" / "README.md"),
+        help="file to write, or - for stdout (default: benchmarks/README.md)",
+    )
     parser.add_argument("--quick", action="store_true", help="tiny sizes (CI): checks that everything runs")
     args = parser.parse_args(argv)
     out = Path(args.out)
     if args.out != "-" and (out.is_dir() or next((p for p in out.parents if p.exists()), out).is_file()):
         # refused now, not after the minutes of the runs
-        parser.error(f"--out {args.out!r}: a file to write (or - for stdout), not "
-                     f"{'a directory' if out.is_dir() else 'below a file'}")
+        parser.error(
+            f"--out {args.out!r}: a file to write (or - for stdout), not {'a directory' if out.is_dir() else 'below a file'}"
+        )
     commit, dirty = git_commit(root)  # before the runs: the code measured, not what HEAD is by their end
     results, logs = run_benchmarks(args.quick, root)
     write(table(results, logs, prog + (" --quick" if args.quick else ""), commit, dirty), args.out)

@@ -64,6 +64,7 @@ def main(argv=None) -> dict:
         parser.error(str(exc))
     require("torch", "rl", PURPOSE).set_num_threads(1)
     from sarf_gym.rl import training as train
+
     results = {}
     print(f"{'algo':<5} {'ScaraRRP-v0 FPS':>16} {'Pendulum-v1 FPS':>16} {'ratio':>6}   (torch threads: 1)")
     for algo in args.algos:

@@ -36,8 +36,17 @@ from pathlib import Path
 
 from sarf_gym._utils.validation import description, distinct, int_argument
 
-__all__ = ["SEEDS", "SCENARIOS", "CORES", "CONCURRENCY", "LAST_MEASURED", "per_trial_costs", "makespan", "measure_overhead",
-           "main"]
+__all__ = [
+    "SEEDS",
+    "SCENARIOS",
+    "CORES",
+    "CONCURRENCY",
+    "LAST_MEASURED",
+    "per_trial_costs",
+    "makespan",
+    "measure_overhead",
+    "main",
+]
 
 SEEDS, SCENARIOS, CORES = 10, 6, 2
 #: Trainings run at once on this 2-core machine when the committed agents were trained (README, "What each
@@ -76,22 +85,54 @@ def measure_overhead(timesteps: int) -> dict:
     if shutil.which("unshare") is None:
         raise SystemExit("unshare is not installed: Ray runs only in a loopback-only network namespace here")
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
-        sweep = [sys.executable, "-m", "sarf_gym.rl.sweep", "grid", "--algos", "ppo", "--seeds", "0", "1",
-                 "--timesteps", str(timesteps), "--checkpoint-freq", str(timesteps // 2), "--eval-freq", "1000000000",
-                 "--cpus", "2", "--name", "bench", "--storage", f"{tmp}/storage", "--out", f"{tmp}/models"]
+        sweep = [
+            sys.executable,
+            "-m",
+            "sarf_gym.rl.sweep",
+            "grid",
+            "--algos",
+            "ppo",
+            "--seeds",
+            "0",
+            "1",
+            "--timesteps",
+            str(timesteps),
+            "--checkpoint-freq",
+            str(timesteps // 2),
+            "--eval-freq",
+            "1000000000",
+            "--cpus",
+            "2",
+            "--name",
+            "bench",
+            "--storage",
+            f"{tmp}/storage",
+            "--out",
+            f"{tmp}/models",
+        ]
         env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")} | {"RAY_USAGE_STATS_ENABLED": "0"}
         started = time.perf_counter()
-        subprocess.run(["unshare", "-n", "sh", "-c", "ip link set lo up && exec " + shlex.join(sweep)], check=True,
-                       env=env, cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(
+            ["unshare", "-n", "sh", "-c", "ip link set lo up && exec " + shlex.join(sweep)],
+            check=True,
+            env=env,
+            cwd=tmp,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         driver = time.perf_counter() - started
         summary = json.loads(Path(f"{tmp}/models/sweeps/bench.json").read_text())
         trials = []
         for trial in summary["trials"]:
             last = Path(trial["path"], "result.json").read_text().splitlines()[-1]
             trials.append((json.loads(last)["time_total_s"], trial["wall_time_s"]))
-    return {"timesteps": timesteps, "driver_wall_s": driver, "trials": trials,
-            "trial_overhead_s": sum(total - wall for total, wall in trials) / len(trials),
-            "driver_overhead_s": driver - max(total for total, _ in trials)}
+    return {
+        "timesteps": timesteps,
+        "driver_wall_s": driver,
+        "trials": trials,
+        "trial_overhead_s": sum(total - wall for total, wall in trials) / len(trials),
+        "driver_overhead_s": driver - max(total for total, _ in trials),
+    }
 
 
 def main(argv=None, *, root: Path | str | None = None) -> dict:
@@ -99,11 +140,20 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
     directory)."""
     root = Path.cwd() if root is None else Path(root)
     parser = argparse.ArgumentParser(description=description(__doc__))
-    parser.add_argument("--timesteps", type=int_argument(2), default=20_000,
-                        help="agent steps of each measured trial, >= 2 (one checkpoint halfway)")
+    parser.add_argument(
+        "--timesteps",
+        type=int_argument(2),
+        default=20_000,
+        help="agent steps of each measured trial, >= 2 (one checkpoint halfway)",
+    )
     parser.add_argument("--no-measure", action="store_true", help="skip the measured sweep")
-    parser.add_argument("--machines", nargs="+", type=int_argument(1), default=[1, 8, 64],
-                        help="machine counts to project on, each >= 1 and once; the first is the reference")
+    parser.add_argument(
+        "--machines",
+        nargs="+",
+        type=int_argument(1),
+        default=[1, 8, 64],
+        help="machine counts to project on, each >= 1 and once; the first is the reference",
+    )
     args = parser.parse_args(argv)
     try:
         distinct("--machines", args.machines)
@@ -111,15 +161,18 @@ def main(argv=None, *, root: Path | str | None = None) -> dict:
         parser.error(str(exc))
     measured = LAST_MEASURED if args.no_measure else measure_overhead(args.timesteps)
     if not args.no_measure:
-        print(f"2-trial PPO grid of {args.timesteps} agent steps on a local Ray (2 CPUs): "
-              f"driver {measured['driver_wall_s']:.1f} s")
+        print(
+            f"2-trial PPO grid of {args.timesteps} agent steps on a local Ray (2 CPUs): driver {measured['driver_wall_s']:.1f} s"
+        )
         for total, wall in measured["trials"]:
             print(f"  trial: {total:.1f} s in Tune, of which training {wall:.1f} s")
         print(f"  overhead per trial {measured['trial_overhead_s']:.1f} s, per sweep {measured['driver_overhead_s']:.1f} s")
     costs = per_trial_costs(root)
     durations = [cost + measured["trial_overhead_s"] for cost in costs.values() for _ in range(SEEDS * SCENARIOS)]
-    print(f"full RL sweep: {len(costs)} labels x {SEEDS} seeds x {SCENARIOS} scenarios = {len(durations)} trials; "
-          "core-minutes per trial: " + ", ".join(f"{k} {v / 60:.1f}" for k, v in costs.items()))
+    print(
+        f"full RL sweep: {len(costs)} labels x {SEEDS} seeds x {SCENARIOS} scenarios = {len(durations)} trials; "
+        "core-minutes per trial: " + ", ".join(f"{k} {v / 60:.1f}" for k, v in costs.items())
+    )
     print(f"total {sum(durations) / 3600:.1f} core-hours; one trial per core, {CORES} cores per machine")
     print("| machines | cores | wall time | speed-up |")
     print("|---:|---:|---:|---:|")

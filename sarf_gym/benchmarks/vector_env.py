@@ -52,8 +52,13 @@ def ppo_fps(venv, timesteps: int) -> float:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=description(__doc__))
-    parser.add_argument("--sizes", type=int_argument(1), nargs="+", default=[1, 64, 1024, 4096, 16384],
-                        help="batched env sizes N, each >= 1 and once")
+    parser.add_argument(
+        "--sizes",
+        type=int_argument(1),
+        nargs="+",
+        default=[1, 64, 1024, 4096, 16384],
+        help="batched env sizes N, each >= 1 and once",
+    )
     parser.add_argument("--sync-max", type=int_argument(1), default=256, help="largest SyncVectorEnv measured, >= 1")
     parser.add_argument("--seconds", type=positive_argument, default=2.0, help="timing window per measurement, > 0")
     parser.add_argument("--ppo-envs", type=int_argument(1), default=16, help="envs of the PPO measurement, >= 1")
@@ -79,8 +84,10 @@ def main(argv=None) -> dict:
             results["sync"][m] = rate(sync, m, args.seconds)
         sync_rate = results["sync"][m]
         note = "" if m == n else f" (SyncVectorEnv at N = {m})"
-        print(f"{n:>6} {rates['numba']:>16,.0f} {rates['numpy']:>14,.0f} {sync_rate:>14,.0f} "
-              f"{rates['numba'] / sync_rate:>7.1f} {rates['numpy'] / sync_rate:>12.1f}{note}")
+        print(
+            f"{n:>6} {rates['numba']:>16,.0f} {rates['numpy']:>14,.0f} {sync_rate:>14,.0f} "
+            f"{rates['numba'] / sync_rate:>7.1f} {rates['numpy'] / sync_rate:>12.1f}{note}"
+        )
 
     DummyVecEnv = require("stable_baselines3.common.vec_env", "rl", "The PPO benchmark").DummyVecEnv
     from sarf_gym.rl.vec_env import make_sb3_vec_env
@@ -88,8 +95,10 @@ def main(argv=None) -> dict:
     n = args.ppo_envs
     fps_batched = ppo_fps(make_sb3_vec_env(n), args.ppo_steps)
     fps_dummy = ppo_fps(DummyVecEnv([lambda: gym.make("ScaraRRP-v0") for _ in range(n)]), args.ppo_steps)
-    print(f"SB3 PPO, {n} envs, {args.ppo_steps} steps: batched {fps_batched:,.0f} FPS, DummyVecEnv "
-          f"{fps_dummy:,.0f} FPS, ratio {fps_batched / fps_dummy:.2f}")
+    print(
+        f"SB3 PPO, {n} envs, {args.ppo_steps} steps: batched {fps_batched:,.0f} FPS, DummyVecEnv "
+        f"{fps_dummy:,.0f} FPS, ratio {fps_batched / fps_dummy:.2f}"
+    )
     results["ppo"] = {"batched": fps_batched, "dummy": fps_dummy}
     return results
 

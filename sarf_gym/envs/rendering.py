@@ -21,9 +21,7 @@ def _import_pygame():
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         import pygame
     except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ImportError(
-            "rendering needs pygame: pip install 'sarf-gym[render]' (or pip install pygame)"
-        ) from exc
+        raise ImportError("rendering needs pygame: pip install 'sarf-gym[render]' (or pip install pygame)") from exc
     return pygame
 
 

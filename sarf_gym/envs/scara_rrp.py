@@ -25,8 +25,20 @@ from sarf_gym.tasks.features import error_integral_step, feature_bounds, integra
 from sarf_gym.tasks.references import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 from sarf_gym.tasks.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
 
-__all__ = ["ScaraRRPEnv", "PrivilegedTerms", "RESET_OPTIONS", "STEP_BUFFER", "initial_state", "check_reset_options",
-           "draw_episode", "reference_bounds", "options_dict", "check_seed", "NOISE_BLOCK", "noise_block"]
+__all__ = [
+    "ScaraRRPEnv",
+    "PrivilegedTerms",
+    "RESET_OPTIONS",
+    "STEP_BUFFER",
+    "initial_state",
+    "check_reset_options",
+    "draw_episode",
+    "reference_bounds",
+    "options_dict",
+    "check_seed",
+    "NOISE_BLOCK",
+    "noise_block",
+]
 
 RESET_OPTIONS = ("q0", "qd0", "start", "start_noise")
 #: Half-widths of a "mixed" start on the reference: rad (m), rad/s (m/s).
@@ -36,8 +48,15 @@ MIXED_START_SPREAD = (0.05, 0.5)
 NOISE_BLOCK = 64
 #: Where each array of a step's ``info`` lies in the one float64 buffer of 21 that holds them all
 #: (``info[name]`` is ``buffer[STEP_BUFFER[name]]``, a view): the rollout records that buffer whole.
-STEP_BUFFER = {"q": slice(0, 3), "qd": slice(3, 6), "q_des": slice(6, 9), "qd_des": slice(9, 12), "qdd_des": slice(12, 15),
-               "tracking_error": slice(15, 18), "torque": slice(18, 21)}
+STEP_BUFFER = {
+    "q": slice(0, 3),
+    "qd": slice(3, 6),
+    "q_des": slice(6, 9),
+    "qd_des": slice(9, 12),
+    "qdd_des": slice(12, 15),
+    "tracking_error": slice(15, 18),
+    "torque": slice(18, 21),
+}
 
 
 class PrivilegedTerms(Mapping):
@@ -82,8 +101,12 @@ class PrivilegedTerms(Mapping):
         # arrays would be ambiguous)
         if not isinstance(other, PrivilegedTerms):
             return NotImplemented
-        return (self._plant == other._plant and self._t == other._t
-                and np.array_equal(self._q, other._q) and np.array_equal(self._qd, other._qd))
+        return (
+            self._plant == other._plant
+            and self._t == other._t
+            and np.array_equal(self._q, other._q)
+            and np.array_equal(self._qd, other._qd)
+        )
 
     __hash__ = None
 
@@ -154,16 +177,14 @@ def check_seed(seed) -> None:
         raise ValueError(f"reset seed must be None or an integer >= 0, got {seed!r}")
 
 
-def draw_episode(config: ScaraRRPConfig, reference, base_plant: ScaraPlant, nominal_plant: ScaraPlant,
-                 rng: np.random.Generator):
+def draw_episode(config: ScaraRRPConfig, reference, base_plant: ScaraPlant, nominal_plant: ScaraPlant, rng: np.random.Generator):
     """``(reference, plant)`` of a new episode: a reference drawn from a family (else ``reference`` itself),
     then the masses (else ``base_plant``), in this order from ``rng`` (the single and the batched env share
     this). A drawn reference is scaled to need at most 80 % of the torque limits, on the nominal plant, with
     the disturbances' bound (Gamma_d plus the friction wobble) on top."""
     if isinstance(reference, SineFamily):
         margin = base_plant.disturbance_amplitude + base_plant.friction_disturbance
-        reference = fit_to_torque_limit(reference.sample(rng), nominal_plant, config.torque_limit, config.horizon,
-                                        margin)
+        reference = fit_to_torque_limit(reference.sample(rng), nominal_plant, config.torque_limit, config.horizon, margin)
     spread = config.mass_randomisation
     plant = base_plant
     if spread[0] > 0 or spread[1] > 0:
@@ -181,8 +202,7 @@ def reference_bounds(reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return offsets - pos_amp, offsets + pos_amp, vel_amp, acc_amp
 
 
-def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = (),
-                        reference=None) -> tuple[str, float]:
+def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str, ...] = (), reference=None) -> tuple[str, float]:
     """``(start, start_noise)`` of reset ``options`` (defaults from ``config``), or a ValueError naming the
     bad option and what is allowed (the single and the batched env share these checks). With the env's
     ``reference``, a start mode whose draws could leave the box is refused before anything is drawn."""
@@ -198,9 +218,11 @@ def check_reset_options(options: dict, config: ScaraRRPConfig, extra: tuple[str,
         q_max, qd_max = start_extent(reference, start, noise)
         ql, vl = config.position_limit, config.velocity_limit
         if ("q0" not in options and q_max > ql) or ("qd0" not in options and qd_max > vl):
-            raise ValueError(f"start={start!r} with start_noise={noise!r} draws |q0| up to {q_max:.6g} and |q0'| up to "
-                             f"{qd_max:.6g}, outside position_limit={ql!r} or velocity_limit={vl!r}: lower start_noise "
-                             "or raise the limits")
+            raise ValueError(
+                f"start={start!r} with start_noise={noise!r} draws |q0| up to {q_max:.6g} and |q0'| up to "
+                f"{qd_max:.6g}, outside position_limit={ql!r} or velocity_limit={vl!r}: lower start_noise "
+                "or raise the limits"
+            )
     return start, noise
 
 
@@ -419,10 +441,18 @@ class ScaraRRPEnv(gym.Env):
         self._step_fn = self._stepper(self.plant)
         self._torque_limit = cfg.torque_limit
         w = cfg.reward_weights
-        self._cost = functools.partial(tracking_cost, w["position"], w["velocity"], w["torque"], w["increment"],
-                                       w["variation"], w["acceleration_variation"],
-                                       inertia_constants(self.nominal_plant, cfg.torque_limit),
-                                       cfg.reward_sigma if cfg.reward == "log" else 0.0, cfg.reward_tolerance)
+        self._cost = functools.partial(
+            tracking_cost,
+            w["position"],
+            w["velocity"],
+            w["torque"],
+            w["increment"],
+            w["variation"],
+            w["acceleration_variation"],
+            inertia_constants(self.nominal_plant, cfg.torque_limit),
+            cfg.reward_sigma if cfg.reward == "log" else 0.0,
+            cfg.reward_tolerance,
+        )
         self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit
@@ -439,16 +469,28 @@ class ScaraRRPEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         ref_low, ref_high, vel_amp, acc_amp = reference_bounds(self._reference_option)
         pad = 1e-6
-        high = np.concatenate([
-            np.full(3, self._q_lim), np.full(3, self._v_lim),
-            ref_high + pad, vel_amp + pad, acc_amp + pad,
-        ])
+        high = np.concatenate(
+            [
+                np.full(3, self._q_lim),
+                np.full(3, self._v_lim),
+                ref_high + pad,
+                vel_amp + pad,
+                acc_amp + pad,
+            ]
+        )
         low = np.concatenate([-high[:6], ref_low - pad, -high[9:]])
         self._obs_low = low
         self._obs_high = high
         if self._features:
-            low, high = feature_bounds(low, high, cfg.observe_previous_action, cfg.observe_error_integral,
-                                       cfg.invariant_positions, cfg.scheduled_errors, cfg.observe_velocity_change)
+            low, high = feature_bounds(
+                low,
+                high,
+                cfg.observe_previous_action,
+                cfg.observe_error_integral,
+                cfg.invariant_positions,
+                cfg.scheduled_errors,
+                cfg.observe_velocity_change,
+            )
         self._integral = np.zeros(3) if cfg.observe_error_integral else None
         self._observed_velocity = None  # the last observation's q' (observe_velocity_change)
         self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
@@ -487,14 +529,18 @@ class ScaraRRPEnv(gym.Env):
         start, noise = check_reset_options(options, self.config, reference=self._reference_option)
         given = {key: _three_finite(key, options[key]) for key in ("q0", "qd0") if key in options}
         # a start drawn outside the box is refused after the draw: the generator is put back as it was
-        generator = (self._np_random, self._np_random_seed,
-                     None if self._np_random is None else self._np_random.bit_generator.state)
+        generator = (
+            self._np_random,
+            self._np_random_seed,
+            None if self._np_random is None else self._np_random.bit_generator.state,
+        )
         super().reset(seed=seed)
 
         reference, plant = self.reference, self.plant  # the episode's, committed once the start is inside
         if self._redraws:
-            reference, plant = draw_episode(self.config, self._reference_option, self._base_plant,
-                                            self.nominal_plant, self.np_random)
+            reference, plant = draw_episode(
+                self.config, self._reference_option, self._base_plant, self.nominal_plant, self.np_random
+            )
         ref0 = reference.at(0.0)
         q0, qd0 = initial_state(reference, start, noise, self.np_random, self.config.reference_start_share)
         q0 = given.get("q0", tuple(float(v) for v in q0))
@@ -553,17 +599,19 @@ class ScaraRRPEnv(gym.Env):
         ql, vl = self._q_lim, self._v_lim
         # written so that NaN fails the test
         inside = (
-            -ql <= new[0] <= ql and -ql <= new[1] <= ql and -ql <= new[2] <= ql
-            and -vl <= new[3] <= vl and -vl <= new[4] <= vl and -vl <= new[5] <= vl
+            -ql <= new[0] <= ql
+            and -ql <= new[1] <= ql
+            and -ql <= new[2] <= ql
+            and -vl <= new[3] <= vl
+            and -vl <= new[4] <= vl
+            and -vl <= new[5] <= vl
         )
         if inside:
             self._state = new
         else:
             finite = all(math.isfinite(v) for v in new)
             src = new if finite else previous
-            self._state = tuple(
-                min(max(v, -lim_), lim_) for v, lim_ in zip(src, (ql, ql, ql, vl, vl, vl))
-            )
+            self._state = tuple(min(max(v, -lim_), lim_) for v, lim_ in zip(src, (ql, ql, ql, vl, vl, vl)))
         ref = self.reference.at(t)
         p1, p2, p3 = self._previous
         self._previous = (a1, a2, a3)
@@ -571,7 +619,8 @@ class ScaraRRPEnv(gym.Env):
         e1, e2, e3 = q1 - ref[0], q2 - ref[1], q3 - ref[2]
         obs, info = self._observe(t, ref, (tau1, tau2, tau3), saturated, (e1, e2, e3))
         position, velocity, effort, increment = self._cost(
-            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3, q2)
+            e1, e2, e3, v1 - ref[3], v2 - ref[4], v3 - ref[5], a1, a2, a3, p1, p2, p3, q2
+        )
         terminated = not inside
         # ending early never pays: a diverged step costs as much as the steps left in the episode
         factor = float(1 + max(self.max_episode_steps - k, 0)) if terminated else 1.0
@@ -580,8 +629,12 @@ class ScaraRRPEnv(gym.Env):
         scale = self._reward_scale
         reward = -((position + velocity + effort + increment) * factor) * scale
         share = -(factor * scale)  # each term's share of the reward
-        info["reward_terms"] = {"position": position * share, "velocity": velocity * share,
-                                "torque": effort * share, "increment": increment * share}
+        info["reward_terms"] = {
+            "position": position * share,
+            "velocity": velocity * share,
+            "torque": effort * share,
+            "increment": increment * share,
+        }
         truncated = k >= self.max_episode_steps and not terminated
         if self.render_mode == "human" and k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
@@ -639,9 +692,15 @@ class ScaraRRPEnv(gym.Env):
             previous_velocity = None
             if cfg.observe_velocity_change:
                 previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
-            obs = tracking_features(obs, self._previous if cfg.observe_previous_action else None,
-                                    cfg.feature_scales, self._integral, cfg.invariant_positions,
-                                    cfg.scheduled_errors, previous_velocity)
+            obs = tracking_features(
+                obs,
+                self._previous if cfg.observe_previous_action else None,
+                cfg.feature_scales,
+                self._integral,
+                cfg.invariant_positions,
+                cfg.scheduled_errors,
+                previous_velocity,
+            )
         self._last_reference = ref
         info = {
             "t": t,
@@ -686,4 +745,3 @@ class ScaraRRPEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-

@@ -53,8 +53,12 @@ def _select_backend(backend):
     return "numba", advance_arms_compiled(), observe_compiled()
 
 
-_AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
-                    AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP: AutoresetMode.SAME_STEP}
+_AUTORESET_MODES = {
+    "next_step": AutoresetMode.NEXT_STEP,
+    "same_step": AutoresetMode.SAME_STEP,
+    AutoresetMode.NEXT_STEP: AutoresetMode.NEXT_STEP,
+    AutoresetMode.SAME_STEP: AutoresetMode.SAME_STEP,
+}
 
 
 def _autoreset_mode(autoreset_mode) -> AutoresetMode:
@@ -175,13 +179,22 @@ class ScaraRRPVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, scenario: str | None = None, max_episode_steps: int | None = None,
-                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, render_mode: str | None = None,
-                 backend: str = "auto", **options):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        backend: str = "auto",
+        **options,
+    ):
         integer("num_envs", num_envs)
         if render_mode is not None:
-            raise ValueError(f"the batched ScaraRRP-v0 does not render (render_mode must be None, got {render_mode!r}); "
-                             "use the single env with render_mode")
+            raise ValueError(
+                f"the batched ScaraRRP-v0 does not render (render_mode must be None, got {render_mode!r}); "
+                "use the single env with render_mode"
+            )
         self.metadata = {**self.metadata, "autoreset_mode": _autoreset_mode(autoreset_mode)}
         self.num_envs = int(num_envs)
         self.config = make_config(scenario, **options)
@@ -195,8 +208,10 @@ class ScaraRRPVectorEnv(VectorEnv):
         self._h = cfg.dt / cfg.substeps
         self._limit = np.asarray(cfg.torque_limit, dtype=np.float64)
         w = cfg.reward_weights
-        self._weights = np.array([w["position"], w["velocity"], w["torque"], w["increment"], w["variation"],
-                                  w["acceleration_variation"]], dtype=np.float64)
+        self._weights = np.array(
+            [w["position"], w["velocity"], w["torque"], w["increment"], w["variation"], w["acceleration_variation"]],
+            dtype=np.float64,
+        )
         self._inertia = np.array(inertia_constants(self.nominal_plant, cfg.torque_limit), dtype=np.float64)
         self._sigma = float(cfg.reward_sigma) if cfg.reward == "log" else 0.0
         self._tolerance = float(cfg.reward_tolerance)
@@ -276,8 +291,9 @@ class ScaraRRPVectorEnv(VectorEnv):
             seeds = list(seed)
         except TypeError:
             raise ValueError(message) from None
-        if len(seeds) != n or not all(s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool)
-                                                    and s >= 0) for s in seeds):
+        if len(seeds) != n or not all(
+            s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool) and s >= 0) for s in seeds
+        ):
             raise ValueError(message)
         return seeds
 
@@ -304,8 +320,13 @@ class ScaraRRPVectorEnv(VectorEnv):
         reference, plant = self.references[i], self.plants[i]
         if self._redraws:
             reference, plant = draw_episode(cfg, self._reference_option, self.plant, self.nominal_plant, rng)
-        q0, qd0 = initial_state(reference, cfg.start if start is None else start,
-                                cfg.start_noise if noise is None else noise, rng, cfg.reference_start_share)
+        q0, qd0 = initial_state(
+            reference,
+            cfg.start if start is None else start,
+            cfg.start_noise if noise is None else noise,
+            rng,
+            cfg.reference_start_share,
+        )
         return reference, plant, q0, qd0
 
     def _commit_episode(self, i: int, reference, plant) -> None:
@@ -361,8 +382,10 @@ class ScaraRRPVectorEnv(VectorEnv):
         outside = (np.abs(q[rows]) > ql).any(axis=1) | (np.abs(qd[rows]) > vl).any(axis=1)
         if outside.any():
             i = int(rows[np.flatnonzero(outside)[0]])
-            raise ValueError(f"initial state of env {i} q0={q[i].tolist()}, qd0={qd[i].tolist()} lies outside "
-                             f"|q| <= position_limit={ql}, |q'| <= velocity_limit={vl}")
+            raise ValueError(
+                f"initial state of env {i} q0={q[i].tolist()}, qd0={qd[i].tolist()} lies outside "
+                f"|q| <= position_limit={ql}, |q'| <= velocity_limit={vl}"
+            )
         self._rngs = rngs
         for i, (reference, plant) in episodes.items():
             self._commit_episode(i, reference, plant)
@@ -406,8 +429,7 @@ class ScaraRRPVectorEnv(VectorEnv):
         if resetting is not None:
             self._previous = clipped.copy()
             self._autoreset(np.flatnonzero(resetting))
-            for flags, value in ((terminated, False), (truncated, False), (inside, True), (torque, 0.0),
-                                 (saturated, False)):
+            for flags, value in ((terminated, False), (truncated, False), (inside, True), (torque, 0.0), (saturated, False)):
                 flags[resetting] = value
         obs, info, reward = self._observe(torque, clipped, previous, inside, saturated, terminated.copy())
         if resetting is not None:
@@ -453,9 +475,23 @@ class ScaraRRPVectorEnv(VectorEnv):
         torque = np.empty((n, 3))
         saturated = np.empty(n, dtype=bool)
         inside = np.empty(n, dtype=bool)
-        bad = self._advance(self._constants, self._h, cfg.substeps, self.dt, self._k, a, self._limit,
-                            cfg.position_limit, cfg.velocity_limit, self._q, self._qd,
-                            clipped, torque, saturated, inside)
+        bad = self._advance(
+            self._constants,
+            self._h,
+            cfg.substeps,
+            self.dt,
+            self._k,
+            a,
+            self._limit,
+            cfg.position_limit,
+            cfg.velocity_limit,
+            self._q,
+            self._qd,
+            clipped,
+            torque,
+            saturated,
+            inside,
+        )
         if bad >= 0:
             raise ValueError(f"action of env {bad} must be finite, got {np.asarray(actions)[bad]!r}")
         return (clipped if command is None else command), torque, saturated, inside
@@ -475,8 +511,10 @@ class ScaraRRPVectorEnv(VectorEnv):
         for key in _INFO_KEYS:
             pick = done[:, None] if reset_info[key].ndim == 2 else done
             info[key] = np.where(pick, reset_info[key], info[key])
-        info["reward_terms"] = {key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_")
-                                else info["reward_terms"][key] for key in info["reward_terms"]}
+        info["reward_terms"] = {
+            key: np.where(done, 0.0, info["reward_terms"][key]) if not key.startswith("_") else info["reward_terms"][key]
+            for key in info["reward_terms"]
+        }
         if self._keeps_obs:
             self._last_obs = obs.copy()
 
@@ -505,8 +543,7 @@ class ScaraRRPVectorEnv(VectorEnv):
             self._noise[:, i] = noise_block(self._rngs[i])
         # envs stepped together share the row (a contiguous (N, 6) view, no gather). Only q and q' take
         # noise: the reference columns lie inside their bounds, where the single env's clip keeps them
-        z = self._noise[row[0]] if row[0] == row[-1] and (row == row[0]).all() else \
-            self._noise[row, np.arange(self.num_envs)]
+        z = self._noise[row[0]] if row[0] == row[-1] and (row == row[0]).all() else self._noise[row, np.arange(self.num_envs)]
         noisy = buf[:, 0:6] + self._noise_std * z
         np.minimum(np.maximum(noisy, self._obs_low[:6], out=noisy), self._obs_high[:6], out=noisy)  # the clip
         if rows is None:
@@ -546,8 +583,15 @@ class ScaraRRPVectorEnv(VectorEnv):
             sel = slice(None) if rows is None else rows
             self._observed_velocity[sel] = velocity[sel]
             self._unobserved[sel] = False
-        return tracking_features(obs, self._previous if cfg.observe_previous_action else None, cfg.feature_scales,
-                                 self._integral, cfg.invariant_positions, cfg.scheduled_errors, previous_velocity)
+        return tracking_features(
+            obs,
+            self._previous if cfg.observe_previous_action else None,
+            cfg.feature_scales,
+            self._integral,
+            cfg.invariant_positions,
+            cfg.scheduled_errors,
+            previous_velocity,
+        )
 
     def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):
         """Observation, info and reward of every env; observation noise is drawn for ``rows`` only (all by
@@ -557,9 +601,26 @@ class ScaraRRPVectorEnv(VectorEnv):
         obs = np.empty((n, 15), dtype=np.float32)
         reward = np.empty(n)
         terms = np.empty((n, 4))
-        self._observe_fn(self._q, self._qd, self._reference_rows(), torque, clipped, previous, inside, self._k,
-                         self._weights, self._inertia, self._sigma, self._tolerance, self.config.reward_scale,
-                         self._penalty_steps, buf, obs, reward, terms)
+        self._observe_fn(
+            self._q,
+            self._qd,
+            self._reference_rows(),
+            torque,
+            clipped,
+            previous,
+            inside,
+            self._k,
+            self._weights,
+            self._inertia,
+            self._sigma,
+            self._tolerance,
+            self.config.reward_scale,
+            self._penalty_steps,
+            buf,
+            obs,
+            reward,
+            terms,
+        )
         if rows is not None:
             terms[:] = 0.0
         if self._noisy:
@@ -571,9 +632,16 @@ class ScaraRRPVectorEnv(VectorEnv):
         if self._keeps_obs and rows is None:
             self._last_obs = obs.copy()
         values = {
-            "t": self._k * self.dt, "q": buf[:, 0:3], "qd": buf[:, 3:6], "q_des": buf[:, 6:9],
-            "qd_des": buf[:, 9:12], "qdd_des": buf[:, 12:15], "tracking_error": buf[:, 15:18],
-            "torque": buf[:, 18:21], "saturated": saturated, "diverged": diverged,
+            "t": self._k * self.dt,
+            "q": buf[:, 0:3],
+            "qd": buf[:, 3:6],
+            "q_des": buf[:, 6:9],
+            "qd_des": buf[:, 9:12],
+            "qdd_des": buf[:, 12:15],
+            "tracking_error": buf[:, 15:18],
+            "torque": buf[:, 18:21],
+            "saturated": saturated,
+            "diverged": diverged,
         }
         valid = np.ones(n, dtype=bool)
         if rows is not None:

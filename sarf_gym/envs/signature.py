@@ -18,8 +18,10 @@ OPTIONS_MARKER = "OPTIONS_TABLE"
 
 def _option_parameters() -> list[inspect.Parameter]:
     defaults = ScaraRRPConfig()  # the defaults as the env sees them (checked and completed)
-    return [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=getattr(defaults, f.name), annotation=f.type)
-            for f in dataclasses.fields(ScaraRRPConfig)]
+    return [
+        inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=getattr(defaults, f.name), annotation=f.type)
+        for f in dataclasses.fields(ScaraRRPConfig)
+    ]
 
 
 def _with_options_table(doc: str, name: str) -> str:
@@ -28,9 +30,9 @@ def _with_options_table(doc: str, name: str) -> str:
     at = [i for i, line in enumerate(lines) if line.strip() == OPTIONS_MARKER]
     if len(at) != 1:
         raise ValueError(f"{name}'s docstring must hold the line {OPTIONS_MARKER!r} once, where the options go")
-    indent = lines[at[0]][:len(lines[at[0]]) - len(lines[at[0]].lstrip())]
+    indent = lines[at[0]][: len(lines[at[0]]) - len(lines[at[0]].lstrip())]
     table = textwrap.indent(inspect.cleandoc(ScaraRRPConfig.__doc__), indent, lambda line: bool(line.strip()))
-    return "\n".join(lines[:at[0]] + table.splitlines() + lines[at[0] + 1:])
+    return "\n".join(lines[: at[0]] + table.splitlines() + lines[at[0] + 1 :])
 
 
 def with_option_signature(cls):

@@ -21,13 +21,36 @@ from sarf_gym import agents as agent_registry
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
 
-__all__ = ["CLASSICAL_AGENTS", "Episode", "episodes", "run_episode", "run_episodes", "saved_rl_agents",
-           "kept_episodes", "serial_runner", "process_runner", "agent_factories", "available_cores"]
+__all__ = [
+    "CLASSICAL_AGENTS",
+    "Episode",
+    "episodes",
+    "run_episode",
+    "run_episodes",
+    "saved_rl_agents",
+    "kept_episodes",
+    "serial_runner",
+    "process_runner",
+    "agent_factories",
+    "available_cores",
+]
 
 #: The classical agents of the default run (the registry may hold more).
-CLASSICAL_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
-                    "fuzzy-vsc-nominal", "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sign", "smc-sat",
-                    "computed-torque", "pd")
+CLASSICAL_AGENTS = (
+    "rbf-fuzzy-vsc",
+    "rbf-fuzzy-vsc-kd",
+    "rbf-fuzzy-vsc-measured",
+    "rbf-fuzzy-vsc-ls",
+    "rbf-fuzzy-vsc-ls-kd",
+    "fuzzy-vsc-nominal",
+    "fuzzy-vsc-nominal-kd",
+    "smc-dob",
+    "smc-integral",
+    "smc-sign",
+    "smc-sat",
+    "computed-torque",
+    "pd",
+)
 
 
 @dataclass(frozen=True)
@@ -61,8 +84,16 @@ def episodes(agents, scenarios, starts, seeds, rl_agents: dict, trust_pickle: bo
             for seed in scenario_seeds:
                 for agent in agents:
                     for path in rl_agents.get(agent, [None]):
-                        out.append(Episode(agent, None if path is None else str(path), scenario, start, seed,
-                                           trust_pickle and path is not None))
+                        out.append(
+                            Episode(
+                                agent,
+                                None if path is None else str(path),
+                                scenario,
+                                start,
+                                seed,
+                                trust_pickle and path is not None,
+                            )
+                        )
     return out
 
 
@@ -74,13 +105,22 @@ def build_agent(episode: Episode, env):
 
     use_one_torch_thread()
     files = Path(episode.model)
-    loaded = _load_saved_agent(str(files), episode.trust_pickle,
-                               *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file()))
+    loaded = _load_saved_agent(
+        str(files), episode.trust_pickle, *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file())
+    )
     # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
     # writes them, so sharing them between episodes changes no number (a test holds this)
-    agent = SB3Agent(env, loaded.model, normalizer=loaded.normalizer, action_repeat=loaded.action_repeat,
-                     residual=loaded.metadata.get("residual"), label=loaded.name, metadata=loaded.metadata,
-                     observation=loaded.metadata.get("observation"), action_map=loaded.metadata.get("action_map"))
+    agent = SB3Agent(
+        env,
+        loaded.model,
+        normalizer=loaded.normalizer,
+        action_repeat=loaded.action_repeat,
+        residual=loaded.metadata.get("residual"),
+        label=loaded.name,
+        metadata=loaded.metadata,
+        observation=loaded.metadata.get("observation"),
+        action_map=loaded.metadata.get("action_map"),
+    )
     return agent, str(agent.metadata["seed"])
 
 
@@ -103,8 +143,11 @@ def run_episode(episode: Episode, keep_trajectory: bool = True):
     agent, train_seed = build_agent(episode, env)
     traj = rollout(env, agent, episode.seed)
     env.close()
-    rows = [(episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
-            for metric, values in episode_metrics(traj).items() for joint, value in enumerate(values, start=1)]
+    rows = [
+        (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
+        for metric, values in episode_metrics(traj).items()
+        for joint, value in enumerate(values, start=1)
+    ]
     return rows, (traj if keep_trajectory else None)
 
 
@@ -165,8 +208,10 @@ def process_runner(tasks, workers: int):
     try:
         pickled = cloudpickle.dumps(factories)
     except Exception as exc:  # a factory that closes over a lock, a file...
-        raise ValueError(f"the agent factories of {sorted(factories)} cannot be sent to worker processes "
-                         f"({type(exc).__name__}: {exc}); run with --workers 1") from exc
+        raise ValueError(
+            f"the agent factories of {sorted(factories)} cannot be sent to worker processes "
+            f"({type(exc).__name__}: {exc}); run with --workers 1"
+        ) from exc
     context = multiprocessing.get_context("forkserver")
     # imported once by the server, not by every worker (the server starts with the first pool)
     rl = ["sarf_gym.rl.sb3_agent", "stable_baselines3"] if any(episode.model for episode, _ in tasks) else []

@@ -41,8 +41,15 @@ class HeldFeedback(Agent):
 
     name = "held-feedback"
 
-    def __init__(self, env, k_p: float, k_v: float = 10.0, hold: int = 10, known_disturbance: bool = False,
-                 estimated_disturbance: bool = False):
+    def __init__(
+        self,
+        env,
+        k_p: float,
+        k_v: float = 10.0,
+        hold: int = 10,
+        known_disturbance: bool = False,
+        estimated_disturbance: bool = False,
+    ):
         super().__init__(env)
         if known_disturbance and estimated_disturbance:
             raise ValueError("known_disturbance and estimated_disturbance exclude each other: choose one")
@@ -88,9 +95,15 @@ class HeldFeedback(Agent):
         return applied - np.array(nominal_torque(self.plant, o[0:3], velocity, velocity, acceleration))
 
 
-def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
-            scenario: str = "paper-disturbed", start: str = "reference", known_disturbance: bool = False,
-            estimated_disturbance: bool = False, **env_options) -> dict[float, tuple[float, float, float]]:
+def ceiling(
+    gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0),
+    damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
+    scenario: str = "paper-disturbed",
+    start: str = "reference",
+    known_disturbance: bool = False,
+    estimated_disturbance: bool = False,
+    **env_options,
+) -> dict[float, tuple[float, float, float]]:
     """For each stiffness ``k_p`` of ``gains``, ``(error, k_v, reversals)``: the smallest worst-joint RMS error
     after 1 s of :class:`HeldFeedback` over the velocity gains ``damping``, the ``k_v`` that gives it, and that
     law's worst-joint torque reversals per second (the smoothness the RL aims ask beside the precision)."""
@@ -99,11 +112,16 @@ def ceiling(gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0), damping=(5.0,
         best = (math.inf, math.nan, math.nan)
         for k_v in damping:
             env = make_eval_env(scenario, 0, start, **env_options)
-            agent = HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance,
-                                 estimated_disturbance=estimated_disturbance)
+            agent = HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance, estimated_disturbance=estimated_disturbance)
             metrics = episode_metrics(rollout(env, agent, 0))
-            best = min(best, (float(np.nanmax(metrics["rms_error_after_1s"])), float(k_v),
-                              float(np.nanmax(metrics["torque_reversals_per_s"]))))
+            best = min(
+                best,
+                (
+                    float(np.nanmax(metrics["rms_error_after_1s"])),
+                    float(k_v),
+                    float(np.nanmax(metrics["torque_reversals_per_s"])),
+                ),
+            )
         out[float(k_p)] = best
     return out
 
@@ -117,12 +135,16 @@ def main(argv=None) -> int:
     known = ceiling(args.gains, scenario=args.scenario, known_disturbance=True)
     read = ceiling(args.gains, scenario=args.scenario, estimated_disturbance=True)
     print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, action held 10 ms (best k_v of the grid)")
-    print("k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)   "
-          "read from one frame (k_v, reversals/s)")
+    print(
+        "k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)   "
+        "read from one frame (k_v, reversals/s)"
+    )
     for k_p in args.gains:
-        print(f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g}, {plain[k_p][2]:.3g})   "
-              f"{known[k_p][0]:.3e} ({known[k_p][1]:g}, {known[k_p][2]:.3g})   "
-              f"{read[k_p][0]:.3e} ({read[k_p][1]:g}, {read[k_p][2]:.3g})")
+        print(
+            f"{k_p:12.0f}   {plain[k_p][0]:.3e} ({plain[k_p][1]:g}, {plain[k_p][2]:.3g})   "
+            f"{known[k_p][0]:.3e} ({known[k_p][1]:g}, {known[k_p][2]:.3g})   "
+            f"{read[k_p][0]:.3e} ({read[k_p][1]:g}, {read[k_p][2]:.3g})"
+        )
     return 0
 
 

@@ -66,13 +66,25 @@ __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SEL
 
 def add_execution_args(parser: argparse.ArgumentParser) -> None:
     """``--workers`` and ``--ray``: where the episodes run (see the module docstring)."""
-    parser.add_argument("--workers", type=int_argument(1), default=available_cores(), metavar="N",
-                        help="worker processes for the episodes (default: all %(default)s cores; 1: in this "
-                             "process); the outputs are the same but for the timing metric")
-    parser.add_argument("--ray", nargs="?", const="local", default=None, type=address_argument, metavar="ADDRESS",
-                        help="run the episodes as Ray tasks: 'auto', 'ray://host:port' or 'host:port' (a running "
-                             "cluster), or no address for a local Ray of --workers CPUs on 127.0.0.1 (needs the "
-                             "'cluster' extra)")
+    parser.add_argument(
+        "--workers",
+        type=int_argument(1),
+        default=available_cores(),
+        metavar="N",
+        help="worker processes for the episodes (default: all %(default)s cores; 1: in this "
+        "process); the outputs are the same but for the timing metric",
+    )
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        default=None,
+        type=address_argument,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: 'auto', 'ray://host:port' or 'host:port' (a running "
+        "cluster), or no address for a local Ray of --workers CPUs on 127.0.0.1 (needs the "
+        "'cluster' extra)",
+    )
 
 
 def parse_args(argv, root: Path, prog: str, full_set: bool = False):
@@ -88,22 +100,41 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
         argparse.ArgumentParser(prog=prog).error(f"--models {models}: {exc}")
     known_agents = agent_registry.names() + list(rl_agents)
     parser = argparse.ArgumentParser(prog=prog, description="Run every agent on every scenario; write results/.")
-    parser.add_argument("--agents", nargs="+", default=list(CLASSICAL_AGENTS) + list(rl_agents), metavar="NAME",
-                        help=f"agents to run (known: {', '.join(known_agents)})")
-    parser.add_argument("--scenarios", nargs="+", default=list(EVAL_SCENARIOS), metavar="NAME",
-                        help=f"scenarios (known: {', '.join(EVAL_SCENARIOS)})")
+    parser.add_argument(
+        "--agents",
+        nargs="+",
+        default=list(CLASSICAL_AGENTS) + list(rl_agents),
+        metavar="NAME",
+        help=f"agents to run (known: {', '.join(known_agents)})",
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=list(EVAL_SCENARIOS),
+        metavar="NAME",
+        help=f"scenarios (known: {', '.join(EVAL_SCENARIOS)})",
+    )
     parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=STARTS)
-    parser.add_argument("--seeds", nargs="+", type=int_argument(0), default=[0, 1, 2],
-                        help="seeds (integers >= 0) of the random scenarios (%s); the others are deterministic "
-                             "and run with the first seed only" % ", ".join(RANDOM_SCENARIOS))
-    parser.add_argument("--models", default=str(root / "agents" / "models"),
-                        help="where trained RL agents are found (default: agents/models/)")
+    parser.add_argument(
+        "--seeds",
+        nargs="+",
+        type=int_argument(0),
+        default=[0, 1, 2],
+        help="seeds (integers >= 0) of the random scenarios (%s); the others are deterministic "
+        "and run with the first seed only" % ", ".join(RANDOM_SCENARIOS),
+    )
+    parser.add_argument(
+        "--models", default=str(root / "agents" / "models"), help="where trained RL agents are found (default: agents/models/)"
+    )
     parser.add_argument("--out", default=str(root / "results"), help="output directory (default: results/)")
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
-    parser.add_argument("--trust-pickle", action="store_true",
-                        help="also load trained agents saved in SB3's pickled files only (model.zip, vecnormalize.pkl), "
-                             "which runs any code they hold: only agents you trust (better, convert them once: "
-                             f"{CONVERT_COMMAND} DIR)")
+    parser.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="also load trained agents saved in SB3's pickled files only (model.zip, vecnormalize.pkl), "
+        "which runs any code they hold: only agents you trust (better, convert them once: "
+        f"{CONVERT_COMMAND} DIR)",
+    )
     add_execution_args(parser)
     args = parser.parse_args(argv)
     if args.models != parser.get_default("models") and not Path(args.models).is_dir():
@@ -122,8 +153,10 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
     args.partial = partial_selection(parser, args)
     args.into_results = Path(args.out).resolve() == (root / "results").resolve()
     if full_set and args.partial and args.into_results:
-        parser.error(f"with {' '.join(args.partial)} the run writes part of the result set, which would replace "
-                     f"results/ (the full set the README quotes): give it its own --out DIR")
+        parser.error(
+            f"with {' '.join(args.partial)} the run writes part of the result set, which would replace "
+            f"results/ (the full set the README quotes): give it its own --out DIR"
+        )
     problem = report.output_problem(Path(args.out))
     if problem:
         parser.error(f"--out {args.out!r}: {problem}")
@@ -163,14 +196,16 @@ def output_files(rows, kept, args, provenance: str) -> dict[str, bytes]:
     gains = report.gains_file(rows, provenance)
     if gains is not None:
         files["gains.md"] = gains.encode()
-    jobs = [(report.rl_statistics_files, (rows, args.agents, list(args.rl_agents), args.models, provenance,
-                                          not args.no_figures))]
+    jobs = [(report.rl_statistics_files, (rows, args.agents, list(args.rl_agents), args.models, provenance, not args.no_figures))]
     if not args.no_figures:
-        jobs += report.figure_jobs(kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents),
-                                   pure_rl_labels(args.rl_agents))
+        jobs += report.figure_jobs(
+            kept, rows, args.agents, args.scenarios, args.starts, list(args.rl_agents), pure_rl_labels(args.rl_agents)
+        )
     tracker = "rbf-fuzzy-vsc" in args.agents and "paper-disturbed" in args.scenarios and "reference" in args.starts
-    jobs += [(report.table2_files, (report.table2_inputs(kept), provenance, "paper-disturbed" if tracker else None)),
-             (report.summary_file, (rows, args.agents, args.scenarios, args.starts, args.seeds, provenance))]
+    jobs += [
+        (report.table2_files, (report.table2_inputs(kept), provenance, "paper-disturbed" if tracker else None)),
+        (report.summary_file, (rows, args.agents, args.scenarios, args.starts, args.seeds, provenance)),
+    ]
     files.update(report.run_jobs(jobs, args.workers))
     return files
 
@@ -193,13 +228,16 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
 
         def runner(tasks):
             return ray_runner(tasks, args.ray, num_cpus=args.workers)
+
     rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=runner)
     episodes_done = time.perf_counter()
     files = output_files(rows, kept, args, provenance)
     report.write_outputs(Path(args.out), files)
     done = time.perf_counter()
-    print(f"wrote {len(files)} files to {args.out} in {done - started:.0f} s ({len(jobs)} episodes in "
-          f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)")
+    print(
+        f"wrote {len(files)} files to {args.out} in {done - started:.0f} s ({len(jobs)} episodes in "
+        f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)"
+    )
     return 0
 
 

@@ -12,9 +12,23 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "rms", "rms_after", "max_abs_after", "iae", "ise", "settling_time", "rms_torque", "control_energy",
-    "torque_total_variation_rate", "high_frequency_share", "increment_reversal_rate", "saturation_share",
-    "largest_torque_step", "significant_reversal_rate", "TRANSIENT", "REVERSAL_TOLERANCE", "STEP_WINDOW_START",
+    "rms",
+    "rms_after",
+    "max_abs_after",
+    "iae",
+    "ise",
+    "settling_time",
+    "rms_torque",
+    "control_energy",
+    "torque_total_variation_rate",
+    "high_frequency_share",
+    "increment_reversal_rate",
+    "saturation_share",
+    "largest_torque_step",
+    "significant_reversal_rate",
+    "TRANSIENT",
+    "REVERSAL_TOLERANCE",
+    "STEP_WINDOW_START",
     "SIGNIFICANT_INCREMENT_SHARE",
 ]
 
@@ -140,8 +154,7 @@ def increment_reversal_rate(t, torque, t0: float = TRANSIENT, tol: float = REVER
     return out
 
 
-def significant_reversal_rate(t, torque, t0: float = TRANSIENT,
-                              share: float = SIGNIFICANT_INCREMENT_SHARE) -> np.ndarray:
+def significant_reversal_rate(t, torque, t0: float = TRANSIENT, share: float = SIGNIFICANT_INCREMENT_SHARE) -> np.ndarray:
     """Sign reversals per second after ``t0`` of the torque increments that are large for this torque.
 
     :func:`increment_reversal_rate` drops only increments below 1e-6 N m, so it counts wiggles of a

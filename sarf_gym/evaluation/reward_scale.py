@@ -64,12 +64,16 @@ def main(argv=None) -> int:
             returns = episode_returns(controller, reward)
             lows.append(returns.min())
             highs.append(returns.max())
-            print(f"  {controller or 'zero torque':12s} return {returns.mean():11.4g} (per agent step "
-                  f"{returns.mean() / 500:9.4g}), range {returns.min():.4g} to {returns.max():.4g}")
+            print(
+                f"  {controller or 'zero torque':12s} return {returns.mean():11.4g} (per agent step "
+                f"{returns.mean() / 500:9.4g}), range {returns.min():.4g} to {returns.max():.4g}"
+            )
         span = max(highs) - min(lows)
         gap = precision_gap(reward)
-        print(f"  0.05 -> 0.01 rad on every joint gains {gap:.4g} per agent step: {gap / span:.2g} of the returns' "
-              f"range ({span:.4g})")
+        print(
+            f"  0.05 -> 0.01 rad on every joint gains {gap:.4g} per agent step: {gap / span:.2g} of the returns' "
+            f"range ({span:.4g})"
+        )
     return 0
 
 

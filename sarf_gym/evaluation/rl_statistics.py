@@ -23,8 +23,17 @@ from collections import defaultdict
 
 import numpy as np
 
-__all__ = ["score_matrices", "iqm_summary", "interquartile_mean", "performance_profiles", "score_distribution",
-           "performance_profile_figure", "iqm_markdown", "read_metrics_csv", "METRIC"]
+__all__ = [
+    "score_matrices",
+    "iqm_summary",
+    "interquartile_mean",
+    "performance_profiles",
+    "score_distribution",
+    "performance_profile_figure",
+    "iqm_markdown",
+    "read_metrics_csv",
+    "METRIC",
+]
 
 METRIC = "rms_error_after_1s"
 #: An error floor for the log score: a perfect (0) or diverged (NaN, inf) episode is clipped into [1e-9, 1e3].
@@ -71,8 +80,7 @@ def score_matrices(rows, metric: str = METRIC, tasks=None, labels=None) -> tuple
         if missing:
             raise ValueError(f"agent {agent!r} has no {metric!r} rows for task(s) {missing}")
         ordered = sorted(runs[agent], key=lambda r: (r != "", int(r) if r.isdigit() else r))
-        scores[agent] = np.array([[_to_score(np.mean(per_seed[(agent, run, task)])) for task in tasks]
-                                  for run in ordered])
+        scores[agent] = np.array([[_to_score(np.mean(per_seed[(agent, run, task)])) for task in tasks] for run in ordered])
     return scores, tasks
 
 
@@ -94,8 +102,7 @@ def _intervals(score_dict, func, reps: int, seed: int, task_bootstrap: bool):
             with warnings.catch_warnings():
                 # rliable passes random_state to arch's bootstrap, which arch 7 deprecates (unused here)
                 warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-                point, interval = rly.get_interval_estimates({label: scores}, func, reps=reps,
-                                                             task_bootstrap=task_bootstrap)
+                point, interval = rly.get_interval_estimates({label: scores}, func, reps=reps, task_bootstrap=task_bootstrap)
             points[label], intervals[label] = point[label], interval[label]
     finally:
         np.random.set_state(state)
@@ -107,8 +114,10 @@ def iqm_summary(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstra
     tasks with its 95 % stratified-bootstrap interval (runs resampled within each task; tasks too with
     ``task_bootstrap``), converted back to errors (so ``CI low`` is the smaller error)."""
     point, interval = _intervals(score_dict, lambda x: np.array([interquartile_mean(x)]), reps, seed, task_bootstrap)
-    return {label: (10.0 ** -float(point[label][0]), 10.0 ** -float(interval[label][1, 0]),
-                    10.0 ** -float(interval[label][0, 0])) for label in score_dict}
+    return {
+        label: (10.0 ** -float(point[label][0]), 10.0 ** -float(interval[label][1, 0]), 10.0 ** -float(interval[label][0, 0]))
+        for label in score_dict
+    }
 
 
 def interquartile_mean(scores: np.ndarray) -> np.float64:
@@ -120,11 +129,10 @@ def interquartile_mean(scores: np.ndarray) -> np.float64:
     if flat.size == 0 or np.isnan(flat).any():
         return np.float64(np.nan)
     cut = int(0.25 * flat.size)
-    return np.mean(np.partition(flat, (cut, flat.size - cut - 1), 0)[cut:flat.size - cut], axis=0)
+    return np.mean(np.partition(flat, (cut, flat.size - cut - 1), 0)[cut : flat.size - cut], axis=0)
 
 
-def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: int = 0,
-                         task_bootstrap: bool = False):
+def performance_profiles(score_dict: dict, errors=None, reps: int = 2000, seed: int = 0, task_bootstrap: bool = False):
     """``(errors, profiles, cis)``: for each error threshold, the fraction of (run, task) episodes of each
     label that track within it (rliable's score distribution), with 95 % stratified-bootstrap bands."""
     errors = np.logspace(-4, 0, 41) if errors is None else np.asarray(errors, dtype=float)
@@ -143,8 +151,7 @@ def score_distribution(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
     return np.count_nonzero(flat > np.asarray(taus).reshape(1, -1), axis=0) / flat.shape[0]
 
 
-def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile",
-                               styles: dict | None = None):
+def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "Performance profile", styles: dict | None = None):
     """A matplotlib Figure (no pyplot): fraction of episodes within each error, one line and band per label;
     ``styles`` as in :func:`sarf_gym.reporting.figures.error_comparison_figure` (default: the labels')."""
     from matplotlib.figure import Figure
@@ -171,9 +178,14 @@ def performance_profile_figure(errors, profiles: dict, cis: dict, title: str = "
 
 def iqm_markdown(summary: dict, score_dict: dict, tasks: list) -> str:
     """A Markdown table of :func:`iqm_summary`, best first, with the runs and tasks behind each row."""
-    lines = [f"IQM of the worst-joint RMS error after 1 s over runs x tasks ({len(tasks)} tasks: "
-             + ", ".join(f"{s}/{st}" for s, st in tasks) + "), 95 % stratified-bootstrap CI", "",
-             "| agent | runs | IQM error | 95 % CI |", "|---|---:|---:|---|"]
+    lines = [
+        f"IQM of the worst-joint RMS error after 1 s over runs x tasks ({len(tasks)} tasks: "
+        + ", ".join(f"{s}/{st}" for s, st in tasks)
+        + "), 95 % stratified-bootstrap CI",
+        "",
+        "| agent | runs | IQM error | 95 % CI |",
+        "|---|---:|---:|---|",
+    ]
     for label, (value, low, high) in sorted(summary.items(), key=lambda item: item[1][0]):
         lines.append(f"| {label} | {score_dict[label].shape[0]} | {value:.3g} | [{low:.3g}, {high:.3g}] |")
     return "\n".join(lines) + "\n"
@@ -184,8 +196,19 @@ def read_metrics_csv(path) -> list[tuple]:
     import csv
 
     with open(path, newline="") as f:
-        return [(r["agent"], r["scenario"], r["start"], int(r["seed"]), int(r["joint"]), r["metric"],
-                 float(r["value"]), r["train_seed"]) for r in csv.DictReader(f)]
+        return [
+            (
+                r["agent"],
+                r["scenario"],
+                r["start"],
+                int(r["seed"]),
+                int(r["joint"]),
+                r["metric"],
+                float(r["value"]),
+                r["train_seed"],
+            )
+            for r in csv.DictReader(f)
+        ]
 
 
 def main(argv=None) -> int:

@@ -16,8 +16,7 @@ __all__ = ["make_eval_env", "rollout", "Trajectory", "EVAL_SCENARIOS", "RANDOM_S
 
 #: Scenarios of the benchmark: the paper's two, then the robustness battery no agent is tuned on, and the
 #: held-out reference kind (chirp: outside the training family of random sines).
-EVAL_SCENARIOS = ("paper-nominal", "paper-disturbed", "payload", "noisy", "multi-sine", "heavy-link", "heavy-payload",
-                  "chirp")
+EVAL_SCENARIOS = ("paper-nominal", "paper-disturbed", "payload", "noisy", "multi-sine", "heavy-link", "heavy-payload", "chirp")
 #: Scenarios whose outcome depends on the seed (measurement noise): run with several seeds.
 RANDOM_SCENARIOS = ("noisy",)
 #: Every scenario is run from both starts, reported separately.
@@ -115,9 +114,10 @@ def _recorded_arrays(states: list, whole_buffers: bool) -> dict:
     """The ``_RECORDED`` signals: ``(T + 1, 3)`` each, from the reset on, and the torque ``(T, 3)`` of the steps."""
     if whole_buffers:
         record = np.array(states)
-        return {name: np.ascontiguousarray(record[1 if name == "torque" else 0:, STEP_BUFFER[name]]) for name in _RECORDED}
-    return {name: np.array([state[i] for state in (states[1:] if name == "torque" else states)])
-            for i, name in enumerate(_RECORDED)}
+        return {name: np.ascontiguousarray(record[1 if name == "torque" else 0 :, STEP_BUFFER[name]]) for name in _RECORDED}
+    return {
+        name: np.array([state[i] for state in (states[1:] if name == "torque" else states)]) for i, name in enumerate(_RECORDED)
+    }
 
 
 def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None = None) -> Trajectory:
@@ -146,9 +146,16 @@ def rollout(env: gym.Env, agent, seed: int | None = None, options: dict | None =
     signals = _recorded_arrays(states, whole)
     base = env.unwrapped
     traj = Trajectory(
-        t=np.array(ts), **signals, action=np.array(actions), reward=np.array(rewards),
-        compute_time=np.array(times), terminated=bool(terminated), diverged=bool(info.get("diverged", False)),
-        torque_limit=tuple(base.config.torque_limit), dt=float(base.dt), telemetry=_stack_telemetry(records),
+        t=np.array(ts),
+        **signals,
+        action=np.array(actions),
+        reward=np.array(rewards),
+        compute_time=np.array(times),
+        terminated=bool(terminated),
+        diverged=bool(info.get("diverged", False)),
+        torque_limit=tuple(base.config.torque_limit),
+        dt=float(base.dt),
+        telemetry=_stack_telemetry(records),
     )
     if hasattr(agent, "frozen_errors"):
         traj.extras["frozen_mse"] = agent.frozen_errors()

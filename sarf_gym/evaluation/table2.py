@@ -21,9 +21,22 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PAPER_TABLE2", "NETWORKS", "COLUMNS", "UNITS", "per_second_mse", "table2_rows", "table2_markdown",
-           "table2_header", "frozen_scores", "frozen_markdown", "FROZEN_FROM", "wobble_floor", "tracker_report",
-           "TRACKER_NETWORK"]
+__all__ = [
+    "PAPER_TABLE2",
+    "NETWORKS",
+    "COLUMNS",
+    "UNITS",
+    "per_second_mse",
+    "table2_rows",
+    "table2_markdown",
+    "table2_header",
+    "frozen_scores",
+    "frozen_markdown",
+    "FROZEN_FROM",
+    "wobble_floor",
+    "tracker_report",
+    "TRACKER_NETWORK",
+]
 
 NETWORKS = ("M", "C", "F")
 #: measured columns per network, in table order
@@ -35,10 +48,20 @@ UNITS = {"M": "kg^2 m^4", "C": "kg^2 m^4 / s^2", "F": "N^2 m^2"}
 #: uncertainties" twice; the text makes the second block the disturbed case. It states neither units nor
 #: averaging.
 PAPER_TABLE2 = {
-    "paper-nominal": {1: (5.41e-6, 4.53e-8, 1.16e-16), 2: (6.27e-8, 4.45e-8, 2.22e-17), 3: (2.49e-8, 7.92e-8, 8.88e-17),
-                      4: (1.56e-8, 3.33e-8, 3.05e-17), 5: (2.85e-8, 9.74e-8, 8.72e-17)},
-    "paper-disturbed": {1: (2.62e-5, 9.21e-8, 3.88e-15), 2: (3.54e-7, 6.55e-8, 3.29e-16), 3: (4.02e-7, 8.22e-8, 1.24e-16),
-                        4: (8.23e-7, 5.36e-8, 5.86e-16), 5: (5.14e-7, 1.94e-7, 2.11e-16)},
+    "paper-nominal": {
+        1: (5.41e-6, 4.53e-8, 1.16e-16),
+        2: (6.27e-8, 4.45e-8, 2.22e-17),
+        3: (2.49e-8, 7.92e-8, 8.88e-17),
+        4: (1.56e-8, 3.33e-8, 3.05e-17),
+        5: (2.85e-8, 9.74e-8, 8.72e-17),
+    },
+    "paper-disturbed": {
+        1: (2.62e-5, 9.21e-8, 3.88e-15),
+        2: (3.54e-7, 6.55e-8, 3.29e-16),
+        3: (4.02e-7, 8.22e-8, 1.24e-16),
+        4: (8.23e-7, 5.36e-8, 5.86e-16),
+        5: (5.14e-7, 1.94e-7, 2.11e-16),
+    },
 }
 
 
@@ -49,7 +72,7 @@ def per_second_mse(t, squared_errors, seconds: int = 5) -> np.ndarray:
     of kept samples ends with the episode)."""
     t = np.asarray(t)
     values = np.asarray(squared_errors, dtype=float)
-    t = t[len(t) - len(values):]
+    t = t[len(t) - len(values) :]
     out = np.full(seconds, np.nan)
     for k in range(seconds):
         window = (t >= k) & (t < k + 1) & np.isfinite(values)
@@ -71,21 +94,29 @@ def table2_rows(trajectories: dict) -> list[dict]:
                 "frozen": per_second_mse(t, traj.extras["frozen_mse"][net]),
             }
             for k in range(5):
-                rows.append({"scenario": scenario, "second": k + 1, "network": net,
-                             "paper": PAPER_TABLE2.get(scenario, {}).get(k + 1, (np.nan,) * 3)[i],
-                             **{c: float(v[k]) for c, v in columns.items()}})
+                rows.append(
+                    {
+                        "scenario": scenario,
+                        "second": k + 1,
+                        "network": net,
+                        "paper": PAPER_TABLE2.get(scenario, {}).get(k + 1, (np.nan,) * 3)[i],
+                        **{c: float(v[k]) for c, v in columns.items()},
+                    }
+                )
     return rows
 
 
 def table2_header() -> str:
     """The units and averaging convention, for the head of a Table 2."""
     units = ", ".join(f"{n}: {u}" for n, u in UNITS.items())
-    return ("Per-second mean squared error of each network, physical units (" + units + "; M33 in kg^2, the "
-            "joint-3 entries of F in N^2); each sample's squared error is the mean over the entries the network "
-            "learns (M11, M12, M22, M33; C11, C12, C21; F1-F3), then averaged over the samples of second "
-            "[k-1, k). **a priori**: the sample before the update; **a posteriori**: the same sample after it; "
-            "**frozen**: the networks as at the end of the run, scored on the run's samples. The paper's "
-            "column states neither units nor averaging.")
+    return (
+        "Per-second mean squared error of each network, physical units (" + units + "; M33 in kg^2, the "
+        "joint-3 entries of F in N^2); each sample's squared error is the mean over the entries the network "
+        "learns (M11, M12, M22, M33; C11, C12, C21; F1-F3), then averaged over the samples of second "
+        "[k-1, k). **a priori**: the sample before the update; **a posteriori**: the same sample after it; "
+        "**frozen**: the networks as at the end of the run, scored on the run's samples. The paper's "
+        "column states neither units nor averaging."
+    )
 
 
 def table2_markdown(rows: list[dict]) -> str:
@@ -93,9 +124,12 @@ def table2_markdown(rows: list[dict]) -> str:
     labels = {"paper": "paper", "a_priori": "a priori", "a_posteriori": "a posteriori", "frozen": "frozen"}
     lines = []
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
-        lines += [f"**{scenario}**", "",
-                  "| s | " + " | ".join(f"{n} {labels[c]}" for n in NETWORKS for c in labels) + " |",
-                  "|---|" + "---:|" * (len(labels) * len(NETWORKS))]
+        lines += [
+            f"**{scenario}**",
+            "",
+            "| s | " + " | ".join(f"{n} {labels[c]}" for n in NETWORKS for c in labels) + " |",
+            "|---|" + "---:|" * (len(labels) * len(NETWORKS)),
+        ]
         for second in range(1, 6):
             cells = []
             for net in NETWORKS:
@@ -117,8 +151,8 @@ def frozen_scores(traj, t0: float = FROZEN_FROM) -> dict[str, dict[str, float]]:
     t = traj.step_times
     out = {}
     for net, frozen in traj.extras["frozen_mse"].items():
-        times = t[len(t) - len(frozen):]
-        prior = np.asarray(traj.telemetry["prior_mse"][net])[len(t) - len(frozen):]
+        times = t[len(t) - len(frozen) :]
+        prior = np.asarray(traj.telemetry["prior_mse"][net])[len(t) - len(frozen) :]
         keep = times >= t0
         f, p = float(np.mean(frozen[keep])), float(np.mean(prior[keep]))
         out[net] = {"frozen": f, "a_priori": p, "ratio": f / p if p > 0 else float("nan")}
@@ -128,15 +162,21 @@ def frozen_scores(traj, t0: float = FROZEN_FROM) -> dict[str, dict[str, float]]:
 def frozen_markdown(runs: dict) -> str:
     """One row per ``(agent, scenario)`` of ``runs`` (``{(agent, scenario): Trajectory}``): frozen and a-priori
     scores after :data:`FROZEN_FROM` of M, C, F (and G if learned), and frozen / a priori."""
-    lines = [f"Frozen at the end of the run and scored on its samples from t = {FROZEN_FROM:g} s, next to the "
-             "a-priori error on the same samples (physical units, mean over the learned entries; "
-             "frozen / a priori < 1: the network learned the map; >> 1: it followed its targets).", "",
-             "| agent | scenario | " + " | ".join(f"{n} frozen | {n} a priori | {n} ratio" for n in NETWORKS) + " |",
-             "|---|---|" + "---:|" * (3 * len(NETWORKS))]
+    lines = [
+        f"Frozen at the end of the run and scored on its samples from t = {FROZEN_FROM:g} s, next to the "
+        "a-priori error on the same samples (physical units, mean over the learned entries; "
+        "frozen / a priori < 1: the network learned the map; >> 1: it followed its targets).",
+        "",
+        "| agent | scenario | " + " | ".join(f"{n} frozen | {n} a priori | {n} ratio" for n in NETWORKS) + " |",
+        "|---|---|" + "---:|" * (3 * len(NETWORKS)),
+    ]
     for (agent, scenario), traj in runs.items():
         scores = frozen_scores(traj)
-        cells = [f"{scores[n][c]:.2e}" if c != "ratio" else f"{scores[n][c]:.3g}"
-                 for n in NETWORKS for c in ("frozen", "a_priori", "ratio")]
+        cells = [
+            f"{scores[n][c]:.2e}" if c != "ratio" else f"{scores[n][c]:.3g}"
+            for n in NETWORKS
+            for c in ("frozen", "a_priori", "ratio")
+        ]
         lines.append(f"| {agent} | {scenario} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -171,18 +211,25 @@ def tracker_report(scenario: str = "paper-disturbed") -> str:
     from sarf_gym.evaluation.rollout import make_eval_env, rollout
 
     env = make_eval_env(scenario, 0, "reference")
-    agent = agents.make("rbf-fuzzy-vsc", env, network={**PAPER_NETWORK, **TRACKER_NETWORK}, learn_gravity=False,
-                        bumpless=False)
+    agent = agents.make("rbf-fuzzy-vsc", env, network={**PAPER_NETWORK, **TRACKER_NETWORK}, learn_gravity=False, bumpless=False)
     traj = rollout(env, agent, 0)
     env.close()
     sizes = ", ".join(f"{name} {net.n_neurons}" for name, net in agent.networks.items())
     t = traj.step_times
-    mean_sq, best = wobble_floor(t, traj.qd[:-1], env.unwrapped.plant.friction_disturbance,
-                                 env.unwrapped.plant.friction_disturbance_frequency)
-    return "\n".join([
-        f"A GAP-EKF tracker: rbf-fuzzy-vsc with the paper's settings and R = 1e-8, {scenario}, reference start "
-        f"(neurons at the end: {sizes}).", "", table2_header(), "",
-        table2_markdown(table2_rows({scenario: traj})),
-        f"The 3 sin 3t term in F's target puts a floor under any F(q'): its mean square over the run is "
-        f"{mean_sq:.2f} (N m)^2, and the best function of q' along this run (the wobble's mean at each q') "
-        f"still leaves {best:.2f}.", ""])
+    mean_sq, best = wobble_floor(
+        t, traj.qd[:-1], env.unwrapped.plant.friction_disturbance, env.unwrapped.plant.friction_disturbance_frequency
+    )
+    return "\n".join(
+        [
+            f"A GAP-EKF tracker: rbf-fuzzy-vsc with the paper's settings and R = 1e-8, {scenario}, reference start "
+            f"(neurons at the end: {sizes}).",
+            "",
+            table2_header(),
+            "",
+            table2_markdown(table2_rows({scenario: traj})),
+            f"The 3 sin 3t term in F's target puts a floor under any F(q'): its mean square over the run is "
+            f"{mean_sq:.2f} (N m)^2, and the best function of q' along this run (the wobble's mean at each q') "
+            f"still leaves {best:.2f}.",
+            "",
+        ]
+    )

@@ -89,8 +89,10 @@ def output_problem(out: Path) -> str | None:
     if out.is_dir():
         foreign = sorted(p.name for p in out.iterdir() if not _belongs_to_a_result_set(p))
         if foreign:
-            return (f"holds {foreign[:5]}, which are not results: a run replaces the whole directory, so name "
-                    "a new or empty directory or a previous result directory")
+            return (
+                f"holds {foreign[:5]}, which are not results: a run replaces the whole directory, so name "
+                "a new or empty directory or a previous result directory"
+            )
     return None
 
 
@@ -133,8 +135,10 @@ def _lock_file(path: Path, timeout_s: float | None = None):
             break
         except FileExistsError:
             if time.monotonic() > deadline:
-                raise TimeoutError(f"{path} has been held for over {timeout_s:.0f} s: another run writes these "
-                                   "results, or a killed run left the lock file (delete it if no run is going)") from None
+                raise TimeoutError(
+                    f"{path} has been held for over {timeout_s:.0f} s: another run writes these "
+                    "results, or a killed run left the lock file (delete it if no run is going)"
+                ) from None
             time.sleep(0.05)
     try:
         os.write(fd, str(os.getpid()).encode())

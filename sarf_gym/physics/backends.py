@@ -25,8 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BACKENDS", "compiled_kernel", "kernel_digest", "kernel_functions", "kernel_sources", "numba_available",
-           "resolve_backend"]
+__all__ = [
+    "BACKENDS",
+    "compiled_kernel",
+    "kernel_digest",
+    "kernel_functions",
+    "kernel_sources",
+    "numba_available",
+    "resolve_backend",
+]
 
 BACKENDS = ("auto", "numba", "numpy")
 
@@ -66,8 +73,9 @@ def compiled_kernel(function, **options):
     (old entries stay in ``__pycache__`` until it is cleared, as numba leaves them when a kernel moves line)."""
     import numba
 
-    kernel = types.FunctionType(function.__code__, function.__globals__, function.__name__, function.__defaults__,
-                                function.__closure__)
+    kernel = types.FunctionType(
+        function.__code__, function.__globals__, function.__name__, function.__defaults__, function.__closure__
+    )
     kernel.__qualname__ = f"{function.__qualname__}_{kernel_digest(function)[:16]}"
     kernel.__doc__, kernel.__module__, kernel.__kwdefaults__ = function.__doc__, function.__module__, function.__kwdefaults__
     return numba.njit(cache=True, **options)(kernel)

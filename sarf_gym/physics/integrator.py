@@ -42,8 +42,18 @@ from sarf_gym.physics.backends import compiled_kernel
 from sarf_gym.physics.plant import ScaraPlant
 
 __all__ = [
-    "rk4_step", "integrate", "plant_constants", "substep_disturbance", "rk4_substep", "rk4_period",
-    "make_scalar_stepper", "saturate", "constants_rows", "advance_arms", "advance_arms_compiled", "rk4_period_compiled",
+    "rk4_step",
+    "integrate",
+    "plant_constants",
+    "substep_disturbance",
+    "rk4_substep",
+    "rk4_period",
+    "make_scalar_stepper",
+    "saturate",
+    "constants_rows",
+    "advance_arms",
+    "advance_arms_compiled",
+    "rk4_period_compiled",
 ]
 
 
@@ -93,10 +103,17 @@ def integrate(plant: ScaraPlant, q, qd, torque, t0: float, duration: float, h: f
 def plant_constants(plant: ScaraPlant) -> tuple[float, ...]:
     """The plant's numbers in the order :func:`rk4_substep` and :func:`substep_disturbance` read them."""
     return (
-        float(plant.a), float(plant.b), float(plant.c), float(plant.m3), float(-plant.m3 * plant.g),
-        float(plant.viscous), float(plant.coulomb),
-        float(plant.friction_disturbance), float(plant.friction_disturbance_frequency),
-        float(plant.disturbance_sign * plant.disturbance_amplitude), float(plant.disturbance_frequency),
+        float(plant.a),
+        float(plant.b),
+        float(plant.c),
+        float(plant.m3),
+        float(-plant.m3 * plant.g),
+        float(plant.viscous),
+        float(plant.coulomb),
+        float(plant.friction_disturbance),
+        float(plant.friction_disturbance_frequency),
+        float(plant.disturbance_sign * plant.disturbance_amplitude),
+        float(plant.disturbance_frequency),
     )
 
 
@@ -224,8 +241,9 @@ _ARRAY_TRANSCRIPTION = _rebound((substep_disturbance, rk4_substep, rk4_period), 
 rk4_period_arrays = _ARRAY_TRANSCRIPTION["rk4_period"]
 
 
-def make_scalar_stepper(plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False,
-                        compiled: bool = False) -> Callable:
+def make_scalar_stepper(
+    plant: ScaraPlant, dt: float, substeps: int, *, vectorised: bool = False, compiled: bool = False
+) -> Callable:
     """A fast ``step(q1, q2, q3, v1, v2, v3, tau1, tau2, tau3, t) -> (q1, q2, q3, v1, v2, v3)``.
 
     Advances one control period ``dt`` in ``substeps`` RK4 substeps with the torque held, in Python
@@ -261,8 +279,24 @@ def constants_rows(plants) -> np.ndarray:
 
 # --- N arms, one control period: the batched env's hot path ------------------------------------------
 
-def advance_arms(constants, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
-                 clipped, torque, saturated, inside):
+
+def advance_arms(
+    constants,
+    h,
+    substeps,
+    dt,
+    k,
+    actions,
+    torque_limit,
+    position_limit,
+    velocity_limit,
+    q,
+    qd,
+    clipped,
+    torque,
+    saturated,
+    inside,
+):
     """Advance N arms one control period from normalised actions; numpy reference of the compiled kernel.
 
     ``constants`` is :func:`constants_rows`: one row shared by every arm, or one row per arm (randomised
@@ -281,8 +315,9 @@ def advance_arms(constants, h, substeps, dt, k, actions, torque_limit, position_
     t = k * dt
     p = tuple(constants[0].tolist()) if constants.shape[0] == 1 else tuple(constants.T)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging arm is caught below, not warned about
-        new = rk4_period_arrays(p, h, substeps, q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2],
-                                torque[:, 0], torque[:, 1], torque[:, 2], t)
+        new = rk4_period_arrays(
+            p, h, substeps, q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2], torque[:, 0], torque[:, 1], torque[:, 2], t
+        )
     new_q = np.stack(new[:3], axis=1)
     new_qd = np.stack(new[3:], axis=1)
     # written so that NaN fails the test
@@ -302,8 +337,23 @@ def _clip(x, low, high):
     return low if x < low else (high if x > high else x)
 
 
-def _advance_arms_loops(constants, h, substeps, dt, k, actions, torque_limit, position_limit, velocity_limit, q, qd,
-                        clipped, torque, saturated, inside):
+def _advance_arms_loops(
+    constants,
+    h,
+    substeps,
+    dt,
+    k,
+    actions,
+    torque_limit,
+    position_limit,
+    velocity_limit,
+    q,
+    qd,
+    clipped,
+    torque,
+    saturated,
+    inside,
+):
     n = actions.shape[0]
     for i in range(n):
         for j in range(3):
@@ -315,8 +365,19 @@ def _advance_arms_loops(constants, h, substeps, dt, k, actions, torque_limit, po
     shared = constants.shape[0] == 1
     for i in range(n):
         r = 0 if shared else i
-        p = (constants[r, 0], constants[r, 1], constants[r, 2], constants[r, 3], constants[r, 4], constants[r, 5],
-             constants[r, 6], constants[r, 7], constants[r, 8], constants[r, 9], constants[r, 10])
+        p = (
+            constants[r, 0],
+            constants[r, 1],
+            constants[r, 2],
+            constants[r, 3],
+            constants[r, 4],
+            constants[r, 5],
+            constants[r, 6],
+            constants[r, 7],
+            constants[r, 8],
+            constants[r, 9],
+            constants[r, 10],
+        )
         t = k[i] * dt
         # envs started together share the time: the disturbance is computed once (randomised plants share
         # their disturbance terms: only masses are drawn)
@@ -332,14 +393,18 @@ def _advance_arms_loops(constants, h, substeps, dt, k, actions, torque_limit, po
         old = (q[i, 0], q[i, 1], q[i, 2], qd[i, 0], qd[i, 1], qd[i, 2])
         x1, x2, x3, y1, y2, y3 = old
         for j in range(substeps):
-            x1, x2, x3, y1, y2, y3 = rk4_substep(p, h, x1, x2, x3, y1, y2, y3, tau1, tau2, tau3,
-                                                 w[j, 0], w[j, 1], w[j, 2])
-        ok = (abs(x1) <= ql and abs(x2) <= ql and abs(x3) <= ql
-              and abs(y1) <= vl and abs(y2) <= vl and abs(y3) <= vl)
+            x1, x2, x3, y1, y2, y3 = rk4_substep(p, h, x1, x2, x3, y1, y2, y3, tau1, tau2, tau3, w[j, 0], w[j, 1], w[j, 2])
+        ok = abs(x1) <= ql and abs(x2) <= ql and abs(x3) <= ql and abs(y1) <= vl and abs(y2) <= vl and abs(y3) <= vl
         inside[i] = ok
         if not ok:
-            if not (math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3)
-                    and math.isfinite(y1) and math.isfinite(y2) and math.isfinite(y3)):
+            if not (
+                math.isfinite(x1)
+                and math.isfinite(x2)
+                and math.isfinite(x3)
+                and math.isfinite(y1)
+                and math.isfinite(y2)
+                and math.isfinite(y3)
+            ):
                 x1, x2, x3, y1, y2, y3 = old
             x1, x2, x3 = _clip(x1, -ql, ql), _clip(x2, -ql, ql), _clip(x3, -ql, ql)
             y1, y2, y3 = _clip(y1, -vl, vl), _clip(y2, -vl, vl), _clip(y3, -vl, vl)

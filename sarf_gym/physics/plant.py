@@ -174,9 +174,7 @@ class ScaraPlant:
     def disturbance(self, t) -> np.ndarray:
         """External disturbance Gamma_d(t) = disturbance_amplitude sin(disturbance_frequency t) on every
         joint, shape (..., 3), as it enters the left-hand side (``disturbance_sign`` applied)."""
-        value = self.disturbance_sign * self.disturbance_amplitude * np.sin(
-            self.disturbance_frequency * np.asarray(t, float)
-        )
+        value = self.disturbance_sign * self.disturbance_amplitude * np.sin(self.disturbance_frequency * np.asarray(t, float))
         return np.repeat(np.asarray(value)[..., None], 3, axis=-1)
 
     def inverse_dynamics(self, q, qd, qdd, t, coulomb_direction=None) -> np.ndarray:

@@ -117,8 +117,15 @@ def summary_figure(scores: dict, agents, scenarios, title: str, metric: str = "w
                 ax.annotate("n/a", (0.98, y), xycoords=("axes fraction", "data"), ha="right", va="center", fontsize=7)
                 continue
             interval = high > low
-            ax.errorbar(centre, y, xerr=[[centre - low], [high - centre]] if interval else None,
-                        fmt="o", ms=4, color="tab:red" if interval else "black", capsize=2 if interval else 0)
+            ax.errorbar(
+                centre,
+                y,
+                xerr=[[centre - low], [high - centre]] if interval else None,
+                fmt="o",
+                ms=4,
+                color="tab:red" if interval else "black",
+                capsize=2 if interval else 0,
+            )
         ax.set_xscale("log")
         ax.set_title(scenario, fontsize=9)
         ax.grid(True, which="major", axis="x", alpha=0.3)
@@ -179,8 +186,7 @@ def torque_small_multiples(trajectories: dict, title: str) -> Figure:
     width = 7.1 + left
     fig = Figure(figsize=(width, height))
     # margins in inches, set here: a constrained layout costs more than the drawing itself
-    fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height,
-                        bottom=0.45 / height, wspace=0.22)
+    fig.subplots_adjust(left=left / width, right=1 - 0.15 / width, top=1 - 0.75 / height, bottom=0.45 / height, wspace=0.22)
     axes = fig.subplots(1, 3, sharex=True)
     fig.suptitle(title, y=1 - 0.1 / height, va="top")
     for j, (ax, unit) in enumerate(zip(axes, ("N m", "N m", "N"))):
@@ -199,9 +205,16 @@ def torque_small_multiples(trajectories: dict, title: str) -> Figure:
                 ax.axhline(offset + high, color="black", lw=0.8, zorder=2.5)
                 ax.axhline(offset + high + pitch - (high - low), color="black", lw=0.8, zorder=2.5)
             if j == 0:
-                ax.annotate(name, (0.0, offset + 0.5 * (low + high)), xycoords=ax.get_yaxis_transform(),
-                            xytext=(-TORQUE_NAME_PAD, 0), textcoords="offset points", ha="right", va="center",
-                            fontsize=7)
+                ax.annotate(
+                    name,
+                    (0.0, offset + 0.5 * (low + high)),
+                    xycoords=ax.get_yaxis_transform(),
+                    xytext=(-TORQUE_NAME_PAD, 0),
+                    textcoords="offset points",
+                    ha="right",
+                    va="center",
+                    fontsize=7,
+                )
         ax.yaxis.set_major_locator(FixedLocator(positions))
         ax.yaxis.set_major_formatter(FixedFormatter(labels))
         ax.set_ylim(low - (len(names) - 1) * pitch, high)

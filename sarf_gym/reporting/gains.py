@@ -60,8 +60,17 @@ def learning_gains(rows, metric: str = "rms_error_after_1s") -> list[dict]:
             if learned is None or nominal is None:
                 continue
             gain = nominal / learned if learned > 0 and math.isfinite(learned) and math.isfinite(nominal) else math.nan
-            out.append({"agent": agent, "nominal": NOMINAL_COUNTERPART[agent], "scenario": scenario, "start": start,
-                        "learning": learned, "nominal_value": nominal, "gain": gain})
+            out.append(
+                {
+                    "agent": agent,
+                    "nominal": NOMINAL_COUNTERPART[agent],
+                    "scenario": scenario,
+                    "start": start,
+                    "learning": learned,
+                    "nominal_value": nominal,
+                    "gain": gain,
+                }
+            )
     return out
 
 
@@ -72,16 +81,22 @@ def gains_markdown(gains: list[dict], metric_label: str = "RMS e after 1 s") -> 
     for start in dict.fromkeys(g["start"] for g in gains):
         rows = [g for g in gains if g["start"] == start]
         agents = list(dict.fromkeys(g["agent"] for g in rows))
-        lines += [f"**start {start}**: gain = {metric_label} of the same law on the nominal model / that of the "
-                  "learning agent (worst joint; > 1: learning helps)", "",
-                  "| scenario | " + " | ".join(f"{a} (vs {NOMINAL_COUNTERPART[a]})" for a in agents) + " |",
-                  "|---|" + "---:|" * len(agents)]
+        lines += [
+            f"**start {start}**: gain = {metric_label} of the same law on the nominal model / that of the "
+            "learning agent (worst joint; > 1: learning helps)",
+            "",
+            "| scenario | " + " | ".join(f"{a} (vs {NOMINAL_COUNTERPART[a]})" for a in agents) + " |",
+            "|---|" + "---:|" * len(agents),
+        ]
         for scenario in dict.fromkeys(g["scenario"] for g in rows):
             cells = []
             for agent in agents:
                 match = [g for g in rows if g["scenario"] == scenario and g["agent"] == agent]
-                cells.append("n/a" if not match else
-                             f"{match[0]['gain']:.3g} ({match[0]['learning']:.2e} / {match[0]['nominal_value']:.2e})")
+                cells.append(
+                    "n/a"
+                    if not match
+                    else f"{match[0]['gain']:.3g} ({match[0]['learning']:.2e} / {match[0]['nominal_value']:.2e})"
+                )
             lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

@@ -71,8 +71,7 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps", styles: dict | N
             grid = np.median(np.stack([s[x][:n] for s in seeds]), axis=0)
             errors = np.stack([s["error"][:n] for s in seeds])
             colour, style = styles[label]
-            ax.plot(grid, np.median(errors, axis=0), marker=".", color=colour, ls=style,
-                    label=f"{label} ({len(seeds)} seeds)")
+            ax.plot(grid, np.median(errors, axis=0), marker=".", color=colour, ls=style, label=f"{label} ({len(seeds)} seeds)")
             ax.fill_between(grid, errors.min(axis=0), errors.max(axis=0), color=colour, alpha=0.2, linewidth=0)
         ax.set_yscale("log")
         ax.set_title(f"{case[0]}, start {case[1]}", fontsize="medium")
@@ -83,8 +82,7 @@ def learning_curve_figure(curves: dict, x: str = "agent_steps", styles: dict | N
     for ax in axes:
         named.update(zip(*reversed(ax.get_legend_handles_labels())))
     if named:  # below the panels: inside one it hides the curves it names
-        fig.legend(list(named.values()), list(named), loc="outside lower center", ncols=min(len(named), 4),
-                   fontsize="small")
+        fig.legend(list(named.values()), list(named), loc="outside lower center", ncols=min(len(named), 4), fontsize="small")
     return fig
 
 

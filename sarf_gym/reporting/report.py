@@ -19,19 +19,46 @@ from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS
 from sarf_gym.evaluation.table2 import frozen_markdown, table2_header, table2_markdown, table2_rows
 from sarf_gym.reporting.gains import gains_markdown, learning_gains
 
-__all__ = ["HEADLINE", "CSV_COLUMNS", "metrics_csv", "mean_and_ci", "summary_tables", "summary_markdown", "summary_file",
-           "table2_file", "table2_inputs", "table2_files", "gains_file", "provenance_line", "figure_files", "figure_jobs",
-           "run_jobs", "animation_files", "animation_runs", "best_rl_agent", "worst_by_train_seed", "write_outputs",
-           "output_problem", "TABLE2_BEGIN", "TABLE2_AGENTS"]
+__all__ = [
+    "HEADLINE",
+    "CSV_COLUMNS",
+    "metrics_csv",
+    "mean_and_ci",
+    "summary_tables",
+    "summary_markdown",
+    "summary_file",
+    "table2_file",
+    "table2_inputs",
+    "table2_files",
+    "gains_file",
+    "provenance_line",
+    "figure_files",
+    "figure_jobs",
+    "run_jobs",
+    "animation_files",
+    "animation_runs",
+    "best_rl_agent",
+    "worst_by_train_seed",
+    "write_outputs",
+    "output_problem",
+    "TABLE2_BEGIN",
+    "TABLE2_AGENTS",
+]
 
 output_problem = transaction.output_problem
 
 CSV_COLUMNS = ["agent", "scenario", "start", "seed", "joint", "metric", "value", "train_seed"]
-HEADLINE = [("rms_error_after_1s", "RMS e after 1 s", ".2e"), ("max_error_after_1s", "max abs e after 1 s", ".2e"),
-            ("settling_time", "settling (1e-2) [s]", ".3f"), ("torque_tv_per_s", "torque TV [/s]", ".3g"),
-            ("torque_reversals_per_s", "reversals [/s]", ".3g"),
-            ("max_torque_step_after_50ms", "largest step after 50 ms [N m]", ".3g"), ("torque_hf_share", "torque > 5 Hz", ".1e"),
-            ("saturation_share", "at limit", ".3f"), ("compute_time_per_step_us", "compute [us/step]", ".3g")]
+HEADLINE = [
+    ("rms_error_after_1s", "RMS e after 1 s", ".2e"),
+    ("max_error_after_1s", "max abs e after 1 s", ".2e"),
+    ("settling_time", "settling (1e-2) [s]", ".3f"),
+    ("torque_tv_per_s", "torque TV [/s]", ".3g"),
+    ("torque_reversals_per_s", "reversals [/s]", ".3g"),
+    ("max_torque_step_after_50ms", "largest step after 50 ms [N m]", ".3g"),
+    ("torque_hf_share", "torque > 5 Hz", ".1e"),
+    ("saturation_share", "at limit", ".3f"),
+    ("compute_time_per_step_us", "compute [us/step]", ".3g"),
+]
 #: The line of ``table2.md`` after which the tables start (the README step copies what follows).
 TABLE2_BEGIN = "<!-- tables -->"
 
@@ -79,13 +106,26 @@ def summary_tables(rows, agents, scenarios, starts, seeds) -> str:
     for scenario in scenarios:
         for start in starts:
             n_seeds = len(seeds) if scenario in RANDOM_SCENARIOS else 1
-            lines += [f"#### {scenario}, start {start} ({n_seeds} seed{'s' if n_seeds > 1 else ''}; worst joint)", "",
-                      "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
-                      "|---|" + "---:|" * len(HEADLINE)]
+            lines += [
+                f"#### {scenario}, start {start} ({n_seeds} seed{'s' if n_seeds > 1 else ''}; worst joint)",
+                "",
+                "| agent | " + " | ".join(h for _, h, _ in HEADLINE) + " |",
+                "|---|" + "---:|" * len(HEADLINE),
+            ]
             for agent in agents:
                 train_seeds = sorted({k[4] for k in values if k[0] == agent and k[1] == scenario and k[2] == start})
-                cells = [_cell(np.asarray([max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
-                                           for ts in train_seeds]), fmt) for metric, _, fmt in HEADLINE]
+                cells = [
+                    _cell(
+                        np.asarray(
+                            [
+                                max(np.mean(values[(agent, scenario, start, metric, ts)][j]) for j in (1, 2, 3))
+                                for ts in train_seeds
+                            ]
+                        ),
+                        fmt,
+                    )
+                    for metric, _, fmt in HEADLINE
+                ]
                 label = agent if len(train_seeds) <= 1 else f"{agent} ({len(train_seeds)} trained seeds)"
                 lines.append(f"| {label} | " + " | ".join(cells) + " |")
             lines.append("")
@@ -93,9 +133,17 @@ def summary_tables(rows, agents, scenarios, starts, seeds) -> str:
 
 
 def summary_markdown(rows, agents, scenarios, starts, seeds, provenance: str) -> str:
-    return "\n".join(["# Benchmark summary", "", provenance, "",
-                      "Worst joint of each metric, mean over seeds; definitions in `sarf_gym/evaluation/metrics.py`.",
-                      "", summary_tables(rows, agents, scenarios, starts, seeds)])
+    return "\n".join(
+        [
+            "# Benchmark summary",
+            "",
+            provenance,
+            "",
+            "Worst joint of each metric, mean over seeds; definitions in `sarf_gym/evaluation/metrics.py`.",
+            "",
+            summary_tables(rows, agents, scenarios, starts, seeds),
+        ]
+    )
 
 
 #: the agents whose networks Table 2 shows: the paper's learner and the jointly least-squares one
@@ -108,16 +156,29 @@ def table2_file(kept, provenance: str, tracker: str | None = None) -> str | None
     the tracker report of :func:`~sarf_gym.evaluation.table2.tracker_report`."""
     sections = []
     for agent in TABLE2_AGENTS:
-        runs = {s: kept[(agent, s, "reference")] for s in ("paper-nominal", "paper-disturbed")
-                if (agent, s, "reference") in kept}
+        runs = {s: kept[(agent, s, "reference")] for s in ("paper-nominal", "paper-disturbed") if (agent, s, "reference") in kept}
         if runs:
             sections += [f"### {agent}", "", table2_markdown(table2_rows(runs))]
     if not sections:
         return None
-    frozen = {(a, s): traj for (a, s, start), traj in kept.items()
-              if start == "reference" and "frozen_mse" in traj.extras and traj.extras["frozen_mse"]}
-    body = ["# Table 2 reproduced", "", provenance, "", table2_header(), "", TABLE2_BEGIN, *sections,
-            "### Frozen scores", "", frozen_markdown(frozen)]
+    frozen = {
+        (a, s): traj
+        for (a, s, start), traj in kept.items()
+        if start == "reference" and "frozen_mse" in traj.extras and traj.extras["frozen_mse"]
+    }
+    body = [
+        "# Table 2 reproduced",
+        "",
+        provenance,
+        "",
+        table2_header(),
+        "",
+        TABLE2_BEGIN,
+        *sections,
+        "### Frozen scores",
+        "",
+        frozen_markdown(frozen),
+    ]
     if tracker is not None:
         body += ["### Why the paper's columns cannot tell learning from tracking", "", tracker]
     return "\n".join(body)
@@ -126,8 +187,11 @@ def table2_file(kept, provenance: str, tracker: str | None = None) -> str | None
 def table2_inputs(kept) -> dict:
     """The kept trajectories :func:`table2_file` reads (runs from the reference start): what a job drawing
     it in another process needs to be sent, not every trajectory of the run."""
-    return {key: traj for key, traj in kept.items() if key[2] == "reference"
-            and (key[0] in TABLE2_AGENTS or ("frozen_mse" in traj.extras and traj.extras["frozen_mse"]))}
+    return {
+        key: traj
+        for key, traj in kept.items()
+        if key[2] == "reference" and (key[0] in TABLE2_AGENTS or ("frozen_mse" in traj.extras and traj.extras["frozen_mse"]))
+    }
 
 
 def table2_files(kept, provenance: str, tracker_scenario: str | None = None) -> dict[str, bytes]:
@@ -171,8 +235,9 @@ def worst_by_train_seed(rows, metric: str) -> dict:
     for agent, scenario, start, _seed, joint, name, value, train_seed in rows:
         if name == metric:
             values.setdefault((agent, scenario, start), {}).setdefault(train_seed, {}).setdefault(joint, []).append(value)
-    return {key: [max(np.mean(joints[j]) for j in joints) for _, joints in sorted(by_seed.items())]
-            for key, by_seed in values.items()}
+    return {
+        key: [max(np.mean(joints[j]) for j in joints) for _, joints in sorted(by_seed.items())] for key, by_seed in values.items()
+    }
 
 
 def _centre_and_interval(values) -> tuple[float, float, float]:
@@ -187,8 +252,7 @@ def _centre_and_interval(values) -> tuple[float, float, float]:
 def best_rl_agent(rows, rl_names, scenario: str = "paper-disturbed") -> str | None:
     """The RL label with the lowest mean worst-joint RMS error after 1 s on ``scenario`` (both starts)."""
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
-    scores = {name: [v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals]
-              for name in rl_names}
+    scores = {name: [v for (a, s, _), vals in worst.items() if a == name and s == scenario for v in vals] for name in rl_names}
     # a label without runs of the scenario has no score (a run of other scenarios only), not a NaN mean
     means = {name: np.mean(values) for name, values in scores.items() if values}
     finite = {name: m for name, m in means.items() if np.isfinite(m)}
@@ -217,8 +281,7 @@ def figure_jobs(kept, rows, agents, scenarios, starts, rl_names=(), pure_rl_name
                 paper.append((paper_pngs, (scenario, start, kept[("rbf-fuzzy-vsc", scenario, start)])))
     worst = worst_by_train_seed(rows, "rms_error_after_1s")
     for start in starts:
-        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios
-                  if (a, s, start) in worst}
+        scores = {(a, s): _centre_and_interval(worst[(a, s, start)]) for a in agents for s in scenarios if (a, s, start) in worst}
         summaries.append((summary_png, (start, scores, agents, scenarios)))
     return comparisons + animation + paper + summaries
 
@@ -259,20 +322,28 @@ def summary_png(start, scores, agents, scenarios) -> dict[str, bytes]:
 def paper_pngs(scenario, start, traj) -> dict[str, bytes]:
     from sarf_gym.reporting.figures import paper_figures
 
-    return {f"figures/{scenario}_{start}_{name}.png": _png(fig)
-            for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items()}
+    return {
+        f"figures/{scenario}_{start}_{name}.png": _png(fig)
+        for name, fig in paper_figures(traj, f"rbf-fuzzy-vsc, {scenario}, start {start}").items()
+    }
 
 
 def comparison_pngs(scenario, start, group: dict, rl_names, styles: dict | None = None) -> dict[str, bytes]:
     """The error figure (classical and RL agents in separate columns) and the torques of one (scenario, start)."""
     from sarf_gym.reporting.figures import error_comparison_figure, torque_small_multiples
 
-    split = {"classical": {a: t for a, t in group.items() if a not in rl_names},
-             "RL": {a: t for a, t in group.items() if a in rl_names}}
-    return {f"figures/compare_{scenario}_{start}_error.png":
-            _png(error_comparison_figure(split, f"Position errors: {scenario}, start {start}", styles)),
-            f"figures/compare_{scenario}_{start}_torque.png":
-            _png(torque_small_multiples(group, f"Torques: {scenario}, start {start}"))}
+    split = {
+        "classical": {a: t for a, t in group.items() if a not in rl_names},
+        "RL": {a: t for a, t in group.items() if a in rl_names},
+    }
+    return {
+        f"figures/compare_{scenario}_{start}_error.png": _png(
+            error_comparison_figure(split, f"Position errors: {scenario}, start {start}", styles)
+        ),
+        f"figures/compare_{scenario}_{start}_torque.png": _png(
+            torque_small_multiples(group, f"Torques: {scenario}, start {start}")
+        ),
+    }
 
 
 ANIMATION_KEY = ("paper-disturbed", "rest")
@@ -283,8 +354,11 @@ def animation_runs(kept, rows, rl_names) -> dict:
     trained seed), from rest on paper-disturbed; empty if either run is missing."""
     best = best_rl_agent(rows, rl_names)
     # the case on a line of its own: a long agent name and the case do not fit one panel's width
-    runs = {f"{name}\n({ANIMATION_KEY[0]}, from rest)": kept[(name, *ANIMATION_KEY)] for name in ("rbf-fuzzy-vsc", best)
-            if name is not None and (name, *ANIMATION_KEY) in kept}
+    runs = {
+        f"{name}\n({ANIMATION_KEY[0]}, from rest)": kept[(name, *ANIMATION_KEY)]
+        for name in ("rbf-fuzzy-vsc", best)
+        if name is not None and (name, *ANIMATION_KEY) in kept
+    }
     return runs if len(runs) == 2 else {}
 
 
@@ -311,11 +385,20 @@ def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, fig
     from sarf_gym.evaluation import rl_statistics
 
     scores, tasks = rl_statistics.score_matrices(rows, labels=list(agents))
-    files = {"rl_statistics.md": "\n".join([
-        "# RL statistics", "", provenance, "",
-        "Classical agents are one run each; RL labels one run per trained seed. Score: -log10 of the worst-joint "
-        "RMS error after 1 s (mean over the noisy scenario's seeds); `sarf_gym/evaluation/rl_statistics.py`.", "",
-        rl_statistics.iqm_markdown(rl_statistics.iqm_summary(scores), scores, tasks)]).encode()}
+    files = {
+        "rl_statistics.md": "\n".join(
+            [
+                "# RL statistics",
+                "",
+                provenance,
+                "",
+                "Classical agents are one run each; RL labels one run per trained seed. Score: -log10 of the worst-joint "
+                "RMS error after 1 s (mean over the noisy scenario's seeds); `sarf_gym/evaluation/rl_statistics.py`.",
+                "",
+                rl_statistics.iqm_markdown(rl_statistics.iqm_summary(scores), scores, tasks),
+            ]
+        ).encode()
+    }
     if figures:
         from sarf_gym.reporting.figures import distinct_styles
         from sarf_gym.reporting.learning_curves import learning_curve_figure, load_learning_curves
@@ -323,8 +406,11 @@ def rl_statistics_files(rows, agents, rl_names, models_dir, provenance: str, fig
         chosen = {name: scores[name] for name in scores if name in rl_names or name in PROFILE_REFERENCES}
         errors, profiles, cis = rl_statistics.performance_profiles(chosen)
         styles = distinct_styles(agents)  # the run's, as in figure_jobs: an agent looks alike in every figure
-        files["figures/performance_profile.png"] = _png(rl_statistics.performance_profile_figure(
-            errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks", styles))
+        files["figures/performance_profile.png"] = _png(
+            rl_statistics.performance_profile_figure(
+                errors, profiles, cis, f"Performance profile over {len(tasks)} (scenario, start) tasks", styles
+            )
+        )
         curves = {label: c for label, c in load_learning_curves(models_dir).items() if label in rl_names}
         for x, name in (("agent_steps", "steps"), ("wall_time_s", "wall")):
             if curves:

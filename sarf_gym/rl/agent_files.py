@@ -62,11 +62,39 @@ from sarf_gym._utils.validation import integer, positive
 from sarf_gym.rl.action_maps import ACTION_MAPS, check_action_map
 from sarf_gym.rl.zoo_yaml import ALLOWED_NAMES
 
-__all__ = ["ALGOS", "FORMAT", "MANIFEST", "METADATA", "POLICY", "WEIGHTS", "NORMALIZER", "OPTIMIZER", "PICKLED",
-           "CONVERT_COMMAND", "AgentFileError", "PickledAgentError", "SavedPolicy", "LoadedAgent", "TrainingState",
-           "load", "load_metadata", "read_verified", "read_training_state", "read_pickled", "save", "write_manifest",
-           "rehash", "convert", "verify", "check_agent", "check_policy_kwargs", "check_model_file", "algo_class",
-           "has_pickled_files", "main"]
+__all__ = [
+    "ALGOS",
+    "FORMAT",
+    "MANIFEST",
+    "METADATA",
+    "POLICY",
+    "WEIGHTS",
+    "NORMALIZER",
+    "OPTIMIZER",
+    "PICKLED",
+    "CONVERT_COMMAND",
+    "AgentFileError",
+    "PickledAgentError",
+    "SavedPolicy",
+    "LoadedAgent",
+    "TrainingState",
+    "load",
+    "load_metadata",
+    "read_verified",
+    "read_training_state",
+    "read_pickled",
+    "save",
+    "write_manifest",
+    "rehash",
+    "convert",
+    "verify",
+    "check_agent",
+    "check_policy_kwargs",
+    "check_model_file",
+    "algo_class",
+    "has_pickled_files",
+    "main",
+]
 
 ALGOS = ("ppo", "sac", "td3")
 METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
@@ -99,9 +127,11 @@ SPACE_DTYPES = ("float32", "float64")
 ZIP_MEMBERS = ("data", "policy.pth")
 #: A key of the zip's ``data`` that only this algorithm saves (and its policy module), to tell them apart
 #: without unpickling anything.
-_ALGO_SIGNATURES = {"ppo": ("n_epochs", "stable_baselines3.common.policies"),
-                    "sac": ("target_entropy", "stable_baselines3.sac.policies"),
-                    "td3": ("policy_delay", "stable_baselines3.td3.policies")}
+_ALGO_SIGNATURES = {
+    "ppo": ("n_epochs", "stable_baselines3.common.policies"),
+    "sac": ("target_entropy", "stable_baselines3.sac.policies"),
+    "td3": ("policy_delay", "stable_baselines3.td3.policies"),
+}
 
 
 class AgentFileError(ValueError):
@@ -147,6 +177,7 @@ class TrainingState(NamedTuple):
 
 # --- metadata.json ---------------------------------------------------------------------------------------
 
+
 def algo_class(algo: str):
     import stable_baselines3 as sb3
 
@@ -181,6 +212,7 @@ def parse_metadata(data: bytes, meta_file: Path) -> dict:
 
 def _check_metadata(meta: dict, meta_file: Path) -> None:
     """The entries the loader uses, each a ValueError naming the file, the value and what is allowed."""
+
     def bad(key, allowed):
         return AgentFileError(f"agent metadata {meta_file}: {key} must be {allowed}, got {meta[key]!r}")
 
@@ -224,12 +256,16 @@ def _trained_repeat(meta: dict) -> int | None:
     wrappers = hp.get("env_wrapper") or []
     wrappers = [wrappers] if isinstance(wrappers, (str, dict)) else wrappers
     # the zoo's format, as sarf_gym.rl.training reads it: names, or {name: kwargs}; ActionRepeat's default is 10
-    specs = [(item, {}) if isinstance(item, str) else next(iter(item.items()), ("", {}))
-             for item in wrappers if isinstance(item, (str, dict))]
+    specs = [
+        (item, {}) if isinstance(item, str) else next(iter(item.items()), ("", {}))
+        for item in wrappers
+        if isinstance(item, (str, dict))
+    ]
     return next(((kwargs or {}).get("repeat", 10) for name, kwargs in specs if str(name).endswith("ActionRepeat")), 1)
 
 
 # --- manifest.json ---------------------------------------------------------------------------------------
+
 
 def _no_constant(name: str):
     raise ValueError(f"{name} is not a JSON number")
@@ -269,7 +305,8 @@ def pickled_refusal(path) -> PickledAgentError:
     return PickledAgentError(
         f"{found}: SB3's pickled format, not loaded (unpickling runs any code the file holds) and {path} has no "
         f"{MANIFEST}. Convert it once, if you trust it: {CONVERT_COMMAND} {path} (or load it as it is with "
-        "trust_pickle=True, the benchmark's --trust-pickle)")
+        "trust_pickle=True, the benchmark's --trust-pickle)"
+    )
 
 
 def _manifest(path: Path) -> dict:
@@ -283,16 +320,20 @@ def _manifest(path: Path) -> dict:
         raise FileNotFoundError(f"saved agent {path}: {MANIFEST} is missing (the sha256 of each file the loader reads)")
     manifest = _json(_read_capped(manifest_file), manifest_file, "manifest")
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT or manifest.get("version") != VERSION:
-        raise AgentFileError(f"manifest {manifest_file} is not a {FORMAT} manifest of version {VERSION} "
-                             f"(a JSON object with format {FORMAT!r}, version {VERSION} and files)")
+        raise AgentFileError(
+            f"manifest {manifest_file} is not a {FORMAT} manifest of version {VERSION} "
+            f"(a JSON object with format {FORMAT!r}, version {VERSION} and files)"
+        )
     files = manifest.get("files")
     if not isinstance(files, dict):
         raise AgentFileError(f"manifest {manifest_file}: files must be an object of file name: sha256, got {files!r}")
     unknown = sorted(set(files) - set(SAFE_FILES))
     missing = [name for name in REQUIRED if name not in files]
     if unknown or missing:
-        raise AgentFileError(f"manifest {manifest_file} lists {sorted(files)}: it must list {list(REQUIRED)} and may list "
-                             f"{[n for n in SAFE_FILES if n not in REQUIRED]}, nothing else")
+        raise AgentFileError(
+            f"manifest {manifest_file} lists {sorted(files)}: it must list {list(REQUIRED)} and may list "
+            f"{[n for n in SAFE_FILES if n not in REQUIRED]}, nothing else"
+        )
     for name, digest in files.items():
         if not (isinstance(digest, str) and len(digest) == 64 and all(c in "0123456789abcdef" for c in digest)):
             raise AgentFileError(f"manifest {manifest_file}: the sha256 of {name} must be 64 hex digits, got {digest!r}")
@@ -310,15 +351,18 @@ def read_verified(path) -> dict[str, bytes]:
         file = path / name
         if name not in files:
             if file.exists():
-                raise AgentFileError(f"{file} is not listed in {path / MANIFEST}: an agent's manifest lists every "
-                                     "file the loader reads")
+                raise AgentFileError(
+                    f"{file} is not listed in {path / MANIFEST}: an agent's manifest lists every file the loader reads"
+                )
             continue
         if not file.is_file():
             raise FileNotFoundError(f"saved agent {path}: {name} is missing (listed in {MANIFEST})")
         data = _read_capped(file)
         if _sha256(data) != files[name]:
-            raise AgentFileError(f"{file} fails its checksum: sha256 {_sha256(data)}, {MANIFEST} lists {files[name]} "
-                                 "(changed or damaged since it was saved)")
+            raise AgentFileError(
+                f"{file} fails its checksum: sha256 {_sha256(data)}, {MANIFEST} lists {files[name]} "
+                "(changed or damaged since it was saved)"
+            )
         out[name] = data
     return out
 
@@ -361,11 +405,15 @@ def _write(file: Path, data: str | bytes) -> Path:
 
 # --- policy.json and the weights -------------------------------------------------------------------------
 
+
 def _allowed_classes(key: str) -> dict[str, tuple[str, str]]:
     """The names ``policy_kwargs[key]`` may take, as the allow-list writes them in full (``torch.nn.ReLU``,
     ``torch.optim.Adam``, ``RMSpropTFLike``), and the (module, attribute) of each."""
-    return {name: where for name, where in ALLOWED_NAMES.items()
-            if name.startswith(("torch.", "RMSpropTFLike")) and where[0].startswith(CLASS_KWARGS[key])}
+    return {
+        name: where
+        for name, where in ALLOWED_NAMES.items()
+        if name.startswith(("torch.", "RMSpropTFLike")) and where[0].startswith(CLASS_KWARGS[key])
+    }
 
 
 def _class_name(key: str, value) -> str:
@@ -382,11 +430,18 @@ MAX_WIDTH, MAX_DEPTH, MAX_CRITICS = 4096, 8, 8
 
 def _check_net_arch(net_arch, file: Path) -> None:
     layers = list(net_arch.values()) if isinstance(net_arch, dict) else [net_arch]
-    if not (layers and (not isinstance(net_arch, dict) or set(net_arch) <= {"pi", "vf", "qf"})
-            and all(isinstance(widths, list) and len(widths) <= MAX_DEPTH
-                    and all(type(w) is int and 1 <= w <= MAX_WIDTH for w in widths) for widths in layers)):
-        raise AgentFileError(f"policy file {file}: net_arch must be a list of at most {MAX_DEPTH} widths in [1, "
-                             f"{MAX_WIDTH}], or an object of such lists under pi, vf, qf; got {net_arch!r}"[:2000])
+    if not (
+        layers
+        and (not isinstance(net_arch, dict) or set(net_arch) <= {"pi", "vf", "qf"})
+        and all(
+            isinstance(widths, list) and len(widths) <= MAX_DEPTH and all(type(w) is int and 1 <= w <= MAX_WIDTH for w in widths)
+            for widths in layers
+        )
+    ):
+        raise AgentFileError(
+            f"policy file {file}: net_arch must be a list of at most {MAX_DEPTH} widths in [1, "
+            f"{MAX_WIDTH}], or an object of such lists under pi, vf, qf; got {net_arch!r}"[:2000]
+        )
 
 
 def _plain(value, where: str):
@@ -408,10 +463,14 @@ def encode_policy_kwargs(kwargs: dict) -> dict:
     """``policy_kwargs`` as plain JSON: the classes by their allow-listed names; a ValueError names what cannot be."""
     refused = [k for k in REFUSED_KWARGS if k in kwargs]
     if refused:
-        raise ValueError(f"policy_kwargs {refused} cannot be saved safely: a saved agent's policy uses SB3's "
-                         "default extractor (the observation flattened)")
-    return {key: _class_name(key, value) if key in CLASS_KWARGS else _plain(value, f"policy_kwargs {key}")
-            for key, value in kwargs.items()}
+        raise ValueError(
+            f"policy_kwargs {refused} cannot be saved safely: a saved agent's policy uses SB3's "
+            "default extractor (the observation flattened)"
+        )
+    return {
+        key: _class_name(key, value) if key in CLASS_KWARGS else _plain(value, f"policy_kwargs {key}")
+        for key, value in kwargs.items()
+    }
 
 
 def check_policy_kwargs(kwargs: dict, source: str) -> None:
@@ -453,8 +512,14 @@ def _space_json(space) -> dict:
 
     def bounds(values):
         return [v if math.isfinite(v) else ("inf" if v > 0 else "-inf") for v in values.reshape(-1).tolist()]
-    return {"type": "Box", "shape": list(space.shape), "dtype": space.dtype.name,
-            "low": bounds(space.low), "high": bounds(space.high)}
+
+    return {
+        "type": "Box",
+        "shape": list(space.shape),
+        "dtype": space.dtype.name,
+        "low": bounds(space.low),
+        "high": bounds(space.high),
+    }
 
 
 def _space(spec, file: Path, key: str):
@@ -466,15 +531,22 @@ def _space(spec, file: Path, key: str):
     if not isinstance(spec, dict) or spec.get("type") != "Box" or spec.get("dtype") not in SPACE_DTYPES:
         raise bad(f"a Box ({{'type': 'Box', 'dtype': one of {list(SPACE_DTYPES)}, 'shape', 'low', 'high'}})")
     shape = spec.get("shape")
-    if not (isinstance(shape, list) and 1 <= len(shape) <= 3 and all(type(n) is int and n >= 1 for n in shape)
-            and math.prod(shape) <= 1 << 16):
+    if not (
+        isinstance(shape, list)
+        and 1 <= len(shape) <= 3
+        and all(type(n) is int and n >= 1 for n in shape)
+        and math.prod(shape) <= 1 << 16
+    ):
         raise bad("a Box whose shape is a list of 1 to 3 integers >= 1, of at most 65536 entries")
     size = math.prod(shape)
     bounds = []
     for side in ("low", "high"):
         values = spec.get(side)
-        if not (isinstance(values, list) and len(values) == size
-                and all(type(v) in (int, float) or v in ("inf", "-inf") for v in values)):
+        if not (
+            isinstance(values, list)
+            and len(values) == size
+            and all(type(v) in (int, float) or v in ("inf", "-inf") for v in values)
+        ):
             raise bad(f"a Box whose {side} is a list of {size} numbers (or 'inf', '-inf')")
         bounds.append(np.array([float(v) for v in values], dtype=spec["dtype"]).reshape(shape))
     if not np.all(bounds[0] <= bounds[1]):
@@ -494,15 +566,22 @@ def policy_json(algo: str, model) -> dict:
 
     policy_class = algo_class(algo).policy_aliases[POLICY_CLASSES[0]]
     if type(model.policy) is not policy_class:
-        raise ValueError(f"the model's policy is a {type(model.policy).__name__}; the safe format saves {algo}'s "
-                         f"{POLICY_CLASSES[0]} ({policy_class.__name__}) only")
+        raise ValueError(
+            f"the model's policy is a {type(model.policy).__name__}; the safe format saves {algo}'s "
+            f"{POLICY_CLASSES[0]} ({policy_class.__name__}) only"
+        )
     kwargs = dict(model.policy_kwargs or {})
     if isinstance(model, OnPolicyAlgorithm):
         kwargs["use_sde"] = bool(model.use_sde)
-    return {"format": FORMAT, "algo": algo, "policy": POLICY_CLASSES[0], "policy_kwargs": encode_policy_kwargs(kwargs),
-            "observation_space": _space_json(model.policy.observation_space),
-            "action_space": _space_json(model.policy.action_space),
-            "versions": {"stable_baselines3": sb3.__version__, "torch": torch.__version__}}
+    return {
+        "format": FORMAT,
+        "algo": algo,
+        "policy": POLICY_CLASSES[0],
+        "policy_kwargs": encode_policy_kwargs(kwargs),
+        "observation_space": _space_json(model.policy.observation_space),
+        "action_space": _space_json(model.policy.action_space),
+        "versions": {"stable_baselines3": sb3.__version__, "torch": torch.__version__},
+    }
 
 
 def parse_policy(data: bytes, file: Path, algo: str) -> dict:
@@ -514,9 +593,13 @@ def parse_policy(data: bytes, file: Path, algo: str) -> dict:
         raise AgentFileError(f"policy file {file} holds a {spec.get('algo')!r} policy, but its {METADATA} says algo {algo!r}")
     if spec.get("policy") not in POLICY_CLASSES:
         raise AgentFileError(f"policy file {file}: policy must be one of {list(POLICY_CLASSES)}, got {spec.get('policy')!r}")
-    return {"algo": algo, "policy": spec["policy"], "policy_kwargs": _decode_policy_kwargs(spec.get("policy_kwargs"), file),
-            "observation_space": _space(spec.get("observation_space"), file, "observation_space"),
-            "action_space": _space(spec.get("action_space"), file, "action_space")}
+    return {
+        "algo": algo,
+        "policy": spec["policy"],
+        "policy_kwargs": _decode_policy_kwargs(spec.get("policy_kwargs"), file),
+        "observation_space": _space(spec.get("observation_space"), file, "observation_space"),
+        "action_space": _space(spec.get("action_space"), file, "action_space"),
+    }
 
 
 def _no_learning(_progress: float) -> float:
@@ -532,8 +615,9 @@ def build_policy(spec: dict, state: dict, files: tuple[Path, Path]):
     try:
         policy = policy_class(spec["observation_space"], spec["action_space"], _no_learning, **spec["policy_kwargs"])
     except (TypeError, ValueError, AssertionError, KeyError, RuntimeError) as exc:
-        raise AgentFileError(f"policy file {policy_file}: {policy_class.__name__} refuses its policy_kwargs "
-                             f"({type(exc).__name__}: {exc})") from None
+        raise AgentFileError(
+            f"policy file {policy_file}: {policy_class.__name__} refuses its policy_kwargs ({type(exc).__name__}: {exc})"
+        ) from None
     try:
         policy.load_state_dict(state, strict=True)
     except RuntimeError as exc:
@@ -561,10 +645,11 @@ def _tensors(data: bytes, file: Path, what: str = "weights file") -> dict:
 def _header_metadata(data: bytes) -> dict:
     """The ``__metadata__`` of a safetensors file that :func:`_tensors` has read (its header is JSON)."""
     length = int.from_bytes(data[:8], "little")
-    return json.loads(data[8:8 + length].decode("utf-8")).get("__metadata__") or {}
+    return json.loads(data[8 : 8 + length].decode("utf-8")).get("__metadata__") or {}
 
 
 # --- the optimisers' state -------------------------------------------------------------------------------
+
 
 def _optimizer_bytes(optimizers: dict) -> bytes:
     """SB3's optimiser state dicts (``{"policy.optimizer": {...}}``) as a safetensors file: each state tensor
@@ -596,10 +681,16 @@ def _parse_optimizers(data: bytes, file: Path) -> dict:
             raise ValueError(f"format {layout['format']!r}, not {FORMAT!r}")
         optimizers = {}
         for name, entry in layout["optimizers"].items():
-            state = {int(index): {key: tensors[value["tensor"]] if isinstance(value, dict) else value
-                                  for key, value in entries.items()} for index, entries in entry["state"].items()}
-            groups = [{k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
-                      for group in entry["param_groups"]]
+            state = {
+                int(index): {
+                    key: tensors[value["tensor"]] if isinstance(value, dict) else value for key, value in entries.items()
+                }
+                for index, entries in entry["state"].items()
+            }
+            groups = [
+                {k: tuple(v) if isinstance(v, list) and k != "params" else v for k, v in group.items()}
+                for group in entry["param_groups"]
+            ]
             optimizers[name] = {"state": state, "param_groups": groups}
     except (KeyError, TypeError, ValueError, AttributeError, RecursionError) as exc:
         raise AgentFileError(f"corrupt optimiser file {file}: its layout does not fit ({type(exc).__name__}: {exc})") from None
@@ -608,8 +699,18 @@ def _parse_optimizers(data: bytes, file: Path) -> dict:
 
 # --- normalizer.json -------------------------------------------------------------------------------------
 
-NORMALIZER_KEYS = ("format", "obs_rms", "ret_rms", "clip_obs", "clip_reward", "epsilon", "gamma", "norm_obs",
-                   "norm_reward", "training")
+NORMALIZER_KEYS = (
+    "format",
+    "obs_rms",
+    "ret_rms",
+    "clip_obs",
+    "clip_reward",
+    "epsilon",
+    "gamma",
+    "norm_obs",
+    "norm_reward",
+    "training",
+)
 
 
 def normalizer_json(normalizer) -> dict:
@@ -619,11 +720,22 @@ def normalizer_json(normalizer) -> dict:
 
     def rms(stats):
         mean, var = np.asarray(stats.mean, np.float64), np.asarray(stats.var, np.float64)
-        return {"shape": list(mean.shape), "mean": _plain(mean.reshape(-1).tolist(), "mean"),
-                "var": _plain(var.reshape(-1).tolist(), "var"), "count": _plain(float(stats.count), "count")}
-    return {"format": FORMAT, "obs_rms": rms(normalizer.obs_rms), "ret_rms": rms(normalizer.ret_rms),
-            **{key: _plain(float(getattr(normalizer, key)), key) for key in ("clip_obs", "clip_reward", "epsilon", "gamma")},
-            "norm_obs": bool(normalizer.norm_obs), "norm_reward": bool(normalizer.norm_reward), "training": False}
+        return {
+            "shape": list(mean.shape),
+            "mean": _plain(mean.reshape(-1).tolist(), "mean"),
+            "var": _plain(var.reshape(-1).tolist(), "var"),
+            "count": _plain(float(stats.count), "count"),
+        }
+
+    return {
+        "format": FORMAT,
+        "obs_rms": rms(normalizer.obs_rms),
+        "ret_rms": rms(normalizer.ret_rms),
+        **{key: _plain(float(getattr(normalizer, key)), key) for key in ("clip_obs", "clip_reward", "epsilon", "gamma")},
+        "norm_obs": bool(normalizer.norm_obs),
+        "norm_reward": bool(normalizer.norm_reward),
+        "training": False,
+    }
 
 
 def _running_stats(entry, file: Path, key: str):
@@ -635,8 +747,12 @@ def _running_stats(entry, file: Path, key: str):
     if not isinstance(entry, dict) or set(entry) != {"shape", "mean", "var", "count"}:
         raise bad("an object of shape, mean, var and count")
     shape = entry["shape"]
-    if not (isinstance(shape, list) and len(shape) <= 3 and all(type(n) is int and n >= 1 for n in shape)
-            and math.prod(shape) <= 1 << 16):
+    if not (
+        isinstance(shape, list)
+        and len(shape) <= 3
+        and all(type(n) is int and n >= 1 for n in shape)
+        and math.prod(shape) <= 1 << 16
+    ):
         raise bad("an object whose shape is a list of at most 3 integers >= 1, of at most 65536 entries")
     stats = RunningMeanStd(shape=tuple(shape))
     for name in ("mean", "var"):
@@ -657,8 +773,9 @@ def parse_normalizer(data: bytes, file: Path, observation_space, action_space):
 
     stats = _json(data, file, "normalisation file")
     if not isinstance(stats, dict) or set(stats) != set(NORMALIZER_KEYS) or stats["format"] != FORMAT:
-        raise AgentFileError(f"normalisation file {file} must be a JSON object of format {FORMAT!r} with keys "
-                             f"{list(NORMALIZER_KEYS)}")
+        raise AgentFileError(
+            f"normalisation file {file} must be a JSON object of format {FORMAT!r} with keys {list(NORMALIZER_KEYS)}"
+        )
     for key in ("clip_obs", "clip_reward", "epsilon", "gamma"):
         value = stats[key]
         if type(value) not in (int, float) or not (0 < value if key != "gamma" else 0 <= value <= 1):
@@ -669,20 +786,40 @@ def parse_normalizer(data: bytes, file: Path, observation_space, action_space):
     obs_rms = _running_stats(stats["obs_rms"], file, "obs_rms")
     ret_rms = _running_stats(stats["ret_rms"], file, "ret_rms")
     if stats["norm_obs"] and obs_rms.mean.shape != observation_space.shape:
-        raise AgentFileError(f"normalisation file {file} normalises observations of shape {obs_rms.mean.shape}, but the "
-                             f"policy takes {observation_space.shape}")
+        raise AgentFileError(
+            f"normalisation file {file} normalises observations of shape {obs_rms.mean.shape}, but the "
+            f"policy takes {observation_space.shape}"
+        )
     normalizer = VecNormalize.__new__(VecNormalize)
-    normalizer.__setstate__({
-        "num_envs": 1, "observation_space": observation_space, "action_space": action_space, "render_mode": None,
-        "reset_infos": [{}], "_seeds": [None], "_options": [{}], "metadata": {"render_modes": []},
-        "norm_obs": stats["norm_obs"], "norm_reward": stats["norm_reward"], "norm_obs_keys": None,
-        "obs_rms": obs_rms, "ret_rms": ret_rms, "clip_obs": float(stats["clip_obs"]), "clip_reward": float(stats["clip_reward"]),
-        "gamma": float(stats["gamma"]), "epsilon": float(stats["epsilon"]), "training": False,
-        "old_obs": np.array([]), "old_reward": np.array([])})
+    normalizer.__setstate__(
+        {
+            "num_envs": 1,
+            "observation_space": observation_space,
+            "action_space": action_space,
+            "render_mode": None,
+            "reset_infos": [{}],
+            "_seeds": [None],
+            "_options": [{}],
+            "metadata": {"render_modes": []},
+            "norm_obs": stats["norm_obs"],
+            "norm_reward": stats["norm_reward"],
+            "norm_obs_keys": None,
+            "obs_rms": obs_rms,
+            "ret_rms": ret_rms,
+            "clip_obs": float(stats["clip_obs"]),
+            "clip_reward": float(stats["clip_reward"]),
+            "gamma": float(stats["gamma"]),
+            "epsilon": float(stats["epsilon"]),
+            "training": False,
+            "old_obs": np.array([]),
+            "old_reward": np.array([]),
+        }
+    )
     return normalizer
 
 
 # --- save and load ---------------------------------------------------------------------------------------
+
 
 def save(path, model, normalizer=None, *, algo: str, converted_from: dict | None = None) -> Path:
     """Write the safe files of ``model`` (an SB3 PPO, SAC or TD3 of ``algo``) and its ``normalizer`` (a
@@ -748,6 +885,7 @@ def check_agent(path, trust_pickle: bool = False) -> None:
 
 # --- SB3's pickled files (trusted only) ------------------------------------------------------------------
 
+
 def check_model_file(model_file: Path, algo: str) -> None:
     """A whole SB3 zip of ``algo``, before anything is unpickled: not empty, a zip, SB3's members present,
     every member's CRC right (SB3 stores uncompressed, so half a file can still open), and its ``data``
@@ -757,26 +895,38 @@ def check_model_file(model_file: Path, algo: str) -> None:
     if model_file.stat().st_size == 0:
         raise AgentFileError(f"corrupt model file {model_file}: empty (0 bytes); an SB3 model is a zip written by model.save")
     if not zipfile.is_zipfile(model_file):
-        raise AgentFileError(f"corrupt model file {model_file}: not a zip archive (SB3 saves zips), "
-                             f"{model_file.stat().st_size} bytes")
+        raise AgentFileError(
+            f"corrupt model file {model_file}: not a zip archive (SB3 saves zips), {model_file.stat().st_size} bytes"
+        )
     try:
         with zipfile.ZipFile(model_file) as archive:
             missing = [m for m in ZIP_MEMBERS if m not in archive.namelist()]
             if missing:
-                raise AgentFileError(f"corrupt model file {model_file}: lacks {missing} (members: {archive.namelist()}); "
-                                     "SB3 zips hold data and policy.pth")
+                raise AgentFileError(
+                    f"corrupt model file {model_file}: lacks {missing} (members: {archive.namelist()}); "
+                    "SB3 zips hold data and policy.pth"
+                )
             broken = archive.testzip()
             if broken is not None:
-                raise AgentFileError(f"corrupt model file {model_file}: member {broken!r} fails its CRC check "
-                                     "(truncated or damaged)")
+                raise AgentFileError(
+                    f"corrupt model file {model_file}: member {broken!r} fails its CRC check (truncated or damaged)"
+                )
             data = json.loads(archive.read("data"))
     except (zipfile.BadZipFile, EOFError, OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise AgentFileError(f"corrupt model file {model_file}: {type(exc).__name__}: {exc}") from None
-    saved = next((a for a, (key, module) in _ALGO_SIGNATURES.items()
-                  if key in data and (data.get("policy_class") or {}).get("__module__") == module), None)
+    saved = next(
+        (
+            a
+            for a, (key, module) in _ALGO_SIGNATURES.items()
+            if key in data and (data.get("policy_class") or {}).get("__module__") == module
+        ),
+        None,
+    )
     if saved != algo:
-        raise AgentFileError(f"model file {model_file} holds a {saved or 'unknown'} model, but its metadata.json says "
-                             f"algo {algo!r}; allowed: the algorithm the zip was saved by")
+        raise AgentFileError(
+            f"model file {model_file} holds a {saved or 'unknown'} model, but its metadata.json says "
+            f"algo {algo!r}; allowed: the algorithm the zip was saved by"
+        )
 
 
 def _read_pickled_normalizer(norm_file: Path):
@@ -789,8 +939,10 @@ def _read_pickled_normalizer(norm_file: Path):
     except Exception as exc:  # an unpickler raises whatever the pickled code raises
         raise AgentFileError(f"corrupt normalisation file {norm_file}: {type(exc).__name__}: {exc}") from None
     if not isinstance(normalizer, VecNormalize):
-        raise AgentFileError(f"normalisation file {norm_file} holds a {type(normalizer).__name__}, not the "
-                             "stable_baselines3 VecNormalize that VecNormalize.save writes")
+        raise AgentFileError(
+            f"normalisation file {norm_file} holds a {type(normalizer).__name__}, not the "
+            "stable_baselines3 VecNormalize that VecNormalize.save writes"
+        )
     return normalizer
 
 
@@ -810,13 +962,16 @@ def read_pickled(path) -> LoadedAgent:
     if normalizer is not None:
         shape = getattr(getattr(normalizer, "obs_rms", None), "mean", np.zeros(0)).shape
         if normalizer.norm_obs and shape != model.observation_space.shape:
-            raise AgentFileError(f"normalisation file {norm_file} normalises observations of shape {shape}, but the "
-                                 f"model takes {model.observation_space.shape}")
+            raise AgentFileError(
+                f"normalisation file {norm_file} normalises observations of shape {shape}, but the "
+                f"model takes {model.observation_space.shape}"
+            )
         normalizer.training = False
     return LoadedAgent(meta, model, normalizer)
 
 
 # --- convert and verify ----------------------------------------------------------------------------------
+
 
 def convert(path, inputs: int = 256) -> Path:
     """Write the safe files of the agent saved in SB3's files at ``path`` (which are unpickled: trusted agents
@@ -848,8 +1003,9 @@ def check_same(old: LoadedAgent, new: LoadedAgent, inputs: int = 256) -> None:
         assert sa[name].dtype == sb[name].dtype and torch.equal(sa[name], sb[name]), f"weights {name} differ"
     for space in ("observation_space", "action_space"):
         x, y = getattr(a, space), getattr(b, space)
-        assert (x.shape, x.dtype) == (y.shape, y.dtype) and np.array_equal(x.low, y.low) \
-            and np.array_equal(x.high, y.high), f"{space} differs: {x} != {y}"
+        assert (x.shape, x.dtype) == (y.shape, y.dtype) and np.array_equal(x.low, y.low) and np.array_equal(x.high, y.high), (
+            f"{space} differs: {x} != {y}"
+        )
     pa, pb = a._get_constructor_parameters(), b._get_constructor_parameters()
     for params in (pa, pb):
         for key in ("lr_schedule", "observation_space", "action_space"):
@@ -888,12 +1044,16 @@ def verify(path) -> LoadedAgent:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sarf_gym.rl.agent_files",
-                                     description="Convert saved agents from SB3's pickled files to the safe format, "
-                                                 "or check agents in the safe format.")
+    parser = argparse.ArgumentParser(
+        prog="python -m sarf_gym.rl.agent_files",
+        description="Convert saved agents from SB3's pickled files to the safe format, or check agents in the safe format.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    conv = sub.add_parser("convert", help="write the safe files beside SB3's model.zip and vecnormalize.pkl (which are "
-                                          "unpickled: only agents you trust), checked to act as SB3's")
+    conv = sub.add_parser(
+        "convert",
+        help="write the safe files beside SB3's model.zip and vecnormalize.pkl (which are "
+        "unpickled: only agents you trust), checked to act as SB3's",
+    )
     conv.add_argument("dirs", nargs="+", metavar="DIR", help="agent directories, or directories below which to find them")
     check = sub.add_parser("verify", help="load every agent below DIR from its safe files (manifest, checksums, content)")
     check.add_argument("dirs", nargs="+", metavar="DIR")

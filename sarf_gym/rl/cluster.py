@@ -44,8 +44,9 @@ def check_address(address: str) -> str:
     """``address`` if Ray can take it (see the module docstring), else a ValueError naming the forms."""
     if address in (LOCAL, "auto") or _HOST_PORT.fullmatch(address):
         return address
-    raise ValueError(f"invalid Ray address {address!r}: use 'auto', 'ray://host:port', 'host:port', "
-                     f"or no address for a local Ray instance")
+    raise ValueError(
+        f"invalid Ray address {address!r}: use 'auto', 'ray://host:port', 'host:port', or no address for a local Ray instance"
+    )
 
 
 def connect(address: str = LOCAL, num_cpus: int | None = None) -> bool:
@@ -97,8 +98,9 @@ def ray_runner(tasks, address: str = LOCAL, num_cpus: int | None = None):
         factories = ray.put(agent_factories([episode for episode, _ in tasks]))
         models = {path: ray.put(model_files(path)) for path in dict.fromkeys(e.model for e, _ in tasks if e.model)}
         remote = ray.remote(num_cpus=1, max_retries=2)(_run_remote)
-        pending = {remote.remote(episode, keep, models.get(episode.model), factories): i
-                   for i, (episode, keep) in enumerate(tasks)}
+        pending = {
+            remote.remote(episode, keep, models.get(episode.model), factories): i for i, (episode, keep) in enumerate(tasks)
+        }
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             yield pending.pop(done[0]), ray.get(done[0])

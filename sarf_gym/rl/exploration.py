@@ -50,8 +50,9 @@ class LogStdCeiling:
                 raise ValueError(f"log_std_ceiling's {key} must be a finite number, got {v!r} ({allowed})")
             numbers[key] = float(v)
         if numbers["end"] > numbers["start"]:
-            raise ValueError(f"log_std_ceiling's end ({numbers['end']}) is above its start ({numbers['start']}): "
-                             f"it must be {allowed}")
+            raise ValueError(
+                f"log_std_ceiling's end ({numbers['end']}) is above its start ({numbers['start']}): it must be {allowed}"
+            )
         return cls(**numbers)
 
     def at(self, fraction: float) -> float:
@@ -70,8 +71,7 @@ class LogStdCeilingCallback(BaseCallback):
     def _on_training_start(self) -> None:
         log_std = getattr(self.model.policy, "log_std", None)
         if not isinstance(log_std, th.nn.Parameter) or getattr(self.model.policy, "use_sde", False):
-            raise ValueError("log_std_ceiling needs a policy with one learned log_std per action (PPO's Gaussian "
-                             "without gSDE)")
+            raise ValueError("log_std_ceiling needs a policy with one learned log_std per action (PPO's Gaussian without gSDE)")
 
     def _on_rollout_start(self) -> None:
         ceiling = self.ceiling.at(self.model.num_timesteps / self.total_timesteps)

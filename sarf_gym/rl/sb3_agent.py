@@ -44,8 +44,16 @@ from sarf_gym.tasks.features import (
     velocity_memory_step,
 )
 
-__all__ = ["SB3Agent", "ALGOS", "deterministic_action", "mean_action_forward", "find_saved_agents", "load_metadata",
-           "use_one_torch_thread", "check_model_file"]
+__all__ = [
+    "SB3Agent",
+    "ALGOS",
+    "deterministic_action",
+    "mean_action_forward",
+    "find_saved_agents",
+    "load_metadata",
+    "use_one_torch_thread",
+    "check_model_file",
+]
 
 
 def use_one_torch_thread() -> None:
@@ -61,8 +69,11 @@ def use_one_torch_thread() -> None:
 def _load_arguments(path, env):
     """``(path, env)`` of ``load(path, env=...)``; the older ``load(env, path)`` order with a warning."""
     if hasattr(path, "unwrapped") and isinstance(env, (str, os.PathLike)):
-        warnings.warn("SB3Agent.load(env, path) is deprecated: use SB3Agent.load(path, env=env), SB3's order",
-                      DeprecationWarning, stacklevel=3)
+        warnings.warn(
+            "SB3Agent.load(env, path) is deprecated: use SB3Agent.load(path, env=env), SB3's order",
+            DeprecationWarning,
+            stacklevel=3,
+        )
         path, env = env, path
     if not isinstance(path, (str, os.PathLike)):
         raise ValueError(f"SB3Agent.load(path, env=...): path must be a directory (str or Path), got {path!r}")
@@ -78,9 +89,19 @@ class SB3Agent(Agent):
     callback does, with the live normalisation statistics).
     """
 
-    def __init__(self, env, model, *, normalizer=None, action_repeat: int = 1, residual: dict | None = None,
-                 label: str = "rl", metadata: dict | None = None, observation: dict | None = None,
-                 action_map: str | None = None):
+    def __init__(
+        self,
+        env,
+        model,
+        *,
+        normalizer=None,
+        action_repeat: int = 1,
+        residual: dict | None = None,
+        label: str = "rl",
+        metadata: dict | None = None,
+        observation: dict | None = None,
+        action_map: str | None = None,
+    ):
         super().__init__(env)
         self.model = model
         self.normalizer = normalizer
@@ -128,20 +149,32 @@ class SB3Agent(Agent):
         runs any code they hold (a UserWarning names the file). Only for files you trust."""
         path, env = _load_arguments(path, env)
         if trust_pickle and agent_files.has_pickled_files(path):
-            warnings.warn(f"{path / agent_files.MODEL_ZIP}: loading SB3's pickled files (trust_pickle=True), which runs "
-                          f"any code they hold; convert the agent once: {agent_files.CONVERT_COMMAND} {path}",
-                          UserWarning, stacklevel=2)
+            warnings.warn(
+                f"{path / agent_files.MODEL_ZIP}: loading SB3's pickled files (trust_pickle=True), which runs "
+                f"any code they hold; convert the agent once: {agent_files.CONVERT_COMMAND} {path}",
+                UserWarning,
+                stacklevel=2,
+            )
             meta, model, normalizer = agent_files.read_pickled(path)
             source = path / agent_files.MODEL_ZIP
         else:
             meta, model, normalizer = agent_files.load(path)
             source = path / agent_files.POLICY
         if model.action_space.shape != env.action_space.shape:
-            raise ValueError(f"{source}: the saved agent acts in shape {model.action_space.shape}; "
-                             f"ScaraRRP-v0 takes {env.action_space.shape}")
-        return cls(env, model, normalizer=normalizer, action_repeat=meta["action_repeat"],
-                   residual=meta.get("residual"), label=meta["label"], metadata=meta,
-                   observation=meta.get("observation"), action_map=meta.get("action_map"))
+            raise ValueError(
+                f"{source}: the saved agent acts in shape {model.action_space.shape}; ScaraRRP-v0 takes {env.action_space.shape}"
+            )
+        return cls(
+            env,
+            model,
+            normalizer=normalizer,
+            action_repeat=meta["action_repeat"],
+            residual=meta.get("residual"),
+            label=meta["label"],
+            metadata=meta,
+            observation=meta.get("observation"),
+            action_map=meta.get("action_map"),
+        )
 
     #: What the arms of a batch share (:meth:`~sarf_gym.agents.base.Agent.predict` copies the agent per arm):
     #: the policy and the frozen normalisation, which evaluation only reads; the rest is each arm's own state.
@@ -191,9 +224,15 @@ class SB3Agent(Agent):
         previous_velocity = None
         if spec["observe_velocity_change"]:  # the change since the previous decision, as the batched env saw it
             previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
-        return tracking_features(obs, self._previous if spec["observe_previous_action"] else None,
-                                 spec["feature_scales"], integral, spec["invariant_positions"],
-                                 spec["scheduled_errors"], previous_velocity)
+        return tracking_features(
+            obs,
+            self._previous if spec["observe_previous_action"] else None,
+            spec["feature_scales"],
+            integral,
+            spec["invariant_positions"],
+            spec["scheduled_errors"],
+            previous_velocity,
+        )
 
     def act(self, obs, info) -> np.ndarray:
         split_observation(obs)  # shape and finiteness
@@ -234,6 +273,7 @@ def frozen_normalization(normalizer):
 
     def normalize(obs):
         return np.minimum(np.maximum((obs - mean) / std, -bound), bound).astype(np.float32)
+
     return normalize
 
 
@@ -263,6 +303,7 @@ def mean_action_forward(policy):
             # subclass's returns both nets' features when they are not shared)
             features = BasePolicy.extract_features(policy, obs, policy.pi_features_extractor)
             return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
         return forward
     if isinstance(policy, SACPolicy) and not policy.actor.use_sde:
         actor = policy.actor
@@ -272,6 +313,7 @@ def mean_action_forward(policy):
 
         def forward(obs):
             return th.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
+
         return forward
     if isinstance(policy, TD3Policy) and isinstance(policy.actor.mu, th.nn.Sequential):
         mlp = _plain_mlp(policy, policy.actor.features_extractor, list(policy.actor.mu))
@@ -308,6 +350,7 @@ def _plain_mlp(policy, extractor, layers):
         for step in steps:
             x = linear(x, *step) if type(step) is tuple else step(x)
         return x
+
     return forward
 
 
@@ -348,8 +391,10 @@ def _observation_spec(observation: dict | None, residual) -> dict:
         if spec[option] and not spec["tracking_features"]:
             raise ValueError(f"a trained agent's {option} needs its tracking_features")
     if residual and spec["observe_previous_action"]:
-        raise ValueError("a residual agent cannot observe its previous action: the env sees the base's plus the "
-                         "residual's, which the residual cannot reproduce at evaluation")
+        raise ValueError(
+            "a residual agent cannot observe its previous action: the env sees the base's plus the "
+            "residual's, which the residual cannot reproduce at evaluation"
+        )
     return spec
 
 

@@ -69,8 +69,9 @@ class PolicySmoothness:
         if isinstance(config, cls):
             return config
         if not isinstance(config, dict):
-            raise ValueError(f"policy_smoothness must be a mapping of {[f.name for f in dataclasses.fields(cls)]}, "
-                             f"got {config!r}")
+            raise ValueError(
+                f"policy_smoothness must be a mapping of {[f.name for f in dataclasses.fields(cls)]}, got {config!r}"
+            )
         allowed = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(config) - set(allowed))
         if unknown:
@@ -88,7 +89,7 @@ def consecutive_steps(episode_starts: np.ndarray, length: int) -> tuple[np.ndarr
     first = np.arange(n_envs)[:, None] * n_steps + np.arange(runs)[None, :]
     same_episode = np.ones((n_envs, runs), dtype=bool)
     for offset in range(1, length):
-        same_episode &= episode_starts[offset:offset + runs, :].T == 0
+        same_episode &= episode_starts[offset : offset + runs, :].T == 0
     first = first[same_episode]
     return tuple(first + offset for offset in range(length))
 
@@ -98,8 +99,15 @@ def temporal_pairs(episode_starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return consecutive_steps(episode_starts, 2)
 
 
-def smoothness_loss(mean_action, observations, anchor, next_observations, settings: PolicySmoothness,
-                    generator: th.Generator | None = None, after_next_observations=None) -> th.Tensor:
+def smoothness_loss(
+    mean_action,
+    observations,
+    anchor,
+    next_observations,
+    settings: PolicySmoothness,
+    generator: th.Generator | None = None,
+    after_next_observations=None,
+) -> th.Tensor:
     """The phase's loss on one minibatch: ``mean_action`` maps observations to the policy's mean action,
     ``anchor`` is ``mu_0(observations)``; the temporal term is left out when ``next_observations`` is None,
     the curvature term when ``after_next_observations`` (the observations after those) is."""
@@ -113,7 +121,7 @@ def smoothness_loss(mean_action, observations, anchor, next_observations, settin
         loss = loss + settings.temporal * ((mu - mu_next) ** 2).mean()
     if curvature and mu_next is not None:
         second_difference = mu - 2.0 * mu_next + mean_action(after_next_observations)
-        loss = loss + settings.curvature * (second_difference ** 2).mean()
+        loss = loss + settings.curvature * (second_difference**2).mean()
     if settings.spatial > 0:
         noise = th.randn(observations.shape, generator=generator, dtype=observations.dtype) * settings.sigma
         loss = loss + settings.spatial * ((mu - mean_action(observations + noise)) ** 2).mean()
@@ -129,8 +137,10 @@ class SmoothPPO(PPO):
         self.policy_smoothness = PolicySmoothness.from_config(policy_smoothness or {})
         super().__init__(*args, **kwargs)
         if not isinstance(self.observation_space, spaces.Box):
-            raise ValueError(f"SmoothPPO takes a Box observation space (its phase perturbs and pairs flat "
-                             f"observations), got {self.observation_space}")
+            raise ValueError(
+                f"SmoothPPO takes a Box observation space (its phase perturbs and pairs flat "
+                f"observations), got {self.observation_space}"
+            )
 
     def _excluded_save_params(self) -> list[str]:
         # the zip stays a plain PPO zip: nothing of ours is pickled into it
@@ -158,11 +168,12 @@ class SmoothPPO(PPO):
         for _ in range(settings.epochs):
             order = np.random.permutation(len(runs[0]))  # SB3 seeds numpy's global generator with the run's seed
             for start in range(0, len(order), self.batch_size):
-                batch = [th.as_tensor(steps[order[start:start + self.batch_size]]) for steps in runs]
+                batch = [th.as_tensor(steps[order[start : start + self.batch_size]]) for steps in runs]
                 i, j = batch[0], batch[1]
                 after_next = observations[batch[2]] if len(batch) == 3 else None
-                loss = smoothness_loss(self._mean_action, observations[i], anchor[i], observations[j], settings,
-                                       after_next_observations=after_next)
+                loss = smoothness_loss(
+                    self._mean_action, observations[i], anchor[i], observations[j], settings, after_next_observations=after_next
+                )
                 optimizer.zero_grad(set_to_none=True)  # so what the mean does not depend on gets no step at all
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)

@@ -74,8 +74,22 @@ from sarf_gym.rl.cluster import LOCAL, address_argument, connect
 from sarf_gym.rl.sb3_agent import ALGOS
 from sarf_gym.tasks.scenarios import SCENARIOS
 
-__all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "record_tuning", "Variant",
-           "parse_variant", "grid_trials", "SweepSpec", "check_sweep", "run_sweep", "run_trial", "sweep_name", "main"]
+__all__ = [
+    "SEARCH_SPACES",
+    "searched_values",
+    "yaml_point",
+    "tuning_entry",
+    "record_tuning",
+    "Variant",
+    "parse_variant",
+    "grid_trials",
+    "SweepSpec",
+    "check_sweep",
+    "run_sweep",
+    "run_trial",
+    "sweep_name",
+    "main",
+]
 
 #: The hyperparameters a search draws, per algorithm (names of rl-baselines3-zoo; ranges around its
 #: defaults and ours): ``(kind, arguments)`` with kind a ``ray.tune`` sampler. TD3's exploration noise
@@ -83,14 +97,26 @@ __all__ = ["SEARCH_SPACES", "searched_values", "yaml_point", "tuning_entry", "re
 #: searched, and its network size (SB3's TD3 default is [400, 300]; the tracking YAMLs use [64, 64]):
 #: TD3 failed where SAC, same formulation and budget, tracked (docs/tried.md#tried-tuning).
 SEARCH_SPACES = {
-    "ppo": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
-            "clip_range": ("choice", ([0.1, 0.2, 0.3],)), "n_epochs": ("choice", ([5, 10, 20],))},
-    "sac": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
-            "tau": ("choice", ([0.005, 0.01, 0.02],)), "batch_size": ("choice", ([64, 128, 256],))},
-    "td3": {"learning_rate": ("loguniform", (1e-5, 1e-3)), "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
-            "tau": ("choice", ([0.005, 0.01, 0.02],)), "noise_std": ("choice", ([0.05, 0.1, 0.2, 0.3],)),
-            "target_policy_noise": ("choice", ([0.05, 0.1, 0.2],)),
-            "policy_kwargs": ("choice", (["dict(net_arch=[64, 64])", "dict(net_arch=[256, 256])"],))},
+    "ppo": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+        "clip_range": ("choice", ([0.1, 0.2, 0.3],)),
+        "n_epochs": ("choice", ([5, 10, 20],)),
+    },
+    "sac": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+        "tau": ("choice", ([0.005, 0.01, 0.02],)),
+        "batch_size": ("choice", ([64, 128, 256],)),
+    },
+    "td3": {
+        "learning_rate": ("loguniform", (1e-5, 1e-3)),
+        "gamma": ("choice", ([0.95, 0.98, 0.99, 0.995],)),
+        "tau": ("choice", ([0.005, 0.01, 0.02],)),
+        "noise_std": ("choice", ([0.05, 0.1, 0.2, 0.3],)),
+        "target_policy_noise": ("choice", ([0.05, 0.1, 0.2],)),
+        "policy_kwargs": ("choice", (["dict(net_arch=[64, 64])", "dict(net_arch=[256, 256])"],)),
+    },
 }
 #: Values of searched hyperparameters a YAML may leave out, where :func:`sarf_gym.rl.training.train` (not
 #: the algorithm's constructor) supplies the default.
@@ -105,8 +131,7 @@ def _boolean(text: str) -> bool:
 
 #: Training options a grid label may set (keyword arguments of :func:`sarf_gym.rl.training.train`), each read
 #: from its text here and its value checked by :func:`check_sweep` (:data:`OPTION_CHECKS`).
-VARIANT_OPTIONS = {"timesteps": int, "batched": _boolean, "residual": str, "residual_scale": float, "eval_freq": int,
-                   "yaml": str}
+VARIANT_OPTIONS = {"timesteps": int, "batched": _boolean, "residual": str, "residual_scale": float, "eval_freq": int, "yaml": str}
 FINAL = "agent"  # the directory of a trial's last checkpoint that holds its saved agent
 TRIAL_KEYS = ("kind", "algo", "seed", "scenario", "label", "options")  # of every trial's config (_trial_config)
 #: sarf-sweep's own files in a sweep's Tune directory: a subdirectory, because Tune copies every top-level
@@ -159,9 +184,16 @@ def parse_hyperparams(items) -> dict:
 
 def grid_trials(algos, seeds, scenarios, variants) -> list[dict]:
     """One trial per algorithm x seed x scenario x label, in that nesting order."""
-    return [{"algo": algo, "seed": int(seed), "scenario": scenario, "label": variant.label.format(algo=algo),
-             "options": dict(variant.options)}
-            for algo, variant, scenario, seed in itertools.product(algos, variants, scenarios, seeds)]
+    return [
+        {
+            "algo": algo,
+            "seed": int(seed),
+            "scenario": scenario,
+            "label": variant.label.format(algo=algo),
+            "options": dict(variant.options),
+        }
+        for algo, variant, scenario, seed in itertools.product(algos, variants, scenarios, seeds)
+    ]
 
 
 @dataclass
@@ -179,8 +211,11 @@ class SweepSpec:
     def timesteps(self, trial: dict) -> int:
         from sarf_gym.rl.training import load_hyperparams
 
-        return int(trial["options"].get("timesteps") or self.hyperparams.get("n_timesteps")
-                   or load_hyperparams(trial["options"].get("yaml") or trial["algo"])["n_timesteps"])
+        return int(
+            trial["options"].get("timesteps")
+            or self.hyperparams.get("n_timesteps")
+            or load_hyperparams(trial["options"].get("yaml") or trial["algo"])["n_timesteps"]
+        )
 
     def budget(self) -> dict:
         """Trials and agent steps per algorithm (a search: ``num_samples`` trials of its one template)."""
@@ -211,8 +246,10 @@ def searched_values(algo: str, hp: dict) -> dict:
     if algo not in SEARCH_SPACES:
         raise ValueError(f"unknown algo {algo!r}; known: {list(SEARCH_SPACES)}")
     defaults = {name: p.default for name, p in inspect.signature(algo_class(algo)).parameters.items()}
-    return {name: hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
-            for name in SEARCH_SPACES[algo]}
+    return {
+        name: hp.get(name, TRAINING_DEFAULTS.get(name, defaults.get(name, inspect.Parameter.empty)))
+        for name in SEARCH_SPACES[algo]
+    }
 
 
 def yaml_point(algo: str, yaml: str | None = None) -> dict:
@@ -224,13 +261,14 @@ def yaml_point(algo: str, yaml: str | None = None) -> dict:
     point = searched_values(algo, load_hyperparams(yaml or algo))
     for name, (kind, args) in SEARCH_SPACES[algo].items():
         value = point[name]
-        inside = value in args[0] if kind == "choice" else (
-            isinstance(value, (int, float)) and args[0] <= value <= args[1])
+        inside = value in args[0] if kind == "choice" else (isinstance(value, (int, float)) and args[0] <= value <= args[1])
         if not inside:
             shown = Path(yaml or algo).name
             shown = shown if shown.endswith((".yml", ".yaml")) else f"{shown}.yml"
-            raise ValueError(f"{shown} trains {algo} with {name}={value!r}, outside the search space "
-                             f"{kind}{args}: widen SEARCH_SPACES[{algo!r}] or leave out --evaluate-yaml")
+            raise ValueError(
+                f"{shown} trains {algo} with {name}={value!r}, outside the search space "
+                f"{kind}{args}: widen SEARCH_SPACES[{algo!r}] or leave out --evaluate-yaml"
+            )
     return point
 
 
@@ -244,13 +282,17 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str, searched_yaml: st
 
     algo = meta["algo"]
     if summary.get("kind") != "search" or algo not in summary["budget"]:
-        raise ValueError(f"{summary_path} is not a search of {algo} (kind {summary.get('kind')!r}, "
-                         f"algorithms {sorted(summary.get('budget', {}))})")
+        raise ValueError(
+            f"{summary_path} is not a search of {algo} (kind {summary.get('kind')!r}, "
+            f"algorithms {sorted(summary.get('budget', {}))})"
+        )
     yaml = yaml_label(summary["trials"][0]["options"].get("yaml") or algo)
     if yaml != (searched_yaml or yaml_label(meta["hyperparameters_file"])):
-        raise ValueError(f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
-                         f"trained {meta['hyperparameters_file']}" + ("" if searched_yaml is None else
-                                                                      f" (declared a variant of {searched_yaml}.yml)"))
+        raise ValueError(
+            f"{summary_path} searched {yaml}.yml; the agent {meta['label']} seed {meta['seed']} "
+            f"trained {meta['hyperparameters_file']}"
+            + ("" if searched_yaml is None else f" (declared a variant of {searched_yaml}.yml)")
+        )
     budget, best = summary["budget"][algo], summary["best"]
     if best is None:
         raise ValueError(f"{summary_path}: no trial of the search finished")
@@ -260,12 +302,20 @@ def tuning_entry(summary: dict, meta: dict, summary_path: str, searched_yaml: st
     per_trial = budget["agent_steps"] // budget["trials"]
     # a search stopped early (its summary lists its unfinished trials as errors) counts what it trained
     variant = {} if searched_yaml is None else {"searched_yaml": f"{searched_yaml}.yml"}
-    return {"sweep": summary["name"], "summary": summary_path, **variant, "objective": summary["objective"],
-            "searched": list(summary["search_space"]), "trials": len(done), "trials_planned": budget["trials"],
-            "agent_steps_per_trial": per_trial, "agent_steps_total": len(done) * per_trial,
-            "best_trial_objective": best["objective"],
-            "this_config_trial_objective": same[0]["objective"] if same else None,
-            "config_is_search_best": values == best["search"]}
+    return {
+        "sweep": summary["name"],
+        "summary": summary_path,
+        **variant,
+        "objective": summary["objective"],
+        "searched": list(summary["search_space"]),
+        "trials": len(done),
+        "trials_planned": budget["trials"],
+        "agent_steps_per_trial": per_trial,
+        "agent_steps_total": len(done) * per_trial,
+        "best_trial_objective": best["objective"],
+        "this_config_trial_objective": same[0]["objective"] if same else None,
+        "config_is_search_best": values == best["search"],
+    }
 
 
 def record_tuning(summary_file: Path, labels: list[Path], searched_yaml: str | None = None) -> list[Path]:
@@ -321,29 +371,50 @@ def run_trial(config: dict) -> None:
             return
         sampled = config.get("search") or {}
         hyperparams = {**config["hyperparams"], **sampled}
-        extra = {"sweep": {**config["sweep"], "trial_id": trial_id, "overrides": hyperparams},
-                 "git_commit": training.git_commit(_code_root())}
+        extra = {
+            "sweep": {**config["sweep"], "trial_id": trial_id, "overrides": hyperparams},
+            "git_commit": training.git_commit(_code_root()),
+        }
 
         def report_checkpoint(model):
             with tempfile.TemporaryDirectory() as tmp:
                 training.save_checkpoint(Path(tmp), model)
-                tune.report({"objective": float("inf"), "timesteps": int(model.num_timesteps), "final": False},
-                            checkpoint=tune.Checkpoint.from_directory(tmp))
+                tune.report(
+                    {"objective": float("inf"), "timesteps": int(model.num_timesteps), "final": False},
+                    checkpoint=tune.Checkpoint.from_directory(tmp),
+                )
 
         with tempfile.TemporaryDirectory() as models:
             options = config["options"]
             saved = training.train(
-                config["algo"], config["scenario"], config["seed"], options.get("timesteps"),
-                options.get("residual"), options.get("residual_scale", 0.2), Path(models),
-                options.get("eval_freq", config["eval_freq"]), progress_bar=False, batched=options.get("batched", False),
-                label=label, root=_logs_root(config["root"]), hyperparams=options.get("yaml"),
+                config["algo"],
+                config["scenario"],
+                config["seed"],
+                options.get("timesteps"),
+                options.get("residual"),
+                options.get("residual_scale", 0.2),
+                Path(models),
+                options.get("eval_freq", config["eval_freq"]),
+                progress_bar=False,
+                batched=options.get("batched", False),
+                label=label,
+                root=_logs_root(config["root"]),
+                hyperparams=options.get("yaml"),
                 hyperparam_overrides=hyperparams,
-                checkpoint_freq=config["checkpoint_freq"], on_checkpoint=report_checkpoint, resume_from=resume,
-                extra_metadata=extra)
+                checkpoint_freq=config["checkpoint_freq"],
+                on_checkpoint=report_checkpoint,
+                resume_from=resume,
+                extra_metadata=extra,
+            )
             meta = json.loads((saved / "metadata.json").read_text())
-            result = {"objective": _final_score(saved, config["scenario"]), "timesteps": meta["timesteps"],
-                      "final": True, "label": label, "wall_time_s": meta["wall_time_s"],
-                      "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0)}
+            result = {
+                "objective": _final_score(saved, config["scenario"]),
+                "timesteps": meta["timesteps"],
+                "final": True,
+                "label": label,
+                "wall_time_s": meta["wall_time_s"],
+                "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
+            }
             with tempfile.TemporaryDirectory() as final:
                 shutil.copytree(saved, Path(final) / FINAL)
                 (Path(final) / "result.json").write_text(json.dumps(result) + "\n")
@@ -370,8 +441,9 @@ def _search_space(algo: str) -> dict:
     return {name: getattr(tune, kind)(*args) for name, (kind, args) in SEARCH_SPACES[algo].items()}
 
 
-def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq: int, max_failures: int,
-                max_concurrent: int | None):
+def _make_tuner(
+    spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq: int, max_failures: int, max_concurrent: int | None
+):
     from ray import tune
 
     trainable = tune.with_resources(run_trial, {"cpu": 1})
@@ -379,16 +451,22 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
     if tune.Tuner.can_restore(str(path)):
         pinned = _unpin_tune_state(path)
         _check_tune_state(path)
-        print(f"resuming sweep {name} from {path}" + (" (Tune's state as pinned at its last save)" if pinned else ""),
-              file=sys.stderr)
+        print(
+            f"resuming sweep {name} from {path}" + (" (Tune's state as pinned at its last save)" if pinned else ""),
+            file=sys.stderr,
+        )
         # no param_space: were Tune still to fall back to a new experiment, it would rerun every trial from
         # scratch; without one that fallback runs an empty config, which _trial_config and _check_results refuse
         return tune.Tuner.restore(str(path), trainable=trainable, resume_errored=True)
     budget = spec.budget()
-    common = {"kind": spec.kind, "hyperparams": spec.hyperparams, "checkpoint_freq": spec.checkpoint_freq,
-              "eval_freq": eval_freq, "root": str(root),
-              "sweep": {"name": name, "kind": spec.kind, "budget": budget,
-                        "objective": OBJECTIVE if spec.kind == "search" else None}}
+    common = {
+        "kind": spec.kind,
+        "hyperparams": spec.hyperparams,
+        "checkpoint_freq": spec.checkpoint_freq,
+        "eval_freq": eval_freq,
+        "root": str(root),
+        "sweep": {"name": name, "kind": spec.kind, "budget": budget, "objective": OBJECTIVE if spec.kind == "search" else None},
+    }
     if spec.kind == "grid":
         param_space = {**common, "trial": tune.grid_search(spec.trials)}
         search_alg = None
@@ -400,14 +478,21 @@ def _make_tuner(spec: SweepSpec, name: str, storage: Path, root: Path, eval_freq
 
         points = [{f"search/{name}": value for name, value in point.items()} for point in spec.points_to_evaluate]
         param_space["sweep"]["points_to_evaluate"] = spec.points_to_evaluate
-        search_alg = OptunaSearch(metric="objective", mode="min", seed=spec.search_seed,
-                                  points_to_evaluate=points or None)
+        search_alg = OptunaSearch(metric="objective", mode="min", seed=spec.search_seed, points_to_evaluate=points or None)
     run_config = tune.RunConfig(
-        name=name, storage_path=str(storage), verbose=1,
+        name=name,
+        storage_path=str(storage),
+        verbose=1,
         failure_config=tune.FailureConfig(max_failures=max_failures),
-        checkpoint_config=tune.CheckpointConfig(num_to_keep=2), callbacks=[_tune_state_pin()])
-    tune_config = tune.TuneConfig(num_samples=spec.num_samples if spec.kind == "search" else 1, search_alg=search_alg,
-                                  max_concurrent_trials=max_concurrent, trial_dirname_creator=_trial_dirname)
+        checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
+        callbacks=[_tune_state_pin()],
+    )
+    tune_config = tune.TuneConfig(
+        num_samples=spec.num_samples if spec.kind == "search" else 1,
+        search_alg=search_alg,
+        max_concurrent_trials=max_concurrent,
+        trial_dirname_creator=_trial_dirname,
+    )
     return tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config)
 
 
@@ -419,9 +504,11 @@ def _trial_config(config: dict) -> dict:
     missing = [key for key in TRIAL_KEYS if key not in merged]
     if missing:
         shown = sorted(key for key in config if not key.startswith("__"))
-        raise ValueError(f"trial config with keys {shown} lacks {missing} (a sweep trial has {list(TRIAL_KEYS)}): "
-                         "Ray Tune did not restore the sweep's trials; look for 'Failed to restore the run state' "
-                         "in the driver's log")
+        raise ValueError(
+            f"trial config with keys {shown} lacks {missing} (a sweep trial has {list(TRIAL_KEYS)}): "
+            "Ray Tune did not restore the sweep's trials; look for 'Failed to restore the run state' "
+            "in the driver's log"
+        )
     return merged
 
 
@@ -435,11 +522,14 @@ def _check_results(spec: SweepSpec, configs: list[dict], path: Path) -> None:
     else:
         (template,) = spec.trials
         ok = len(configs) == spec.num_samples and all(
-            all(config[key] == value for key, value in template.items()) for config in configs)
+            all(config[key] == value for key, value in template.items()) for config in configs
+        )
     if not ok:
-        raise RuntimeError(f"Ray Tune returned {len(configs)} trial(s) from {path} that are not the sweep's "
-                           f"{spec.kind} of {spec.num_samples if spec.kind == 'search' else len(spec.trials)} trial(s); "
-                           "look for 'Failed to restore the run state' in the driver's log")
+        raise RuntimeError(
+            f"Ray Tune returned {len(configs)} trial(s) from {path} that are not the sweep's "
+            f"{spec.kind} of {spec.num_samples if spec.kind == 'search' else len(spec.trials)} trial(s); "
+            "look for 'Failed to restore the run state' in the driver's log"
+        )
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -456,8 +546,10 @@ def _claim_record(path: Path, spec: SweepSpec) -> tuple[Path, str]:
     existing = record if record.is_file() or not legacy.is_file() else legacy
     text = json.dumps(asdict(spec), sort_keys=True, indent=1, default=str) + "\n"
     if existing.is_file() and existing.read_text() != text:
-        raise ValueError(f"sweep {path.name!r} in {path.parent} was started with other trials ({existing}); "
-                         "rerun its own command to resume it, or choose another --name")
+        raise ValueError(
+            f"sweep {path.name!r} in {path.parent} was started with other trials ({existing}); "
+            "rerun its own command to resume it, or choose another --name"
+        )
     return record, text
 
 
@@ -474,7 +566,7 @@ def _session_files(directory: Path) -> list[Path]:
     states = sorted(directory.glob("experiment_state-*.json"))
     if not states:
         return []
-    session = states[-1].name[len("experiment_state-"):-len(".json")]
+    session = states[-1].name[len("experiment_state-") : -len(".json")]
     return sorted(p for p in directory.iterdir() if p.is_file() and p.name.endswith((f"-{session}.json", f"-{session}.pkl")))
 
 
@@ -513,8 +605,10 @@ def _check_tune_state(path: Path) -> None:
 
     files = _session_files(path)
     if not files:
-        raise ValueError(f"sweep state in {path} has no experiment_state-*.json: Tune cannot restore it; "
-                         "remove the directory to start the sweep again, or choose another --name")
+        raise ValueError(
+            f"sweep state in {path} has no experiment_state-*.json: Tune cannot restore it; "
+            "remove the directory to start the sweep again, or choose another --name"
+        )
     for file in files:
         try:
             if file.name.startswith("experiment_state-"):
@@ -523,10 +617,12 @@ def _check_tune_state(path: Path) -> None:
             else:
                 ray.cloudpickle.loads(file.read_bytes())
         except Exception as exc:  # whatever Tune would fail on, named with its file
-            raise ValueError(f"sweep state file {file} does not load ({type(exc).__name__}: {exc}): the driver was "
-                             f"probably killed while Ray Tune was writing it (a sweep started before sarf-sweep "
-                             f"pinned Tune's state in {STATE_DIR}/{PIN} has no copy to restore it from); "
-                             "remove the directory to start the sweep again, or choose another --name") from None
+            raise ValueError(
+                f"sweep state file {file} does not load ({type(exc).__name__}: {exc}): the driver was "
+                f"probably killed while Ray Tune was writing it (a sweep started before sarf-sweep "
+                f"pinned Tune's state in {STATE_DIR}/{PIN} has no copy to restore it from); "
+                "remove the directory to start the sweep again, or choose another --name"
+            ) from None
 
 
 def _tune_state_pin():
@@ -561,9 +657,14 @@ def _tune_state_pin():
 
 
 #: The value checks of the label options (:data:`VARIANT_OPTIONS`), as :func:`sarf_gym.rl.training.train` takes them.
-OPTION_CHECKS = {"timesteps": lambda v: integer("timesteps", v, 1), "eval_freq": lambda v: integer("eval_freq", v, 1),
-                 "batched": lambda v: flag("batched", v), "residual_scale": lambda v: positive("residual_scale", v),
-                 "residual": lambda v: choice("residual", v, _agent_names()), "yaml": lambda v: _yaml_name(v)}
+OPTION_CHECKS = {
+    "timesteps": lambda v: integer("timesteps", v, 1),
+    "eval_freq": lambda v: integer("eval_freq", v, 1),
+    "batched": lambda v: flag("batched", v),
+    "residual_scale": lambda v: positive("residual_scale", v),
+    "residual": lambda v: choice("residual", v, _agent_names()),
+    "yaml": lambda v: _yaml_name(v),
+}
 
 
 def _agent_names() -> list[str]:
@@ -578,8 +679,17 @@ def _yaml_name(value) -> str:
     return value
 
 
-def check_sweep(spec: SweepSpec, *, out: Path, storage: Path, name: str | None = None, cpus: int | None = None,
-                max_failures: int = 2, max_concurrent: int | None = None, eval_freq: int = 5000) -> str:
+def check_sweep(
+    spec: SweepSpec,
+    *,
+    out: Path,
+    storage: Path,
+    name: str | None = None,
+    cpus: int | None = None,
+    max_failures: int = 2,
+    max_concurrent: int | None = None,
+    eval_freq: int = 5000,
+) -> str:
     """Everything :func:`run_sweep` would refuse, as a ValueError naming the value and what is allowed, before
     any file is written or Ray is contacted; returns the sweep's name. Checked: the counts (``max_failures``
     is Ray Tune's: -1 retries without end; ``checkpoint_freq`` 0 makes no checkpoint before the last), the
@@ -621,13 +731,17 @@ def _check_trials(spec: SweepSpec, out: Path) -> None:
         integer("seed", trial["seed"], 0)
         key = (trial["algo"], trial["label"], trial["scenario"], trial["seed"])
         if key in seen:
-            raise ValueError(f"the sweep has the trial {trial['algo']} {trial['label']!r} on {trial['scenario']}, "
-                             f"seed {trial['seed']}, more than once: each saves into the same directory")
+            raise ValueError(
+                f"the sweep has the trial {trial['algo']} {trial['label']!r} on {trial['scenario']}, "
+                f"seed {trial['seed']}, more than once: each saves into the same directory"
+            )
         seen.add(key)
         other = algo_of.setdefault(trial["label"], trial["algo"])
         if other != trial["algo"]:
-            raise ValueError(f"label {trial['label']!r} would hold {other} and {trial['algo']} agents; a label groups "
-                             "the seeds of one algorithm (put {algo} in it)")
+            raise ValueError(
+                f"label {trial['label']!r} would hold {other} and {trial['algo']} agents; a label groups "
+                "the seeds of one algorithm (put {algo} in it)"
+            )
         training = json.dumps([trial["algo"], trial["label"], trial["scenario"], trial["options"]], sort_keys=True)
         if training not in trainings:
             trainings.add(training)
@@ -646,9 +760,19 @@ def _check_training(trial: dict, hyperparams: dict, out: Path) -> None:
     try:
         for key, value in options.items():
             OPTION_CHECKS[key](value)
-        training.check_training(trial["algo"], trial["scenario"], options.get("timesteps"), options.get("residual"),
-                                options.get("residual_scale", 0.2), out, options.get("batched", False), trial["label"],
-                                out, options.get("yaml"), hyperparams)
+        training.check_training(
+            trial["algo"],
+            trial["scenario"],
+            options.get("timesteps"),
+            options.get("residual"),
+            options.get("residual_scale", 0.2),
+            out,
+            options.get("batched", False),
+            trial["label"],
+            out,
+            options.get("yaml"),
+            hyperparams,
+        )
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
 
@@ -663,15 +787,34 @@ def _install(src: Path, dest: Path) -> None:
     os.replace(staging, dest)
 
 
-def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: str | None = None,
-              address: str = LOCAL, cpus: int | None = None, max_failures: int = 2, max_concurrent: int | None = None,
-              eval_freq: int = 5000, command: str = "sarf-sweep") -> dict:
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    root: Path,
+    out: Path,
+    storage: Path,
+    name: str | None = None,
+    address: str = LOCAL,
+    cpus: int | None = None,
+    max_failures: int = 2,
+    max_concurrent: int | None = None,
+    eval_freq: int = 5000,
+    command: str = "sarf-sweep",
+) -> dict:
     """Run (or resume) the sweep; install every finished trial's agent under ``out`` and write
     ``out/sweeps/{name}.json``. Returns that summary."""
     from sarf_gym.rl import training
 
-    name = check_sweep(spec, out=out, storage=storage, name=name, cpus=cpus, max_failures=max_failures,
-                       max_concurrent=max_concurrent, eval_freq=eval_freq)
+    name = check_sweep(
+        spec,
+        out=out,
+        storage=storage,
+        name=name,
+        cpus=cpus,
+        max_failures=max_failures,
+        max_concurrent=max_concurrent,
+        eval_freq=eval_freq,
+    )
     _claim(storage / name, spec)
     commit = training.git_commit(root)
     started = connect(address, cpus)
@@ -689,8 +832,14 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
     _check_results(spec, configs, storage / name)
     trials, errors = [], []
     for result, config in zip(results, configs):
-        entry = {"algo": config["algo"], "scenario": config["scenario"], "seed": config["seed"],
-                 "options": config["options"], "search": config.get("search"), "path": str(result.path)}
+        entry = {
+            "algo": config["algo"],
+            "scenario": config["scenario"],
+            "seed": config["seed"],
+            "options": config["options"],
+            "search": config.get("search"),
+            "path": str(result.path),
+        }
         if result.error is not None or not (result.metrics or {}).get("final"):
             errors.append(f"{result.path}: {result.error}")
             trials.append({**entry, "status": "error", "error": str(result.error)})
@@ -699,16 +848,32 @@ def run_sweep(spec: SweepSpec, *, root: Path, out: Path, storage: Path, name: st
             meta = json.loads((Path(ckpt) / FINAL / "metadata.json").read_text())
             dest = out / meta["label"] / meta["scenario"] / f"seed{meta['seed']}"
             _install(Path(ckpt) / FINAL, dest)
-        trials.append({**entry, "status": "done", "label": meta["label"], "model": str(dest),
-                       "objective": result.metrics["objective"], "timesteps": meta["timesteps"],
-                       "wall_time_s": meta["wall_time_s"],
-                       "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0)})
-    summary = {"name": name, "kind": spec.kind, "command": command, "git_commit": commit,
-               "storage": str(storage / name), "objective": OBJECTIVE if spec.kind == "search" else None,
-               "search_space": SEARCH_SPACES[spec.trials[0]["algo"]] if spec.kind == "search" else None,
-               "hyperparams": spec.hyperparams, "points_to_evaluate": spec.points_to_evaluate,
-               "budget": spec.budget(), "driver_wall_time_s": round(wall, 1),
-               "trials": trials}
+        trials.append(
+            {
+                **entry,
+                "status": "done",
+                "label": meta["label"],
+                "model": str(dest),
+                "objective": result.metrics["objective"],
+                "timesteps": meta["timesteps"],
+                "wall_time_s": meta["wall_time_s"],
+                "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
+            }
+        )
+    summary = {
+        "name": name,
+        "kind": spec.kind,
+        "command": command,
+        "git_commit": commit,
+        "storage": str(storage / name),
+        "objective": OBJECTIVE if spec.kind == "search" else None,
+        "search_space": SEARCH_SPACES[spec.trials[0]["algo"]] if spec.kind == "search" else None,
+        "hyperparams": spec.hyperparams,
+        "points_to_evaluate": spec.points_to_evaluate,
+        "budget": spec.budget(),
+        "driver_wall_time_s": round(wall, 1),
+        "trials": trials,
+    }
     if spec.kind == "search":
         done = [t for t in trials if t["status"] == "done"]
         summary["best"] = min(done, key=lambda t: t["objective"]) if done else None
@@ -724,56 +889,97 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="kind", required=True)
     grid = sub.add_parser("grid", help="algorithm x seed x scenario x label")
     grid.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
-    grid.add_argument("--seeds", nargs="+", type=int_argument(0), default=[0, 1, 2],
-                      help="training seeds, integers >= 0, each once (default: 0 1 2)")
+    grid.add_argument(
+        "--seeds",
+        nargs="+",
+        type=int_argument(0),
+        default=[0, 1, 2],
+        help="training seeds, integers >= 0, each once (default: 0 1 2)",
+    )
     grid.add_argument("--scenarios", nargs="+", default=["paper-disturbed"], choices=list(SCENARIOS))
-    grid.add_argument("--labels", nargs="+", default=["{algo}"], metavar="LABEL[:key=value,...]",
-                      help="saved agents' names, {algo} for the algorithm, with options "
-                           f"({', '.join(VARIANT_OPTIONS)}), e.g. '{{algo}}-long:timesteps=1000000'")
+    grid.add_argument(
+        "--labels",
+        nargs="+",
+        default=["{algo}"],
+        metavar="LABEL[:key=value,...]",
+        help="saved agents' names, {algo} for the algorithm, with options "
+        f"({', '.join(VARIANT_OPTIONS)}), e.g. '{{algo}}-long:timesteps=1000000'",
+    )
     search = sub.add_parser("search", help="an Optuna search (TPE) over the algorithm's hyperparameters")
     search.add_argument("--algo", required=True, choices=ALGOS)
     search.add_argument("--trials", type=int_argument(1), default=16, help="trials drawn, >= 1 (default 16)")
-    search.add_argument("--seed", type=int_argument(0), default=0,
-                        help="training seed of every trial (and the sampler's), >= 0 (default 0)")
-    search.add_argument("--scenario", default=None, choices=list(SCENARIOS),
-                        help="training scenario (default: the YAML's, else paper-disturbed)")
+    search.add_argument(
+        "--seed", type=int_argument(0), default=0, help="training seed of every trial (and the sampler's), >= 0 (default 0)"
+    )
+    search.add_argument(
+        "--scenario", default=None, choices=list(SCENARIOS), help="training scenario (default: the YAML's, else paper-disturbed)"
+    )
     search.add_argument("--label", default=None, help="prefix of the trials' labels (default: YAML-search)")
-    search.add_argument("--yaml", default=None, metavar="NAME",
-                        help="sarf_gym/rl/hyperparams/NAME.yml (or a path) the trials train, the searched "
-                             "hyperparameters on top (default: ALGO.yml)")
+    search.add_argument(
+        "--yaml",
+        default=None,
+        metavar="NAME",
+        help="sarf_gym/rl/hyperparams/NAME.yml (or a path) the trials train, the searched "
+        "hyperparameters on top (default: ALGO.yml)",
+    )
     search.add_argument("--batched", action="store_true", help="train on the batched env (as sarf-train)")
-    search.add_argument("--evaluate-yaml", action="store_true",
-                        help="the first trial trains the YAML's own values of the searched hyperparameters")
+    search.add_argument(
+        "--evaluate-yaml",
+        action="store_true",
+        help="the first trial trains the YAML's own values of the searched hyperparameters",
+    )
     record = sub.add_parser("record-tuning", help="write a search's budget into trained agents' metadata (tuning)")
     record.add_argument("summary", help="the search's summary, e.g. agents/models/sweeps/NAME.json")
     record.add_argument("labels", nargs="+", help="label directories, e.g. agents/models/td3-tracking")
-    record.add_argument("--variant-of", default=None, metavar="YAML",
-                        help="the search's YAML, of which the labels' YAML is a variant (e.g. ppo-tracking for "
-                             "ppo-tracking-integral)")
+    record.add_argument(
+        "--variant-of",
+        default=None,
+        metavar="YAML",
+        help="the search's YAML, of which the labels' YAML is a variant (e.g. ppo-tracking for ppo-tracking-integral)",
+    )
     for p in (grid, search, record):
         p.set_defaults(subparser=p)  # the subcommand's own usage line in main's errors
     for p in (grid, search):
-        p.add_argument("--timesteps", type=int_argument(1), default=None,
-                       help="agent steps per trial, >= 1 (default: the YAML's)")
-        p.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
-                       help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)")
-        p.add_argument("--address", default=LOCAL, type=address_argument,
-                       help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray "
-                            "instance on 127.0.0.1)")
+        p.add_argument(
+            "--timesteps", type=int_argument(1), default=None, help="agent steps per trial, >= 1 (default: the YAML's)"
+        )
+        p.add_argument(
+            "--hyperparams",
+            nargs="+",
+            default=[],
+            metavar="KEY:VALUE",
+            help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)",
+        )
+        p.add_argument(
+            "--address",
+            default=LOCAL,
+            type=address_argument,
+            help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray instance on 127.0.0.1)",
+        )
         p.add_argument("--cpus", type=int_argument(1), default=None, help="CPUs of the local Ray instance, >= 1 (default: all)")
-        p.add_argument("--max-concurrent", type=int_argument(1), default=None,
-                       help="trials at once, >= 1 (default: one per CPU)")
+        p.add_argument("--max-concurrent", type=int_argument(1), default=None, help="trials at once, >= 1 (default: one per CPU)")
         p.add_argument("--storage", default=None, help="sweep state directory (default: agents/logs/sweeps)")
         p.add_argument("--name", default=None, help="sweep name (default: a hash of the trials' definition)")
         p.add_argument("--out", default=None, help="models directory (default: agents/models)")
-        p.add_argument("--checkpoint-freq", type=int_argument(0), default=10_000,
-                       help="agent steps between trial checkpoints, >= 0; 0: none, a retried trial starts over "
-                            "(default 10000)")
-        p.add_argument("--max-failures", type=int_argument(-1), default=2,
-                       help="retries of a trial whose worker died (Ray Tune's FailureConfig): 0 none, -1 without "
-                            "end, N at most N (default 2)")
-        p.add_argument("--eval-freq", type=int_argument(1), default=5000,
-                       help="agent steps between evaluations, >= 1 (as sarf-train; default 5000)")
+        p.add_argument(
+            "--checkpoint-freq",
+            type=int_argument(0),
+            default=10_000,
+            help="agent steps between trial checkpoints, >= 0; 0: none, a retried trial starts over (default 10000)",
+        )
+        p.add_argument(
+            "--max-failures",
+            type=int_argument(-1),
+            default=2,
+            help="retries of a trial whose worker died (Ray Tune's FailureConfig): 0 none, -1 without "
+            "end, N at most N (default 2)",
+        )
+        p.add_argument(
+            "--eval-freq",
+            type=int_argument(1),
+            default=5000,
+            help="agent steps between evaluations, >= 1 (as sarf-train; default 5000)",
+        )
     return parser
 
 
@@ -798,17 +1004,29 @@ def spec_from_args(args) -> SweepSpec:
     else:
         options = {**({"yaml": args.yaml} if args.yaml else {}), **({"batched": True} if args.batched else {})}
         scenario = args.scenario or _yaml_scenario(args.yaml or args.algo)
-        trials = [{"algo": args.algo, "seed": args.seed, "scenario": scenario,
-                   "label": args.label or f"{yaml_label(args.yaml) if args.yaml else args.algo}-search",
-                   "options": options}]
+        trials = [
+            {
+                "algo": args.algo,
+                "seed": args.seed,
+                "scenario": scenario,
+                "label": args.label or f"{yaml_label(args.yaml) if args.yaml else args.algo}-search",
+                "options": options,
+            }
+        ]
         num_samples = args.trials
         points = [yaml_point(args.algo, args.yaml)] if args.evaluate_yaml else []
     if args.timesteps is not None:
         for trial in trials:
             trial["options"].setdefault("timesteps", args.timesteps)
-    return SweepSpec(args.kind, trials, num_samples, hyperparams, args.checkpoint_freq,
-                     getattr(args, "seed", 0) if args.kind == "search" else 0,
-                     points if args.kind == "search" else [])
+    return SweepSpec(
+        args.kind,
+        trials,
+        num_samples,
+        hyperparams,
+        args.checkpoint_freq,
+        getattr(args, "seed", 0) if args.kind == "search" else 0,
+        points if args.kind == "search" else [],
+    )
 
 
 def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep") -> int:
@@ -826,21 +1044,29 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-sweep")
         return 0
     out = Path(args.out) if args.out else root / "agents" / "models"
     storage = Path(args.storage) if args.storage else root / "agents" / "logs" / "sweeps"
-    run = {"name": args.name, "cpus": args.cpus, "max_failures": args.max_failures,
-           "max_concurrent": args.max_concurrent, "eval_freq": args.eval_freq}
+    run = {
+        "name": args.name,
+        "cpus": args.cpus,
+        "max_failures": args.max_failures,
+        "max_concurrent": args.max_concurrent,
+        "eval_freq": args.eval_freq,
+    }
     if args.cpus is not None and args.address != LOCAL:  # a cluster has the CPUs its nodes were started with
-        args.subparser.error(f"--cpus {args.cpus} sizes a local Ray instance; with --address {args.address} the "
-                             "cluster's nodes have the CPUs they were started with (ray start --num-cpus)")
+        args.subparser.error(
+            f"--cpus {args.cpus} sizes a local Ray instance; with --address {args.address} the "
+            "cluster's nodes have the CPUs they were started with (ray start --num-cpus)"
+        )
     try:  # every refusal a usage error here, before run_sweep writes the sweep's state or contacts Ray
         spec = spec_from_args(args)
         check_sweep(spec, out=out, storage=storage, **run)
     except (ValueError, OSError) as exc:
         args.subparser.error(str(exc))
-    summary = run_sweep(spec, root=root, out=out, storage=storage, address=args.address, **run,
-                        command=" ".join([prog, *argv]))
+    summary = run_sweep(spec, root=root, out=out, storage=storage, address=args.address, **run, command=" ".join([prog, *argv]))
     done = sum(t["status"] == "done" for t in summary["trials"])
-    print(f"sweep {summary['name']}: {done} trials done; agents in {args.out or root / 'agents' / 'models'}; "
-          f"summary in sweeps/{summary['name']}.json")
+    print(
+        f"sweep {summary['name']}: {done} trials done; agents in {args.out or root / 'agents' / 'models'}; "
+        f"summary in sweeps/{summary['name']}.json"
+    )
     return 0
 
 

@@ -93,15 +93,42 @@ from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout  # noqa:
 from sarf_gym.rl.sb3_agent import ALGOS, SB3Agent  # noqa: E402
 from sarf_gym.tasks.features import OBSERVATION_DEFAULTS, observation_options  # noqa: E402
 
-__all__ = ["train", "main", "silent_logger", "load_hyperparams", "split_hyperparams", "wrapper_specs", "batched_env_kwargs",
-           "check_label", "MetricsEvalCallback", "HYPERPARAMS", "EVAL_CASES", "save_checkpoint", "load_checkpoint",
-           "CheckpointHook", "warm_start", "WarmStartError", "model_class", "check_algo_kwargs", "check_training"]
+__all__ = [
+    "train",
+    "main",
+    "silent_logger",
+    "load_hyperparams",
+    "split_hyperparams",
+    "wrapper_specs",
+    "batched_env_kwargs",
+    "check_label",
+    "MetricsEvalCallback",
+    "HYPERPARAMS",
+    "EVAL_CASES",
+    "save_checkpoint",
+    "load_checkpoint",
+    "CheckpointHook",
+    "warm_start",
+    "WarmStartError",
+    "model_class",
+    "check_algo_kwargs",
+    "check_training",
+]
 
 #: The YAMLs, shipped in the package (``agents/hyperparams`` in a checkout links here).
 HYPERPARAMS = resources.files("sarf_gym.rl") / "hyperparams"
 ENV_ID = "ScaraRRP-v0"
-ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "env_wrapper", "normalize", "policy_kwargs",
-            "noise_type", "noise_std")
+ZOO_KEYS = (
+    "n_timesteps",
+    "policy",
+    "n_envs",
+    "env_kwargs",
+    "env_wrapper",
+    "normalize",
+    "policy_kwargs",
+    "noise_type",
+    "noise_std",
+)
 #: Keys of ours that shape the training env, not the algorithm (see the module docstring).
 ENV_SHAPING_KEYS = ("action_map",)
 #: Keys of ours that a callback applies during training (see the module docstring).
@@ -110,10 +137,8 @@ CALLBACK_KEYS = ("log_std_ceiling",)
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
 LABEL_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 #: (scenario, start) of the learning curve; the first two (paper-disturbed from both starts) give the score.
-EVAL_CASES = (("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"),
-              ("chirp", "reference"))
-CURVE_COLUMNS = ("agent_steps", "wall_time_s", "scenario", "start", "worst_rms_error_after_1s",
-                 "worst_torque_reversals_per_s")
+EVAL_CASES = (("paper-disturbed", "reference"), ("paper-disturbed", "rest"), ("multi-sine", "reference"), ("chirp", "reference"))
+CURVE_COLUMNS = ("agent_steps", "wall_time_s", "scenario", "start", "worst_rms_error_after_1s", "worst_torque_reversals_per_s")
 
 
 def load_hyperparams(algo: str) -> dict:
@@ -183,12 +208,14 @@ def linear_schedule(key: str, text: str) -> LinearSchedule:
     value = None
     if text.startswith("lin_"):
         try:
-            value = float(text[len("lin_"):])
+            value = float(text[len("lin_") :])
         except ValueError:
             pass
     if value is None or not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{key}: {text!r} is not a schedule; allowed: a number, or 'lin_X' with X a finite "
-                         f"number > 0 (X decaying linearly to 0). YAML reads 3e-4 as a string: write 3.0e-4")
+        raise ValueError(
+            f"{key}: {text!r} is not a schedule; allowed: a number, or 'lin_X' with X a finite "
+            f"number > 0 (X decaying linearly to 0). YAML reads 3e-4 as a string: write 3.0e-4"
+        )
     return LinearSchedule(value, 0.0, 1.0)
 
 
@@ -197,8 +224,19 @@ class MetricsEvalCallback(EvalCallback):
     1 s, the worse of paper-disturbed from both starts, each one deterministic episode on
     :func:`make_eval_env`; every case of ``cases`` goes into the learning curve (``self.curve``)."""
 
-    def __init__(self, scenario, seed, action_repeat, residual, label, normalize, observation=None,
-                 cases=EVAL_CASES, action_map=None, **kwargs):
+    def __init__(
+        self,
+        scenario,
+        seed,
+        action_repeat,
+        residual,
+        label,
+        normalize,
+        observation=None,
+        cases=EVAL_CASES,
+        action_map=None,
+        **kwargs,
+    ):
         placeholder = make_eval_env(cases[0][0], seed, cases[0][1])
         eval_venv = DummyVecEnv([lambda: placeholder])
         if normalize is not None:  # same wrapper type as training (SB3 checks); the live stats are used
@@ -223,12 +261,18 @@ class MetricsEvalCallback(EvalCallback):
             normalizer.training = False
         scores = {}
         for case, env in self.envs.items():
-            agent = SB3Agent(env, self.model, normalizer=normalizer, action_repeat=self.action_repeat,
-                             residual=self.residual, label=self.label, observation=self.observation,
-                             action_map=self.action_map)
+            agent = SB3Agent(
+                env,
+                self.model,
+                normalizer=normalizer,
+                action_repeat=self.action_repeat,
+                residual=self.residual,
+                label=self.label,
+                observation=self.observation,
+                action_map=self.action_map,
+            )
             metrics = episode_metrics(rollout(env, agent, self.seed))
-            scores[case] = (float(np.nanmax(metrics["rms_error_after_1s"])),
-                            float(np.nanmax(metrics["torque_reversals_per_s"])))
+            scores[case] = (float(np.nanmax(metrics["rms_error_after_1s"])), float(np.nanmax(metrics["torque_reversals_per_s"])))
         if normalizer is not None:
             normalizer.training = was_training
         return scores
@@ -242,8 +286,7 @@ class MetricsEvalCallback(EvalCallback):
         for (scenario, start), (error, reversals) in scores.items():
             self.logger.record(f"eval/{scenario}_{start}/worst_rms_error_after_1s", error)
             self.logger.record(f"eval/{scenario}_{start}/worst_torque_reversals_per_s", reversals)
-            self.curve.append(dict(zip(CURVE_COLUMNS, (self.num_timesteps, round(wall, 2), scenario, start, error,
-                                                       reversals))))
+            self.curve.append(dict(zip(CURVE_COLUMNS, (self.num_timesteps, round(wall, 2), scenario, start, error, reversals))))
         self.eval_seconds += time.perf_counter() - began
         score = -max(error for (scenario, _), (error, _) in scores.items() if scenario == self.cases[0][0])
         self.last_mean_reward = score
@@ -293,7 +336,7 @@ def yaml_label(hyperparams) -> str:
     name = Path(hyperparams).name
     for suffix in (".yml", ".yaml"):
         if name.endswith(suffix):
-            return name[:-len(suffix)]
+            return name[: -len(suffix)]
     return name
 
 
@@ -309,8 +352,9 @@ def check_label(label: str, algo: str, models: Path) -> None:
     for meta_file in sorted((models / label).glob("*/seed*/metadata.json")):
         other = json.loads(meta_file.read_text()).get("algo")
         if other != algo:
-            raise ValueError(f"label {label!r} already holds {other} agents ({meta_file.parent}); "
-                             f"a label groups the seeds of one algorithm")
+            raise ValueError(
+                f"label {label!r} already holds {other} agents ({meta_file.parent}); a label groups the seeds of one algorithm"
+            )
 
 
 def _residual_specs(specs, algo, residual, scale):
@@ -320,20 +364,25 @@ def _residual_specs(specs, algo, residual, scale):
         specs = [("sarf_gym.rl.wrappers.ResidualAction", {"base": residual, "scale": scale})] + list(specs)
     meta = _residual_spec(specs)
     if meta is not None:
-        meta = {"base": meta.get("base", "computed-torque"), "scale": float(meta.get("scale", 0.2)),
-                **({"ramp": meta["ramp"]} if meta.get("ramp") else {})}
+        meta = {
+            "base": meta.get("base", "computed-torque"),
+            "scale": float(meta.get("scale", 0.2)),
+            **({"ramp": meta["ramp"]} if meta.get("ramp") else {}),
+        }
     return specs, meta, f"{algo}-residual-{residual}" if residual else algo
 
 
 def make_training_venv(env_kwargs, train_env_kwargs, specs, n_envs, seed, batched, normalize, action_map=None):
     """The training VecEnv: the batched env (under the batched residual wrapper for a residual, or the
     action map), or a DummyVecEnv of wrapped single envs (env i seeded seed + i)."""
+
     def make_one(rank):
         def thunk():
             env = Monitor(wrap(gym.make(ENV_ID, **env_kwargs), specs))
             env.reset(seed=seed + rank)
             env.action_space.seed(seed + rank)
             return env
+
         return thunk
 
     if batched:
@@ -423,8 +472,10 @@ def _mismatch(path, theirs: dict, ours: dict) -> None:
     ours = json.loads(json.dumps(ours, default=str))  # as the metadata holds them (tuples as lists)
     for key in theirs:
         if theirs[key] != ours[key]:
-            raise WarmStartError(f"--trained-agent {path}: its {key} is {theirs[key]!r}, this training's "
-                                 f"{ours[key]!r}; a warm start keeps the policy's inputs and outputs")
+            raise WarmStartError(
+                f"--trained-agent {path}: its {key} is {theirs[key]!r}, this training's "
+                f"{ours[key]!r}; a warm start keeps the policy's inputs and outputs"
+            )
 
 
 def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
@@ -447,18 +498,34 @@ def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
     meta = saved_state.metadata
     # an option the saved metadata predates was at its default when the agent trained
     observation = {**OBSERVATION_DEFAULTS, **(meta.get("observation") or {})}
-    _mismatch(path, {"algo": meta["algo"], "observation": observation,
-                     "action_repeat": meta["action_repeat"], "residual": meta.get("residual"),
-                     "action_map": meta.get("action_map"), "normalisation": saved_state.normalizer is not None},
-              {"algo": algo, "observation": setup.observation, "action_repeat": setup.repeat,
-               "residual": setup.residual_meta, "action_map": setup.action_map,
-               "normalisation": setup.normalize is not None})
+    _mismatch(
+        path,
+        {
+            "algo": meta["algo"],
+            "observation": observation,
+            "action_repeat": meta["action_repeat"],
+            "residual": meta.get("residual"),
+            "action_map": meta.get("action_map"),
+            "normalisation": saved_state.normalizer is not None,
+        },
+        {
+            "algo": algo,
+            "observation": setup.observation,
+            "action_repeat": setup.repeat,
+            "residual": setup.residual_meta,
+            "action_map": setup.action_map,
+            "normalisation": setup.normalize is not None,
+        },
+    )
     normalizer = model.get_vec_normalize_env()
     if normalizer is not None:
         saved = saved_state.normalizer
         settings = ("norm_obs", "clip_obs", "epsilon")  # what the policy's inputs depend on
-        _mismatch(path, {f"normalisation's {k}": getattr(saved, k) for k in settings},
-                  {f"normalisation's {k}": getattr(normalizer, k) for k in settings})
+        _mismatch(
+            path,
+            {f"normalisation's {k}": getattr(saved, k) for k in settings},
+            {f"normalisation's {k}": getattr(normalizer, k) for k in settings},
+        )
     try:
         if saved_state.optimizers is None:
             model.policy.load_state_dict(saved_state.policy, strict=True)
@@ -468,8 +535,13 @@ def warm_start(path: Path, model, algo: str, setup: "_Setup") -> dict:
         raise WarmStartError(f"--trained-agent {path}: its nets do not fit this YAML's ({exc})") from None
     if normalizer is not None:
         normalizer.obs_rms, normalizer.ret_rms = saved.obs_rms, saved.ret_rms
-    return {"path": str(path), "label": meta["label"], "seed": meta["seed"], "timesteps": meta["timesteps"],
-            "git_commit": meta.get("git_commit")}
+    return {
+        "path": str(path),
+        "label": meta["label"],
+        "seed": meta["seed"],
+        "timesteps": meta["timesteps"],
+        "git_commit": meta.get("git_commit"),
+    }
 
 
 class CheckpointHook(BaseCallback):
@@ -511,8 +583,9 @@ class _Setup:
     log_std_ceiling: object = None  # a sarf_gym.rl.exploration.LogStdCeiling
 
 
-def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
-           hyperparam_overrides) -> _Setup:
+def _setup(
+    algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams, hyperparam_overrides
+) -> _Setup:
     """:func:`train`'s settings, or a ValueError naming the bad one (in this order: scenario, label, residual
     with the previous action, batched without a reward scale, an error integral on an env that steps more
     often than the agent decides, an action map it cannot train with)."""
@@ -533,23 +606,45 @@ def _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, la
     config = make_config(**env_kwargs)
     observation = observation_options(config)
     if residual_meta is not None and config.observe_previous_action:
-        raise ValueError("a residual cannot observe its previous action (observe_previous_action): the env "
-                         "sees the base's action plus the residual's")
+        raise ValueError(
+            "a residual cannot observe its previous action (observe_previous_action): the env "
+            "sees the base's action plus the residual's"
+        )
     train_env_kwargs = env_kwargs
     if batched:
         if (normalize is None or not normalize.get("norm_reward", True)) and "reward_scale" not in env_kwargs:
-            raise ValueError("--batched needs reward normalisation (normalize: norm_reward: True) or an explicit "
-                             f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
-                             f"{repeat} changes the reward's scale")
+            raise ValueError(
+                "--batched needs reward normalisation (normalize: norm_reward: True) or an explicit "
+                f"reward_scale in env_kwargs: one cost sample per agent step instead of the sum of "
+                f"{repeat} changes the reward's scale"
+            )
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
     per_step = [name for name in ("observe_error_integral", "observe_velocity_change") if getattr(config, name)]
     if per_step and repeat > 1 and not (batched and residual_meta is None):
         # the env advances them once per env step, a trained agent once per decision (SB3Agent)
-        raise ValueError(f"{per_step[0]} with an action repeat of {repeat} trains only on the batched env "
-                         "(--batched) without a residual, where one env step is one decision")
+        raise ValueError(
+            f"{per_step[0]} with an action repeat of {repeat} trains only on the batched env "
+            "(--batched) without a residual, where one env step is one decision"
+        )
     action_map = _checked_action_map(hp, batched, residual_meta, config)
-    return _Setup(hp, kwargs, normalize, n_envs, n_timesteps, scenario, env_kwargs, train_env_kwargs, specs,
-                  residual_meta, repeat, label, models, observation, action_map, _checked_log_std_ceiling(hp, algo))
+    return _Setup(
+        hp,
+        kwargs,
+        normalize,
+        n_envs,
+        n_timesteps,
+        scenario,
+        env_kwargs,
+        train_env_kwargs,
+        specs,
+        residual_meta,
+        repeat,
+        label,
+        models,
+        observation,
+        action_map,
+        _checked_log_std_ceiling(hp, algo),
+    )
 
 
 def _checked_log_std_ceiling(hp: dict, algo: str):
@@ -571,8 +666,10 @@ def _checked_action_map(hp: dict, batched: bool, residual_meta, config) -> str |
     if action_map is None:
         return None
     if not batched:
-        raise ValueError(f"action_map: {action_map} trains only on the batched env (--batched), where one env step "
-                         "is one decision and the map is applied once per decision, as a trained agent applies it")
+        raise ValueError(
+            f"action_map: {action_map} trains only on the batched env (--batched), where one env step "
+            "is one decision and the map is applied once per decision, as a trained agent applies it"
+        )
     if residual_meta is not None:
         raise ValueError(f"action_map: {action_map} maps a policy's whole action; a residual adds to a base's")
     if config.invariant_positions:
@@ -601,13 +698,29 @@ def model_class(algo: str, kwargs: dict):
     return agent_files.algo_class(algo)
 
 
-def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int | None = None,
-          residual: str | None = None, residual_scale: float = 0.2, out: Path | None = None,
-          eval_freq: int = 5000, progress_bar: bool = True, verbose: int = 0, batched: bool = False,
-          label: str | None = None, root: Path | None = None, hyperparams: str | None = None, *,
-          hyperparam_overrides: dict | None = None, checkpoint_freq: int = 0, on_checkpoint=None,
-          resume_from: Path | None = None, extra_metadata: dict | None = None,
-          trained_agent: Path | None = None) -> Path:
+def train(
+    algo: str,
+    scenario: str | None = None,
+    seed: int = 0,
+    timesteps: int | None = None,
+    residual: str | None = None,
+    residual_scale: float = 0.2,
+    out: Path | None = None,
+    eval_freq: int = 5000,
+    progress_bar: bool = True,
+    verbose: int = 0,
+    batched: bool = False,
+    label: str | None = None,
+    root: Path | None = None,
+    hyperparams: str | None = None,
+    *,
+    hyperparam_overrides: dict | None = None,
+    checkpoint_freq: int = 0,
+    on_checkpoint=None,
+    resume_from: Path | None = None,
+    extra_metadata: dict | None = None,
+    trained_agent: Path | None = None,
+) -> Path:
     """Train one agent and save it; returns its directory. ``out`` is the models directory (default
     ``root/agents/models``); logs go to ``root/agents/logs`` (``root`` defaults to the current directory).
     ``hyperparams`` names the YAML (default ``algo``); ``scenario`` defaults to the YAML's, else
@@ -624,38 +737,71 @@ def train(algo: str, scenario: str | None = None, seed: int = 0, timesteps: int 
         raise ValueError(f"unknown algo {algo!r}; known: {list(ALGOS)}")
     root = Path.cwd() if root is None else Path(root)
     torch.set_num_threads(1)
-    s = _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
-               hyperparam_overrides)
+    s = _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams, hyperparam_overrides)
     out = s.models / s.label / s.scenario / f"seed{seed}"
     logs = root / "agents" / "logs" / s.label / s.scenario / f"seed{seed}"
     venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, seed, batched, s.normalize, s.action_map)
     model = model_class(algo, s.kwargs)(env=venv, seed=seed, device="cpu", verbose=verbose, tensorboard_log=str(logs), **s.kwargs)
-    callback = MetricsEvalCallback(s.scenario, seed, s.repeat, s.residual_meta, s.label, s.normalize,
-                                   observation=s.observation, action_map=s.action_map,
-                                   eval_freq=max(eval_freq // s.n_envs, 1),
-                                   best_model_save_path=str(logs), verbose=0)
+    callback = MetricsEvalCallback(
+        s.scenario,
+        seed,
+        s.repeat,
+        s.residual_meta,
+        s.label,
+        s.normalize,
+        observation=s.observation,
+        action_map=s.action_map,
+        eval_freq=max(eval_freq // s.n_envs, 1),
+        best_model_save_path=str(logs),
+        verbose=0,
+    )
     started_from = warm_start(Path(trained_agent), model, algo, s) if trained_agent is not None else None
     callbacks, resumed_at = _sweep_hooks(model, callback, checkpoint_freq, on_checkpoint, resume_from, _exploration_hooks(s))
     commit = git_commit(root)  # before training: the code that trains, not what HEAD is by the time it ends
     started = time.perf_counter()
-    model.learn(total_timesteps=s.n_timesteps - resumed_at, callback=callbacks, progress_bar=progress_bar,
-                reset_num_timesteps=not resumed_at)
+    model.learn(
+        total_timesteps=s.n_timesteps - resumed_at,
+        callback=callbacks,
+        progress_bar=progress_bar,
+        reset_num_timesteps=not resumed_at,
+    )
     wall = time.perf_counter() - started
     n_timesteps = s.n_timesteps
     meta = {
-        "algo": algo, "label": s.label, "seed": seed, "scenario": s.scenario, "timesteps": n_timesteps,
-        "env_steps": n_timesteps * s.repeat, "action_repeat": s.repeat, "residual": s.residual_meta,
-        "observation": s.observation, "action_map": s.action_map, "batched_env": batched, "n_envs": s.n_envs,
-        "train_env_kwargs": s.train_env_kwargs, "wall_time_s": round(wall, 1),
-        "evaluation_time_s": round(callback.eval_seconds, 1), "fps": round(n_timesteps / wall, 1),
-        "machine": provenance.machine(), "torch_threads": torch.get_num_threads(), "git_commit": commit,
-        "hyperparameters": s.hp, "hyperparameters_file": Path(hyperparams).name
-        if str(hyperparams).endswith((".yml", ".yaml")) else f"{hyperparams or algo}.yml", "env_kwargs": s.env_kwargs,
+        "algo": algo,
+        "label": s.label,
+        "seed": seed,
+        "scenario": s.scenario,
+        "timesteps": n_timesteps,
+        "env_steps": n_timesteps * s.repeat,
+        "action_repeat": s.repeat,
+        "residual": s.residual_meta,
+        "observation": s.observation,
+        "action_map": s.action_map,
+        "batched_env": batched,
+        "n_envs": s.n_envs,
+        "train_env_kwargs": s.train_env_kwargs,
+        "wall_time_s": round(wall, 1),
+        "evaluation_time_s": round(callback.eval_seconds, 1),
+        "fps": round(n_timesteps / wall, 1),
+        "machine": provenance.machine(),
+        "torch_threads": torch.get_num_threads(),
+        "git_commit": commit,
+        "hyperparameters": s.hp,
+        "hyperparameters_file": Path(hyperparams).name
+        if str(hyperparams).endswith((".yml", ".yaml"))
+        else f"{hyperparams or algo}.yml",
+        "env_kwargs": s.env_kwargs,
         "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
         "learning_curve": "learning_curve.csv",
-        **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
-           if resume_from is not None else {}), **({"trained_agent": started_from} if started_from else {}),
-        **_base_restarts(venv), **(extra_metadata or {}),
+        **(
+            {"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
+            if resume_from is not None
+            else {}
+        ),
+        **({"trained_agent": started_from} if started_from else {}),
+        **_base_restarts(venv),
+        **(extra_metadata or {}),
     }
     save_agent(out, model, venv, s.normalize is not None, meta)
     write_learning_curve(out / "learning_curve.csv", callback.curve)
@@ -698,28 +844,46 @@ def _sweep_hooks(model, eval_callback, checkpoint_freq, on_checkpoint, resume_fr
 def build_parser(prog: str) -> argparse.ArgumentParser:
     from sarf_gym.agents import names
 
-    parser = argparse.ArgumentParser(prog=prog, description="Train an SB3 agent on ScaraRRP-v0 with the "
-                                     "hyperparameters of a YAML (rl-baselines3-zoo's format) and save it with "
-                                     "its metadata.")
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description="Train an SB3 agent on ScaraRRP-v0 with the "
+        "hyperparameters of a YAML (rl-baselines3-zoo's format) and save it with "
+        "its metadata.",
+    )
     parser.add_argument("--algo", required=True, choices=ALGOS)
-    parser.add_argument("--scenario", default=None, choices=list(SCENARIOS),
-                        help="training scenario (default: the YAML's, else paper-disturbed)")
-    parser.add_argument("--hyperparams", default=None, metavar="NAME",
-                        help="sarf_gym/rl/hyperparams/NAME.yml (or a path) instead of ALGO.yml; names the agent NAME")
+    parser.add_argument(
+        "--scenario", default=None, choices=list(SCENARIOS), help="training scenario (default: the YAML's, else paper-disturbed)"
+    )
+    parser.add_argument(
+        "--hyperparams",
+        default=None,
+        metavar="NAME",
+        help="sarf_gym/rl/hyperparams/NAME.yml (or a path) instead of ALGO.yml; names the agent NAME",
+    )
     parser.add_argument("--seed", type=int_argument(0), default=0)
     parser.add_argument("--timesteps", type=int_argument(1), default=None, help="override n_timesteps of the YAML")
-    parser.add_argument("--residual", default=None, metavar="AGENT", choices=names(),
-                        help="train a residual on this classical agent (e.g. computed-torque, rbf-fuzzy-vsc)")
+    parser.add_argument(
+        "--residual",
+        default=None,
+        metavar="AGENT",
+        choices=names(),
+        help="train a residual on this classical agent (e.g. computed-torque, rbf-fuzzy-vsc)",
+    )
     parser.add_argument("--residual-scale", type=positive_argument, default=0.2)
     parser.add_argument("--out", default=None, help="models directory (default agents/models)")
     parser.add_argument("--eval-freq", type=int_argument(1), default=5000, help="agent steps between evaluations")
     parser.add_argument("--no-progress-bar", action="store_true")
-    parser.add_argument("--batched", action="store_true",
-                        help="train on the batched env (ActionRepeat becomes a longer control period)")
-    parser.add_argument("--label", default=None,
-                        help="name of the saved agent (default: the algo, or algo-residual-AGENT)")
-    parser.add_argument("-i", "--trained-agent", default=None, metavar="DIR",
-                        help="start from this saved agent's policy and statistics (rl-baselines3-zoo's -i)")
+    parser.add_argument(
+        "--batched", action="store_true", help="train on the batched env (ActionRepeat becomes a longer control period)"
+    )
+    parser.add_argument("--label", default=None, help="name of the saved agent (default: the algo, or algo-residual-AGENT)")
+    parser.add_argument(
+        "-i",
+        "--trained-agent",
+        default=None,
+        metavar="DIR",
+        help="start from this saved agent's policy and statistics (rl-baselines3-zoo's -i)",
+    )
     return parser
 
 
@@ -732,14 +896,21 @@ def check_arguments(parser: argparse.ArgumentParser, args, root: Path) -> None:
 
         # the rule of make_batched: vectorised, or one single agent per arm for any that needs no info
         if agents.make(args.residual, ScaraRRPEnv()).needs_info:
-            parser.error(f"--batched trains a residual only on a base that needs no info (vectorised: "
-                         f"{batched_names()}; any other runs one per arm), not {args.residual!r}, which reads "
-                         "the env's info")
+            parser.error(
+                f"--batched trains a residual only on a base that needs no info (vectorised: "
+                f"{batched_names()}; any other runs one per arm), not {args.residual!r}, which reads "
+                "the env's info"
+            )
     models = Path(args.out) if args.out else root / "agents" / "models"
     if models.exists() and not models.is_dir():
         parser.error(f"--out {str(models)!r} exists and is not a directory (it holds the trained agents)")
-    label = args.label or (yaml_label(args.hyperparams) if args.hyperparams
-                           else f"{args.algo}-residual-{args.residual}" if args.residual else args.algo)
+    label = args.label or (
+        yaml_label(args.hyperparams)
+        if args.hyperparams
+        else f"{args.algo}-residual-{args.residual}"
+        if args.residual
+        else args.algo
+    )
     try:
         check_label(label, args.algo, models)
     except (ValueError, OSError) as exc:
@@ -761,22 +932,34 @@ def _check_yaml(parser: argparse.ArgumentParser, args, models: Path, root: Path)
     except (ValueError, OSError, yaml.YAMLError) as exc:
         parser.error(f"--hyperparams: {exc}")
     try:
-        check_training(args.algo, args.scenario, args.timesteps, args.residual, args.residual_scale, models,
-                       args.batched, args.label, root, args.hyperparams)
+        check_training(
+            args.algo,
+            args.scenario,
+            args.timesteps,
+            args.residual,
+            args.residual_scale,
+            models,
+            args.batched,
+            args.label,
+            root,
+            args.hyperparams,
+        )
     except ValueError as exc:
         parser.error(str(exc))
 
 
-def check_training(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
-                   hyperparam_overrides=None) -> None:
+def check_training(
+    algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams, hyperparam_overrides=None
+) -> None:
     """What :func:`train` would refuse of these arguments (its ``_setup``, and the algorithm's keyword arguments
     against its constructor), before anything is built: a ValueError naming the YAML and the value. The one
     check of ``sarf-train``'s arguments and of each trial of ``sarf-sweep``."""
     name = hyperparams or algo
     shown = Path(name).name if str(name).endswith((".yml", ".yaml")) else f"{name}.yml"
     try:
-        s = _setup(algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams,
-                   hyperparam_overrides)
+        s = _setup(
+            algo, scenario, timesteps, residual, residual_scale, out, batched, label, root, hyperparams, hyperparam_overrides
+        )
     except KeyError as exc:  # an entry every YAML needs (n_timesteps)
         raise ValueError(f"{shown} has no {exc} entry") from None
     except (ValueError, TypeError, SyntaxError, NameError, OSError) as exc:  # the 2 from policy_kwargs' text
@@ -817,8 +1000,10 @@ def check_algo_kwargs(algo: str, kwargs: dict, source: str) -> None:
         allowed = [k for k in allowed if k not in TRAIN_SETS and not k.startswith("_")]
         unknown = sorted(set(kwargs) - set(allowed))
         if unknown:
-            raise ValueError(f"{source} gives {algo} ({cls.__name__}) unknown keyword argument(s) {unknown}; "
-                             f"it takes {allowed} (sarf-train sets {list(TRAIN_SETS)} itself)")
+            raise ValueError(
+                f"{source} gives {algo} ({cls.__name__}) unknown keyword argument(s) {unknown}; "
+                f"it takes {allowed} (sarf-train sets {list(TRAIN_SETS)} itself)"
+            )
     policy_kwargs = kwargs.get("policy_kwargs") or {}
     if not isinstance(policy_kwargs, dict):
         raise ValueError(f"{source}: policy_kwargs must be a dict, got {policy_kwargs!r}")
@@ -841,10 +1026,22 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-train")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     check_arguments(parser, args, Path.cwd() if root is None else Path(root))
     try:
-        train(args.algo, args.scenario, args.seed, args.timesteps, args.residual, args.residual_scale,
-              Path(args.out) if args.out else None, args.eval_freq, not args.no_progress_bar,
-              batched=args.batched, label=args.label, root=None if root is None else Path(root),
-              hyperparams=args.hyperparams, trained_agent=Path(args.trained_agent) if args.trained_agent else None)
+        train(
+            args.algo,
+            args.scenario,
+            args.seed,
+            args.timesteps,
+            args.residual,
+            args.residual_scale,
+            Path(args.out) if args.out else None,
+            args.eval_freq,
+            not args.no_progress_bar,
+            batched=args.batched,
+            label=args.label,
+            root=None if root is None else Path(root),
+            hyperparams=args.hyperparams,
+            trained_agent=Path(args.trained_agent) if args.trained_agent else None,
+        )
     except WarmStartError as exc:  # found once the YAML's model is built, before any training
         parser.error(str(exc))
     return 0

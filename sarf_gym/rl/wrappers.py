@@ -46,14 +46,15 @@ class ActionRepeat(gym.Wrapper, gym.utils.RecordConstructorArgs):
 class ResidualAction(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Apply ``clip(base(obs, info) + scale * action, -1, 1)``; ``base`` is a registered agent name."""
 
-    def __init__(self, env: gym.Env, base: str = "computed-torque", scale: float = 0.2, ramp: bool = False,
-                 **base_kwargs):
+    def __init__(self, env: gym.Env, base: str = "computed-torque", scale: float = 0.2, ramp: bool = False, **base_kwargs):
         from sarf_gym import agents
 
         positive("scale", scale)
         if ramp is not False:
-            raise ValueError(f"ramp={ramp!r}: the ramped residual needs the hold, which only BatchedResidualAction "
-                             f"knows (train with --batched)")
+            raise ValueError(
+                f"ramp={ramp!r}: the ramped residual needs the hold, which only BatchedResidualAction "
+                f"knows (train with --batched)"
+            )
         gym.utils.RecordConstructorArgs.__init__(self, base=base, scale=scale, **base_kwargs)
         gym.Wrapper.__init__(self, env)
         self.base_name = base
@@ -107,8 +108,7 @@ class BatchedResidualAction(gym.vector.VectorWrapper):
     ramp in evaluation (``residual["ramp"]`` of its metadata).
     """
 
-    def __init__(self, env, base: str = "smc-sat", scale: float = 0.05, repeat: int = 10, ramp: bool = False,
-                 **base_kwargs):
+    def __init__(self, env, base: str = "smc-sat", scale: float = 0.05, repeat: int = 10, ramp: bool = False, **base_kwargs):
         from sarf_gym.agents.batched import make_batched
 
         if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):

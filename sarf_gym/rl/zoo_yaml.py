@@ -29,28 +29,35 @@ __all__ = ["ALLOWED_NAMES", "ALLOWED_WRAPPERS", "literal", "wrapper_class", "che
 #: The names an expression may use, and the (module, attribute) each stands for. ``nn`` is torch.nn as the
 #: zoo has it in scope; ``th.nn`` and ``torch.nn`` spell the same.
 ALLOWED_NAMES: dict[str, tuple[str, str]] = {
-    **{f"{prefix}{name}": ("torch.nn", name)
-       for prefix in ("nn.", "th.nn.", "torch.nn.")
-       for name in ("ReLU", "Tanh", "ELU", "GELU", "LeakyReLU", "SiLU", "Sigmoid", "Softplus", "Identity")},
-    **{f"{prefix}{name}": ("torch.optim", name)
-       for prefix in ("th.optim.", "torch.optim.") for name in ("Adam", "AdamW", "RMSprop", "SGD")},
+    **{
+        f"{prefix}{name}": ("torch.nn", name)
+        for prefix in ("nn.", "th.nn.", "torch.nn.")
+        for name in ("ReLU", "Tanh", "ELU", "GELU", "LeakyReLU", "SiLU", "Sigmoid", "Softplus", "Identity")
+    },
+    **{
+        f"{prefix}{name}": ("torch.optim", name)
+        for prefix in ("th.optim.", "torch.optim.")
+        for name in ("Adam", "AdamW", "RMSprop", "SGD")
+    },
     "RMSpropTFLike": ("stable_baselines3.common.sb2_compat.rmsprop_tf_like", "RMSpropTFLike"),
 }
 
 #: The wrappers a YAML's ``env_wrapper`` may name: this project's (also under their 0.1 paths, which warn),
 #: and Gymnasium's and sb3-contrib's that fit a continuous-control env.
-ALLOWED_WRAPPERS = frozenset({
-    "sarf_gym.rl.wrappers.ActionRepeat",
-    "sarf_gym.rl.wrappers.ResidualAction",
-    "sarf_gym.wrappers.ActionRepeat",
-    "sarf_gym.wrappers.ResidualAction",
-    "gymnasium.wrappers.TimeLimit",
-    "gymnasium.wrappers.time_limit.TimeLimit",
-    "gymnasium.wrappers.ClipAction",
-    "gymnasium.wrappers.RescaleAction",
-    "gymnasium.wrappers.TimeAwareObservation",
-    "sb3_contrib.common.wrappers.TimeFeatureWrapper",
-})
+ALLOWED_WRAPPERS = frozenset(
+    {
+        "sarf_gym.rl.wrappers.ActionRepeat",
+        "sarf_gym.rl.wrappers.ResidualAction",
+        "sarf_gym.wrappers.ActionRepeat",
+        "sarf_gym.wrappers.ResidualAction",
+        "gymnasium.wrappers.TimeLimit",
+        "gymnasium.wrappers.time_limit.TimeLimit",
+        "gymnasium.wrappers.ClipAction",
+        "gymnasium.wrappers.RescaleAction",
+        "gymnasium.wrappers.TimeAwareObservation",
+        "sb3_contrib.common.wrappers.TimeFeatureWrapper",
+    }
+)
 
 _CONSTANTS = (int, float, str, bool, type(None))
 
@@ -68,14 +75,19 @@ def _refuse(node: ast.AST, key: str, text: str):
     raise ValueError(
         f"{key}: {ast.unparse(node)!r} in {text!r} is not allowed (a YAML's expressions are read, not run); allowed: "
         f"numbers, strings, True/False/None, lists, tuples, dicts, dict(key=value, ...) and the names "
-        f"{sorted(ALLOWED_NAMES)}")
+        f"{sorted(ALLOWED_NAMES)}"
+    )
 
 
 def _value(node: ast.AST, key: str, text: str) -> Any:  # noqa: C901  (one case per allowed node kind)
     if isinstance(node, ast.Constant) and isinstance(node.value, _CONSTANTS):
         return node.value
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)) \
-            and isinstance(node.operand, ast.Constant) and type(node.operand.value) in (int, float):
+    if (
+        isinstance(node, ast.UnaryOp)
+        and isinstance(node.op, (ast.USub, ast.UAdd))
+        and isinstance(node.operand, ast.Constant)
+        and type(node.operand.value) in (int, float)
+    ):
         return -node.operand.value if isinstance(node.op, ast.USub) else node.operand.value
     if isinstance(node, ast.List):
         return [_value(item, key, text) for item in node.elts]
@@ -83,8 +95,13 @@ def _value(node: ast.AST, key: str, text: str) -> Any:  # noqa: C901  (one case 
         return tuple(_value(item, key, text) for item in node.elts)
     if isinstance(node, ast.Dict) and None not in node.keys:
         return {_value(k, key, text): _value(v, key, text) for k, v in zip(node.keys, node.values)}
-    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" \
-            and not node.args and all(kw.arg is not None for kw in node.keywords):
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id == "dict"
+        and not node.args
+        and all(kw.arg is not None for kw in node.keywords)
+    ):
         return {kw.arg: _value(kw.value, key, text) for kw in node.keywords}
     if isinstance(node, (ast.Name, ast.Attribute)) and ast.unparse(node) in ALLOWED_NAMES:
         module, attribute = ALLOWED_NAMES[ast.unparse(node)]
@@ -96,8 +113,10 @@ def wrapper_class(name: str):
     """The ``env_wrapper`` class named ``name``, if it is in :data:`ALLOWED_WRAPPERS` (else nothing is
     imported)."""
     if not isinstance(name, str) or name not in ALLOWED_WRAPPERS:
-        raise ValueError(f"env_wrapper: {name!r} is not an allowed wrapper (a YAML's names are imported only "
-                         f"from a list); allowed: {sorted(ALLOWED_WRAPPERS)}")
+        raise ValueError(
+            f"env_wrapper: {name!r} is not an allowed wrapper (a YAML's names are imported only "
+            f"from a list); allowed: {sorted(ALLOWED_WRAPPERS)}"
+        )
     module, cls = name.rsplit(".", 1)
     return getattr(importlib.import_module(module), cls)
 
@@ -105,5 +124,7 @@ def wrapper_class(name: str):
 def check_no_callback(hp: dict) -> None:
     """Refuse a ``callback`` entry: the training runs its own callbacks, none that a file names."""
     if "callback" in hp:
-        raise ValueError(f"callback: {hp['callback']!r} is not run (a YAML's names are not imported); the "
-                         "training adds its own callbacks (the evaluation, checkpoints, log_std_ceiling)")
+        raise ValueError(
+            f"callback: {hp['callback']!r} is not run (a YAML's names are not imported); the "
+            "training adds its own callbacks (the evaluation, checkpoints, log_std_ceiling)"
+        )

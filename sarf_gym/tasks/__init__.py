@@ -8,5 +8,15 @@ from sarf_gym.tasks.heldout import HELDOUT_KINDS, heldout_reference, heldout_ref
 from sarf_gym.tasks.references import REFERENCE_FAMILIES, REFERENCES, make_reference
 from sarf_gym.tasks.scenarios import SCENARIOS, ScaraRRPConfig, make_config, scenario_names
 
-__all__ = ["SCENARIOS", "ScaraRRPConfig", "make_config", "scenario_names", "make_reference", "REFERENCES",
-           "REFERENCE_FAMILIES", "HELDOUT_KINDS", "heldout_reference", "heldout_references"]
+__all__ = [
+    "SCENARIOS",
+    "ScaraRRPConfig",
+    "make_config",
+    "scenario_names",
+    "make_reference",
+    "REFERENCES",
+    "REFERENCE_FAMILIES",
+    "HELDOUT_KINDS",
+    "heldout_reference",
+    "heldout_references",
+]

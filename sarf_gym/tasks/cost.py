@@ -20,12 +20,21 @@ import numpy as np
 
 from sarf_gym.physics.backends import compiled_kernel
 
-__all__ = ["ACCELERATION_UNIT", "acceleration_variation", "excess", "inertia_constants", "tracking_cost", "tracking_cost_arrays",
-           "observe", "observe_compiled"]
+__all__ = [
+    "ACCELERATION_UNIT",
+    "acceleration_variation",
+    "excess",
+    "inertia_constants",
+    "tracking_cost",
+    "tracking_cost_arrays",
+    "observe",
+    "observe_compiled",
+]
 
 
-def tracking_cost(w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, tolerance, e1, e2, e3, f1, f2, f3, a1, a2,
-                  a3, p1, p2, p3, q2):
+def tracking_cost(
+    w_pos, w_vel, w_tau, w_inc, w_var, w_acc, inertia, sigma, tolerance, e1, e2, e3, f1, f2, f3, a1, a2, a3, p1, p2, p3, q2
+):
     """The cost terms ``(position, velocity, torque, increment)`` of one step.
 
     ``e`` is the position error, ``f`` the velocity error, ``a`` the clipped action, ``p`` the previous
@@ -109,12 +118,31 @@ def _rebound(function, **names):
 
 #: :func:`tracking_cost` on arrays of shape ``(N,)`` (libm's log1p element by element; numpy's cos, which
 #: equals libm's on float64 here, as the batched env's backends already assume).
-tracking_cost_arrays = _rebound(tracking_cost, log1p=_libm_log1p, excess=_excess_arrays,
-                                acceleration_variation=_rebound(acceleration_variation, cos=np.cos))
+tracking_cost_arrays = _rebound(
+    tracking_cost, log1p=_libm_log1p, excess=_excess_arrays, acceleration_variation=_rebound(acceleration_variation, cos=np.cos)
+)
 
 
-def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, tolerance, scale, max_steps, buf,
-            obs, reward, terms):
+def observe(
+    q,
+    qd,
+    ref,
+    torque,
+    clipped,
+    previous,
+    inside,
+    k,
+    weights,
+    inertia,
+    sigma,
+    tolerance,
+    scale,
+    max_steps,
+    buf,
+    obs,
+    reward,
+    terms,
+):
     """Fill the info buffer, the observation, the reward and its terms of N arms (numpy reference).
 
     ``ref`` is ``(1, 9)`` (every env at one time) or ``(N, 9)``: q_des, qd_des, qdd_des. ``buf (N, 21)``
@@ -133,9 +161,30 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, 
     buf[:, 18:21] = torque
     f = qd - buf[:, 9:12]
     a, p = clipped, previous
-    parts = tracking_cost_arrays(weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma,
-                                 tolerance, e[:, 0], e[:, 1], e[:, 2], f[:, 0], f[:, 1], f[:, 2], a[:, 0], a[:, 1], a[:, 2],
-                                 p[:, 0], p[:, 1], p[:, 2], q[:, 1])
+    parts = tracking_cost_arrays(
+        weights[0],
+        weights[1],
+        weights[2],
+        weights[3],
+        weights[4],
+        weights[5],
+        inertia,
+        sigma,
+        tolerance,
+        e[:, 0],
+        e[:, 1],
+        e[:, 2],
+        f[:, 0],
+        f[:, 1],
+        f[:, 2],
+        a[:, 0],
+        a[:, 1],
+        a[:, 2],
+        p[:, 0],
+        p[:, 1],
+        p[:, 2],
+        q[:, 1],
+    )
     factor = np.where(inside, 1.0, 1 + np.maximum(max_steps - k, 0))
     total = parts[0] + parts[1] + parts[2] + parts[3]
     reward[:] = -(total * factor) * scale
@@ -145,8 +194,26 @@ def observe(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, 
     obs[:] = buf[:, :15]
 
 
-def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, inertia, sigma, tolerance, scale,
-                   max_steps, buf, obs, reward, terms):
+def _observe_loops(
+    q,
+    qd,
+    ref,
+    torque,
+    clipped,
+    previous,
+    inside,
+    k,
+    weights,
+    inertia,
+    sigma,
+    tolerance,
+    scale,
+    max_steps,
+    buf,
+    obs,
+    reward,
+    terms,
+):
     shared = ref.shape[0] == 1
     for i in range(q.shape[0]):
         r = 0 if shared else i
@@ -160,9 +227,29 @@ def _observe_loops(q, qd, ref, torque, clipped, previous, inside, k, weights, in
         buf[i, 15], buf[i, 16], buf[i, 17] = e1, e2, e3
         f1, f2, f3 = qd[i, 0] - ref[r, 3], qd[i, 1] - ref[r, 4], qd[i, 2] - ref[r, 5]
         position, velocity, torque_cost, increment = tracking_cost(
-            weights[0], weights[1], weights[2], weights[3], weights[4], weights[5], inertia, sigma, tolerance, e1, e2, e3,
-            f1, f2, f3,
-            clipped[i, 0], clipped[i, 1], clipped[i, 2], previous[i, 0], previous[i, 1], previous[i, 2], q[i, 1])
+            weights[0],
+            weights[1],
+            weights[2],
+            weights[3],
+            weights[4],
+            weights[5],
+            inertia,
+            sigma,
+            tolerance,
+            e1,
+            e2,
+            e3,
+            f1,
+            f2,
+            f3,
+            clipped[i, 0],
+            clipped[i, 1],
+            clipped[i, 2],
+            previous[i, 0],
+            previous[i, 1],
+            previous[i, 2],
+            q[i, 1],
+        )
         factor = 1.0 if inside[i] else float(1 + max(max_steps - k[i], 0))
         total = position + velocity + torque_cost + increment
         reward[i] = -(total * factor) * scale

@@ -58,18 +58,36 @@ from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["tracking_features", "error_integral_step", "integral_decay", "feature_size", "feature_bounds",
-           "observation_options", "velocity_memory_step",
-           "OBS_SIZE", "OBSERVATION_OPTIONS", "OBSERVATION_DEFAULTS", "FEATURE_ONLY_OPTIONS"]
+__all__ = [
+    "tracking_features",
+    "error_integral_step",
+    "integral_decay",
+    "feature_size",
+    "feature_bounds",
+    "observation_options",
+    "velocity_memory_step",
+    "OBS_SIZE",
+    "OBSERVATION_OPTIONS",
+    "OBSERVATION_DEFAULTS",
+    "FEATURE_ONLY_OPTIONS",
+]
 
 OBS_SIZE = 15
 #: The env options that shape what a policy observes, with their defaults (the standard observation) as
 #: plain JSON values: a trained agent's metadata records them, and one saved before an option existed was
 #: trained with its default.
-OBSERVATION_DEFAULTS = MappingProxyType({
-    "tracking_features": False, "feature_scales": [0.02, 0.2], "observe_previous_action": False,
-    "observe_error_integral": False, "error_integral_time": 1.0, "invariant_positions": False,
-    "scheduled_errors": False, "observe_velocity_change": False})
+OBSERVATION_DEFAULTS = MappingProxyType(
+    {
+        "tracking_features": False,
+        "feature_scales": [0.02, 0.2],
+        "observe_previous_action": False,
+        "observe_error_integral": False,
+        "error_integral_time": 1.0,
+        "invariant_positions": False,
+        "scheduled_errors": False,
+        "observe_velocity_change": False,
+    }
+)
 OBSERVATION_OPTIONS = tuple(OBSERVATION_DEFAULTS)
 #: The options that change the featured observation only: each needs ``tracking_features``.
 FEATURE_ONLY_OPTIONS = ("observe_error_integral", "invariant_positions", "scheduled_errors", "observe_velocity_change")
@@ -83,13 +101,24 @@ def observation_options(config) -> dict:
     return {name: type(default)(getattr(config, name)) for name, default in OBSERVATION_DEFAULTS.items()}
 
 
-def feature_size(previous_action: bool, error_integral: bool = False, invariant_positions: bool = False,
-                 scheduled_errors: bool = False, velocity_change: bool = False) -> int:
+def feature_size(
+    previous_action: bool,
+    error_integral: bool = False,
+    invariant_positions: bool = False,
+    scheduled_errors: bool = False,
+    velocity_change: bool = False,
+) -> int:
     """Length of the observation with the features (27, or 23 with invariant positions; 3 more with the
     previous action, 3 with the integral, 6 with the scheduled errors, 3 with the velocity change)."""
     base = OBS_SIZE - 4 if invariant_positions else OBS_SIZE
-    return (base + 12 + (3 if previous_action else 0) + (3 if error_integral else 0) + (6 if scheduled_errors else 0)
-            + (3 if velocity_change else 0))
+    return (
+        base
+        + 12
+        + (3 if previous_action else 0)
+        + (3 if error_integral else 0)
+        + (6 if scheduled_errors else 0)
+        + (3 if velocity_change else 0)
+    )
 
 
 def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -101,9 +130,15 @@ def _errors(obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return x, x[..., 0:3] - x[..., 6:9], x[..., 3:6] - x[..., 9:12]
 
 
-def tracking_features(obs, previous_action=None, scales=(0.02, 0.2), error_integral=None,
-                      invariant_positions: bool = False, scheduled_errors: bool = False,
-                      previous_velocity=None) -> np.ndarray:
+def tracking_features(
+    obs,
+    previous_action=None,
+    scales=(0.02, 0.2),
+    error_integral=None,
+    invariant_positions: bool = False,
+    scheduled_errors: bool = False,
+    previous_velocity=None,
+) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
     ``previous_action`` (shape ``(..., 3)``, the agent's previous clipped action; zeros before its first)
@@ -148,9 +183,15 @@ def error_integral_step(integral, obs, decay: float, error_scale: float) -> np.n
     return decay * np.asarray(integral, dtype=np.float64) + (1.0 - decay) * np.tanh(e / error_scale)
 
 
-def feature_bounds(low: np.ndarray, high: np.ndarray, previous_action: bool, error_integral: bool = False,
-                   invariant_positions: bool = False, scheduled_errors: bool = False,
-                   velocity_change: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def feature_bounds(
+    low: np.ndarray,
+    high: np.ndarray,
+    previous_action: bool,
+    error_integral: bool = False,
+    invariant_positions: bool = False,
+    scheduled_errors: bool = False,
+    velocity_change: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]

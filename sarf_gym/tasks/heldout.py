@@ -62,8 +62,17 @@ from sarf_gym.tasks.references import (
 )
 from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
-__all__ = ["HELDOUT_KINDS", "HELDOUT_COUNT", "HELDOUT_STREAM", "HeldOutEnvelope", "heldout_envelope", "heldout_kind",
-           "heldout_reference", "heldout_references", "envelope_violations"]
+__all__ = [
+    "HELDOUT_KINDS",
+    "HELDOUT_COUNT",
+    "HELDOUT_STREAM",
+    "HeldOutEnvelope",
+    "heldout_envelope",
+    "heldout_kind",
+    "heldout_reference",
+    "heldout_references",
+    "envelope_violations",
+]
 
 HELDOUT_KINDS = ("minimum-jerk", "band-limited", "offset-sine")
 HELDOUT_COUNT = 20
@@ -131,20 +140,31 @@ def heldout_envelope(config: ScaraRRPConfig | None = None) -> HeldOutEnvelope:
         raise ValueError(f"config must be a ScaraRRPConfig or None, got {config!r}")
     low, high, speed, acceleration = (np.asarray(v, dtype=float) for v in REFERENCE_FAMILIES["random-sines"].range())
     if config.position_limit < np.max(np.abs(np.concatenate([low, high]))):
-        raise ValueError(f"position_limit={config.position_limit!r} is below the held-out references' positions "
-                         f"({low.tolist()} to {high.tolist()})")
+        raise ValueError(
+            f"position_limit={config.position_limit!r} is below the held-out references' positions "
+            f"({low.tolist()} to {high.tolist()})"
+        )
     if config.velocity_limit < np.max(speed):
-        raise ValueError(f"velocity_limit={config.velocity_limit!r} is below the held-out references' speeds "
-                         f"({speed.tolist()})")
+        raise ValueError(f"velocity_limit={config.velocity_limit!r} is below the held-out references' speeds ({speed.tolist()})")
     true, plant = config.true_plant(), config.nominal_plant()
-    envelope = HeldOutEnvelope(low, high, speed, acceleration, np.asarray(config.torque_limit, dtype=float),
-                               true.disturbance_amplitude + true.friction_disturbance, plant, float(config.horizon))
+    envelope = HeldOutEnvelope(
+        low,
+        high,
+        speed,
+        acceleration,
+        np.asarray(config.torque_limit, dtype=float),
+        true.disturbance_amplitude + true.friction_disturbance,
+        plant,
+        float(config.horizon),
+    )
     # holding still against gravity, and the Coulomb friction any motion adds, must leave room for a draw
     hold = np.abs(plant.inverse_dynamics(0.5 * (low + high), np.zeros(3), np.zeros(3), 0.0)) + plant.coulomb + TORQUE_SLACK
     if not np.all(hold < envelope.torque):
-        raise ValueError(f"torque_limit={config.torque_limit!r} leaves {np.round(envelope.torque, 6).tolist()} for the "
-                         f"held-out references (80 % less the disturbances' bound), not more than holding the arm still "
-                         f"needs ({np.round(hold, 6).tolist()})")
+        raise ValueError(
+            f"torque_limit={config.torque_limit!r} leaves {np.round(envelope.torque, 6).tolist()} for the "
+            f"held-out references (80 % less the disturbances' bound), not more than holding the arm still "
+            f"needs ({np.round(hold, 6).tolist()})"
+        )
     return envelope
 
 
@@ -196,8 +216,14 @@ def _draw(seed: int, index: int, envelope: HeldOutEnvelope):
         reference = _KINDS[kind](rng, envelope)
         if isinstance(reference, SineReference):
             try:  # scaled down as a training draw is (offsets kept: it stays inside the box)
-                reference = fit_to_torque_limit(reference, envelope.plant, envelope.torque_limit, envelope.horizon,
-                                                envelope.margin + TORQUE_SLACK, dt=CHECK_DT)
+                reference = fit_to_torque_limit(
+                    reference,
+                    envelope.plant,
+                    envelope.torque_limit,
+                    envelope.horizon,
+                    envelope.margin + TORQUE_SLACK,
+                    dt=CHECK_DT,
+                )
             except ValueError as exc:
                 misses = [str(exc)]
                 continue
@@ -206,8 +232,10 @@ def _draw(seed: int, index: int, envelope: HeldOutEnvelope):
         misses = envelope_violations(reference, envelope, CHECK_DT, slack=1.0)
         if not misses:
             return reference
-    raise ValueError(f"no {kind} reference of seed {seed}, index {index} fits the envelope in {MAX_ATTEMPTS} draws "
-                     f"(the last: {misses}): raise torque_limit={tuple(envelope.torque_limit.tolist())}")
+    raise ValueError(
+        f"no {kind} reference of seed {seed}, index {index} fits the envelope in {MAX_ATTEMPTS} draws "
+        f"(the last: {misses}): raise torque_limit={tuple(envelope.torque_limit.tolist())}"
+    )
 
 
 def _minimum_jerk(rng: np.random.Generator, envelope: HeldOutEnvelope) -> MinimumJerkReference:
@@ -219,8 +247,11 @@ def _minimum_jerk(rng: np.random.Generator, envelope: HeldOutEnvelope) -> Minimu
     while t < envelope.horizon:
         target = rng.uniform(low, high)
         distance = float(np.max(np.abs(target - points[-1])))
-        duration = max(float(rng.uniform(*MOVE_DURATION)), MINIMUM_JERK_PEAK_SPEED * distance / MOVE_SPEED,
-                       math.sqrt(MINIMUM_JERK_PEAK_ACCELERATION * distance / MOVE_ACCELERATION))
+        duration = max(
+            float(rng.uniform(*MOVE_DURATION)),
+            MINIMUM_JERK_PEAK_SPEED * distance / MOVE_SPEED,
+            math.sqrt(MINIMUM_JERK_PEAK_ACCELERATION * distance / MOVE_ACCELERATION),
+        )
         starts.append(t)
         durations.append(duration)
         points.append(target)
@@ -243,7 +274,7 @@ def _slowed_to_torque_limit(reference: MinimumJerkReference, envelope: HeldOutEn
         for duration, dwell in zip(durations, dwells):
             starts.append(starts[-1] + duration + dwell)
         moves = sum(start < envelope.horizon for start in starts)
-        reference = MinimumJerkReference(reference.waypoints[:moves + 1], tuple(starts[:moves]), tuple(durations[:moves]))
+        reference = MinimumJerkReference(reference.waypoints[: moves + 1], tuple(starts[:moves]), tuple(durations[:moves]))
     return reference
 
 
@@ -257,8 +288,11 @@ def _band_limited(rng: np.random.Generator, envelope: HeldOutEnvelope) -> SineRe
         omegas = BAND[0] + (np.arange(BAND_COMPONENTS) + rng.uniform(0.0, 1.0, BAND_COMPONENTS)) * width
         phases = rng.uniform(0.0, 2.0 * math.pi, BAND_COMPONENTS)
         amps = BAND[0] / omegas
-        amps = amps * (float(rng.uniform(*BAND_SHARE)) * CAP_SHARE * min(
-            envelope.speed[i] / float(np.sum(amps * omegas)), envelope.acceleration[i] / float(np.sum(amps * omegas**2))))
+        amps = amps * (
+            float(rng.uniform(*BAND_SHARE))
+            * CAP_SHARE
+            * min(envelope.speed[i] / float(np.sum(amps * omegas)), envelope.acceleration[i] / float(np.sum(amps * omegas**2)))
+        )
         room = float(np.sum(amps)) + POSITION_SLACK + WAYPOINT_INSET
         offsets.append(float(rng.uniform(envelope.low[i] + room, envelope.high[i] - room)))
         joints.append(tuple((float(a), float(w), float(p)) for a, w, p in zip(amps, omegas, phases)))

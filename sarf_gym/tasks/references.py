@@ -30,9 +30,20 @@ import numpy as np
 
 from sarf_gym._utils.validation import integer, positive, real, reals
 
-__all__ = ["SineReference", "ChirpReference", "MinimumJerkReference", "SineFamily", "paper_reference", "multisine_reference",
-           "chirp_reference", "make_reference", "fit_to_torque_limit", "sine_rows", "REFERENCES",
-           "REFERENCE_FAMILIES"]
+__all__ = [
+    "SineReference",
+    "ChirpReference",
+    "MinimumJerkReference",
+    "SineFamily",
+    "paper_reference",
+    "multisine_reference",
+    "chirp_reference",
+    "make_reference",
+    "fit_to_torque_limit",
+    "sine_rows",
+    "REFERENCES",
+    "REFERENCE_FAMILIES",
+]
 
 
 @dataclass(frozen=True)
@@ -52,14 +63,14 @@ class SineReference:
         values = list(self.offsets) + [v for joint in self.components for comp in joint for v in comp]
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"reference parameters must be finite, got {self}")
-        object.__setattr__(self, "_flat", tuple(
-            (i, float(amp), float(om), float(ph)) for i, joint in enumerate(self.components)
-            for amp, om, ph in joint
-        ))
+        object.__setattr__(
+            self,
+            "_flat",
+            tuple((i, float(amp), float(om), float(ph)) for i, joint in enumerate(self.components) for amp, om, ph in joint),
+        )
         single = [joint[0] for joint in self.components if len(joint) == 1]
         shared = len(single) == 3 and single[0] == single[1] == single[2]
-        object.__setattr__(self, "_shared", (tuple(float(o) for o in self.offsets), *map(float, single[0]))
-                           if shared else None)
+        object.__setattr__(self, "_shared", (tuple(float(o) for o in self.offsets), *map(float, single[0])) if shared else None)
 
     def at(self, t: float) -> tuple[float, ...]:
         """``(q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3)`` at time ``t``, as Python floats."""
@@ -109,8 +120,9 @@ class SineReference:
 
     def scaled(self, factor: float) -> "SineReference":
         """The same reference with every amplitude times ``factor`` (offsets kept)."""
-        return SineReference(self.offsets, tuple(tuple((amp * factor, om, ph) for amp, om, ph in joint)
-                                                 for joint in self.components))
+        return SineReference(
+            self.offsets, tuple(tuple((amp * factor, om, ph) for amp, om, ph in joint) for joint in self.components)
+        )
 
     def padded(self, width: int) -> np.ndarray:
         """``(3, 1 + 3 width)``: per joint the offset, then amplitudes, omegas and phases, zero-padded to
@@ -225,15 +237,23 @@ class MinimumJerkReference:
 
     def __post_init__(self) -> None:
         points, starts, durations = self.waypoints, self.starts, self.durations
-        if len(points) < 1 or any(len(w) != 3 for w in points) or len(starts) != len(points) - 1 \
-                or len(durations) != len(points) - 1:
-            raise ValueError(f"a minimum-jerk reference needs 1 or more waypoints of 3 positions and a start and a "
-                             f"duration for each move between them, got waypoints={points!r}, starts={starts!r}, "
-                             f"durations={durations!r}")
+        if (
+            len(points) < 1
+            or any(len(w) != 3 for w in points)
+            or len(starts) != len(points) - 1
+            or len(durations) != len(points) - 1
+        ):
+            raise ValueError(
+                f"a minimum-jerk reference needs 1 or more waypoints of 3 positions and a start and a "
+                f"duration for each move between them, got waypoints={points!r}, starts={starts!r}, "
+                f"durations={durations!r}"
+            )
         values = [v for w in points for v in w] + list(starts) + list(durations)
         if not all(math.isfinite(v) for v in values) or any(d <= 0 for d in durations):
-            raise ValueError(f"waypoints and starts must be finite and durations finite and > 0, got waypoints={points!r}, "
-                             f"starts={starts!r}, durations={durations!r}")
+            raise ValueError(
+                f"waypoints and starts must be finite and durations finite and > 0, got waypoints={points!r}, "
+                f"starts={starts!r}, durations={durations!r}"
+            )
         ends = [s + d for s, d in zip(starts, durations)]
         if any(end > later for end, later in zip(ends, starts[1:])):
             raise ValueError(f"a move must end before the next one starts, got starts={starts!r} and durations={durations!r}")
@@ -245,12 +265,12 @@ class MinimumJerkReference:
         moves = []
         for k, duration in enumerate(self.durations):
             delta = tuple(b - a for a, b in zip(points[k], points[k + 1]))
-            moves.append((points[k], delta, tuple(d / duration for d in delta),
-                          tuple(d / (duration * duration) for d in delta)))
+            moves.append((points[k], delta, tuple(d / duration for d in delta), tuple(d / (duration * duration) for d in delta)))
         object.__setattr__(self, "_moves", tuple(moves))
         object.__setattr__(self, "_ends", tuple(s + d for s, d in zip(self.starts, self.durations)))
-        object.__setattr__(self, "_arrays", tuple(np.array(part, dtype=float).reshape(-1, 3) for part in zip(*moves))
-                           if moves else None)
+        object.__setattr__(
+            self, "_arrays", tuple(np.array(part, dtype=float).reshape(-1, 3) for part in zip(*moves)) if moves else None
+        )
 
     @property
     def offsets(self) -> tuple[float, float, float]:
@@ -301,8 +321,11 @@ class MinimumJerkReference:
         if self._arrays is None:
             return pos, np.zeros(3), np.zeros(3)
         _, _, speed, accel = self._arrays
-        return (pos, MINIMUM_JERK_PEAK_SPEED * np.abs(speed).max(axis=0),
-                MINIMUM_JERK_PEAK_ACCELERATION * np.abs(accel).max(axis=0))
+        return (
+            pos,
+            MINIMUM_JERK_PEAK_SPEED * np.abs(speed).max(axis=0),
+            MINIMUM_JERK_PEAK_ACCELERATION * np.abs(accel).max(axis=0),
+        )
 
 
 @dataclass(frozen=True)
@@ -348,8 +371,9 @@ class SineFamily:
             phases = rng.uniform(0.0, 2 * math.pi, size=n)
             offsets.append(float(rng.uniform(*self.offset)))
             amps = total * split / split.sum()
-            factor = min(1.0, self.max_speed / float(np.sum(amps * omegas)),
-                         self.max_acceleration / float(np.sum(amps * omegas * omegas)))
+            factor = min(
+                1.0, self.max_speed / float(np.sum(amps * omegas)), self.max_acceleration / float(np.sum(amps * omegas * omegas))
+            )
             joints.append(tuple((float(a * factor), float(w), float(p)) for a, w, p in zip(amps, omegas, phases)))
         return SineReference(tuple(offsets), tuple(joints))
 
@@ -368,8 +392,9 @@ class SineFamily:
         return low, high, np.maximum(self.max_speed, paper_vel), np.maximum(self.max_acceleration, paper_acc)
 
 
-def fit_to_torque_limit(reference: SineReference, plant, torque_limit, horizon: float, margin: float,
-                        share: float = 0.8, dt: float = 0.01) -> SineReference:
+def fit_to_torque_limit(
+    reference: SineReference, plant, torque_limit, horizon: float, margin: float, share: float = 0.8, dt: float = 0.01
+) -> SineReference:
     """``reference`` with its amplitudes scaled down (by 0.85 at a time) until the torque it needs stays
     within ``share`` of ``torque_limit`` on every joint over ``[0, horizon]``: ``plant``'s inverse dynamics
     along it (sampled every ``dt``) plus ``margin`` for the disturbances. Deterministic: no random draws."""
@@ -411,11 +436,13 @@ def chirp_reference() -> ChirpReference:
     (0.3-0.5 rad/s against 0.8) up to 6-6.5 rad/s over the 5 s, about offsets outside the family's
     [0.3, 1.3] (1.8, -0.4, 0.1; inside random-sines-wide's [-1, 2]). A frequency that changes with time is
     a kind neither family has."""
-    return ChirpReference((
-        (1.8, 0.35, 0.5, 6.0, 5.0, 0.0),
-        (-0.4, 0.3, 0.3, 6.5, 5.0, 1.0),
-        (0.1, 0.3, 0.4, 6.0, 5.0, 0.5),
-    ))
+    return ChirpReference(
+        (
+            (1.8, 0.35, 0.5, 6.0, 5.0, 0.0),
+            (-0.4, 0.3, 0.3, 6.5, 5.0, 1.0),
+            (0.1, 0.3, 0.4, 6.0, 5.0, 0.5),
+        )
+    )
 
 
 REFERENCES = {"paper": paper_reference, "multi-sine": multisine_reference, "chirp": chirp_reference}

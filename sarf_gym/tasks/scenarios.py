@@ -32,8 +32,17 @@ from sarf_gym.tasks.references import (
     make_reference,
 )
 
-__all__ = ["ScaraRRPConfig", "Scenario", "SCENARIOS", "make_config", "scenario_names", "START_MODES",
-           "REWARD_MODES", "REWARD_TERMS", "REWARD_WEIGHT_KEYS"]
+__all__ = [
+    "ScaraRRPConfig",
+    "Scenario",
+    "SCENARIOS",
+    "make_config",
+    "scenario_names",
+    "START_MODES",
+    "REWARD_MODES",
+    "REWARD_TERMS",
+    "REWARD_WEIGHT_KEYS",
+]
 
 START_MODES = ("rest", "reference", "random", "mixed")
 #: The largest float32: position_limit and velocity_limit bound the observation, a float32 Box.
@@ -156,9 +165,7 @@ class ScaraRRPConfig:
     velocity_noise: float = 0.0
     actuator_delay: float = 0.0
     sensor_delay: float = 0.0
-    reward_weights: Mapping[str, float] = field(
-        default_factory=lambda: {"position": 1.0, "velocity": 0.01, "torque": 0.001}
-    )
+    reward_weights: Mapping[str, float] = field(default_factory=lambda: {"position": 1.0, "velocity": 0.01, "torque": 0.001})
     reference: Any = "paper"
     start: str = "rest"
     start_noise: float = 0.0
@@ -195,8 +202,7 @@ class ScaraRRPConfig:
         if self.horizon < self.dt:
             raise ValueError(f"horizon ({self.horizon!r} s) must be at least one control period dt ({self.dt!r} s)")
         if not self.horizon / self.dt <= MAX_EPISODE_STEPS:
-            raise ValueError(f"horizon / dt ({self.horizon!r} s / {self.dt!r} s) must be at most "
-                             f"{MAX_EPISODE_STEPS} steps")
+            raise ValueError(f"horizon / dt ({self.horizon!r} s / {self.dt!r} s) must be at most {MAX_EPISODE_STEPS} steps")
         for name in ("actuator_delay", "sensor_delay"):
             object.__setattr__(self, name, _delay(name, getattr(self, name), self.dt))
         for name in ("disturbance", "friction"):
@@ -205,8 +211,10 @@ class ScaraRRPConfig:
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
         object.__setattr__(self, "reward_weights", _reward_weights(self.reward_weights))
-        if not (isinstance(self.reference, (SineReference, ChirpReference, MinimumJerkReference, SineFamily))
-                or (isinstance(self.reference, str) and (self.reference in REFERENCES or self.reference in REFERENCE_FAMILIES))):
+        if not (
+            isinstance(self.reference, (SineReference, ChirpReference, MinimumJerkReference, SineFamily))
+            or (isinstance(self.reference, str) and (self.reference in REFERENCES or self.reference in REFERENCE_FAMILIES))
+        ):
             raise ValueError(
                 f"reference must be one of {sorted(REFERENCES) + sorted(REFERENCE_FAMILIES)}, a SineReference, "
                 f"a ChirpReference, a MinimumJerkReference or a SineFamily, got {self.reference!r}"
@@ -219,29 +227,40 @@ class ScaraRRPConfig:
         _check_inertia(self)
 
     def _check_formulation(self) -> None:
-        object.__setattr__(self, "reference_start_share", real("reference_start_share", self.reference_start_share,
-                                                                ge=0, le=1, what="a number in [0, 1]"))
-        spread = reals("mass_randomisation", self.mass_randomisation, 2, ge=0,
-                       what="two finite numbers >= 0 (kg on m2, m3)")
+        object.__setattr__(
+            self,
+            "reference_start_share",
+            real("reference_start_share", self.reference_start_share, ge=0, le=1, what="a number in [0, 1]"),
+        )
+        spread = reals("mass_randomisation", self.mass_randomisation, 2, ge=0, what="two finite numbers >= 0 (kg on m2, m3)")
         if self.plant.m2 + self.mass_uncertainty - spread[0] <= 0 or self.plant.m3 + self.payload - spread[1] <= 0:
-            raise ValueError(f"mass_randomisation {spread} could make m2 or m3 <= 0 "
-                             f"(m2 = {self.plant.m2 + self.mass_uncertainty}, m3 = {self.plant.m3 + self.payload})")
+            raise ValueError(
+                f"mass_randomisation {spread} could make m2 or m3 <= 0 "
+                f"(m2 = {self.plant.m2 + self.mass_uncertainty}, m3 = {self.plant.m3 + self.payload})"
+            )
         object.__setattr__(self, "mass_randomisation", spread)
         if not isinstance(self.reward, str) or self.reward not in REWARD_MODES:
             raise ValueError(f"reward must be one of {list(REWARD_MODES)}, got {self.reward!r}")
         for name in ("reward_sigma", "reward_scale"):
             object.__setattr__(self, name, positive(name, getattr(self, name)))
         object.__setattr__(self, "reward_tolerance", non_negative("reward_tolerance", self.reward_tolerance))
-        for name in ("tracking_features", "observe_previous_action", "observe_error_integral", "invariant_positions",
-                     "scheduled_errors", "observe_velocity_change"):
+        for name in (
+            "tracking_features",
+            "observe_previous_action",
+            "observe_error_integral",
+            "invariant_positions",
+            "scheduled_errors",
+            "observe_velocity_change",
+        ):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
         for name in FEATURE_ONLY_OPTIONS:
             if getattr(self, name) and not self.tracking_features:
-                raise ValueError(f"{name}=True needs tracking_features=True (it changes the featured "
-                                 "observation; the standard one stays as it is for every agent)")
-        scales = reals("feature_scales", self.feature_scales, 2, gt=0,
-                       what="two finite numbers > 0 (error, velocity error)")
+                raise ValueError(
+                    f"{name}=True needs tracking_features=True (it changes the featured "
+                    "observation; the standard one stays as it is for every agent)"
+                )
+        scales = reals("feature_scales", self.feature_scales, 2, gt=0, what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)
 
     @property
@@ -282,8 +301,10 @@ def _delay(name: str, value, dt: float) -> float:
     """A delay as a float: a whole number of control periods ``dt`` (within 1e-9 of the value), from 0 to
     :data:`MAX_DELAY` s and :data:`MAX_DELAY_PERIODS` periods, else a ValueError naming the value and what is
     allowed."""
-    allowed = (f"a whole number of control periods dt = {dt!r} s (0, {dt!r}, {2 * dt!r}, ...), "
-               f"at most {MAX_DELAY} s and {MAX_DELAY_PERIODS} periods")
+    allowed = (
+        f"a whole number of control periods dt = {dt!r} s (0, {dt!r}, {2 * dt!r}, ...), "
+        f"at most {MAX_DELAY} s and {MAX_DELAY_PERIODS} periods"
+    )
     delay = real(name, value, ge=0, le=MAX_DELAY, what=allowed)
     periods = delay / dt
     if abs(delay - round(periods) * dt) > 1e-9 * delay or round(periods) > MAX_DELAY_PERIODS:
@@ -297,8 +318,14 @@ def _reward_weights(weights) -> dict[str, float]:
     unknown = sorted(set(weights) - set(REWARD_WEIGHT_KEYS))
     if unknown:
         raise ValueError(f"unknown reward_weights key(s) {unknown}; allowed: {list(REWARD_WEIGHT_KEYS)}")
-    merged = {"position": 1.0, "velocity": 0.01, "torque": 0.001, "increment": 0.0, "variation": 0.0,
-              "acceleration_variation": 0.0}
+    merged = {
+        "position": 1.0,
+        "velocity": 0.01,
+        "torque": 0.001,
+        "increment": 0.0,
+        "variation": 0.0,
+        "acceleration_variation": 0.0,
+    }
     for key, value in weights.items():
         merged[key] = non_negative(f"reward_weights[{key!r}]", value)
     return merged
@@ -312,9 +339,11 @@ def _check_inertia(cfg: ScaraRRPConfig) -> None:
     m11, m12, m22 = plant.a + 2.0 * plant.b, -(plant.c + plant.b), plant.c
     ratio = (m11 * m22 - m12 * m12) / (m11 * m22)
     if not ratio >= 1e-8:
-        raise ValueError(f"payload={cfg.payload!r} and mass_uncertainty={cfg.mass_uncertainty!r} make the arm's mass "
-                         f"matrix numerically singular (det(M) at q2 = 0 is {ratio:.1e} of M11 M22, at least 1e-8 is "
-                         "needed): keep payload and mass_uncertainty below about 1e7 kg")
+        raise ValueError(
+            f"payload={cfg.payload!r} and mass_uncertainty={cfg.mass_uncertainty!r} make the arm's mass "
+            f"matrix numerically singular (det(M) at q2 = 0 is {ratio:.1e} of M11 M22, at least 1e-8 is "
+            "needed): keep payload and mass_uncertainty below about 1e7 kg"
+        )
 
 
 def _largest_acceleration_variation(cfg: ScaraRRPConfig) -> float:
@@ -322,7 +351,7 @@ def _largest_acceleration_variation(cfg: ScaraRRPConfig) -> float:
     nominal mass matrix's 2x2 block has its smallest determinant at cos q2 = +-1 and its entries are at most
     a + 2b, c + b and c in size."""
     a, b, c, m3, s1, s2, s3 = inertia_constants(cfg.nominal_plant(), cfg.torque_limit)
-    det = a * c - c ** 2 - b ** 2
+    det = a * c - c**2 - b**2
     entries = (c * s1 + (c + b) * (s1 + s2) + (a + 2.0 * b) * s2) / det
     return 2.0 * (entries + s3 / m3)
 
@@ -341,32 +370,42 @@ def _check_worst_cost(cfg: ScaraRRPConfig) -> None:
         peak_q = np.abs(np.asarray(reference.offsets, dtype=float)) + pos_amp
     with np.errstate(over="ignore"):
         if not np.all(np.concatenate([peak_q, vel_amp, acc_amp]) <= FLOAT32_MAX):
-            raise ValueError(f"reference {cfg.reference!r} peaks above the float32 range of the observation "
-                             f"(position {peak_q.tolist()}, velocity {vel_amp.tolist()}, acceleration {acc_amp.tolist()})")
+            raise ValueError(
+                f"reference {cfg.reference!r} peaks above the float32 range of the observation "
+                f"(position {peak_q.tolist()}, velocity {vel_amp.tolist()}, acceleration {acc_amp.tolist()})"
+            )
         weights = _reward_weights(cfg.reward_weights)
         e = cfg.position_limit + peak_q
         f = cfg.velocity_limit + vel_amp
         # the log reward's position term grows as log(e / sigma): a tiny sigma can overflow it
         tracking = float(np.sum(np.log1p(e / cfg.reward_sigma))) if cfg.reward == "log" else float(np.sum(e * e))
-        cost = (weights["position"] * tracking + weights["velocity"] * float(np.sum(f * f))
-                + 3.0 * weights["torque"] + 12.0 * weights["increment"] + 6.0 * weights["variation"]
-                + weights["acceleration_variation"] * _largest_acceleration_variation(cfg))
+        cost = (
+            weights["position"] * tracking
+            + weights["velocity"] * float(np.sum(f * f))
+            + 3.0 * weights["torque"]
+            + 12.0 * weights["increment"]
+            + 6.0 * weights["variation"]
+            + weights["acceleration_variation"] * _largest_acceleration_variation(cfg)
+        )
         # in the envs' order: the penalty's steps first, then the scale (a scale < 1 cannot undo an overflow)
         penalised = cost * (1.0 + cfg.max_episode_steps)
         cost = penalised * cfg.reward_scale if math.isfinite(penalised) else math.inf
         # tanh(e / s) of a feature would still be right (+-1), but its division would overflow, with a warning
         scaled = np.concatenate([2.0 * e / cfg.feature_scales[0], 2.0 * f / cfg.feature_scales[1]])
     if cfg.tracking_features and not np.all(np.isfinite(scaled)):
-        raise ValueError(f"feature_scales={cfg.feature_scales!r} are too small for position_limit={cfg.position_limit!r} "
-                         f"and velocity_limit={cfg.velocity_limit!r}: the largest error over a scale must stay below "
-                         "9e307")
+        raise ValueError(
+            f"feature_scales={cfg.feature_scales!r} are too small for position_limit={cfg.position_limit!r} "
+            f"and velocity_limit={cfg.velocity_limit!r}: the largest error over a scale must stay below "
+            "9e307"
+        )
     if not math.isfinite(cost):
         sigma = f", reward_sigma={cfg.reward_sigma!r}" if cfg.reward == "log" else ""
         raise ValueError(
             f"reward_weights {weights} with reward={cfg.reward!r}{sigma}, reward_scale={cfg.reward_scale!r}, "
             f"position_limit={cfg.position_limit!r}, velocity_limit={cfg.velocity_limit!r} and {cfg.max_episode_steps} "
             "steps can make the reward overflow (the largest cost times the steps left must stay below 1.8e308): "
-            "lower the weights, the scale or the limits" + (", or raise reward_sigma" if sigma else ""))
+            "lower the weights, the scale or the limits" + (", or raise reward_sigma" if sigma else "")
+        )
 
 
 def _check_family_torque(cfg: ScaraRRPConfig) -> None:
@@ -382,17 +421,24 @@ def _check_family_torque(cfg: ScaraRRPConfig) -> None:
     _, _, speed, acceleration = family.range()
     v, a = 0.85**39 * np.asarray(speed, float), 0.85**39 * np.asarray(acceleration, float)
     b = abs(p.b)
-    need = np.array([
-        (p.a + 2 * b) * a[0] + (p.c + b) * a[1] + b * (v[0] * v[1] + (v[0] + v[1]) * v[1]),
-        (p.c + b) * a[0] + p.c * a[1] + b * v[0] * v[0],
-        p.m3 * a[2] + p.m3 * p.g,
-    ]) + p.viscous * v + p.coulomb
+    need = (
+        np.array(
+            [
+                (p.a + 2 * b) * a[0] + (p.c + b) * a[1] + b * (v[0] * v[1] + (v[0] + v[1]) * v[1]),
+                (p.c + b) * a[0] + p.c * a[1] + b * v[0] * v[0],
+                p.m3 * a[2] + p.m3 * p.g,
+            ]
+        )
+        + p.viscous * v
+        + p.coulomb
+    )
     available = 0.8 * np.asarray(cfg.torque_limit) - margin
     if not np.all(need < available):
         raise ValueError(
             f"torque_limit={cfg.torque_limit!r} is too small for reference={cfg.reference!r}: every drawn reference "
             f"must fit 80 % of the limits less the disturbances' bound ({margin:g}), and even scaled down one needs "
-            f"{np.round(need, 4).tolist()}; the limits must exceed {np.round((need + margin) / 0.8, 4).tolist()}")
+            f"{np.round(need, 4).tolist()}; the limits must exceed {np.round((need + margin) / 0.8, 4).tolist()}"
+        )
 
 
 @dataclass(frozen=True)
@@ -410,9 +456,7 @@ SCENARIOS: dict[str, Scenario] = {
         "The paper's arm with its friction (incl. 3 sin 3t); no Gamma_d, no mass error.",
         {"disturbance": False, "friction": True, "mass_uncertainty": 0.0},
     ),
-    "paper-disturbed": Scenario(
-        "The paper's robustness case: Gamma_d = 5 sin 2t and Delta m2 = 0.001 kg.", dict(_DISTURBED)
-    ),
+    "paper-disturbed": Scenario("The paper's robustness case: Gamma_d = 5 sin 2t and Delta m2 = 0.001 kg.", dict(_DISTURBED)),
     "payload": Scenario(
         "paper-disturbed plus a 0.5 kg payload on joint 3 (m3 doubles; the nominal model does not know).",
         {**_DISTURBED, "payload": 0.5},
@@ -465,8 +509,10 @@ def make_config(scenario: str | None = None, **options) -> ScaraRRPConfig:
         # Python's own wording first: clients such as torchrl's GymEnv recognise "got an unexpected keyword
         # argument 'frameskip'" and retry without it; then every unknown name and the allowed ones
         more = f" (unknown options: {unknown})" if len(unknown) > 1 else ""
-        raise TypeError(f"ScaraRRP-v0 got an unexpected keyword argument {unknown[0]!r}{more}; "
-                        f"allowed: {['scenario', 'render_mode', *OPTION_NAMES]}")
+        raise TypeError(
+            f"ScaraRRP-v0 got an unexpected keyword argument {unknown[0]!r}{more}; "
+            f"allowed: {['scenario', 'render_mode', *OPTION_NAMES]}"
+        )
     values: dict[str, Any] = {}
     if scenario is not None:
         if scenario not in SCENARIOS:

@@ -30,9 +30,20 @@ def vsc_rest():
 
 
 def test_registry_names_and_errors():
-    assert {"rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd", "fuzzy-vsc-nominal",
-            "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sign", "smc-sat", "computed-torque",
-            "pd"} <= set(agents.names())
+    assert {
+        "rbf-fuzzy-vsc",
+        "rbf-fuzzy-vsc-kd",
+        "rbf-fuzzy-vsc-ls",
+        "rbf-fuzzy-vsc-ls-kd",
+        "fuzzy-vsc-nominal",
+        "fuzzy-vsc-nominal-kd",
+        "smc-dob",
+        "smc-integral",
+        "smc-sign",
+        "smc-sat",
+        "computed-torque",
+        "pd",
+    } <= set(agents.names())
     env = make_eval_env("paper-disturbed", 0)
     with pytest.raises(ValueError, match=r"unknown agent 'lqr'; known agents: \[.*'pd'"):
         agents.make("lqr", env)
@@ -147,11 +158,14 @@ def test_nan_observation_is_a_clear_error():
             agent.act(obs[:10], info)
 
 
-@pytest.mark.parametrize("entries, message", [
-    ({4: np.inf}, "observation entry 4 is inf"),
-    ({2: -np.inf, 9: np.inf}, "observation entry 2 is -inf"),  # a NaN sum, the first bad entry named
-    ({0: 1e308, 1: 1e308}, None),  # finite entries whose sum overflows: accepted
-])
+@pytest.mark.parametrize(
+    "entries, message",
+    [
+        ({4: np.inf}, "observation entry 4 is inf"),
+        ({2: -np.inf, 9: np.inf}, "observation entry 2 is -inf"),  # a NaN sum, the first bad entry named
+        ({0: 1e308, 1: 1e308}, None),  # finite entries whose sum overflows: accepted
+    ],
+)
 def test_split_observation_names_the_first_non_finite_entry(entries, message):
     from sarf_gym.agents.base import split_observation
 
@@ -236,8 +250,7 @@ def test_measured_training_with_the_linear_term_reaches_from_rest():
 
 
 # --- the jointly least-squares learner, bumpless changes, the strongest classical references ---------
-LEARNING_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls",
-                   "rbf-fuzzy-vsc-ls-kd")
+LEARNING_AGENTS = ("rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd")
 
 
 @pytest.fixture(scope="module")
@@ -340,8 +353,17 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
     for _ in range(200):
         obs, _, _, _, info = env.step(rng.uniform(-0.3, 0.3, 3).astype(np.float32))
         p = info["privileged"]
-        expected = [p["M"][0, 0], p["M"][0, 1], p["M"][1, 1], p["M"][2, 2], p["C"][0, 0], p["C"][0, 1],
-                    p["C"][1, 0], *p["F"], p["G"][2]]
+        expected = [
+            p["M"][0, 0],
+            p["M"][0, 1],
+            p["M"][1, 1],
+            p["M"][2, 2],
+            p["C"][0, 0],
+            p["C"][0, 1],
+            p["C"][1, 0],
+            *p["F"],
+            p["G"][2],
+        ]
         got = true_terms.entries(info["q"].tolist(), info["qd"].tolist(), info["t"])
         np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-13)
         x, y = rng.normal(size=3), rng.normal(size=3)
@@ -351,8 +373,9 @@ def test_the_fast_privileged_targets_equal_the_envs_terms():
         np.testing.assert_allclose(nominal_terms.torque(q.tolist(), qd.tolist(), x, y), reference, rtol=1e-13, atol=1e-12)
 
 
-@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    not numba_available(), reason="numba not installed"))])
+@pytest.mark.parametrize(
+    "backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not numba_available(), reason="numba not installed"))]
+)
 @pytest.mark.parametrize("which", ["nominal", "frictionless", "heavy-payload's true arm"])
 def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(which, backend):
     """NominalTorque (the classical agents' hot path) against nominal_torque on the plant's numpy methods:
@@ -361,8 +384,11 @@ def test_the_classical_agents_nominal_torque_is_the_plant_methods_bit_for_bit(wh
     from sarf_gym.agents.classical import NominalTorque, nominal_torque
 
     env = make_eval_env("heavy-payload", 0).unwrapped
-    plant = {"nominal": env.nominal_plant, "frictionless": env.nominal_plant.without_friction(),
-             "heavy-payload's true arm": env.plant}[which]
+    plant = {
+        "nominal": env.nominal_plant,
+        "frictionless": env.nominal_plant.without_friction(),
+        "heavy-payload's true arm": env.plant,
+    }[which]
     fast = NominalTorque(plant, backend=backend)
     assert (fast._compiled is None) == (backend == "numpy")
     rng = np.random.default_rng(3)

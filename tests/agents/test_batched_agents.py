@@ -11,9 +11,13 @@ from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
 
 @pytest.mark.parametrize("name", batched_names())
-@pytest.mark.parametrize("kw", [{"scenario": "paper-disturbed", "start": "random"},
-                                {"scenario": "noisy", "start": "mixed", "reference": "random-sines",
-                                 "mass_randomisation": (0.1, 0.1)}])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"scenario": "paper-disturbed", "start": "random"},
+        {"scenario": "noisy", "start": "mixed", "reference": "random-sines", "mass_randomisation": (0.1, 0.1)},
+    ],
+)
 def test_batched_act_equals_n_single_agents_over_episodes(name, kw):
     n, steps = 5, 1500
     kw = {**kw, "horizon": 0.6}  # episodes end and restart: the agents are reset with them
@@ -45,8 +49,11 @@ def test_batched_act_equals_n_single_agents_over_episodes(name, kw):
 
 
 def test_make_batched_names_what_it_cannot_batch():
-    with pytest.raises(ValueError, match=r"agent 'rbf-fuzzy-vsc' has no batched act; batched agents: \['smc-sat'.*"
-                                         r"reads the env's info"):
+    with pytest.raises(
+        ValueError,
+        match=r"agent 'rbf-fuzzy-vsc' has no batched act; batched agents: \['smc-sat'.*"
+        r"reads the env's info",
+    ):
         make_batched("rbf-fuzzy-vsc", ScaraRRPVectorEnv(2))
 
 

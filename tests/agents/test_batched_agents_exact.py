@@ -12,8 +12,10 @@ from sarf_gym import agents
 from sarf_gym.agents.batched import BatchedSingleAgents, BatchedSmcDob, make_batched
 from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 
-SCENARIOS = [{"scenario": "paper-disturbed", "start": "random"},
-             {"scenario": "noisy", "start": "mixed", "reference": "random-sines", "mass_randomisation": (0.1, 0.1)}]
+SCENARIOS = [
+    {"scenario": "paper-disturbed", "start": "random"},
+    {"scenario": "noisy", "start": "mixed", "reference": "random-sines", "mass_randomisation": (0.1, 0.1)},
+]
 
 
 def _compare(name, kw, loop, n=4, steps=1300, horizon=0.4, **agent_kwargs):
@@ -121,11 +123,14 @@ def test_a_looped_agent_whose_model_diverges_is_restarted_and_counted():
 def test_the_trainer_finds_the_restart_count_under_its_wrappers():
     from sarf_gym.rl.training import _base_restarts, make_training_venv
 
-    specs = [("sarf_gym.rl.wrappers.ResidualAction", {"base": "pd", "scale": 0.05}),
-             ("sarf_gym.rl.wrappers.ActionRepeat", {"repeat": 10})]
+    specs = [
+        ("sarf_gym.rl.wrappers.ResidualAction", {"base": "pd", "scale": 0.05}),
+        ("sarf_gym.rl.wrappers.ActionRepeat", {"repeat": 10}),
+    ]
     kwargs = {"scenario": "paper-disturbed", "horizon": 0.2}
     looped = make_training_venv(kwargs, kwargs, specs, 2, 0, True, {"norm_obs": True, "norm_reward": True})
     assert _base_restarts(looped) == {"base_restarts": 0}  # pd runs as N single agents
-    vectorised = make_training_venv(kwargs, kwargs, [("sarf_gym.rl.wrappers.ResidualAction", {"base": "smc-sat"})],
-                                    2, 0, True, None)
+    vectorised = make_training_venv(
+        kwargs, kwargs, [("sarf_gym.rl.wrappers.ResidualAction", {"base": "smc-sat"})], 2, 0, True, None
+    )
     assert _base_restarts(vectorised) == {}  # smc-sat's vectorised law has no learner to restart

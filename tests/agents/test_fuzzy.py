@@ -56,10 +56,16 @@ def test_scikit_fuzzy_membership_functions_form_strong_partitions():
     np.testing.assert_allclose(sum(ds_mf.values()), 1.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"k_max": -1.0}, "k_max"), ({"s_scale": 0.0}, "s_scale"), ({"ds_scale": (1, 2)}, "ds_scale"),
-    ({"table": (("KB",) * 5,) * 2}, "3 rows"), ({"table": (("KX",) * 5,) * 3}, "not output sets"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"k_max": -1.0}, "k_max"),
+        ({"s_scale": 0.0}, "s_scale"),
+        ({"ds_scale": (1, 2)}, "ds_scale"),
+        ({"table": (("KB",) * 5,) * 2}, "3 rows"),
+        ({"table": (("KX",) * 5,) * 3}, "not output sets"),
+    ],
+)
 def test_bad_parameters(kwargs, match):
     args = {"k_max": 1.0, "s_scale": 1.0, "ds_scale": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
@@ -77,7 +83,7 @@ def test_the_compiled_gains_are_the_python_floats_bit_for_bit():
     normalised += [tuple(v) for v in rng.uniform(-1.5, 1.5, (2000, 2))]
     normalised += [(np.nextafter(-1.0, 0.0), np.nextafter(1.0, 0.0)), (5e-324, -5e-324), (-0.0, 0.0)]
     for k in range(0, len(normalised) - 2, 3):
-        triple = normalised[k:k + 3]
+        triple = normalised[k : k + 3]
         s = [x * sc for (x, _), sc in zip(triple, s_scale)]
         ds = [y * sc for (_, y), sc in zip(triple, ds_scale)]
         got = compiled.gains(s, ds)

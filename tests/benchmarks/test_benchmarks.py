@@ -36,8 +36,9 @@ def test_baseline_benchmark_times_an_agent_that_keeps_no_samples(capsys):
 
 
 def test_vector_env_benchmark_runs(capsys):
-    result = load("vector_env").main(["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05",
-                                      "--ppo-envs", "2", "--ppo-steps", "64"])
+    result = load("vector_env").main(
+        ["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05", "--ppo-envs", "2", "--ppo-steps", "64"]
+    )
     assert set(result["batched"]) == {1, 8} and result["ppo"]["batched"] > 0
     assert "SyncVectorEnv" in capsys.readouterr().out
 
@@ -59,26 +60,36 @@ def test_the_floor_is_the_learning_agents_episodes_alone(tmp_path, monkeypatch):
     """The agents whose networks learn within an episode, and the residuals on them; timed alone, each of
     their runs counted once (per trained seed)."""
     evaluate = load("evaluate")
-    assert evaluate.learning_agents(ROOT) == ["rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured",
-                                              "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
-                                              "ppo-residual-rbf-fuzzy-vsc-measured"]
+    assert evaluate.learning_agents(ROOT) == [
+        "rbf-fuzzy-vsc",
+        "rbf-fuzzy-vsc-kd",
+        "rbf-fuzzy-vsc-measured",
+        "rbf-fuzzy-vsc-ls",
+        "rbf-fuzzy-vsc-ls-kd",
+        "ppo-residual-rbf-fuzzy-vsc-measured",
+    ]
     commands = []
 
     def fake_run(command, root, workers, out, extra):  # a run's metrics.csv: 2 runs of a, 1 of b
         commands.append(extra)
         out.mkdir(parents=True)
-        rows = [("a", "noisy", "rest", 0, j, "m", 0.0, "") for j in (1, 2, 3)] + [("a", "noisy", "rest", 1, 1, "m", 0.0, ""),
-                                                                                 ("b", "chirp", "rest", 0, 1, "m", 0.0, "3")]
-        (out / "metrics.csv").write_text("agent,scenario,start,seed,joint,metric,value,train_seed\n"
-                                         + "".join(",".join(map(str, r)) + "\n" for r in rows))
+        rows = [("a", "noisy", "rest", 0, j, "m", 0.0, "") for j in (1, 2, 3)] + [
+            ("a", "noisy", "rest", 1, 1, "m", 0.0, ""),
+            ("b", "chirp", "rest", 0, 1, "m", 0.0, "3"),
+        ]
+        (out / "metrics.csv").write_text(
+            "agent,scenario,start,seed,joint,metric,value,train_seed\n" + "".join(",".join(map(str, r)) + "\n" for r in rows)
+        )
         return 7.0
 
     monkeypatch.setattr(evaluate, "run", fake_run)
     low = evaluate.floor(["x"], ROOT, 2, tmp_path)
     assert low["episodes"] == 3 and low["wall"] == 7.0 and commands == [["--agents", *low["agents"], "--no-figures"]]
     row = load("run_all")._floor_rows({"floor": low, "walls": {1: 20.0, 2: 10.0}})
-    assert row == ["| its 3 episodes of learning agents alone, `--workers 2` | 7.0 s wall | the whole run 10.0 s | 0.70 "
-                   "| a floor under the run's wall time |"]
+    assert row == [
+        "| its 3 episodes of learning agents alone, `--workers 2` | 7.0 s wall | the whole run 10.0 s | 0.70 "
+        "| a floor under the run's wall time |"
+    ]
 
 
 def test_the_evaluate_benchmark_times_the_installed_command_outside_a_checkout(tmp_path):

@@ -140,8 +140,7 @@ def test_info_carries_the_documented_keys_and_privileged_terms():
     env = make()
     _, info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.2, 0.1, -0.1], np.float32))
-    for key in ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated",
-                "diverged", "privileged"):
+    for key in ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "torque", "saturated", "diverged", "privileged"):
         assert key in info
     np.testing.assert_allclose(info["tracking_error"], info["q"] - info["q_des"])
     u = env.unwrapped
@@ -264,15 +263,18 @@ def test_stable_runs_do_not_flag_divergence():
     assert not terminated and not info["diverged"]
 
 
-@pytest.mark.parametrize("action,match", [
-    (np.array([np.nan, 0, 0], np.float32), "finite"),
-    (np.array([0, np.inf, 0], np.float32), "finite"),
-    (np.zeros(2, np.float32), r"shape \(3,\)"),
-    (np.zeros((3, 1), np.float32), r"shape \(3,\)"),
-    ([0.0, 0.0], r"shape \(3,\)"),
-    ("abc", r"3 numbers"),
-    (None, r"3 numbers"),
-])
+@pytest.mark.parametrize(
+    "action,match",
+    [
+        (np.array([np.nan, 0, 0], np.float32), "finite"),
+        (np.array([0, np.inf, 0], np.float32), "finite"),
+        (np.zeros(2, np.float32), r"shape \(3,\)"),
+        (np.zeros((3, 1), np.float32), r"shape \(3,\)"),
+        ([0.0, 0.0], r"shape \(3,\)"),
+        ("abc", r"3 numbers"),
+        (None, r"3 numbers"),
+    ],
+)
 def test_bad_actions_raise_clear_errors(action, match):
     env = make()
     env.reset(seed=0)
@@ -288,28 +290,34 @@ def test_step_before_reset_is_a_clear_error():
         _ = env.q
 
 
-@pytest.mark.parametrize("kwargs,exc,match", [
-    ({"dtt": 1e-3}, TypeError, r"got an unexpected keyword argument 'dtt'; allowed"),
-    ({"scenario": "paper"}, ValueError, r"unknown scenario 'paper'.*paper-nominal"),
-    ({"dt": 0.0}, ValueError, "dt must be"),
-    ({"dt": float("nan")}, ValueError, "dt must be"),
-    ({"substeps": 0}, ValueError, "substeps"),
-    ({"substeps": 1.5}, ValueError, "substeps"),
-    ({"disturbance": "yes"}, ValueError, "disturbance must be True or False"),
-    ({"disturbance_sign": 2}, ValueError, "disturbance_sign"),
-    ({"mass_uncertainty": -1.0}, ValueError, "mass_uncertainty"),
-    ({"payload": -0.1}, ValueError, "payload"),
-    ({"torque_limit": (1, 2)}, ValueError, "torque_limit"),
-    ({"torque_limit": -5}, ValueError, "torque_limit"),
-    ({"position_noise": -1}, ValueError, "position_noise"),
-    ({"reward_weights": {"pos": 1}}, ValueError, r"unknown reward_weights key\(s\) \['pos'\]"),
-    ({"reward_weights": {"torque": -1}}, ValueError, "reward_weights"),
-    ({"reference": "square"}, ValueError,
-     r"reference must be one of \['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide'\]"),
-    ({"start": "home"}, ValueError, r"start must be one of \['rest', 'reference', 'random', 'mixed'\]"),
-    ({"horizon": 1e-4}, ValueError, "horizon"),
-    ({"render_mode": "ansi"}, ValueError, "render_mode"),
-])
+@pytest.mark.parametrize(
+    "kwargs,exc,match",
+    [
+        ({"dtt": 1e-3}, TypeError, r"got an unexpected keyword argument 'dtt'; allowed"),
+        ({"scenario": "paper"}, ValueError, r"unknown scenario 'paper'.*paper-nominal"),
+        ({"dt": 0.0}, ValueError, "dt must be"),
+        ({"dt": float("nan")}, ValueError, "dt must be"),
+        ({"substeps": 0}, ValueError, "substeps"),
+        ({"substeps": 1.5}, ValueError, "substeps"),
+        ({"disturbance": "yes"}, ValueError, "disturbance must be True or False"),
+        ({"disturbance_sign": 2}, ValueError, "disturbance_sign"),
+        ({"mass_uncertainty": -1.0}, ValueError, "mass_uncertainty"),
+        ({"payload": -0.1}, ValueError, "payload"),
+        ({"torque_limit": (1, 2)}, ValueError, "torque_limit"),
+        ({"torque_limit": -5}, ValueError, "torque_limit"),
+        ({"position_noise": -1}, ValueError, "position_noise"),
+        ({"reward_weights": {"pos": 1}}, ValueError, r"unknown reward_weights key\(s\) \['pos'\]"),
+        ({"reward_weights": {"torque": -1}}, ValueError, "reward_weights"),
+        (
+            {"reference": "square"},
+            ValueError,
+            r"reference must be one of \['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide'\]",
+        ),
+        ({"start": "home"}, ValueError, r"start must be one of \['rest', 'reference', 'random', 'mixed'\]"),
+        ({"horizon": 1e-4}, ValueError, "horizon"),
+        ({"render_mode": "ansi"}, ValueError, "render_mode"),
+    ],
+)
 def test_bad_options_name_the_value_and_what_is_allowed(kwargs, exc, match):
     with pytest.raises(exc, match=match):
         ScaraRRPEnv(**kwargs)
@@ -320,14 +328,17 @@ def test_bad_options_through_gym_make_keep_their_message():
         gym.make("ScaraRRP-v0", dtt=1)
 
 
-@pytest.mark.parametrize("options,match", [
-    ({"q0": [0, 0]}, "q0 must be 3 finite numbers"),
-    ({"qd0": [0, np.nan, 0]}, "qd0 must be 3 finite numbers"),
-    ({"start": "x"}, "start must be one of"),
-    ({"start_noise": -1}, "start_noise"),
-    ({"x0": 1}, r"unknown reset option\(s\) \['x0'\]"),
-    ({"q0": [1e6, 0, 0]}, "outside"),
-])
+@pytest.mark.parametrize(
+    "options,match",
+    [
+        ({"q0": [0, 0]}, "q0 must be 3 finite numbers"),
+        ({"qd0": [0, np.nan, 0]}, "qd0 must be 3 finite numbers"),
+        ({"start": "x"}, "start must be one of"),
+        ({"start_noise": -1}, "start_noise"),
+        ({"x0": 1}, r"unknown reset option\(s\) \['x0'\]"),
+        ({"q0": [1e6, 0, 0]}, "outside"),
+    ],
+)
 def test_bad_reset_options(options, match):
     with pytest.raises(ValueError, match=match):
         make().reset(seed=0, options=options)
@@ -369,8 +380,13 @@ def test_limits_up_to_float32_max_keep_observations_finite_and_divergence_flagge
     unstable step size drives the state to overflow, and the episode ends as diverged."""
     from sarf_gym.tasks.scenarios import FLOAT32_MAX
 
-    env = make(dt=0.05, horizon=100.0, position_limit=FLOAT32_MAX, velocity_limit=FLOAT32_MAX,
-               reward_weights={"position": 0.0, "velocity": 0.0, "torque": 1.0})
+    env = make(
+        dt=0.05,
+        horizon=100.0,
+        position_limit=FLOAT32_MAX,
+        velocity_limit=FLOAT32_MAX,
+        reward_weights={"position": 0.0, "velocity": 0.0, "torque": 1.0},
+    )
     obs, _ = env.reset(seed=0, options={"start": "reference"})
     for _ in range(2000):
         obs, reward, terminated, _, info = env.step(np.ones(3, np.float32))

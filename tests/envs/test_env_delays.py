@@ -34,13 +34,13 @@ def clip(action):
 
 # --- (1) actuator_delay ------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("d", [1, 4])
 def test_an_actuator_delay_drives_the_arm_with_the_actions_shifted_by_d(backend, d):
     """Bit for bit the undelayed env driven by d zero actions then the same actions: the same states, torque,
     saturation and observation; the reward's action terms price this step's command."""
-    kw = {"scenario": "noisy", "start": "random", "horizon": 0.1, "backend": backend,
-          "reward_weights": {"increment": 0.5}}
+    kw = {"scenario": "noisy", "start": "random", "horizon": 0.1, "backend": backend, "reward_weights": {"increment": 0.5}}
     delayed, plain = make(actuator_delay=d * DT, **kw), make(**kw)
     actions = random_actions(60)
     shifted = [np.zeros(3, np.float32)] * d + actions
@@ -88,6 +88,7 @@ def test_an_action_that_is_not_finite_is_refused_at_the_step_it_is_given():
 
 
 # --- (2) sensor_delay --------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("d", [1, 5])
@@ -138,15 +139,32 @@ def test_both_delays_together_are_the_actuator_delay_then_the_sensor_delay():
 
 DELAYED = [
     # diverges (termination, autoreset), with noise, features and every memory of the observation
-    {"scenario": "payload", "dt": 0.03, "horizon": 3.0, "start": "reference", "actuator_delay": 0.06,
-     "sensor_delay": 0.09, "position_noise": 1e-3, "velocity_noise": 1e-2, "tracking_features": True,
-     "observe_previous_action": True, "observe_velocity_change": True, "observe_error_integral": True},
+    {
+        "scenario": "payload",
+        "dt": 0.03,
+        "horizon": 3.0,
+        "start": "reference",
+        "actuator_delay": 0.06,
+        "sensor_delay": 0.09,
+        "position_noise": 1e-3,
+        "velocity_noise": 1e-2,
+        "tracking_features": True,
+        "observe_previous_action": True,
+        "observe_velocity_change": True,
+        "observe_error_integral": True,
+    },
     # truncations of short episodes, randomised references and masses, no noise
     {"scenario": "randomised", "horizon": 0.03, "actuator_delay": 0.005, "sensor_delay": 0.002},
     # one delay at a time
     {"scenario": "noisy", "horizon": 0.04, "start": "random", "actuator_delay": 0.003},
-    {"scenario": "paper-disturbed", "horizon": 0.04, "start": "random", "sensor_delay": 0.004,
-     "tracking_features": True, "observe_velocity_change": True},
+    {
+        "scenario": "paper-disturbed",
+        "horizon": 0.04,
+        "start": "random",
+        "sensor_delay": 0.004,
+        "tracking_features": True,
+        "observe_velocity_change": True,
+    },
 ]
 
 
@@ -201,9 +219,11 @@ def test_the_batched_env_refuses_a_non_finite_action_before_anything_changes(bac
 
 # --- (4) bad values ----------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", ["actuator_delay", "sensor_delay"])
-@pytest.mark.parametrize("value", [-0.001, 0.0015, 0.2, 0.1 + 1e-9, math.nan, math.inf, True, np.bool_(False), "0.003",
-                                   None, [0.001], 1e-15])
+@pytest.mark.parametrize(
+    "value", [-0.001, 0.0015, 0.2, 0.1 + 1e-9, math.nan, math.inf, True, np.bool_(False), "0.003", None, [0.001], 1e-15]
+)
 def test_a_bad_delay_is_refused_with_its_value_named(name, value):
     message = rf"{name} must be a whole number of control periods dt = 0\.001 s .*at most 0\.1 s.*got {re.escape(repr(value))}"
     with pytest.raises(ValueError, match=message):
@@ -219,9 +239,19 @@ def test_a_delay_of_more_than_a_thousand_periods_is_refused():
         make_config(dt=1e-6, horizon=0.01, sensor_delay=0.01)
 
 
-@pytest.mark.parametrize("value, dt, steps", [(0.0, 1e-3, 0), (0.003, 1e-3, 3), (np.float64(0.002), 1e-3, 2),
-                                              (0.1, 1e-3, 100), (0.003 * (1 + 1e-12), 1e-3, 3), (0.03, 0.01, 3),
-                                              (0.09, 0.03, 3), (0.1, 0.05, 2)])
+@pytest.mark.parametrize(
+    "value, dt, steps",
+    [
+        (0.0, 1e-3, 0),
+        (0.003, 1e-3, 3),
+        (np.float64(0.002), 1e-3, 2),
+        (0.1, 1e-3, 100),
+        (0.003 * (1 + 1e-12), 1e-3, 3),
+        (0.03, 0.01, 3),
+        (0.09, 0.03, 3),
+        (0.1, 0.05, 2),
+    ],
+)
 def test_whole_periods_are_accepted(value, dt, steps):
     cfg = make_config(dt=dt, horizon=1.0, actuator_delay=value, sensor_delay=value)
     assert cfg.actuator_delay_steps == cfg.sensor_delay_steps == steps
@@ -237,12 +267,21 @@ def test_the_defaults_are_no_delay():
 
 # --- (5) Gymnasium's checker -------------------------------------------------------------------------
 
+
 def test_gymnasium_check_env_passes_with_delays():
     from gymnasium.utils.env_checker import check_env
 
-    for kwargs in ({"actuator_delay": 0.002, "sensor_delay": 0.003},
-                   {"scenario": "noisy", "start": "random", "actuator_delay": 0.01, "sensor_delay": 0.001,
-                    "tracking_features": True, "observe_velocity_change": True}):
+    for kwargs in (
+        {"actuator_delay": 0.002, "sensor_delay": 0.003},
+        {
+            "scenario": "noisy",
+            "start": "random",
+            "actuator_delay": 0.01,
+            "sensor_delay": 0.001,
+            "tracking_features": True,
+            "observe_velocity_change": True,
+        },
+    ):
         env = gym.make("ScaraRRP-v0", **kwargs)
         with warnings.catch_warnings():
             warnings.simplefilter("error")

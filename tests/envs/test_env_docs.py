@@ -12,8 +12,17 @@ from sarf_gym.envs.scara_rrp_vector import ScaraRRPVectorEnv
 from sarf_gym.envs.signature import OPTIONS_MARKER, with_option_signature
 from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
-SECTIONS = ["Description", "Action Space", "Observation Space", "Rewards", "Starting State", "Episode End", "Info",
-            "Arguments", "Version History"]
+SECTIONS = [
+    "Description",
+    "Action Space",
+    "Observation Space",
+    "Rewards",
+    "Starting State",
+    "Episode End",
+    "Info",
+    "Arguments",
+    "Version History",
+]
 ENVS = [ScaraRRPEnv, ScaraRRPVectorEnv]
 
 

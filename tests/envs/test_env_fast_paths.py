@@ -56,12 +56,15 @@ def test_a_non_finite_action_is_refused_on_either_path(bad):
     assert env._state == state
 
 
-@pytest.mark.parametrize("kwargs", [
-    {"scenario": "paper-disturbed"},
-    {"scenario": "noisy", "start": "rest"},
-    {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True},
-    {"dt": 0.03, "horizon": 30.0},  # RK4 outside its stability region: the episode diverges
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"scenario": "paper-disturbed"},
+        {"scenario": "noisy", "start": "rest"},
+        {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True},
+        {"dt": 0.03, "horizon": 30.0},  # RK4 outside its stability region: the episode diverges
+    ],
+)
 def test_the_numba_backend_steps_as_the_reference_on_python_floats(kwargs):
     """Whole episodes (resets with drawn references and arms included) of the two backends: every observation,
     reward, flag and info entry the same bits."""

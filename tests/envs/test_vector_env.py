@@ -33,10 +33,15 @@ INFO_KEYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "tracking_error", "to
 REWARD_TERMS = ("position", "velocity", "torque", "increment")
 #: The learning formulation's options, all at once: random references, masses and mixed starts (the
 #: "randomised" scenario), the log reward with an increment penalty, features with the previous action.
-FORMULATION = {"scenario": "randomised", "reward": "log", "reward_sigma": 0.01, "reward_scale": 0.2,
-               "reward_weights": {"increment": 0.3, "variation": 0.1, "acceleration_variation": 0.2, "velocity": 0.0},
-               "tracking_features": True,
-               "observe_previous_action": True}
+FORMULATION = {
+    "scenario": "randomised",
+    "reward": "log",
+    "reward_sigma": 0.01,
+    "reward_scale": 0.2,
+    "reward_weights": {"increment": 0.3, "variation": 0.1, "acceleration_variation": 0.2, "velocity": 0.0},
+    "tracking_features": True,
+    "observe_previous_action": True,
+}
 
 
 def assert_info_equal(batched_info, sync_info, rows=None):
@@ -54,9 +59,11 @@ def assert_info_keys_equal(batched_info, sync_info, keys, sel, rows):
         valid = np.flatnonzero(sync_info["_" + key])
         if rows is not None:
             valid = np.intersect1d(valid, rows)
-        np.testing.assert_array_equal(np.asarray(batched_info[key])[valid],
-                                      np.stack([np.asarray(v) for v in sync_info[key][valid]]) if
-                                      sync_info[key].dtype == object else sync_info[key][valid], err_msg=key)
+        np.testing.assert_array_equal(
+            np.asarray(batched_info[key])[valid],
+            np.stack([np.asarray(v) for v in sync_info[key][valid]]) if sync_info[key].dtype == object else sync_info[key][valid],
+            err_msg=key,
+        )
 
 
 def assert_steps_equal(r1, r2):
@@ -98,25 +105,48 @@ def assert_same_dicts(a, b):
 # the unit tier runs every case on the default backend and autoreset mode; the full matrix is integration
 @pytest.mark.parametrize("autoreset_mode", ["next_step", pytest.param("same_step", marks=pytest.mark.integration)])
 @pytest.mark.parametrize("backend", ["numba", pytest.param("numpy", marks=pytest.mark.integration)])
-@pytest.mark.parametrize("kw", [
-    {"scenario": "paper-disturbed", "start": "reference"},
-    {"scenario": "noisy", "start": "random", "start_noise": 0.05},
-    {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
-    {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
-    {"scenario": "payload", "dt": 0.03, "start": "reference", "reward": "log", "reward_scale": 0.3,
-     "reward_weights": {"increment": 1.0}},  # the divergence penalty on scaled reward terms
-    FORMULATION,
-    {**FORMULATION, "scenario": "noisy", "start": "random", "mass_randomisation": (0.2, 0.3), "reward": "quadratic",
-     "observe_previous_action": False, "feature_scales": (0.002, 0.05), "observe_error_integral": True,
-     "reward_tolerance": 0.3},
-    {"scenario": "paper-disturbed", "start": "reference", "reward": "log", "reward_tolerance": 0.05},
-    {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
-    {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
-    {**FORMULATION, "scenario": "randomised", "start": "mixed", "invariant_positions": True},
-    {**FORMULATION, "scenario": "randomised", "start": "mixed", "scheduled_errors": True, "invariant_positions": True},
-    {**FORMULATION, "scenario": "noisy", "dt": 0.01, "substeps": 10, "observe_velocity_change": True,
-     "observe_error_integral": True},
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"scenario": "paper-disturbed", "start": "reference"},
+        {"scenario": "noisy", "start": "random", "start_noise": 0.05},
+        {"scenario": "multi-sine", "start": "rest", "substeps": 2, "disturbance_sign": -1},
+        {"scenario": "payload", "dt": 0.03, "start": "reference"},  # diverges: termination and autoreset
+        {
+            "scenario": "payload",
+            "dt": 0.03,
+            "start": "reference",
+            "reward": "log",
+            "reward_scale": 0.3,
+            "reward_weights": {"increment": 1.0},
+        },  # the divergence penalty on scaled reward terms
+        FORMULATION,
+        {
+            **FORMULATION,
+            "scenario": "noisy",
+            "start": "random",
+            "mass_randomisation": (0.2, 0.3),
+            "reward": "quadratic",
+            "observe_previous_action": False,
+            "feature_scales": (0.002, 0.05),
+            "observe_error_integral": True,
+            "reward_tolerance": 0.3,
+        },
+        {"scenario": "paper-disturbed", "start": "reference", "reward": "log", "reward_tolerance": 0.05},
+        {"scenario": "chirp", "start": "mixed", "reference_start_share": 0.7, "dt": 0.01, "substeps": 10},
+        {**FORMULATION, "dt": 0.01, "substeps": 10, "observe_error_integral": True, "error_integral_time": 0.03},
+        {**FORMULATION, "scenario": "randomised", "start": "mixed", "invariant_positions": True},
+        {**FORMULATION, "scenario": "randomised", "start": "mixed", "scheduled_errors": True, "invariant_positions": True},
+        {
+            **FORMULATION,
+            "scenario": "noisy",
+            "dt": 0.01,
+            "substeps": 10,
+            "observe_velocity_change": True,
+            "observe_error_integral": True,
+        },
+    ],
+)
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     n = 6
     kw = {**kw, "horizon": kw.get("horizon", 0.25 if "dt" not in kw else 3.0)}
@@ -135,10 +165,21 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
     assert ends > 0  # autoreset exercised
 
 
-@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "noisy", "reference": "random-sines",
-                                              "observe_error_integral": True, "observe_velocity_change": True},
-                                         # no noise: the velocity change alone is what the state does not give
-                                         {**FORMULATION, "observe_velocity_change": True}])
+@pytest.mark.parametrize(
+    "formulation",
+    [
+        {},
+        {
+            **FORMULATION,
+            "scenario": "noisy",
+            "reference": "random-sines",
+            "observe_error_integral": True,
+            "observe_velocity_change": True,
+        },
+        # no noise: the velocity change alone is what the state does not give
+        {**FORMULATION, "observe_velocity_change": True},
+    ],
+)
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reset_mask_resets_only_those_envs_as_sync_vector_env(backend, formulation):
     n = 5
@@ -212,15 +253,22 @@ def test_divergence_penalty_counts_the_envs_horizon_as_the_single_env():
     assert r[2].any() and r[1][0] < -1000
 
 
-@pytest.mark.parametrize("formulation", [{}, {**FORMULATION, "scenario": "payload", "reference": "random-sines",
-                                              "mass_randomisation": (0.1, 0.1)}])
+@pytest.mark.parametrize(
+    "formulation", [{}, {**FORMULATION, "scenario": "payload", "reference": "random-sines", "mass_randomisation": (0.1, 0.1)}]
+)
 @pytest.mark.parametrize("autoreset_mode", ["next_step", "same_step"])
 @pytest.mark.integration
 def test_backends_are_bit_equal_with_envs_at_different_times(autoreset_mode, formulation):
     """Envs reset at different steps (each its own reference time) and diverging arms, in both backends."""
     n = 64
-    kw = {"scenario": "payload", "start": "random", "horizon": 0.4, "velocity_limit": 6.0,
-          "autoreset_mode": autoreset_mode, **formulation}
+    kw = {
+        "scenario": "payload",
+        "start": "random",
+        "horizon": 0.4,
+        "velocity_limit": 6.0,
+        "autoreset_mode": autoreset_mode,
+        **formulation,
+    }
     fast, ref = batched(n, backend="numba", **kw), batched(n, backend="numpy", **kw)
     for venv in (fast, ref):
         venv.reset(seed=3)
@@ -270,19 +318,56 @@ def test_compiled_kernels_equal_their_numpy_references():
     bad[42, 2] = np.inf
     for advance in (advance_arms, advance_arms_compiled()):
         q1 = q.copy()
-        assert advance(shared, cfg.dt, 1, cfg.dt, k, bad, lim, 2.5, 3.0, q1, qd.copy(), np.empty((n, 3)),
-                       np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)) == 42
+        assert (
+            advance(
+                shared,
+                cfg.dt,
+                1,
+                cfg.dt,
+                k,
+                bad,
+                lim,
+                2.5,
+                3.0,
+                q1,
+                qd.copy(),
+                np.empty((n, 3)),
+                np.empty((n, 3)),
+                np.empty(n, bool),
+                np.empty(n, bool),
+            )
+            == 42
+        )
         np.testing.assert_array_equal(q1, q)  # nothing touched
     previous = rng.uniform(-1, 1, (n, 3))
-    for ref, sigma, tolerance, scale in ((rng.normal(size=(1, 9)), 0.0, 0.0, 1.0), (rng.normal(size=(n, 9)), 0.0, 0.0, 0.3),
-                                         (rng.normal(size=(n, 9)), 0.01, 0.0, 0.2), (rng.normal(size=(n, 9)), 0.01, 0.5, 0.2),
-                                         (rng.normal(size=(n, 9)), 0.0, 0.7, 1.0)):
+    for ref, sigma, tolerance, scale in (
+        (rng.normal(size=(1, 9)), 0.0, 0.0, 1.0),
+        (rng.normal(size=(n, 9)), 0.0, 0.0, 0.3),
+        (rng.normal(size=(n, 9)), 0.01, 0.0, 0.2),
+        (rng.normal(size=(n, 9)), 0.01, 0.5, 0.2),
+        (rng.normal(size=(n, 9)), 0.0, 0.7, 1.0),
+    ):
         inside = rng.random(n) < 0.8
         outs = {}
         for name, fill in (("numpy", observe), ("numba", observe_compiled())):
             arrays = [np.empty((n, 21)), np.empty((n, 15), np.float32), np.empty(n), np.empty((n, 4))]
-            fill(q, np.clip(qd, -4, 4), ref, a, np.clip(a, -1, 1), previous, inside, k,
-                 np.array([1.0, 0.01, 0.001, 0.5, 0.2, 0.3]), np.array(INERTIA), sigma, tolerance, scale, 3, *arrays)
+            fill(
+                q,
+                np.clip(qd, -4, 4),
+                ref,
+                a,
+                np.clip(a, -1, 1),
+                previous,
+                inside,
+                k,
+                np.array([1.0, 0.01, 0.001, 0.5, 0.2, 0.3]),
+                np.array(INERTIA),
+                sigma,
+                tolerance,
+                scale,
+                3,
+                *arrays,
+            )
             outs[name] = arrays
         for x, y in zip(outs["numpy"], outs["numba"]):
             np.testing.assert_array_equal(x, y)
@@ -409,10 +494,13 @@ def test_sb3_trains_ppo_on_the_batched_env():
     assert obs.shape == (4, 15) and rewards.shape == (4,) and len(infos) == 4
 
 
-@pytest.mark.parametrize("kw", [
-    {"scenario": "noisy", "start": "random", "horizon": 0.1},  # time-limit ends
-    {"scenario": "payload", "dt": 0.03, "start": "reference", "horizon": 3.0},  # divergence ends
-])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"scenario": "noisy", "start": "random", "horizon": 0.1},  # time-limit ends
+        {"scenario": "payload", "dt": 0.03, "start": "reference", "horizon": 3.0},  # divergence ends
+    ],
+)
 def test_sb3_vec_env_steps_as_a_dummy_vec_env_of_single_envs(kw):
     """Same observations, float32 rewards, dones, terminal observations and TimeLimit.truncated flags."""
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -465,8 +553,14 @@ def test_an_overflowing_step_terminates_both_envs_alike(backend):
 def test_limits_up_to_float32_max_end_as_diverged_with_finite_observations(backend):
     from sarf_gym.tasks.scenarios import FLOAT32_MAX
 
-    kw = {"dt": 0.05, "horizon": 100.0, "position_limit": FLOAT32_MAX, "velocity_limit": FLOAT32_MAX,
-          "reward_weights": {"position": 0.0, "velocity": 0.0, "torque": 1.0}, "start": "reference"}
+    kw = {
+        "dt": 0.05,
+        "horizon": 100.0,
+        "position_limit": FLOAT32_MAX,
+        "velocity_limit": FLOAT32_MAX,
+        "reward_weights": {"position": 0.0, "velocity": 0.0, "torque": 1.0},
+        "start": "reference",
+    }
     venv = batched(3, backend=backend, autoreset_mode="same_step", **kw)
     venv.reset(seed=0)
     for _ in range(2000):

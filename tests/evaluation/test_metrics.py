@@ -80,8 +80,9 @@ def _synthetic_torques():
     wiggled = smooth + rng.uniform(-5e-4, 5e-4, t.shape)
     surface = 1e-3 * np.sin(2 * np.pi * t) + rng.normal(0.0, 1e-3, t.shape)
     sign_law = smooth + 15.0 * np.sign(surface)
-    return t, {name: np.repeat(x[:, None], 3, axis=1) for name, x in
-               (("smooth", smooth), ("wiggled", wiggled), ("sign law", sign_law))}
+    return t, {
+        name: np.repeat(x[:, None], 3, axis=1) for name, x in (("smooth", smooth), ("wiggled", wiggled), ("sign law", sign_law))
+    }
 
 
 def test_significant_reversals_separate_wiggles_from_chattering():

@@ -51,8 +51,9 @@ def result_agents(out: Path) -> set[str]:
 
 def rms_after_1s(out: Path, agent: str) -> list[float]:
     with open(out / "metrics.csv") as f:
-        return [float(row["value"]) for row in csv.DictReader(f)
-                if row["agent"] == agent and row["metric"] == "rms_error_after_1s"]
+        return [
+            float(row["value"]) for row in csv.DictReader(f) if row["agent"] == agent and row["metric"] == "rms_error_after_1s"
+        ]
 
 
 def test_the_section_has_two_scripts_and_one_shell_recipe():
@@ -70,7 +71,7 @@ def test_a_registered_controller_runs_in_the_benchmark_beside_the_baseline(tmp_p
 
 
 def test_the_readme_agent_runs_in_the_benchmark_beside_the_baseline(tmp_path):
-    (language, code), = fenced_blocks(ROOT / "README.md", "Your own agent against the baseline")
+    ((language, code),) = fenced_blocks(ROOT / "README.md", "Your own agent against the baseline")
     assert language == "python"
     run_script(code, tmp_path)
     assert result_agents(tmp_path / "my-results") == {"stiff-pd", "pd", "rbf-fuzzy-vsc"}
@@ -80,7 +81,8 @@ def test_a_policy_trained_elsewhere_runs_in_the_benchmark(tmp_path):
     from stable_baselines3 import PPO
 
     PPO("MlpPolicy", gym.make("ScaraRRP-v0"), n_steps=64, batch_size=64, seed=0, device="cpu").learn(64).save(
-        tmp_path / "my_ppo.zip")
+        tmp_path / "my_ppo.zip"
+    )
     *_, (_, code) = section_blocks()
     run_script(code, tmp_path)
     assert result_agents(tmp_path / "my-results") == {"my-ppo-zip", "pd"}
@@ -96,8 +98,13 @@ def test_an_rl_agent_trained_from_a_copied_yaml_is_found_by_its_label(tmp_path, 
     monkeypatch.chdir(tmp_path)
     shutil.copy(ROOT / copy[1], copy[2])
     models = tmp_path / "models"
-    assert training.main(train[2:] + ["--timesteps", "256", "--eval-freq", str(10**9), "--no-progress-bar",
-                                      "--out", str(models)], root=tmp_path) == 0
+    assert (
+        training.main(
+            train[2:] + ["--timesteps", "256", "--eval-freq", str(10**9), "--no-progress-bar", "--out", str(models)],
+            root=tmp_path,
+        )
+        == 0
+    )
     committed = ROOT / "agents" / "models" / "ppo-tracking-wide" / "randomised" / "seed0"
     shutil.copytree(committed, models / "ppo-tracking-wide" / "randomised" / "seed0")
     assert cli.main(evaluate[2:] + ["--models", str(models), "--no-figures", "--workers", "1"], root=tmp_path) == 0

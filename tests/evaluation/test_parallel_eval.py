@@ -46,8 +46,22 @@ def files_of(out: Path) -> dict[str, bytes]:
 
 @pytest.mark.slow(sample=True)
 def test_workers_write_the_same_files_as_a_serial_run_but_for_the_timing_metric(tmp_path):
-    argv = ["--agents", "rbf-fuzzy-vsc", "pd", "ppo-tracking", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
-            "--starts", "reference", "--models", str(MODELS)]
+    argv = [
+        "--agents",
+        "rbf-fuzzy-vsc",
+        "pd",
+        "ppo-tracking",
+        "--scenarios",
+        "paper-disturbed",
+        "noisy",
+        "--seeds",
+        "0",
+        "1",
+        "--starts",
+        "reference",
+        "--models",
+        str(MODELS),
+    ]
     assert cli.main([*argv, "--workers", "1", "--out", str(tmp_path / "serial")], root=ROOT) == 0
     assert cli.main([*argv, "--workers", "2", "--out", str(tmp_path / "parallel")], root=ROOT) == 0
     serial, parallel = files_of(tmp_path / "serial"), files_of(tmp_path / "parallel")
@@ -76,12 +90,28 @@ def test_an_agent_registered_in_the_driver_runs_in_the_workers(tmp_path, monkeyp
     monkeypatch.setattr(agents, "_REGISTRY", dict(agents._REGISTRY))
     agents.register("stiff-pd", lambda env, **kw: PDAgent(env, k_p=900.0, **kw))  # a closure: pickled by value
     out = tmp_path / "res"
-    argv = ["--agents", "stiff-pd", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "rest",
-            "--no-figures", "--workers", "2", "--out", str(out)]
+    argv = [
+        "--agents",
+        "stiff-pd",
+        "pd",
+        "--scenarios",
+        "paper-nominal",
+        "--starts",
+        "reference",
+        "rest",
+        "--no-figures",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
     assert cli.main(argv, root=tmp_path) == 0
     with open(out / "metrics.csv") as f:
-        rms = {(r["agent"], r["start"]): r["value"] for r in csv.DictReader(f)
-               if r["metric"] == "rms_error_after_1s" and r["joint"] == "1"}
+        rms = {
+            (r["agent"], r["start"]): r["value"]
+            for r in csv.DictReader(f)
+            if r["metric"] == "rms_error_after_1s" and r["joint"] == "1"
+        }
     assert len(rms) == 4 and rms[("stiff-pd", "rest")] != rms[("pd", "rest")]
 
 
@@ -94,8 +124,24 @@ def test_an_episode_that_fails_in_a_worker_fails_the_run_and_writes_nothing(tmp_
     agents.register("broken", broken)
     out = tmp_path / "res"
     with pytest.raises(RuntimeError, match="broken agent factory"):
-        cli.main(["--agents", "pd", "broken", "--scenarios", "paper-nominal", "--starts", "reference", "rest",
-                  "--no-figures", "--workers", "2", "--out", str(out)], root=tmp_path)
+        cli.main(
+            [
+                "--agents",
+                "pd",
+                "broken",
+                "--scenarios",
+                "paper-nominal",
+                "--starts",
+                "reference",
+                "rest",
+                "--no-figures",
+                "--workers",
+                "2",
+                "--out",
+                str(out),
+            ],
+            root=tmp_path,
+        )
     assert not out.exists()
 
 
@@ -117,8 +163,12 @@ def test_kept_episodes_are_the_first_seed_and_first_trained_seed_of_each_group()
     jobs = episodes(["pd", "ppo"], ["paper-nominal", "noisy"], ["reference"], [3, 4], rl)
     keep = kept_episodes(jobs, 3)
     kept = [(jobs[i].agent, jobs[i].model, jobs[i].scenario, jobs[i].seed) for i in sorted(keep)]
-    assert kept == [("pd", None, "paper-nominal", 3), ("ppo", "m0", "paper-nominal", 3),
-                    ("pd", None, "noisy", 3), ("ppo", "m0", "noisy", 3)]
+    assert kept == [
+        ("pd", None, "paper-nominal", 3),
+        ("ppo", "m0", "paper-nominal", 3),
+        ("pd", None, "noisy", 3),
+        ("ppo", "m0", "noisy", 3),
+    ]
 
 
 def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():

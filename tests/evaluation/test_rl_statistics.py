@@ -38,8 +38,7 @@ def test_score_matrices_take_the_worst_joint_and_average_evaluation_seeds():
     assert tasks == sorted(TASKS) and set(scores) == {"good", "bad"} and scores["good"].shape == (5, 3)
     col = tasks.index(("multi-sine", "reference"))
     np.testing.assert_allclose(10 ** -scores["good"][2, col], np.mean([3e-3, 6e-3]))
-    np.testing.assert_allclose(10 ** -scores["bad"][:, tasks.index(("paper-disturbed", "rest"))],
-                               1e-1 * np.arange(1, 6))
+    np.testing.assert_allclose(10 ** -scores["bad"][:, tasks.index(("paper-disturbed", "rest"))], 1e-1 * np.arange(1, 6))
     with pytest.raises(ValueError, match=r"agent 'pd' has no 'rms_error_after_1s' rows for task\(s\)"):
         score_matrices(synthetic_rows(), tasks=TASKS)
 
@@ -66,7 +65,7 @@ def test_performance_profile_is_the_fraction_of_episodes_within_each_error():
     # good: runs 1..5 give 1e-3 x run on two tasks and 1.5e-3 x run on multi-sine
     good = scores["good"]
     for k, threshold in enumerate(errors):
-        assert profiles["good"][k] == pytest.approx(np.mean(10 ** -good <= threshold))
+        assert profiles["good"][k] == pytest.approx(np.mean(10**-good <= threshold))
     np.testing.assert_allclose(profiles["bad"], [0, 0, 0, 1])
     assert np.all(cis["good"][0] <= profiles["good"] + 1e-12) and np.all(profiles["good"] <= cis["good"][1] + 1e-12)
     fig = performance_profile_figure(errors, profiles, cis)

@@ -27,8 +27,7 @@ class FakeTrajectory:
     def __init__(self):
         self.step_times = np.arange(5000) * 1e-3
         ones = np.ones(5000)
-        self.telemetry = {"prior_mse": {n: 1e-3 * ones for n in NETWORKS},
-                          "posterior_mse": {n: 1e-6 * ones for n in NETWORKS}}
+        self.telemetry = {"prior_mse": {n: 1e-3 * ones for n in NETWORKS}, "posterior_mse": {n: 1e-6 * ones for n in NETWORKS}}
         self.extras = {"frozen_mse": {n: 1e-2 * ones for n in NETWORKS}}
 
 
@@ -54,8 +53,11 @@ def test_the_wobble_puts_a_floor_under_any_estimate_of_f_from_qd():
 
 def test_a_one_neuron_tracker_prints_paper_like_columns_and_learns_nothing():
     text = tracker_report("paper-disturbed")
-    rows = {int(line.split("|")[1]): [float(c) for c in line.split("|")[2:-1]]
-            for line in text.splitlines() if line.startswith("| ") and line.split("|")[1].strip().isdigit()}
+    rows = {
+        int(line.split("|")[1]): [float(c) for c in line.split("|")[2:-1]]
+        for line in text.splitlines()
+        if line.startswith("| ") and line.split("|")[1].strip().isdigit()
+    }
     for second in (2, 3, 4, 5):  # M: paper, a priori, a posteriori, frozen
         paper, prior, posterior, frozen = rows[second][:4]
         assert 1e-7 <= prior <= 1e-6  # the paper's order (3e-8 to 8e-7)
@@ -71,13 +73,18 @@ def test_table2_inputs_keep_what_table2_reads_and_send_nothing_else():
     unlearned.extras = {}  # a classical agent: no frozen scores
     scaled = FakeTrajectory()
     scaled.extras = {"frozen_mse": {n: 3e-2 * np.ones(5000) for n in NETWORKS}}
-    kept = {("rbf-fuzzy-vsc", "paper-nominal", "reference"): FakeTrajectory(),
-            ("rbf-fuzzy-vsc", "paper-disturbed", "reference"): scaled,
-            ("rbf-fuzzy-vsc", "paper-disturbed", "rest"): FakeTrajectory(),
-            ("rbf-fuzzy-vsc-kd", "payload", "reference"): scaled,
-            ("rbf-fuzzy-vsc-kd", "payload", "rest"): scaled,
-            ("pd", "paper-disturbed", "reference"): unlearned}
+    kept = {
+        ("rbf-fuzzy-vsc", "paper-nominal", "reference"): FakeTrajectory(),
+        ("rbf-fuzzy-vsc", "paper-disturbed", "reference"): scaled,
+        ("rbf-fuzzy-vsc", "paper-disturbed", "rest"): FakeTrajectory(),
+        ("rbf-fuzzy-vsc-kd", "payload", "reference"): scaled,
+        ("rbf-fuzzy-vsc-kd", "payload", "rest"): scaled,
+        ("pd", "paper-disturbed", "reference"): unlearned,
+    }
     inputs = table2_inputs(kept)
-    assert set(inputs) == {("rbf-fuzzy-vsc", "paper-nominal", "reference"), ("rbf-fuzzy-vsc", "paper-disturbed", "reference"),
-                           ("rbf-fuzzy-vsc-kd", "payload", "reference")}
+    assert set(inputs) == {
+        ("rbf-fuzzy-vsc", "paper-nominal", "reference"),
+        ("rbf-fuzzy-vsc", "paper-disturbed", "reference"),
+        ("rbf-fuzzy-vsc-kd", "payload", "reference"),
+    }
     assert table2_file(inputs, "provenance", "tracker") == table2_file(kept, "provenance", "tracker")

@@ -28,8 +28,10 @@ SMOKE = {
     "wide/loop_gain.py": ([WIDE], "median spectral radius of M^-1 J"),
     "wide/aims.py": (["results/metrics.csv", "ppo-tracking-64envs"], "missed: none"),
     "wide/acceleration_pd.py": (["--smoke"], "| none | 25.1 | 400 | 40 |"),
-    "residual/probe.py": (["--agents", "smc-sat", "agents/models/ppo-residual-smc-sat/randomised/seed0",
-                           "--starts", "reference"], "| ppo-residual-smc-sat | 0 | paper-disturbed | reference |"),
+    "residual/probe.py": (
+        ["--agents", "smc-sat", "agents/models/ppo-residual-smc-sat/randomised/seed0", "--starts", "reference"],
+        "| ppo-residual-smc-sat | 0 | paper-disturbed | reference |",
+    ),
     "residual/offset_check.py": (["smc-dob", "smc-sat"], "smc-dob {0.0: '2.89e-06', 0.01: '2.89e-06', 0.05: '2.89e-06'}"),
     "scale/act_share.py": (["results/metrics.csv"], "core-s of act"),
     "scale/compare_timing.py": (["results/metrics.csv", "results/metrics.csv"], "changed 0"),
@@ -43,16 +45,25 @@ SMOKE = {
     "scale/stacked_policies.py": (["--labels", "ppo-tracking", "--seeds-per-label", "2"], "rows differing 0%"),
     "scale/shared_decisions.py": (["ppo-tracking", "--reps", "1", "--episodes", "2"], "every array equal: True"),
     "scale/lockstep.py": (["--agents", "pd", "smc-sat", "--reps", "1"], "every trajectory array equal"),
-    "sensitivity/last_bit.py": (["--agents", "rbf-fuzzy-vsc", "--scenarios", "paper-disturbed", "--starts",
-                                 "reference"], "rbf-fuzzy-vsc"),
+    "sensitivity/last_bit.py": (
+        ["--agents", "rbf-fuzzy-vsc", "--scenarios", "paper-disturbed", "--starts", "reference"],
+        "rbf-fuzzy-vsc",
+    ),
 }
 
 
 def run(script: str, *args: str, timeout: float = 120) -> str:
     """The script's output, run as ``python experiments/SCRIPT ARGS`` from the checkout's root."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    result = subprocess.run([sys.executable, str(EXPERIMENTS / script), *args], cwd=ROOT, env=env, capture_output=True,
-                            text=True, timeout=timeout, check=False)
+    result = subprocess.run(
+        [sys.executable, str(EXPERIMENTS / script), *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return result.stdout
 

@@ -180,8 +180,9 @@ def test_torchrl_frame_skip_is_done_by_torchrl_after_the_env_refuses_frameskip(t
     assert np.array_equal(rollout["next", "observation"].numpy(), observations[skip::skip])
     summed = rewards.reshape(-1, skip).sum(axis=1)
     assert np.allclose(rollout["next", "reward"].squeeze(-1).numpy(), summed, rtol=1e-6, atol=0)
-    assert_truncated_at_the_horizon(rollout["next", "terminated"].squeeze(-1).numpy(),
-                                    rollout["next", "truncated"].squeeze(-1).numpy(), STEPS // skip)
+    assert_truncated_at_the_horizon(
+        rollout["next", "terminated"].squeeze(-1).numpy(), rollout["next", "truncated"].squeeze(-1).numpy(), STEPS // skip
+    )
 
 
 def test_torchrl_wraps_a_made_env_with_the_tracking_features(torchrl_envs):
@@ -198,8 +199,9 @@ def test_torchrl_wraps_a_made_env_with_the_tracking_features(torchrl_envs):
     assert_observations_valid(observations, made.observation_space)
     assert np.allclose(observations[:, 15:18], observations[:, 0:3] - observations[:, 6:9], atol=1e-6)  # e = q - q_d
     assert np.isfinite(rollout["next", "reward"].numpy()).all()
-    assert_truncated_at_the_horizon(rollout["next", "terminated"].squeeze(-1).numpy(),
-                                    rollout["next", "truncated"].squeeze(-1).numpy())
+    assert_truncated_at_the_horizon(
+        rollout["next", "terminated"].squeeze(-1).numpy(), rollout["next", "truncated"].squeeze(-1).numpy()
+    )
 
 
 def test_torchrl_page_rollout_runs_to_the_horizon(torchrl_envs):
@@ -221,9 +223,11 @@ def test_torchrl_page_serial_env_steps_four_arms_to_the_horizon(torchrl_envs):
 
 
 def test_torchrl_page_trains_a_policy_that_the_benchmark_evaluates_beside_pd(torchrl_envs, tmp_path):
-    code = with_small_budget(python_blocks("torchrl.md")[1],
-                             "TOTAL_FRAMES, FRAMES_PER_BATCH, EPOCHS, MINIBATCH = 2_000_000, 5_000, 10, 250",
-                             "TOTAL_FRAMES, FRAMES_PER_BATCH, EPOCHS, MINIBATCH = 200, 200, 1, 100")
+    code = with_small_budget(
+        python_blocks("torchrl.md")[1],
+        "TOTAL_FRAMES, FRAMES_PER_BATCH, EPOCHS, MINIBATCH = 2_000_000, 5_000, 10, 250",
+        "TOTAL_FRAMES, FRAMES_PER_BATCH, EPOCHS, MINIBATCH = 200, 200, 1, 100",
+    )
     run_script(code, tmp_path)
     rms = benchmark_rms(tmp_path / "my-results")
     assert set(rms) == {"torchrl-ppo", "pd"}
@@ -276,8 +280,9 @@ def test_skrl_wraps_the_batched_env_and_its_arms_restart_at_the_horizon(wrap_env
 
     arms = 4
     actions = random_actions(STEPS, arms=arms)
-    batched = gym.make_vec("ScaraRRP-v0", num_envs=arms, vectorization_mode="vector_entry_point", horizon=HORIZON,
-                           autoreset_mode=autoreset_mode)
+    batched = gym.make_vec(
+        "ScaraRRP-v0", num_envs=arms, vectorization_mode="vector_entry_point", horizon=HORIZON, autoreset_mode=autoreset_mode
+    )
     env = wrap_env(batched)
     assert env.num_envs == arms and env.observation_space == batched.single_observation_space
     observations, rewards, _, _, reference = gym_episode(actions[:, 0], horizon=HORIZON)  # arm 0 alone
@@ -334,8 +339,11 @@ def test_the_integrations_extra_pins_what_constraints_txt_pins_and_what_is_insta
 
     declared = re.search(r"^integrations = \[(.*)\]$", (ROOT / "pyproject.toml").read_text(), re.M)  # no tomllib on 3.10
     extra = {r.name: r for r in map(Requirement, re.findall(r'"([^"]+)"', declared.group(1)))}
-    pinned = dict(line.split("==") for line in (ROOT / "constraints.txt").read_text().splitlines()
-                  if "==" in line and not line.startswith("#"))
+    pinned = dict(
+        line.split("==")
+        for line in (ROOT / "constraints.txt").read_text().splitlines()
+        if "==" in line and not line.startswith("#")
+    )
     assert set(extra) == {"torchrl", "tensordict", "skrl", "tianshou", "torch"}
     for name, requirement in extra.items():
         assert requirement.specifier.contains(pinned[name]), name  # torch: the pinned CPU wheel, 2.13.0

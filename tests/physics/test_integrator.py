@@ -38,8 +38,7 @@ def test_rk4_converges_with_order_four_on_the_smooth_dynamics():
 def test_rk4_converges_at_first_order_through_coulomb_velocity_reversals():
     # the torque opposes every initial velocity: all three joints reverse once. The sign frozen over a
     # step is wrong for part of the reversing step, a velocity error of at most 2 coulomb h / m each.
-    errors, orders = observed_order(PAPER_PLANT, torque=np.array([-30.0, 20.0, -12.0]),
-                                    steps=(4e-3, 2e-3, 1e-3, 5e-4))
+    errors, orders = observed_order(PAPER_PLANT, torque=np.array([-30.0, 20.0, -12.0]), steps=(4e-3, 2e-3, 1e-3, 5e-4))
     assert errors[2] < 2 * PAPER_PLANT.coulomb * 1e-3 / 0.07  # the bound at h = 1 ms
     assert errors[2] < 5e-6
     for p in orders:

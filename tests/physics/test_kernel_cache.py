@@ -51,8 +51,10 @@ closure = compiled_kernel(tripler())
 plain = numba.njit(cache=True)(doubled)  # numba's own cache: its file only
 """
 
-RUN = ("from kernelpkg.kernels import closure, kernel, plain; "
-       "print(kernel(1.0), closure(1.0), plain(1.0), kernel.stats.cache_hits[kernel.signatures[0]] > 0)")
+RUN = (
+    "from kernelpkg.kernels import closure, kernel, plain; "
+    "print(kernel(1.0), closure(1.0), plain(1.0), kernel.stats.cache_hits[kernel.signatures[0]] > 0)"
+)
 
 
 #: the callee imported, then its file edited, then the kernel made: the process compiles the code it holds
@@ -67,8 +69,9 @@ print(kernel(1.0))
 
 
 def _run(root: Path, code: str = RUN, **env) -> list[str]:
-    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True,
-                         env={**os.environ, **env})
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True, env={**os.environ, **env}
+    )
     return out.stdout.split()
 
 
@@ -101,8 +104,10 @@ def test_a_file_edited_after_its_import_does_not_key_the_old_code(tmp_path):
 
 
 def test_the_digest_is_the_same_in_every_process():
-    code = ("from sarf_gym.agents.rbf_fuzzy_vsc import measured_step; from sarf_gym.physics.backends import kernel_digest; "
-            "print(kernel_digest(measured_step.learn.py_func))")
+    code = (
+        "from sarf_gym.agents.rbf_fuzzy_vsc import measured_step; from sarf_gym.physics.backends import kernel_digest; "
+        "print(kernel_digest(measured_step.learn.py_func))"
+    )
     digests = {_run(Path.cwd(), code, PYTHONHASHSEED=str(seed))[0] for seed in (0, 1, 2)}
     assert len(digests) == 1  # else every process would compile the kernel anew
 
@@ -121,8 +126,11 @@ def test_the_measured_step_is_keyed_on_the_modules_it_inlines():
     from sarf_gym.agents.rbf_fuzzy_vsc import measured_step
 
     names = {path.relative_to(PACKAGE).as_posix() for path in kernel_sources(measured_step.learn.py_func)}
-    assert names == {"agents/rbf_fuzzy_vsc/measured_step.py", "agents/rbf_fuzzy_vsc/measured_signal.py",
-                     "agents/rbf_fuzzy_vsc/gap_ekf_step.py"}
+    assert names == {
+        "agents/rbf_fuzzy_vsc/measured_step.py",
+        "agents/rbf_fuzzy_vsc/measured_signal.py",
+        "agents/rbf_fuzzy_vsc/gap_ekf_step.py",
+    }
 
 
 def test_kernel_sources_stay_within_the_top_level_package():
@@ -145,6 +153,9 @@ def test_a_kernel_keeps_its_name_in_the_cache_and_its_behaviour():
 
 
 def test_every_cached_kernel_goes_through_compiled_kernel():
-    offenders = [str(path.relative_to(PACKAGE)) for path in sorted(PACKAGE.rglob("*.py"))
-                 if path.name != "backends.py" and "cache=True" in path.read_text()]
+    offenders = [
+        str(path.relative_to(PACKAGE))
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if path.name != "backends.py" and "cache=True" in path.read_text()
+    ]
     assert offenders == []

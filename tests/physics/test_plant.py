@@ -83,8 +83,10 @@ def lagrangian_model(m1, m2, m3, l1, l2, g):
     tip = elbow + sp.Matrix([l2 * sp.cos(th2), l2 * sp.sin(th2), -q[2]])  # q3 > 0 moves down
     v1, v2, v3 = (sp.diff(x, t) for x in (com1, com2, tip))
     kinetic = (
-        sp.Rational(1, 2) * m1 * v1.dot(v1) + sp.Rational(1, 2) * (m1 * l1**2 / 12) * qd[0] ** 2
-        + sp.Rational(1, 2) * m2 * v2.dot(v2) + sp.Rational(1, 2) * (m2 * l2**2 / 12) * sp.diff(th2, t) ** 2
+        sp.Rational(1, 2) * m1 * v1.dot(v1)
+        + sp.Rational(1, 2) * (m1 * l1**2 / 12) * qd[0] ** 2
+        + sp.Rational(1, 2) * m2 * v2.dot(v2)
+        + sp.Rational(1, 2) * (m2 * l2**2 / 12) * sp.diff(th2, t) ** 2
         + sp.Rational(1, 2) * m3 * v3.dot(v3)
     )
     potential = m3 * g * tip[2]
@@ -98,10 +100,12 @@ def lagrangian_model(m1, m2, m3, l1, l2, g):
     C = sp.zeros(3, 3)
     for k in range(3):
         for j in range(3):
-            C[k, j] = sp.simplify(sum(
-                sp.Rational(1, 2) * (sp.diff(M[k, j], qs[i]) + sp.diff(M[k, i], qs[j]) - sp.diff(M[i, j], qs[k])) * vs[i]
-                for i in range(3)
-            ))
+            C[k, j] = sp.simplify(
+                sum(
+                    sp.Rational(1, 2) * (sp.diff(M[k, j], qs[i]) + sp.diff(M[k, i], qs[j]) - sp.diff(M[i, j], qs[k])) * vs[i]
+                    for i in range(3)
+                )
+            )
     G = sp.Matrix([sp.diff(V, x) for x in qs])
     return sp.lambdify([qs, vs], M), sp.lambdify([qs, vs], C), sp.lambdify([qs], G)
 
@@ -152,8 +156,10 @@ def test_a_mass_change_changes_M_and_C_consistently():
     np.testing.assert_allclose(n + np.swapaxes(n, -1, -2), 0.0, atol=1e-8)
 
 
-@pytest.mark.parametrize("field,value", [("m1", 0.0), ("l2", -1.0), ("m3", float("nan")), ("viscous", -1.0),
-                                         ("g", float("inf")), ("disturbance_sign", 0.5)])
+@pytest.mark.parametrize(
+    "field,value",
+    [("m1", 0.0), ("l2", -1.0), ("m3", float("nan")), ("viscous", -1.0), ("g", float("inf")), ("disturbance_sign", 0.5)],
+)
 def test_bad_parameters_are_rejected_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         PAPER_PLANT.replace(**{field: value})

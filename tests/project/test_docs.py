@@ -32,10 +32,14 @@ def own_docstrings():
 
 def rst_problems(doc: str) -> list[str]:
     stream = io.StringIO()
-    docutils.core.publish_doctree(inspect.cleandoc(doc), settings_overrides={
-        "warning_stream": stream, "report_level": 2, "halt_level": 5})
-    return [line for line in stream.getvalue().splitlines()
-            if any(level in line for level in ("WARNING", "ERROR", "SEVERE")) and not any(s in line for s in SPHINX)]
+    docutils.core.publish_doctree(
+        inspect.cleandoc(doc), settings_overrides={"warning_stream": stream, "report_level": 2, "halt_level": 5}
+    )
+    return [
+        line
+        for line in stream.getvalue().splitlines()
+        if any(level in line for level in ("WARNING", "ERROR", "SEVERE")) and not any(s in line for s in SPHINX)
+    ]
 
 
 DOCSTRINGS = [(where, doc) for where, doc in own_docstrings() if doc]
@@ -57,8 +61,12 @@ def test_no_command_describes_itself_with_its_docstrings_first_line_alone():
     from pathlib import Path
 
     root = Path(sarf_gym.__file__).resolve().parents[1]
-    sources = [*root.joinpath("sarf_gym").rglob("*.py"), *root.glob("baselines/*.py"), *root.glob("agents/*.py"),
-               *root.glob("benchmarks/*.py")]
+    sources = [
+        *root.joinpath("sarf_gym").rglob("*.py"),
+        *root.glob("baselines/*.py"),
+        *root.glob("agents/*.py"),
+        *root.glob("benchmarks/*.py"),
+    ]
     assert len(sources) > 50
     cut = [str(p.relative_to(root)) for p in sources if "__doc__.splitlines()[0]" in p.read_text()]
     assert cut == []

@@ -1,4 +1,7 @@
-"""Functions stay under about 60 lines unless they are a compiled hot path that says why it is kept whole."""
+"""Functions stay under about 60 lines unless they are a compiled hot path that says why it is kept whole.
+
+A function's length is that of its body after the docstring: ``ruff format`` puts each parameter of a long
+signature on a line of its own, which says nothing of how much the function does."""
 
 import ast
 from pathlib import Path
@@ -15,6 +18,13 @@ COMPILED = {
 }
 
 
+def _first_statement(node: ast.FunctionDef) -> ast.stmt:
+    """The body's first statement after the docstring (the docstring itself if it is all there is)."""
+    body = node.body
+    has_docstring = isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+    return body[1] if has_docstring and len(body) > 1 else body[0]
+
+
 def long_functions() -> set[tuple[str, str, int]]:
     found = set()
     for folder in ("sarf_gym", "baselines", "agents", "benchmarks"):
@@ -23,7 +33,7 @@ def long_functions() -> set[tuple[str, str, int]]:
                 continue
             for node in ast.walk(ast.parse(path.read_text())):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                    length = node.end_lineno - node.lineno + 1
+                    length = node.end_lineno - _first_statement(node).lineno + 1
                     if length > LIMIT:
                         found.add((str(path.relative_to(ROOT)), node.name, length))
     return found

@@ -37,8 +37,11 @@ def test_no_import_cycle_lazy_imports_included(graph):
     edges = nx.DiGraph()
     for module in graph.modules:
         if module.startswith("sarf_gym"):
-            edges.add_edges_from((module, imported) for imported in graph.find_modules_directly_imported_by(module)
-                                 if imported.startswith("sarf_gym") and imported != module)
+            edges.add_edges_from(
+                (module, imported)
+                for imported in graph.find_modules_directly_imported_by(module)
+                if imported.startswith("sarf_gym") and imported != module
+            )
     # a self-edge is left out: sarf_gym.rl.sweep run as ``python -m`` imports its own module by name, a
     # different module object from ``__main__``, so that Ray's workers can import the trial function
     assert list(nx.simple_cycles(edges)) == []
@@ -113,15 +116,20 @@ def test_old_names_as_attributes_and_from_imports_warn():
 def test_python_dash_m_of_an_old_module_runs_the_new_one():
     import subprocess
 
-    result = subprocess.run([sys.executable, "-W", "always::DeprecationWarning", "-m", "sarf_gym.training", "--help"],
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, "-W", "always::DeprecationWarning", "-m", "sarf_gym.training", "--help"], capture_output=True, text=True
+    )
     assert result.returncode == 0, result.stderr
     assert "sarf-train" in result.stdout and "sarf_gym.training moved to sarf_gym.rl.training" in result.stderr
 
 
 #: The alias table, this test and the top-level ``__getattr__`` name the old paths on purpose,
-NAMING_OLD_PATHS = ("sarf_gym/_utils/deprecation.py", "tests/project/test_layout.py", "sarf_gym/__init__.py",
-                    "sarf_gym/rl/zoo_yaml.py")  # and the wrapper allow-list, which keeps the 0.1 names of the YAMLs
+NAMING_OLD_PATHS = (
+    "sarf_gym/_utils/deprecation.py",
+    "tests/project/test_layout.py",
+    "sarf_gym/__init__.py",
+    "sarf_gym/rl/zoo_yaml.py",
+)  # and the wrapper allow-list, which keeps the 0.1 names of the YAMLs
 
 
 def test_new_code_uses_no_old_path():
@@ -129,14 +137,18 @@ def test_new_code_uses_no_old_path():
     root = PACKAGE.parent
     pattern = [old for old in MOVED_MODULES]
     offenders = []
-    for path in [*root.glob("sarf_gym/**/*.py"), *root.glob("tests/**/*.py"), *root.glob("baselines/*.py"),
-                 *root.glob("agents/*.py"), *root.glob("benchmarks/*.py")]:
+    for path in [
+        *root.glob("sarf_gym/**/*.py"),
+        *root.glob("tests/**/*.py"),
+        *root.glob("baselines/*.py"),
+        *root.glob("agents/*.py"),
+        *root.glob("benchmarks/*.py"),
+    ]:
         if path.relative_to(root).as_posix() in NAMING_OLD_PATHS:
             continue
         text = path.read_text()
         with warnings.catch_warnings():
-            offenders += [f"{path.relative_to(root)}: {old}" for old in pattern
-                          if _names(text, old)]
+            offenders += [f"{path.relative_to(root)}: {old}" for old in pattern if _names(text, old)]
     assert offenders == []
 
 

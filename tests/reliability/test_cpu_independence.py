@@ -16,13 +16,23 @@ pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[2]
 #: every agent that learns or observes, and the classical laws beside them (their nominal torque's products)
-AGENTS = ["rbf-fuzzy-vsc", "rbf-fuzzy-vsc-kd", "rbf-fuzzy-vsc-measured", "rbf-fuzzy-vsc-ls", "rbf-fuzzy-vsc-ls-kd",
-          "fuzzy-vsc-nominal-kd", "smc-dob", "smc-integral", "smc-sat", "computed-torque"]
+AGENTS = [
+    "rbf-fuzzy-vsc",
+    "rbf-fuzzy-vsc-kd",
+    "rbf-fuzzy-vsc-measured",
+    "rbf-fuzzy-vsc-ls",
+    "rbf-fuzzy-vsc-ls-kd",
+    "fuzzy-vsc-nominal-kd",
+    "smc-dob",
+    "smc-integral",
+    "smc-sat",
+    "computed-torque",
+]
 #: one trained seed of each algorithm and a residual
 MODELS = ["ppo-tracking-64envs", "sac-tracking", "td3-tracking", "ppo-residual-smc-dob"]
 EPISODES = [("paper-disturbed", "reference"), ("heavy-payload", "rest")]
 
-RUN = r'''
+RUN = r"""
 import sys
 from pathlib import Path
 import numpy as np
@@ -44,7 +54,7 @@ for scenario, start in (e.split(":") for e in episodes):
         for field in ("q", "qd", "torque", "action", "reward"):
             arrays[f"{job.agent}/{scenario}/{start}/{field}"] = getattr(traj, field)
 np.savez(out, **arrays)
-'''
+"""
 
 
 def _cpu_has_avx512() -> bool:
@@ -58,8 +68,14 @@ def _run(tmp_path: Path, name: str, **env_changes) -> dict:
     env.update({key: value for key, value in env_changes.items() if value is not None})
     out = tmp_path / f"{name}.npz"
     episodes = ",".join(f"{s}:{t}" for s, t in EPISODES)
-    subprocess.run([sys.executable, "-c", RUN, str(out), ",".join(AGENTS), ",".join(MODELS), episodes,
-                    str(ROOT / "agents" / "models")], env=env, check=True, capture_output=True, text=True, cwd=ROOT)
+    subprocess.run(
+        [sys.executable, "-c", RUN, str(out), ",".join(AGENTS), ",".join(MODELS), episodes, str(ROOT / "agents" / "models")],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     with np.load(out) as data:
         return {key: data[key] for key in data.files}
 
@@ -79,8 +95,7 @@ def reference(tmp_path_factory):
 def test_numpy_avx512_dispatch_changes_no_number(reference, tmp_path):
     if not _cpu_has_avx512():
         pytest.skip("this CPU has no AVX-512: numpy dispatches nothing to it")
-    off = _run(tmp_path, "no-avx512", OPENBLAS_CORETYPE="Haswell",
-               NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR")
+    off = _run(tmp_path, "no-avx512", OPENBLAS_CORETYPE="Haswell", NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR")
     _assert_same(reference, off, "NPY_DISABLE_CPU_FEATURES")
 
 

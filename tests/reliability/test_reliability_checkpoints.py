@@ -31,8 +31,10 @@ from sarf_gym.rl.agent_files import MANIFEST, METADATA, NORMALIZER, POLICY, WEIG
 from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
-AGENTS = {label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"
-          for label in ("ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat")}
+AGENTS = {
+    label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"
+    for label in ("ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat")
+}
 COUNTS = {"truncations refused": 0}
 
 

@@ -69,21 +69,41 @@ ENV_OPTIONS = [
     ("friction='yes'", lambda: make(friction="yes"), "got 'yes'"),
     ("mass_uncertainty=-0.8", lambda: make(mass_uncertainty=-0.8), "mass_uncertainty must be a finite number > -0.8, got -0.8"),
     ("payload=nan", lambda: make(payload=NAN), "payload must be a finite number >= 0, got nan"),
-    ("payload=1e30 (singular M)", lambda: make(payload=1e30), "payload=1e+30 and mass_uncertainty=0.001 make the arm's mass matrix numerically singular"),
-    ("torque_limit=[1, 2]", lambda: make(torque_limit=[1, 2]), "torque_limit must be a number or 3 finite numbers > 0, got [1, 2]"),
+    (
+        "payload=1e30 (singular M)",
+        lambda: make(payload=1e30),
+        "payload=1e+30 and mass_uncertainty=0.001 make the arm's mass matrix numerically singular",
+    ),
+    (
+        "torque_limit=[1, 2]",
+        lambda: make(torque_limit=[1, 2]),
+        "torque_limit must be a number or 3 finite numbers > 0, got [1, 2]",
+    ),
     ("torque_limit='100'", lambda: make(torque_limit="100"), "got '100'"),
     ("torque_limit=[1, [2, 3]]", lambda: make(torque_limit=[1, [2, 3]]), "got [1, [2, 3]]"),
     ("position_noise=-1", lambda: make(position_noise=-1), "position_noise must be a finite number >= 0, got -1"),
     ("velocity_noise=inf", lambda: make(velocity_noise=INF), "got inf"),
     ("reward_weights={'pos': 1}", lambda: make(reward_weights={"pos": 1}), "unknown reward_weights key(s) ['pos']"),
-    ("reward_weights position=-1", lambda: make(reward_weights={"position": -1}), "reward_weights['position'] must be a finite number >= 0, got -1"),
+    (
+        "reward_weights position=-1",
+        lambda: make(reward_weights={"position": -1}),
+        "reward_weights['position'] must be a finite number >= 0, got -1",
+    ),
     ("reward_weights=[1]", lambda: make(reward_weights=[1]), "got [1]"),
     ("reward_weights overflow", lambda: make(reward_weights={"position": 1e305}), "can make the reward overflow"),
     ("reference='moon'", lambda: make(reference="moon"), "got 'moon'"),
     ("start='left'", lambda: make(start="left"), "start must be one of ['rest', 'reference', 'random', 'mixed'], got 'left'"),
     ("start_noise=inf", lambda: make(start_noise=INF), "start_noise must be a finite number >= 0, got inf"),
-    ("start_noise past the box", lambda: make(position_limit=3.0, start_noise=3.25), "start='rest' with start_noise=3.25 draws |q0| up to 3.25"),
-    ("position_limit=1e39", lambda: make(position_limit=1e39), "position_limit must be a finite number > 0 and <= 3.4028234663852886e+38, got 1e+39"),
+    (
+        "start_noise past the box",
+        lambda: make(position_limit=3.0, start_noise=3.25),
+        "start='rest' with start_noise=3.25 draws |q0| up to 3.25",
+    ),
+    (
+        "position_limit=1e39",
+        lambda: make(position_limit=1e39),
+        "position_limit must be a finite number > 0 and <= 3.4028234663852886e+38, got 1e+39",
+    ),
     ("velocity_limit=1e300", lambda: make(velocity_limit=1e300), "got 1e+300"),
     ("velocity_limit=0", lambda: make(velocity_limit=0), "velocity_limit must be a finite number > 0"),
     ("plant='paper'", lambda: make(plant="paper"), "plant must be a sarf_gym.physics.plant.ScaraPlant, got str"),
@@ -99,55 +119,155 @@ ENV_OPTIONS = [
     ("reward_scale=-1", lambda: make(reward_scale=-1), "reward_scale must be a finite number > 0, got -1"),
     ("reward_scale=True", lambda: make(reward_scale=True), "reward_scale must be a finite number > 0, got True"),
     ("reward_scale=1e308 (overflows)", lambda: make(reward_scale=1e308), "reward_scale=1e+308"),
-    ("reward overflows before its scale", lambda: make(reward_weights={"position": 0.0, "velocity": 1e300}, velocity_limit=2023.0, reward_scale=0.25, horizon=0.04), "reward_scale=0.25, position_limit=100.0, velocity_limit=2023.0 and 40 steps can make the reward overflow"),
-    ("reward_weights increment=-1", lambda: make(reward_weights={"increment": -1}), "reward_weights['increment'] must be a finite number >= 0, got -1"),
+    (
+        "reward overflows before its scale",
+        lambda: make(reward_weights={"position": 0.0, "velocity": 1e300}, velocity_limit=2023.0, reward_scale=0.25, horizon=0.04),
+        "reward_scale=0.25, position_limit=100.0, velocity_limit=2023.0 and 40 steps can make the reward overflow",
+    ),
+    (
+        "reward_weights increment=-1",
+        lambda: make(reward_weights={"increment": -1}),
+        "reward_weights['increment'] must be a finite number >= 0, got -1",
+    ),
     ("reward_weights increment='1'", lambda: make(reward_weights={"increment": "1"}), "got '1'"),
     ("tracking_features=1", lambda: make(tracking_features=1), "tracking_features must be True or False, got 1"),
-    ("observe_previous_action='yes'", lambda: make(observe_previous_action="yes"), "observe_previous_action must be True or False, got 'yes'"),
-    ("observe_error_integral=1", lambda: make(tracking_features=True, observe_error_integral=1), "observe_error_integral must be True or False, got 1"),
-    ("observe_error_integral without features", lambda: make(observe_error_integral=True), "observe_error_integral=True needs tracking_features=True"),
+    (
+        "observe_previous_action='yes'",
+        lambda: make(observe_previous_action="yes"),
+        "observe_previous_action must be True or False, got 'yes'",
+    ),
+    (
+        "observe_error_integral=1",
+        lambda: make(tracking_features=True, observe_error_integral=1),
+        "observe_error_integral must be True or False, got 1",
+    ),
+    (
+        "observe_error_integral without features",
+        lambda: make(observe_error_integral=True),
+        "observe_error_integral=True needs tracking_features=True",
+    ),
     ("error_integral_time=0", lambda: make(error_integral_time=0), "error_integral_time must be a finite number > 0, got 0"),
-    ("error_integral_time=nan", lambda: make(error_integral_time=float("nan")), "error_integral_time must be a finite number > 0, got nan"),
-    ("error_integral_time='1'", lambda: make(error_integral_time="1"), "error_integral_time must be a finite number > 0, got '1'"),
-    ("feature_scales='11'", lambda: make(feature_scales="11"), "feature_scales must be two finite numbers > 0 (error, velocity error), got '11'"),
+    (
+        "error_integral_time=nan",
+        lambda: make(error_integral_time=float("nan")),
+        "error_integral_time must be a finite number > 0, got nan",
+    ),
+    (
+        "error_integral_time='1'",
+        lambda: make(error_integral_time="1"),
+        "error_integral_time must be a finite number > 0, got '1'",
+    ),
+    (
+        "feature_scales='11'",
+        lambda: make(feature_scales="11"),
+        "feature_scales must be two finite numbers > 0 (error, velocity error), got '11'",
+    ),
     ("feature_scales=(0.1,)", lambda: make(feature_scales=(0.1,)), "got (0.1,)"),
     ("feature_scales={0.1: 1, 0.2: 2}", lambda: make(feature_scales={0.1: 1, 0.2: 2}), "got {0.1: 1, 0.2: 2}"),
     ("feature_scales=(0.02, -1)", lambda: make(feature_scales=(0.02, -1)), "got (0.02, -1)"),
-    ("feature_scales 5e-324 (overflows)", lambda: make(tracking_features=True, feature_scales=(0.02, 5e-324)), "feature_scales=(0.02, 5e-324) are too small"),
-    ("mass_randomisation='00'", lambda: make(mass_randomisation="00"), "mass_randomisation must be two finite numbers >= 0 (kg on m2, m3), got '00'"),
+    (
+        "feature_scales 5e-324 (overflows)",
+        lambda: make(tracking_features=True, feature_scales=(0.02, 5e-324)),
+        "feature_scales=(0.02, 5e-324) are too small",
+    ),
+    (
+        "mass_randomisation='00'",
+        lambda: make(mass_randomisation="00"),
+        "mass_randomisation must be two finite numbers >= 0 (kg on m2, m3), got '00'",
+    ),
     ("mass_randomisation=0.1", lambda: make(mass_randomisation=0.1), "got 0.1"),
     ("mass_randomisation=(True, False)", lambda: make(mass_randomisation=(True, False)), "got (True, False)"),
     ("mass_randomisation=['0.1', '0.1']", lambda: make(mass_randomisation=["0.1", "0.1"]), "got ['0.1', '0.1']"),
-    ("mass_randomisation=(0.9, 0)", lambda: make(mass_randomisation=(0.9, 0)), "mass_randomisation (0.9, 0.0) could make m2 or m3 <= 0"),
-    ("reference_start_share=1.5", lambda: make(reference_start_share=1.5), "reference_start_share must be a number in [0, 1], got 1.5"),
+    (
+        "mass_randomisation=(0.9, 0)",
+        lambda: make(mass_randomisation=(0.9, 0)),
+        "mass_randomisation (0.9, 0.0) could make m2 or m3 <= 0",
+    ),
+    (
+        "reference_start_share=1.5",
+        lambda: make(reference_start_share=1.5),
+        "reference_start_share must be a number in [0, 1], got 1.5",
+    ),
     ("reference_start_share=nan", lambda: make(reference_start_share=NAN), "got nan"),
     ("reference_start_share='0.5'", lambda: make(reference_start_share="0.5"), "got '0.5'"),
-    ("reference='random-sines', torque_limit=10", lambda: make(reference="random-sines", torque_limit=10), "torque_limit=(10.0, 10.0, 10.0) is too small for reference='random-sines'"),
-    ("scenario='randomised', torque_limit=(100, 100, 16)", lambda: make(scenario="randomised", torque_limit=(100, 100, 16)), "torque_limit=(100.0, 100.0, 16.0) is too small"),
-    ("random-sines start past the box", lambda: make(reference="random-sines", start="random", position_limit=2.6), "start='random' with start_noise=0.0 draws |q0| up to 3"),
-    ("start='mixed' past the box", lambda: make(start="mixed", position_limit=2.2), "start='mixed' with start_noise=0.0 draws |q0| up to 2.5"),
-    ("SineFamily(max_components=0)", lambda: make(reference=SineFamily(max_components=0)), "SineFamily.max_components must be an integer >= 1, got 0"),
-    ("SineFamily(omega=(7.5, 0.8))", lambda: SineFamily(omega=(7.5, 0.8)), "SineFamily.omega must be (low, high) with low <= high, got (7.5, 0.8)"),
-    ("SineFamily(omega=(0, 0))", lambda: SineFamily(omega=(0.0, 0.0)), "SineFamily.omega must be 2 finite numbers > 0, got (0.0, 0.0)"),
+    (
+        "reference='random-sines', torque_limit=10",
+        lambda: make(reference="random-sines", torque_limit=10),
+        "torque_limit=(10.0, 10.0, 10.0) is too small for reference='random-sines'",
+    ),
+    (
+        "scenario='randomised', torque_limit=(100, 100, 16)",
+        lambda: make(scenario="randomised", torque_limit=(100, 100, 16)),
+        "torque_limit=(100.0, 100.0, 16.0) is too small",
+    ),
+    (
+        "random-sines start past the box",
+        lambda: make(reference="random-sines", start="random", position_limit=2.6),
+        "start='random' with start_noise=0.0 draws |q0| up to 3",
+    ),
+    (
+        "start='mixed' past the box",
+        lambda: make(start="mixed", position_limit=2.2),
+        "start='mixed' with start_noise=0.0 draws |q0| up to 2.5",
+    ),
+    (
+        "SineFamily(max_components=0)",
+        lambda: make(reference=SineFamily(max_components=0)),
+        "SineFamily.max_components must be an integer >= 1, got 0",
+    ),
+    (
+        "SineFamily(omega=(7.5, 0.8))",
+        lambda: SineFamily(omega=(7.5, 0.8)),
+        "SineFamily.omega must be (low, high) with low <= high, got (7.5, 0.8)",
+    ),
+    (
+        "SineFamily(omega=(0, 0))",
+        lambda: SineFamily(omega=(0.0, 0.0)),
+        "SineFamily.omega must be 2 finite numbers > 0, got (0.0, 0.0)",
+    ),
     ("SineFamily(amplitude=(nan, 1))", lambda: SineFamily(amplitude=(NAN, 1.0)), "got (nan, 1.0)"),
     ("SineFamily(offset='01')", lambda: SineFamily(offset="01"), "SineFamily.offset must be 2 finite numbers, got '01'"),
-    ("SineFamily(paper_share='x')", lambda: SineFamily(paper_share="x"), "SineFamily.paper_share must be a finite number >= 0 and <= 1, got 'x'"),
-    ("SineFamily(max_speed=-1)", lambda: SineFamily(max_speed=-1.0), "SineFamily.max_speed must be a finite number > 0, got -1.0"),
-    ("reference='sweep'", lambda: make(reference="sweep"), "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide']"),
+    (
+        "SineFamily(paper_share='x')",
+        lambda: SineFamily(paper_share="x"),
+        "SineFamily.paper_share must be a finite number >= 0 and <= 1, got 'x'",
+    ),
+    (
+        "SineFamily(max_speed=-1)",
+        lambda: SineFamily(max_speed=-1.0),
+        "SineFamily.max_speed must be a finite number > 0, got -1.0",
+    ),
+    (
+        "reference='sweep'",
+        lambda: make(reference="sweep"),
+        "reference must be one of ['chirp', 'multi-sine', 'paper', 'random-sines', 'random-sines-wide']",
+    ),
 ]
 RESETS = [
     ("options='random'", lambda: reset(options="random"), "reset options must be None or a dict with keys among"),
     ("options=[('start', 'rest')]", lambda: reset(options=[("start", "rest")]), "got [('start', 'rest')]"),
     ("start='left'", lambda: reset(options={"start": "left"}), "got 'left'"),
-    ("start_noise=-1", lambda: reset(options={"start_noise": -1}), "reset option start_noise must be a finite number >= 0, got -1"),
+    (
+        "start_noise=-1",
+        lambda: reset(options={"start_noise": -1}),
+        "reset option start_noise must be a finite number >= 0, got -1",
+    ),
     ("q0=[1, 2]", lambda: reset(options={"q0": [1, 2]}), "reset option q0 must be 3 finite numbers, got [1, 2]"),
     ("q0='abc'", lambda: reset(options={"q0": "abc"}), "got 'abc'"),
     ("q0=['1', '2', '3']", lambda: reset(options={"q0": ["1", "2", "3"]}), "got ['1', '2', '3']"),
     ("qd0=[nan, 0, 0]", lambda: reset(options={"qd0": [NAN, 0, 0]}), "got [nan, 0, 0]"),
     ("q0 outside the box", lambda: reset(options={"q0": [1000.0, 0, 0]}), "q0=(1000.0, 0.0, 0.0)"),
-    ("start_noise past the box", lambda: reset(options={"start": "random", "start_noise": 99.0}), "start='random' with start_noise=99.0 draws |q0| up to 101.5"),
+    (
+        "start_noise past the box",
+        lambda: reset(options={"start": "random", "start_noise": 99.0}),
+        "start='random' with start_noise=99.0 draws |q0| up to 101.5",
+    ),
     ("unknown reset option", lambda: reset(options={"foo": 1}), "unknown reset option(s) ['foo']"),
-    ("start='mixed' past the box", lambda: reset(options={"start": "mixed", "start_noise": 98.0}), "start='mixed' with start_noise=98.0 draws |q0| up to 100.5"),
+    (
+        "start='mixed' past the box",
+        lambda: reset(options={"start": "mixed", "start_noise": 98.0}),
+        "start='mixed' with start_noise=98.0 draws |q0| up to 100.5",
+    ),
     ("seed=-1", lambda: reset(seed=-1), "reset seed must be None or an integer >= 0, got -1"),
     ("seed='0'", lambda: reset(seed="0"), "got '0'"),
     ("seed=1.5", lambda: reset(seed=1.5), "got 1.5"),
@@ -165,7 +285,11 @@ STEPS = [
     ("action shape (1, 3)", lambda: stepped(np.zeros((1, 3), np.float32)), "got shape (1, 3)"),
     ("batched shape (3,)", lambda: vec_step(np.zeros(3, np.float32)), "actions must have shape (2, 3), got (3,)"),
     ("batched strings", lambda: vec_step(np.array([["a"] * 3] * 2)), "actions must be real numbers, got dtype <U1"),
-    ("batched nan", lambda: vec_step(np.array([[0, 0, 0], [0, NAN, 0]], np.float32)), "action of env 1 must be finite, got array([ 0., nan,  0.]"),
+    (
+        "batched nan",
+        lambda: vec_step(np.array([[0, 0, 0], [0, NAN, 0]], np.float32)),
+        "action of env 1 must be finite, got array([ 0., nan,  0.]",
+    ),
     ("batched reset_mask list", lambda: vec_reset(options={"reset_mask": [True, False, True]}), "got [True, False, True]"),
     ("batched seeds [0, -1, 2]", lambda: vec_reset(seed=[0, -1, 2]), "got [0, -1, 2]"),
     ("batched options 'random'", lambda: vec_reset(options="random"), "got 'random'"),
@@ -174,22 +298,50 @@ STEPS = [
 MAKE_VEC = [
     ("num_envs=0", lambda: ScaraRRPVectorEnv(0), "num_envs must be an integer >= 1, got 0"),
     ("num_envs=2.5", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2.5, vectorization_mode="vector_entry_point"), "got 2.5"),
-    ("backend='gpu'", lambda: ScaraRRPVectorEnv(2, backend="gpu"), "backend must be one of ['auto', 'numba', 'numpy'], got 'gpu'"),
+    (
+        "backend='gpu'",
+        lambda: ScaraRRPVectorEnv(2, backend="gpu"),
+        "backend must be one of ['auto', 'numba', 'numpy'], got 'gpu'",
+    ),
     ("autoreset_mode='never'", lambda: ScaraRRPVectorEnv(2, autoreset_mode="never"), "got 'never'"),
-    ("max_episode_steps=0", lambda: ScaraRRPVectorEnv(2, max_episode_steps=0), "max_episode_steps must be None or an integer >= 1, got 0"),
+    (
+        "max_episode_steps=0",
+        lambda: ScaraRRPVectorEnv(2, max_episode_steps=0),
+        "max_episode_steps must be None or an integer >= 1, got 0",
+    ),
     ("render_mode='human'", lambda: ScaraRRPVectorEnv(2, render_mode="human"), "got 'human'"),
-    ("make_vec unknown option", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1), "argument 'dtt'"),
-    ("make_vec reward='l1'", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reward="l1"), "got 'l1'"),
+    (
+        "make_vec unknown option",
+        lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", dtt=1),
+        "argument 'dtt'",
+    ),
+    (
+        "make_vec reward='l1'",
+        lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reward="l1"),
+        "got 'l1'",
+    ),
     ("make_vec feature_scales='11'", lambda: ScaraRRPVectorEnv(2, feature_scales="11"), "got '11'"),
-    ("make_vec random-sines torque_limit=10", lambda: ScaraRRPVectorEnv(2, reference="random-sines", torque_limit=10), "torque_limit=(10.0, 10.0, 10.0) is too small"),
-    ("make_vec position_limit=1e39", lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", position_limit=1e39), "got 1e+39"),
+    (
+        "make_vec random-sines torque_limit=10",
+        lambda: ScaraRRPVectorEnv(2, reference="random-sines", torque_limit=10),
+        "torque_limit=(10.0, 10.0, 10.0) is too small",
+    ),
+    (
+        "make_vec position_limit=1e39",
+        lambda: gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", position_limit=1e39),
+        "got 1e+39",
+    ),
 ]
 AGENTS = [
     ("unknown agent", lambda: agent("nope"), "unknown agent 'nope'; known agents: ['rbf-fuzzy-vsc'"),
     ("agent name 3", lambda: agent(3), "unknown agent 3"),
     ("agent on Pendulum", lambda: agents.make("pd", gym.make("Pendulum-v1")), "agents drive one ScaraRRP-v0 env"),
     ("agent on a vector env", lambda: agents.make("pd", ScaraRRPVectorEnv(2)), "a vector env"),
-    ("unknown kwarg", lambda: agent("smc-sign", k_p=1), "agent 'smc-sign' got unknown keyword argument(s) ['k_p']; allowed: ['lam'"),
+    (
+        "unknown kwarg",
+        lambda: agent("smc-sign", k_p=1),
+        "agent 'smc-sign' got unknown keyword argument(s) ['k_p']; allowed: ['lam'",
+    ),
     ("preset unknown kwarg", lambda: agent("smc-sat", s_scale=1), "agent 'smc-sat' got unknown keyword argument(s) ['s_scale']"),
     ("pd k_p=-1", lambda: agent("pd", k_p=-1), "k_p must be a number or 3 finite numbers > 0, got -1"),
     ("pd k_p='400'", lambda: agent("pd", k_p="400"), "got '400'"),
@@ -202,17 +354,37 @@ AGENTS = [
     ("fuzzy s_scale=0", lambda: agent("fuzzy-vsc-nominal", s_scale=0), "s_scale must be a number or 3 finite numbers > 0, got 0"),
     ("fuzzy ds_scale='x'", lambda: agent("fuzzy-vsc-nominal", ds_scale="x"), "got 'x'"),
     ("rbf training='x'", lambda: agent("rbf-fuzzy-vsc", training="x"), "training must be 'privileged' or 'measured', got 'x'"),
-    ("rbf learn_gravity=1", lambda: agent("rbf-fuzzy-vsc", learn_gravity=1), "learn_gravity must be True, False or None (the training mode's default), got 1"),
+    (
+        "rbf learn_gravity=1",
+        lambda: agent("rbf-fuzzy-vsc", learn_gravity=1),
+        "learn_gravity must be True, False or None (the training mode's default), got 1",
+    ),
     ("rbf network={'foo': 1}", lambda: agent("rbf-fuzzy-vsc", network={"foo": 1}), "unknown network hyperparameter(s) ['foo']"),
-    ("rbf filter_time=-1", lambda: agent("rbf-fuzzy-vsc-measured", filter_time=-1), "filter_time must be a finite number >= 0, got -1"),
+    (
+        "rbf filter_time=-1",
+        lambda: agent("rbf-fuzzy-vsc-measured", filter_time=-1),
+        "filter_time must be a finite number >= 0, got -1",
+    ),
     ("rbf-kd k_d=-1", lambda: agent("rbf-fuzzy-vsc-kd", k_d=-1), "k_d must be a number or 3 finite numbers >= 0, got -1"),
-    ("rbf-ls learner='x'", lambda: agent("rbf-fuzzy-vsc-ls", learner="x"), "learner must be one of ['paper', 'joint-ls'], got 'x'"),
+    (
+        "rbf-ls learner='x'",
+        lambda: agent("rbf-fuzzy-vsc-ls", learner="x"),
+        "learner must be one of ['paper', 'joint-ls'], got 'x'",
+    ),
     ("rbf sample_memory=-1", lambda: agent("rbf-fuzzy-vsc", sample_memory=-1), "sample_memory must be an integer >= 1, got -1"),
     ("rbf bumpless=2", lambda: agent("rbf-fuzzy-vsc", bumpless=2), "got 2"),
-    ("fuzzy-nominal-kd unknown kwarg", lambda: agent("fuzzy-vsc-nominal-kd", learner="paper"), "agent 'fuzzy-vsc-nominal-kd' got unknown keyword argument(s) ['learner']"),
+    (
+        "fuzzy-nominal-kd unknown kwarg",
+        lambda: agent("fuzzy-vsc-nominal-kd", learner="paper"),
+        "agent 'fuzzy-vsc-nominal-kd' got unknown keyword argument(s) ['learner']",
+    ),
     ("smc-dob filter_time=-1", lambda: agent("smc-dob", filter_time=-1), "filter_time must be a finite number >= 0, got -1"),
     ("smc-integral k_max=-1", lambda: agent("smc-integral", k_max=-1), "k_max must be a number or 3 finite numbers > 0, got -1"),
-    ("smc-integral unknown kwarg", lambda: agent("smc-integral", boundary=0.1), "agent 'smc-integral' got unknown keyword argument(s) ['boundary']"),
+    (
+        "smc-integral unknown kwarg",
+        lambda: agent("smc-integral", boundary=0.1),
+        "agent 'smc-integral' got unknown keyword argument(s) ['boundary']",
+    ),
     ("register name ''", lambda: agents.register("", lambda env: None), "agent name must be a non-empty string, got ''"),
     ("register factory 3", lambda: agents.register("x", 3), "got 3"),
     ("predict of a list", lambda: agent("pd").predict([0.0] * 15), "got list"),
@@ -228,10 +400,21 @@ def test_bad_input_is_refused_with_the_value_named(what, call, named):
     assert named in str(info.value), f"{what}: {info.value}"
 
 
-@pytest.mark.parametrize("options", [{"scenario": "noisy", "start": "random"},
-                                     {"scenario": "randomised", "tracking_features": True, "observe_previous_action": True,
-                                      "observe_error_integral": True, "reward": "log", "position_noise": 1e-3}],
-                         ids=["noisy", "randomised-formulation"])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"scenario": "noisy", "start": "random"},
+        {
+            "scenario": "randomised",
+            "tracking_features": True,
+            "observe_previous_action": True,
+            "observe_error_integral": True,
+            "reward": "log",
+            "position_noise": 1e-3,
+        },
+    ],
+    ids=["noisy", "randomised-formulation"],
+)
 def test_a_refused_step_or_reset_changes_nothing(options):
     env = make(**options)
     env.reset(seed=3)
@@ -241,8 +424,14 @@ def test_a_refused_step_or_reset_changes_nothing(options):
     for bad in ("abc", [NAN, 0, 0], np.zeros(4)):
         with pytest.raises(ValueError):
             env.step(bad)
-    for kwargs in ({"options": "random"}, {"seed": -1}, {"options": {"start_noise": -1}}, {"options": {"q0": "abc"}},
-                   {"options": {"q0": [1e3, 0, 0]}}, {"seed": 5, "options": {"qd0": [1e9, 0, 0]}}):
+    for kwargs in (
+        {"options": "random"},
+        {"seed": -1},
+        {"options": {"start_noise": -1}},
+        {"options": {"q0": "abc"}},
+        {"options": {"q0": [1e3, 0, 0]}},
+        {"seed": 5, "options": {"qd0": [1e9, 0, 0]}},
+    ):
         with pytest.raises(ValueError):
             env.reset(**kwargs)
     assert (base._state, base._k, base._previous, base.np_random.bit_generator.state, base.reference, base.plant) == before
@@ -254,12 +443,23 @@ def test_a_refused_batched_reset_changes_nothing():
     venv.step(np.full((3, 3), 0.5))
 
     def state():
-        return (venv._q.copy(), venv._qd.copy(), venv._k.copy(), venv._previous.copy(), list(venv.references),
-                list(venv.plants), [rng.bit_generator.state for rng in venv._rngs])
+        return (
+            venv._q.copy(),
+            venv._qd.copy(),
+            venv._k.copy(),
+            venv._previous.copy(),
+            list(venv.references),
+            list(venv.plants),
+            [rng.bit_generator.state for rng in venv._rngs],
+        )
 
     before = state()
-    for kwargs in ({"options": {"start_noise": 99.0}}, {"seed": [0, 1, -1]}, {"options": {"q0": [[1e3, 0, 0]] * 3}},
-                   {"seed": 5, "options": {"qd0": np.array([[0, 0, 0], [0, 0, 0], [1e9, 0, 0]])}}):
+    for kwargs in (
+        {"options": {"start_noise": 99.0}},
+        {"seed": [0, 1, -1]},
+        {"options": {"q0": [[1e3, 0, 0]] * 3}},
+        {"seed": 5, "options": {"qd0": np.array([[0, 0, 0], [0, 0, 0], [1e9, 0, 0]])}},
+    ):
         with pytest.raises(ValueError):
             venv.reset(**kwargs)
     after = state()
@@ -269,9 +469,15 @@ def test_a_refused_batched_reset_changes_nothing():
 
 def test_numpy_scalars_are_numbers_and_flags():
     """numpy floats and bools are accepted where Python ones are (they were refused as "not a number")."""
-    config = make(reward="log", reward_sigma=np.float32(0.5), reward_scale=np.float64(2.0), tracking_features=np.True_,
-                  reference_start_share=np.float32(0.25), mass_randomisation=np.array([0.1, 0.2]),
-                  feature_scales=np.array([0.01, 0.1], np.float32)).unwrapped.config
+    config = make(
+        reward="log",
+        reward_sigma=np.float32(0.5),
+        reward_scale=np.float64(2.0),
+        tracking_features=np.True_,
+        reference_start_share=np.float32(0.25),
+        mass_randomisation=np.array([0.1, 0.2]),
+        feature_scales=np.array([0.01, 0.1], np.float32),
+    ).unwrapped.config
     assert (config.reward_sigma, config.reward_scale, config.reference_start_share) == (0.5, 2.0, 0.25)
     assert config.tracking_features is True and config.mass_randomisation == (0.1, 0.2)
     assert all(type(v) is float for v in (*config.feature_scales, config.reward_sigma, config.reference_start_share))
@@ -322,7 +528,13 @@ LOAD_CASES = [
 #: SB3's pickled files, loaded with trust_pickle=True: the zip's structure is checked before anything is unpickled.
 PICKLED_CASES = [
     ("algo 'sac' for a PPO zip", "ppo", {"algo": "sac"}, None, "holds a ppo model, but its metadata.json says algo 'sac'"),
-    ("vecnormalize holds a dict", "ppo", {}, ("vecnormalize.pkl", pickle.dumps({"obs_rms": 1})), "holds a dict, not the stable_baselines3 VecNormalize"),
+    (
+        "vecnormalize holds a dict",
+        "ppo",
+        {},
+        ("vecnormalize.pkl", pickle.dumps({"obs_rms": 1})),
+        "holds a dict, not the stable_baselines3 VecNormalize",
+    ),
     ("vecnormalize empty", "ppo", {}, ("vecnormalize.pkl", b""), "corrupt normalisation file"),
     ("model.zip empty", "sac", {}, ("model.zip", b""), "empty (0 bytes)"),
     ("model.zip not a zip", "td3", {}, ("model.zip", b"not a zip"), "not a zip archive"),
@@ -435,7 +647,10 @@ TRAIN = [
     (["--algo", "ppo", "--eval-freq", "-5"], "got -5"),
     (["--algo", "ppo", "--residual", "nope"], "invalid choice: 'nope'"),
     (["--algo", "ppo", "--residual-scale", "nan"], "argument --residual-scale: must be a finite number > 0, got 'nan'"),
-    (["--algo", "ppo", "--residual", "rbf-fuzzy-vsc", "--batched"], "--batched trains a residual only on a base that needs no info"),
+    (
+        ["--algo", "ppo", "--residual", "rbf-fuzzy-vsc", "--batched"],
+        "--batched trains a residual only on a base that needs no info",
+    ),
     (["--algo", "sac", "--label", "pd"], "label 'pd' is a classical agent's name"),
     (["--algo", "sac", "--label", "../x"], "got '../x'"),
     (["--algo", "sac", "--label", "ppo-tracking"], "label 'ppo-tracking' already holds ppo agents"),
@@ -444,9 +659,18 @@ TRAIN = [
     (["--algo", "ppo", "--scenario", "moon"], "invalid choice: 'moon'"),
     (["--algo", "ppo", "--hyperparams", "nope"], "--hyperparams: no hyperparameters 'nope': no file"),
     (["--algo", "ppo", "--hyperparams", "nope", "--batched"], "known: ['ppo', 'ppo-residual-fuzzy-vsc-nominal-kd'"),
-    (["--algo", "ppo", "--hyperparams", "ppo-tracking-integral"], "ppo-tracking-integral.yml: observe_error_integral with an action repeat of 10 trains only on the batched env"),
-    (["--algo", "sac", "--hyperparams", "ppo-tracking", "--batched", "--label", "sac-probe"], "ppo-tracking.yml gives sac (SAC) unknown keyword argument(s) ['clip_range', 'gae_lambda', 'n_epochs']; it takes ['action_noise'"),
-    (["--algo", "ppo", "--hyperparams", "sac-tracking", "--label", "ppo-probe"], "sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size', 'gradient_steps', 'learning_starts', 'tau', 'train_freq']"),
+    (
+        ["--algo", "ppo", "--hyperparams", "ppo-tracking-integral"],
+        "ppo-tracking-integral.yml: observe_error_integral with an action repeat of 10 trains only on the batched env",
+    ),
+    (
+        ["--algo", "sac", "--hyperparams", "ppo-tracking", "--batched", "--label", "sac-probe"],
+        "ppo-tracking.yml gives sac (SAC) unknown keyword argument(s) ['clip_range', 'gae_lambda', 'n_epochs']; it takes ['action_noise'",
+    ),
+    (
+        ["--algo", "ppo", "--hyperparams", "sac-tracking", "--label", "ppo-probe"],
+        "sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size', 'gradient_steps', 'learning_starts', 'tau', 'train_freq']",
+    ),
 ]
 
 
@@ -465,10 +689,20 @@ ALGO_KWARGS = [
     ("seed", "ppo", {"seed": 3}, "x.yml gives ppo (PPO) unknown keyword argument(s) ['seed']; it takes ['batch_size'"),
     ("_init_setup_model", "sac", {"_init_setup_model": False}, "unknown keyword argument(s) ['_init_setup_model']"),
     ("n_epoch (a typo)", "ppo", {"n_epoch": 5}, "['n_epoch']"),
-    ("policy_kwargs key", "td3", {"policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.0)"}, "x.yml gives td3's policy unknown policy_kwargs ['log_std_init']; it takes ['activation_fn'"),
+    (
+        "policy_kwargs key",
+        "td3",
+        {"policy_kwargs": "dict(net_arch=[64, 64], log_std_init=-1.0)"},
+        "x.yml gives td3's policy unknown policy_kwargs ['log_std_init']; it takes ['activation_fn'",
+    ),
     ("policy_kwargs use_sde (PPO sets it)", "ppo", {"policy_kwargs": {"use_sde": True}}, "unknown policy_kwargs ['use_sde']"),
     ("policy_kwargs a list", "ppo", {"policy_kwargs": "[64, 64]"}, "x.yml: policy_kwargs must be a dict, got [64, 64]"),
-    ("policy 'LstmPolicy'", "ppo", {"policy": "LstmPolicy"}, "x.yml: policy 'LstmPolicy' is not one of ppo's ['CnnPolicy', 'MlpPolicy', 'MultiInputPolicy']"),
+    (
+        "policy 'LstmPolicy'",
+        "ppo",
+        {"policy": "LstmPolicy"},
+        "x.yml: policy 'LstmPolicy' is not one of ppo's ['CnnPolicy', 'MlpPolicy', 'MultiInputPolicy']",
+    ),
 ]
 
 
@@ -495,7 +729,7 @@ def yaml_commands() -> list[list[str]]:
     commands = []
     for path in sorted((ROOT / "sarf_gym" / "rl" / "hyperparams").glob("*.yml")):
         line = next((line for line in path.read_text().splitlines() if line.startswith("# sarf-train ")), None)
-        commands.append(line[len("# sarf-train "):].replace(" N", " 0").split() if line else ["--algo", path.stem])
+        commands.append(line[len("# sarf-train ") :].replace(" N", " 0").split() if line else ["--algo", path.stem])
     return commands
 
 
@@ -509,7 +743,24 @@ def test_every_committed_yaml_passes_the_training_cli_checks(argv, monkeypatch):
 
 MODELS_DIR, README = str(ROOT / "agents" / "models"), str(ROOT / "README.md")
 SWEEP = [
-    (["grid", "--algos", "ppo", "--seeds", "-1", "--timesteps", "0", "--checkpoint-freq", "-5", "--cpus", "0", "--max-failures", "-1"], "argument --seeds: must be an integer >= 0, got -1"),
+    (
+        [
+            "grid",
+            "--algos",
+            "ppo",
+            "--seeds",
+            "-1",
+            "--timesteps",
+            "0",
+            "--checkpoint-freq",
+            "-5",
+            "--cpus",
+            "0",
+            "--max-failures",
+            "-1",
+        ],
+        "argument --seeds: must be an integer >= 0, got -1",
+    ),
     (["grid", "--seeds", "0", "0"], "--seeds names 0 more than once"),
     (["grid", "--algos", "ppo", "ppo"], "--algos names ppo more than once"),
     (["grid", "--seeds", "x"], "argument --seeds: must be an integer >= 0, got 'x'"),
@@ -523,24 +774,42 @@ SWEEP = [
     (["search", "--algo", "ppo", "--trials", "0"], "argument --trials: must be an integer >= 1, got 0"),
     (["search", "--algo", "ppo", "--seed", "-1"], "argument --seed: must be an integer >= 0, got -1"),
     (["search", "--algo", "ppo", "--yaml", "nope"], "no hyperparameters 'nope': no file"),
-    (["search", "--algo", "ppo", "--yaml", "sac-tracking"], "ppo label 'sac-tracking-search' on randomised: sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size'"),
+    (
+        ["search", "--algo", "ppo", "--yaml", "sac-tracking"],
+        "ppo label 'sac-tracking-search' on randomised: sac-tracking.yml gives ppo (PPO) unknown keyword argument(s) ['buffer_size'",
+    ),
     (["grid", "--labels", "x:timesteps=0"], "ppo label 'x' on paper-disturbed: timesteps must be an integer >= 1, got 0"),
     (["grid", "--labels", "x:eval_freq=-5"], "eval_freq must be an integer >= 1, got -5"),
     (["grid", "--labels", "x:residual_scale=0"], "residual_scale must be a finite number > 0, got 0.0"),
-    (["grid", "--labels", "x:batched=maybe"], "label option 'batched=maybe' in 'x:batched=maybe': 'maybe' is not a valid batched"),
+    (
+        ["grid", "--labels", "x:batched=maybe"],
+        "label option 'batched=maybe' in 'x:batched=maybe': 'maybe' is not a valid batched",
+    ),
     (["grid", "--labels", "x:yaml=nope"], "ppo label 'x' on paper-disturbed: nope.yml: no hyperparameters 'nope'"),
     (["grid", "--labels", "x:residual=nope"], "residual must be one of ['rbf-fuzzy-vsc'"),
     (["grid", "--labels", "x", "x:timesteps=5"], "--labels names x more than once"),
-    (["grid", "--algos", "ppo", "sac", "--labels", "x"], "label 'x' would hold ppo and sac agents; a label groups the seeds of one algorithm"),
+    (
+        ["grid", "--algos", "ppo", "sac", "--labels", "x"],
+        "label 'x' would hold ppo and sac agents; a label groups the seeds of one algorithm",
+    ),
     (["grid", "--labels", "x:epochs=3"], "label option 'epochs=3' in 'x:epochs=3': use key=value"),
-    (["grid", "--algos", "ppo", "--hyperparams", "n_epoch:3"], "ppo.yml with --hyperparams gives ppo (PPO) unknown keyword argument(s) ['n_epoch']"),
+    (
+        ["grid", "--algos", "ppo", "--hyperparams", "n_epoch:3"],
+        "ppo.yml with --hyperparams gives ppo (PPO) unknown keyword argument(s) ['n_epoch']",
+    ),
     (["grid", "--hyperparams", "n_epochs:["], "hyperparameter 'n_epochs:[': '[' is not a YAML value"),
     (["grid", "--hyperparams", "n_epochs=3"], "hyperparameter 'n_epochs=3': use key:value"),
     (["grid", "--name", "../x"], "sweep name must be letters, digits, '.', '_' or '-' (not first), got '../x'"),
     (["grid", "--storage", README], f"storage {README!r} exists and is not a directory"),
     (["grid", "--out", README], f"out {README!r} exists and is not a directory"),
-    (["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR], "sac label 'ppo-tracking' on paper-disturbed: sac.yml: label 'ppo-tracking' already holds ppo agents"),
-    (["record-tuning", "/nonexistent-sarf.json", MODELS_DIR + "/td3-tracking"], "No such file or directory: '/nonexistent-sarf.json'"),
+    (
+        ["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR],
+        "sac label 'ppo-tracking' on paper-disturbed: sac.yml: label 'ppo-tracking' already holds ppo agents",
+    ),
+    (
+        ["record-tuning", "/nonexistent-sarf.json", MODELS_DIR + "/td3-tracking"],
+        "No such file or directory: '/nonexistent-sarf.json'",
+    ),
 ]
 
 
@@ -580,10 +849,17 @@ def test_a_sweep_name_that_holds_another_sweep_is_a_usage_error_and_changes_noth
 
 
 # the benchmarks (python -m sarf_gym.benchmarks.NAME) and baselines/table2_tracker.py: module, argv, text named
-BENCHMARK_WORK = {"baseline": ["measure"], "env_step": ["steps_per_second"], "evaluate": ["run"],
-                  "observation_noise": ["rate"], "run_all": ["run_benchmarks"], "sb3_fps": ["fps"],
-                  "sweep": ["measure_overhead", "per_trial_costs"], "vector_env": ["rate", "ppo_fps"],
-                  "table2_tracker": ["tracker_report"]}
+BENCHMARK_WORK = {
+    "baseline": ["measure"],
+    "env_step": ["steps_per_second"],
+    "evaluate": ["run"],
+    "observation_noise": ["rate"],
+    "run_all": ["run_benchmarks"],
+    "sb3_fps": ["fps"],
+    "sweep": ["measure_overhead", "per_trial_costs"],
+    "vector_env": ["rate", "ppo_fps"],
+    "table2_tracker": ["tracker_report"],
+}
 BENCHMARKS = [
     ("baseline", ["--agents", "pd"], "argument --agents: invalid choice: 'pd' (choose from 'rbf-fuzzy-vsc', 'rbf-fuzzy-vsc-kd'"),
     ("baseline", ["--agents", "smc-dob"], "invalid choice: 'smc-dob'"),
@@ -599,7 +875,11 @@ BENCHMARKS = [
     ("observation_noise", ["--envs", "0"], "argument --envs: must be an integer >= 1, got 0"),
     ("observation_noise", ["--seconds", "0"], "argument --seconds: must be a finite number > 0, got '0'"),
     ("observation_noise", ["--repeats", "0"], "argument --repeats: must be an integer >= 1, got 0"),
-    ("observation_noise", ["--backends", "gpu"], "argument --backends: invalid choice: 'gpu' (choose from 'auto', 'numba', 'numpy')"),
+    (
+        "observation_noise",
+        ["--backends", "gpu"],
+        "argument --backends: invalid choice: 'gpu' (choose from 'auto', 'numba', 'numpy')",
+    ),
     ("run_all", ["--out", "/"], "--out '/': a file to write (or - for stdout), not a directory"),
     ("run_all", ["--out", "README.md/table.md"], "not below a file"),
     ("sb3_fps", ["--steps", "0"], "argument --steps: must be an integer >= 1, got 0"),
@@ -660,6 +940,15 @@ def test_the_entry_points_exit_2_without_a_traceback():
 
 def test_count_of_inputs_tried():
     """The number the notes quote (rows of the tables above)."""
-    total = len(TABLE) + len(LOAD_CASES) + len(EVALUATE) + len(TRAIN) + len(ALGO_KWARGS) + len(SWEEP) + len(BENCHMARKS) + len(ENTRY_POINTS)
+    total = (
+        len(TABLE)
+        + len(LOAD_CASES)
+        + len(EVALUATE)
+        + len(TRAIN)
+        + len(ALGO_KWARGS)
+        + len(SWEEP)
+        + len(BENCHMARKS)
+        + len(ENTRY_POINTS)
+    )
     print(f"\nbad inputs tried: {total}")
     assert total >= 100

@@ -33,13 +33,18 @@ pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
 OLD = ["--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures"]
 NEW = ["--agents", "computed-torque", "smc-sat", "--scenarios", "paper-nominal", "--starts", "reference"]
-NEW_FILES = {"metrics.csv", "summary.md", "README.md", "figures/summary_reference.png",
-             "figures/compare_paper-nominal_reference_error.png",
-             "figures/compare_paper-nominal_reference_torque.png"}
+NEW_FILES = {
+    "metrics.csv",
+    "summary.md",
+    "README.md",
+    "figures/summary_reference.png",
+    "figures/compare_paper-nominal_reference_error.png",
+    "figures/compare_paper-nominal_reference_torque.png",
+}
 COUNTS = {"kills": 0}
 PROJECT_README = "# project\n\nprose that no run rewrites\n"
 
-DRIVER = r'''
+DRIVER = r"""
 import os, shutil, signal, sys, json
 from pathlib import Path
 import sarf_gym.evaluation.transaction as tx
@@ -70,13 +75,19 @@ root = Path(sys.argv[1])
 code = cli.main(sys.argv[2:], root=root)
 print(json.dumps({"operations": count[0]}))
 sys.exit(code)
-'''
+"""
 
 
 def run(root: Path, argv, kill_at=0, when="before", timeout=300):
     env = {**os.environ, "KILL_AT": str(kill_at), "KILL_WHEN": when}
-    return subprocess.run([sys.executable, "-c", DRIVER, str(root), *argv, "--out", str(root / "results")],
-                          env=env, capture_output=True, text=True, timeout=timeout, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", DRIVER, str(root), *argv, "--out", str(root / "results")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
 
 
 def state(root: Path) -> dict:
@@ -85,7 +96,7 @@ def state(root: Path) -> dict:
 
 
 def which_set(root: Path, old: dict) -> str:
-    """"old" (byte for byte) or "new" (every file from the new run), else fails naming the mix."""
+    """ "old" (byte for byte) or "new" (every file from the new run), else fails naming the mix."""
     files = state(root)
     if files == old:
         return "old"
@@ -143,15 +154,16 @@ def kill_at(old_state, tmp_path, k: int, when: str) -> str:
 
 @pytest.mark.slow(sample=True)
 def test_kills_at_sample_points_of_the_commit(old_state, operations, tmp_path):
-    kinds = [kill_at(old_state, tmp_path, k, when)
-             for k, when in ((1, "before"), (operations // 2, "after"), (operations - 3, "before"), (operations, "before"))]
+    kinds = [
+        kill_at(old_state, tmp_path, k, when)
+        for k, when in ((1, "before"), (operations // 2, "after"), (operations - 3, "before"), (operations, "before"))
+    ]
     assert kinds[0] == "old" and kinds[-1] == "new"
 
 
 @pytest.mark.slow
 def test_kills_at_every_point_of_the_commit(old_state, operations, tmp_path):
-    kinds = {(k, when): kill_at(old_state, tmp_path, k, when) for k in range(1, operations + 1)
-             for when in ("before", "after")}
+    kinds = {(k, when): kill_at(old_state, tmp_path, k, when) for k in range(1, operations + 1) for when in ("before", "after")}
     # after recovery: old until the journal is written, new from it on (one switch)
     order = [kinds[(k, when)] for k in range(1, operations + 1) for when in ("before", "after")]
     assert order[0] == "old" and order[-1] == "new" and order == sorted(order, key=["old", "new"].index)
@@ -168,9 +180,12 @@ def test_kills_at_random_instants_of_the_run(old_state, tmp_path):
     for i, delay in enumerate(rng.uniform(0.2, duration, 8)):
         root = tmp_path / f"t{i}"
         shutil.copytree(old_state, root)
-        process = subprocess.Popen([sys.executable, "-c", DRIVER, str(root), *NEW, "--out", str(root / "results")],
-                                   env={**os.environ, "KILL_AT": "0", "KILL_WHEN": "before"},
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        process = subprocess.Popen(
+            [sys.executable, "-c", DRIVER, str(root), *NEW, "--out", str(root / "results")],
+            env={**os.environ, "KILL_AT": "0", "KILL_WHEN": "before"},
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(delay)
         process.send_signal(signal.SIGKILL)
         process.wait(timeout=60)

@@ -51,56 +51,68 @@ def positive_float(low, high):
 
 # extremes a third of the time (1e300 overflows any cost and is refused; 5e-324 is the smallest float)
 WEIGHT = st.one_of(positive_float(0.0, 1e6), positive_float(0.0, 10.0), st.sampled_from([1e300, 5e-324]))
-OPTIONS = st.fixed_dictionaries({}, optional={
-    "scenario": st.sampled_from(list(SCENARIOS)),
-    "dt": positive_float(1e-4, 0.05),
-    "substeps": st.integers(1, 3),
-    "disturbance": st.booleans(),
-    "disturbance_sign": st.sampled_from([1, -1, 1.0, -1.0]),
-    "friction": st.booleans(),
-    "mass_uncertainty": positive_float(-0.79, 100.0),
-    "payload": st.one_of(positive_float(0.0, 100.0), positive_float(0.0, 2.0), st.just(1e30)),
-    "torque_limit": st.one_of(positive_float(1e-3, 1e6), st.tuples(*[positive_float(1e-3, 1e30)] * 3)),
-    "position_noise": positive_float(0.0, 10.0),
-    "velocity_noise": positive_float(0.0, 100.0),
-    "reward_weights": st.fixed_dictionaries({}, optional={k: WEIGHT for k in REWARD_WEIGHT_KEYS}),
-    "reference": st.sampled_from([*REFERENCES, *REFERENCE_FAMILIES]),
-    "start": st.sampled_from(START_MODES),
-    "start_noise": positive_float(0.0, 5.0),
-    "position_limit": st.one_of(positive_float(1e-3, 1e3), st.sampled_from([1e30, FLOAT32_MAX])),
-    "velocity_limit": st.one_of(positive_float(1e-3, 1e4), st.sampled_from([1e30, FLOAT32_MAX])),
-    # the learning formulation (issue 10)
-    "reference_start_share": positive_float(0.0, 1.0),
-    "mass_randomisation": st.tuples(positive_float(0.0, 0.85), positive_float(0.0, 0.55)),  # m2 = 0.8, m3 = 0.5
-    "reward": st.sampled_from(REWARD_MODES),
-    "reward_sigma": st.one_of(positive_float(1e-9, 10.0), st.sampled_from([5e-324, 1e-300, 1e300])),
-    "reward_scale": st.one_of(positive_float(1e-6, 1e3), st.sampled_from([1e-300, 1e300])),
-    "tracking_features": st.booleans(),
-    "feature_scales": st.tuples(*[st.one_of(positive_float(1e-6, 10.0), positive_float(1e-3, 1.0),
-                                             st.sampled_from([5e-324, 1e-250, 1e300]))] * 2),
-    "observe_previous_action": st.booleans(),
-    "error_integral_time": st.one_of(positive_float(1e-6, 100.0), st.sampled_from([5e-324, 1e300])),
-})
+OPTIONS = st.fixed_dictionaries(
+    {},
+    optional={
+        "scenario": st.sampled_from(list(SCENARIOS)),
+        "dt": positive_float(1e-4, 0.05),
+        "substeps": st.integers(1, 3),
+        "disturbance": st.booleans(),
+        "disturbance_sign": st.sampled_from([1, -1, 1.0, -1.0]),
+        "friction": st.booleans(),
+        "mass_uncertainty": positive_float(-0.79, 100.0),
+        "payload": st.one_of(positive_float(0.0, 100.0), positive_float(0.0, 2.0), st.just(1e30)),
+        "torque_limit": st.one_of(positive_float(1e-3, 1e6), st.tuples(*[positive_float(1e-3, 1e30)] * 3)),
+        "position_noise": positive_float(0.0, 10.0),
+        "velocity_noise": positive_float(0.0, 100.0),
+        "reward_weights": st.fixed_dictionaries({}, optional={k: WEIGHT for k in REWARD_WEIGHT_KEYS}),
+        "reference": st.sampled_from([*REFERENCES, *REFERENCE_FAMILIES]),
+        "start": st.sampled_from(START_MODES),
+        "start_noise": positive_float(0.0, 5.0),
+        "position_limit": st.one_of(positive_float(1e-3, 1e3), st.sampled_from([1e30, FLOAT32_MAX])),
+        "velocity_limit": st.one_of(positive_float(1e-3, 1e4), st.sampled_from([1e30, FLOAT32_MAX])),
+        # the learning formulation (issue 10)
+        "reference_start_share": positive_float(0.0, 1.0),
+        "mass_randomisation": st.tuples(positive_float(0.0, 0.85), positive_float(0.0, 0.55)),  # m2 = 0.8, m3 = 0.5
+        "reward": st.sampled_from(REWARD_MODES),
+        "reward_sigma": st.one_of(positive_float(1e-9, 10.0), st.sampled_from([5e-324, 1e-300, 1e300])),
+        "reward_scale": st.one_of(positive_float(1e-6, 1e3), st.sampled_from([1e-300, 1e300])),
+        "tracking_features": st.booleans(),
+        "feature_scales": st.tuples(
+            *[st.one_of(positive_float(1e-6, 10.0), positive_float(1e-3, 1.0), st.sampled_from([5e-324, 1e-250, 1e300]))] * 2
+        ),
+        "observe_previous_action": st.booleans(),
+        "error_integral_time": st.one_of(positive_float(1e-6, 100.0), st.sampled_from([5e-324, 1e300])),
+    },
+)
 # the formulation's options drawn more often: without them most examples would keep the defaults
-FORMULATION = st.fixed_dictionaries({}, optional={
-    "scenario": st.sampled_from(["randomised", "chirp"]),
-    "reference": st.sampled_from(["random-sines", "chirp"]),
-    "reward": st.just("log"),
-    "tracking_features": st.just(True),
-    "observe_previous_action": st.just(True),
-    "observe_error_integral": st.just(True),
-    "start": st.just("mixed"),
-    "reward_weights": st.fixed_dictionaries({"increment": positive_float(0.0, 10.0)}),
-})
+FORMULATION = st.fixed_dictionaries(
+    {},
+    optional={
+        "scenario": st.sampled_from(["randomised", "chirp"]),
+        "reference": st.sampled_from(["random-sines", "chirp"]),
+        "reward": st.just("log"),
+        "tracking_features": st.just(True),
+        "observe_previous_action": st.just(True),
+        "observe_error_integral": st.just(True),
+        "start": st.just("mixed"),
+        "reward_weights": st.fixed_dictionaries({"increment": positive_float(0.0, 10.0)}),
+    },
+)
 ENV_OPTIONS = st.one_of(OPTIONS, st.tuples(OPTIONS, FORMULATION).map(lambda pair: {**pair[0], **pair[1]}))
-RESET_OPTIONS = st.one_of(st.none(), st.fixed_dictionaries({}, optional={
-    "start": st.sampled_from(START_MODES),
-    "start_noise": positive_float(0.0, 5.0),
-    "q0": st.lists(positive_float(-5.0, 5.0), min_size=3, max_size=3),
-    "qd0": st.lists(positive_float(-50.0, 50.0), min_size=3, max_size=3),
-}))
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-                derandomize=not SOAK)
+RESET_OPTIONS = st.one_of(
+    st.none(),
+    st.fixed_dictionaries(
+        {},
+        optional={
+            "start": st.sampled_from(START_MODES),
+            "start_noise": positive_float(0.0, 5.0),
+            "q0": st.lists(positive_float(-5.0, 5.0), min_size=3, max_size=3),
+            "qd0": st.lists(positive_float(-50.0, 50.0), min_size=3, max_size=3),
+        },
+    ),
+)
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large], derandomize=not SOAK)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -172,8 +184,12 @@ def expected_torque(action, limit):
 
 @pytest.mark.slow(sample=True)
 @settings(max_examples=EXAMPLES["single"], **SETTINGS)
-@given(options=ENV_OPTIONS, reset_options=RESET_OPTIONS, seed=st.integers(0, 2**32 - 1),
-       actions=st.lists(st.tuples(ACTION_VALUE, ACTION_VALUE, ACTION_VALUE), min_size=1, max_size=8))
+@given(
+    options=ENV_OPTIONS,
+    reset_options=RESET_OPTIONS,
+    seed=st.integers(0, 2**32 - 1),
+    actions=st.lists(st.tuples(ACTION_VALUE, ACTION_VALUE, ACTION_VALUE), min_size=1, max_size=8),
+)
 def test_single_env_keeps_its_contract(options, reset_options, seed, actions):
     env = make_single(options)
     if env is None:
@@ -191,8 +207,11 @@ def test_single_env_keeps_its_contract(options, reset_options, seed, actions):
     limit = base.config.torque_limit
     rng = np.random.default_rng(seed)
     for k in range(STEPS):
-        action = np.asarray(actions[k % len(actions)], dtype=np.float64) if k < len(actions) else \
-            rng.uniform(-1.5, 1.5, 3).astype(np.float32)
+        action = (
+            np.asarray(actions[k % len(actions)], dtype=np.float64)
+            if k < len(actions)
+            else rng.uniform(-1.5, 1.5, 3).astype(np.float32)
+        )
         obs, reward, terminated, truncated, info = env.step(action)
         COUNTS["env steps"] += 1
         check_observation(base.observation_space, obs)
@@ -206,21 +225,32 @@ def test_single_env_keeps_its_contract(options, reset_options, seed, actions):
             check_observation(base.observation_space, obs)
 
 
-BATCHED_RESET_OPTIONS = st.one_of(st.none(), st.fixed_dictionaries({}, optional={
-    "start": st.sampled_from(START_MODES),
-    "start_noise": positive_float(0.0, 5.0),
-    "q0": st.lists(positive_float(-5.0, 5.0), min_size=3, max_size=3).map(np.array),
-}))
+BATCHED_RESET_OPTIONS = st.one_of(
+    st.none(),
+    st.fixed_dictionaries(
+        {},
+        optional={
+            "start": st.sampled_from(START_MODES),
+            "start_noise": positive_float(0.0, 5.0),
+            "q0": st.lists(positive_float(-5.0, 5.0), min_size=3, max_size=3).map(np.array),
+        },
+    ),
+)
 
 
 @pytest.mark.slow(sample=True)
 @settings(max_examples=EXAMPLES["batched"], **SETTINGS)
-@given(options=ENV_OPTIONS, reset_options=BATCHED_RESET_OPTIONS, seed=st.integers(0, 2**32 - 1),
-       n=st.integers(1, 24), backend=st.sampled_from(["numba", "numpy"]),
-       autoreset_mode=st.sampled_from(["next_step", "same_step"]), scale=st.sampled_from([1.0, 1.5, 1e3, 3.4e38]),
-       partial_reset=st.booleans())
-def test_batched_env_keeps_its_contract(options, reset_options, seed, n, backend, autoreset_mode, scale,
-                                        partial_reset):
+@given(
+    options=ENV_OPTIONS,
+    reset_options=BATCHED_RESET_OPTIONS,
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 24),
+    backend=st.sampled_from(["numba", "numpy"]),
+    autoreset_mode=st.sampled_from(["next_step", "same_step"]),
+    scale=st.sampled_from([1.0, 1.5, 1e3, 3.4e38]),
+    partial_reset=st.booleans(),
+)
+def test_batched_env_keeps_its_contract(options, reset_options, seed, n, backend, autoreset_mode, scale, partial_reset):
     try:
         venv = ScaraRRPVectorEnv(n, backend=backend, autoreset_mode=autoreset_mode, **horizon_options(options))
     except ValueError as exc:

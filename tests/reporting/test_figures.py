@@ -109,9 +109,12 @@ def test_a_label_of_two_lines_gets_a_caption_line_more(runs):
 
 
 def test_the_best_rl_agent_is_the_one_with_the_lowest_mean_error():
-    rows = [(a, "paper-disturbed", st, 0, j, "rms_error_after_1s", v * j, ts)
-            for a, v, ts in (("x", 1e-2, "0"), ("x", 3e-2, "1"), ("y", 1.5e-2, "0")) for st in ("reference", "rest")
-            for j in (1, 2, 3)]
+    rows = [
+        (a, "paper-disturbed", st, 0, j, "rms_error_after_1s", v * j, ts)
+        for a, v, ts in (("x", 1e-2, "0"), ("x", 3e-2, "1"), ("y", 1.5e-2, "0"))
+        for st in ("reference", "rest")
+        for j in (1, 2, 3)
+    ]
     assert report.best_rl_agent(rows, ["x", "y"]) == "y" and report.best_rl_agent(rows, []) is None
 
 
@@ -166,8 +169,9 @@ def test_an_agent_looks_the_same_in_every_figure_of_a_run_and_no_two_alike(runs)
     profiles = {"ppo-11": np.array([0.5, 1.0]), "pd": np.array([0.0, 1.0])}
     profile = performance_profile_figure(errors, profiles, {k: (p, p) for k, p in profiles.items()}, styles=styles)
     seed = {"agent_steps": np.array([1.0, 2.0]), "wall_time_s": np.array([1.0, 2.0]), "error": np.array([1e-2, 1e-3])}
-    curves = learning_curve_figure({"ppo-11": {("chirp", "reference"): [seed]}, "ppo-03": {("chirp", "reference"): [seed]}},
-                                   "agent_steps", styles)
+    curves = learning_curve_figure(
+        {"ppo-11": {("chirp", "reference"): [seed]}, "ppo-03": {("chirp", "reference"): [seed]}}, "agent_steps", styles
+    )
     looks = {}
     for fig in (error, profile, curves):
         for ax in fig.get_axes():

@@ -65,11 +65,11 @@ def tear_tune_state(experiment: Path) -> list[str]:
     driver killed while Tune uploads them leaves (it writes them in place, from a background thread, just
     after the state the test waits for appears). The kill lands there only now and then; the torn files, always."""
     states = sorted(experiment.glob("experiment_state-*.json"))
-    session = states[-1].name[len("experiment_state-"):-len(".json")]
+    session = states[-1].name[len("experiment_state-") : -len(".json")]
     torn = sorted(p for p in experiment.iterdir() if p.name.endswith((f"-{session}.json", f"-{session}.pkl")))
     for path in torn:
         data = path.read_bytes()
-        path.write_bytes(data[:len(data) // 2])
+        path.write_bytes(data[: len(data) // 2])
     return [p.name for p in torn]
 
 
@@ -87,15 +87,35 @@ def end_session(proc) -> None:
 
 def sweep(args, log: Path):
     """``sarf-sweep ARGS`` in its own process group, with the log's directory as its root (TensorBoard logs)."""
-    return subprocess.Popen([sys.executable, "-m", "sarf_gym.rl.sweep", *args], start_new_session=True, cwd=log.parent,
-                            stdout=log.open("ab"), stderr=subprocess.STDOUT)
+    return subprocess.Popen(
+        [sys.executable, "-m", "sarf_gym.rl.sweep", *args],
+        start_new_session=True,
+        cwd=log.parent,
+        stdout=log.open("ab"),
+        stderr=subprocess.STDOUT,
+    )
 
 
 def evaluate(out: Path) -> dict:
     from sarf_gym.evaluation import cli
 
-    argv = ["--agents", "pd", "smc-sat", "ppo-tracking", "--scenarios", "paper-disturbed", "noisy", "--seeds", "0", "1",
-            "--starts", "reference", "--models", str(ROOT / "agents" / "models"), "--no-figures"]
+    argv = [
+        "--agents",
+        "pd",
+        "smc-sat",
+        "ppo-tracking",
+        "--scenarios",
+        "paper-disturbed",
+        "noisy",
+        "--seeds",
+        "0",
+        "1",
+        "--starts",
+        "reference",
+        "--models",
+        str(ROOT / "agents" / "models"),
+        "--no-figures",
+    ]
     cli.main([*argv, "--workers", "2", "--ray", "--out", str(out / "ray")], root=ROOT)
     cli.main([*argv, "--workers", "1", "--out", str(out / "local")], root=ROOT)
     return {"ray_modules_in_driver": "ray" in sys.modules}
@@ -103,8 +123,27 @@ def evaluate(out: Path) -> dict:
 
 def resume(work: Path) -> dict:
     storage, models, log = work / "storage", work / "models", work / "sweep.log"
-    args = ["grid", "--algos", "ppo", "--seeds", "0", "1", "--timesteps", "512", "--checkpoint-freq", "128",
-            "--max-concurrent", "1", "--name", "resume", "--storage", str(storage), "--out", str(models), *TINY]
+    args = [
+        "grid",
+        "--algos",
+        "ppo",
+        "--seeds",
+        "0",
+        "1",
+        "--timesteps",
+        "512",
+        "--checkpoint-freq",
+        "128",
+        "--max-concurrent",
+        "1",
+        "--name",
+        "resume",
+        "--storage",
+        str(storage),
+        "--out",
+        str(models),
+        *TINY,
+    ]
     first = sweep(args, log)
 
     def a_finished_trial():  # finished as Tune's saved experiment state says: what a restore reads
@@ -122,15 +161,39 @@ def resume(work: Path) -> dict:
     second = sweep(args, log)
     code = second.wait(timeout=DEADLINE_S)
     end_session(second)
-    return {"finished_trial": finished, "torn": torn, "reports_before": len(before[finished]),
-            "reports_after": len(results(storage, "resume")[finished]), "finished_metadata": snapshot,
-            "second_code": code, "log": log.read_text()[-4000:]}
+    return {
+        "finished_trial": finished,
+        "torn": torn,
+        "reports_before": len(before[finished]),
+        "reports_after": len(results(storage, "resume")[finished]),
+        "finished_metadata": snapshot,
+        "second_code": code,
+        "log": log.read_text()[-4000:],
+    }
 
 
 def kill_worker(work: Path) -> dict:
     storage, models, log = work / "storage", work / "models", work / "sweep.log"
-    args = ["search", "--algo", "ppo", "--trials", "2", "--timesteps", "4096", "--checkpoint-freq", "256",
-            "--name", "kill", "--storage", str(storage), "--out", str(models), "--max-failures", "2", *TINY]
+    args = [
+        "search",
+        "--algo",
+        "ppo",
+        "--trials",
+        "2",
+        "--timesteps",
+        "4096",
+        "--checkpoint-freq",
+        "256",
+        "--name",
+        "kill",
+        "--storage",
+        str(storage),
+        "--out",
+        str(models),
+        "--max-failures",
+        "2",
+        *TINY,
+    ]
     proc = sweep(args, log)
 
     def a_checkpointed_trial():
@@ -143,14 +206,37 @@ def kill_worker(work: Path) -> dict:
     os.kill(seen["pid"], signal.SIGKILL)  # the Ray worker that runs the trial
     code = proc.wait(timeout=DEADLINE_S)
     end_session(proc)
-    return {"killed_trial": trial, "killed_pid": seen["pid"], "killed_after_timesteps": seen["timesteps"],
-            "code": code, "log": log.read_text()[-4000:]}
+    return {
+        "killed_trial": trial,
+        "killed_pid": seen["pid"],
+        "killed_after_timesteps": seen["timesteps"],
+        "code": code,
+        "log": log.read_text()[-4000:],
+    }
 
 
 def evaluate_yaml(work: Path) -> dict:
     storage, models, log = work / "storage", work / "models", work / "sweep.log"
-    args = ["search", "--algo", "ppo", "--yaml", "ppo-tracking", "--batched", "--evaluate-yaml", "--trials", "2",
-            "--timesteps", "1024", "--name", "yaml", "--storage", str(storage), "--out", str(models), *TINY]
+    args = [
+        "search",
+        "--algo",
+        "ppo",
+        "--yaml",
+        "ppo-tracking",
+        "--batched",
+        "--evaluate-yaml",
+        "--trials",
+        "2",
+        "--timesteps",
+        "1024",
+        "--name",
+        "yaml",
+        "--storage",
+        str(storage),
+        "--out",
+        str(models),
+        *TINY,
+    ]
     proc = sweep(args, log)
     code = proc.wait(timeout=DEADLINE_S)
     end_session(proc)

@@ -56,7 +56,7 @@ def test_a_rows_torque_does_not_depend_on_the_other_rows(nominal):
     rng = np.random.default_rng(1)
     obs = rng.uniform(-2, 2, (33, 27)).astype(np.float32)
     action = rng.uniform(-1.2, 1.2, (33, 3)).astype(np.float32)
-    rows = np.concatenate([inverse.torque(obs[i:i + 1], action[i:i + 1]) for i in range(33)])
+    rows = np.concatenate([inverse.torque(obs[i : i + 1], action[i : i + 1]) for i in range(33)])
     np.testing.assert_array_equal(inverse.torque(obs, action), rows)
 
 
@@ -81,8 +81,9 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
 
     slow = {"dt": 0.01, "substeps": 10, "horizon": 0.3}
     policy = _FixedPolicy(30)
-    venv = InverseDynamicsActions(SB3VecEnv(ScaraRRPVectorEnv(
-        num_envs=3, autoreset_mode="same_step", scenario=scenario, start="random", **slow, **SPEC)))
+    venv = InverseDynamicsActions(
+        SB3VecEnv(ScaraRRPVectorEnv(num_envs=3, autoreset_mode="same_step", scenario=scenario, start="random", **slow, **SPEC))
+    )
     venv.seed(7)
     obs = venv.reset()
     batched = [obs[:, :15].copy()]
@@ -110,19 +111,33 @@ def test_the_agent_applies_the_torques_its_batched_training_env_applied(scenario
 def test_bad_action_maps_are_refused_before_training(tmp_path):
     from sarf_gym.rl.training import train
 
-    cases = [({"action_map": "torque"}, True, r"action_map must be null or one of \['inverse-dynamics'\], got 'torque'"),
-             ({"action_map": "inverse-dynamics"}, False, "action_map: inverse-dynamics trains only on the batched env"),
-             ({"action_map": "inverse-dynamics", "env_wrapper": [{"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat"}},
-                                                       {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}}],
-               "env_kwargs": {"scenario": "randomised", "tracking_features": True}},
-              True, "maps a policy's whole action; a residual adds to a base's"),
-             ({"action_map": "inverse-dynamics", "env_kwargs": {"scenario": "randomised", "tracking_features": True,
-                                                       "invariant_positions": True}},
-              True, "reads q from the observation, which invariant_positions hides")]
+    cases = [
+        ({"action_map": "torque"}, True, r"action_map must be null or one of \['inverse-dynamics'\], got 'torque'"),
+        ({"action_map": "inverse-dynamics"}, False, "action_map: inverse-dynamics trains only on the batched env"),
+        (
+            {
+                "action_map": "inverse-dynamics",
+                "env_wrapper": [
+                    {"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat"}},
+                    {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}},
+                ],
+                "env_kwargs": {"scenario": "randomised", "tracking_features": True},
+            },
+            True,
+            "maps a policy's whole action; a residual adds to a base's",
+        ),
+        (
+            {
+                "action_map": "inverse-dynamics",
+                "env_kwargs": {"scenario": "randomised", "tracking_features": True, "invariant_positions": True},
+            },
+            True,
+            "reads q from the observation, which invariant_positions hides",
+        ),
+    ]
     for overrides, batched, message in cases:
         with pytest.raises(ValueError, match=message):
-            train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, batched=batched,
-                  hyperparam_overrides=overrides)
+            train("ppo", hyperparams="ppo-tracking", timesteps=64, out=tmp_path, batched=batched, hyperparam_overrides=overrides)
     assert not any(tmp_path.iterdir())
     with pytest.raises(ValueError, match="action_map must be null or one of"):
         check_action_map(1)
@@ -133,8 +148,14 @@ def test_a_trained_agent_records_its_map_loads_with_it_is_evaluated_with_it_and_
     from sarf_gym.rl.training import WarmStartError, train
 
     tiny = {"eval_freq": 10**9, "progress_bar": False, "batched": True, "timesteps": 256}
-    path = train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-acceleration",
-                 hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
+    path = train(
+        "ppo",
+        hyperparams="ppo-tracking",
+        out=tmp_path,
+        label="ppo-acceleration",
+        hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2},
+        **tiny,
+    )
     meta = json.loads((path / "metadata.json").read_text())
     assert meta["action_map"] == "inverse-dynamics"
     env = make_eval_env("paper-disturbed", 0)
@@ -145,10 +166,24 @@ def test_a_trained_agent_records_its_map_loads_with_it_is_evaluated_with_it_and_
     evaluated, _ = build_agent(Episode("ppo-acceleration", str(path), "paper-disturbed", "reference", 0), env)
     assert isinstance(evaluated.action_map, InverseDynamicsMap)  # the main job's agent too
     with pytest.raises(WarmStartError, match="its action_map is 'inverse-dynamics', this training's None"):
-        train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-torque", trained_agent=path,
-              hyperparam_overrides={"n_envs": 2}, **tiny)
-    train("ppo", hyperparams="ppo-tracking", out=tmp_path, label="ppo-acceleration-again", trained_agent=path,
-          hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2}, **tiny)
+        train(
+            "ppo",
+            hyperparams="ppo-tracking",
+            out=tmp_path,
+            label="ppo-torque",
+            trained_agent=path,
+            hyperparam_overrides={"n_envs": 2},
+            **tiny,
+        )
+    train(
+        "ppo",
+        hyperparams="ppo-tracking",
+        out=tmp_path,
+        label="ppo-acceleration-again",
+        trained_agent=path,
+        hyperparam_overrides={"action_map": "inverse-dynamics", "n_envs": 2},
+        **tiny,
+    )
     meta["action_map"] = "newton"
     (path / "metadata.json").write_text(json.dumps(meta))
     rehash(path)  # the manifest rewritten to match: the content's own check refuses it

@@ -42,14 +42,27 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "agents" / "models"
 SAFE = MODELS / "ppo-tracking" / "randomised" / "seed0"  # normalised, with optimisers: every file of the format
 #: One seed per algorithm, a residual, and observation options (velocity memory, error integral).
-SAMPLE = ["ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat", "ppo-tracking-memory",
-          "ppo-tracking-integral"]
+SAMPLE = ["ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat", "ppo-tracking-memory", "ppo-tracking-integral"]
 
 
 #: The serialized (cloudpickled) fields of the ``data`` of the SB3 zips that agents/models held.
-SERIALIZED_FIELDS = ("_last_episode_starts", "_last_obs", "_last_original_obs", "action_noise", "action_space", "clip_range",
-                     "ep_info_buffer", "ep_success_buffer", "learning_rate", "lr_schedule", "observation_space",
-                     "policy_class", "replay_buffer_class", "rollout_buffer_class", "train_freq")
+SERIALIZED_FIELDS = (
+    "_last_episode_starts",
+    "_last_obs",
+    "_last_original_obs",
+    "action_noise",
+    "action_space",
+    "clip_range",
+    "ep_info_buffer",
+    "ep_success_buffer",
+    "learning_rate",
+    "lr_schedule",
+    "observation_space",
+    "policy_class",
+    "replay_buffer_class",
+    "rollout_buffer_class",
+    "train_freq",
+)
 
 
 class Payload:
@@ -106,6 +119,7 @@ def crafted_zip(path: Path, tmp_path: Path) -> list[Path]:
 
 # --- crafted payloads ----------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("rehashed", [False, True], ids=["manifest-as-saved", "manifest-rewritten"])
 @pytest.mark.parametrize("name", [NORMALIZER, WEIGHTS, POLICY, METADATA, OPTIMIZER])
 def test_a_payload_in_a_file_a_loader_reads_runs_nothing_and_is_refused_naming_the_file(agent, tmp_path, name, rehashed):
@@ -151,8 +165,12 @@ def test_sb3s_pickled_files_are_never_read_without_trust_pickle(agent, tmp_path)
         shutil.copy(agent / name, alone / name)
     named = [re.escape(str(alone / "model.zip")), re.escape(f"{CONVERT_COMMAND} {alone}")]
     episode = benchmark.Episode("ppo-tracking", str(alone), "paper-nominal", "reference", 0)
-    for refused in (lambda: load(alone), lambda: read_training_state(alone), lambda: agent_files.check_agent(alone),
-                    lambda: benchmark.build_agent(episode, make_eval_env("paper-nominal"))):
+    for refused in (
+        lambda: load(alone),
+        lambda: read_training_state(alone),
+        lambda: agent_files.check_agent(alone),
+        lambda: benchmark.build_agent(episode, make_eval_env("paper-nominal")),
+    ):
         with pytest.raises(PickledAgentError) as info:
             refused()
         assert all(re.search(n, str(info.value)) for n in named), info.value
@@ -164,6 +182,7 @@ def test_sb3s_pickled_files_are_never_read_without_trust_pickle(agent, tmp_path)
 
 
 # --- the manifest ------------------------------------------------------------------------------------
+
 
 def test_a_tampered_weight_file_fails_its_checksum(agent):
     data = bytearray((agent / WEIGHTS).read_bytes())
@@ -182,9 +201,11 @@ def test_a_missing_file_is_named(agent, name):
 
 def test_the_manifest_lists_the_formats_files_and_nothing_else(agent):
     manifest = json.loads((agent / MANIFEST).read_text())
-    for files, named in (({**manifest["files"], "../../outside.json": "0" * 64}, "nothing else"),
-                         ({k: v for k, v in manifest["files"].items() if k != WEIGHTS}, "it must list"),
-                         ({**manifest["files"], WEIGHTS: "not a digest"}, "must be 64 hex digits")):
+    for files, named in (
+        ({**manifest["files"], "../../outside.json": "0" * 64}, "nothing else"),
+        ({k: v for k, v in manifest["files"].items() if k != WEIGHTS}, "it must list"),
+        ({**manifest["files"], WEIGHTS: "not a digest"}, "must be 64 hex digits"),
+    ):
         (agent / MANIFEST).write_text(json.dumps({**manifest, "files": files}))
         with pytest.raises(ValueError, match=named):
             load(agent)
@@ -199,14 +220,16 @@ def test_the_manifest_lists_the_formats_files_and_nothing_else(agent):
 
 def test_the_policy_file_names_only_allow_listed_classes(agent):
     spec = json.loads((agent / POLICY).read_text())
-    cases = [({"policy": "CnnPolicy"}, "policy must be one of"),
-             ({"policy_kwargs": {**spec["policy_kwargs"], "activation_fn": "os.system"}}, "activation_fn must be one of"),
-             ({"policy_kwargs": {**spec["policy_kwargs"], "activation_fn": ["torch.nn.ReLU"]}}, "activation_fn must be one of"),
-             ({"policy_kwargs": {**spec["policy_kwargs"], "net_arch": [10**6, 10**6]}}, "net_arch must be a list of at most"),
-             ({"policy_kwargs": {**spec["policy_kwargs"], "features_extractor_class": "x"}}, "is refused"),
-             ({"policy_kwargs": {**spec["policy_kwargs"], "no_such_kwarg": 1}}, "refuses its policy_kwargs"),
-             ({"observation_space": {**spec["observation_space"], "type": "Dict"}}, "observation_space must be a Box"),
-             ({"algo": "sac"}, "holds a 'sac' policy, but its metadata.json says algo 'ppo'")]
+    cases = [
+        ({"policy": "CnnPolicy"}, "policy must be one of"),
+        ({"policy_kwargs": {**spec["policy_kwargs"], "activation_fn": "os.system"}}, "activation_fn must be one of"),
+        ({"policy_kwargs": {**spec["policy_kwargs"], "activation_fn": ["torch.nn.ReLU"]}}, "activation_fn must be one of"),
+        ({"policy_kwargs": {**spec["policy_kwargs"], "net_arch": [10**6, 10**6]}}, "net_arch must be a list of at most"),
+        ({"policy_kwargs": {**spec["policy_kwargs"], "features_extractor_class": "x"}}, "is refused"),
+        ({"policy_kwargs": {**spec["policy_kwargs"], "no_such_kwarg": 1}}, "refuses its policy_kwargs"),
+        ({"observation_space": {**spec["observation_space"], "type": "Dict"}}, "observation_space must be a Box"),
+        ({"algo": "sac"}, "holds a 'sac' policy, but its metadata.json says algo 'ppo'"),
+    ]
     for change, named in cases:
         (agent / POLICY).write_text(json.dumps({**spec, **change}))
         rehash(agent, [POLICY])
@@ -220,12 +243,14 @@ def test_every_committed_agent_is_in_the_safe_format_only():
     for path in dirs:
         assert set(read_verified(path)) >= {METADATA, POLICY, WEIGHTS}, path
     if shutil.which("git") and (ROOT / ".git").exists():
-        tracked = subprocess.run(["git", "-C", str(ROOT), "ls-files", "agents/models"], capture_output=True, text=True,
-                                 check=True).stdout.split()
+        tracked = subprocess.run(
+            ["git", "-C", str(ROOT), "ls-files", "agents/models"], capture_output=True, text=True, check=True
+        ).stdout.split()
         assert tracked and not [f for f in tracked if f.endswith(("model.zip", ".pkl"))]
 
 
 # --- the converted agents act as the pickled ones --------------------------------------------------------
+
 
 @pytest.mark.integration
 @pytest.mark.parametrize("label", SAMPLE)
@@ -266,13 +291,15 @@ def test_convert_writes_the_safe_files_beside_sb3s_and_verify_loads_them(pickled
 
 # --- --trust-pickle reaches the loader, in this process, a worker process and a Ray task -------------------
 
+
 @pytest.mark.integration
 def test_trust_pickle_travels_with_the_episode_to_the_loader(pickled_agent, tmp_path):
     from sarf_gym.rl.cluster import _run_remote, model_files
 
     legacy = pickled_agent(MODELS / "td3-tracking" / "randomised" / "seed0")
-    jobs = benchmark.episodes(["pd", "td3-tracking"], ["paper-nominal"], ["reference"], [0],
-                              {"td3-tracking": [legacy]}, trust_pickle=True)
+    jobs = benchmark.episodes(
+        ["pd", "td3-tracking"], ["paper-nominal"], ["reference"], [0], {"td3-tracking": [legacy]}, trust_pickle=True
+    )
     assert [e.trust_pickle for e in jobs] == [False, True]  # a classical agent loads nothing
     episode = jobs[1]
     assert replace(episode, model="elsewhere").trust_pickle  # as a Ray task unpacks the agent
@@ -286,8 +313,9 @@ def test_trust_pickle_travels_with_the_episode_to_the_loader(pickled_agent, tmp_
     rows, _ = benchmark.run_episode(episode, keep_trajectory=False)
     with pytest.warns(UserWarning, match="trust_pickle=True"):  # the Ray task's function, without Ray
         remote, _ = _run_remote(episode, False, model_files(legacy), {})
-    assert [r[:6] for r in remote] == [r[:6] for r in rows] and [r[6] for r in remote if r[5] != "compute_time_per_step_us"] \
-        == [r[6] for r in rows if r[5] != "compute_time_per_step_us"]
+    assert [r[:6] for r in remote] == [r[:6] for r in rows] and [r[6] for r in remote if r[5] != "compute_time_per_step_us"] == [
+        r[6] for r in rows if r[5] != "compute_time_per_step_us"
+    ]
     with pytest.raises(PickledAgentError):
         _run_remote(replace(episode, trust_pickle=False), False, model_files(legacy), {})
     [(_, (worker, _))] = list(benchmark.process_runner([(episode, False)], 1))  # a forkserver worker
@@ -302,8 +330,22 @@ def test_the_cli_refuses_a_pickled_agent_without_trust_pickle_and_runs_it_with(p
 
     models = tmp_path / "models"
     shutil.copytree(pickled_agent(MODELS / "td3-tracking" / "randomised" / "seed0"), models / "td3" / "seed0")
-    argv = ["--agents", "pd", "td3-tracking", "--scenarios", "paper-nominal", "--starts", "reference", "--models",
-            str(models), "--out", str(tmp_path / "r"), "--no-figures", "--workers", "1"]
+    argv = [
+        "--agents",
+        "pd",
+        "td3-tracking",
+        "--scenarios",
+        "paper-nominal",
+        "--starts",
+        "reference",
+        "--models",
+        str(models),
+        "--out",
+        str(tmp_path / "r"),
+        "--no-figures",
+        "--workers",
+        "1",
+    ]
     with pytest.raises(SystemExit) as info:
         cli.main(argv, root=tmp_path)
     err = capsys.readouterr().err
@@ -316,6 +358,7 @@ def test_the_cli_refuses_a_pickled_agent_without_trust_pickle_and_runs_it_with(p
 
 # --- training writes the format; a warm start reads it -----------------------------------------------------
 
+
 @pytest.mark.integration
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_a_warm_start_from_the_safe_files_restores_what_sb3s_zip_did(algo, tmp_path):
@@ -327,10 +370,20 @@ def test_a_warm_start_from_the_safe_files_restores_what_sb3s_zip_did(algo, tmp_p
     from sarf_gym.rl.training import _setup, make_training_venv, model_class, train, warm_start
 
     overrides = {"n_envs": 2, **({"learning_starts": 32, "batch_size": 32} if algo == "sac" else {})}
-    first = train(algo, hyperparams=f"{algo}-tracking", timesteps=128, batched=True, out=tmp_path / "a",
-                  eval_freq=10**9, progress_bar=False, root=tmp_path, hyperparam_overrides=overrides)
+    first = train(
+        algo,
+        hyperparams=f"{algo}-tracking",
+        timesteps=128,
+        batched=True,
+        out=tmp_path / "a",
+        eval_freq=10**9,
+        progress_bar=False,
+        root=tmp_path,
+        hyperparam_overrides=overrides,
+    )
     assert {MANIFEST, POLICY, WEIGHTS, NORMALIZER, OPTIMIZER, "model.zip", "vecnormalize.pkl"} <= {
-        p.name for p in first.iterdir()}
+        p.name for p in first.iterdir()
+    }
     s = _setup(algo, None, None, None, 0.2, tmp_path / "b", True, None, tmp_path, f"{algo}-tracking", overrides)
     models = []
     for _ in range(2):

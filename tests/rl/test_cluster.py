@@ -36,8 +36,9 @@ def _namespace_available() -> str | None:
 
 
 NO_NAMESPACE = _namespace_available()
-needs_namespace = pytest.mark.skipif(NO_NAMESPACE is not None, reason=f"Ray tests run only in a loopback-only "
-                                                                       f"network namespace: {NO_NAMESPACE}")
+needs_namespace = pytest.mark.skipif(
+    NO_NAMESPACE is not None, reason=f"Ray tests run only in a loopback-only network namespace: {NO_NAMESPACE}"
+)
 
 
 def in_namespace(mode: str, path: Path, timeout: float = 400) -> dict:
@@ -45,8 +46,9 @@ def in_namespace(mode: str, path: Path, timeout: float = 400) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
     env.update(RAY_USAGE_STATS_ENABLED="0", PYTHONUNBUFFERED="1")
     command = f"ip link set lo up && exec {sys.executable} {SCENARIOS} {mode} {path}"
-    proc = subprocess.run(["unshare", "-n", "sh", "-c", command], capture_output=True, text=True, env=env,
-                          timeout=timeout, cwd=ROOT)
+    proc = subprocess.run(
+        ["unshare", "-n", "sh", "-c", command], capture_output=True, text=True, env=env, timeout=timeout, cwd=ROOT
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -64,6 +66,7 @@ def load_agent(path: Path):
 
 
 # --- without Ray -----------------------------------------------------------------------------------------
+
 
 def test_ray_is_not_imported_by_the_core_the_env_or_the_plain_benchmark(tmp_path):
     code = f"""
@@ -86,12 +89,15 @@ print("imported:", ",".join(sorted(m for m in ("ray", "optuna") if m in sys.modu
 
 
 def test_the_sweep_commands_run():
-    for command in ([sys.executable, str(ROOT / "agents" / "sweep.py"), "--help"],
-                    [str(Path(sys.executable).parent / "sarf-sweep"), "grid", "--help"]):
+    for command in (
+        [sys.executable, str(ROOT / "agents" / "sweep.py"), "--help"],
+        [str(Path(sys.executable).parent / "sarf-sweep"), "grid", "--help"],
+    ):
         result = subprocess.run(command, capture_output=True, text=True)
         assert result.returncode == 0 and "usage:" in result.stdout, result.stderr
-    result = subprocess.run([sys.executable, str(ROOT / "agents" / "sweep.py"), "grid", "--labels", "x:epochs=2"],
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "agents" / "sweep.py"), "grid", "--labels", "x:epochs=2"], capture_output=True, text=True
+    )
     assert result.returncode != 0 and "label option 'epochs=2' in 'x:epochs=2'" in result.stderr
 
 
@@ -137,8 +143,9 @@ def test_the_budget_counts_trials_and_steps_and_the_name_follows_the_definition(
     template = [{"algo": "sac", "seed": 0, "scenario": "paper-disturbed", "label": "sac-search", "options": {}}]
     search = SweepSpec("search", template, num_samples=8)
     assert search.budget() == {"sac": {"trials": 8, "agent_steps": 8 * 100_000}}  # sac.yml's n_timesteps
-    assert sweep_name(grid) == sweep_name(SweepSpec("grid", grid_trials(["ppo", "td3"], [0, 1, 2], ["paper-disturbed"],
-                                                                          [parse_variant("{algo}:timesteps=500")])))
+    assert sweep_name(grid) == sweep_name(
+        SweepSpec("grid", grid_trials(["ppo", "td3"], [0, 1, 2], ["paper-disturbed"], [parse_variant("{algo}:timesteps=500")]))
+    )
     assert sweep_name(grid) != sweep_name(SweepSpec("grid", trials[:-1]))
 
 
@@ -175,8 +182,7 @@ def test_a_sweep_name_resumes_only_the_sweep_it_was_given_to(tmp_path):
 def test_a_trial_config_without_the_sweeps_keys_is_refused_by_name():
     from sarf_gym.rl.sweep import _trial_config
 
-    grid = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo",
-                                      "options": {}}}
+    grid = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo", "options": {}}}
     assert _trial_config(grid)["algo"] == "ppo"
     # what Ray Tune runs when it gives up restoring and starts a new experiment without a param_space
     with pytest.raises(ValueError, match=r"trial config with keys \[\] lacks \['kind', 'algo', .*Failed to restore"):
@@ -205,8 +211,7 @@ def test_tunes_state_is_restored_from_its_pin_and_a_torn_one_is_refused(tmp_path
 
     staging, experiment = tmp_path / "staging", tmp_path / "experiment"
     staging.mkdir(), experiment.mkdir()
-    config = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo",
-                                        "options": {}}}
+    config = {"kind": "grid", "trial": {"algo": "ppo", "seed": 0, "scenario": "paper-disturbed", "label": "ppo", "options": {}}}
     state = json.dumps({"trial_data": [[json.dumps({"config": config}), "{}"]]})
     for session, text in (("2026-01-01_00-00-00", "old"), ("2026-01-02_00-00-00", state)):
         (staging / f"experiment_state-{session}.json").write_text(text)
@@ -229,6 +234,7 @@ def test_tunes_state_is_restored_from_its_pin_and_a_torn_one_is_refused(tmp_path
 
 
 # --- with Ray, in a loopback-only network namespace --------------------------------------------------------
+
 
 @needs_namespace
 @pytest.mark.slow(sample=True)
@@ -257,7 +263,7 @@ def test_a_killed_driver_resumes_the_sweep_without_rerunning_finished_trials(tmp
     assert "(Tune's state as pinned at its last save)" in log and "Failed to restore the run state" not in log, log
     # the restored experiment starts with the finished trial TERMINATED (the other may be PENDING or
     # already RUNNING when Tune prints its first status line: that is timing, not the contract)
-    resumed = log[log.index("resuming sweep resume from"):]
+    resumed = log[log.index("resuming sweep resume from") :]
     assert any("1 TERMINATED" in line for line in resumed.splitlines() if line.startswith("Trial status:")), resumed
     # the finished trial reported nothing more and was not trained again: its agent is the one it saved
     assert seen["reports_after"] == seen["reports_before"]

@@ -19,15 +19,18 @@ def test_the_ceiling_falls_linearly_from_start_to_end():
     assert LogStdCeiling.from_config({"start": -2.0, "end": -2.0}).at(0.3) == -2.0
 
 
-@pytest.mark.parametrize("config, match", [
-    ({"start": -1.0}, "must be a mapping {start: c0, end: c1}"),
-    ([-1.0, -4.0], "must be a mapping"),
-    ({"start": -1.0, "end": -4.0, "rate": 1}, "must be a mapping"),
-    ({"start": "-1", "end": -4.0}, "start must be a finite number, got '-1'"),
-    ({"start": -1.0, "end": float("nan")}, "end must be a finite number, got nan"),
-    ({"start": True, "end": -4.0}, "start must be a finite number, got True"),
-    ({"start": -4.0, "end": -1.0}, r"end \(-1.0\) is above its start \(-4.0\)"),
-])
+@pytest.mark.parametrize(
+    "config, match",
+    [
+        ({"start": -1.0}, "must be a mapping {start: c0, end: c1}"),
+        ([-1.0, -4.0], "must be a mapping"),
+        ({"start": -1.0, "end": -4.0, "rate": 1}, "must be a mapping"),
+        ({"start": "-1", "end": -4.0}, "start must be a finite number, got '-1'"),
+        ({"start": -1.0, "end": float("nan")}, "end must be a finite number, got nan"),
+        ({"start": True, "end": -4.0}, "start must be a finite number, got True"),
+        ({"start": -4.0, "end": -1.0}, r"end \(-1.0\) is above its start \(-4.0\)"),
+    ],
+)
 def test_bad_settings_are_named(config, match):
     with pytest.raises(ValueError, match=match):
         LogStdCeiling.from_config(config)
@@ -59,8 +62,16 @@ def test_every_rollout_of_a_training_is_collected_under_the_ceiling(tmp_path, mo
 
     original = training._exploration_hooks
     monkeypatch.setattr(training, "_exploration_hooks", lambda s: [*original(s), Record()])
-    path = training.train("ppo", hyperparams=_tiny_yaml(tmp_path, {"start": -1.5, "end": -3.0}), timesteps=256,
-                          batched=True, out=tmp_path / "models", eval_freq=10**9, progress_bar=False, root=tmp_path)
+    path = training.train(
+        "ppo",
+        hyperparams=_tiny_yaml(tmp_path, {"start": -1.5, "end": -3.0}),
+        timesteps=256,
+        batched=True,
+        out=tmp_path / "models",
+        eval_freq=10**9,
+        progress_bar=False,
+        root=tmp_path,
+    )
     ceiling = LogStdCeiling(-1.5, -3.0)
     assert [steps for steps, _ in seen] == [0, 64, 128, 192]
     for steps, log_std in seen:
@@ -74,13 +85,33 @@ def test_a_misplaced_ceiling_stops_training_before_anything_is_built(tmp_path):
     from sarf_gym.rl.training import train
 
     with pytest.raises(ValueError, match="log_std_ceiling is a PPO option .*algo is 'sac'"):
-        train("sac", hyperparam_overrides={"log_std_ceiling": {"start": -1.0, "end": -3.0}}, timesteps=64,
-              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+        train(
+            "sac",
+            hyperparam_overrides={"log_std_ceiling": {"start": -1.0, "end": -3.0}},
+            timesteps=64,
+            out=tmp_path / "models",
+            root=tmp_path,
+            progress_bar=False,
+        )
     with pytest.raises(ValueError, match="with use_sde the noise is state-dependent"):
-        train("ppo", hyperparams=_tiny_yaml(tmp_path, {"start": -1.0, "end": -3.0}),
-              hyperparam_overrides={"use_sde": True}, timesteps=64, batched=True, out=tmp_path / "models",
-              root=tmp_path, progress_bar=False)
+        train(
+            "ppo",
+            hyperparams=_tiny_yaml(tmp_path, {"start": -1.0, "end": -3.0}),
+            hyperparam_overrides={"use_sde": True},
+            timesteps=64,
+            batched=True,
+            out=tmp_path / "models",
+            root=tmp_path,
+            progress_bar=False,
+        )
     with pytest.raises(ValueError, match="end .* is above its start"):
-        train("ppo", hyperparams=_tiny_yaml(tmp_path, {"start": -3.0, "end": -1.0}), timesteps=64, batched=True,
-              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+        train(
+            "ppo",
+            hyperparams=_tiny_yaml(tmp_path, {"start": -3.0, "end": -1.0}),
+            timesteps=64,
+            batched=True,
+            out=tmp_path / "models",
+            root=tmp_path,
+            progress_bar=False,
+        )
     assert not (tmp_path / "models").exists()

@@ -23,8 +23,9 @@ class _LinearPolicy:
 
 def _evaluated(ramp, kw, agent_steps, seed=4):
     env = gym.make("ScaraRRP-v0", **kw)
-    agent = SB3Agent(env, _LinearPolicy(), action_repeat=10,
-                     residual={"base": "smc-dob", "scale": 0.05, **({"ramp": True} if ramp else {})})
+    agent = SB3Agent(
+        env, _LinearPolicy(), action_repeat=10, residual={"base": "smc-dob", "scale": 0.05, **({"ramp": True} if ramp else {})}
+    )
     obs, info = env.reset(seed=seed)
     agent.reset()
     out = []
@@ -42,8 +43,9 @@ def _evaluated(ramp, kw, agent_steps, seed=4):
 
 def test_ramped_residual_trains_as_it_is_evaluated_bit_for_bit():
     kw = {"scenario": "paper-disturbed", "start": "random", "horizon": 0.1}  # episodes of 10 agent steps
-    venv = BatchedResidualAction(ScaraRRPVectorEnv(1, autoreset_mode="same_step", **kw), base="smc-dob",
-                                 scale=0.05, repeat=10, ramp=True)
+    venv = BatchedResidualAction(
+        ScaraRRPVectorEnv(1, autoreset_mode="same_step", **kw), base="smc-dob", scale=0.05, repeat=10, ramp=True
+    )
     policy = _LinearPolicy()
     obs, _ = venv.reset(seed=4)
     trained, ends = [], 0
@@ -73,7 +75,7 @@ def test_a_holds_residuals_are_the_one_step_formula_at_each_step(ramp, dtype, sh
 
     rng = np.random.default_rng(2)
     for _ in range(50):
-        residual = (0.05 * rng.uniform(-1, 1, shape).astype(dtype))
+        residual = 0.05 * rng.uniform(-1, 1, shape).astype(dtype)
         previous = (0.05 * rng.uniform(-1, 1, shape)).astype(np.float32)
         rows = hold_residuals(previous, residual, 7, ramp)
         assert rows.shape == (7, *shape)

@@ -42,10 +42,12 @@ def trained(train_module, tmp_path_factory):
     paths = {}
     for algo in ("ppo", "sac", "td3"):
         paths[algo] = train_module.train(algo, timesteps=300, out=out, eval_freq=10**9, progress_bar=False)
-    paths["residual"] = train_module.train("ppo", timesteps=300, residual="computed-torque", out=out,
-                                           eval_freq=10**9, progress_bar=False)
-    paths["batched"] = train_module.train("ppo", timesteps=300, batched=True, label="ppo-batched", out=out,
-                                          eval_freq=10**9, progress_bar=False)
+    paths["residual"] = train_module.train(
+        "ppo", timesteps=300, residual="computed-torque", out=out, eval_freq=10**9, progress_bar=False
+    )
+    paths["batched"] = train_module.train(
+        "ppo", timesteps=300, batched=True, label="ppo-batched", out=out, eval_freq=10**9, progress_bar=False
+    )
     return out, paths
 
 
@@ -72,8 +74,19 @@ def test_zoo_linear_schedules(train_module):
 
 def test_training_with_a_linear_schedule_saves_a_loadable_agent(train_module, tmp_path):
     yml = tmp_path / "lin.yml"
-    yml.write_text(yaml.safe_dump({"ScaraRRP-v0": {"n_timesteps": 128, "policy": "MlpPolicy", "n_steps": 64,
-                                                   "batch_size": 64, "learning_rate": "lin_1e-3"}}))
+    yml.write_text(
+        yaml.safe_dump(
+            {
+                "ScaraRRP-v0": {
+                    "n_timesteps": 128,
+                    "policy": "MlpPolicy",
+                    "n_steps": 64,
+                    "batch_size": 64,
+                    "learning_rate": "lin_1e-3",
+                }
+            }
+        )
+    )
     path = train_module.train("ppo", hyperparams=str(yml), out=tmp_path, eval_freq=10**9, progress_bar=False)
     meta = json.loads((path / "metadata.json").read_text())
     assert meta["hyperparameters"]["learning_rate"] == "lin_1e-3"
@@ -86,10 +99,10 @@ def test_smoke_training_saves_models_with_metadata(trained):
     for path in paths.values():
         meta = load_metadata(path)
         assert {"manifest.json", "policy.json", "policy.safetensors", "normalizer.json", "optimizer.safetensors"} <= {
-            p.name for p in path.iterdir()}
+            p.name for p in path.iterdir()
+        }
         assert (path / "model.zip").is_file() and (path / "vecnormalize.pkl").is_file()  # SB3's, for SB3's tools
-        for field in ("algo", "seed", "timesteps", "wall_time_s", "machine", "git_commit", "hyperparameters",
-                      "action_repeat"):
+        for field in ("algo", "seed", "timesteps", "wall_time_s", "machine", "git_commit", "hyperparameters", "action_repeat"):
             assert field in meta
     assert load_metadata(paths["residual"])["residual"] == {"base": "computed-torque", "scale": 0.2}
     assert set(find_saved_agents(out)) == {"ppo", "sac", "td3", "ppo-residual-computed-torque", "ppo-batched"}
@@ -111,8 +124,9 @@ def test_batched_training_runs_the_same_arm_at_the_held_rate(trained, train_modu
     assert meta["batched_env"] is True and meta["action_repeat"] == 10 and meta["label"] == "ppo-batched"
     assert meta["train_env_kwargs"]["dt"] == pytest.approx(0.01) and meta["train_env_kwargs"]["substeps"] == 10
     assert paths["batched"].parts[-3] == "ppo-batched"
-    kwargs, repeat = train_module.batched_env_kwargs({"scenario": "payload", "start": "random"},
-                                                     [("sarf_gym.rl.wrappers.ActionRepeat", {"repeat": 10})])
+    kwargs, repeat = train_module.batched_env_kwargs(
+        {"scenario": "payload", "start": "random"}, [("sarf_gym.rl.wrappers.ActionRepeat", {"repeat": 10})]
+    )
     held = ActionRepeat(gym.make("ScaraRRP-v0", scenario="payload", start="reference"), repeat=10)
     coarse = gym.make("ScaraRRP-v0", **{**kwargs, "start": "reference"})
     held.reset(seed=0)
@@ -198,8 +212,10 @@ def test_missing_and_corrupt_files_are_clear_errors(trained, tmp_path):
     (pickled / "metadata.json").write_text(Path(paths["sac"], "metadata.json").read_text())
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", r".*\(trust_pickle=True\)", UserWarning)
-        for data, named in ((b"this is not a zip", "corrupt model file .*not a zip"),
-                            (Path(paths["sac"], "model.zip").read_bytes()[:2000], "corrupt model file")):
+        for data, named in (
+            (b"this is not a zip", "corrupt model file .*not a zip"),
+            (Path(paths["sac"], "model.zip").read_bytes()[:2000], "corrupt model file"),
+        ):
             (pickled / "model.zip").write_bytes(data)
             with pytest.raises(ValueError, match=named):
                 SB3Agent.load(pickled, env=env, trust_pickle=True)
@@ -230,8 +246,22 @@ def test_evaluate_finds_and_tables_trained_agents(trained, tmp_path):
     out, _ = trained
     evaluate = load_script("baselines/evaluate.py", "evaluate_rl")
     res = tmp_path / "res"
-    evaluate.main(["--models", str(out), "--agents", "pd", "sac", "--scenarios", "paper-disturbed",
-                   "--starts", "reference", "--no-figures", "--out", str(res)])
+    evaluate.main(
+        [
+            "--models",
+            str(out),
+            "--agents",
+            "pd",
+            "sac",
+            "--scenarios",
+            "paper-disturbed",
+            "--starts",
+            "reference",
+            "--no-figures",
+            "--out",
+            str(res),
+        ]
+    )
     text = (res / "metrics.csv").read_text()
     assert "\nsac,paper-disturbed,reference,0,1,rms_error," in text
     assert "| sac |" in (res / "summary.md").read_text()
@@ -253,8 +283,13 @@ def test_an_agent_computes_its_training_features_on_the_standard_env(scenario, i
     """SB3Agent on the standard 1 kHz env acts as its policy did on the featured env with ActionRepeat:
     the same torques, bit for bit (features from the standard observation and its own previous action;
     with invariant positions, cos q2 and sin q2 in place of q and q_d)."""
-    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
-            "invariant_positions": invariant, "scheduled_errors": scheduled}
+    spec = {
+        "tracking_features": True,
+        "feature_scales": [0.01, 0.1],
+        "observe_previous_action": True,
+        "invariant_positions": invariant,
+        "scheduled_errors": scheduled,
+    }
     policy = _FixedPolicy((26 if invariant else 30) + (6 if scheduled else 0))
     featured = ActionRepeat(gym.make("ScaraRRP-v0", scenario=scenario, start="random", **spec), repeat=10)
     obs, _ = featured.reset(seed=4)
@@ -287,15 +322,22 @@ def _velocity_change_of_decisions(decision_obs):
     return [(obs[3:6].astype(float) - before[3:6]).astype(np.float32) for obs, before in zip(decision_obs, last)]
 
 
-@pytest.mark.parametrize("option, reference", [("observe_error_integral", _integral_of_decisions),
-                                               ("observe_velocity_change", _velocity_change_of_decisions)])
+@pytest.mark.parametrize(
+    "option, reference",
+    [("observe_error_integral", _integral_of_decisions), ("observe_velocity_change", _velocity_change_of_decisions)],
+)
 def test_an_agent_with_a_memory_computes_what_its_training_env_observed(option, reference):
     """On a 100 Hz env (one step one decision, as the batched training env) the agent's own memory (the error
     integral, the velocity change) gives the featured env's torques bit for bit; on the 1 kHz evaluation env
     with a hold of 10 it advances once per decision (the integral with h = 10 dt), so its policy sees the
     recurrence of the decision observations."""
-    spec = {"tracking_features": True, "feature_scales": [0.01, 0.1], "observe_previous_action": True,
-            option: True, "error_integral_time": 0.05}
+    spec = {
+        "tracking_features": True,
+        "feature_scales": [0.01, 0.1],
+        "observe_previous_action": True,
+        option: True,
+        "error_integral_time": 0.05,
+    }
     policy = _FixedPolicy(33)
     slow = {"dt": 0.01, "substeps": 10}
     featured = gym.make("ScaraRRP-v0", scenario="noisy", start="random", **slow, **spec)
@@ -315,7 +357,7 @@ def test_an_agent_with_a_memory_computes_what_its_training_env_observed(option, 
 
     seen = []
     recording = _FixedPolicy(33)
-    recording.predict = lambda x, deterministic=True: (seen.append(x) or policy.predict(x))
+    recording.predict = lambda x, deterministic=True: seen.append(x) or policy.predict(x)
     env = make_eval_env("paper-disturbed", 0, "random")
     agent = SB3Agent(env, recording, action_repeat=10, observation=spec)
     obs, info = env.reset(seed=2)
@@ -359,8 +401,12 @@ def test_observation_specs_are_checked():
         with pytest.raises(ValueError, match=f"a trained agent's {option} needs its tracking_features"):
             SB3Agent(env, _FixedPolicy(15), observation={option: True})
     with pytest.raises(ValueError, match="a residual agent cannot observe its previous action"):
-        SB3Agent(env, _FixedPolicy(30), residual={"base": "smc-sat", "scale": 0.05},
-                 observation={"tracking_features": True, "observe_previous_action": True})
+        SB3Agent(
+            env,
+            _FixedPolicy(30),
+            residual={"base": "smc-sat", "scale": 0.05},
+            observation={"tracking_features": True, "observe_previous_action": True},
+        )
 
 
 def test_batched_residual_steps_as_single_envs_with_residual_and_action_repeat():
@@ -373,10 +419,15 @@ def test_batched_residual_steps_as_single_envs_with_residual_and_action_repeat()
     from sarf_gym.rl.wrappers import BatchedResidualAction
 
     n, kw = 3, {"scenario": "randomised", "horizon": 0.3, "tracking_features": True, "reward": "log"}
-    ours = SB3VecEnv(BatchedResidualAction(ScaraRRPVectorEnv(n, autoreset_mode="same_step", **kw), base="smc-sat",
-                                           scale=0.05, repeat=10))
-    dummy = DummyVecEnv([lambda: ActionRepeat(ResidualAction(gym.make("ScaraRRP-v0", **kw), base="smc-sat",
-                                                             scale=0.05), repeat=10) for _ in range(n)])
+    ours = SB3VecEnv(
+        BatchedResidualAction(ScaraRRPVectorEnv(n, autoreset_mode="same_step", **kw), base="smc-sat", scale=0.05, repeat=10)
+    )
+    dummy = DummyVecEnv(
+        [
+            lambda: ActionRepeat(ResidualAction(gym.make("ScaraRRP-v0", **kw), base="smc-sat", scale=0.05), repeat=10)
+            for _ in range(n)
+        ]
+    )
     ours.seed(2)
     dummy.seed(2)
     np.testing.assert_array_equal(ours.reset(), dummy.reset())
@@ -402,23 +453,43 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
     hp = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / "ppo-tracking.yml").read_text())["ScaraRRP-v0"]
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
     (tmp_path / "tiny-tracking.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
-    residual = {**hp, "env_kwargs": {**hp["env_kwargs"], "observe_previous_action": False},
-                "env_wrapper": [{"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat", "scale": 0.05}},
-                                {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}}]}
+    residual = {
+        **hp,
+        "env_kwargs": {**hp["env_kwargs"], "observe_previous_action": False},
+        "env_wrapper": [
+            {"sarf_gym.rl.wrappers.ResidualAction": {"base": "smc-sat", "scale": 0.05}},
+            {"sarf_gym.rl.wrappers.ActionRepeat": {"repeat": 10}},
+        ],
+    }
     (tmp_path / "tiny-residual.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": residual}))
     out = tmp_path / "models"
-    paths = [train_module.train("ppo", hyperparams=str(tmp_path / f"{name}.yml"), timesteps=256, batched=True,
-                                out=out, eval_freq=128, progress_bar=False, root=tmp_path)
-             for name in ("tiny-tracking", "tiny-residual")]
-    assert [p.parts[-3:] for p in paths] == [("tiny-tracking", "randomised", "seed0"),
-                                             ("tiny-residual", "randomised", "seed0")]
+    paths = [
+        train_module.train(
+            "ppo",
+            hyperparams=str(tmp_path / f"{name}.yml"),
+            timesteps=256,
+            batched=True,
+            out=out,
+            eval_freq=128,
+            progress_bar=False,
+            root=tmp_path,
+        )
+        for name in ("tiny-tracking", "tiny-residual")
+    ]
+    assert [p.parts[-3:] for p in paths] == [("tiny-tracking", "randomised", "seed0"), ("tiny-residual", "randomised", "seed0")]
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.2, max_episode_steps=200)
     for path, previous, residual_meta in zip(paths, (True, False), (None, {"base": "smc-sat", "scale": 0.05})):
         meta = load_metadata(path)
-        assert meta["observation"] == {"tracking_features": True, "feature_scales": [0.02, 0.2],
-                                       "observe_previous_action": previous, "observe_error_integral": False,
-                                       "error_integral_time": 1.0, "invariant_positions": False,
-                                       "scheduled_errors": False, "observe_velocity_change": False}
+        assert meta["observation"] == {
+            "tracking_features": True,
+            "feature_scales": [0.02, 0.2],
+            "observe_previous_action": previous,
+            "observe_error_integral": False,
+            "error_integral_time": 1.0,
+            "invariant_positions": False,
+            "scheduled_errors": False,
+            "observe_velocity_change": False,
+        }
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))
         curve = (path / "learning_curve.csv").read_text().splitlines()
@@ -428,8 +499,16 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
         traj = rollout(env, agent, 0)
         assert traj.steps == 200 and np.all(np.isfinite(traj.torque))
     with pytest.raises(ValueError, match="a residual cannot observe its previous action"):
-        train_module.train("ppo", hyperparams=str(tmp_path / "tiny-tracking.yml"), residual="smc-sat", timesteps=10,
-                           out=out, progress_bar=False, root=tmp_path, label="x")
+        train_module.train(
+            "ppo",
+            hyperparams=str(tmp_path / "tiny-tracking.yml"),
+            residual="smc-sat",
+            timesteps=10,
+            out=out,
+            progress_bar=False,
+            root=tmp_path,
+            label="x",
+        )
     with pytest.raises(ValueError, match=r"no hyperparameters 'nope'.*known: \[.*'ppo-tracking'"):
         train_module.load_hyperparams("nope")
 
@@ -441,8 +520,17 @@ def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path
     hp.update({"n_steps": 32, "batch_size": 64, "n_epochs": 1})
     (tmp_path / "tiny.yml").write_text(yaml.safe_dump({"ScaraRRP-v0": hp}))
     for seed in (0, 1):
-        train_module.train("ppo", hyperparams=str(tmp_path / "tiny.yml"), timesteps=256, batched=True, seed=seed,
-                           out=tmp_path / "models", eval_freq=128, progress_bar=False, root=tmp_path)
+        train_module.train(
+            "ppo",
+            hyperparams=str(tmp_path / "tiny.yml"),
+            timesteps=256,
+            batched=True,
+            seed=seed,
+            out=tmp_path / "models",
+            eval_freq=128,
+            progress_bar=False,
+            root=tmp_path,
+        )
     curves = load_learning_curves(tmp_path / "models")
     assert set(curves) == {"tiny"} and len(curves["tiny"]) == 4
     seeds = curves["tiny"][("paper-disturbed", "rest")]
@@ -509,14 +597,14 @@ def test_the_evaluation_forward_takes_a_policy_whose_value_net_has_its_own_extra
 
     from sarf_gym.rl.sb3_agent import deterministic_action, mean_action_forward
 
-    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"share_features_extractor": False},
-                device="cpu", seed=0)
+    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"share_features_extractor": False}, device="cpu", seed=0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # SB3 warns when handed an extractor it ignores
         for x in np.random.default_rng(0).normal(size=(20, 3)).astype(np.float32):
             expected, _ = model.predict(x, deterministic=True)
-            np.testing.assert_array_equal(deterministic_action(model.policy, x, forward=mean_action_forward(model.policy)),
-                                          expected)
+            np.testing.assert_array_equal(
+                deterministic_action(model.policy, x, forward=mean_action_forward(model.policy)), expected
+            )
 
 
 @pytest.mark.parametrize("activation, plain", [("Tanh", True), ("ReLU", True), ("ELU", False)])
@@ -528,8 +616,9 @@ def test_the_evaluation_forward_runs_plain_mlps_as_functional_ops_and_others_as_
 
     from sarf_gym.rl.sb3_agent import deterministic_action, mean_action_forward
 
-    model = PPO("MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"activation_fn": getattr(th.nn, activation)},
-                device="cpu", seed=0)
+    model = PPO(
+        "MlpPolicy", gym.make("Pendulum-v1"), policy_kwargs={"activation_fn": getattr(th.nn, activation)}, device="cpu", seed=0
+    )
     forward = mean_action_forward(model.policy)
     assert (forward.__qualname__ == "_plain_mlp.<locals>.forward") == plain
     xs = np.random.default_rng(0).normal(scale=3.0, size=(20, 3)).astype(np.float32)
@@ -550,8 +639,26 @@ def test_a_batched_residual_cli_run_takes_any_base_that_needs_no_info(tmp_path):
     """make_batched's rule at the command line: pd has no vectorised act and runs one per arm."""
     from sarf_gym.rl.training import main
 
-    assert main(["--algo", "ppo", "--residual", "pd", "--batched", "--timesteps", "64", "--eval-freq", "1000000",
-                 "--no-progress-bar", "--out", str(tmp_path)], root=tmp_path) == 0
+    assert (
+        main(
+            [
+                "--algo",
+                "ppo",
+                "--residual",
+                "pd",
+                "--batched",
+                "--timesteps",
+                "64",
+                "--eval-freq",
+                "1000000",
+                "--no-progress-bar",
+                "--out",
+                str(tmp_path),
+            ],
+            root=tmp_path,
+        )
+        == 0
+    )
     meta = load_metadata(tmp_path / "ppo-residual-pd" / "paper-disturbed" / "seed0")
     assert meta["residual"]["base"] == "pd" and meta["batched_env"]
 

@@ -42,8 +42,9 @@ def test_triples_stop_at_episode_starts_and_begin_with_the_pairs():
     starts[3, 0] = 1.0  # env 0: (1, 2, 3) and (2, 3, 4) cross into the next episode
     runs = consecutive_steps(starts, 3)
     triples = {tuple(tuple(flat[i]) for i in run) for run in zip(*runs)}
-    expected = {((s, e), (s + 1, e), (s + 2, e)) for e in range(n_envs) for s in range(n_steps - 2)
-                if not (e == 0 and s in (1, 2))}
+    expected = {
+        ((s, e), (s + 1, e), (s + 2, e)) for e in range(n_envs) for s in range(n_steps - 2) if not (e == 0 and s in (1, 2))
+    }
     assert triples == expected and len(runs[0]) == len(expected)
     pairs = set(zip(*temporal_pairs(starts)))
     assert set(zip(runs[0], runs[1])) <= pairs
@@ -60,45 +61,57 @@ def test_the_loss_is_the_anchor_plus_the_weighted_mean_squared_differences():
     anchor = th.zeros(2, 3)
     settings = PolicySmoothness(temporal=2.0, spatial=0.0)
     mu, mu_next = mean_action(obs), mean_action(following)
-    expected = (mu ** 2).mean() + 2.0 * ((mu - mu_next) ** 2).mean()
+    expected = (mu**2).mean() + 2.0 * ((mu - mu_next) ** 2).mean()
     assert smoothness_loss(mean_action, obs, anchor, following, settings).item() == pytest.approx(expected.item())
     # the spatial term: a linear map moves by its slope times the noise, whatever the state
     spatial = PolicySmoothness(temporal=0.0, spatial=3.0, sigma=0.1)
     generator = th.Generator().manual_seed(0)
     noise = th.randn(obs.shape, generator=th.Generator().manual_seed(0)) * 0.1
-    expected = (mu ** 2).mean() + 3.0 * ((noise * weights) ** 2).mean()
+    expected = (mu**2).mean() + 3.0 * ((noise * weights) ** 2).mean()
     got = smoothness_loss(mean_action, obs, anchor, following, spatial, generator=generator)
     assert got.item() == pytest.approx(expected.item())
     # the curvature term: the squared second difference over three consecutive observations
     after = th.tensor([[0.2], [-0.5]])
     curved = PolicySmoothness(temporal=0.0, curvature=4.0)
     second = mu - 2.0 * mu_next + mean_action(after)
-    expected = (mu ** 2).mean() + 4.0 * (second ** 2).mean()
+    expected = (mu**2).mean() + 4.0 * (second**2).mean()
     got = smoothness_loss(mean_action, obs, anchor, following, curved, after_next_observations=after)
     assert got.item() == pytest.approx(expected.item())
-    assert smoothness_loss(mean_action, obs, anchor, following, curved).item() == pytest.approx((mu ** 2).mean().item())
+    assert smoothness_loss(mean_action, obs, anchor, following, curved).item() == pytest.approx((mu**2).mean().item())
 
 
 def test_the_curvature_term_prices_a_zigzag_far_above_a_smooth_ramp():
     settings = PolicySmoothness(temporal=0.0, curvature=1.0)
+
     def cost(u0, u1, u2):
-        return smoothness_loss(lambda x: x, th.tensor([[u0]]), th.tensor([[u0]]), th.tensor([[u1]]), settings,
-                               after_next_observations=th.tensor([[u2]])).item()
+        return smoothness_loss(
+            lambda x: x,
+            th.tensor([[u0]]),
+            th.tensor([[u0]]),
+            th.tensor([[u1]]),
+            settings,
+            after_next_observations=th.tensor([[u2]]),
+        ).item()
 
     assert cost(1.0, -1.0, 1.0) == pytest.approx(16.0)  # a period-2 zigzag of amplitude 1
     assert cost(0.0, 1.0, 2.0) == pytest.approx(0.0)  # a ramp of the same step: no curvature
 
 
-@pytest.mark.parametrize("config, match", [
-    ({"temporal": -1.0}, r"policy_smoothness.temporal must be .*>= 0, got -1.0"),
-    ({"temporal": 0.0, "spatial": 0.0}, "needs temporal, spatial or curvature > 0"),
-    ({"curvature": -0.5}, r"policy_smoothness.curvature must be .*>= 0, got -0.5"),
-    ({"sigma": 0.0}, r"policy_smoothness.sigma must be .*> 0, got 0.0"),
-    ({"epochs": 1.5}, r"policy_smoothness.epochs must be an integer >= 1, got 1.5"),
-    ({"temporal": 1.0, "lambda": 2},
-     r"unknown key\(s\) \['lambda'\]; allowed: \['temporal', 'spatial', 'sigma', 'epochs', 'curvature'\]"),
-    ([1.0], "policy_smoothness must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "config, match",
+    [
+        ({"temporal": -1.0}, r"policy_smoothness.temporal must be .*>= 0, got -1.0"),
+        ({"temporal": 0.0, "spatial": 0.0}, "needs temporal, spatial or curvature > 0"),
+        ({"curvature": -0.5}, r"policy_smoothness.curvature must be .*>= 0, got -0.5"),
+        ({"sigma": 0.0}, r"policy_smoothness.sigma must be .*> 0, got 0.0"),
+        ({"epochs": 1.5}, r"policy_smoothness.epochs must be an integer >= 1, got 1.5"),
+        (
+            {"temporal": 1.0, "lambda": 2},
+            r"unknown key\(s\) \['lambda'\]; allowed: \['temporal', 'spatial', 'sigma', 'epochs', 'curvature'\]",
+        ),
+        ([1.0], "policy_smoothness must be a mapping"),
+    ],
+)
 def test_bad_settings_are_named(config, match):
     with pytest.raises(ValueError, match=match):
         PolicySmoothness.from_config(config)
@@ -119,11 +132,24 @@ def test_a_bad_or_misplaced_setting_stops_training_before_anything_is_built(tmp_
     from sarf_gym.rl.training import train
 
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['weight'\]"):
-        train("ppo", hyperparams=_tiny_yaml(tmp_path, {"weight": 1.0}), timesteps=64, batched=True,
-              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+        train(
+            "ppo",
+            hyperparams=_tiny_yaml(tmp_path, {"weight": 1.0}),
+            timesteps=64,
+            batched=True,
+            out=tmp_path / "models",
+            root=tmp_path,
+            progress_bar=False,
+        )
     with pytest.raises(ValueError, match="policy_smoothness is a PPO option .*algo is 'sac'"):
-        train("sac", hyperparam_overrides={"policy_smoothness": {"temporal": 1.0}}, timesteps=64,
-              out=tmp_path / "models", root=tmp_path, progress_bar=False)
+        train(
+            "sac",
+            hyperparam_overrides={"policy_smoothness": {"temporal": 1.0}},
+            timesteps=64,
+            out=tmp_path / "models",
+            root=tmp_path,
+            progress_bar=False,
+        )
     assert not (tmp_path / "models").exists()
 
 
@@ -131,14 +157,33 @@ def test_training_with_the_phase_is_seeded_and_saves_a_plain_ppo_model(tmp_path)
     from sarf_gym.rl.training import train
 
     yml = _tiny_yaml(tmp_path, {"temporal": 1.0, "spatial": 0.5, "sigma": 0.05})
-    paths = [train("ppo", hyperparams=yml, timesteps=128, batched=True, out=tmp_path / name, eval_freq=10**9,
-                   progress_bar=False, root=tmp_path) for name in ("a", "b")]
+    paths = [
+        train(
+            "ppo",
+            hyperparams=yml,
+            timesteps=128,
+            batched=True,
+            out=tmp_path / name,
+            eval_freq=10**9,
+            progress_bar=False,
+            root=tmp_path,
+        )
+        for name in ("a", "b")
+    ]
     with zipfile.ZipFile(paths[0] / "model.zip") as z:
         data = z.read("data")
     # nothing of ours pickled: PPO.load needs no sarf_gym class
     assert "policy_smoothness" not in json.loads(data)
-    plain = train("ppo", hyperparams=_tiny_yaml(tmp_path, None), timesteps=128, batched=True, out=tmp_path / "c",
-                  eval_freq=10**9, progress_bar=False, root=tmp_path)
+    plain = train(
+        "ppo",
+        hyperparams=_tiny_yaml(tmp_path, None),
+        timesteps=128,
+        batched=True,
+        out=tmp_path / "c",
+        eval_freq=10**9,
+        progress_bar=False,
+        root=tmp_path,
+    )
     models = [PPO.load(p / "model.zip", device="cpu") for p in [*paths, plain]]
     for (name, a), (_, b) in zip(models[0].policy.state_dict().items(), models[1].policy.state_dict().items()):
         assert th.equal(a, b), name  # same seed, same bits, phase and spatial noise included
@@ -185,8 +230,16 @@ def _consecutive_change(model, first, second, observations) -> float:
 
 
 def test_the_phase_makes_consecutive_actions_alike_and_leaves_the_value_net_alone():
-    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
-                      policy_kwargs={"log_std_init": 0.0}, policy_smoothness={"temporal": 50.0, "epochs": 20})
+    model = SmoothPPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=64,
+        batch_size=16,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"log_std_init": 0.0},
+        policy_smoothness={"temporal": 50.0, "epochs": 20},
+    )
     model.policy.action_net.weight.data *= 30.0  # a stiff policy: consecutive states act very differently
     _collect_and_update(model)
     buffer = model.rollout_buffer
@@ -211,9 +264,16 @@ def _second_difference(model, runs, observations) -> float:
 
 
 def test_the_curvature_phase_straightens_consecutive_actions():
-    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
-                      policy_kwargs={"log_std_init": 0.0},
-                      policy_smoothness={"temporal": 0.0, "curvature": 50.0, "epochs": 20})
+    model = SmoothPPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=64,
+        batch_size=16,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"log_std_init": 0.0},
+        policy_smoothness={"temporal": 0.0, "curvature": 50.0, "epochs": 20},
+    )
     model.policy.action_net.weight.data *= 30.0
     _collect_and_update(model)
     buffer = model.rollout_buffer
@@ -229,8 +289,15 @@ def test_the_phase_passes_each_triple_in_order(monkeypatch):
     smooth, so the wiring is checked itself."""
     import sarf_gym.rl.smoothness as smoothness
 
-    model = SmoothPPO("MlpPolicy", _venv(), n_steps=64, batch_size=16, seed=0, device="cpu",
-                      policy_smoothness={"temporal": 0.0, "curvature": 1.0})
+    model = SmoothPPO(
+        "MlpPolicy",
+        _venv(),
+        n_steps=64,
+        batch_size=16,
+        seed=0,
+        device="cpu",
+        policy_smoothness={"temporal": 0.0, "curvature": 1.0},
+    )
     _collect_and_update(model)
     observations = th.as_tensor(model.rollout_buffer.observations.reshape(64, -1))
     runs = consecutive_steps(model.rollout_buffer.episode_starts, 3)
@@ -261,8 +328,16 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
 
     from sarf_gym.rl.training import _setup, main, make_training_venv, model_class, train, warm_start
 
-    first = train("ppo", hyperparams=_tiny_yaml(tmp_path, None), timesteps=128, batched=True, out=tmp_path / "a",
-                  eval_freq=10**9, progress_bar=False, root=tmp_path)
+    first = train(
+        "ppo",
+        hyperparams=_tiny_yaml(tmp_path, None),
+        timesteps=128,
+        batched=True,
+        out=tmp_path / "a",
+        eval_freq=10**9,
+        progress_bar=False,
+        root=tmp_path,
+    )
     yml = _tiny_yaml(tmp_path, {"temporal": 1.0})  # the same inputs, another training
     s = _setup("ppo", None, None, None, 0.2, tmp_path / "b", True, None, tmp_path, yml, None)
     venv = make_training_venv(s.env_kwargs, s.train_env_kwargs, s.specs, s.n_envs, 1, True, s.normalize)
@@ -285,8 +360,28 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     assert warm_start(first, model, "ppo", s)["timesteps"] == 128
 
     out = tmp_path / "c"
-    assert main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--timesteps", "64", "--out", str(out),
-                 "--eval-freq", "1000000000", "--no-progress-bar", "--trained-agent", str(first)], root=tmp_path) == 0
+    assert (
+        main(
+            [
+                "--algo",
+                "ppo",
+                "--hyperparams",
+                yml,
+                "--batched",
+                "--timesteps",
+                "64",
+                "--out",
+                str(out),
+                "--eval-freq",
+                "1000000000",
+                "--no-progress-bar",
+                "--trained-agent",
+                str(first),
+            ],
+            root=tmp_path,
+        )
+        == 0
+    )
     meta = json.loads((out / "tiny-smooth" / "randomised" / "seed0" / "metadata.json").read_text())
     assert meta["trained_agent"]["path"] == str(first) and meta["trained_agent"]["timesteps"] == 128
 
@@ -294,18 +389,48 @@ def test_a_warm_start_continues_a_saved_agent_under_another_yaml(tmp_path):
     hp["ScaraRRP-v0"]["env_kwargs"]["observe_previous_action"] = False
     (tmp_path / "other.yml").write_text(yaml.safe_dump(hp))
     with pytest.raises(ValueError, match=r"--trained-agent .*: its observation is .*'observe_previous_action': True"):
-        train("ppo", hyperparams=str(tmp_path / "other.yml"), timesteps=64, batched=True, out=tmp_path / "d",
-              progress_bar=False, root=tmp_path, trained_agent=first)
+        train(
+            "ppo",
+            hyperparams=str(tmp_path / "other.yml"),
+            timesteps=64,
+            batched=True,
+            out=tmp_path / "d",
+            progress_bar=False,
+            root=tmp_path,
+            trained_agent=first,
+        )
     with pytest.raises(SystemExit):  # a usage error, not a traceback
-        main(["--algo", "ppo", "--hyperparams", str(tmp_path / "other.yml"), "--batched", "--timesteps", "64",
-              "--out", str(tmp_path / "e"), "--no-progress-bar", "--trained-agent", str(first)], root=tmp_path)
+        main(
+            [
+                "--algo",
+                "ppo",
+                "--hyperparams",
+                str(tmp_path / "other.yml"),
+                "--batched",
+                "--timesteps",
+                "64",
+                "--out",
+                str(tmp_path / "e"),
+                "--no-progress-bar",
+                "--trained-agent",
+                str(first),
+            ],
+            root=tmp_path,
+        )
     hp = yaml.safe_load(Path(yml).read_text())
     hp["ScaraRRP-v0"]["normalize"] = "{'norm_obs': False, 'norm_reward': True}"
     (tmp_path / "raw.yml").write_text(yaml.safe_dump(hp))
     with pytest.raises(ValueError, match=r"its normalisation's norm_obs is True, this training's False"):
-        train("ppo", hyperparams=str(tmp_path / "raw.yml"), timesteps=64, batched=True, out=tmp_path / "f",
-              progress_bar=False, root=tmp_path, trained_agent=first)
+        train(
+            "ppo",
+            hyperparams=str(tmp_path / "raw.yml"),
+            timesteps=64,
+            batched=True,
+            out=tmp_path / "f",
+            progress_bar=False,
+            root=tmp_path,
+            trained_agent=first,
+        )
     with pytest.raises(SystemExit):
-        main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--trained-agent", str(tmp_path / "nothing")],
-             root=tmp_path)
+        main(["--algo", "ppo", "--hyperparams", yml, "--batched", "--trained-agent", str(tmp_path / "nothing")], root=tmp_path)
     assert not any((tmp_path / d).exists() for d in ("d", "e", "f"))  # nothing saved by a refused start

@@ -25,8 +25,14 @@ def test_the_yaml_point_is_what_each_tracking_yaml_trains_with():
     # the committed label trains the search's best trial (its YAML gives every searched value)
     summary = json.loads((Path(__file__).parents[2] / "agents" / "models" / "sweeps" / "tracking-td3.json").read_text())
     assert td3 == summary["best"]["search"]
-    assert td3 == {"learning_rate": 0.0004626362841475585, "gamma": 0.99, "noise_std": 0.2, "tau": 0.01,
-                   "target_policy_noise": 0.2, "policy_kwargs": "dict(net_arch=[256, 256])"}
+    assert td3 == {
+        "learning_rate": 0.0004626362841475585,
+        "gamma": 0.99,
+        "noise_std": 0.2,
+        "tau": 0.01,
+        "target_policy_noise": 0.2,
+        "policy_kwargs": "dict(net_arch=[256, 256])",
+    }
     sac = load_hyperparams("sac-tracking")
     assert yaml_point("sac", "sac-tracking") == {k: sac[k] for k in SEARCH_SPACES["sac"]}
 
@@ -43,8 +49,20 @@ def test_a_yaml_outside_the_search_space_is_refused_naming_the_value(tmp_path):
 
 def test_the_search_command_trains_the_yaml_batched_and_evaluates_it_first():
     args = build_parser("sarf-sweep").parse_args(
-        ["search", "--algo", "sac", "--yaml", "sac-tracking", "--batched", "--evaluate-yaml", "--trials", "5",
-         "--timesteps", "1000"])
+        [
+            "search",
+            "--algo",
+            "sac",
+            "--yaml",
+            "sac-tracking",
+            "--batched",
+            "--evaluate-yaml",
+            "--trials",
+            "5",
+            "--timesteps",
+            "1000",
+        ]
+    )
     spec = spec_from_args(args)
     (template,) = spec.trials
     assert template["scenario"] == "randomised"  # the YAML's training scenario
@@ -77,16 +95,27 @@ def test_a_search_with_evaluate_yaml_trains_the_yaml_as_one_of_its_trials(tmp_pa
 def _summary(best_search: dict, other_search: dict, yaml="td3-tracking") -> dict:
     trial = {"status": "done", "options": {"yaml": yaml, "batched": True, "timesteps": 1000}}
     best = {**trial, "search": best_search, "objective": 0.002}
-    return {"name": "s", "kind": "search", "objective": "o", "search_space": SEARCH_SPACES["td3"],
-            "budget": {"td3": {"trials": 2, "agent_steps": 2000}}, "best": best,
-            "trials": [{**trial, "search": other_search, "objective": 0.3}, best]}
+    return {
+        "name": "s",
+        "kind": "search",
+        "objective": "o",
+        "search_space": SEARCH_SPACES["td3"],
+        "budget": {"td3": {"trials": 2, "agent_steps": 2000}},
+        "best": best,
+        "trials": [{**trial, "search": other_search, "objective": 0.3}, best],
+    }
 
 
 def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_path):
     committed = yaml_point("td3", "td3-tracking")
     better = {**committed, "tau": 0.02}
-    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
-            "hyperparameters": load_hyperparams("td3-tracking")}
+    meta = {
+        "algo": "td3",
+        "label": "td3-tracking",
+        "seed": 0,
+        "hyperparameters_file": "td3-tracking.yml",
+        "hyperparameters": load_hyperparams("td3-tracking"),
+    }
     entry = tuning_entry(_summary(better, committed), meta, "sweeps/s.json")
     assert entry["trials"] == 2 and entry["agent_steps_per_trial"] == 1000 and entry["agent_steps_total"] == 2000
     assert not entry["config_is_search_best"] and entry["this_config_trial_objective"] == 0.3
@@ -103,8 +132,13 @@ def test_the_tuning_entry_says_whether_the_label_trains_the_searchs_best(tmp_pat
 
 def test_a_label_declared_a_variant_of_the_searched_yaml_records_that_search():
     committed = yaml_point("td3", "td3-tracking")
-    meta = {"algo": "td3", "label": "td3-integral", "seed": 1, "hyperparameters_file": "td3-integral.yml",
-            "hyperparameters": load_hyperparams("td3-tracking")}
+    meta = {
+        "algo": "td3",
+        "label": "td3-integral",
+        "seed": 1,
+        "hyperparameters_file": "td3-integral.yml",
+        "hyperparameters": load_hyperparams("td3-tracking"),
+    }
     with pytest.raises(ValueError, match="searched td3-tracking.yml; the agent td3-integral seed 1 trained td3-integral.yml$"):
         tuning_entry(_summary(committed, {**committed, "tau": 0.02}), meta, "sweeps/s.json")
     entry = tuning_entry(_summary(committed, {**committed, "tau": 0.02}), meta, "sweeps/s.json", "td3-tracking")
@@ -116,8 +150,14 @@ def test_a_label_declared_a_variant_of_the_searched_yaml_records_that_search():
 def test_record_tuning_changes_only_the_tuning_entry_of_each_agents_metadata(tmp_path):
     seed = tmp_path / "td3-tracking" / "randomised" / "seed0"
     seed.mkdir(parents=True)
-    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
-            "hyperparameters": load_hyperparams("td3-tracking"), "timesteps": 5}
+    meta = {
+        "algo": "td3",
+        "label": "td3-tracking",
+        "seed": 0,
+        "hyperparameters_file": "td3-tracking.yml",
+        "hyperparameters": load_hyperparams("td3-tracking"),
+        "timesteps": 5,
+    }
     (seed / "metadata.json").write_text(json.dumps(meta))
     (seed / "model.zip").write_bytes(b"zip")
     summary = tmp_path / "s.json"
@@ -134,8 +174,14 @@ def test_record_tuning_refuses_up_front_and_writes_no_agent_if_any_is_refused(tm
     """A usage error (exit 2), and the agents of the labels before the refused one are left as they were."""
     seed = tmp_path / "td3-tracking" / "randomised" / "seed0"
     seed.mkdir(parents=True)
-    meta = {"algo": "td3", "label": "td3-tracking", "seed": 0, "hyperparameters_file": "td3-tracking.yml",
-            "hyperparameters": load_hyperparams("td3-tracking"), "timesteps": 5}
+    meta = {
+        "algo": "td3",
+        "label": "td3-tracking",
+        "seed": 0,
+        "hyperparameters_file": "td3-tracking.yml",
+        "hyperparameters": load_hyperparams("td3-tracking"),
+        "timesteps": 5,
+    }
     (seed / "metadata.json").write_text(json.dumps(meta))
     other = tmp_path / "sac-tracking" / "randomised" / "seed0"
     other.mkdir(parents=True)
@@ -144,8 +190,10 @@ def test_record_tuning_refuses_up_front_and_writes_no_agent_if_any_is_refused(tm
     point = yaml_point("td3", "td3-tracking")
     summary.write_text(json.dumps(_summary(point, {**point, "tau": 0.02})))
     before = (seed / "metadata.json").read_text()
-    for labels, named in (([tmp_path / "td3-tracking", tmp_path / "nothing"], "no saved agent below"),
-                          ([tmp_path / "td3-tracking", tmp_path / "sac-tracking"], "is not a search of sac")):
+    for labels, named in (
+        ([tmp_path / "td3-tracking", tmp_path / "nothing"], "no saved agent below"),
+        ([tmp_path / "td3-tracking", tmp_path / "sac-tracking"], "is not a search of sac"),
+    ):
         with pytest.raises(SystemExit) as info:
             main(["record-tuning", str(summary), *map(str, labels)])
         err = capsys.readouterr().err

@@ -59,8 +59,22 @@ def test_the_training_cli_refuses_a_payload_yaml_before_any_work(tmp_path):
     entry = {"n_timesteps": 1000, "policy": "MlpPolicy", "policy_kwargs": payloads(marker)["import"]}
     path = tmp_path / "payload.yml"
     path.write_text(yaml.safe_dump({"ScaraRRP-v0": entry}))
-    result = subprocess.run([sys.executable, "-m", "sarf_gym.rl.training", "--algo", "ppo", "--hyperparams", str(path),
-                             "--out", str(tmp_path / "out")], capture_output=True, text=True, cwd=tmp_path)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sarf_gym.rl.training",
+            "--algo",
+            "ppo",
+            "--hyperparams",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert result.returncode == 2 and "policy_kwargs" in result.stderr and "Traceback" not in result.stderr
     assert not marker.exists() and not (tmp_path / "out").exists()
 

@@ -22,27 +22,34 @@ from sarf_gym.tasks.references import (
 )
 from sarf_gym.tasks.scenarios import SCENARIOS, make_config
 
-FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True,
-               "observe_previous_action": True}
+FORMULATION = {"reward": "log", "reward_weights": {"increment": 0.3}, "tracking_features": True, "observe_previous_action": True}
 
 
 def test_check_env_passes_with_every_formulation_option():
-    for kw in (FORMULATION, {**FORMULATION, "scenario": "randomised"}, {"scenario": "chirp"},
-               {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"},
-               {**FORMULATION, "observe_error_integral": True}, {"tracking_features": True, "observe_error_integral": True},
-               {**FORMULATION, "scenario": "randomised", "invariant_positions": True},
-               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True},
-               {**FORMULATION, "scenario": "randomised", "scheduled_errors": True},
-               {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True,
-                "scheduled_errors": True},
-               {**FORMULATION, "observe_velocity_change": True, "scenario": "noisy"},
-               {"tracking_features": True, "observe_error_integral": True, "observe_velocity_change": True}):
+    for kw in (
+        FORMULATION,
+        {**FORMULATION, "scenario": "randomised"},
+        {"scenario": "chirp"},
+        {"scenario": "noisy", "tracking_features": True, "reference": "random-sines"},
+        {**FORMULATION, "observe_error_integral": True},
+        {"tracking_features": True, "observe_error_integral": True},
+        {**FORMULATION, "scenario": "randomised", "invariant_positions": True},
+        {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True},
+        {**FORMULATION, "scenario": "randomised", "scheduled_errors": True},
+        {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True, "scheduled_errors": True},
+        {**FORMULATION, "observe_velocity_change": True, "scenario": "noisy"},
+        {"tracking_features": True, "observe_error_integral": True, "observe_velocity_change": True},
+    ):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
         obs, _ = env.reset(seed=0)
-        expected = feature_size(kw.get("observe_previous_action", False), kw.get("observe_error_integral", False),
-                                kw.get("invariant_positions", False), kw.get("scheduled_errors", False),
-                                kw.get("observe_velocity_change", False))
+        expected = feature_size(
+            kw.get("observe_previous_action", False),
+            kw.get("observe_error_integral", False),
+            kw.get("invariant_positions", False),
+            kw.get("scheduled_errors", False),
+            kw.get("observe_velocity_change", False),
+        )
         assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
 
@@ -50,8 +57,14 @@ def test_check_env_passes_with_every_formulation_option():
 def test_features_are_what_an_agent_computes_from_the_standard_observation(scenario):
     """The env option and an agent on the standard env compute the same bits (noise included)."""
     plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random")
-    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", tracking_features=True,
-                        observe_previous_action=True, feature_scales=(0.01, 0.1))
+    featured = gym.make(
+        "ScaraRRP-v0",
+        scenario=scenario,
+        start="random",
+        tracking_features=True,
+        observe_previous_action=True,
+        feature_scales=(0.01, 0.1),
+    )
     o1, _ = plain.reset(seed=3)
     o2, _ = featured.reset(seed=3)
     previous = np.zeros(3, np.float32)
@@ -88,8 +101,9 @@ def test_invariant_positions_replace_q_and_q_d_by_cos_and_sin_of_q2():
     for column, shift in ((0, 1.5), (2, -0.75), (1, 2 * np.pi)):
         shifted[:, column] += shift
         shifted[:, 6 + column] += shift
-    np.testing.assert_allclose(tracking_features(shifted, previous, (0.01, 0.1), invariant_positions=True),
-                               invariant, atol=2e-6)  # float32 rounding of the shifted positions
+    np.testing.assert_allclose(
+        tracking_features(shifted, previous, (0.01, 0.1), invariant_positions=True), invariant, atol=2e-6
+    )  # float32 rounding of the shifted positions
     assert np.abs(tracking_features(shifted, previous, (0.01, 0.1))[:, :15] - plain[:, :15]).max() > 1.0
 
 
@@ -117,8 +131,10 @@ def test_scheduled_errors_are_the_zoomed_errors_times_cos_q2_after_them():
     from sarf_gym.physics.plant import ScaraPlant
 
     plant, gain = ScaraPlant(), np.diag([3.0, 2.0, 1.0])
-    m0, m1 = plant.mass_matrix([0.0, np.pi / 2, 0.0]), plant.mass_matrix([0.0, 0.0, 0.0]) - plant.mass_matrix(
-        [0.0, np.pi / 2, 0.0])
+    m0, m1 = (
+        plant.mass_matrix([0.0, np.pi / 2, 0.0]),
+        plant.mass_matrix([0.0, 0.0, 0.0]) - plant.mass_matrix([0.0, np.pi / 2, 0.0]),
+    )
     for row in range(4):  # torque = M(q) K tanh(e / s_e): a fixed linear map of (zoomed, cos q2 zoomed)
         linear = m0 @ gain @ scheduled[row, 21:24] + m1 @ gain @ scheduled[row, 27:30]
         np.testing.assert_allclose(linear, plant.mass_matrix(x[row, 0:3]) @ gain @ zoomed[row, :3], rtol=1e-5)
@@ -140,9 +156,17 @@ def test_the_velocity_change_is_the_observed_velocity_minus_the_last_one_reset_p
     """Last in the featured observation: q' (as observed, noise included) minus the previous observation's,
     0 at every reset; the rest of the observation is unchanged."""
     plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10)
-    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10,
-                        tracking_features=True, observe_previous_action=True, observe_error_integral=True,
-                        observe_velocity_change=True)
+    featured = gym.make(
+        "ScaraRRP-v0",
+        scenario=scenario,
+        start="random",
+        dt=0.01,
+        substeps=10,
+        tracking_features=True,
+        observe_previous_action=True,
+        observe_error_integral=True,
+        observe_velocity_change=True,
+    )
     rng = np.random.default_rng(2)
     for seed in (5, 6):
         o1, _ = plain.reset(seed=seed)
@@ -165,9 +189,18 @@ def test_the_error_integral_is_the_documented_leaky_integral_reset_per_episode(s
     in [-1, 1], and starts again from 0 at every reset; the rest of the observation is unchanged."""
     tau, s_e = 0.05, 0.01
     plain = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10)
-    featured = gym.make("ScaraRRP-v0", scenario=scenario, start="random", dt=0.01, substeps=10,
-                        tracking_features=True, observe_previous_action=True, observe_error_integral=True,
-                        error_integral_time=tau, feature_scales=(s_e, 0.1))
+    featured = gym.make(
+        "ScaraRRP-v0",
+        scenario=scenario,
+        start="random",
+        dt=0.01,
+        substeps=10,
+        tracking_features=True,
+        observe_previous_action=True,
+        observe_error_integral=True,
+        error_integral_time=tau,
+        feature_scales=(s_e, 0.1),
+    )
     rng = np.random.default_rng(1)
     for seed in (5, 6):  # two episodes: the integral must not carry over
         o1, _ = plain.reset(seed=seed)
@@ -193,13 +226,12 @@ def test_the_error_integral_rejects_a_constant_error_at_the_zoomed_value():
     decay = integral_decay(0.01, 0.1)
     for k in range(1, 101):
         u = error_integral_step(u, obs, decay, 0.02)
-        np.testing.assert_allclose(u, (1 - decay ** k) * np.tanh(obs[0:3].astype(float) / 0.02), rtol=1e-12)
+        np.testing.assert_allclose(u, (1 - decay**k) * np.tanh(obs[0:3].astype(float) / 0.02), rtol=1e-12)
 
 
 def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
     sigma, w = 0.02, {"position": 2.0, "velocity": 0.1, "torque": 0.01, "increment": 0.5, "variation": 0.7}
-    env = gym.make("ScaraRRP-v0", start="random", reward="log", reward_sigma=sigma, reward_weights=w,
-                   reward_scale=0.3)
+    env = gym.make("ScaraRRP-v0", start="random", reward="log", reward_sigma=sigma, reward_weights=w, reward_scale=0.3)
     _, info = env.reset(seed=1)
     assert info["reward_terms"] == {"position": 0.0, "velocity": 0.0, "torque": 0.0, "increment": 0.0}
     previous = np.zeros(3)
@@ -207,10 +239,12 @@ def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
         _, reward, _, _, info = env.step(np.array(a, np.float32))
         u = np.clip(np.array(a, np.float32).astype(float), -1, 1)
         e, ed = info["tracking_error"], info["qd"] - info["qd_des"]
-        terms = {"position": w["position"] * np.sum(np.log1p(np.abs(e) / sigma)),
-                 "velocity": w["velocity"] * ed @ ed, "torque": w["torque"] * u @ u,
-                 "increment": w["increment"] * (u - previous) @ (u - previous)
-                              + w["variation"] * np.sum(np.abs(u - previous))}
+        terms = {
+            "position": w["position"] * np.sum(np.log1p(np.abs(e) / sigma)),
+            "velocity": w["velocity"] * ed @ ed,
+            "torque": w["torque"] * u @ u,
+            "increment": w["increment"] * (u - previous) @ (u - previous) + w["variation"] * np.sum(np.abs(u - previous)),
+        }
         for key, value in terms.items():
             assert info["reward_terms"][key] == pytest.approx(-0.3 * value, rel=1e-12)
         assert reward == pytest.approx(-0.3 * sum(terms.values()), rel=1e-12)
@@ -221,8 +255,14 @@ def test_log_reward_increment_penalty_and_scale_are_the_documented_cost():
 @pytest.mark.parametrize("reward", ["log", "quadratic"])
 def test_the_reward_tolerance_prices_only_the_error_beyond_it(reward):
     tolerance, sigma = 2e-3, 0.01
-    env = gym.make("ScaraRRP-v0", start="reference", reward=reward, reward_sigma=sigma, reward_tolerance=tolerance,
-                   reward_weights={"velocity": 0.0, "torque": 0.0})
+    env = gym.make(
+        "ScaraRRP-v0",
+        start="reference",
+        reward=reward,
+        reward_sigma=sigma,
+        reward_tolerance=tolerance,
+        reward_weights={"velocity": 0.0, "torque": 0.0},
+    )
     env.reset(seed=0, options={"q0": [1.0 + 0.001, 1.0 - 0.01, 1.0 + 0.0015], "qd0": [np.pi, np.pi, 0.0]})
     seen = []
     for _ in range(30):  # the arm drifts off the reference: errors inside and beyond the tolerance
@@ -245,9 +285,11 @@ def test_a_zero_reward_tolerance_keeps_the_reward_bit_for_bit():
 
 def test_the_log_reward_pays_for_precision_where_the_quadratic_does_not():
     """From 1e-2 to 1e-3 the log reward gains about 2/3 of its value per joint; the quadratic one 1e-4."""
+
     def cost(mode, error):
-        env = gym.make("ScaraRRP-v0", reward=mode, disturbance=False, friction=False,
-                       reward_weights={"velocity": 0.0, "torque": 0.0})
+        env = gym.make(
+            "ScaraRRP-v0", reward=mode, disturbance=False, friction=False, reward_weights={"velocity": 0.0, "torque": 0.0}
+        )
         env.reset(seed=0, options={"q0": [1 + error] * 3, "qd0": [0.0, 0.0, 0.0]})  # q_d(0) = 1, q_d'(0) = pi
         # the first step changes e by q_d' dt = pi 1e-3: compare the errors the reward sees
         _, _, _, _, info = env.step(np.zeros(3, np.float32))
@@ -262,27 +304,34 @@ def test_the_log_reward_pays_for_precision_where_the_quadratic_does_not():
 
 
 def test_bad_formulation_options_are_named():
-    cases = [({"reward": "l1"}, r"reward must be one of \['quadratic', 'log'\], got 'l1'"),
-             ({"reward_sigma": 0.0}, "reward_sigma must be a finite number > 0, got 0.0"),
-             ({"reward_scale": -1}, "reward_scale must be a finite number > 0, got -1"),
-             ({"reward_tolerance": -1e-3}, "reward_tolerance must be a finite number >= 0, got -0.001"),
-             ({"reward_tolerance": float("inf")}, "reward_tolerance must be a finite number >= 0, got inf"),
-             ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
-             ({"invariant_positions": True}, r"invariant_positions=True needs tracking_features=True"),
-             ({"tracking_features": True, "invariant_positions": "yes"}, "invariant_positions must be True or False"),
-             ({"scheduled_errors": True}, r"scheduled_errors=True needs tracking_features=True"),
-             ({"tracking_features": True, "scheduled_errors": 2}, "scheduled_errors must be True or False"),
-             ({"feature_scales": (0.1,)}, r"feature_scales must be two finite numbers > 0.*got \(0.1,\)"),
-             ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
-             ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),
-             ({"reference_start_share": 1.5}, r"reference_start_share must be a number in \[0, 1\], got 1.5"),
-             ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0"),
-             ({"reward_weights": {"variation": -1}}, r"reward_weights\['variation'\] must be a finite number >= 0"),
-             ({"reward_weights": {"jerk": 1}}, r"unknown reward_weights key\(s\) \['jerk'\]; allowed: \['position', "
-                                               r"'velocity', 'torque', 'increment', 'variation', "
-                                               r"'acceleration_variation'\]"),
-             ({"reward_weights": {"acceleration_variation": float("nan")}},
-              r"reward_weights\['acceleration_variation'\] must be a finite number >= 0")]
+    cases = [
+        ({"reward": "l1"}, r"reward must be one of \['quadratic', 'log'\], got 'l1'"),
+        ({"reward_sigma": 0.0}, "reward_sigma must be a finite number > 0, got 0.0"),
+        ({"reward_scale": -1}, "reward_scale must be a finite number > 0, got -1"),
+        ({"reward_tolerance": -1e-3}, "reward_tolerance must be a finite number >= 0, got -0.001"),
+        ({"reward_tolerance": float("inf")}, "reward_tolerance must be a finite number >= 0, got inf"),
+        ({"tracking_features": 1}, "tracking_features must be True or False, got 1"),
+        ({"invariant_positions": True}, r"invariant_positions=True needs tracking_features=True"),
+        ({"tracking_features": True, "invariant_positions": "yes"}, "invariant_positions must be True or False"),
+        ({"scheduled_errors": True}, r"scheduled_errors=True needs tracking_features=True"),
+        ({"tracking_features": True, "scheduled_errors": 2}, "scheduled_errors must be True or False"),
+        ({"feature_scales": (0.1,)}, r"feature_scales must be two finite numbers > 0.*got \(0.1,\)"),
+        ({"mass_randomisation": (0.1, -1)}, r"mass_randomisation must be two finite numbers >= 0"),
+        ({"mass_randomisation": (0.9, 0.0)}, r"mass_randomisation \(0.9, 0.0\) could make m2 or m3 <= 0"),
+        ({"reference_start_share": 1.5}, r"reference_start_share must be a number in \[0, 1\], got 1.5"),
+        ({"reward_weights": {"increment": -1}}, r"reward_weights\['increment'\] must be a finite number >= 0"),
+        ({"reward_weights": {"variation": -1}}, r"reward_weights\['variation'\] must be a finite number >= 0"),
+        (
+            {"reward_weights": {"jerk": 1}},
+            r"unknown reward_weights key\(s\) \['jerk'\]; allowed: \['position', "
+            r"'velocity', 'torque', 'increment', 'variation', "
+            r"'acceleration_variation'\]",
+        ),
+        (
+            {"reward_weights": {"acceleration_variation": float("nan")}},
+            r"reward_weights\['acceleration_variation'\] must be a finite number >= 0",
+        ),
+    ]
     for kwargs, message in cases:
         with pytest.raises(ValueError, match=message):
             make_config(**kwargs)
@@ -329,8 +378,7 @@ def test_an_episode_of_the_randomised_scenario_is_tracked_by_the_nominal_model(f
     from sarf_gym import agents
     from sarf_gym.evaluation import episode_metrics, rollout
 
-    env = gym.make("ScaraRRP-v0", scenario="randomised", reference=family, start="reference", horizon=2.0,
-                   max_episode_steps=2000)
+    env = gym.make("ScaraRRP-v0", scenario="randomised", reference=family, start="reference", horizon=2.0, max_episode_steps=2000)
     agent = agents.make("smc-sat", env)
     for seed in range(4):
         metrics = episode_metrics(rollout(env, agent, seed))
@@ -391,8 +439,15 @@ def test_the_acceleration_variation_is_the_nominal_arms_acceleration_of_the_chan
     w = {"position": 0.0, "velocity": 0.0, "torque": 0.0, "acceleration_variation": 0.7}
     limit = np.array([80.0, 60.0, 40.0])
     env = gym.make("ScaraRRP-v0", start="random", reward_weights=w, torque_limit=tuple(limit), reward_scale=0.5)
-    venv = gym.make_vec("ScaraRRP-v0", num_envs=1, vectorization_mode="vector_entry_point", start="random",
-                        reward_weights=w, torque_limit=tuple(limit), reward_scale=0.5)
+    venv = gym.make_vec(
+        "ScaraRRP-v0",
+        num_envs=1,
+        vectorization_mode="vector_entry_point",
+        start="random",
+        reward_weights=w,
+        torque_limit=tuple(limit),
+        reward_scale=0.5,
+    )
     env.reset(seed=4)
     venv.reset(seed=4)
     nominal = env.unwrapped.nominal_plant
@@ -410,10 +465,14 @@ def test_the_acceleration_variation_is_the_nominal_arms_acceleration_of_the_chan
 
 def test_the_acceleration_variation_prices_a_change_most_where_the_arm_is_light():
     """A step of joint 2's torque costs 4.9x more with the arm stretched (q2 = 0) than folded to pi/2."""
+
     def cost(q2):
-        env = gym.make("ScaraRRP-v0", reward_weights={"position": 0.0, "velocity": 0.0, "torque": 0.0,
-                                                      "acceleration_variation": 1.0}, friction=False,
-                       disturbance=False)
+        env = gym.make(
+            "ScaraRRP-v0",
+            reward_weights={"position": 0.0, "velocity": 0.0, "torque": 0.0, "acceleration_variation": 1.0},
+            friction=False,
+            disturbance=False,
+        )
         env.reset(seed=0, options={"q0": [0.0, q2, 0.0], "qd0": [0.0, 0.0, 0.0]})
         return -env.step(np.array([0.0, 0.1, 0.0], np.float32))[4]["reward_terms"]["increment"]
 
@@ -423,6 +482,7 @@ def test_the_acceleration_variation_prices_a_change_most_where_the_arm_is_light(
 def test_the_variation_weight_prices_a_zigzag_that_the_squared_increment_leaves_nearly_free():
     """Ten steps of +-0.02 around 0.5 against one step of 0.2: the same path length (0.2 per joint), so the
     same variation cost; the squared increment charges the zigzag a tenth of the step."""
+
     def increment_cost(weights, actions):
         env = gym.make("ScaraRRP-v0", reward_weights={"position": 0.0, "velocity": 0.0, "torque": 0.0, **weights})
         env.reset(seed=0)

@@ -82,12 +82,14 @@ def test_the_same_seed_gives_the_same_references(draws):
 
 @pytest.mark.integration
 def test_the_same_seed_gives_the_same_references_in_another_process(draws):
-    code = "from sarf_gym.tasks.heldout import heldout_references; import sys; sys.path.insert(0, sys.argv[1]); " \
-           "from test_heldout_references import digest; print(digest(heldout_references(0)))"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-           "PYTHONHASHSEED": "123"}
-    other = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent)], env=env, capture_output=True,
-                           text=True, check=True, cwd=ROOT)
+    code = (
+        "from sarf_gym.tasks.heldout import heldout_references; import sys; sys.path.insert(0, sys.argv[1]); "
+        "from test_heldout_references import digest; print(digest(heldout_references(0)))"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]), "PYTHONHASHSEED": "123"}
+    other = subprocess.run(
+        [sys.executable, "-c", code, str(Path(__file__).parent)], env=env, capture_output=True, text=True, check=True, cwd=ROOT
+    )
     assert other.stdout.strip() == digest(draws[0])
 
 
@@ -224,28 +226,35 @@ def check_outside_the_families(draws):
     assert slow and all(r.components[0][0] == (1.0, r.components[0][0][1], 0.0) for r in slow)  # 1 + sin(w t)
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: heldout_references(-1), "seed must be an integer >= 0, got -1"),
-    (lambda: heldout_references(1.5), "seed must be an integer >= 0, got 1.5"),
-    (lambda: heldout_references("0"), "seed must be an integer >= 0, got '0'"),
-    (lambda: heldout_references(0, n=0), "n must be an integer >= 1, got 0"),
-    (lambda: heldout_references(0, n=True), "n must be an integer >= 1, got True"),
-    (lambda: heldout_reference(0, -2), "index must be an integer >= 0, got -2"),
-    (lambda: heldout_reference(0, None), "index must be an integer >= 0, got None"),
-    (lambda: heldout_kind(2.0), "index must be an integer >= 0, got 2.0"),
-    (lambda: heldout_reference(0, 0, config="paper"), "config must be a ScaraRRPConfig or None, got 'paper'"),
-    (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(torque_limit=12.0)), r"torque_limit=\(12.0, 12.0, 12.0\)"),
-    (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(position_limit=2.0)), "position_limit=2.0 is below"),
-    (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(velocity_limit=3.0)), "velocity_limit=3.0 is below"),
-    (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(torque_limit=(100.0, 100.0, 16.7))),
-     r"torque_limit=\(100.0, 100.0, 16.7\) leaves \[72.0, 72.0, 5.36\] .* still needs \(\[0.52, 0.52, 5.42\]\)"),
-    (lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1)), (0.0,), (0.0,)), r"durations finite and > 0.*durations=\(0.0,\)"),
-    (lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1), (0, 0, 0)), (0.0, 0.5), (1.0, 1.0)),
-     r"must end before the next one starts, got starts=\(0.0, 0.5\) and durations=\(1.0, 1.0\)"),
-    (lambda: MinimumJerkReference(((0, 0, math.nan),), (), ()), r"must be finite.*waypoints=\(\(0, 0, nan\),\)"),
-    (lambda: MinimumJerkReference(((0, 0),), (), ()), r"3 positions.*waypoints=\(\(0, 0\),\)"),
-    (lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1)), (), ()), r"a start and a duration for each move.*starts=\(\)"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: heldout_references(-1), "seed must be an integer >= 0, got -1"),
+        (lambda: heldout_references(1.5), "seed must be an integer >= 0, got 1.5"),
+        (lambda: heldout_references("0"), "seed must be an integer >= 0, got '0'"),
+        (lambda: heldout_references(0, n=0), "n must be an integer >= 1, got 0"),
+        (lambda: heldout_references(0, n=True), "n must be an integer >= 1, got True"),
+        (lambda: heldout_reference(0, -2), "index must be an integer >= 0, got -2"),
+        (lambda: heldout_reference(0, None), "index must be an integer >= 0, got None"),
+        (lambda: heldout_kind(2.0), "index must be an integer >= 0, got 2.0"),
+        (lambda: heldout_reference(0, 0, config="paper"), "config must be a ScaraRRPConfig or None, got 'paper'"),
+        (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(torque_limit=12.0)), r"torque_limit=\(12.0, 12.0, 12.0\)"),
+        (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(position_limit=2.0)), "position_limit=2.0 is below"),
+        (lambda: heldout_reference(0, 0, config=ScaraRRPConfig(velocity_limit=3.0)), "velocity_limit=3.0 is below"),
+        (
+            lambda: heldout_reference(0, 0, config=ScaraRRPConfig(torque_limit=(100.0, 100.0, 16.7))),
+            r"torque_limit=\(100.0, 100.0, 16.7\) leaves \[72.0, 72.0, 5.36\] .* still needs \(\[0.52, 0.52, 5.42\]\)",
+        ),
+        (lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1)), (0.0,), (0.0,)), r"durations finite and > 0.*durations=\(0.0,\)"),
+        (
+            lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1), (0, 0, 0)), (0.0, 0.5), (1.0, 1.0)),
+            r"must end before the next one starts, got starts=\(0.0, 0.5\) and durations=\(1.0, 1.0\)",
+        ),
+        (lambda: MinimumJerkReference(((0, 0, math.nan),), (), ()), r"must be finite.*waypoints=\(\(0, 0, nan\),\)"),
+        (lambda: MinimumJerkReference(((0, 0),), (), ()), r"3 positions.*waypoints=\(\(0, 0\),\)"),
+        (lambda: MinimumJerkReference(((0, 0, 0), (1, 1, 1)), (), ()), r"a start and a duration for each move.*starts=\(\)"),
+    ],
+)
 def test_bad_arguments_are_refused_naming_the_value(call, message):
     with pytest.raises(ValueError, match=message):
         call()
@@ -274,8 +283,9 @@ def test_the_env_runs_each_kind_and_the_nominal_model_tracks_it():
         assert np.array_equal(env.unwrapped.reference.evaluate(TIMES)[0], reference.evaluate(TIMES)[0])
     reference = heldout_reference(0, 0)
     env = gym.make("ScaraRRP-v0", reference=reference, start="reference")
-    venv = gym.make_vec("ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reference=reference,
-                        start="reference")
+    venv = gym.make_vec(
+        "ScaraRRP-v0", num_envs=2, vectorization_mode="vector_entry_point", reference=reference, start="reference"
+    )
     obs, _ = env.reset(seed=1)
     batched, _ = venv.reset(seed=1)
     action = np.array([0.1, -0.2, 0.3], np.float32)

@@ -23,5 +23,13 @@ from sarf_gym.agents.rbf_fuzzy_vsc.controller import (
 from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf import GapEkfEvent, GapEkfRBF
 from sarf_gym.agents.rbf_fuzzy_vsc.gap_ls import GapLsRBF
 
-__all__ = ["RbfFuzzyVscAgent", "GapEkfRBF", "GapEkfEvent", "GapLsRBF", "NETWORK_DEFAULTS", "PAPER_NETWORK",
-           "LS_NETWORK_DEFAULTS", "LEARNERS"]
+__all__ = [
+    "RbfFuzzyVscAgent",
+    "GapEkfRBF",
+    "GapEkfEvent",
+    "GapLsRBF",
+    "NETWORK_DEFAULTS",
+    "PAPER_NETWORK",
+    "LS_NETWORK_DEFAULTS",
+    "LEARNERS",
+]

@@ -126,14 +126,33 @@ _NO_PRIOR = np.zeros(0)  # the G network's prior when there is none
 _MEASURED_CONSTANTS = np.array((Q_OFFSET, Q_RANGE, QD_OFFSET, QD_RANGE, SCALES["C"], SCALES["M"]))
 
 #: The paper's GAP-EKF settings with its typos corrected and no departure (inputs and outputs normalised).
-PAPER_NETWORK = dict(eps_max=1.0, eps_min=0.05, gamma=0.999, kappa=0.87, p0=1.0, q0=1e-4, r=1e-2,
-                     e_growth=1e-3, e_prune=1e-5, bias=False, influence_exponent=None)
+PAPER_NETWORK = dict(
+    eps_max=1.0,
+    eps_min=0.05,
+    gamma=0.999,
+    kappa=0.87,
+    p0=1.0,
+    q0=1e-4,
+    r=1e-2,
+    e_growth=1e-3,
+    e_prune=1e-5,
+    bias=False,
+    influence_exponent=None,
+)
 #: GAP-EKF settings of the controller: PAPER_NETWORK with the three departures named in the module docs.
-NETWORK_DEFAULTS = {**PAPER_NETWORK, "eps_max": 0.3, "gamma": 0.995, "bias": True, "influence_exponent": 1,
-                    "eps_min": 0.2, "kappa": 2.5}
+NETWORK_DEFAULTS = {
+    **PAPER_NETWORK,
+    "eps_max": 0.3,
+    "gamma": 0.995,
+    "bias": True,
+    "influence_exponent": 1,
+    "eps_min": 0.2,
+    "kappa": 2.5,
+}
 #: GapLsRBF settings of the controller (inputs and outputs normalised), chosen by measurement.
-LS_NETWORK_DEFAULTS = dict(eps_max=0.5, eps_min=0.1, gamma=0.997, kappa=4.0, p0=100.0, r=1e-4, e_growth=1e-5,
-                           influence_exponent=1, memory=5000)
+LS_NETWORK_DEFAULTS = dict(
+    eps_max=0.5, eps_min=0.1, gamma=0.997, kappa=4.0, p0=100.0, r=1e-4, e_growth=1e-5, influence_exponent=1, memory=5000
+)
 #: learner option -> (class, default settings)
 LEARNERS = {"paper": (GapEkfRBF, NETWORK_DEFAULTS), "joint-ls": (GapLsRBF, LS_NETWORK_DEFAULTS)}
 
@@ -147,9 +166,11 @@ def model_torque(m, c, f, g3, qd_r, qdd_r) -> tuple[float, float, float]:
     Linear in them, so it also turns a change of the entries into a change of torque."""
     m11, m12, m22, m33 = m
     c11, c12, c21 = c
-    return (m11 * qdd_r[0] + m12 * qdd_r[1] + c11 * qd_r[0] + c12 * qd_r[1] + f[0],
-            m12 * qdd_r[0] + m22 * qdd_r[1] + c21 * qd_r[0] + f[1],
-            m33 * qdd_r[2] + g3 + f[2])
+    return (
+        m11 * qdd_r[0] + m12 * qdd_r[1] + c11 * qd_r[0] + c12 * qd_r[1] + f[0],
+        m12 * qdd_r[0] + m22 * qdd_r[1] + c21 * qd_r[0] + f[1],
+        m33 * qdd_r[2] + g3 + f[2],
+    )
 
 
 class RbfFuzzyVscAgent(SlidingModeAgent):
@@ -182,19 +203,36 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     name = "rbf-fuzzy-vsc"
 
-    def __init__(self, env, lam=DEFAULT_LAMBDA, k_max=DEFAULT_K_MAX, s_scale=DEFAULT_S_SCALE,
-                 ds_scale=DEFAULT_DS_SCALE, k_d=0.0, switching="sign", boundary=0.05,
-                 training: str = "privileged", learn_gravity: bool | None = None, network: dict | None = None,
-                 backend: str = "auto", filter_time: float = 0.05, learner: str = "paper",
-                 bumpless: bool | None = None, blend_steps: float = 20.0, sample_memory: int = 5000):
+    def __init__(
+        self,
+        env,
+        lam=DEFAULT_LAMBDA,
+        k_max=DEFAULT_K_MAX,
+        s_scale=DEFAULT_S_SCALE,
+        ds_scale=DEFAULT_DS_SCALE,
+        k_d=0.0,
+        switching="sign",
+        boundary=0.05,
+        training: str = "privileged",
+        learn_gravity: bool | None = None,
+        network: dict | None = None,
+        backend: str = "auto",
+        filter_time: float = 0.05,
+        learner: str = "paper",
+        bumpless: bool | None = None,
+        blend_steps: float = 20.0,
+        sample_memory: int = 5000,
+    ):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         if training not in ("privileged", "measured"):
             raise ValueError(f"training must be 'privileged' or 'measured', got {training!r}")
         if learner not in LEARNERS:
             raise ValueError(f"learner must be one of {list(LEARNERS)}, got {learner!r}")
         if training == "measured" and learner != "paper":
-            raise ValueError(f"training='measured' learns through output maps, which only learner='paper' "
-                             f"(GapEkfRBF) supports; got learner={learner!r}")
+            raise ValueError(
+                f"training='measured' learns through output maps, which only learner='paper' "
+                f"(GapEkfRBF) supports; got learner={learner!r}"
+            )
         for name, value in (("learn_gravity", learn_gravity), ("bumpless", bumpless)):
             if value is not None and not isinstance(value, bool):
                 raise ValueError(f"{name} must be True, False or None (the training mode's default), got {value!r}")
@@ -254,15 +292,16 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         super().reset(seed)
         names = ("M", "C", "F", "G") if self.learn_gravity else ("M", "C", "F")
         widths = {"q": 3, "qc": 6, "qd": 3}
-        self.networks = {name: self._network_class(widths[SHAPES[name][0]], SHAPES[name][1], **self.network_params)
-                         for name in names}
+        self.networks = {
+            name: self._network_class(widths[SHAPES[name][0]], SHAPES[name][1], **self.network_params) for name in names
+        }
         # one row per training sample: the normalised state (the networks' inputs) and every target
         self._target_row = np.zeros(sum(net.n_outputs for net in self.networks.values()))
-        self._inverse_scales = _INVERSE_SCALES[:len(self._target_row)]
+        self._inverse_scales = _INVERSE_SCALES[: len(self._target_row)]
         self._network_items = [(name, net, _MSE_FACTOR[name]) for name, net in self.networks.items()]
         self._targets, start = {}, 0
         for name, net in self.networks.items():  # views into the row, in the networks' order
-            self._targets[name] = self._target_row[start:start + net.n_outputs]
+            self._targets[name] = self._target_row[start : start + net.n_outputs]
             start += net.n_outputs
         self.samples = SampleWindow(self.sample_memory, 6, len(self._target_row))
         if self.blend is not None:
@@ -276,8 +315,16 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
     # --- the model terms ---------------------------------------------------------------------------
     def equivalent_torque(self, q, qd, qd_r, qdd_r, obs, info):
-        x = np.array(((q[0] + Q_OFFSET) / Q_RANGE, (q[1] + Q_OFFSET) / Q_RANGE, (q[2] + Q_OFFSET) / Q_RANGE,
-                      (qd[0] + QD_OFFSET) / QD_RANGE, (qd[1] + QD_OFFSET) / QD_RANGE, (qd[2] + QD_OFFSET) / QD_RANGE))
+        x = np.array(
+            (
+                (q[0] + Q_OFFSET) / Q_RANGE,
+                (q[1] + Q_OFFSET) / Q_RANGE,
+                (q[2] + Q_OFFSET) / Q_RANGE,
+                (qd[0] + QD_OFFSET) / QD_RANGE,
+                (qd[1] + QD_OFFSET) / QD_RANGE,
+                (qd[2] + QD_OFFSET) / QD_RANGE,
+            )
+        )
         xq = x[:3]
         inputs = {"M": xq, "C": x, "F": x[3:], "G": xq}
         if self.training == "privileged":
@@ -292,8 +339,12 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             before = self._predict_all(inputs) if self.blend is not None else None
             out, nominal = self._learn_measured(q, qd, x, inputs)
             learned = self._entries(out)
-            entries = ([a + b for a, b in zip(learned[0], nominal[0:4])], [a + b for a, b in zip(learned[1], nominal[4:7])],
-                       [a + b for a, b in zip(learned[2], nominal[7:10])], learned[3] + self.nominal_gravity[2])
+            entries = (
+                [a + b for a, b in zip(learned[0], nominal[0:4])],
+                [a + b for a, b in zip(learned[1], nominal[4:7])],
+                [a + b for a, b in zip(learned[2], nominal[7:10])],
+                learned[3] + self.nominal_gravity[2],
+            )
         self._estimates = entries
         tau = model_torque(*entries, qd_r, qdd_r)
         if self.blend is None:
@@ -371,21 +422,41 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         torque that holds q'_0 (else the residual starts at the whole applied torque)."""
         v_prev = self._v_filtered
         m_nom, c_nom, f_nom, g_nom = self._nominal_entries(q, v_prev.tolist())
-        self._tau_filtered = np.array((c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0],
-                                       c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2]))
+        self._tau_filtered = np.array(
+            (c_nom[0] * v_prev[0] + c_nom[1] * v_prev[1] + f_nom[0], c_nom[2] * v_prev[0] + f_nom[1], g_nom + f_nom[2])
+        )
 
     def _learn_by_parts(self, q, qd):
         glue = self._measured_glue
-        v, tau, xq, xv, xc, map_c, map_m = glue.filtered_sample(np.array(q, dtype=float), qd, self._v_filtered,
-                                                                self._tau_filtered, self._tau_prev, self._alpha, self.dt,
-                                                                _MEASURED_CONSTANTS)
+        v, tau, xq, xv, xc, map_c, map_m = glue.filtered_sample(
+            np.array(q, dtype=float),
+            qd,
+            self._v_filtered,
+            self._tau_filtered,
+            self._tau_prev,
+            self._alpha,
+            self.dt,
+            _MEASURED_CONSTANTS,
+        )
         self._v_filtered, self._tau_filtered = v, tau
         inputs = {"M": xq, "C": xc, "F": xv, "G": xq}
         maps = {"F": _F_MAP, "C": map_c, "M": map_m, "G": _G_MAP}
         nominal = np.array(self._nominal_entry_list(q, v.tolist()))
         priors = self._predict_all(inputs)
-        residual = glue.torque_residual(tau, nominal, self.nominal_gravity[2], map_m, map_c, _F_MAP, _G_MAP, priors["M"],
-                                        priors["C"], priors["F"], priors.get("G", _NO_PRIOR), _MEASURED_CONSTANTS)
+        residual = glue.torque_residual(
+            tau,
+            nominal,
+            self.nominal_gravity[2],
+            map_m,
+            map_c,
+            _F_MAP,
+            _G_MAP,
+            priors["M"],
+            priors["C"],
+            priors["F"],
+            priors.get("G", _NO_PRIOR),
+            _MEASURED_CONSTANTS,
+        )
         if not np.all(np.isfinite(residual)):
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {residual}")
         self._chain_by_parts(self._chain_names, inputs, maps, priors, residual)
@@ -398,7 +469,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
 
         names, nets = self._chain_names, self._chain_nets
         counts, errors = self._chain_counts, self._chain_errors
-        counts[:2 * len(nets)] = [value for net in nets for value in (net.n_neurons, net.n_samples + 1)]
+        counts[: 2 * len(nets)] = [value for net in nets for value in (net.n_neurons, net.n_samples + 1)]
         if self._chain_arrays is None:  # the networks' arrays, until a structural change may reallocate them
             flat = []
             for net, error in zip(nets, errors):
@@ -407,9 +478,26 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
             self._chain_arrays = flat + flat[:10] if len(nets) == 3 else flat  # G's place, not read without G
         sample, fields = self._chain_sample, self._chain_fields
         state = np.array((*q, *qd), dtype=float)  # float64 whatever the observation's type: one compiled signature
-        status = step.learn(state, x, self._v_filtered, self._tau_filtered, self._tau_prev, self._alpha, self.dt,
-                            _MEASURED_CONSTANTS, self._nominal_model, self.nominal_gravity[2], _F_MAP, _G_MAP, counts,
-                            len(nets) == 4, *self._chain_arrays, self._chain_maps["C"], self._chain_maps["M"], sample)
+        status = step.learn(
+            state,
+            x,
+            self._v_filtered,
+            self._tau_filtered,
+            self._tau_prev,
+            self._alpha,
+            self.dt,
+            _MEASURED_CONSTANTS,
+            self._nominal_model,
+            self.nominal_gravity[2],
+            _F_MAP,
+            _G_MAP,
+            counts,
+            len(nets) == 4,
+            *self._chain_arrays,
+            self._chain_maps["C"],
+            self._chain_maps["M"],
+            sample,
+        )
         self._v_filtered, self._tau_filtered = sample[fields["v"]].copy(), sample[fields["tau"]].copy()
         if status == step.NOT_FINITE:
             raise FloatingPointError(f"rbf-fuzzy-vsc (measured): non-finite torque residual {sample[fields['residual']]}")
@@ -417,8 +505,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if status == step.DONE:  # every network adjusted its nearest neuron: the decisions recorded
             for i, net in enumerate(nets):
                 net.n_samples += 1
-                net.finish_step(int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], None, None, None, False,
-                                errors[i])
+                net.finish_step(
+                    int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], None, None, None, False, errors[i]
+                )
             out = {name: sample[fields[f"out_{name}"]] for name in self.networks}
             return out, sample[fields["nominal"]].tolist()
         self._complete_by_parts(status, names, results)
@@ -432,15 +521,23 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         field = {name: sample[where].copy() for name, where in self._chain_fields.items()}
         inputs = {"M": field["xq"], "C": field["xc"], "F": field["xv"], "G": field["xq"]}
         maps = {"F": _F_MAP, "C": self._chain_maps["C"].copy(), "M": self._chain_maps["M"].copy(), "G": _G_MAP}
-        for i, name in enumerate(names[:status + 1]):
+        for i, name in enumerate(names[: status + 1]):
             net = self.networks[name]
             net.n_samples += 1
-            posterior = net.finish_step(int(results[3 * i]), int(results[3 * i + 1]), results[3 * i + 2], inputs[name],
-                                        field["target"], maps[name], False, self._chain_errors[i])
+            posterior = net.finish_step(
+                int(results[3 * i]),
+                int(results[3 * i + 1]),
+                results[3 * i + 2],
+                inputs[name],
+                field["target"],
+                maps[name],
+                False,
+                self._chain_errors[i],
+            )
         priors = {name: field[f"prior_{name}"] for name in names}
         h, prior = maps[names[status]], priors[names[status]]
         residual = self._measured_glue.left_after(field["residual"], h, posterior, prior)
-        self._chain_by_parts(names[status + 1:], inputs, maps, priors, residual)
+        self._chain_by_parts(names[status + 1 :], inputs, maps, priors, residual)
 
     def _chain_by_parts(self, names, inputs, maps, priors, residual) -> None:
         """The networks ``names`` in turn, each stepped on what the ones before it left of ``residual``."""
@@ -463,7 +560,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         if type(privileged) is PrivilegedTerms and self._true_terms is not None:
             entries = self._true_terms.entries(info["q"].tolist(), info["qd"].tolist(), info["t"])
             row = self._target_row
-            np.multiply(entries[:len(row)], self._inverse_scales, out=row)  # without G3 if G is not learned
+            np.multiply(entries[: len(row)], self._inverse_scales, out=row)  # without G3 if G is not learned
         else:
             privileged["M"].take(_M_ENTRIES, out=targets["M"])
             privileged["C"].take(_C_ENTRIES, out=targets["C"])
@@ -522,6 +619,6 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         out, start = {}, 0
         for name, net in self.networks.items():
             columns = {"q": slice(0, 3), "qc": slice(0, 6), "qd": slice(3, 6)}[SHAPES[name][0]]
-            out[name] = (states[:, columns], targets[:, start:start + net.n_outputs])
+            out[name] = (states[:, columns], targets[:, start : start + net.n_outputs])
             start += net.n_outputs
         return out

@@ -109,11 +109,27 @@ class GapEkfRBF:
     ==============  =========  ===========================================================
     """
 
-    def __init__(self, n_inputs: int, n_outputs: int, *, eps_max: float = 1.0, eps_min: float = 0.1,
-                 gamma: float = 0.999, kappa: float = 0.87, p0: float = 1.0, q0: float = 1e-4,
-                 r: float = 0.5, e_growth: float = 1e-3, e_prune: float = 1e-4, sigma_min: float = 1e-3,
-                 max_neurons: int | None = None, pruning: str = "corrected", backend: str = "auto",
-                 bias: bool = False, influence_exponent: float | None = None):
+    def __init__(
+        self,
+        n_inputs: int,
+        n_outputs: int,
+        *,
+        eps_max: float = 1.0,
+        eps_min: float = 0.1,
+        gamma: float = 0.999,
+        kappa: float = 0.87,
+        p0: float = 1.0,
+        q0: float = 1e-4,
+        r: float = 0.5,
+        e_growth: float = 1e-3,
+        e_prune: float = 1e-4,
+        sigma_min: float = 1e-3,
+        max_neurons: int | None = None,
+        pruning: str = "corrected",
+        backend: str = "auto",
+        bias: bool = False,
+        influence_exponent: float | None = None,
+    ):
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -135,8 +151,11 @@ class GapEkfRBF:
         if not isinstance(bias, bool):
             raise ValueError(f"bias must be True or False, got {bias!r}")
         if influence_exponent is not None and not (
-                isinstance(influence_exponent, (int, float)) and not isinstance(influence_exponent, bool)
-                and math.isfinite(influence_exponent) and influence_exponent > 0):
+            isinstance(influence_exponent, (int, float))
+            and not isinstance(influence_exponent, bool)
+            and math.isfinite(influence_exponent)
+            and influence_exponent > 0
+        ):
             raise ValueError(f"influence_exponent must be None or a finite number > 0, got {influence_exponent!r}")
         self.n_inputs = int(n_inputs)
         self.n_outputs = int(n_outputs)
@@ -151,9 +170,23 @@ class GapEkfRBF:
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
         self._identity = np.eye(self.n_outputs)
-        self._settings = np.array([self.eps_max, self._log_eps_decay, self.eps_min, self.kappa, self.r, self.q0,
-                                   self.e_growth, self.e_prune, self.sigma_min, self.influence_exponent,
-                                   math.inf if max_neurons is None else max_neurons, float(bias), 0.0])
+        self._settings = np.array(
+            [
+                self.eps_max,
+                self._log_eps_decay,
+                self.eps_min,
+                self.kappa,
+                self.r,
+                self.q0,
+                self.e_growth,
+                self.e_prune,
+                self.sigma_min,
+                self.influence_exponent,
+                math.inf if max_neurons is None else max_neurons,
+                float(bias),
+                0.0,
+            ]
+        )
         self.pruning = pruning
         self._posterior = np.empty(self.n_outputs)
         self._error = np.empty(self.n_outputs)
@@ -161,7 +194,7 @@ class GapEkfRBF:
 
     @property
     def pruning(self) -> str:
-        """"corrected" (prune if influence < e_prune) or "printed" (the paper's eq. 27)."""
+        """ "corrected" (prune if influence < e_prune) or "printed" (the paper's eq. 27)."""
         return self._pruning
 
     @pruning.setter
@@ -219,8 +252,17 @@ class GapEkfRBF:
         sample step works on, for a caller that runs it inside a compiled step of its own. Valid until an
         update that does not merely adjust a neuron: a growth may reallocate them, and a network's first
         sample through an output map replaces the bias's covariance."""
-        return (self._mu, self._sigma, self._a, self._p, self._bias, self._p_bias, self._settings, self._posterior,
-                self.last_squared_errors)
+        return (
+            self._mu,
+            self._sigma,
+            self._a,
+            self._p,
+            self._bias,
+            self._p_bias,
+            self._settings,
+            self._posterior,
+            self.last_squared_errors,
+        )
 
     def influences(self) -> np.ndarray:
         """``|a_j| (1.8 sigma_j)^Nx / sum_k (1.8 sigma_k)^Nx`` of every neuron (eq. 16, corrected)."""
@@ -285,8 +327,23 @@ class GapEkfRBF:
         posterior = self._posterior
         error = self._error if output_map is None else np.empty(h.shape[0])
         sq = self.last_squared_errors
-        code, r, d = self._step(self._mu, self._sigma, self._a, self._p, n, self._bias, self._p_bias, x, y, h,
-                                self._settings, self.n_samples, posterior, error, sq)
+        code, r, d = self._step(
+            self._mu,
+            self._sigma,
+            self._a,
+            self._p,
+            n,
+            self._bias,
+            self._p_bias,
+            x,
+            y,
+            h,
+            self._settings,
+            self.n_samples,
+            posterior,
+            error,
+            sq,
+        )
         return self.finish_step(code, r, d, x, y, h, output_map is None, error)
 
     def finish_step(self, code: int, r: int, d: float, x, y, h, identity: bool, error) -> np.ndarray:

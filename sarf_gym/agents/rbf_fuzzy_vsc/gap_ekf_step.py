@@ -34,8 +34,21 @@ from sarf_gym.physics.backends import compiled_kernel, numba_available, resolve_
 
 ADJUST, GROW, PRUNE = 0, 1, 2
 #: the entries of the ``settings`` array, in order (flags as 0.0 / 1.0; max_neurons inf for no cap)
-SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "q0", "e_growth", "e_prune", "sigma_min",
-            "influence_exponent", "max_neurons", "use_bias", "prune_printed")
+SETTINGS = (
+    "eps_max",
+    "log_decay",
+    "eps_min",
+    "kappa",
+    "r",
+    "q0",
+    "e_growth",
+    "e_prune",
+    "sigma_min",
+    "influence_exponent",
+    "max_neurons",
+    "use_bias",
+    "prune_printed",
+)
 
 
 def _measurement_jacobian(a_r, s_r, phi_r, diff_r, d2_r, h):
@@ -45,7 +58,7 @@ def _measurement_jacobian(a_r, s_r, phi_r, diff_r, d2_r, h):
     bt = np.zeros((ny, z))  # d yhat / d w
     bt[np.arange(ny), np.arange(ny)] = phi_r
     g = 2.0 * phi_r / (s_r * s_r)
-    bt[:, ny:ny + nx] = np.outer(a_r, g * diff_r)
+    bt[:, ny : ny + nx] = np.outer(a_r, g * diff_r)
     bt[:, z - 1] = a_r * (g * d2_r / s_r)
     return h @ bt
 
@@ -64,7 +77,7 @@ def _ekf_update(mu, sigma, a, p, bias, pb, h, r, bt, s_r, error, r_noise, q0, si
     gain = np.linalg.solve(innov, pbr.T).T  # P B (R I + B^T P B)^-1
     dw = gain @ error
     a[r] += dw[:ny]
-    mu[r] += dw[ny:ny + nx]
+    mu[r] += dw[ny : ny + nx]
     sigma[r] = max(s_r + dw[z - 1], sigma_min)
     p_new = pr - gain @ pbr.T + q0 * np.eye(z)
     p[r] = 0.5 * (p_new + p_new.T)
@@ -79,8 +92,21 @@ def _ekf_update(mu, sigma, a, p, bias, pb, h, r, bt, s_r, error, r_noise, q0, si
 
 
 def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, posterior, error, sq):
-    (eps_max, log_decay, eps_min, kappa, r_noise, q0, e_growth, e_prune, sigma_min, nexp, max_neurons, use_bias,
-     prune_printed) = settings
+    (
+        eps_max,
+        log_decay,
+        eps_min,
+        kappa,
+        r_noise,
+        q0,
+        e_growth,
+        e_prune,
+        sigma_min,
+        nexp,
+        max_neurons,
+        use_bias,
+        prune_printed,
+    ) = settings
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
     can_grow = n < max_neurons
     diff = x - mu[:n]

@@ -78,15 +78,29 @@ class GapLsRBF:
     ===================  ========  ===========================================================
     """
 
-    def __init__(self, n_inputs: int, n_outputs: int, *, eps_max: float = 0.5, eps_min: float = 0.1,
-                 gamma: float = 0.997, kappa: float = 3.5, p0: float = 100.0, r: float = 1e-4,
-                 e_growth: float = 1e-5, influence_exponent: float = 1, max_neurons: int | None = None,
-                 memory: int = 5000, backend: str = "auto"):
+    def __init__(
+        self,
+        n_inputs: int,
+        n_outputs: int,
+        *,
+        eps_max: float = 0.5,
+        eps_min: float = 0.1,
+        gamma: float = 0.997,
+        kappa: float = 3.5,
+        p0: float = 100.0,
+        r: float = 1e-4,
+        e_growth: float = 1e-5,
+        influence_exponent: float = 1,
+        max_neurons: int | None = None,
+        memory: int = 5000,
+        backend: str = "auto",
+    ):
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs), ("memory", memory)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        for name, value in dict(eps_max=eps_max, eps_min=eps_min, kappa=kappa, p0=p0, r=r,
-                                influence_exponent=influence_exponent).items():
+        for name, value in dict(
+            eps_max=eps_max, eps_min=eps_min, kappa=kappa, p0=p0, r=r, influence_exponent=influence_exponent
+        ).items():
             _check_number(name, value, 0, inclusive=False)
         _check_number("e_growth", e_growth, 0, inclusive=True)
         if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not (0 < gamma <= 1):
@@ -102,8 +116,18 @@ class GapLsRBF:
         self.max_neurons = max_neurons
         self.backend, self._step = select_backend(backend)
         self._log_eps_decay = math.log(self.gamma)
-        self._settings = np.array([self.eps_max, self._log_eps_decay, self.eps_min, self.kappa, self.r, self.e_growth,
-                                   self.influence_exponent, math.inf if max_neurons is None else max_neurons])
+        self._settings = np.array(
+            [
+                self.eps_max,
+                self._log_eps_decay,
+                self.eps_min,
+                self.kappa,
+                self.r,
+                self.e_growth,
+                self.influence_exponent,
+                math.inf if max_neurons is None else max_neurons,
+            ]
+        )
         self._posterior = np.empty(self.n_outputs)
         self._error = np.empty(self.n_outputs)
         self.reset()
@@ -148,7 +172,7 @@ class GapLsRBF:
     @property
     def weights(self) -> np.ndarray:
         """Amplitudes of the Gaussian units, shape ``(n_neurons, n_outputs)``."""
-        return self._w[1: self._n + 1].copy()
+        return self._w[1 : self._n + 1].copy()
 
     @property
     def bias(self) -> np.ndarray:
@@ -203,8 +227,10 @@ class GapLsRBF:
     def update(self, x, y, output_map=None) -> np.ndarray:
         """Learn one sample; return the a-posteriori output at ``x`` (the a-priori error is ``last_error``)."""
         if output_map is not None:
-            raise ValueError("GapLsRBF learns from direct samples only: output_map must be None, got a "
-                             f"{np.shape(output_map)} array (GapEkfRBF learns through a map)")
+            raise ValueError(
+                "GapLsRBF learns from direct samples only: output_map must be None, got a "
+                f"{np.shape(output_map)} array (GapEkfRBF learns through a map)"
+            )
         post = self.update_unchecked(check_sample(x, "x", self.n_inputs), check_sample(y, "y", self.n_outputs))
         self.last_error = self.last_error.copy()
         return post.copy()
@@ -216,9 +242,26 @@ class GapLsRBF:
         posterior, error = self._posterior, self._error
         slot = self._slot
         sq = self.last_squared_errors
-        code, d = self._step(self._mu, self._sigma, self._w, self._p, self._n, x, y, self._buf_x, self._buf_y,
-                             self._buf_phi, slot, self._kept == self.memory, self._stats, self._settings,
-                             self.n_samples, posterior, error, sq)
+        code, d = self._step(
+            self._mu,
+            self._sigma,
+            self._w,
+            self._p,
+            self._n,
+            x,
+            y,
+            self._buf_x,
+            self._buf_y,
+            self._buf_phi,
+            slot,
+            self._kept == self.memory,
+            self._stats,
+            self._settings,
+            self.n_samples,
+            posterior,
+            error,
+            sq,
+        )
         self._slot = (slot + 1) % self.memory
         self._kept = min(self._kept + 1, self.memory)
         self.last_error = error
@@ -254,7 +297,7 @@ class GapLsRBF:
             old, ny = self._stats, self.n_outputs
             stats = np.zeros((cap + 1, cap + 1 + ny))
             stats[: n + 1, : n + 1] = old[: n + 1, : n + 1]
-            stats[: n + 1, cap + 1:] = old[: n + 1, old.shape[0]:]
+            stats[: n + 1, cap + 1 :] = old[: n + 1, old.shape[0] :]
             self._stats = stats
         self._mu[n] = x
         self._sigma[n] = sigma

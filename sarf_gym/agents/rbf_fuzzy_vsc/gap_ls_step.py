@@ -38,8 +38,7 @@ ADJUST, GROW = 0, 1
 SETTINGS = ("eps_max", "log_decay", "eps_min", "kappa", "r", "e_growth", "influence_exponent", "max_neurons")
 
 
-def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
-               error, sq):
+def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior, error, sq):
     eps_max, log_decay, eps_min, kappa, r_noise, e_growth, nexp, max_neurons = settings
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
     can_grow = n < max_neurons
@@ -85,8 +84,7 @@ def step_numpy(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stat
 
 # Kept whole (about 80 lines): numba compiles it into one kernel; it transcribes step_numpy loop for loop
 # (tests/agents/rbf_fuzzy_vsc/test_learners.py holds them together).
-def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior,
-                error, sq):
+def _step_loops(mu, sigma, w, p, n, x, y, buf_x, buf_y, buf_phi, slot, full, stats, settings, n_samples, posterior, error, sq):
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
     r_noise, e_growth, nexp, max_neurons = settings[4], settings[5], settings[6], settings[7]
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)

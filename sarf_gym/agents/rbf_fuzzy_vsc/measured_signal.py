@@ -67,8 +67,12 @@ def torque_residual(tau, nominal, g_nom, map_m, map_c, map_f, map_g, prior_m, pr
     empty, G (in that order, the networks' own). ``nominal`` is the nominal model's entries at (q, v)
     (:meth:`~sarf_gym.agents.model_terms.ModelTerms.entries`, as an array)."""
     c_scale, m_scale = constants[4], constants[5]
-    nominal_torque = (matvec(map_m, nominal[0:4]) / m_scale + matvec(map_c, nominal[4:7]) / c_scale + nominal[7:10]
-                      + np.array((0.0, 0.0, g_nom)))
+    nominal_torque = (
+        matvec(map_m, nominal[0:4]) / m_scale
+        + matvec(map_c, nominal[4:7]) / c_scale
+        + nominal[7:10]
+        + np.array((0.0, 0.0, g_nom))
+    )
     learned = 0.0 + matvec(map_m, prior_m)  # the order of Python's sum(), which starts from 0
     learned = learned + matvec(map_c, prior_c)
     learned = learned + matvec(map_f, prior_f)
@@ -87,8 +91,13 @@ def left_after(residual, h, posterior, prior):
     return residual - matvec(h, posterior - prior)
 
 
-NUMPY = SimpleNamespace(backend="numpy", filtered_sample=filtered_sample, torque_residual=torque_residual,
-                        seen_through=seen_through, left_after=left_after)
+NUMPY = SimpleNamespace(
+    backend="numpy",
+    filtered_sample=filtered_sample,
+    torque_residual=torque_residual,
+    seen_through=seen_through,
+    left_after=left_after,
+)
 _numba = None
 
 
@@ -105,8 +114,13 @@ def _compiled() -> SimpleNamespace:
             body = types.FunctionType(function.__code__, names, function.__name__, function.__defaults__)
             return compiled_kernel(body, error_model="numpy")
 
-        _numba = SimpleNamespace(backend="numba", filtered_sample=jit(filtered_sample), torque_residual=jit(torque_residual),
-                                 seen_through=jit(seen_through), left_after=jit(left_after))
+        _numba = SimpleNamespace(
+            backend="numba",
+            filtered_sample=jit(filtered_sample),
+            torque_residual=jit(torque_residual),
+            seen_through=jit(seen_through),
+            left_after=jit(left_after),
+        )
     return _numba
 
 

@@ -44,9 +44,27 @@ def _layout(fields) -> dict:
 
 
 #: ``(start, stop)`` of each field of the ``sample`` buffer; ``result`` is (code, r, d) of each network's step
-SAMPLE = _layout((("v", 3), ("tau", 3), ("xq", 3), ("xv", 3), ("xc", 6), ("residual", 3), ("target", 3), ("result", 12),
-                  ("out_M", 4), ("out_C", 3), ("out_F", 3), ("out_G", 1), ("nominal", 11), ("prior_M", 4), ("prior_C", 3),
-                  ("prior_F", 3), ("prior_G", 1)))
+SAMPLE = _layout(
+    (
+        ("v", 3),
+        ("tau", 3),
+        ("xq", 3),
+        ("xv", 3),
+        ("xc", 6),
+        ("residual", 3),
+        ("target", 3),
+        ("result", 12),
+        ("out_M", 4),
+        ("out_C", 3),
+        ("out_F", 3),
+        ("out_G", 1),
+        ("nominal", 11),
+        ("prior_M", 4),
+        ("prior_C", 3),
+        ("prior_F", 3),
+        ("prior_G", 1),
+    )
+)
 SAMPLE_SIZE = max(stop for _, stop in SAMPLE.values())
 #: what :func:`learn` returns besides the index (in ``measured_signal.CHAIN``) of the network that changed structure
 DONE, NOT_FINITE = -1, -2
@@ -60,8 +78,9 @@ _PRIOR_F, _PRIOR_G = SAMPLE["prior_F"][0], SAMPLE["prior_G"][0]
 
 def model_array(terms) -> np.ndarray:
     """The constants of a :class:`~sarf_gym.agents.model_terms.ModelTerms` in :func:`nominal_entries`' order."""
-    return np.array((terms.a, terms.b, terms.c, terms.m3, terms.g3, terms.viscous, terms.coulomb, terms.wobble,
-                     terms.wobble_frequency))
+    return np.array(
+        (terms.a, terms.b, terms.c, terms.m3, terms.g3, terms.viscous, terms.coulomb, terms.wobble, terms.wobble_frequency)
+    )
 
 
 def nominal_entries(model, q, v, t, out) -> None:
@@ -94,11 +113,65 @@ _step, _predict, _entries = compiled_step(), compiled_predict(), _jit(nominal_en
 @_jit
 # Kept whole: one compiled call in place of twenty, its parts the compiled functions above. The networks'
 # arrays come one by one (numba's dispatch of a tuple of them costs more than of the arrays themselves).
-def learn(state, x, v_prev, tau_filtered, tau_prev, alpha, dt, constants, model, g_nom, map_f, map_g, counts, has_g,
-          mu_f, sigma_f, a_f, p_f, bias_f, pb_f, set_f, post_f, err_f, sq_f,
-          mu_c, sigma_c, a_c, p_c, bias_c, pb_c, set_c, post_c, err_c, sq_c,
-          mu_m, sigma_m, a_m, p_m, bias_m, pb_m, set_m, post_m, err_m, sq_m,
-          mu_g, sigma_g, a_g, p_g, bias_g, pb_g, set_g, post_g, err_g, sq_g, map_c, map_m, sample):
+def learn(
+    state,
+    x,
+    v_prev,
+    tau_filtered,
+    tau_prev,
+    alpha,
+    dt,
+    constants,
+    model,
+    g_nom,
+    map_f,
+    map_g,
+    counts,
+    has_g,
+    mu_f,
+    sigma_f,
+    a_f,
+    p_f,
+    bias_f,
+    pb_f,
+    set_f,
+    post_f,
+    err_f,
+    sq_f,
+    mu_c,
+    sigma_c,
+    a_c,
+    p_c,
+    bias_c,
+    pb_c,
+    set_c,
+    post_c,
+    err_c,
+    sq_c,
+    mu_m,
+    sigma_m,
+    a_m,
+    p_m,
+    bias_m,
+    pb_m,
+    set_m,
+    post_m,
+    err_m,
+    sq_m,
+    mu_g,
+    sigma_g,
+    a_g,
+    p_g,
+    bias_g,
+    pb_g,
+    set_g,
+    post_g,
+    err_g,
+    sq_g,
+    map_c,
+    map_m,
+    sample,
+):
     """One measured learning step, then the networks' outputs at the control's input ``x``: :data:`DONE`;
     or the index in :data:`~sarf_gym.agents.rbf_fuzzy_vsc.measured_signal.CHAIN` of the network whose step grew or
     pruned (the networks after it not stepped); or :data:`NOT_FINITE` (the torque residual). ``state`` is
@@ -108,55 +181,59 @@ def learn(state, x, v_prev, tau_filtered, tau_prev, alpha, dt, constants, model,
     v, tau, xq, xv, xc, mc, mm = _filtered_sample(q, qd, v_prev, tau_filtered, tau_prev, alpha, dt, constants)
     map_c[:, :] = mc
     map_m[:, :] = mm
-    sample[_V:_V + 3], sample[_TAU:_TAU + 3], sample[_XQ:_XQ + 3], sample[_XV:_XV + 3] = v, tau, xq, xv
-    sample[_XC:_XC + 6] = xc
+    sample[_V : _V + 3], sample[_TAU : _TAU + 3], sample[_XQ : _XQ + 3], sample[_XV : _XV + 3] = v, tau, xq, xv
+    sample[_XC : _XC + 6] = xc
     nominal = np.empty(11)
     _entries(model, q, v, 0.0, nominal)
     prior_m = _predict(mu_m, sigma_m, a_m, bias_m, counts[4], xq)
     prior_c = _predict(mu_c, sigma_c, a_c, bias_c, counts[2], xc)
     prior_f = _predict(mu_f, sigma_f, a_f, bias_f, counts[0], xv)
     prior_g = _predict(mu_g, sigma_g, a_g, bias_g, counts[6], xq) if has_g else np.zeros(0)
-    sample[_PRIOR_M:_PRIOR_M + 4], sample[_PRIOR_C:_PRIOR_C + 3], sample[_PRIOR_F:_PRIOR_F + 3] = prior_m, prior_c, prior_f
+    sample[_PRIOR_M : _PRIOR_M + 4], sample[_PRIOR_C : _PRIOR_C + 3], sample[_PRIOR_F : _PRIOR_F + 3] = prior_m, prior_c, prior_f
     if has_g:
-        sample[_PRIOR_G:_PRIOR_G + 1] = prior_g
+        sample[_PRIOR_G : _PRIOR_G + 1] = prior_g
     residual = _torque_residual(tau, nominal, g_nom, mm, mc, map_f, map_g, prior_m, prior_c, prior_f, prior_g, constants)
-    sample[_RESIDUAL:_RESIDUAL + 3] = residual
+    sample[_RESIDUAL : _RESIDUAL + 3] = residual
     if not np.all(np.isfinite(residual)):
         return NOT_FINITE
     for k in range(4 if has_g else 3):  # CHAIN's order: F, C, M, G
         if k == 0:
             h, prior, posterior = map_f, prior_f, post_f
             target = _seen_through(residual, h, prior)
-            code, r, d = _step(mu_f, sigma_f, a_f, p_f, counts[0], bias_f, pb_f, xv, target, h, set_f, counts[1],
-                               post_f, err_f, sq_f)
+            code, r, d = _step(
+                mu_f, sigma_f, a_f, p_f, counts[0], bias_f, pb_f, xv, target, h, set_f, counts[1], post_f, err_f, sq_f
+            )
         elif k == 1:
             h, prior, posterior = mc, prior_c, post_c
             target = _seen_through(residual, h, prior)
-            code, r, d = _step(mu_c, sigma_c, a_c, p_c, counts[2], bias_c, pb_c, xc, target, h, set_c, counts[3],
-                               post_c, err_c, sq_c)
+            code, r, d = _step(
+                mu_c, sigma_c, a_c, p_c, counts[2], bias_c, pb_c, xc, target, h, set_c, counts[3], post_c, err_c, sq_c
+            )
         elif k == 2:
             h, prior, posterior = mm, prior_m, post_m
             target = _seen_through(residual, h, prior)
-            code, r, d = _step(mu_m, sigma_m, a_m, p_m, counts[4], bias_m, pb_m, xq, target, h, set_m, counts[5],
-                               post_m, err_m, sq_m)
+            code, r, d = _step(
+                mu_m, sigma_m, a_m, p_m, counts[4], bias_m, pb_m, xq, target, h, set_m, counts[5], post_m, err_m, sq_m
+            )
         else:
             h, prior, posterior = map_g, prior_g, post_g
             target = _seen_through(residual, h, prior)
-            code, r, d = _step(mu_g, sigma_g, a_g, p_g, counts[6], bias_g, pb_g, xq, target, h, set_g, counts[7],
-                               post_g, err_g, sq_g)
+            code, r, d = _step(
+                mu_g, sigma_g, a_g, p_g, counts[6], bias_g, pb_g, xq, target, h, set_g, counts[7], post_g, err_g, sq_g
+            )
         sample[_RESULT + 3 * k], sample[_RESULT + 3 * k + 1], sample[_RESULT + 3 * k + 2] = code, r, d
         if code != ADJUST:  # Python grows or prunes, then goes on by parts
-            sample[_TARGET:_TARGET + 3] = target
+            sample[_TARGET : _TARGET + 3] = target
             return k
         residual = _left_after(residual, h, posterior, prior)
-        sample[_RESIDUAL:_RESIDUAL + 3] = residual
+        sample[_RESIDUAL : _RESIDUAL + 3] = residual
     xq_control, xv_control = x[0:3].copy(), x[3:6].copy()
-    sample[_OUT_M:_OUT_M + 4] = _predict(mu_m, sigma_m, a_m, bias_m, counts[4], xq_control)
-    sample[_OUT_C:_OUT_C + 3] = _predict(mu_c, sigma_c, a_c, bias_c, counts[2], x)
-    sample[_OUT_F:_OUT_F + 3] = _predict(mu_f, sigma_f, a_f, bias_f, counts[0], xv_control)
+    sample[_OUT_M : _OUT_M + 4] = _predict(mu_m, sigma_m, a_m, bias_m, counts[4], xq_control)
+    sample[_OUT_C : _OUT_C + 3] = _predict(mu_c, sigma_c, a_c, bias_c, counts[2], x)
+    sample[_OUT_F : _OUT_F + 3] = _predict(mu_f, sigma_f, a_f, bias_f, counts[0], xv_control)
     if has_g:
-        sample[_OUT_G:_OUT_G + 1] = _predict(mu_g, sigma_g, a_g, bias_g, counts[6], xq_control)
+        sample[_OUT_G : _OUT_G + 1] = _predict(mu_g, sigma_g, a_g, bias_g, counts[6], xq_control)
     nominal_control = np.empty(11)
     _entries(model, q, qd, 0.0, nominal_control)
-    sample[_NOMINAL:_NOMINAL + 11] = nominal_control
+    sample[_NOMINAL : _NOMINAL + 11] = nominal_control
     return DONE

@@ -33,5 +33,5 @@ class SampleWindow:
         """Copies of the kept inputs and targets, oldest first: shapes ``(len, n_inputs)``, ``(len, n_outputs)``."""
         if self.n_seen <= self.capacity:
             return self._x[: self.n_seen].copy(), self._y[: self.n_seen].copy()
-        order = np.r_[self._slot:self.capacity, 0:self._slot]
+        order = np.r_[self._slot : self.capacity, 0 : self._slot]
         return self._x[order], self._y[order]

@@ -64,7 +64,7 @@ def test_online_identification_of_a_nonlinear_dynamic_system():
     errors, outputs = [], []
     for k in range(5000):
         u = np.sin(2 * np.pi * k / 250) * 0.8 + 0.1 * rng.standard_normal()
-        y_next = y / (1 + y * y) + u ** 3
+        y_next = y / (1 + y * y) + u**3
         x = np.array([(y + 2) / 4, (u + 1.5) / 3])  # normalised to about [0, 1]
         net.update(x, [y_next])
         errors.append(float(net.last_error[0]) ** 2)
@@ -133,15 +133,18 @@ def test_the_compiled_prediction_equals_the_numpy_reference(n):
         np.testing.assert_allclose(nets[1].predict(x), nets[0].predict(x), rtol=1e-9, atol=1e-10)
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"n_inputs": 0}, "n_inputs"),
-    ({"r": 0.0}, "r must be"),
-    ({"gamma": 1.5}, "gamma"),
-    ({"eps_min": 2.0}, "eps_min"),
-    ({"pruning": "never"}, "pruning"),
-    ({"backend": "cuda"}, "backend"),
-    ({"max_neurons": 0}, "max_neurons"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"n_inputs": 0}, "n_inputs"),
+        ({"r": 0.0}, "r must be"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"eps_min": 2.0}, "eps_min"),
+        ({"pruning": "never"}, "pruning"),
+        ({"backend": "cuda"}, "backend"),
+        ({"max_neurons": 0}, "max_neurons"),
+    ],
+)
 def test_bad_hyperparameters_are_named(kwargs, match):
     args = {"n_inputs": 2, "n_outputs": 1, **kwargs}
     with pytest.raises(ValueError, match=match):
@@ -265,8 +268,9 @@ def ekf_step_by_hand(a, mu, sigma, p, x, y, r_noise, q0):
     return w, 0.5 * (p_new + p_new.T)
 
 
-@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    not numba_available(), reason="numba not installed"))])
+@pytest.mark.parametrize(
+    "backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not numba_available(), reason="numba not installed"))]
+)
 def test_one_adjust_step_is_the_ekf_update_written_out(backend):
     """The EKF arithmetic itself, not one transcription against the other: a half Kalman correction or a
     missing covariance shrink passes the convergence tests but not this."""
@@ -284,16 +288,18 @@ def test_one_adjust_step_is_the_ekf_update_written_out(backend):
     assert np.abs(w[:2] - y0).max() > 0.05  # the step is not a small one that a wrong gain would also pass
 
 
-@pytest.mark.parametrize("backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(
-    not numba_available(), reason="numba not installed"))])
+@pytest.mark.parametrize(
+    "backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not numba_available(), reason="numba not installed"))]
+)
 def test_the_growth_criterion_counts_the_new_neurons_volume_in_the_sum(backend):
     """Eq. (18): |e| V_new / (sum_k V_k + V_new) > e_growth. A sample at d = eps_max from one neuron of
     width kappa eps_max gives V_new = V_1 (exponent 1), so the share is |e| / 2 = 0.5 with |e| = 1 (without
     V_new in the sum it would be 1): the neuron is born for e_growth 0.4, not for 0.75."""
     grown = {}
     for e_growth in (0.4, 0.75):
-        net = GapEkfRBF(1, 1, eps_max=0.5, eps_min=0.1, gamma=0.999, kappa=0.8, e_growth=e_growth,
-                        influence_exponent=1, backend=backend)
+        net = GapEkfRBF(
+            1, 1, eps_max=0.5, eps_min=0.1, gamma=0.999, kappa=0.8, e_growth=e_growth, influence_exponent=1, backend=backend
+        )
         net.update([0.0], [0.0])
         net.update([0.5], [1.0])  # d = 0.5 = eps_max > eps_n, error 1
         grown[e_growth] = net.n_neurons

@@ -28,7 +28,7 @@ def make(name, n_inputs, n_outputs, **kwargs):
 def basis_of(net, x):
     """The learner's own basis at inputs x: its Gaussian units (and its bias unit, if it has one)."""
     d2 = ((x[:, None, :] - net.centres[None]) ** 2).sum(-1)
-    phi = np.exp(-d2 / net.widths ** 2)
+    phi = np.exp(-d2 / net.widths**2)
     has_bias = isinstance(net, GapLsRBF) or net.use_bias
     return np.hstack([np.ones((len(x), 1)), phi]) if has_bias else phi
 
@@ -50,8 +50,8 @@ def narendra_plant(n, seed):
     y, u = np.zeros(n + 2), rng.uniform(-1, 1, n + 2)
     for k in range(1, n + 1):
         y[k + 1] = y[k] * y[k - 1] * (y[k] + 2.5) / (1 + y[k] ** 2 + y[k - 1] ** 2) + u[k]
-    x = np.column_stack([y[1:n + 1], y[0:n], u[1:n + 1]])
-    return (x + np.array([2.5, 2.5, 1.0])) / np.array([5.0, 5.0, 2.0]), y[2:n + 2, None]
+    x = np.column_stack([y[1 : n + 1], y[0:n], u[1 : n + 1]])
+    return (x + np.array([2.5, 2.5, 1.0])) / np.array([5.0, 5.0, 2.0]), y[2 : n + 2, None]
 
 
 @pytest.mark.parametrize("name", LEARNERS)
@@ -136,15 +136,18 @@ def test_compiled_step_equals_the_numpy_reference(name):
 
 
 @pytest.mark.parametrize("name", LEARNERS)
-@pytest.mark.parametrize("kwargs,match", [
-    ({"n_inputs": 0}, "n_inputs must be an integer >= 1, got 0"),
-    ({"r": 0.0}, "r must be a finite number > 0, got 0.0"),
-    ({"gamma": 1.5}, "gamma must lie in"),
-    ({"eps_min": 2.0}, r"eps_min \(2.0\) must not exceed"),
-    ({"backend": "cuda"}, r"backend must be one of \['auto', 'numba', 'numpy'\], got 'cuda'"),
-    ({"max_neurons": 0}, "max_neurons must be None or an integer >= 1, got 0"),
-    ({"influence_exponent": -1.0}, "influence_exponent must be"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"n_inputs": 0}, "n_inputs must be an integer >= 1, got 0"),
+        ({"r": 0.0}, "r must be a finite number > 0, got 0.0"),
+        ({"gamma": 1.5}, "gamma must lie in"),
+        ({"eps_min": 2.0}, r"eps_min \(2.0\) must not exceed"),
+        ({"backend": "cuda"}, r"backend must be one of \['auto', 'numba', 'numpy'\], got 'cuda'"),
+        ({"max_neurons": 0}, "max_neurons must be None or an integer >= 1, got 0"),
+        ({"influence_exponent": -1.0}, "influence_exponent must be"),
+    ],
+)
 def test_bad_settings_are_errors_that_name_the_value(name, kwargs, match):
     args = {"n_inputs": 2, "n_outputs": 1, **kwargs}
     cls, _ = LEARNERS[name]
@@ -205,7 +208,7 @@ def test_joint_ls_refits_at_growth_on_the_bounded_buffer():
     f = net.basis(xs[-500:])
     nb = f.shape[1]
     np.testing.assert_allclose(net._stats[:nb, :nb], f.T @ f, rtol=0, atol=1e-9 * 500)
-    np.testing.assert_allclose(net._stats[:nb, net._stats.shape[0]:], f.T @ ys[-500:], rtol=0, atol=1e-9 * 500)
+    np.testing.assert_allclose(net._stats[:nb, net._stats.shape[0] :], f.T @ ys[-500:], rtol=0, atol=1e-9 * 500)
 
 
 def test_joint_ls_covariance_stays_symmetric_positive_definite():

@@ -21,8 +21,15 @@ def same_bits(a, b) -> bool:
 def random_sample(rng):
     scale = 10.0 ** rng.uniform(-6, 3)  # accelerations span decades: differenced, filtered noise
     vec = lambda n: rng.standard_normal(n) * scale * rng.integers(0, 2, n)  # noqa: E731  (some entries exactly 0)
-    return dict(q=rng.uniform(-1, 3, 3), qd=vec(3), v_prev=vec(3), tau_filtered=vec(3) * 20, tau_prev=vec(3) * 20,
-                alpha=float(rng.uniform(0.01, 1.0)), dt=1e-3)
+    return dict(
+        q=rng.uniform(-1, 3, 3),
+        qd=vec(3),
+        v_prev=vec(3),
+        tau_filtered=vec(3) * 20,
+        tau_prev=vec(3) * 20,
+        alpha=float(rng.uniform(0.01, 1.0)),
+        dt=1e-3,
+    )
 
 
 def test_the_filtered_sample_and_the_residual_are_the_references_bits():
@@ -44,8 +51,9 @@ def test_the_filtered_sample_and_the_residual_are_the_references_bits():
         for h, prior in ((map_m, priors[0]), (map_c, priors[1]), (_F_MAP, priors[2])):
             posterior = prior + rng.standard_normal(len(prior)) * 1e-3
             assert same_bits(compiled.seen_through(residual, h, prior), reference.seen_through(residual, h, prior))
-            assert same_bits(compiled.left_after(residual, h, posterior, prior),
-                             reference.left_after(residual, h, posterior, prior))
+            assert same_bits(
+                compiled.left_after(residual, h, posterior, prior), reference.left_after(residual, h, posterior, prior)
+            )
 
 
 def test_the_agent_takes_the_transcription_of_its_backend():
@@ -81,8 +89,10 @@ def episode(scenario, start, glue, **kwargs):
     return np.array(actions), estimates, {name: net.n_grown for name, net in agent.networks.items()}
 
 
-@pytest.mark.parametrize("scenario, start, kwargs", [("noisy", "reference", {}), ("paper-disturbed", "rest", {}),
-                                                     ("payload", "rest", {"learn_gravity": True, "bumpless": True})])
+@pytest.mark.parametrize(
+    "scenario, start, kwargs",
+    [("noisy", "reference", {}), ("paper-disturbed", "rest", {}), ("payload", "rest", {"learn_gravity": True, "bumpless": True})],
+)
 def test_the_measured_agent_acts_with_the_same_bits_on_either_transcription(scenario, start, kwargs):
     """Whole episodes, with the networks growing and pruning: the compiled signal changes no action."""
     compiled = episode(scenario, start, measured_signal.select("numba"), **kwargs)

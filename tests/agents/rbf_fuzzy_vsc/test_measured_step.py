@@ -70,10 +70,15 @@ def _same_trajectory(a, b) -> bool:
     return ta.keys() == tb.keys() and all(same_bits(ta[k], tb[k]) for k in ta)
 
 
-@pytest.mark.parametrize("scenario, start, kwargs", [
-    ("noisy", "reference", {}), ("paper-disturbed", "rest", {}),
-    ("payload", "rest", {"learn_gravity": True, "bumpless": True}),
-    ("heavy-payload", "reference", {"network": {"bias": True, "influence_exponent": 1, "eps_max": 0.3}})])
+@pytest.mark.parametrize(
+    "scenario, start, kwargs",
+    [
+        ("noisy", "reference", {}),
+        ("paper-disturbed", "rest", {}),
+        ("payload", "rest", {"learn_gravity": True, "bumpless": True}),
+        ("heavy-payload", "reference", {"network": {"bias": True, "influence_exponent": 1, "eps_max": 0.3}}),
+    ],
+)
 def test_whole_episodes_have_the_bits_of_the_step_by_parts(scenario, start, kwargs, monkeypatch):
     """Every action, state, reward and telemetry array, and every growth and pruning at the same sample, with
     the networks growing and pruning (the compiled call stops there and the step goes on by parts)."""
