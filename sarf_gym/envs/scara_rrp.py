@@ -258,6 +258,23 @@ def _three_finite(name: str, value) -> tuple[float, float, float]:
     return float(arr[0]), float(arr[1]), float(arr[2])
 
 
+def _tracking_cost_of(cfg: ScaraRRPConfig, nominal_plant: ScaraPlant):
+    """The tracking cost of ``cfg``'s weights, as a function of one step's errors and actions."""
+    w = cfg.reward_weights
+    return functools.partial(
+        tracking_cost,
+        w["position"],
+        w["velocity"],
+        w["torque"],
+        w["increment"],
+        w["variation"],
+        w["acceleration_variation"],
+        inertia_constants(nominal_plant, cfg.torque_limit),
+        cfg.reward_sigma if cfg.reward == "log" else 0.0,
+        cfg.reward_tolerance,
+    )
+
+
 @with_option_signature
 class ScaraRRPEnv(gym.Env):
     """Trajectory tracking with the paper's 3-DOF RRP SCARA arm (``ScaraRRP-v0``).
@@ -440,19 +457,7 @@ class ScaraRRPEnv(gym.Env):
         self._redraws = family or cfg.mass_randomisation != (0.0, 0.0)
         self._step_fn = self._stepper(self.plant)
         self._torque_limit = cfg.torque_limit
-        w = cfg.reward_weights
-        self._cost = functools.partial(
-            tracking_cost,
-            w["position"],
-            w["velocity"],
-            w["torque"],
-            w["increment"],
-            w["variation"],
-            w["acceleration_variation"],
-            inertia_constants(self.nominal_plant, cfg.torque_limit),
-            cfg.reward_sigma if cfg.reward == "log" else 0.0,
-            cfg.reward_tolerance,
-        )
+        self._cost = _tracking_cost_of(cfg, self.nominal_plant)
         self._reward_scale = cfg.reward_scale
         self._q_lim = cfg.position_limit
         self._v_lim = cfg.velocity_limit
@@ -467,6 +472,22 @@ class ScaraRRPEnv(gym.Env):
         self._features = cfg.tracking_features
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        low, high = self._observation_bounds(cfg)
+        self._integral = np.zeros(3) if cfg.observe_error_integral else None
+        self._observed_velocity = None  # the last observation's q' (observe_velocity_change)
+        self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+        check_reset_options({}, cfg, reference=self._reference_option)  # a default start that could leave the box
+        self._state: tuple[float, ...] | None = None
+        self._previous = (0.0, 0.0, 0.0)
+        self._k = 0
+        self._renderer = None
+        self._last_reference = (0.0, 0.0, 0.0)
+
+    def _observation_bounds(self, cfg: ScaraRRPConfig) -> tuple[np.ndarray, np.ndarray]:
+        """The observation's bounds: the state within the divergence limits, the reference within its own
+        bounds (padded), then the features'; the standard 15 entries' are kept for the features."""
         ref_low, ref_high, vel_amp, acc_amp = reference_bounds(self._reference_option)
         pad = 1e-6
         high = np.concatenate(
@@ -491,17 +512,7 @@ class ScaraRRPEnv(gym.Env):
                 cfg.scheduled_errors,
                 cfg.observe_velocity_change,
             )
-        self._integral = np.zeros(3) if cfg.observe_error_integral else None
-        self._observed_velocity = None  # the last observation's q' (observe_velocity_change)
-        self._decay = integral_decay(cfg.dt, cfg.error_integral_time)
-        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-
-        check_reset_options({}, cfg, reference=self._reference_option)  # a default start that could leave the box
-        self._state: tuple[float, ...] | None = None
-        self._previous = (0.0, 0.0, 0.0)
-        self._k = 0
-        self._renderer = None
-        self._last_reference = (0.0, 0.0, 0.0)
+        return low, high
 
     # --- state access ------------------------------------------------------------------------------
     @property
@@ -579,16 +590,8 @@ class ScaraRRPEnv(gym.Env):
         if self._state is None:
             raise gym.error.ResetNeeded("ScaraRRP-v0: call reset() before step()")
         a1, a2, a3, saturated = self._clipped_action(action)  # the actuator saturates: clip, then scale
-        lim = self._torque_limit
         k = self._k
-        if self._commands is None:
-            tau1, tau2, tau3 = a1 * lim[0], a2 * lim[1], a3 * lim[2]
-        else:  # the command of d steps ago arrives now (the slot's last write); this one waits in its place
-            slot = k % self._actuator_delay
-            u1, u2, u3, applied_saturated = self._commands[slot]
-            self._commands[slot] = (a1, a2, a3, saturated)
-            tau1, tau2, tau3 = u1 * lim[0], u2 * lim[1], u3 * lim[2]
-            saturated = applied_saturated
+        tau1, tau2, tau3, saturated = self._applied_torque(k, a1, a2, a3, saturated)
         previous = self._state
         try:
             new = self._step_fn(*previous, tau1, tau2, tau3, k * self.dt)
@@ -639,6 +642,15 @@ class ScaraRRPEnv(gym.Env):
         if self.render_mode == "human" and k % max(int(round(1.0 / (self.metadata["render_fps"] * self.dt))), 1) == 0:
             self.render()
         return obs, reward, terminated, truncated, info
+
+    def _applied_torque(self, k: int, a1: float, a2: float, a3: float, saturated: bool) -> tuple[float, float, float, bool]:
+        """The torque applied at step ``k`` and whether its command saturated: this step's clipped action, or
+        with an actuator delay the one of d steps ago (the slot's last write), this one waiting in its place."""
+        lim = self._torque_limit
+        if self._commands is not None:
+            slot = k % self._actuator_delay
+            (a1, a2, a3, saturated), self._commands[slot] = self._commands[slot], (a1, a2, a3, saturated)
+        return a1 * lim[0], a2 * lim[1], a3 * lim[2], saturated
 
     def _clipped_action(self, action) -> tuple[float, float, float, bool]:
         """The action clipped by :func:`~sarf_gym.physics.integrator.saturate` and whether a joint is at its limit, or a

@@ -87,18 +87,8 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def parse_args(argv, root: Path, prog: str, full_set: bool = False):
-    """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
-    the value and what is allowed, without a traceback. With ``full_set`` (the checkout's main job, whose
-    ``results/`` the docs are built from), a partial selection must name its own ``--out``."""
-    pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--models", default=str(root / "agents" / "models"))
-    models = pre.parse_known_args(argv)[0].models
-    try:
-        rl_agents = saved_rl_agents(models)
-    except (ValueError, OSError) as exc:  # a corrupt metadata.json under --models
-        argparse.ArgumentParser(prog=prog).error(f"--models {models}: {exc}")
-    known_agents = agent_registry.names() + list(rl_agents)
+def _build_parser(root: Path, prog: str, rl_agents: dict, known_agents: list[str]) -> argparse.ArgumentParser:
+    """The benchmark's options, their defaults the full run: every classical agent and every saved RL label."""
     parser = argparse.ArgumentParser(prog=prog, description="Run every agent on every scenario; write results/.")
     parser.add_argument(
         "--agents",
@@ -136,7 +126,12 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
         f"{CONVERT_COMMAND} DIR)",
     )
     add_execution_args(parser)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _check_args(parser: argparse.ArgumentParser, args, root: Path, rl_agents: dict, known_agents: list[str], full_set: bool):
+    """Each parsed value checked (a usage error naming it); sets ``args.partial``, ``args.into_results`` and
+    ``args.rl_agents`` (the selected labels' agent directories, each checked against its manifest)."""
     if args.models != parser.get_default("models") and not Path(args.models).is_dir():
         parser.error(f"--models {args.models!r} is not a directory (it holds the trained agents)")
     for name in args.agents:
@@ -167,6 +162,23 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
                 check_agent(path, args.trust_pickle)
             except (ValueError, OSError) as exc:
                 parser.error(str(exc))
+
+
+def parse_args(argv, root: Path, prog: str, full_set: bool = False):
+    """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
+    the value and what is allowed, without a traceback. With ``full_set`` (the checkout's main job, whose
+    ``results/`` the docs are built from), a partial selection must name its own ``--out``."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--models", default=str(root / "agents" / "models"))
+    models = pre.parse_known_args(argv)[0].models
+    try:
+        rl_agents = saved_rl_agents(models)
+    except (ValueError, OSError) as exc:  # a corrupt metadata.json under --models
+        argparse.ArgumentParser(prog=prog).error(f"--models {models}: {exc}")
+    known_agents = agent_registry.names() + list(rl_agents)
+    parser = _build_parser(root, prog, rl_agents, known_agents)
+    args = parser.parse_args(argv)
+    _check_args(parser, args, root, rl_agents, known_agents, full_set)
     return args
 
 

@@ -170,7 +170,16 @@ class GapEkfRBF:
         self.z = self.n_outputs + self.n_inputs + 1
         self._log_eps_decay = math.log(self.gamma)
         self._identity = np.eye(self.n_outputs)
-        self._settings = np.array(
+        self._settings = self._packed_settings()
+        self.pruning = pruning
+        self._posterior = np.empty(self.n_outputs)
+        self._error = np.empty(self.n_outputs)
+        self.reset()
+
+    def _packed_settings(self) -> np.ndarray:
+        """The settings in the order the compiled steps read them; the last entry, the pruning rule, is set by
+        :attr:`pruning`."""
+        return np.array(
             [
                 self.eps_max,
                 self._log_eps_decay,
@@ -182,15 +191,11 @@ class GapEkfRBF:
                 self.e_prune,
                 self.sigma_min,
                 self.influence_exponent,
-                math.inf if max_neurons is None else max_neurons,
-                float(bias),
+                math.inf if self.max_neurons is None else self.max_neurons,
+                float(self.use_bias),
                 0.0,
             ]
         )
-        self.pruning = pruning
-        self._posterior = np.empty(self.n_outputs)
-        self._error = np.empty(self.n_outputs)
-        self.reset()
 
     @property
     def pruning(self) -> str:
