@@ -352,6 +352,23 @@ def _final_score(path: Path, scenario: str) -> float:
     return worst if math.isfinite(worst) else float("inf")
 
 
+def _report_final(tune, saved: Path, config: dict, label: str) -> None:
+    """Report the trained agent at ``saved`` with its score, as the trial's final checkpoint."""
+    meta = json.loads((saved / "metadata.json").read_text())
+    result = {
+        "objective": _final_score(saved, config["scenario"]),
+        "timesteps": meta["timesteps"],
+        "final": True,
+        "label": label,
+        "wall_time_s": meta["wall_time_s"],
+        "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
+    }
+    with tempfile.TemporaryDirectory() as final:
+        shutil.copytree(saved, Path(final) / FINAL)
+        (Path(final) / "result.json").write_text(json.dumps(result) + "\n")
+        tune.report(result, checkpoint=tune.Checkpoint.from_directory(final))
+
+
 def run_trial(config: dict) -> None:
     """A Ray Tune trial: train one agent with :func:`sarf_gym.rl.training.train`, checkpointing on the way,
     and report the saved agent as the last checkpoint. Restarted from a checkpoint, it continues the
@@ -406,19 +423,7 @@ def run_trial(config: dict) -> None:
                 resume_from=resume,
                 extra_metadata=extra,
             )
-            meta = json.loads((saved / "metadata.json").read_text())
-            result = {
-                "objective": _final_score(saved, config["scenario"]),
-                "timesteps": meta["timesteps"],
-                "final": True,
-                "label": label,
-                "wall_time_s": meta["wall_time_s"],
-                "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
-            }
-            with tempfile.TemporaryDirectory() as final:
-                shutil.copytree(saved, Path(final) / FINAL)
-                (Path(final) / "result.json").write_text(json.dumps(result) + "\n")
-                tune.report(result, checkpoint=tune.Checkpoint.from_directory(final))
+            _report_final(tune, saved, config, label)
 
 
 def _code_root() -> Path:
@@ -787,6 +792,42 @@ def _install(src: Path, dest: Path) -> None:
     os.replace(staging, dest)
 
 
+def _install_trials(results, configs: list[dict], out: Path) -> tuple[list[dict], list[str]]:
+    """Each finished trial's agent installed under ``out`` (its label, scenario and seed); returns the
+    summary's entry of every trial and the errors of those that failed."""
+    trials, errors = [], []
+    for result, config in zip(results, configs):
+        entry = {
+            "algo": config["algo"],
+            "scenario": config["scenario"],
+            "seed": config["seed"],
+            "options": config["options"],
+            "search": config.get("search"),
+            "path": str(result.path),
+        }
+        if result.error is not None or not (result.metrics or {}).get("final"):
+            errors.append(f"{result.path}: {result.error}")
+            trials.append({**entry, "status": "error", "error": str(result.error)})
+            continue
+        with result.checkpoint.as_directory() as ckpt:
+            meta = json.loads((Path(ckpt) / FINAL / "metadata.json").read_text())
+            dest = out / meta["label"] / meta["scenario"] / f"seed{meta['seed']}"
+            _install(Path(ckpt) / FINAL, dest)
+        trials.append(
+            {
+                **entry,
+                "status": "done",
+                "label": meta["label"],
+                "model": str(dest),
+                "objective": result.metrics["objective"],
+                "timesteps": meta["timesteps"],
+                "wall_time_s": meta["wall_time_s"],
+                "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
+            }
+        )
+    return trials, errors
+
+
 def run_sweep(
     spec: SweepSpec,
     *,
@@ -830,36 +871,7 @@ def run_sweep(
             ray.shutdown()
     configs = [_trial_config(result.config or {}) for result in results]
     _check_results(spec, configs, storage / name)
-    trials, errors = [], []
-    for result, config in zip(results, configs):
-        entry = {
-            "algo": config["algo"],
-            "scenario": config["scenario"],
-            "seed": config["seed"],
-            "options": config["options"],
-            "search": config.get("search"),
-            "path": str(result.path),
-        }
-        if result.error is not None or not (result.metrics or {}).get("final"):
-            errors.append(f"{result.path}: {result.error}")
-            trials.append({**entry, "status": "error", "error": str(result.error)})
-            continue
-        with result.checkpoint.as_directory() as ckpt:
-            meta = json.loads((Path(ckpt) / FINAL / "metadata.json").read_text())
-            dest = out / meta["label"] / meta["scenario"] / f"seed{meta['seed']}"
-            _install(Path(ckpt) / FINAL, dest)
-        trials.append(
-            {
-                **entry,
-                "status": "done",
-                "label": meta["label"],
-                "model": str(dest),
-                "objective": result.metrics["objective"],
-                "timesteps": meta["timesteps"],
-                "wall_time_s": meta["wall_time_s"],
-                "resumed_from_timesteps": meta.get("resumed_from_timesteps", 0),
-            }
-        )
+    trials, errors = _install_trials(results, configs, out)
     summary = {
         "name": name,
         "kind": spec.kind,
@@ -884,9 +896,8 @@ def run_sweep(
     return summary
 
 
-def build_parser(prog: str) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description="Training sweeps (grid, or an Optuna search) as Ray Tune trials.")
-    sub = parser.add_subparsers(dest="kind", required=True)
+def _add_grid(sub) -> argparse.ArgumentParser:
+    """The ``grid`` subcommand: algorithm x seed x scenario x label."""
     grid = sub.add_parser("grid", help="algorithm x seed x scenario x label")
     grid.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
     grid.add_argument(
@@ -905,6 +916,11 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         help="saved agents' names, {algo} for the algorithm, with options "
         f"({', '.join(VARIANT_OPTIONS)}), e.g. '{{algo}}-long:timesteps=1000000'",
     )
+    return grid
+
+
+def _add_search(sub) -> argparse.ArgumentParser:
+    """The ``search`` subcommand: an Optuna search over one algorithm's hyperparameters."""
     search = sub.add_parser("search", help="an Optuna search (TPE) over the algorithm's hyperparameters")
     search.add_argument("--algo", required=True, choices=ALGOS)
     search.add_argument("--trials", type=int_argument(1), default=16, help="trials drawn, >= 1 (default 16)")
@@ -928,6 +944,11 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         action="store_true",
         help="the first trial trains the YAML's own values of the searched hyperparameters",
     )
+    return search
+
+
+def _add_record(sub) -> argparse.ArgumentParser:
+    """The ``record-tuning`` subcommand: a search's budget into the trained agents' metadata."""
     record = sub.add_parser("record-tuning", help="write a search's budget into trained agents' metadata (tuning)")
     record.add_argument("summary", help="the search's summary, e.g. agents/models/sweeps/NAME.json")
     record.add_argument("labels", nargs="+", help="label directories, e.g. agents/models/td3-tracking")
@@ -937,49 +958,58 @@ def build_parser(prog: str) -> argparse.ArgumentParser:
         metavar="YAML",
         help="the search's YAML, of which the labels' YAML is a variant (e.g. ppo-tracking for ppo-tracking-integral)",
     )
+    return record
+
+
+def _add_training_options(p: argparse.ArgumentParser) -> None:
+    """The options a grid and a search share: the budget, the overrides, the cluster, the storage, the retries."""
+    p.add_argument("--timesteps", type=int_argument(1), default=None, help="agent steps per trial, >= 1 (default: the YAML's)")
+    p.add_argument(
+        "--hyperparams",
+        nargs="+",
+        default=[],
+        metavar="KEY:VALUE",
+        help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)",
+    )
+    p.add_argument(
+        "--address",
+        default=LOCAL,
+        type=address_argument,
+        help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray instance on 127.0.0.1)",
+    )
+    p.add_argument("--cpus", type=int_argument(1), default=None, help="CPUs of the local Ray instance, >= 1 (default: all)")
+    p.add_argument("--max-concurrent", type=int_argument(1), default=None, help="trials at once, >= 1 (default: one per CPU)")
+    p.add_argument("--storage", default=None, help="sweep state directory (default: agents/logs/sweeps)")
+    p.add_argument("--name", default=None, help="sweep name (default: a hash of the trials' definition)")
+    p.add_argument("--out", default=None, help="models directory (default: agents/models)")
+    p.add_argument(
+        "--checkpoint-freq",
+        type=int_argument(0),
+        default=10_000,
+        help="agent steps between trial checkpoints, >= 0; 0: none, a retried trial starts over (default 10000)",
+    )
+    p.add_argument(
+        "--max-failures",
+        type=int_argument(-1),
+        default=2,
+        help="retries of a trial whose worker died (Ray Tune's FailureConfig): 0 none, -1 without end, N at most N (default 2)",
+    )
+    p.add_argument(
+        "--eval-freq",
+        type=int_argument(1),
+        default=5000,
+        help="agent steps between evaluations, >= 1 (as sarf-train; default 5000)",
+    )
+
+
+def build_parser(prog: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description="Training sweeps (grid, or an Optuna search) as Ray Tune trials.")
+    sub = parser.add_subparsers(dest="kind", required=True)
+    grid, search, record = _add_grid(sub), _add_search(sub), _add_record(sub)
     for p in (grid, search, record):
         p.set_defaults(subparser=p)  # the subcommand's own usage line in main's errors
     for p in (grid, search):
-        p.add_argument(
-            "--timesteps", type=int_argument(1), default=None, help="agent steps per trial, >= 1 (default: the YAML's)"
-        )
-        p.add_argument(
-            "--hyperparams",
-            nargs="+",
-            default=[],
-            metavar="KEY:VALUE",
-            help="overrides of the YAML for every trial (rl-baselines3-zoo's syntax)",
-        )
-        p.add_argument(
-            "--address",
-            default=LOCAL,
-            type=address_argument,
-            help="Ray cluster: 'auto', 'ray://host:port', 'host:port', or 'local' (default: a local Ray instance on 127.0.0.1)",
-        )
-        p.add_argument("--cpus", type=int_argument(1), default=None, help="CPUs of the local Ray instance, >= 1 (default: all)")
-        p.add_argument("--max-concurrent", type=int_argument(1), default=None, help="trials at once, >= 1 (default: one per CPU)")
-        p.add_argument("--storage", default=None, help="sweep state directory (default: agents/logs/sweeps)")
-        p.add_argument("--name", default=None, help="sweep name (default: a hash of the trials' definition)")
-        p.add_argument("--out", default=None, help="models directory (default: agents/models)")
-        p.add_argument(
-            "--checkpoint-freq",
-            type=int_argument(0),
-            default=10_000,
-            help="agent steps between trial checkpoints, >= 0; 0: none, a retried trial starts over (default 10000)",
-        )
-        p.add_argument(
-            "--max-failures",
-            type=int_argument(-1),
-            default=2,
-            help="retries of a trial whose worker died (Ray Tune's FailureConfig): 0 none, -1 without "
-            "end, N at most N (default 2)",
-        )
-        p.add_argument(
-            "--eval-freq",
-            type=int_argument(1),
-            default=5000,
-            help="agent steps between evaluations, >= 1 (as sarf-train; default 5000)",
-        )
+        _add_training_options(p)
     return parser
 
 

@@ -766,8 +766,20 @@ def train(
         reset_num_timesteps=not resumed_at,
     )
     wall = time.perf_counter() - started
+    run = {"wall": wall, "commit": commit, "resumed_at": resumed_at, "resumed": resume_from is not None}
+    meta = _training_metadata(algo, seed, s, batched, hyperparams, callback, venv, run, started_from, extra_metadata)
     n_timesteps = s.n_timesteps
-    meta = {
+    save_agent(out, model, venv, s.normalize is not None, meta)
+    write_learning_curve(out / "learning_curve.csv", callback.curve)
+    print(f"saved {s.label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
+    return out
+
+
+def _training_metadata(algo, seed, s: "_Setup", batched, hyperparams, callback, venv, run: dict, started_from, extra) -> dict:
+    """What ``metadata.json`` records of a finished training: the agent's definition, its budget, wall
+    time and machine, the commit, the hyperparameters and where the training started from."""
+    wall, resumed_at, n_timesteps = run["wall"], run["resumed_at"], s.n_timesteps
+    return {
         "algo": algo,
         "label": s.label,
         "seed": seed,
@@ -786,7 +798,7 @@ def train(
         "fps": round(n_timesteps / wall, 1),
         "machine": provenance.machine(),
         "torch_threads": torch.get_num_threads(),
-        "git_commit": commit,
+        "git_commit": run["commit"],
         "hyperparameters": s.hp,
         "hyperparameters_file": Path(hyperparams).name
         if str(hyperparams).endswith((".yml", ".yaml"))
@@ -794,19 +806,11 @@ def train(
         "env_kwargs": s.env_kwargs,
         "best_eval_worst_rms_error_after_1s": -float(callback.best_mean_reward),
         "learning_curve": "learning_curve.csv",
-        **(
-            {"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)}
-            if resume_from is not None
-            else {}
-        ),
+        **({"resumed_from_timesteps": resumed_at, "fps": round((n_timesteps - resumed_at) / wall, 1)} if run["resumed"] else {}),
         **({"trained_agent": started_from} if started_from else {}),
         **_base_restarts(venv),
-        **(extra_metadata or {}),
+        **(extra or {}),
     }
-    save_agent(out, model, venv, s.normalize is not None, meta)
-    write_learning_curve(out / "learning_curve.csv", callback.curve)
-    print(f"saved {s.label} seed {seed} to {out} ({n_timesteps} steps in {wall:.0f} s, {n_timesteps / wall:.0f} FPS)")
-    return out
 
 
 def _base_restarts(venv) -> dict:
