@@ -21,6 +21,10 @@ WIDE = "agents/models/ppo-tracking-wide/randomised/seed0"
 #: script -> (arguments of the small run, a line fragment its output must hold: the finding it measures)
 SMOKE = {
     "rl/curve.py": ([PPO], "450000"),
+    "classical/heldout_holds.py": (
+        ["smc-integral", "--references", "0", "--starts", "rest"],
+        "| 0 | rest | 1.22e-05 |",
+    ),
     "rl/reach_from_rest.py": ([PPO], "rest max|e| per 0.5 s window"),
     "rl/policy_diagnosis.py": (["agents/models/sac-tracking/randomised/seed0"], "loop gain"),
     "wide/where_reversals.py": ([WIDE], "joint 2 rev/s"),
