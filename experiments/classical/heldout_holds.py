@@ -4,11 +4,11 @@ reversals per second (``episode_metrics``) and the largest torque step of one co
 
     python experiments/classical/heldout_holds.py AGENT [--kwargs JSON] [--references R ...] [--starts S ...]
 
-A reference is a scenario name (``paper-disturbed``, ``multi-sine``: its own reference), ``two-sine`` (two
-sines per joint, ``SineReference((1, 1, 1), (((0.7, 1.1, 0.3), (0.2, 2.3, 1.0)),) * 3)``) or an index ``i``
-of ``heldout_references(0)`` (run on paper-disturbed). ``--kwargs`` are the agent's options, as JSON: for
-instance ``'{"reach_time": 0}'`` gives ``smc-integral`` without its reaching transient (``docs/tried.md``,
-"The classical references on held-out references").
+A reference is a scenario name (``paper-disturbed``, ``multi-sine``, ``payload``, ...: the scenario with its
+own reference), ``two-sine`` (two sines per joint, ``SineReference((1, 1, 1), (((0.7, 1.1, 0.3), (0.2, 2.3,
+1.0)),) * 3)``) or an index ``i`` of ``heldout_references(0)`` (both on paper-disturbed). ``--kwargs`` are
+the agent's options, as JSON: for instance ``'{"reach_time": 0}'`` gives ``smc-integral`` without its
+reaching transient (``docs/tried.md``, "The classical agents on held-out references").
 """
 
 import argparse
@@ -20,6 +20,7 @@ from sarf_gym import agents
 from sarf_gym.evaluation import episode_metrics, make_eval_env, rollout
 from sarf_gym.tasks.heldout import HELDOUT_COUNT, heldout_references
 from sarf_gym.tasks.references import SineReference
+from sarf_gym.tasks.scenarios import SCENARIOS
 
 TWO_SINE = SineReference((1.0, 1.0, 1.0), (((0.7, 1.1, 0.3), (0.2, 2.3, 1.0)),) * 3)
 DEFAULT_REFERENCES = ["paper-disturbed", "multi-sine", "two-sine", *map(str, range(HELDOUT_COUNT))]
@@ -27,7 +28,7 @@ DEFAULT_REFERENCES = ["paper-disturbed", "multi-sine", "two-sine", *map(str, ran
 
 def evaluate(agent: str, kwargs: dict, reference: str, start: str) -> dict:
     """The figures of one episode (seed 0), or ``{"error": message}`` if the agent's torque went non-finite."""
-    if reference in ("paper-disturbed", "multi-sine"):
+    if reference in SCENARIOS:
         env = make_eval_env(reference, 0, start)
     else:
         ref = TWO_SINE if reference == "two-sine" else heldout_references(0)[int(reference)]

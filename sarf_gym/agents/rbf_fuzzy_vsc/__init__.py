@@ -16,6 +16,7 @@
 from sarf_gym.agents.rbf_fuzzy_vsc.controller import (
     LEARNERS,
     LS_NETWORK_DEFAULTS,
+    MEASURED_NETWORK,
     NETWORK_DEFAULTS,
     PAPER_NETWORK,
     RbfFuzzyVscAgent,
@@ -30,6 +31,7 @@ __all__ = [
     "GapLsRBF",
     "NETWORK_DEFAULTS",
     "PAPER_NETWORK",
+    "MEASURED_NETWORK",
     "LS_NETWORK_DEFAULTS",
     "LEARNERS",
 ]

@@ -39,11 +39,13 @@ paper does.
   about 3e-4 against 3e-2 without the departures, C about 1e-2).
   :data:`PAPER_NETWORK` holds the settings without these departures (``network=PAPER_NETWORK``).
 
-  With ``training="measured"`` the defaults are the paper's: :data:`PAPER_NETWORK`, the nominal G and no
-  blend. The measured loop is marginal under measurement noise (about 700 torque reversals a second, F
-  grows 70-80 neurons in 1.5 s); on ``noisy`` from the reference start each of the three changes tipped it
+  With ``training="measured"`` the defaults are the paper's, :data:`PAPER_NETWORK`, with one departure
+  (:data:`MEASURED_NETWORK`: the EKF adjusts amplitudes only, below), the nominal G and no blend. The
+  measured loop is marginal under measurement noise (about 700 torque reversals a second, F grows 70-80
+  neurons in 1.5 s); on ``noisy`` from the reference start each of the three changes tipped it
   into divergence on some seed (RMS 3.9 with the departures; 0.83 on one of three seeds with the blend
-  alone, 0.55 with the learned G alone), while without them all three seeds track within 7e-4. Its torque
+  alone, 0.55 with the learned G alone), while without them all three seeds track within 7e-4 (these
+  figures with the neurons' shape adjusted, before :data:`MEASURED_NETWORK`). Its torque
   steps by 0.2 N m at most on paper-disturbed without the blend. A constant gravity error can still be
   absorbed by its f_F (joint 3's entry is a function of q' that may hold an offset).
 
@@ -72,6 +74,34 @@ Training signals (``training=``):
   reference: :mod:`sarf_gym.agents.rbf_fuzzy_vsc.measured_signal`; on the numba backend the whole step, the networks'
   steps included, runs as one compiled call with the same bits: :mod:`sarf_gym.agents.rbf_fuzzy_vsc.measured_step`.)
 
+  **Amplitudes only** (``adapt_shape=False`` in :data:`MEASURED_NETWORK`). With privileged training the
+  EKF adjusts the nearest neuron's amplitude, centre and width, as the paper does. Through the torque
+  residual that diverged the loop on smooth references the arm can follow: the residual holds Gamma_d =
+  5 sin 2t and the filters' mismatch, which are functions of time and not of the networks' inputs, so
+  where q' hardly moves (the reference's acceleration near 0) the EKF followed them by moving the one
+  neuron's centre and shrinking its width (F's width 0.87 -> 0.003 between 0.9 and 1.4 s on the two-sine
+  reference), until the neuron no longer covered the input (phi = 1e-23): its 5 N m output and its
+  gradient were gone, and what it had carried fell on M through an acceleration near 0, where M's
+  amplitudes ran from 0.008 to 12 in 150 ms. Neurons of M drifted off the input alike, each growth that
+  followed taking the whole residual through the weak map (M33 flipping between -2.9 and 10.3 kg m^2 from
+  one step to the next on held-out reference 16). With centres and widths fixed where growth put them
+  the network is linear in what the EKF adjusts, the regressor ``H phi(x)`` is known, and the step is
+  the Kalman filter of a linear model (the linearly parameterised RBF law of adaptive control, Sanner &
+  Slotine 1992), which cannot hide an error by moving its basis. A floor on the widths (``sigma_min``
+  = ``kappa eps_min``) held the reference start but not the centres' drift from rest. With the widths
+  fixed, the overlap ``kappa`` is the controller's 2.5 (:data:`NETWORK_DEFAULTS`): with the paper's 0.87
+  the fixed basis left paper-disturbed at twice its error from the reference start, and 0.5 diverged.
+
+  **Learning near the surface** (``learn_band``, by default ``s_scale``: the edge of the fuzzy gain's
+  universe, where K reaches k_max). The networks learn only while every ``|s_i|`` is within it; further
+  out, in the reaching phase from rest, only the filters run and the control uses the networks as they
+  are. The networks learn along the arm's own motion, q' and q''_f, but act through q'_r = q'_d - lam e
+  and q''_r: far from the surface these differ from q' by ``|s|``, up to 60 rad/s where the arm moves at
+  1, so an error of C learned along q' acts many times over through q'_r; on held-out references the
+  paper's law does not reach from rest (12 and 15: 1.4-2.5 rad of error throughout with the nominal
+  model), the residual of that phase grew the networks, and the error grew to 3-4.9 rad by 5 s (with
+  the amplitudes alone; 1.9-2.9 with the shape adjusted).
+
 Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
 structural changes** (``bumpless=True``, the default with privileged training; not in the paper): when a
 network grows, prunes or hands the update over to another nearest neuron, its output at the current
@@ -91,6 +121,7 @@ import inspect
 
 import numpy as np
 
+from sarf_gym._utils.validation import three_positive
 from sarf_gym.agents.classical import DEFAULT_DS_SCALE, DEFAULT_K_MAX, DEFAULT_LAMBDA, DEFAULT_S_SCALE
 from sarf_gym.agents.fuzzy import FuzzyGain
 from sarf_gym.agents.model_terms import ModelTerms
@@ -103,7 +134,7 @@ from sarf_gym.agents.sliding import SlidingModeAgent
 from sarf_gym.envs.scara_rrp import PrivilegedTerms
 from sarf_gym.physics.plant import ScaraPlant
 
-__all__ = ["RbfFuzzyVscAgent", "NETWORK_DEFAULTS", "PAPER_NETWORK", "LS_NETWORK_DEFAULTS", "LEARNERS"]
+__all__ = ["RbfFuzzyVscAgent", "NETWORK_DEFAULTS", "PAPER_NETWORK", "MEASURED_NETWORK", "LS_NETWORK_DEFAULTS", "LEARNERS"]
 
 Q_OFFSET, Q_RANGE = 0.5, 3.0
 QD_OFFSET, QD_RANGE = 6.0, 12.0
@@ -149,6 +180,10 @@ NETWORK_DEFAULTS = {
     "eps_min": 0.2,
     "kappa": 2.5,
 }
+#: GAP-EKF settings of the measured loop: PAPER_NETWORK with the amplitudes alone adjusted and the controller's overlap
+#: kappa (module docs, "Amplitudes only"): adjusting centres and widths through the torque residual diverged the loop on
+#: smooth references.
+MEASURED_NETWORK = {**PAPER_NETWORK, "adapt_shape": False, "kappa": NETWORK_DEFAULTS["kappa"]}
 #: GapLsRBF settings of the controller (inputs and outputs normalised), chosen by measurement.
 LS_NETWORK_DEFAULTS = dict(
     eps_max=0.5, eps_min=0.1, gamma=0.997, kappa=4.0, p0=100.0, r=1e-4, e_growth=1e-5, influence_exponent=1, memory=5000
@@ -195,6 +230,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
     bumpless       None            blend each structural change of the networks into the torque;
                                    None: True with privileged training, False with measured
     blend_steps    20              time constant of that blend, control steps
+    learn_band     None            measured mode: the networks learn only while every ``|s_i|`` is within
+                                   it, rad/s (m/s); None: ``s_scale`` (the fuzzy universe's edge); a
+                                   large number (1e9) learns always
     sample_memory  5000            training samples kept for :meth:`frozen_errors` (the last ones)
     backend        "auto"          backend of the learner steps and the fuzzy gain: "auto", "numba" or
                                    "numpy"
@@ -222,6 +260,7 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         bumpless: bool | None = None,
         blend_steps: float = 20.0,
         sample_memory: int = 5000,
+        learn_band=None,
     ):
         super().__init__(env, lam=lam, k_d=k_d, switching=switching, boundary=boundary)
         if training not in ("privileged", "measured"):
@@ -261,9 +300,13 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         self.fuzzy = FuzzyGain(k_max, s_scale, ds_scale, backend=backend)
         self.blend = BumplessBlend(blend_steps) if bumpless else None
         self.sample_memory = sample_memory
+        # measured mode: no learning far from the sliding surface (module docs, "Learning near the surface")
+        self.learn_band = self.fuzzy.s_scale if learn_band is None else three_positive("learn_band", learn_band)
         cls, defaults = LEARNERS[learner]
         if training == "measured":
-            defaults = PAPER_NETWORK  # the departures diverged the measured loop under noise (module docs)
+            # the departures diverged the measured loop under noise; adjusting the neurons' shape through the
+            # torque residual diverged it on smooth references (module docs)
+            defaults = MEASURED_NETWORK
         allowed = _learner_options(cls)
         unknown = sorted(set(network or {}) - set(allowed))
         if unknown:
@@ -337,7 +380,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 entries = (*entries[:3], self.nominal_gravity[2])
         else:
             before = self._predict_all(inputs) if self.blend is not None else None
-            out, nominal = self._learn_measured(q, qd, x, inputs)
+            band = self.learn_band
+            near = abs(qd[0] - qd_r[0]) <= band[0] and abs(qd[1] - qd_r[1]) <= band[1] and abs(qd[2] - qd_r[2]) <= band[2]
+            out, nominal = self._learn_measured(q, qd, x, inputs, near)
             learned = self._entries(out)
             entries = (
                 [a + b for a, b in zip(learned[0], nominal[0:4])],
@@ -396,11 +441,12 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         e = self._nominal_entry_list(q, qd)
         return np.array(e[0:4]), np.array(e[4:7]), np.array(e[7:10]), self.nominal_gravity[2]
 
-    def _learn_measured(self, q, qd, x, inputs):
+    def _learn_measured(self, q, qd, x, inputs, learn: bool = True):
         """One step of the measured loop (module docs); returns the networks' a-posteriori outputs at the
         control's ``inputs`` and the nominal entries at the observed (q, q'). Compiled whole
         (:mod:`~sarf_gym.agents.rbf_fuzzy_vsc.measured_step`) on the numba backend once every network has a neuron, by
-        parts otherwise (and to complete a step in which a network grows or prunes): the same bits."""
+        parts otherwise (and to complete a step in which a network grows or prunes): the same bits. With
+        ``learn`` False (far from the sliding surface) only the filters step."""
         for net in self.networks.values():
             net.last_structure_change = False
         if self._v_filtered is None or self._tau_prev is None:
@@ -408,6 +454,9 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
         else:
             if self._tau_filtered is None:
                 self._start_torque_filter(q)
+            if not learn:
+                self._filter_only(q, qd)
+                return self._predict_all(inputs), self._nominal_entry_list(q, qd)
             if self._whole_step and all(net.n_neurons for net in self.networks.values()):
                 done = self._learn_whole(q, qd, x)
                 if done is not None:
@@ -416,6 +465,20 @@ class RbfFuzzyVscAgent(SlidingModeAgent):
                 self._learn_by_parts(q, np.asarray(qd, dtype=float))
         self._chain_arrays = None  # by parts, a network may have grown
         return self._predict_all(inputs), self._nominal_entry_list(q, qd)
+
+    def _filter_only(self, q, qd) -> None:
+        """The step of the q' and torque filters alone (the same arithmetic as in a learning step)."""
+        v, tau, *_ = self._measured_glue.filtered_sample(
+            np.array(q, dtype=float),
+            np.asarray(qd, dtype=float),
+            self._v_filtered,
+            self._tau_filtered,
+            self._tau_prev,
+            self._alpha,
+            self.dt,
+            _MEASURED_CONSTANTS,
+        )
+        self._v_filtered, self._tau_filtered = v, tau
 
     def _start_torque_filter(self, q) -> None:
         """Start the torque filter where the velocity filter starts, at an unaccelerated state: the nominal

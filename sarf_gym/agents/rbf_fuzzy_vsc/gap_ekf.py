@@ -59,9 +59,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from sarf_gym._utils.reproducible import dot, libm_exp, matmul, sequential_sum, solve_spd
-from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import ADJUST, GROW, PRUNE, select_backend, select_predict
+from sarf_gym.agents.rbf_fuzzy_vsc.gap_ekf_step import ADJUST, GROW, PRUNE, SETTINGS, select_backend, select_predict
 
 __all__ = ["GapEkfRBF", "GapEkfEvent", "check_sample"]
+
+_PRUNE_PRINTED = SETTINGS.index("prune_printed")
 
 
 def check_sample(x, name: str, size: int) -> np.ndarray:
@@ -102,6 +104,8 @@ class GapEkfRBF:
     max_neurons     None       optional cap on the network size
     bias            False      learn an output offset as one more EKF block (departure)
     influence_exp.  None       exponent in the influence tests; None: n_inputs (the paper)
+    adapt_shape     True       the EKF adjusts the nearest neuron's centre and width with its
+                               amplitude (the paper); False: the amplitude alone (departure)
     pruning         corrected  "corrected" (prune if influence < e_prune) or "printed" (the
                                paper's eq. 27, prune if > e_prune)
     backend         auto       "numpy" (the reference), "numba" (compiled, same arithmetic),
@@ -129,6 +133,7 @@ class GapEkfRBF:
         backend: str = "auto",
         bias: bool = False,
         influence_exponent: float | None = None,
+        adapt_shape: bool = True,
     ):
         for name, value in (("n_inputs", n_inputs), ("n_outputs", n_outputs)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -148,8 +153,9 @@ class GapEkfRBF:
             raise ValueError(f"pruning must be 'corrected' or 'printed', got {pruning!r}")
         if max_neurons is not None and (not isinstance(max_neurons, int) or max_neurons < 1):
             raise ValueError(f"max_neurons must be None or an integer >= 1, got {max_neurons!r}")
-        if not isinstance(bias, bool):
-            raise ValueError(f"bias must be True or False, got {bias!r}")
+        for name, flag in (("bias", bias), ("adapt_shape", adapt_shape)):
+            if not isinstance(flag, bool):
+                raise ValueError(f"{name} must be True or False, got {flag!r}")
         if influence_exponent is not None and not (
             isinstance(influence_exponent, (int, float))
             and not isinstance(influence_exponent, bool)
@@ -164,6 +170,7 @@ class GapEkfRBF:
         self.e_growth, self.e_prune, self.sigma_min = float(e_growth), float(e_prune), float(sigma_min)
         self.max_neurons = max_neurons
         self.use_bias = bias
+        self.adapt_shape = adapt_shape
         self.influence_exponent = float(self.n_inputs if influence_exponent is None else influence_exponent)
         self.backend, self._step, self._bias_step = select_backend(backend)
         self._predict = select_predict(backend)
@@ -177,8 +184,8 @@ class GapEkfRBF:
         self.reset()
 
     def _packed_settings(self) -> np.ndarray:
-        """The settings in the order the compiled steps read them; the last entry, the pruning rule, is set by
-        :attr:`pruning`."""
+        """The settings in the order the compiled steps read them (``gap_ekf_step.SETTINGS``); the pruning
+        rule's entry is set by :attr:`pruning`."""
         return np.array(
             [
                 self.eps_max,
@@ -194,6 +201,7 @@ class GapEkfRBF:
                 math.inf if self.max_neurons is None else self.max_neurons,
                 float(self.use_bias),
                 0.0,
+                float(self.adapt_shape),
             ]
         )
 
@@ -207,7 +215,7 @@ class GapEkfRBF:
         if value not in ("corrected", "printed"):
             raise ValueError(f"pruning must be 'corrected' or 'printed', got {value!r}")
         self._pruning = value
-        self._settings[-1] = float(value == "printed")
+        self._settings[_PRUNE_PRINTED] = float(value == "printed")
 
     # --- state ----------------------------------------------------------------------------------------
     def reset(self) -> None:

@@ -48,6 +48,7 @@ SETTINGS = (
     "max_neurons",
     "use_bias",
     "prune_printed",
+    "adapt_shape",
 )
 
 
@@ -106,6 +107,7 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, poste
         max_neurons,
         use_bias,
         prune_printed,
+        adapt_shape,
     ) = settings
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
     can_grow = n < max_neurons
@@ -128,6 +130,8 @@ def step_numpy(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, poste
     s_r = float(sigma[r])
     phi_r = float(phi[r])
     bt = _measurement_jacobian(a_r, s_r, phi_r, diff[r], d2[r], h)
+    if not adapt_shape:  # the amplitude alone: the centre and width keep the values growth gave them
+        bt[:, a_r.shape[0] :] = 0.0
     db = _ekf_update(mu, sigma, a, p, bias, pb, h, r, bt, s_r, error, r_noise, q0, sigma_min, use_bias)
 
     du = x - mu[r]
@@ -150,6 +154,7 @@ def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, post
     eps_max, log_decay, eps_min, kappa = settings[0], settings[1], settings[2], settings[3]
     r_noise, q0, e_growth, e_prune, sigma_min = settings[4], settings[5], settings[6], settings[7], settings[8]
     nexp, max_neurons, use_bias, prune_printed = settings[9], settings[10], settings[11] != 0.0, settings[12] != 0.0
+    adapt_shape = settings[13] != 0.0
     eps_n = max(eps_max * math.exp(log_decay * n_samples), eps_min)
     can_grow = n < max_neurons
     nx = x.shape[0]
@@ -199,9 +204,10 @@ def _step_loops(mu, sigma, a, p, n, bias, pb, x, y, h, settings, n_samples, post
     bf = np.zeros((ny, z))  # d yhat / d w
     for j in range(ny):
         bf[j, j] = phi_r
-        for i in range(nx):
-            bf[j, ny + i] = a_r[j] * g * (x[i] - mu[r, i])
-        bf[j, z - 1] = a_r[j] * (g * best / s_r)
+        if adapt_shape:  # else the amplitude alone (step_numpy)
+            for i in range(nx):
+                bf[j, ny + i] = a_r[j] * g * (x[i] - mu[r, i])
+            bf[j, z - 1] = a_r[j] * (g * best / s_r)
     bt = np.zeros((m, z))  # B^T of the measurement y = H yhat
     for i in range(m):
         for k in range(z):

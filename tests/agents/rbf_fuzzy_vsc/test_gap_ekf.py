@@ -304,3 +304,39 @@ def test_the_growth_criterion_counts_the_new_neurons_volume_in_the_sum(backend):
         net.update([0.5], [1.0])  # d = 0.5 = eps_max > eps_n, error 1
         grown[e_growth] = net.n_neurons
     assert grown == {0.4: 2, 0.75: 1}
+
+
+@pytest.mark.parametrize(
+    "backend", ["numpy", pytest.param("numba", marks=pytest.mark.skipif(not numba_available(), reason="numba not installed"))]
+)
+def test_with_the_shape_fixed_a_step_is_the_kalman_filter_of_the_amplitude(backend):
+    """adapt_shape=False (the measured loop's): the step sees only d yhat / d a = phi, so it is the linear
+    Kalman filter of the amplitude; the centre and width keep the values growth gave them, to the bit."""
+    net = GapEkfRBF(2, 2, eps_max=1.0, gamma=0.999, kappa=0.87, r=0.05, q0=1e-3, adapt_shape=False, backend=backend)
+    x0, y0 = np.array([0.4, 0.6]), np.array([0.7, -0.3])
+    net.update(x0, y0)
+    x1, y1 = np.array([0.55, 0.5]), np.array([0.2, 0.4])
+    phi = np.exp(-float((x1 - x0) @ (x1 - x0)) / 0.87**2)
+    gain = phi / (0.05 + phi * phi)  # P = I: K = P phi (R + phi^2 P)^-1, per output
+    net.update(x1, y1)
+    np.testing.assert_allclose(net.weights[0], y0 + gain * (y1 - phi * y0), rtol=0, atol=1e-12)
+    assert net.centres[0].tolist() == x0.tolist() and net.widths[0] == 0.87
+    np.testing.assert_allclose(net._p[0][:2, :2], (1 - gain * phi + 1e-3) * np.eye(2), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="adapt_shape must be True or False, got 0"):
+        GapEkfRBF(2, 2, adapt_shape=0)
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba not installed")
+def test_numba_step_equals_the_numpy_reference_with_the_shape_fixed():
+    a = GapEkfRBF(2, 2, gamma=0.997, adapt_shape=False, backend="numpy")
+    b = GapEkfRBF(2, 2, gamma=0.997, adapt_shape=False, backend="numba")
+    xs = []
+    for x, h, y in projected_samples(1500, 13):
+        xs.append(tuple(x))
+        np.testing.assert_allclose(a.update(x, y, output_map=h), b.update(x, y, output_map=h), rtol=1e-10, atol=1e-10)
+    assert a.events == b.events and a.n_neurons > 3
+    np.testing.assert_array_equal(a.centres, b.centres)
+    np.testing.assert_array_equal(a.widths, b.widths)
+    # every neuron kept the centre it was grown with: the sample that grew it, to the bit
+    grown_at = {xs[event.sample - 1] for event in a.events if event.kind == "grow"}
+    assert {tuple(c) for c in a.centres} <= grown_at

@@ -91,7 +91,12 @@ def episode(scenario, start, glue, **kwargs):
 
 @pytest.mark.parametrize(
     "scenario, start, kwargs",
-    [("noisy", "reference", {}), ("paper-disturbed", "rest", {}), ("payload", "rest", {"learn_gravity": True, "bumpless": True})],
+    [
+        ("noisy", "reference", {}),
+        ("paper-disturbed", "rest", {"learn_band": 1e9}),  # learning from the first step: networks growing
+        ("paper-disturbed", "rest", {"k_d": 10.0}),  # learning from where the arm reaches the surface
+        ("payload", "rest", {"learn_gravity": True, "bumpless": True, "learn_band": 1e9}),
+    ],
 )
 def test_the_measured_agent_acts_with_the_same_bits_on_either_transcription(scenario, start, kwargs):
     """Whole episodes, with the networks growing and pruning: the compiled signal changes no action."""

@@ -74,8 +74,9 @@ def _same_trajectory(a, b) -> bool:
     "scenario, start, kwargs",
     [
         ("noisy", "reference", {}),
-        ("paper-disturbed", "rest", {}),
-        ("payload", "rest", {"learn_gravity": True, "bumpless": True}),
+        ("paper-disturbed", "rest", {"learn_band": 1e9}),  # learning from the first step: networks growing
+        ("paper-disturbed", "rest", {"k_d": 10.0}),  # learning from where the arm reaches the surface
+        ("payload", "rest", {"learn_gravity": True, "bumpless": True, "learn_band": 1e9}),
         ("heavy-payload", "reference", {"network": {"bias": True, "influence_exponent": 1, "eps_max": 0.3}}),
     ],
 )
@@ -88,7 +89,9 @@ def test_whole_episodes_have_the_bits_of_the_step_by_parts(scenario, start, kwar
     assert _same_trajectory(whole, parts)
     assert events == parts_events
     assert sum(len(e) for e in events.values()) > 5  # structural changes happened
-    assert calls.count(-1) > 0.5 * len(whole.action)  # the whole step ran on most steps (not while a network is empty)
+    # the whole step ran on much of the episode (not while a network is empty, nor far from the surface: with
+    # k_d = 10 from rest the first 0.7 s)
+    assert calls.count(-1) > 0.4 * len(whole.action)
     assert any(status >= 0 for status in calls)  # and stopped at a structural change
 
 
