@@ -21,11 +21,11 @@ and ``s`` start at 0 and there is no reaching phase. Without it, from rest, ``q'
 reaches and sweeps through the admissible range within a few milliseconds as the error closes, so the
 applied torque stepped by 50-196 N m in one period (68 N m on paper-disturbed, 73-180 on held-out
 references 0-5; the largest when a joint left saturation). The transient's peak acceleration is
-``5.77 |q - q_d| / reach_time^2`` plus ``4 |q' - q_d'| / reach_time``: with 0.5 s the torque still
-saturated from rest on paper-disturbed and held-out references 3, 4 and 5 (and stepped by up to 187 N m);
-with 0.8 s only reference 5 touches the limit (its own acceleration is 24 rad/s^2), for 1.7 % of its
-steps, and the largest step is 26 N m. From the reference start the offset is zero and the law is
-unchanged.
+``5.77 |q - q_d| / reach_time^2`` plus ``4 |q' - q_d'| / reach_time``: with 0.5 s steps of 60-187 N m
+remained from rest on paper-disturbed and held-out references 3 and 5; with 0.8 s only reference 5
+touches the limit (its own acceleration is 24 rad/s^2), and its largest step is 26 N m (the figures and
+their command: ``docs/classical.md``, "The reaching transient"). From the reference start the offset is
+zero and the law is unchanged.
 """
 
 from __future__ import annotations

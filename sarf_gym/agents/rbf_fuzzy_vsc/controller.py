@@ -75,8 +75,8 @@ Training signals (``training=``):
   steps included, runs as one compiled call with the same bits: :mod:`sarf_gym.agents.rbf_fuzzy_vsc.measured_step`.)
 
   **Amplitudes only** (``adapt_shape=False`` in :data:`MEASURED_NETWORK`). With privileged training the
-  EKF adjusts the nearest neuron's amplitude, centre and width, as the paper does. Through the torque
-  residual that diverged the loop on smooth references the arm can follow: the residual holds Gamma_d =
+  EKF adjusts the nearest neuron's amplitude, centre and width, as the paper does. Done through the
+  torque residual, that diverged the loop on smooth references the arm can follow: the residual holds Gamma_d =
   5 sin 2t and the filters' mismatch, which are functions of time and not of the networks' inputs, so
   where q' hardly moves (the reference's acceleration near 0) the EKF followed them by moving the one
   neuron's centre and shrinking its width (F's width 0.87 -> 0.003 between 0.9 and 1.4 s on the two-sine
@@ -99,8 +99,8 @@ Training signals (``training=``):
   and q''_r: far from the surface these differ from q' by ``|s|``, up to 60 rad/s where the arm moves at
   1, so an error of C learned along q' acts many times over through q'_r; on held-out references the
   paper's law does not reach from rest (12 and 15: 1.4-2.5 rad of error throughout with the nominal
-  model), the residual of that phase grew the networks, and the error grew to 3-4.9 rad by 5 s (with
-  the amplitudes alone; 1.9-2.9 with the shape adjusted).
+  model), what the networks learned in that phase made it worse (RMS after 1 s 1.95 and 2.80 against
+  the nominal model's 1.42 and 2.26; ``docs/controller.md`` has the figures and their command).
 
 Each step the networks learn first and the control uses their a-posteriori outputs. **Bumpless
 structural changes** (``bumpless=True``, the default with privileged training; not in the paper): when a
