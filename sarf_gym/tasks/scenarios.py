@@ -63,37 +63,47 @@ REWARD_MODES = ("quadratic", "log")
 class ScaraRRPConfig:
     """Options of ``ScaraRRP-v0`` (all keyword arguments of ``gym.make``).
 
-    ==================  ===============  ==========================================================
-    option              default          meaning
-    ==================  ===============  ==========================================================
-    dt                  1e-3             control period, s (the torque is held over it)
-    substeps            1                RK4 substeps per control period
-    horizon             5.0              episode length, s (truncation after horizon/dt steps)
-    disturbance         True             apply Gamma_d = 5 sin(2t) on every joint
-    disturbance_sign    +1               +1: Gamma_d on the model side (M q'' + ... + Gamma_d = Gamma);
-                                         -1: added to the applied torque
-    friction            True             apply F = 12 q' + 0.02 sign(q') + 3 sin(3t)
-    mass_uncertainty    0.001            kg added to m2 in the true plant only (the paper's Delta m2)
-    payload             0.0              kg added to m3 in the true plant only
-    torque_limit        (100, 100, 100)  ``|Gamma_i|`` limit, N m, N m, N; action 1.0 maps to it
-    position_noise      0.0              std of Gaussian noise on observed q (rad, rad, m)
-    velocity_noise      0.0              std of Gaussian noise on observed q' (rad/s, rad/s, m/s)
-    actuator_delay      0.0              s, a whole number d of control periods (at most 0.1 s): the
-                                         torque of step k is the action of step k - d (0 before d
-                                         actions were given)
-    sensor_delay        0.0              s, a whole number d of control periods (at most 0.1 s): the
-                                         observed q and q' (noise included) are those measured d
-                                         steps earlier (the reset's before that); q_d is not delayed
-    reward_weights      see below        weights of the tracking cost
-    reference           "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
-    start               "rest"           default initial state: "rest", "reference" or "random"
-    start_noise         0.0              half-width of uniform noise added to q0 and q0' at reset
-    position_limit      100.0            ``|q_i|`` beyond which the run counts as diverged (at most
-                                         float32's maximum, so that the observation stays finite)
-    velocity_limit      1000.0           ``|q_i'|`` beyond which the run counts as diverged (idem)
-    plant               PAPER_PLANT      the nominal arm (a ScaraPlant); the true one adds the mass
-                                         changes above
-    ==================  ===============  ==========================================================
+    =====================  ===============  ==========================================================
+    option                 default          meaning
+    =====================  ===============  ==========================================================
+    dt                     1e-3             control period, s (the torque is held over it)
+    substeps               1                RK4 substeps per control period
+    horizon                5.0              episode length, s (truncation after horizon/dt steps)
+    disturbance            True             apply Gamma_d = A sin(omega t) on every joint (A and omega
+                                            the next two options: the paper's 5 sin(2t))
+    disturbance_amplitude  5.0              A, N m (N); a finite number >= 0
+    disturbance_frequency  2.0              omega, rad/s; a finite number >= 0
+    disturbance_sign       +1               +1: Gamma_d on the model side (M q'' + ... + Gamma_d = Gamma);
+                                            -1: added to the applied torque
+    friction               True             apply F = friction_scale (12 q' + 0.02 sign(q') + 3 sin(3t))
+    friction_scale         1.0              multiplies the true arm's F (all three terms) and not the
+                                            nominal model's: a friction error the controller does not
+                                            know; a finite number >= 0 (above about 16 the viscous
+                                            term can be too stiff for RK4 at dt = 1 ms with one
+                                            substep, h lambda > 2.78 where the arm is stretched)
+    mass_uncertainty       0.001            kg added to m2 in the true plant only (the paper's Delta m2)
+    payload                0.0              kg added to m3 in the true plant only
+    torque_limit           (100, 100, 100)  ``|Gamma_i|`` limit, N m, N m, N; action 1.0 maps to it
+    position_noise         0.0              std of Gaussian noise on observed q (rad, rad, m)
+    velocity_noise         0.0              std of Gaussian noise on observed q' (rad/s, rad/s, m/s)
+    actuator_delay         0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                            torque of step k is the action of step k - d (0 before d
+                                            actions were given)
+    sensor_delay           0.0              s, a whole number d of control periods (at most 0.1 s): the
+                                            observed q and q' (noise included) are those measured d
+                                            steps earlier (the reset's before that); q_d is not delayed
+    reward_weights         see below        weights of the tracking cost
+    reference              "paper"          "paper" (1 + sin(pi t)), "multi-sine", or a SineReference
+    start                  "rest"           default initial state: "rest", "reference" or "random"
+    start_noise            0.0              half-width of uniform noise added to q0 and q0' at reset
+    position_limit         100.0            ``|q_i|`` beyond which the run counts as diverged (at most
+                                            float32's maximum, so that the observation stays finite)
+    velocity_limit         1000.0           ``|q_i'|`` beyond which the run counts as diverged (idem)
+    plant                  PAPER_PLANT      the nominal arm (a ScaraPlant); the true one adds the mass
+                                            changes, the friction scale and Gamma_d above (a plant
+                                            with its own Gamma_d keeps it while these options keep
+                                            the paper's 5 and 2)
+    =====================  ===============  ==========================================================
 
     ``reward_weights`` defaults to ``{"position": 1.0, "velocity": 0.01, "torque": 0.001}``.
 
@@ -156,8 +166,11 @@ class ScaraRRPConfig:
     substeps: int = 1
     horizon: float = 5.0
     disturbance: bool = True
+    disturbance_amplitude: float = 5.0
+    disturbance_frequency: float = 2.0
     disturbance_sign: float = 1.0
     friction: bool = True
+    friction_scale: float = 1.0
     mass_uncertainty: float = 0.001
     payload: float = 0.0
     torque_limit: Any = (100.0, 100.0, 100.0)
@@ -207,6 +220,9 @@ class ScaraRRPConfig:
             object.__setattr__(self, name, _delay(name, getattr(self, name), self.dt))
         for name in ("disturbance", "friction"):
             flag(name, getattr(self, name))
+        object.__setattr__(self, "friction_scale", non_negative("friction_scale", self.friction_scale))
+        for name in ("disturbance_amplitude", "disturbance_frequency"):
+            object.__setattr__(self, name, _disturbance_wave(name, getattr(self, name), self.plant))
         if not is_real(self.disturbance_sign) or self.disturbance_sign not in (1, -1):
             raise ValueError(f"disturbance_sign must be +1 or -1, got {self.disturbance_sign!r}")
         object.__setattr__(self, "torque_limit", three_positive("torque_limit", self.torque_limit))
@@ -284,10 +300,18 @@ class ScaraRRPConfig:
         return plant if self.friction else plant.without_friction()
 
     def true_plant(self) -> ScaraPlant:
-        """The simulated arm: nominal masses plus Delta m2 and the payload, with the chosen disturbances."""
-        plant = self.plant.replace(
-            m2=self.plant.m2 + self.mass_uncertainty,
-            m3=self.plant.m3 + self.payload,
+        """The simulated arm: nominal masses plus Delta m2 and the payload, its friction times friction_scale,
+        with the chosen disturbances."""
+        p, scale = self.plant, self.friction_scale
+        # x * 1.0 is x in IEEE arithmetic: the default scale leaves every coefficient's bits as they were
+        plant = p.replace(
+            m2=p.m2 + self.mass_uncertainty,
+            m3=p.m3 + self.payload,
+            viscous=scale * p.viscous,
+            coulomb=scale * p.coulomb,
+            friction_disturbance=scale * p.friction_disturbance,
+            disturbance_amplitude=self.disturbance_amplitude,
+            disturbance_frequency=self.disturbance_frequency,
             disturbance_sign=float(self.disturbance_sign),
         )
         if not self.friction:
@@ -310,6 +334,22 @@ def _delay(name: str, value, dt: float) -> float:
     if abs(delay - round(periods) * dt) > 1e-9 * delay or round(periods) > MAX_DELAY_PERIODS:
         raise ValueError(f"{name} must be {allowed}, got {value!r} ({periods:.6g} periods)")
     return delay
+
+
+def _disturbance_wave(name: str, value, plant: ScaraPlant) -> float:
+    """``disturbance_amplitude`` or ``disturbance_frequency`` as a float (a finite number >= 0). A ``plant``
+    whose own Gamma_d differs from the paper's keeps it while the option keeps its default (the paper's);
+    an option that differs from both is refused: Gamma_d would have two values."""
+    value = non_negative(name, value)
+    own, paper = getattr(plant, name), getattr(PAPER_PLANT, name)
+    if own == paper or value == own:
+        return value
+    if value == paper:
+        return float(own)
+    raise ValueError(
+        f"{name}={value!r} contradicts the plant's own {name}={own!r}: give Gamma_d through the options "
+        f"(a plant with the paper's {paper!r}) or through the plant (leave {name} at {paper!r})"
+    )
 
 
 def _reward_weights(weights) -> dict[str, float]:
