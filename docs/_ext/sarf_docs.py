@@ -20,7 +20,11 @@ and the ``source-read`` hook replaces that block with Markdown made now, from on
 ``trained-agents``
     the budget, wall time, seeds and commits of every label under ``agents/models/``, from its metadata;
 ``figures GLOB``
-    every figure of ``results/figures/`` that matches ``GLOB``, in name order.
+    every figure of ``results/figures/`` that matches ``GLOB``, in name order;
+``battery-axes``, ``battery-rules``
+    the robustness battery's axes and levels, its thresholds and sizes, from ``sarf_gym.evaluation.battery``;
+``robustness-summary``, ``robustness-figures``
+    ``results/robustness/summary.md`` and its figures, or a note where the battery has not run.
 
 Markdown files of ``results/``, ``benchmarks/README.md`` and ``CHANGELOG.md`` are included with MyST's
 ``{include}``; the ``include-read`` hook drops their title (the page has its own) and renumbers their
@@ -310,6 +314,95 @@ def trained_agents(_args) -> str:
     return head + "\n".join(rows) + "\n"
 
 
+# --- the robustness battery -------------------------------------------------------------------------------
+
+ROBUSTNESS = RESULTS / "robustness"
+
+
+def _battery():
+    """``sarf_gym.evaluation.battery``, or None in a layout of the package that has no battery."""
+    try:
+        from sarf_gym.evaluation import battery
+    except ImportError:
+        return None
+    return battery
+
+
+NO_BATTERY = "*This checkout's package has no robustness battery (`sarf_gym.evaluation.battery`).*\n"
+
+
+def battery_axes(_args) -> str:
+    """The battery's axes and levels, from ``sarf_gym.evaluation.battery.AXES``."""
+    battery = _battery()
+    if battery is None:
+        return NO_BATTERY
+    AXES, REFERENCE_SPEED = battery.AXES, battery.REFERENCE_SPEED
+
+    rows = []
+    for axis in AXES:
+        option = "the held-out reference played faster" if axis.option == REFERENCE_SPEED else f"`{axis.option}`"
+        joints = " (every joint)" if axis.per_joint else ""
+        levels = ", ".join(f"{level:g}" for level in axis.levels)
+        rows.append(f"| `{axis.name}` | {_md_cell(axis.title)} | {option}{joints} | {levels} | {axis.unit} |")
+    head = "| axis | what | sets | levels (nominal first) | unit |\n|---|---|---|---|---|\n"
+    return head + "\n".join(rows) + "\n"
+
+
+def battery_rules(_args) -> str:
+    """The battery's episode length, success thresholds and sizes, from ``sarf_gym.evaluation.battery``."""
+    import math
+
+    battery = _battery()
+    if battery is None:
+        return NO_BATTERY
+    band = battery.ERROR_BAND
+    default, quick = battery.DEFAULT_SIZE, battery.QUICK_SIZE
+    return (
+        "\n".join(
+            [
+                f"- Episodes of **{battery.HORIZON:g} s** on `{battery.BASE_SCENARIO}`, each level changing one option.",
+                f"- **Error band**: the worst-joint RMS error after 1 s at most **{band:g} rad** "
+                f"({math.degrees(band):.2g} degrees; {band * 100:g} cm on joint 3).",
+                f"- **Reversal rate**: the worst-joint significant torque reversals at most **{battery.REVERSAL_RATE:g} per "
+                f"second** (a {battery.REVERSAL_RATE / 2:g} Hz oscillation).",
+                f"- **Default size**: {default.references} held-out references, the classical agents "
+                + ", ".join(f"`{a}`" for a in default.classical)
+                + " and the RL labels "
+                + ", ".join(f"`{a}`" for a in default.rl_labels)
+                + " with every trained seed.",
+                f"- **`--quick`**: {quick.references} reference, the agents "
+                + ", ".join(f"`{a}`" for a in quick.classical)
+                + ", no RL.",
+            ]
+        )
+        + "\n"
+    )
+
+
+def robustness_summary(_args) -> str:
+    """``results/robustness/summary.md`` without its title (its headings from level 2), or a note that the
+    battery has not been run in this checkout."""
+    path = ROBUSTNESS / "summary.md"
+    if not path.is_file():
+        return "*No battery results in this checkout: `python baselines/evaluate.py --battery` writes them.*\n"
+    text = normalise_headings(path.read_text())
+    return re.sub(r"^(#+) ", lambda m: "##" + m.group(1) + " ", text, flags=re.M)  # under the page's level 2
+
+
+def robustness_figures(_args) -> str:
+    """The overview and the per-axis figures of ``results/robustness/figures/``, if the battery has run."""
+    folder = ROBUSTNESS / "figures"
+    if not folder.is_dir():
+        return "*No battery figures in this checkout.*\n"
+    names = sorted(p.name for p in folder.glob("*.png"))
+    names = [n for n in names if n == "overview.png"] + [n for n in names if n != "overview.png"]
+    out = []
+    for name in names:
+        caption = "agents x axes" if name == "overview.png" else Path(name).stem
+        out.append(f"```{{figure}} ../results/robustness/figures/{name}\n:alt: {caption}\n\n`{name}`\n```\n")
+    return "\n".join(out)
+
+
 GENERATORS = {
     "plant-facts": plant_facts,
     "env-summary": env_summary,
@@ -319,6 +412,10 @@ GENERATORS = {
     "metrics": metrics,
     "figures": figures,
     "trained-agents": trained_agents,
+    "battery-axes": battery_axes,
+    "battery-rules": battery_rules,
+    "robustness-summary": robustness_summary,
+    "robustness-figures": robustness_figures,
 }
 #: What each generator reads, so that an edit of it rebuilds the page.
 SOURCES = {
@@ -330,6 +427,10 @@ SOURCES = {
     "metrics": ["results/metrics.csv"],
     "figures": [],
     "trained-agents": [],
+    "battery-axes": ["sarf_gym/evaluation/battery.py"],
+    "battery-rules": ["sarf_gym/evaluation/battery.py"],
+    "robustness-summary": ["results/robustness/summary.md"],
+    "robustness-figures": [],
 }
 
 

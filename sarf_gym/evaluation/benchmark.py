@@ -17,16 +17,26 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from sarf_gym import agents as agent_registry
-from sarf_gym.evaluation.metrics import episode_metrics
+from sarf_gym.evaluation.metrics import chatter_reversal_rate, episode_metrics, or_nan
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
+from sarf_gym.tasks.heldout import heldout_reference
+from sarf_gym.tasks.references import time_scaled
+from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
 __all__ = [
     "CLASSICAL_AGENTS",
     "Episode",
+    "episode_reference",
+    "HELDOUT_DRAW_HORIZON",
     "episodes",
     "run_episode",
     "run_episodes",
+    "episode_results",
+    "DIVERGED",
+    "CHATTER",
     "saved_rl_agents",
     "kept_episodes",
     "serial_runner",
@@ -57,7 +67,12 @@ CLASSICAL_AGENTS = (
 class Episode:
     """One evaluation episode; ``model`` is a trained agent's directory (None for a classical agent).
     ``trust_pickle`` lets a directory with SB3's pickled files only be loaded (``--trust-pickle``): it travels
-    with the episode to the worker process or Ray task that loads the agent."""
+    with the episode to the worker process or Ray task that loads the agent.
+
+    The robustness battery's episodes also carry ``options``, env options over the scenario's as ``(name,
+    value)`` pairs (hashable and picklable), and ``reference``, the index of the held-out reference of
+    ``seed`` the env tracks (:func:`episode_reference`), played ``reference_speed`` times faster. The
+    reference is rebuilt where the episode runs, from these numbers: an episode stays a few bytes."""
 
     agent: str
     model: str | None
@@ -65,6 +80,36 @@ class Episode:
     start: str
     seed: int
     trust_pickle: bool = False
+    options: tuple[tuple[str, object], ...] = ()
+    reference: int | None = None
+    reference_speed: float = 1.0
+
+    def env_options(self) -> dict:
+        """The options :func:`run_episode` gives :func:`~sarf_gym.evaluation.rollout.make_eval_env`."""
+        options = dict(self.options)
+        if self.reference is not None:
+            options["reference"] = episode_reference(self.seed, self.reference, self.reference_speed)
+        return options
+
+
+#: The metrics of an episode on a held-out reference beside the main job's: whether it diverged (1) or not (0),
+#: and its chattering torque reversals per second (:func:`~sarf_gym.evaluation.metrics.chatter_reversal_rate`).
+DIVERGED = "diverged"
+CHATTER = "torque_chatter_reversals_per_s"
+
+#: Held-out references are drawn over this horizon (s), whatever an episode's: played up to
+#: ``HELDOUT_DRAW_HORIZON / horizon`` times faster, the same draw still covers the episode, so that a faster
+#: level of the battery's reference axis plays the same path as the nominal one.
+HELDOUT_DRAW_HORIZON = 12.0
+
+
+@lru_cache(maxsize=256)
+def episode_reference(seed: int, index: int, speed: float = 1.0):
+    """The ``index``-th held-out reference of ``seed`` (:func:`~sarf_gym.tasks.heldout.heldout_reference`,
+    drawn over :data:`HELDOUT_DRAW_HORIZON` inside the default env's envelope), played ``speed`` times
+    faster (:func:`~sarf_gym.tasks.references.time_scaled`); kept per process (a draw takes about 20 ms)."""
+    reference = heldout_reference(seed, index, ScaraRRPConfig(horizon=HELDOUT_DRAW_HORIZON))
+    return reference if speed == 1.0 else time_scaled(reference, speed)
 
 
 def saved_rl_agents(models_dir) -> dict[str, list[Path]]:
@@ -137,15 +182,22 @@ def _load_saved_agent(path: str, trust_pickle: bool, *mtimes):
 
 def run_episode(episode: Episode, keep_trajectory: bool = True):
     """``(rows, trajectory)`` of one episode; a row is ``(agent, scenario, start, seed, joint, metric,
-    value, train_seed)``. The trajectory is None unless ``keep_trajectory`` (it is large: a worker sends
-    back only those the figures and Table 2 need)."""
-    env = make_eval_env(episode.scenario, episode.seed, episode.start)
+    value, train_seed)``, the metrics :func:`~sarf_gym.evaluation.metrics.episode_metrics`'s, and for an
+    episode on a held-out reference also :data:`DIVERGED` (1 on every joint if the arm left its box, else 0)
+    and :data:`CHATTER`.
+    The trajectory is None unless ``keep_trajectory`` (it is large: a worker sends back only those the
+    figures and Table 2 need)."""
+    env = make_eval_env(episode.scenario, episode.seed, episode.start, **episode.env_options())
     agent, train_seed = build_agent(episode, env)
     traj = rollout(env, agent, episode.seed)
     env.close()
+    metrics = episode_metrics(traj)
+    if episode.reference is not None:  # the battery's episodes: its success rule needs these two
+        metrics[DIVERGED] = np.full(3, float(traj.diverged))
+        metrics[CHATTER] = or_nan(chatter_reversal_rate, traj.step_times, traj.torque, traj.torque_limit)
     rows = [
         (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
-        for metric, values in episode_metrics(traj).items()
+        for metric, values in metrics.items()
         for joint, value in enumerate(values, start=1)
     ]
     return rows, (traj if keep_trajectory else None)
@@ -233,8 +285,8 @@ def process_map(function, items, workers: int) -> list:
         return list(pool.map(function, items))
 
 
-def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
-    """Rows of every episode, and the trajectories the figures and Table 2 need (see :func:`kept_episodes`).
+def episode_results(jobs: list[Episode], keep: set[int], progress: bool = True, workers: int = 1, runner=None) -> list:
+    """``(rows, trajectory)`` of every episode, in episode order, the trajectories of ``keep`` (indices) only.
 
     ``runner(tasks)`` runs ``(episode, keep_trajectory)`` tasks and yields ``(index, result)`` in any order;
     the default is :func:`serial_runner` for ``workers == 1`` (or a single episode), else
@@ -242,7 +294,6 @@ def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, wo
     """
     from tqdm import tqdm
 
-    keep = kept_episodes(jobs, first_seed)
     tasks = [(episode, i in keep) for i, episode in enumerate(jobs)]
     if runner is None:
         workers = min(workers, len(tasks))
@@ -252,6 +303,13 @@ def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, wo
         for i, result in runner(tasks):
             results[i] = result
             bar.update()
+    return results
+
+
+def run_episodes(jobs: list[Episode], first_seed: int, progress: bool = True, workers: int = 1, runner=None):
+    """Rows of every episode, and the trajectories the figures and Table 2 need (see :func:`kept_episodes`),
+    run as :func:`episode_results` says."""
+    results = episode_results(jobs, kept_episodes(jobs, first_seed), progress, workers, runner)
     rows, kept = [], {}
     for episode, (episode_rows, traj) in zip(jobs, results):
         rows += episode_rows

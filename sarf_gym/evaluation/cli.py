@@ -55,6 +55,7 @@ from pathlib import Path
 from sarf_gym import agents as agent_registry
 from sarf_gym._utils.provenance import git_commit
 from sarf_gym._utils.validation import distinct, int_argument
+from sarf_gym.evaluation.battery import AXES, DEFAULT_SIZE, QUICK_SIZE, BatterySize, axes_named, battery_episodes, run_battery
 from sarf_gym.evaluation.benchmark import CLASSICAL_AGENTS, available_cores, episodes, run_episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.reporting import report
@@ -87,13 +88,48 @@ def add_execution_args(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _build_parser(root: Path, prog: str, rl_agents: dict, known_agents: list[str]) -> argparse.ArgumentParser:
-    """The benchmark's options, their defaults the full run: every classical agent and every saved RL label."""
+def battery_size(quick: bool) -> BatterySize:
+    return QUICK_SIZE if quick else DEFAULT_SIZE
+
+
+def default_agents(rl_agents: dict, battery: bool = False, quick: bool = False) -> list[str]:
+    """The agents of a full run: every classical agent and every saved RL label; for the battery, its size's
+    classical agents and those of its RL labels that are saved."""
+    if not battery:
+        return list(CLASSICAL_AGENTS) + list(rl_agents)
+    size = battery_size(quick)
+    return list(size.classical) + [label for label in size.rl_labels if label in rl_agents]
+
+
+def _add_battery_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--battery",
+        action="store_true",
+        help="run the graded robustness battery instead (results/robustness/; docs/robustness.md)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="with --battery: a first look (%d reference, agents %s, no RL)"
+        % (QUICK_SIZE.references, ", ".join(QUICK_SIZE.classical)),
+    )
+    parser.add_argument(
+        "--axes",
+        nargs="+",
+        default=[axis.name for axis in AXES],
+        metavar="NAME",
+        help=f"with --battery: the axes (known: {', '.join(axis.name for axis in AXES)})",
+    )
+
+
+def _build_parser(root: Path, prog: str, rl_agents: dict, known_agents: list[str], battery=False, quick=False):
+    """The benchmark's options, their defaults the full run: every classical agent and every saved RL label
+    (the battery's: those of its size, :func:`default_agents`)."""
     parser = argparse.ArgumentParser(prog=prog, description="Run every agent on every scenario; write results/.")
     parser.add_argument(
         "--agents",
         nargs="+",
-        default=list(CLASSICAL_AGENTS) + list(rl_agents),
+        default=default_agents(rl_agents, battery, quick),
         metavar="NAME",
         help=f"agents to run (known: {', '.join(known_agents)})",
     )
@@ -109,14 +145,19 @@ def _build_parser(root: Path, prog: str, rl_agents: dict, known_agents: list[str
         "--seeds",
         nargs="+",
         type=int_argument(0),
-        default=[0, 1, 2],
+        default=[0] if battery else [0, 1, 2],
         help="seeds (integers >= 0) of the random scenarios (%s); the others are deterministic "
-        "and run with the first seed only" % ", ".join(RANDOM_SCENARIOS),
+        "and run with the first seed only; with --battery, the seeds of the held-out references and of the "
+        "noise (default 0)" % ", ".join(RANDOM_SCENARIOS),
     )
     parser.add_argument(
         "--models", default=str(root / "agents" / "models"), help="where trained RL agents are found (default: agents/models/)"
     )
-    parser.add_argument("--out", default=str(root / "results"), help="output directory (default: results/)")
+    parser.add_argument(
+        "--out",
+        default=str(root / "results" / "robustness" if battery else root / "results"),
+        help="output directory (default: results/, with --battery results/robustness/)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the figures")
     parser.add_argument(
         "--trust-pickle",
@@ -126,6 +167,7 @@ def _build_parser(root: Path, prog: str, rl_agents: dict, known_agents: list[str
         f"{CONVERT_COMMAND} DIR)",
     )
     add_execution_args(parser)
+    _add_battery_args(parser)
     return parser
 
 
@@ -145,12 +187,14 @@ def _check_args(parser: argparse.ArgumentParser, args, root: Path, rl_agents: di
             distinct(f"--{option}", getattr(args, option))
         except ValueError as exc:
             parser.error(str(exc))
+    _check_battery_args(parser, args, root)
     args.partial = partial_selection(parser, args)
-    args.into_results = Path(args.out).resolve() == (root / "results").resolve()
+    committed = root / "results" / "robustness" if args.battery else root / "results"
+    args.into_results = Path(args.out).resolve() == committed.resolve()
     if full_set and args.partial and args.into_results:
         parser.error(
             f"with {' '.join(args.partial)} the run writes part of the result set, which would replace "
-            f"results/ (the full set the README quotes): give it its own --out DIR"
+            f"{committed.relative_to(root)}/ (the full set the docs are built from): give it its own --out DIR"
         )
     problem = report.output_problem(Path(args.out))
     if problem:
@@ -164,19 +208,45 @@ def _check_args(parser: argparse.ArgumentParser, args, root: Path, rl_agents: di
                 parser.error(str(exc))
 
 
+def _check_battery_args(parser: argparse.ArgumentParser, args, root: Path) -> None:
+    """The battery's options checked: ``--quick`` and ``--axes`` need ``--battery``, which takes no
+    ``--scenarios``; neither job may write into the other's committed set."""
+    if not args.battery:
+        given = [
+            flag for flag, name in (("--quick", "quick"), ("--axes", "axes")) if getattr(args, name) != parser.get_default(name)
+        ]
+        if given:
+            parser.error(f"{' '.join(given)} needs --battery")
+        if Path(args.out).resolve() == (root / "results" / "robustness").resolve():
+            parser.error("--out results/robustness is the robustness battery's set (--battery): the main job writes results/")
+        return
+    if args.scenarios != parser.get_default("scenarios"):
+        parser.error("--battery runs the held-out references on paper-disturbed: --scenarios is the main job's")
+    try:
+        distinct("--axes", args.axes)
+        axes_named(args.axes)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if Path(args.out).resolve() == (root / "results").resolve():
+        parser.error("--battery writes results/robustness/ (or its --out DIR), never results/: that is the main job's set")
+
+
 def parse_args(argv, root: Path, prog: str, full_set: bool = False):
     """The run's arguments, every one checked before any work: a bad one is a usage error (exit 2) naming
     the value and what is allowed, without a traceback. With ``full_set`` (the checkout's main job, whose
     ``results/`` the docs are built from), a partial selection must name its own ``--out``."""
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--models", default=str(root / "agents" / "models"))
-    models = pre.parse_known_args(argv)[0].models
+    pre.add_argument("--battery", action="store_true")
+    pre.add_argument("--quick", action="store_true")
+    known = pre.parse_known_args(argv)[0]
+    models = known.models
     try:
         rl_agents = saved_rl_agents(models)
     except (ValueError, OSError) as exc:  # a corrupt metadata.json under --models
         argparse.ArgumentParser(prog=prog).error(f"--models {models}: {exc}")
     known_agents = agent_registry.names() + list(rl_agents)
-    parser = _build_parser(root, prog, rl_agents, known_agents)
+    parser = _build_parser(root, prog, rl_agents, known_agents, known.battery, known.quick)
     args = parser.parse_args(argv)
     _check_args(parser, args, root, rl_agents, known_agents, full_set)
     return args
@@ -184,12 +254,15 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
 
 #: the options that choose what the result set holds (``--workers`` and ``--ray`` only choose where it runs)
 SELECTION = ("agents", "scenarios", "starts", "seeds", "models", "no_figures")
+#: the same for the battery: ``--quick`` is a smaller set, ``--axes`` a part of it
+BATTERY_SELECTION = ("agents", "starts", "seeds", "models", "no_figures", "quick", "axes")
 
 
 def partial_selection(parser: argparse.ArgumentParser, args) -> list[str]:
-    """The options of :data:`SELECTION` that differ from their defaults, as flags (``--agents``...): a run
-    with any of them writes only part of the result set."""
-    return [f"--{name.replace('_', '-')}" for name in SELECTION if getattr(args, name) != parser.get_default(name)]
+    """The options of :data:`SELECTION` (:data:`BATTERY_SELECTION` with ``--battery``) that differ from their
+    defaults, as flags (``--agents``...): a run with any of them writes only part of the result set."""
+    selection = BATTERY_SELECTION if getattr(args, "battery", False) else SELECTION
+    return [f"--{name.replace('_', '-')}" for name in selection if getattr(args, name) != parser.get_default(name)]
 
 
 def pure_rl_labels(rl_agents: dict) -> list[str]:
@@ -232,18 +305,54 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
     args = parse_args(argv, root, prog, full_set)
     commit, dirty = git_commit(root)  # before the run: the code that runs, not what HEAD is by its end
     provenance = report.provenance_line(" ".join([prog, *argv]), commit, dirty)
+    if args.battery:
+        return battery_main(args, provenance)
     started = time.perf_counter()
     jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents, args.trust_pickle)
-    runner = None
-    if args.ray is not None:
-        from sarf_gym.rl.cluster import ray_runner
-
-        def runner(tasks):
-            return ray_runner(tasks, args.ray, num_cpus=args.workers)
-
-    rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=runner)
+    rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=_runner(args))
     episodes_done = time.perf_counter()
     files = output_files(rows, kept, args, provenance)
+    report.write_outputs(Path(args.out), files)
+    done = time.perf_counter()
+    print(
+        f"wrote {len(files)} files to {args.out} in {done - started:.0f} s ({len(jobs)} episodes in "
+        f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)"
+    )
+    return 0
+
+
+def _runner(args):
+    """The Ray runner of ``--ray`` (None: the episodes run in ``--workers`` processes)."""
+    if args.ray is None:
+        return None
+    from sarf_gym.rl.cluster import ray_runner
+
+    def runner(tasks):
+        return ray_runner(tasks, args.ray, num_cpus=args.workers)
+
+    return runner
+
+
+def battery_main(args, provenance: str) -> int:
+    """``--battery``: the robustness battery's episodes, then its set written to ``--out`` (results/robustness/)."""
+    from sarf_gym.reporting.robustness import battery_files
+
+    started = time.perf_counter()
+    size, axes = battery_size(args.quick), axes_named(args.axes)
+    jobs = battery_episodes(args.agents, args.rl_agents, axes, size.references, args.starts, args.seeds, args.trust_pickle)
+    rows = run_battery(jobs, workers=args.workers, runner=_runner(args))
+    episodes_done = time.perf_counter()
+    groups = {
+        "classical": [a for a in args.agents if a not in args.rl_agents],
+        "RL": [a for a in args.agents if a in args.rl_agents],
+    }
+    runs = sum(len(args.rl_agents.get(agent, [None])) for agent in args.agents)
+    described = (
+        f"{'Quick size' if args.quick else 'Default size'}: {len(jobs)} episodes, {len(args.agents)} agents ({runs} runs), "
+        f"{len(axes)} axes, {size.references} held-out reference(s) of seed(s) {', '.join(map(str, args.seeds))}, "
+        f"starts {', '.join(args.starts)}"
+    )
+    files = battery_files(rows, axes, groups, provenance, described, not args.no_figures, args.workers)
     report.write_outputs(Path(args.out), files)
     done = time.perf_counter()
     print(

@@ -26,6 +26,7 @@ import numpy as np
 __all__ = [
     "score_matrices",
     "iqm_summary",
+    "iqm_intervals",
     "interquartile_mean",
     "performance_profiles",
     "score_distribution",
@@ -109,14 +110,20 @@ def _intervals(score_dict, func, reps: int, seed: int, task_bootstrap: bool):
     return points, intervals
 
 
-def iqm_summary(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstrap: bool = False) -> dict:
-    """Per label ``(IQM error, CI low, CI high)``: the interquartile mean of the log scores over runs and
-    tasks with its 95 % stratified-bootstrap interval (runs resampled within each task; tasks too with
-    ``task_bootstrap``), converted back to errors (so ``CI low`` is the smaller error)."""
+def iqm_intervals(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstrap: bool = False) -> dict:
+    """Per label ``(IQM, CI low, CI high)`` of its ``(runs, tasks)`` scores, as they are (any score where
+    higher is better): the interquartile mean over runs and tasks with its 95 % stratified-bootstrap
+    interval (runs resampled within each task; tasks too with ``task_bootstrap``)."""
     point, interval = _intervals(score_dict, lambda x: np.array([interquartile_mean(x)]), reps, seed, task_bootstrap)
+    return {label: (float(point[label][0]), float(interval[label][0, 0]), float(interval[label][1, 0])) for label in score_dict}
+
+
+def iqm_summary(score_dict: dict, reps: int = 2000, seed: int = 0, task_bootstrap: bool = False) -> dict:
+    """Per label ``(IQM error, CI low, CI high)``: :func:`iqm_intervals` of the log scores, converted back to
+    errors (so ``CI low`` is the smaller error)."""
     return {
-        label: (10.0 ** -float(point[label][0]), 10.0 ** -float(interval[label][1, 0]), 10.0 ** -float(interval[label][0, 0]))
-        for label in score_dict
+        label: (10.0**-point, 10.0**-high, 10.0**-low)
+        for label, (point, low, high) in iqm_intervals(score_dict, reps, seed, task_bootstrap).items()
     }
 
 

@@ -7,7 +7,8 @@ How (why this design, not per-file replaces or a journal alone):
 
 1. The new set is written and fsynced in a staging directory beside the output directory
    (``.{name}.staging-*``, same filesystem), with the files of the old directory that no run writes
-   (``README.md``, dotfiles) copied over. A kill here leaves the old set untouched; the staging is removed
+   (``README.md``, dotfiles) and the result sets other commands nest in it (:data:`NESTED_SETS`, copied
+   under the directory's own lock) copied over. A kill here leaves the old set untouched; the staging is removed
    by the next run.
 2. A journal (``.{name}.journal``, written by rename, so complete or absent) records the staged
    directory's inode.
@@ -33,15 +34,19 @@ import stat
 import sys
 import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
-__all__ = ["commit", "recover", "output_problem", "exchange", "RESULT_EXTENSIONS"]
+__all__ = ["commit", "recover", "output_problem", "exchange", "RESULT_EXTENSIONS", "NESTED_SETS"]
 
 #: What a result directory may hold (beside ``figures/`` and dotfiles); anything else means ``--out`` names
 #: some other directory, which a commit would replace as a whole.
 RESULT_EXTENSIONS = (".csv", ".md", ".png", ".gif", ".mp4", ".svg", ".json", ".txt")
 _KEEP = ("README.md",)  # hand-written files of a result directory that no run writes
+#: Result sets that other commands write inside a result directory: a run that replaces the directory keeps
+#: them as they are (the robustness battery writes ``results/robustness/`` with a commit of its own).
+NESTED_SETS = ("robustness",)
+_LOCK_FILE = ".sarf-results.lock"
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 
@@ -100,7 +105,7 @@ def _belongs_to_a_result_set(path: Path) -> bool:
     if path.name.startswith(".") or path.name in _KEEP:
         return True
     if path.is_dir():
-        return path.name == "figures"
+        return path.name == "figures" or path.name in NESTED_SETS
     return path.suffix in RESULT_EXTENSIONS
 
 
@@ -109,7 +114,7 @@ def _locked(directory: Path):
     try:
         import fcntl
     except ImportError:  # not POSIX (Windows): a lock file instead of flock
-        with _lock_file(directory / ".sarf-results.lock"):
+        with _lock_file(directory / _LOCK_FILE):
             yield
         return
     fd = os.open(directory, os.O_RDONLY)
@@ -181,14 +186,33 @@ def _fill(staging: Path, out: Path, files: dict[str, bytes]) -> None:
     os.chmod(staging, stat.S_IMODE(os.stat(out).st_mode) if out.is_dir() else 0o777 & ~umask)
     for rel, data in files.items():
         _write(staging / rel, data)
-    if out.is_dir():  # the hand-written files and dotfiles of the old directory stay
+    if out.is_dir():  # the hand-written files, dotfiles and nested sets of the old directory stay
         for path in out.iterdir():
-            keep = path.name in _KEEP or (path.name.startswith(".") and not path.name.startswith(".staging-"))
+            keep = path.name in _KEEP or (path.name.startswith(".") and not path.name.startswith((".staging-", _LOCK_FILE)))
             if keep and path.is_file() and path.name not in files:
                 shutil.copy2(path, staging / path.name)
+            elif path.name in NESTED_SETS and path.is_dir() and not any(rel.startswith(path.name + "/") for rel in files):
+                _copy_synced(path, staging / path.name)
     for directory in sorted({(staging / rel).parent for rel in files}, key=lambda p: -len(p.parts)):
         _fsync(directory)
     _fsync(staging)
+
+
+def _copy_synced(source: Path, target: Path) -> None:
+    """A copy of the directory ``source`` at ``target``, every file and directory of it fsynced."""
+    shutil.copytree(source, target)
+    for directory, _, names in sorted(os.walk(target), key=lambda entry: -len(Path(entry[0]).parts)):
+        for name in names:
+            _fsync(Path(directory) / name)
+        _fsync(Path(directory))
+
+
+def _nested_sets_locked(out: Path):
+    """The lock of ``out`` itself while it holds a nested set (:data:`NESTED_SETS`), whose own commits lock
+    it: a run that copies the set and swaps ``out`` cannot lose a commit of the set made in between."""
+    if out.is_dir() and any((out / name).is_dir() for name in NESTED_SETS):
+        return _locked(out)
+    return nullcontext()
 
 
 def commit(out: Path, files: dict[str, bytes]) -> None:
@@ -196,7 +220,7 @@ def commit(out: Path, files: dict[str, bytes]) -> None:
     the module docstring). An exception before the swap leaves everything as it was."""
     out = Path(out).absolute()
     out.parent.mkdir(parents=True, exist_ok=True)
-    with _locked(out.parent):
+    with _locked(out.parent), _nested_sets_locked(out):
         _recover_locked(out)
         staging = None
         try:

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarf_gym._utils.validation import integer
+from sarf_gym._utils.validation import integer, three_positive
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.rl import agent_files
 from sarf_gym.rl.action_maps import InverseDynamicsMap, check_action_map
@@ -43,6 +43,7 @@ from sarf_gym.tasks.features import (
     tracking_features,
     velocity_memory_step,
 )
+from sarf_gym.tasks.scenarios import ScaraRRPConfig
 
 __all__ = [
     "SB3Agent",
@@ -53,6 +54,7 @@ __all__ = [
     "load_metadata",
     "use_one_torch_thread",
     "check_model_file",
+    "torque_gain",
 ]
 
 
@@ -115,6 +117,9 @@ class SB3Agent(Agent):
             if residual:
                 raise ValueError(f"action_map {action_map!r} maps a policy's whole action; a residual adds to a base's")
             self.action_map = InverseDynamicsMap(env.unwrapped.nominal_plant, env.unwrapped.config.torque_limit)
+        # an action map gives torques (normalised by this env's limits); a plain action is a share of the
+        # limits the policy was trained with, so it is rescaled where this env's differ
+        self._torque_gain = None if self.action_map is not None else torque_gain(self.metadata, env)
         if residual:
             from sarf_gym import agents
 
@@ -253,11 +258,26 @@ class SB3Agent(Agent):
             if self.base is not None:
                 self._residuals = hold_residuals(self._ramp_from, self.scale * self._held, self.action_repeat, self.ramp)
         self._k += 1
+        gain = self._torque_gain
         if self.base is None:
-            return self._held.copy()
-        combined = self.base.act(obs, info) + self._residuals[k]
+            return self._held.copy() if gain is None else self._held * gain
+        combined = self.base.act(obs, info) + (self._residuals[k] if gain is None else self._residuals[k] * gain)
         # np.clip's bits (float32 in, float32 out, NaN kept) without its Python wrapper
         return np.minimum(np.maximum(combined, -1.0), 1.0).astype(np.float32, copy=False)
+
+
+def torque_gain(metadata: dict, env) -> np.ndarray | None:
+    """Per joint, the torque limit a saved agent was trained with (``train_env_kwargs``, else the env's
+    default) over ``env``'s, as float32; None where they are equal or the agent was not loaded from files.
+    Times it, the policy's action commands the torque it was trained to command, and ``env`` saturates that
+    at its own limit (an action of 1 on an env with a quarter of the limit is a quarter of the torque)."""
+    if "train_env_kwargs" not in metadata:
+        return None
+    trained = np.asarray(
+        three_positive("torque_limit", metadata["train_env_kwargs"].get("torque_limit", ScaraRRPConfig().torque_limit))
+    )
+    here = np.asarray(env.unwrapped.config.torque_limit)
+    return None if np.array_equal(trained, here) else (trained / here).astype(np.float32)
 
 
 def frozen_normalization(normalizer):

@@ -40,6 +40,7 @@ __all__ = [
     "chirp_reference",
     "make_reference",
     "fit_to_torque_limit",
+    "time_scaled",
     "sine_rows",
     "REFERENCES",
     "REFERENCE_FAMILIES",
@@ -409,6 +410,22 @@ def fit_to_torque_limit(
             return reference
         reference = reference.scaled(0.85)
     raise ValueError(f"reference {reference} does not fit the torque limits {torque_limit} even scaled down")
+
+
+def time_scaled(reference, speed: float):
+    """``reference`` played ``speed`` times faster, ``q_d(speed t)``: the same path, its velocities times
+    ``speed`` and its accelerations times ``speed^2`` (a :class:`SineReference` with every omega times
+    ``speed``, a :class:`MinimumJerkReference` with its starts and durations over ``speed``)."""
+    speed = positive("speed", speed)
+    if isinstance(reference, SineReference):
+        return SineReference(
+            reference.offsets, tuple(tuple((amp, om * speed, ph) for amp, om, ph in joint) for joint in reference.components)
+        )
+    if isinstance(reference, MinimumJerkReference):
+        return MinimumJerkReference(
+            reference.waypoints, tuple(s / speed for s in reference.starts), tuple(d / speed for d in reference.durations)
+        )
+    raise ValueError(f"reference must be a SineReference or a MinimumJerkReference, got {reference!r}")
 
 
 def paper_reference() -> SineReference:
