@@ -10,7 +10,7 @@ and stands for the nominal point of each axis (:func:`battery_episodes`).
 Scores, all pure functions of the rows (:func:`outcomes`, :func:`level_scores`, :func:`robustness_scores`):
 
 - an episode succeeds (:func:`succeeded`) when it does not diverge, its worst-joint RMS error after 1 s is at
-  most :data:`ERROR_BAND` and its worst-joint rate of chattering torque reversals at most
+  most :data:`ERROR_BAND` and its worst-joint rate of significant torque reversals at most
   :data:`REVERSAL_RATE`;
 - per agent, axis and level: the share of its episodes that succeed, and the median and quartiles of their
   worst-joint RMS errors after 1 s (order statistics: a diverged episode counts as an infinite error);
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sarf_gym.evaluation.benchmark import CHATTER, DIVERGED, Episode, episode_results
+from sarf_gym.evaluation.benchmark import DIVERGED, Episode, episode_results
 from sarf_gym.tasks.scenarios import OPTION_NAMES
 
 __all__ = [
@@ -71,13 +71,13 @@ HORIZON = 3.0
 #: the main job ranks in its best half tracks the nominal held-out references well within it from the
 #: reference start.
 ERROR_BAND = 1e-2
-#: Success: the worst-joint rate of chattering torque reversals (``torque_chatter_reversals_per_s``, the
-#: significant reversals of increments above 0.1 % of the torque limit: :func:`~sarf_gym.evaluation.metrics.
-#: chatter_reversal_rate`) at most this, 1/s. A smooth torque reverses at the extrema of what it tracks, a few
-#: times a second (the held-out references reach 14 rad/s, about 2 Hz, and their 16-component sums up to about
-#: 30 reversals a second); a sign law chatters at several hundred. 100 reversals a second, a 50 Hz oscillation,
-#: is far above the first and far below the second: it is chattering and no tracking error makes it a success.
-#: The floor keeps a limit cycle of hundredths of a newton metre, which moves the arm by nothing, from counting.
+#: Success: the worst-joint rate of significant torque reversals (``torque_significant_reversals_per_s``: sign
+#: changes of the increments above half the joint's mean increment) at most this, 1/s. A smooth torque reverses
+#: at the extrema of what it tracks, a few times a second (the held-out references reach 14 rad/s, about 2 Hz,
+#: and their 16-component sums up to about 35 reversals a second); a sign law chatters at several hundred, and
+#: so does a torque that passes measurement noise on at every step. 100 reversals a second, a 50 Hz
+#: oscillation, is far above the first and below the second: it is chattering, and no tracking error makes it a
+#: success.
 REVERSAL_RATE = 100.0
 #: The pseudo-option of the reference axis: the held-out reference played this many times faster.
 REFERENCE_SPEED = "reference_speed"
@@ -122,20 +122,22 @@ class Axis:
         return {"options": ((self.option, (float(level),) * 3 if self.per_joint else float(level)),)}
 
 
-#: The axes and their levels. Each ends beyond what the best agent of the default run holds (smc-dob and
-#: its PPO residual; ``docs/robustness.md`` shows where each agent stops). Delays are whole periods of 1 ms.
+#: The axes and their levels. Each ends where the best agent of the default run on that axis fails most
+#: episodes (probed at the commit that set them: ``docs/robustness.md`` shows where each agent stops), but
+#: the disturbance's frequency: at the paper's 5 N m no agent's error grows with it (the arm's inertia filters
+#: a faster Gamma_d, its effect on q falls as 1/omega^2). Delays are whole periods of 1 ms.
 AXES = (
-    Axis("mass_uncertainty", "mass_uncertainty", (0.001, 0.2, 0.4, 0.8, 1.6), "kg", "link-mass error (kg on m2 = 0.8)"),
+    Axis("mass_uncertainty", "mass_uncertainty", (0.001, 0.4, 1.6, 6.4, 25.6), "kg", "link-mass error (kg on m2 = 0.8)"),
     Axis("payload", "payload", (0.0, 1.0, 2.0, 4.0, 8.0), "kg", "payload (kg on m3 = 0.5)"),
     Axis("friction_scale", "friction_scale", (1.0, 2.0, 4.0, 8.0, 12.0), "x", "friction scale (x F)"),
-    Axis("disturbance_amplitude", "disturbance_amplitude", (5.0, 10.0, 20.0, 40.0, 80.0), "N m", "disturbance amplitude"),
+    Axis("disturbance_amplitude", "disturbance_amplitude", (5.0, 20.0, 40.0, 80.0, 160.0), "N m", "disturbance amplitude"),
     Axis("disturbance_frequency", "disturbance_frequency", (2.0, 5.0, 10.0, 20.0, 50.0), "rad/s", "disturbance frequency"),
-    Axis("position_noise", "position_noise", (0.0, 1e-4, 3e-4, 1e-3, 3e-3), "rad", "position noise (std)"),
-    Axis("velocity_noise", "velocity_noise", (0.0, 1e-3, 1e-2, 3e-2, 1e-1), "rad/s", "velocity noise (std)"),
-    Axis("actuator_delay", "actuator_delay", (0.0, 1e-3, 2e-3, 3e-3, 5e-3), "s", "actuator delay"),
-    Axis("sensor_delay", "sensor_delay", (0.0, 1e-3, 2e-3, 3e-3, 5e-3), "s", "sensor delay"),
-    Axis("torque_limit", "torque_limit", (100.0, 60.0, 40.0, 25.0, 15.0), "N m", "torque limit (every joint)", per_joint=True),
-    Axis("reference_speed", REFERENCE_SPEED, (1.0, 1.5, 2.0, 2.5, 3.0), "x", "reference speed (held-out, x faster)"),
+    Axis("position_noise", "position_noise", (0.0, 1e-4, 1e-3, 1e-2, 3e-2), "rad", "position noise (std)"),
+    Axis("velocity_noise", "velocity_noise", (0.0, 1e-3, 1e-2, 1e-1, 1.0), "rad/s", "velocity noise (std)"),
+    Axis("actuator_delay", "actuator_delay", (0.0, 1e-3, 2e-3, 5e-3, 1e-2), "s", "actuator delay"),
+    Axis("sensor_delay", "sensor_delay", (0.0, 1e-3, 2e-3, 5e-3, 1e-2), "s", "sensor delay"),
+    Axis("torque_limit", "torque_limit", (100.0, 50.0, 25.0, 15.0, 10.0), "N m", "torque limit (every joint)", per_joint=True),
+    Axis("reference_speed", REFERENCE_SPEED, (1.0, 1.5, 2.0, 3.0, 4.0), "x", "reference speed (held-out, x faster)"),
 )
 
 
@@ -254,7 +256,7 @@ def run_battery(jobs: list[BatteryEpisode], progress: bool = True, workers: int 
 @dataclass(frozen=True)
 class Outcome:
     """What one episode's rows say: its worst-joint RMS error after 1 s (inf if not finite), worst-joint rate
-    of chattering torque reversals (NaN if not measured), and whether it diverged."""
+    of significant torque reversals (NaN if not measured), and whether it diverged."""
 
     error: float
     reversals: float
@@ -266,7 +268,9 @@ def succeeded(outcome: Outcome) -> bool:
     return not outcome.diverged and outcome.error <= ERROR_BAND and outcome.reversals <= REVERSAL_RATE
 
 
-_MEASURED = ("rms_error_after_1s", CHATTER, DIVERGED)
+#: The metric of the reversal rule.
+REVERSALS = "torque_significant_reversals_per_s"
+_MEASURED = ("rms_error_after_1s", REVERSALS, DIVERGED)
 
 
 def outcomes(rows) -> dict[tuple, Outcome]:
@@ -281,7 +285,7 @@ def outcomes(rows) -> dict[tuple, Outcome]:
     out = {}
     for key, values in worst.items():
         error = values["rms_error_after_1s"]
-        reversals = values[CHATTER]
+        reversals = values[REVERSALS]
         out[key] = Outcome(
             error if math.isfinite(error) else math.inf,
             reversals if math.isfinite(reversals) else math.nan,

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sarf_gym import agents as agent_registry
-from sarf_gym.evaluation.metrics import chatter_reversal_rate, episode_metrics, or_nan
+from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
 from sarf_gym.tasks.heldout import heldout_reference
 from sarf_gym.tasks.references import time_scaled
@@ -36,7 +36,6 @@ __all__ = [
     "run_episodes",
     "episode_results",
     "DIVERGED",
-    "CHATTER",
     "saved_rl_agents",
     "kept_episodes",
     "serial_runner",
@@ -92,10 +91,8 @@ class Episode:
         return options
 
 
-#: The metrics of an episode on a held-out reference beside the main job's: whether it diverged (1) or not (0),
-#: and its chattering torque reversals per second (:func:`~sarf_gym.evaluation.metrics.chatter_reversal_rate`).
+#: The metric of an episode on a held-out reference that says whether it diverged (1) or not (0).
 DIVERGED = "diverged"
-CHATTER = "torque_chatter_reversals_per_s"
 
 #: Held-out references are drawn over this horizon (s), whatever an episode's: played up to
 #: ``HELDOUT_DRAW_HORIZON / horizon`` times faster, the same draw still covers the episode, so that a faster
@@ -183,8 +180,7 @@ def _load_saved_agent(path: str, trust_pickle: bool, *mtimes):
 def run_episode(episode: Episode, keep_trajectory: bool = True):
     """``(rows, trajectory)`` of one episode; a row is ``(agent, scenario, start, seed, joint, metric,
     value, train_seed)``, the metrics :func:`~sarf_gym.evaluation.metrics.episode_metrics`'s, and for an
-    episode on a held-out reference also :data:`DIVERGED` (1 on every joint if the arm left its box, else 0)
-    and :data:`CHATTER`.
+    episode on a held-out reference also :data:`DIVERGED` (1 on every joint if the arm left its box, else 0).
     The trajectory is None unless ``keep_trajectory`` (it is large: a worker sends back only those the
     figures and Table 2 need)."""
     env = make_eval_env(episode.scenario, episode.seed, episode.start, **episode.env_options())
@@ -192,9 +188,8 @@ def run_episode(episode: Episode, keep_trajectory: bool = True):
     traj = rollout(env, agent, episode.seed)
     env.close()
     metrics = episode_metrics(traj)
-    if episode.reference is not None:  # the battery's episodes: its success rule needs these two
+    if episode.reference is not None:  # the battery's episodes: its success rule needs the divergence itself
         metrics[DIVERGED] = np.full(3, float(traj.diverged))
-        metrics[CHATTER] = or_nan(chatter_reversal_rate, traj.step_times, traj.torque, traj.torque_limit)
     rows = [
         (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
         for metric, values in metrics.items()

@@ -26,9 +26,6 @@ __all__ = [
     "saturation_share",
     "largest_torque_step",
     "significant_reversal_rate",
-    "chatter_reversal_rate",
-    "or_nan",
-    "CHATTER_FLOOR",
     "TRANSIENT",
     "REVERSAL_TOLERANCE",
     "STEP_WINDOW_START",
@@ -157,9 +154,7 @@ def increment_reversal_rate(t, torque, t0: float = TRANSIENT, tol: float = REVER
     return out
 
 
-def significant_reversal_rate(
-    t, torque, t0: float = TRANSIENT, share: float = SIGNIFICANT_INCREMENT_SHARE, floor=REVERSAL_TOLERANCE
-) -> np.ndarray:
+def significant_reversal_rate(t, torque, t0: float = TRANSIENT, share: float = SIGNIFICANT_INCREMENT_SHARE) -> np.ndarray:
     """Sign reversals per second after ``t0`` of the torque increments that are large for this torque.
 
     :func:`increment_reversal_rate` drops only increments below 1e-6 N m, so it counts wiggles of a
@@ -167,8 +162,7 @@ def significant_reversal_rate(
     times the joint's mean ``|torque_{k+1} - torque_k|`` after ``t0`` (and 1e-6): a smooth torque reverses at
     its extrema only (about 2 f per second, however it is dithered below half its typical step), a
     sign law at almost every step (its swings are its typical step). The total variation
-    (:func:`torque_total_variation_rate`) gives the size, this the rhythm. ``floor`` (N m, N; one value or one
-    per joint) is the smallest increment that counts."""
+    (:func:`torque_total_variation_rate`) gives the size, this the rhythm."""
     t_after = _after(t, t, t0)
     x = _after(t, torque, t0)
     duration = t_after[-1] - t_after[0]
@@ -176,24 +170,11 @@ def significant_reversal_rate(
         raise ValueError("need at least two samples after the transient")
     inc = np.diff(x, axis=0)
     scale = np.abs(inc).mean(axis=0)
-    floors = np.broadcast_to(np.asarray(floor, dtype=float), (inc.shape[1],))
     out = np.empty(inc.shape[1])
     for j in range(inc.shape[1]):
-        signs = np.sign(inc[np.abs(inc[:, j]) > max(share * scale[j], floors[j]), j])
+        signs = np.sign(inc[np.abs(inc[:, j]) > max(share * scale[j], REVERSAL_TOLERANCE), j])
         out[j] = np.count_nonzero(signs[1:] != signs[:-1]) / duration
     return out
-
-
-#: :func:`chatter_reversal_rate` counts increments above this share of the joint's torque limit: 0.1 N m at
-#: 100 N m. A smooth torque tracking the fastest held-out reference steps by about 0.4 N m a period; a
-#: wiggle of a few hundredths of a newton metre moves the arm by nothing measurable.
-CHATTER_FLOOR = 1e-3
-
-
-def chatter_reversal_rate(t, torque, torque_limit, t0: float = TRANSIENT) -> np.ndarray:
-    """:func:`significant_reversal_rate` of the increments that are also above :data:`CHATTER_FLOOR` times the
-    joint's torque limit: a chattering torque's reversals, not a tiny limit cycle's (the battery's rule)."""
-    return significant_reversal_rate(t, torque, t0, floor=CHATTER_FLOOR * np.asarray(torque_limit, dtype=float))
 
 
 def largest_torque_step(t, torque, t0: float = STEP_WINDOW_START) -> np.ndarray:
@@ -241,8 +222,7 @@ METRIC_UNITS = {
 }
 
 
-def or_nan(fn, *args, **kwargs):
-    """``fn(*args, **kwargs)``, or NaN on every joint where the episode has no samples in its window."""
+def _or_nan(fn, *args, **kwargs):
     try:
         return fn(*args, **kwargs)
     except ValueError:  # the episode ended (diverged) before the window
@@ -257,20 +237,20 @@ def episode_metrics(traj) -> dict[str, np.ndarray]:
     t, e, ed, tau, dt = traj.step_times, traj.error, traj.velocity_error, traj.torque, traj.dt
     return {
         "rms_error": rms(e),
-        "rms_error_after_1s": or_nan(rms_after, t, e),
-        "max_error_after_1s": or_nan(max_abs_after, t, e),
+        "rms_error_after_1s": _or_nan(rms_after, t, e),
+        "max_error_after_1s": _or_nan(max_abs_after, t, e),
         "rms_velocity_error": rms(ed),
-        "rms_velocity_error_after_1s": or_nan(rms_after, t, ed),
+        "rms_velocity_error_after_1s": _or_nan(rms_after, t, ed),
         "iae": iae(e, dt),
         "ise": ise(e, dt),
         "settling_time": settling_time(traj.t, traj.q - traj.q_des, SETTLING_BAND),
         "rms_torque": rms_torque(tau),
         "control_energy": control_energy(tau, dt),
-        "torque_tv_per_s": or_nan(torque_total_variation_rate, t, tau),
-        "torque_hf_share": or_nan(high_frequency_share, t, tau),
-        "torque_reversals_per_s": or_nan(increment_reversal_rate, t, tau),
-        "torque_significant_reversals_per_s": or_nan(significant_reversal_rate, t, tau),
-        "max_torque_step_after_50ms": or_nan(largest_torque_step, t, tau),
+        "torque_tv_per_s": _or_nan(torque_total_variation_rate, t, tau),
+        "torque_hf_share": _or_nan(high_frequency_share, t, tau),
+        "torque_reversals_per_s": _or_nan(increment_reversal_rate, t, tau),
+        "torque_significant_reversals_per_s": _or_nan(significant_reversal_rate, t, tau),
+        "max_torque_step_after_50ms": _or_nan(largest_torque_step, t, tau),
         "saturation_share": saturation_share(tau, traj.torque_limit),
         "compute_time_per_step_us": np.full(3, 1e6 * float(np.mean(traj.compute_time))),
     }

@@ -180,7 +180,16 @@ def overview_figure(scores, groups: dict, axes):
     ax = fig.add_subplot()
     image = ax.imshow(values, cmap="RdYlGn", vmin=0.0, vmax=1.0, aspect="auto")
     for (row, col), value in np.ndenumerate(values):
-        ax.text(col, row, f"{value:.2f}", ha="center", va="center", fontsize=7, fontweight="bold" if col == len(axes) else None)
+        ax.text(
+            col,
+            row,
+            f"{value:.2f}",
+            ha="center",
+            va="center",
+            fontsize=7,
+            color="white" if value < 0.15 else "black",  # the darkest reds
+            fontweight="bold" if col == len(axes) else None,
+        )
     ax.set_xticks(range(len(columns)), columns, rotation=35, ha="right", fontsize=8)
     labels = [agent if scores[(agent, OVERALL)].runs == 1 else f"{agent} (IQM)" for agent in agents]
     ax.set_yticks(range(len(agents)), labels, fontsize=8)

@@ -27,7 +27,7 @@ from sarf_gym.evaluation.battery import (
     robustness_scores,
     succeeded,
 )
-from sarf_gym.evaluation.benchmark import CHATTER, DIVERGED, Episode, episode_reference
+from sarf_gym.evaluation.benchmark import DIVERGED, Episode, episode_reference
 from sarf_gym.reporting import report
 from sarf_gym.tasks.heldout import heldout_reference
 from sarf_gym.tasks.references import MinimumJerkReference, SineReference, time_scaled
@@ -129,9 +129,8 @@ def test_a_held_out_episode_reports_whether_it_diverged():
     for episode, diverged in ((calm, 0.0), (wild, 1.0)):
         rows, _ = benchmark.run_episode(episode, keep_trajectory=False)
         assert [r[6] for r in rows if r[5] == DIVERGED] == [diverged] * 3
-        assert len([r for r in rows if r[5] == CHATTER]) == 3
     rows, _ = benchmark.run_episode(Episode("pd", None, "paper-disturbed", "reference", 0, options=(("horizon", 1.2),)), False)
-    assert not {DIVERGED, CHATTER} & {r[5] for r in rows}  # the main job's episodes keep their metrics
+    assert DIVERGED not in {r[5] for r in rows}  # the main job's episodes keep their metrics
 
 
 # --- the scores, on a synthetic table ----------------------------------------------------------------------
@@ -148,7 +147,7 @@ def synthetic_rows(table) -> list[tuple]:
     rows = []
     for (agent, run, axis, level, reference), (error, reversals, diverged) in table.items():
         for joint, share in ((1, 0.5), (2, 1.0), (3, 0.1)):
-            values = {"rms_error_after_1s": error * share, CHATTER: reversals * share}
+            values = {"rms_error_after_1s": error * share, battery.REVERSALS: reversals * share}
             values[DIVERGED] = float(diverged)
             values["rms_torque"] = 1e6  # not part of any score
             for metric, value in values.items():

@@ -101,18 +101,3 @@ def test_significant_reversals_separate_wiggles_from_chattering():
 
 def test_significant_reversals_is_an_episode_metric():
     assert "torque_significant_reversals_per_s" in m.METRIC_UNITS
-
-
-def test_chatter_reversals_leave_out_a_tiny_limit_cycle_but_count_a_chattering_torque():
-    from sarf_gym.evaluation.metrics import chatter_reversal_rate, significant_reversal_rate
-
-    t = np.arange(0.0, 3.0, 1e-3)
-    smooth = 2.0 * np.sin(2.0 * np.pi * 0.5 * t)[:, None] * np.ones(3)  # steps of at most 6 mN m
-    wiggle = smooth + 0.02 * (-1.0) ** np.arange(t.size)[:, None]  # 0.04 N m steps, every period
-    chatter = smooth + 5.0 * (-1.0) ** np.arange(t.size)[:, None]
-    limit = (100.0, 100.0, 100.0)
-    assert np.all(significant_reversal_rate(t, wiggle) > 900)  # the scale-free count sees the wiggle
-    assert np.all(chatter_reversal_rate(t, wiggle, limit) < 5)  # below 0.1 N m: not chattering
-    assert np.all(chatter_reversal_rate(t, chatter, limit) > 900)
-    for torque in (smooth, wiggle, chatter):  # the floor only ever leaves reversals out
-        assert np.all(chatter_reversal_rate(t, torque, limit) <= significant_reversal_rate(t, torque))
