@@ -51,6 +51,7 @@ __all__ = [
     "axes_named",
     "battery_episodes",
     "battery_rows",
+    "BATTERY_METRICS",
     "run_battery",
     "outcomes",
     "succeeded",
@@ -232,15 +233,29 @@ def battery_episodes(
     return out
 
 
+#: The metrics a battery row holds: what the success rule reads, and the size of the error and the torque
+#: beside it. Every metric of every episode made the default run's CSV 30 MB; these six make it a third.
+#: The timing metric is left out too, so that the set is the same bytes however the episodes ran.
+BATTERY_METRICS = (
+    "rms_error_after_1s",
+    "max_error_after_1s",
+    "torque_tv_per_s",
+    "torque_significant_reversals_per_s",
+    "saturation_share",
+    DIVERGED,
+)
+
+
 def battery_rows(jobs: list[BatteryEpisode], episode_rows: list[list[tuple]]) -> list[tuple]:
     """The battery's long-form rows: each episode's rows (:func:`~sarf_gym.evaluation.benchmark.run_episode`'s)
-    once per point it stands for, with ``scenario`` the reference (:func:`reference_label`) and the point's
-    ``axis`` and ``level`` after ``train_seed``."""
+    of :data:`BATTERY_METRICS`, once per point it stands for, with ``scenario`` the reference
+    (:func:`reference_label`) and the point's ``axis`` and ``level`` after ``train_seed``."""
     out = []
     for job, rows in zip(jobs, episode_rows):
         label = reference_label(job.episode.reference)
+        kept = [row for row in rows if row[5] in BATTERY_METRICS]
         for axis, level in job.points:
-            out += [(a, label, start, seed, j, m, v, ts, axis, level) for a, _, start, seed, j, m, v, ts in rows]
+            out += [(a, label, start, seed, j, m, v, ts, axis, level) for a, _, start, seed, j, m, v, ts in kept]
     return out
 
 

@@ -86,12 +86,10 @@ def _axis_table(levels, scores, agents, axis) -> list[str]:
     return [*lines, ""]
 
 
-def summary_markdown(rows, axes, agents, provenance: str, size: str) -> str:
-    """``summary.md``: the thresholds, the robustness scores (agents x axes and overall) and per axis each
-    agent's success rate and error quartiles at every level."""
-    results = outcomes(rows)
-    levels = level_scores(results)
-    scores = robustness_scores(results, axes)
+def summary_markdown(levels, scores, axes, agents, provenance: str, size: str) -> str:
+    """``summary.md``: the thresholds, the robustness scores (agents x axes and overall, ``scores`` of
+    :func:`~sarf_gym.evaluation.battery.robustness_scores`) and per axis each agent's success rate and error
+    quartiles at every level (``levels`` of :func:`~sarf_gym.evaluation.battery.level_scores`)."""
     lines = [
         "# Robustness battery",
         "",
@@ -150,7 +148,7 @@ def axis_figure(levels, axis, groups: dict, styles: dict):
             colour, style = styles[agent]
             median, q1, q3, success = _level_curves(levels, agent, axis)
             error_ax.plot(x, median, color=colour, ls=style, marker="o", ms=3, lw=1.2, label=agent)
-            error_ax.fill_between(x, q1, q3, color=colour, alpha=0.12, linewidth=0)
+            error_ax.fill_between(x, q1, q3, color=colour, alpha=0.08, linewidth=0)
             success_ax.plot(x, success, color=colour, ls=style, marker="o", ms=3, lw=1.2)
         error_ax.axhline(ERROR_BAND, color="black", ls=":", lw=0.9)
         error_ax.set_title(f"{group} agents", fontsize=10)
@@ -161,7 +159,7 @@ def axis_figure(levels, axis, groups: dict, styles: dict):
         success_ax.set_xticks(x, [f"{level:g}" for level in axis.levels])
         success_ax.set_xlabel(f"{axis.name} [{axis.unit}]")
         success_ax.legend(*error_ax.get_legend_handles_labels(), fontsize=7, ncol=2, loc="upper center",
-                          bbox_to_anchor=(0.5, -0.45), frameon=False)  # fmt: skip
+                          bbox_to_anchor=(0.5, -0.38), frameon=False)  # fmt: skip
     axes[0, 0].set_ylabel(f"worst-joint RMS e after 1 s [rad | m]\nmedian, quartiles; dotted: the band {ERROR_BAND:g}")
     axes[0, 0].set_ylim(top=2 * ERROR_CEILING)
     axes[1, 0].set_ylabel("success rate")
@@ -222,13 +220,13 @@ def battery_files(rows, axes, groups: dict, provenance: str, size: str, figures:
     from sarf_gym.reporting.figures import distinct_styles
 
     agents = [agent for members in groups.values() for agent in members]
+    results = outcomes(rows)
+    levels, scores = level_scores(results), robustness_scores(results, axes)
     files = {
         "metrics.csv": battery_csv(rows).encode(),
-        "summary.md": summary_markdown(rows, axes, agents, provenance, size).encode(),
+        "summary.md": summary_markdown(levels, scores, axes, agents, provenance, size).encode(),
     }
     if figures:
-        results = outcomes(rows)
-        levels, scores = level_scores(results), robustness_scores(results, axes)
         styles = distinct_styles(agents)
         jobs = [(overview_png, (scores, groups, axes))] + [(axis_png, (levels, axis, groups, styles)) for axis in axes]
         files.update(run_jobs(jobs, workers))

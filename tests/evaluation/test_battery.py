@@ -237,8 +237,14 @@ def test_scores_name_a_missing_level():
 
 def test_the_rows_repeat_the_nominal_episode_for_each_axis():
     jobs = battery_episodes(["pd"], {}, TINY, references=1, starts=("rest",), seeds=[0])
-    rows = [[("pd", "paper-disturbed", "rest", 0, 1, "rms_error_after_1s", 0.5, "")] for _ in jobs]
-    out = battery_rows(jobs, rows)
+    rows = [
+        [
+            ("pd", "paper-disturbed", "rest", 0, 1, "rms_error_after_1s", 0.5, ""),
+            ("pd", "paper-disturbed", "rest", 0, 1, "iae", 1.0, ""),
+        ]
+        for _ in jobs
+    ]
+    out = battery_rows(jobs, rows)  # iae is not one of the battery's metrics
     assert out[:2] == [
         ("pd", "heldout-0", "rest", 0, 1, "rms_error_after_1s", 0.5, "", "payload", 0.0),
         ("pd", "heldout-0", "rest", 0, 1, "rms_error_after_1s", 0.5, "", "sensor_delay", 0.0),
@@ -327,8 +333,7 @@ def test_a_tiny_battery_writes_its_set_the_same_on_one_worker_or_two(tmp_path):
     assert {p.name for p in (outs[1] / "figures").iterdir()} == {"overview.png", "payload.png", "sensor_delay.png"}
     summary = (outs[1] / "summary.md").read_text()
     assert "| smc-dob | 1.00 | 1.00 | **1.00** |" in summary or "| smc-dob |" in summary
-    timing = "compute_time_per_step_us"
-    for workers in (1, 2):
-        lines = (outs[workers] / "metrics.csv").read_text().splitlines()
-        outs[workers] = [line for line in lines if timing not in line]
-    assert outs[1] == outs[2]
+    assert {r["metric"] for r in rows} == set(battery.BATTERY_METRICS)
+    for name in ("metrics.csv", "summary.md"):  # no timing metric: the same bytes (the command line aside)
+        texts = [(outs[w] / name).read_text().replace(str(outs[w]), "OUT").replace(f"--workers {w}", "") for w in (1, 2)]
+        assert texts[0] == texts[1], name
