@@ -152,15 +152,17 @@ class BatterySize:
     rl_labels: tuple[str, ...]
 
 
-#: The default run: 3 references (one of each held-out kind), eight classical agents (the paper's law and
-#: its best variant, the classical references) and the best residual and the best pure RL label of the main
-#: job's ``results/rl_statistics.md`` (IQM over its tasks), with their five trained seeds each. About 8
-#: minutes on 2 cores (``docs/robustness.md`` gives the measured time).
+#: The default run: 3 references (one of each held-out kind), nine classical agents (the paper's law, its
+#: best variant and its measured-signal learner, the classical references) and the best residual and the
+#: best pure RL label of the main job's ``results/rl_statistics.md`` (IQM over its tasks), with their five
+#: trained seeds each: what fits the aim of 10 minutes on 2 cores (``docs/robustness.md`` gives the measured
+#: time). ``--references 20`` runs the whole held-out draw of a seed, ``--agents`` any other agent.
 DEFAULT_SIZE = BatterySize(
     references=3,
     classical=(
         "rbf-fuzzy-vsc",
         "rbf-fuzzy-vsc-kd",
+        "rbf-fuzzy-vsc-measured",
         "fuzzy-vsc-nominal-kd",
         "smc-dob",
         "smc-integral",

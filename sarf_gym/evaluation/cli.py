@@ -61,6 +61,7 @@ from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, RANDOM_SCENARIOS, STARTS
 from sarf_gym.reporting import report
 from sarf_gym.rl.agent_files import CONVERT_COMMAND, check_agent
 from sarf_gym.rl.cluster import address_argument  # no ray import: the address is checked as text
+from sarf_gym.tasks.heldout import HELDOUT_COUNT
 
 __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
@@ -112,6 +113,14 @@ def _add_battery_args(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with --battery: a first look (%d reference, agents %s, no RL)"
         % (QUICK_SIZE.references, ", ".join(QUICK_SIZE.classical)),
+    )
+    parser.add_argument(
+        "--references",
+        type=int_argument(1),
+        default=None,
+        metavar="N",
+        help="with --battery: the held-out references per seed, >= 1 (default: %d; --quick %d; the distribution "
+        "holds %d per seed)" % (DEFAULT_SIZE.references, QUICK_SIZE.references, HELDOUT_COUNT),
     )
     parser.add_argument(
         "--axes",
@@ -213,7 +222,9 @@ def _check_battery_args(parser: argparse.ArgumentParser, args, root: Path) -> No
     ``--scenarios``; neither job may write into the other's committed set."""
     if not args.battery:
         given = [
-            flag for flag, name in (("--quick", "quick"), ("--axes", "axes")) if getattr(args, name) != parser.get_default(name)
+            flag
+            for flag, name in (("--quick", "quick"), ("--axes", "axes"), ("--references", "references"))
+            if getattr(args, name) != parser.get_default(name)
         ]
         if given:
             parser.error(f"{' '.join(given)} needs --battery")
@@ -255,7 +266,7 @@ def parse_args(argv, root: Path, prog: str, full_set: bool = False):
 #: the options that choose what the result set holds (``--workers`` and ``--ray`` only choose where it runs)
 SELECTION = ("agents", "scenarios", "starts", "seeds", "models", "no_figures")
 #: the same for the battery: ``--quick`` is a smaller set, ``--axes`` a part of it
-BATTERY_SELECTION = ("agents", "starts", "seeds", "models", "no_figures", "quick", "axes")
+BATTERY_SELECTION = ("agents", "starts", "seeds", "models", "no_figures", "quick", "axes", "references")
 
 
 def partial_selection(parser: argparse.ArgumentParser, args) -> list[str]:
@@ -333,13 +344,18 @@ def _runner(args):
     return runner
 
 
+def _size_name(args) -> str:
+    return "Quick size" if args.quick else "A partial run" if args.partial else "Default size"
+
+
 def battery_main(args, provenance: str) -> int:
     """``--battery``: the robustness battery's episodes, then its set written to ``--out`` (results/robustness/)."""
     from sarf_gym.reporting.robustness import battery_files
 
     started = time.perf_counter()
-    size, axes = battery_size(args.quick), axes_named(args.axes)
-    jobs = battery_episodes(args.agents, args.rl_agents, axes, size.references, args.starts, args.seeds, args.trust_pickle)
+    axes = axes_named(args.axes)
+    references = battery_size(args.quick).references if args.references is None else args.references
+    jobs = battery_episodes(args.agents, args.rl_agents, axes, references, args.starts, args.seeds, args.trust_pickle)
     rows = run_battery(jobs, workers=args.workers, runner=_runner(args))
     episodes_done = time.perf_counter()
     groups = {
@@ -348,8 +364,8 @@ def battery_main(args, provenance: str) -> int:
     }
     runs = sum(len(args.rl_agents.get(agent, [None])) for agent in args.agents)
     described = (
-        f"{'Quick size' if args.quick else 'Default size'}: {len(jobs)} episodes, {len(args.agents)} agents ({runs} runs), "
-        f"{len(axes)} axes, {size.references} held-out reference(s) of seed(s) {', '.join(map(str, args.seeds))}, "
+        f"{_size_name(args)}: {len(jobs)} episodes, {len(args.agents)} agents ({runs} runs), "
+        f"{len(axes)} axes, {references} held-out reference(s) of seed(s) {', '.join(map(str, args.seeds))}, "
         f"starts {', '.join(args.starts)}"
     )
     files = battery_files(rows, axes, groups, provenance, described, not args.no_figures, args.workers)

@@ -274,7 +274,9 @@ def test_the_battery_writes_results_robustness_only_and_refuses_a_partial_set_th
     monkeypatch.setattr(report, "write_outputs", lambda out, files: written.append(Path(out)))
     assert evaluate.main(["--battery"]) == 0 and evaluate.main(["--battery", "--workers", "1"]) == 0
     assert evaluate.main(["--battery", "--quick", "--out", "/tmp/quick-look"]) == 0
-    assert written == [ROOT / "results" / "robustness"] * 2 + [Path("/tmp/quick-look")]
+    assert evaluate.main(["--battery", "--quick", "--references", "2", "--out", "/tmp/quick-look"]) == 0
+    assert written == [ROOT / "results" / "robustness"] * 2 + [Path("/tmp/quick-look")] * 2
+    assert {job.episode.reference for job in ran[3]} == {0, 1} and {job.episode.reference for job in ran[2]} == {0}
     default_agents = {job.episode.agent for job in ran[0]}
     assert set(battery.DEFAULT_SIZE.classical) <= default_agents and {job.episode.agent for job in ran[2]} == {
         "smc-dob",
@@ -285,6 +287,9 @@ def test_the_battery_writes_results_robustness_only_and_refuses_a_partial_set_th
         ("--battery", "--quick"): "with --quick the run writes part of the result set",
         ("--battery", "--agents", "pd"): "with --agents the run writes part",
         ("--battery", "--axes", "payload"): "with --axes the run writes part",
+        ("--battery", "--references", "20"): "with --references the run writes part",
+        ("--battery", "--references", "0", "--out", "/tmp/x"): "--references",
+        ("--references", "2", "--out", "/tmp/x"): "--references needs --battery",
         ("--battery", "--out", str(ROOT / "results")): "never results/: that is the main job's set",
         ("--battery", "--scenarios", "paper-nominal"): "--scenarios is the main job's",
         ("--battery", "--axes", "payload", "moon", "--out", "/tmp/x"): "unknown axis 'moon'",
@@ -298,7 +303,7 @@ def test_the_battery_writes_results_robustness_only_and_refuses_a_partial_set_th
             evaluate.main(list(argv))
         assert exit_info.value.code == 2
         assert message in capsys.readouterr().err, argv
-    assert len(written) == 3
+    assert len(written) == 4
 
 
 def test_a_main_job_commit_keeps_the_nested_battery_set(tmp_path):
