@@ -49,6 +49,7 @@ __all__ = [
     "ALGOS",
     "deterministic_action",
     "mean_action_forward",
+    "mean_action_layers",
     "find_saved_agents",
     "load_metadata",
     "use_one_torch_thread",
@@ -351,7 +352,15 @@ def _plain_mlp(policy, extractor, layers):
             x = linear(x, *step) if type(step) is tuple else step(x)
         return x
 
+    forward.steps = steps  # what mean_action_layers hands the stacked form of several policies
     return forward
+
+
+def mean_action_layers(policy) -> list | None:
+    """The steps :func:`mean_action_forward` runs as functional ops where the decision path is a plain MLP: each
+    a ``(weight, bias)`` of a linear layer or an activation (``torch.tanh``, ``torch.relu``), in order; None
+    where it runs the policy's modules. :class:`sarf_gym.rl.stacked_policy.StackedPolicies` stacks them."""
+    return getattr(mean_action_forward(policy), "steps", None)
 
 
 def deterministic_action(policy, observation, device=None, forward=None) -> np.ndarray:

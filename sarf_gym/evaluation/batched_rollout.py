@@ -1,0 +1,186 @@
+"""The RL labels' episodes run together on the batched env: each row the trajectory of its single rollout.
+
+    results = run_rl_episodes_batched(jobs)      # jobs: Episodes of trained agents; [(rows, trajectory)]
+
+:func:`run_rl_episodes_batched` groups a run's RL episodes by label and scenario (a batched env holds one
+scenario): the trained seeds x noise seeds x starts of a group step together on one
+:class:`~sarf_gym.envs.scara_rrp_vector.ScaraRRPVectorEnv`, each row through its own seed's policy
+(:class:`~sarf_gym.rl.batched_sb3.BatchedSB3Agents`), and each episode gets what
+:func:`~sarf_gym.evaluation.benchmark.run_episode` returns for it alone: every array of its
+:class:`~sarf_gym.evaluation.rollout.Trajectory` bit for bit, and so every metric row, but for the timing.
+``tests/evaluation/test_batched_rollout.py`` compares them.
+
+Timing: ``compute_time[k]`` of a batched trajectory is the wall time of the rows' one ``act`` call at step k
+divided by the rows still running, a share of a batched call and not the cost of one controller's step;
+its ``compute_time_per_step_us`` metric is that share's mean. The per-agent cost of a single step is
+measured on its own by ``python benchmarks/bench_act.py`` (:mod:`sarf_gym.benchmarks.act_time`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from sarf_gym.evaluation.metrics import episode_metrics
+from sarf_gym.evaluation.rollout import Trajectory, _recorded_arrays, make_eval_env
+
+__all__ = ["batched_rollouts", "run_rl_episodes_batched", "make_batched_eval_env"]
+
+
+def make_batched_eval_env(scenario: str, num_envs: int, **overrides):
+    """The batched env of ``scenario`` whose row i steps as ``make_eval_env(scenario, ..., **overrides)`` does
+    (the start is a reset option: :func:`batched_rollouts` resets each row from its own)."""
+    make_eval_env(scenario)  # the scenario checked, with its error
+    return gym.make_vec("ScaraRRP-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", scenario=scenario, **overrides)
+
+
+def _reset(env, seeds, starts):
+    """Reset every row with its seed and start: one reset per start, the later ones masked to their rows."""
+    kinds = list(dict.fromkeys(starts))
+    obs, info = env.reset(seed=list(seeds), options={"start": kinds[0]})
+    for kind in kinds[1:]:
+        mask = np.array([start == kind for start in starts])
+        obs, info = env.reset(seed=list(seeds), options={"start": kind, "reset_mask": mask})
+    return obs, info
+
+
+def batched_rollouts(env, agent, seeds, starts) -> list[Trajectory]:
+    """One episode a row of the batched ``env`` (``seeds`` and ``starts`` per row) under the batched ``agent``
+    (``reset(seeds)``, ``act(obs, active)``): row i's trajectory is that of ``rollout`` on the single env of
+    its start, reset with its seed, under its own agent (see the module docstring for ``compute_time``)."""
+    n = env.num_envs
+    if len(seeds) != n or len(starts) != n:
+        raise ValueError(f"batched_rollouts needs {n} seeds and starts (one per row), got {len(seeds)} and {len(starts)}")
+    obs, info = _reset(env, seeds, starts)
+    agent.reset(seeds)
+    ts, buffers, actions, rewards, times = [info["t"]], [info["q"].base], [], [], []
+    active = np.ones(n, dtype=bool)
+    steps = np.zeros(n, dtype=np.int64)
+    terminated = np.zeros(n, dtype=bool)
+    diverged = np.zeros(n, dtype=bool)
+    clock = time.perf_counter
+    while active.any():
+        start = clock()
+        action = agent.act(obs, active)
+        times.append((clock() - start) / np.count_nonzero(active))
+        obs, reward, term, trunc, info = env.step(action)
+        actions.append(action)
+        rewards.append(reward)
+        ts.append(info["t"])
+        buffers.append(info["q"].base)
+        ended = active & (term | trunc)
+        steps[ended] = len(actions)
+        terminated[ended] = term[ended]
+        diverged[ended] = info["diverged"][ended]
+        active &= ~ended
+    return _trajectories(env, steps, terminated, diverged, ts, buffers, actions, rewards, times)
+
+
+def _trajectories(env, steps, terminated, diverged, ts, buffers, actions, rewards, times) -> list[Trajectory]:
+    """Each row's :class:`Trajectory` from the batch's records (row i's first ``steps[i]`` steps)."""
+    ts, buffers, actions, rewards = np.array(ts), np.array(buffers), np.array(actions), np.array(rewards)
+    times = np.array(times)
+    base = env.unwrapped
+    out = []
+    for i, t in enumerate(steps.tolist()):
+        out.append(
+            Trajectory(
+                t=np.ascontiguousarray(ts[: t + 1, i]),
+                **_recorded_arrays(buffers[: t + 1, i], True),
+                action=np.ascontiguousarray(actions[:t, i]),
+                reward=np.ascontiguousarray(rewards[:t, i]),
+                compute_time=times[:t].copy(),
+                terminated=bool(terminated[i]),
+                diverged=bool(diverged[i]),
+                torque_limit=tuple(base.config.torque_limit),
+                dt=float(base.dt),
+                telemetry={},  # a trained agent records none
+            )
+        )
+    return out
+
+
+def _loader():
+    """``build_agent(episode, env) -> (agent, train seed)`` loading each trained seed once (the benchmark's
+    ``build_agent`` caches across calls; pass it as ``build_agent``)."""
+    from sarf_gym.rl.sb3_agent import SB3Agent, use_one_torch_thread
+
+    loaded = {}
+
+    def build_agent(episode, env):
+        use_one_torch_thread()
+        key = (episode.model, episode.trust_pickle)
+        if key not in loaded:
+            loaded[key] = SB3Agent.load(episode.model, env=make_eval_env(episode.scenario), trust_pickle=episode.trust_pickle)
+        source = loaded[key]
+        agent = SB3Agent(
+            env,
+            source.model,
+            normalizer=source.normalizer,
+            action_repeat=source.action_repeat,
+            residual=source.metadata.get("residual"),
+            label=source.name,
+            metadata=source.metadata,
+            observation=source.metadata.get("observation"),
+            action_map=source.metadata.get("action_map"),
+        )
+        return agent, str(agent.metadata["seed"])
+
+    return build_agent
+
+
+def _groups(jobs) -> dict:
+    """The indices of ``jobs`` by (label, scenario), in the order of the jobs."""
+    groups = {}
+    for i, episode in enumerate(jobs):
+        if episode.model is None:
+            raise ValueError(f"episode {i} ({episode.agent!r}) is not a trained agent's: run it with run_episode")
+        groups.setdefault((episode.agent, episode.scenario), []).append(i)
+    return groups
+
+
+def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> list[tuple]:
+    """``[(rows, trajectory)]`` of the trained agents' episodes ``jobs`` (``Episode``s with a ``model``), in
+    their order, each as :func:`~sarf_gym.evaluation.benchmark.run_episode` returns it: the same rows (the
+    timing metric aside) and trajectory, with the episodes of a label and scenario run together (see the
+    module docstring). ``keep_trajectory`` is one bool or one per episode (False: None instead of the
+    trajectory); ``build_agent(episode, env) -> (agent, train_seed)`` is the benchmark's (each trained seed
+    loaded once per call when not given)."""
+    jobs = list(jobs)
+    keep = [keep_trajectory] * len(jobs) if isinstance(keep_trajectory, bool) else list(keep_trajectory)
+    if len(keep) != len(jobs):
+        raise ValueError(f"keep_trajectory must be a bool or one per episode ({len(jobs)}), got {len(keep)}")
+    from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
+
+    build_agent = _loader() if build_agent is None else build_agent
+    results = [None] * len(jobs)
+    for (_, scenario), indices in _groups(jobs).items():
+        envs = {}  # one single env per (seed, start) to build the rows' agents on, as run_episode's
+        agents, train_seeds = [], []
+        for i in indices:
+            episode = jobs[i]
+            key = (episode.seed, episode.start)
+            if key not in envs:
+                envs[key] = make_eval_env(scenario, episode.seed, episode.start)
+            agent, train_seed = build_agent(episode, envs[key])
+            agents.append(agent)
+            train_seeds.append(train_seed)
+        env = make_batched_eval_env(scenario, len(indices))
+        trajectories = batched_rollouts(
+            env, BatchedSB3Agents(agents), [jobs[i].seed for i in indices], [jobs[i].start for i in indices]
+        )
+        env.close()
+        for i, traj, train_seed in zip(indices, trajectories, train_seeds):
+            results[i] = (_rows(jobs[i], traj, train_seed), traj if keep[i] else None)
+    return results
+
+
+def _rows(episode, traj: Trajectory, train_seed: str) -> list[tuple]:
+    """The metric rows of one episode, as :func:`~sarf_gym.evaluation.benchmark.run_episode` writes them."""
+    return [
+        (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
+        for metric, values in episode_metrics(traj).items()
+        for joint, value in enumerate(values, start=1)
+    ]

@@ -1,0 +1,131 @@
+"""The RL labels' episodes run together on the batched env: each row's trajectory equals its single rollout's,
+every array bit for bit (the timing aside), and the rows equal run_episode's."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sarf_gym.evaluation.batched_rollout import batched_rollouts, make_batched_eval_env, run_rl_episodes_batched
+from sarf_gym.evaluation.benchmark import Episode, build_agent, run_episode, saved_rl_agents
+from sarf_gym.evaluation.rollout import make_eval_env, rollout
+from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
+from sarf_gym.rl.sb3_agent import SB3Agent
+
+MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
+RL_AGENTS = saved_rl_agents(MODELS)
+#: One label per algorithm and per kind of observation and base: the previous action (PPO, SAC, TD3), the
+#: error integral, the velocity change, a vectorised base (smc-dob) and a looped one (smc-sat).
+SAMPLE = (
+    "ppo-tracking",
+    "sac-tracking",
+    "td3-tracking",
+    "ppo-tracking-integral",
+    "ppo-tracking-memory",
+    "ppo-residual-smc-dob",
+    "ppo-residual-smc-sat",
+)
+
+
+def _episodes(label: str, scenarios, trained_seeds: int = 2) -> list[Episode]:
+    return [
+        Episode(label, str(path), scenario, start, seed)
+        for scenario in scenarios
+        for path in RL_AGENTS[label][:trained_seeds]
+        for start in ("rest", "reference")
+        for seed in ((0, 1) if scenario == "noisy" else (0,))
+    ]
+
+
+def _single_and_batched(jobs, agent_options=None, **overrides):
+    """Each episode's single rollout, and the batched rollouts of them all (one scenario)."""
+    scenario = jobs[0].scenario
+
+    def agent(episode):
+        env = make_eval_env(scenario, episode.seed, episode.start, **overrides)
+        agent, _ = build_agent(episode, env)
+        if agent_options:  # the same policy and normaliser with other options
+            agent = SB3Agent(env, agent.model, normalizer=agent.normalizer, action_repeat=agent.action_repeat, **agent_options)
+        return env, agent
+
+    singles = [rollout(*agent(e), e.seed) for e in jobs]
+    env = make_batched_eval_env(scenario, len(jobs), **overrides)
+    batched = batched_rollouts(
+        env, BatchedSB3Agents([agent(e)[1] for e in jobs]), [e.seed for e in jobs], [e.start for e in jobs]
+    )
+    return singles, batched
+
+
+def _differences(single, batched) -> list[str]:
+    """The fields of two trajectories that differ in a bit, shape or dtype (the timing aside)."""
+    out = []
+    for field in fields(single):
+        a, b = getattr(single, field.name), getattr(batched, field.name)
+        if field.name == "compute_time":
+            same = a.shape == b.shape
+        elif isinstance(a, np.ndarray):
+            same = a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+        else:
+            same = a == b
+        if not same:
+            out.append(field.name)
+    return out
+
+
+@pytest.mark.parametrize("label", SAMPLE)
+@pytest.mark.parametrize("scenario", ["noisy", "paper-disturbed"])
+def test_batched_rollouts_equal_the_single_rollouts_bit_for_bit(label, scenario):
+    jobs = _episodes(label, [scenario])
+    singles, batched = _single_and_batched(jobs, horizon=0.15)
+    assert len(batched) == len(jobs) and singles[0].steps == 150
+    assert [_differences(s, b) for s, b in zip(singles, batched)] == [[]] * len(jobs)
+    assert not np.array_equal(batched[0].q, batched[-1].q)  # the rows are other episodes (start, seed, policy)
+
+
+def test_rows_that_end_at_different_steps_each_get_their_own_end():
+    """A 1 rad position limit: from rest the rows leave it after 224 and 245 steps (or are truncated at the
+    horizon), from the reference at the first step; each trajectory stops at its own end."""
+    jobs = _episodes("ppo-tracking", ["paper-disturbed"], trained_seeds=3)
+    singles, batched = _single_and_batched(jobs, horizon=0.3, position_limit=1.0)
+    assert sorted({s.steps for s in singles}) == [1, 224, 245, 300]
+    assert {(s.steps, s.terminated) for s in singles} == {(1, True), (224, True), (245, True), (300, False)}
+    assert [_differences(s, b) for s, b in zip(singles, batched)] == [[]] * len(jobs)
+
+
+def test_an_inverse_dynamics_action_map_maps_each_row_as_the_single_agent():
+    jobs = _episodes("ppo-tracking", ["noisy"])
+    options = {"observation": {"tracking_features": True, "observe_previous_action": True}, "action_map": "inverse-dynamics"}
+    singles, batched = _single_and_batched(jobs, options, horizon=0.15)
+    assert [_differences(s, b) for s, b in zip(singles, batched)] == [[]] * len(jobs)
+
+
+def test_agents_of_different_labels_are_refused():
+    env = make_eval_env("paper-nominal")
+    ppo = build_agent(_episodes("ppo-tracking", ["paper-nominal"])[0], env)[0]
+    residual = build_agent(_episodes("ppo-residual-smc-sat", ["paper-nominal"])[0], env)[0]
+    with pytest.raises(ValueError, match="agent 1 has another observation"):
+        BatchedSB3Agents([ppo, residual])
+    with pytest.raises(ValueError, match="not a trained agent's"):
+        run_rl_episodes_batched([Episode("pd", None, "paper-nominal", "rest", 0)])
+
+
+def _rows_without_timing(rows):
+    return [row for row in rows if row[5] != "compute_time_per_step_us"]
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("label", sorted(RL_AGENTS))
+def test_run_rl_episodes_batched_returns_run_episodes_rows_and_trajectories(label):
+    """Every committed label, whole episodes: two trained seeds, two scenarios, both starts, two noise seeds."""
+    jobs = _episodes(label, ["noisy", "paper-disturbed"])
+    batched = run_rl_episodes_batched(jobs, keep_trajectory=[i % 2 == 0 for i in range(len(jobs))], build_agent=build_agent)
+    for i, (episode, (rows, traj)) in enumerate(zip(jobs, batched)):
+        single_rows, single_traj = run_episode(episode, keep_trajectory=True)
+        assert _rows_without_timing(rows) == _rows_without_timing(single_rows)
+        assert [row[5] for row in rows] == [row[5] for row in single_rows]
+        assert (traj is None) == (i % 2 == 1)
+        if traj is not None:
+            assert _differences(single_traj, traj) == []
