@@ -32,9 +32,14 @@ BENCHMARKS = (
     ("baseline", ["--repeats", "1", "--horizon", "0.2"]),
     ("sb3_fps", ["--steps", "200"]),
     ("evaluate", ["--args", "--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures"]),
+    (
+        "act_time",
+        ["--agents", "pd", "--labels", "ppo-tracking", "--horizon", "0.05", "--repeats", "1"]
+        + ["--batched-labels", "ppo-tracking", "--batched-scenarios", "paper-nominal"],
+    ),
 )
 #: The benchmarks that run commands in ``root`` (the others need none).
-ROOTED = ("evaluate",)
+ROOTED = ("evaluate", "act_time")
 
 
 def run_benchmarks(quick: bool, root: Path) -> tuple[dict, dict]:
@@ -105,6 +110,20 @@ def _floor_rows(evaluate: dict) -> list[str]:
     ]
 
 
+def _act_rows(result: dict) -> list[str]:
+    rows = [
+        f"| `act` per step on recorded observations, {name} | {1e6 * act:.1f} us | env step {1e6 * env:.1f} us "
+        f"| {act / env:.2f} | |"
+        for name, (act, env) in result["act"].items()
+    ]
+    rows += [
+        f"| {label}: its {b['episodes']} episodes of the run batched | {b['batched']:.1f} s wall | one by one "
+        f"{b['one_by_one']:.1f} s | {b['one_by_one'] / b['batched']:.1f} | rows equal: {b['rows_equal']} |"
+        for label, b in result["batched"].items()
+    ]
+    return rows
+
+
 def table(results: dict, logs: dict, command: str, commit: str, dirty: bool) -> str:
     """The text of ``benchmarks/README.md``: the figures against their references, then the raw output."""
     step = results["env_step"]
@@ -121,6 +140,7 @@ def table(results: dict, logs: dict, command: str, commit: str, dirty: bool) -> 
         f"| {step['ratio']:.2f} | >= 1 |",
         *_vector_rows(results["vector_env"]),
         *_episode_rows(results["baseline"], results["sb3_fps"], results["evaluate"]),
+        *_act_rows(results["act_time"]),
         "",
         "Raw output:",
         "",

@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from sarf_gym.evaluation.metrics import episode_metrics
-from sarf_gym.evaluation.rollout import Trajectory, _recorded_arrays, make_eval_env
+from sarf_gym.evaluation.rollout import Trajectory, _recorded_arrays, make_eval_env, rollout
 
 __all__ = ["batched_rollouts", "run_rl_episodes_batched", "make_batched_eval_env"]
 
@@ -57,24 +57,27 @@ def batched_rollouts(env, agent, seeds, starts) -> list[Trajectory]:
     agent.reset(seeds)
     ts, buffers, actions, rewards, times = [info["t"]], [info["q"].base], [], [], []
     active = np.ones(n, dtype=bool)
+    running = n
     steps = np.zeros(n, dtype=np.int64)
     terminated = np.zeros(n, dtype=bool)
     diverged = np.zeros(n, dtype=bool)
     clock = time.perf_counter
-    while active.any():
+    while running:
         start = clock()
-        action = agent.act(obs, active)
-        times.append((clock() - start) / np.count_nonzero(active))
+        action = agent.act(obs, None if running == n else active)
+        times.append((clock() - start) / running)
         obs, reward, term, trunc, info = env.step(action)
         actions.append(action)
         rewards.append(reward)
         ts.append(info["t"])
         buffers.append(info["q"].base)
-        ended = active & (term | trunc)
-        steps[ended] = len(actions)
-        terminated[ended] = term[ended]
-        diverged[ended] = info["diverged"][ended]
-        active &= ~ended
+        if term.any() or trunc.any():  # the rows that end here (the others go on; an ended row's next step resets it)
+            ended = active & (term | trunc)
+            steps[ended] = len(actions)
+            terminated[ended] = term[ended]
+            diverged[ended] = info["diverged"][ended]
+            active &= ~ended
+            running = int(np.count_nonzero(active))
     return _trajectories(env, steps, terminated, diverged, ts, buffers, actions, rewards, times)
 
 
@@ -147,34 +150,49 @@ def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> lis
     timing metric aside) and trajectory, with the episodes of a label and scenario run together (see the
     module docstring). ``keep_trajectory`` is one bool or one per episode (False: None instead of the
     trajectory); ``build_agent(episode, env) -> (agent, train_seed)`` is the benchmark's (each trained seed
-    loaded once per call when not given)."""
+    loaded once per call when not given). A label whose agents have no batched form (a policy that is not a
+    plain MLP, a base that reads ``info``) runs one episode at a time, as ``run_episode``."""
     jobs = list(jobs)
     keep = [keep_trajectory] * len(jobs) if isinstance(keep_trajectory, bool) else list(keep_trajectory)
     if len(keep) != len(jobs):
         raise ValueError(f"keep_trajectory must be a bool or one per episode ({len(jobs)}), got {len(keep)}")
-    from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
-
     build_agent = _loader() if build_agent is None else build_agent
     results = [None] * len(jobs)
     for (_, scenario), indices in _groups(jobs).items():
-        envs = {}  # one single env per (seed, start) to build the rows' agents on, as run_episode's
-        agents, train_seeds = [], []
-        for i in indices:
-            episode = jobs[i]
-            key = (episode.seed, episode.start)
-            if key not in envs:
-                envs[key] = make_eval_env(scenario, episode.seed, episode.start)
-            agent, train_seed = build_agent(episode, envs[key])
-            agents.append(agent)
-            train_seeds.append(train_seed)
-        env = make_batched_eval_env(scenario, len(indices))
-        trajectories = batched_rollouts(
-            env, BatchedSB3Agents(agents), [jobs[i].seed for i in indices], [jobs[i].start for i in indices]
-        )
-        env.close()
-        for i, traj, train_seed in zip(indices, trajectories, train_seeds):
-            results[i] = (_rows(jobs[i], traj, train_seed), traj if keep[i] else None)
+        group = [jobs[i] for i in indices]
+        for i, episode, (traj, train_seed) in zip(indices, group, _group_trajectories(scenario, group, build_agent)):
+            results[i] = (_rows(episode, traj, train_seed), traj if keep[i] else None)
     return results
+
+
+def _group_trajectories(scenario: str, group: list, build_agent) -> list[tuple]:
+    """``[(trajectory, train_seed)]`` of one label's episodes of ``scenario``: batched, or one by one if the
+    agents have no batched form."""
+    from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
+
+    envs, agents, train_seeds = {}, [], []
+    for episode in group:  # one single env per (seed, start) to build the rows' agents on, as run_episode's
+        key = (episode.seed, episode.start)
+        if key not in envs:
+            envs[key] = make_eval_env(scenario, episode.seed, episode.start)
+        agent, train_seed = build_agent(episode, envs[key])
+        agents.append(agent)
+        train_seeds.append(train_seed)
+    try:
+        batched = BatchedSB3Agents(agents)
+    except ValueError:  # no batched form (checked before any step): the single rollouts
+        return [(_single(scenario, episode, build_agent), seed) for episode, seed in zip(group, train_seeds)]
+    env = make_batched_eval_env(scenario, len(group))
+    trajectories = batched_rollouts(env, batched, [e.seed for e in group], [e.start for e in group])
+    env.close()
+    return list(zip(trajectories, train_seeds))
+
+
+def _single(scenario: str, episode, build_agent) -> Trajectory:
+    env = make_eval_env(scenario, episode.seed, episode.start)
+    traj = rollout(env, build_agent(episode, env)[0], episode.seed)
+    env.close()
+    return traj
 
 
 def _rows(episode, traj: Trajectory, train_seed: str) -> list[tuple]:

@@ -40,6 +40,12 @@ def _shared(agents, what: str, value) -> None:
             raise ValueError(f"agent {i} has another {what} ({value(agent)!r}) than agent 0 ({first!r}): batch one label")
 
 
+def _sb3_policy(agent):
+    """The SB3 policy :meth:`SB3Agent.reset` runs (None for a model without one: it has no stacked form)."""
+    policy = getattr(agent.model, "policy", None)
+    return policy if hasattr(policy, "_predict") else None
+
+
 def _residual(agent):
     return None if agent.base is None else (agent.base.name, agent.scale, agent.ramp)
 
@@ -96,7 +102,8 @@ class BatchedSB3Agents:
         self.ramp = first.ramp
         self.scale = getattr(first, "scale", None)
         self._decay = first._decay
-        self._stacked = None
+        # the policies reset will use (SB3Agent.reset takes model.policy): refused here if they cannot stack
+        self._stacked = StackedPolicies([_sb3_policy(agent) for agent in agents])
         self._base = None
 
     def reset(self, seeds) -> None:
@@ -106,8 +113,6 @@ class BatchedSB3Agents:
             raise ValueError(f"reset needs {self.num_rows} seeds (one per row), got {len(seeds)}")
         for agent, seed in zip(self.agents, seeds):
             agent.reset(seed)  # the policy in evaluation mode, the normaliser read again, the base reset
-        if self._stacked is None:
-            self._stacked = StackedPolicies([agent._policy for agent in self.agents])
         n = self.num_rows
         self._held = None
         self._previous = np.zeros((n, 3), dtype=np.float32)

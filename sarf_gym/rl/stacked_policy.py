@@ -5,15 +5,15 @@ policy i, each row with the bits of :func:`~sarf_gym.rl.sb3_agent.deterministic_
     actions = stacked(x)                                             # x: (B, in) float32, after normalisation
 
 Which batched form keeps every row's bits was measured on the committed policies (300 real policy inputs
-of each label, five seeds mixed, ``python experiments/scale/stacked_forms.py``): each hidden layer as one
+of each label, its five seeds mixed, ``python experiments/scale/stacked_forms.py``): each hidden layer as one
 ``torch.bmm`` of the rows' 1-row inputs with the stacked weights viewed as ``w.T`` (the layout
 ``F.linear`` hands BLAS), plus the bias, and the last layer as ``torch.addmv`` row by row. Every row then
-equals its own policy's forward (0 % of rows differ, 12 labels). The other forms differ in most rows
-(94-100 % of rows on the [64, 64] policies): the last layer as ``bmm`` too (only TD3's [256, 256] kept
+equals its own policy's forward (0 % of rows differ, 13 labels, 65 policies). The other forms differ in
+87-100 % of the rows of the [64, 64] policies: the last layer as ``bmm`` too (only TD3's [256, 256] kept
 its bits), ``baddbmm``, the stacked ``w.T`` as a contiguous copy, ``torch.func.vmap`` over the stacked
-weights, and even grouping the rows by policy and running each group as one matrix through the policy's
-own ``F.linear`` (a row in a batch of n does not get the bits it gets alone: MKL computes a 1-row product
-another way). ``tests/rl/test_stacked_policy.py`` holds it on batches of 1 to 40 rows.
+weights, and grouping the rows by policy and running each group as one matrix through the policy's own
+``F.linear`` (a row in a batch of n does not get the bits it gets alone). ``tests/rl/test_stacked_policy.py``
+holds the form on batches of 1 to 40 rows.
 """
 
 from __future__ import annotations

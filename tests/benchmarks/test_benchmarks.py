@@ -35,6 +35,18 @@ def test_baseline_benchmark_times_an_agent_that_keeps_no_samples(capsys):
     assert "n/a (no kept samples to replay)" in capsys.readouterr().out
 
 
+def test_act_time_benchmark_times_each_agent_and_the_batched_episodes(capsys):
+    result = load("act_time").main(
+        ["--agents", "pd", "--labels", "td3-tracking", "--horizon", "0.05", "--repeats", "1"]
+        + ["--batched-labels", "ppo-tracking", "--batched-scenarios", "paper-nominal"],
+        root=ROOT,
+    )
+    assert set(result["act"]) == {"pd", "td3-tracking"} and all(a > 0 and e > 0 for a, e in result["act"].values())
+    batched = result["batched"]["ppo-tracking"]
+    assert batched["episodes"] == 10 and batched["rows_equal"] and batched["batched"] > 0
+    assert "speed-up" in capsys.readouterr().out
+
+
 def test_vector_env_benchmark_runs(capsys):
     result = load("vector_env").main(
         ["--sizes", "1", "8", "--sync-max", "4", "--seconds", "0.05", "--ppo-envs", "2", "--ppo-steps", "64"]

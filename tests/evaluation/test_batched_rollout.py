@@ -129,3 +129,22 @@ def test_run_rl_episodes_batched_returns_run_episodes_rows_and_trajectories(labe
         assert (traj is None) == (i % 2 == 1)
         if traj is not None:
             assert _differences(single_traj, traj) == []
+
+
+def test_a_label_without_a_batched_form_runs_one_episode_at_a_time():
+    """Agents that cannot share a batch (here two action repeats) are run as run_episode runs them."""
+    jobs = _episodes("ppo-tracking", ["paper-nominal"])[:2]
+
+    def uneven(episode, env):
+        agent, train_seed = build_agent(episode, env)
+        repeat = 5 if episode is jobs[1] else agent.action_repeat
+        options = {"observation": agent.observation, "label": agent.name, "metadata": agent.metadata}
+        return SB3Agent(env, agent.model, normalizer=agent.normalizer, action_repeat=repeat, **options), train_seed
+
+    with pytest.raises(ValueError, match="another action_repeat"):
+        BatchedSB3Agents([uneven(e, make_eval_env("paper-nominal"))[0] for e in jobs])
+    results = run_rl_episodes_batched(jobs, build_agent=uneven)
+    for episode, (rows, traj) in zip(jobs, results):
+        env = make_eval_env("paper-nominal", episode.seed, episode.start)
+        assert _differences(rollout(env, uneven(episode, env)[0], episode.seed), traj) == []
+        assert rows[0][:4] == (episode.agent, "paper-nominal", episode.start, 0) and rows[0][7] == "0"

@@ -43,6 +43,11 @@ SMOKE = {
     "scale/row_invariance.py": (["--rows", "10"], "mv output layer: rows differing from F.linear alone   0%"),
     "scale/batched_decisions.py": (["2", "--labels", "ppo-tracking"], "differing   0%"),
     "scale/stacked_policies.py": (["--labels", "ppo-tracking", "--seeds-per-label", "2"], "rows differing 0%"),
+    "scale/batched_main_job.py": (
+        ["--workers", "1", "--", "--agents", "pd", "ppo-tracking", "--scenarios", "paper-nominal", "--no-figures"],
+        "rows equal but for compute_time_per_step_us: True",
+    ),
+    "scale/stacked_forms.py": (["--labels", "ppo-tracking", "--rows", "4"], "bmm+addmv 0%"),
     "scale/shared_decisions.py": (["ppo-tracking", "--reps", "1", "--episodes", "2"], "every array equal: True"),
     "scale/lockstep.py": (["--agents", "pd", "smc-sat", "--reps", "1"], "every trajectory array equal"),
     "sensitivity/last_bit.py": (
