@@ -21,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from sarf_gym.evaluation import benchmark, cli
-from sarf_gym.evaluation.batched_rollout import run_rl_episodes_batched
+from sarf_gym.evaluation.batched_rollout import episode_units, run_rl_episodes_batched
 
 ROOT = Path(__file__).resolve().parents[2]
 TIMING = "compute_time_per_step_us"
@@ -34,22 +34,11 @@ def run_unit(tasks):
     return run_rl_episodes_batched([e for e, _ in tasks], [k for _, k in tasks], benchmark.build_agent)
 
 
-def units(tasks) -> list[list[int]]:
-    """Task indices by unit, the RL batches (the longest) first."""
-    groups, singles = {}, []
-    for i, (episode, _) in enumerate(tasks):
-        if episode.model is None:
-            singles.append([i])
-        else:
-            groups.setdefault((episode.agent, episode.scenario), []).append(i)
-    return [*groups.values(), *singles]
-
-
 def batched_runner(tasks, workers: int):
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["sarf_gym.evaluation.benchmark", "sarf_gym.rl.sb3_agent", "stable_baselines3"])
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = {pool.submit(run_unit, [tasks[i] for i in unit]): unit for unit in units(tasks)}
+        futures = {pool.submit(run_unit, [tasks[i] for i in unit]): unit for unit in episode_units([e for e, _ in tasks])}
         for future in as_completed(futures):
             yield from zip(futures[future], future.result())
 

@@ -7,11 +7,12 @@ episodes one by one, measured in one run.
 **act per step.** For each classical agent and each trained RL label (its first trained seed) one episode of
 paper-disturbed from the reference start is recorded (``obs``, ``info`` and the actions), then replayed: the
 agent reset, ``act`` called on each recorded step in order and timed (``time.perf_counter``; an agent whose
-state follows its own actions sees exactly the episode it made). The figure is the mean wall time a step,
-the best of ``--repeats``, against the env's own step on the same actions (``env.unwrapped.step`` replayed,
-measured in the same run): ``ratio`` is act / env step. It is the per-agent compute cost that the batched
-RL episodes cannot give (a batched step's time is shared by its rows): the figure the benchmark's
-``compute_time_per_step_us`` column should take for the batched RL labels.
+state follows its own actions sees exactly the episode it made; each replayed action is checked against its
+record): :mod:`sarf_gym.evaluation.act_timing`. The figure is the mean wall time a step, the best of
+``--repeats``, against the env's own step on the same actions (``env.unwrapped.step`` replayed; the two
+replays alternate, so that both see the load of the moment): ``ratio`` is act / env step. It is the
+per-agent compute cost that a batched RL episode cannot give (a batched step's time is shared by its
+rows), and the figure a per-agent ``compute_time_per_step_us`` column takes.
 
 **batched episodes.** For each of ``--batched-labels`` (default ``ppo-tracking`` and ``ppo-residual-smc-dob``),
 all its episodes of the main job (every trained seed, scenario, start, and the noisy scenario's three seeds)
@@ -85,8 +86,9 @@ def _act_rows(args, rl: dict) -> dict:
     agents = [(name, None) for name in args.agents] + [(label, str(rl[label][0])) for label in args.labels]
     for name, model in agents:
         steps, actions = record(name, model, args.horizon)
-        act = act_time(name, model, steps, args.repeats, actions)
-        env = env_step_time(actions, args.horizon, args.repeats)
+        # the two replays alternate, so that both see the machine's load of the moment; the best of each kept
+        pairs = [(act_time(name, model, steps, 1, actions), env_step_time(actions, args.horizon, 1)) for _ in range(args.repeats)]
+        act, env = min(a for a, _ in pairs), min(e for _, e in pairs)
         out[name] = (act, env)
         print(f"{name:38s} {1e6 * act:9.1f} {1e6 * env:9.1f} {act / env:7.2f}", flush=True)
     return out

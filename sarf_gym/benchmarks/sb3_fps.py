@@ -46,7 +46,7 @@ def fps(train, algo: str, env_id: str, steps: int) -> float:
     venv = vec_env.DummyVecEnv([make for _ in range(n_envs)])
     if normalize is not None:
         venv = vec_env.VecNormalize(venv, **normalize)
-    model = train._algo_class(algo)(env=venv, seed=0, device="cpu", **kwargs)
+    model = train.model_class(algo, kwargs)(env=venv, seed=0, device="cpu", **kwargs)
     model.set_logger(train.silent_logger())
     t0 = time.perf_counter()
     model.learn(steps)

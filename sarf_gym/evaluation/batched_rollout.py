@@ -26,7 +26,7 @@ import numpy as np
 from sarf_gym.evaluation.metrics import episode_metrics
 from sarf_gym.evaluation.rollout import Trajectory, _recorded_arrays, make_eval_env, rollout
 
-__all__ = ["batched_rollouts", "run_rl_episodes_batched", "make_batched_eval_env"]
+__all__ = ["batched_rollouts", "run_rl_episodes_batched", "make_batched_eval_env", "episode_units"]
 
 
 def make_batched_eval_env(scenario: str, num_envs: int, **overrides):
@@ -142,6 +142,14 @@ def _groups(jobs) -> dict:
             raise ValueError(f"episode {i} ({episode.agent!r}) is not a trained agent's: run it with run_episode")
         groups.setdefault((episode.agent, episode.scenario), []).append(i)
     return groups
+
+
+def episode_units(jobs) -> list[list[int]]:
+    """The indices of a run's episodes ``jobs`` by unit of work: each RL label's episodes of a scenario together
+    (one :func:`run_rl_episodes_batched` call, the longest units, first), then each classical episode alone."""
+    rl = _groups([job for job in jobs if job.model is not None])
+    rl_indices = [i for i, job in enumerate(jobs) if job.model is not None]
+    return [[rl_indices[k] for k in unit] for unit in rl.values()] + [[i] for i, job in enumerate(jobs) if job.model is None]
 
 
 def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> list[tuple]:

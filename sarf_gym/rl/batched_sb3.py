@@ -177,11 +177,12 @@ class BatchedSB3Agents:
         obs = np.asarray(obs, dtype=np.float32)
         if obs.shape != (self.num_rows, 15):
             raise ValueError(f"observations must have shape ({self.num_rows}, 15), got {obs.shape}")
-        active = np.ones(self.num_rows, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        if not active.any():
-            raise ValueError("act needs at least one active row")
-        if not active.all():
-            obs = np.where(active[:, None], obs, obs[np.flatnonzero(active)[0]])
+        if active is not None:
+            active = np.asarray(active, dtype=bool)
+            if not active.any():
+                raise ValueError("act needs at least one active row")
+            if not active.all():
+                obs = np.where(active[:, None], obs, obs[np.flatnonzero(active)[0]])
         if not np.isfinite(obs).all():
             i = int(np.flatnonzero(~np.isfinite(obs).all(axis=1))[0])
             raise ValueError(f"observation of row {i} is not finite: agents need finite observations")
@@ -197,7 +198,7 @@ class BatchedSB3Agents:
     def _base_act(self, obs: np.ndarray, active: np.ndarray) -> np.ndarray:
         if self._base is not None:
             return self._base.act(obs)
-        rows = np.flatnonzero(active)
+        rows = range(self.num_rows) if active is None else np.flatnonzero(active)
         actions = [self.agents[i].base.act(obs[i], None) for i in rows]
         out = np.zeros((self.num_rows, 3), dtype=np.result_type(*actions))
         out[rows] = actions

@@ -148,3 +148,22 @@ def test_a_label_without_a_batched_form_runs_one_episode_at_a_time():
         env = make_eval_env("paper-nominal", episode.seed, episode.start)
         assert _differences(rollout(env, uneven(episode, env)[0], episode.seed), traj) == []
         assert rows[0][:4] == (episode.agent, "paper-nominal", episode.start, 0) and rows[0][7] == "0"
+
+
+def test_episode_units_group_each_labels_episodes_of_a_scenario_and_leave_the_classical_alone():
+    from sarf_gym.evaluation.batched_rollout import episode_units
+    from sarf_gym.evaluation.benchmark import episodes
+
+    rl = {label: RL_AGENTS[label][:2] for label in ("ppo-tracking", "sac-tracking")}
+    jobs = episodes(["pd", "ppo-tracking", "sac-tracking"], ["paper-nominal", "noisy"], ["rest", "reference"], [0, 1], rl)
+    units = episode_units(jobs)
+    assert sorted(i for unit in units for i in unit) == list(range(len(jobs)))
+    keys = [{(jobs[i].agent, jobs[i].scenario, jobs[i].model is None) for i in unit} for unit in units]
+    assert all(len(k) == 1 for k in keys)
+    assert [len(unit) for unit in units] == [4, 4, 8, 8] + [1] * 6  # RL batches first; noisy has two seeds
+    assert [next(iter(k))[:2] for k in keys[:4]] == [
+        ("ppo-tracking", "paper-nominal"),
+        ("sac-tracking", "paper-nominal"),
+        ("ppo-tracking", "noisy"),
+        ("sac-tracking", "noisy"),
+    ]
