@@ -9,12 +9,13 @@ Everything the single agent does, on arrays: the decisions every ``action_repeat
 tracking features with the previous action, error integral and velocity change
 (:func:`~sarf_gym.tasks.features.tracking_features` on (B, 15) rows gives each row's bits), each row's own
 normaliser, the policies' forward in one stacked call (:class:`~sarf_gym.rl.stacked_policy.StackedPolicies`),
-the inverse-dynamics action map, and a residual's ramp over a classical base. The base is vectorised where
-its batched form has the single agent's bits (``smc-dob``: :mod:`sarf_gym.agents.batched`); any other base
-runs as the rows' own single agents in turn (``smc-sat``'s batched form is within 1e-12 only). A base that
-reads ``info`` has no batched form. Rows that ended (``active`` False) take the first active row's
-observation, so that their arrays stay finite, and their results are not used; a looped base skips them.
-``tests/rl/test_batched_sb3.py`` holds whole rollouts to the single agents' for every array.
+the inverse-dynamics action map, and a residual's ramp over a classical base. The base is vectorised where its
+batched form has the single agent's bits (``smc-dob``: :mod:`sarf_gym.agents.batched`) and the batch is large
+enough for it to pay; any other base runs as the rows' own single agents in turn (``smc-sat``'s batched form
+is within 1e-12 only). A base that reads ``info`` has no batched form. Rows that ended (``active`` False) take
+the first active row's observation, so that their arrays stay finite, and their results are not used; a looped
+base skips them. ``tests/evaluation/test_batched_rollout.py`` holds whole rollouts to the single agents' for
+every array.
 """
 
 from __future__ import annotations
@@ -26,10 +27,13 @@ from sarf_gym.rl.stacked_policy import StackedPolicies
 from sarf_gym.rl.wrappers import hold_residuals
 from sarf_gym.tasks.features import error_integral_step, tracking_features
 
-__all__ = ["BatchedSB3Agents", "VECTORISED_BASES"]
+__all__ = ["BatchedSB3Agents", "VECTORISED_BASES", "VECTORISED_FROM_ROWS"]
 
-#: Residual bases run in their vectorised form (bit-equal to the single agent's; every other base is looped).
+#: Residual bases with a vectorised form bit-equal to the single agent's (every other base is looped).
 VECTORISED_BASES = {"smc-dob": BatchedSmcDob}
+#: The rows from which the vectorised base is taken by default: ``smc-dob``'s took 317 us a step for 10 rows
+#: against 270 us for 10 single agents in turn, 386 us against 777-847 us for 30 (2 cores at load 5).
+VECTORISED_FROM_ROWS = 16
 
 
 def _shared(agents, what: str, value) -> None:
@@ -90,7 +94,10 @@ class BatchedSB3Agents:
     docstring. The agents are reset by :meth:`reset` and hold their policies and statistics; their own
     per-episode state is not used."""
 
-    def __init__(self, agents):
+    def __init__(self, agents, vectorised_base: bool | None = None):
+        """``agents``: one :class:`SB3Agent` a row, of one label. ``vectorised_base``: whether a base in
+        :data:`VECTORISED_BASES` runs vectorised (None: from :data:`VECTORISED_FROM_ROWS` rows); either way
+        every row gets the single agent's bits."""
         agents = list(agents)
         _check_agents(agents)
         self.agents = agents
@@ -105,6 +112,7 @@ class BatchedSB3Agents:
         # the policies reset will use (SB3Agent.reset takes model.policy): refused here if they cannot stack
         self._stacked = StackedPolicies([_sb3_policy(agent) for agent in agents])
         self._base = None
+        self._vectorised = len(agents) >= VECTORISED_FROM_ROWS if vectorised_base is None else bool(vectorised_base)
 
     def reset(self, seeds) -> None:
         """Start every row's episode; ``seeds`` the rows' episode seeds (what each single agent's reset gets)."""
@@ -124,7 +132,7 @@ class BatchedSB3Agents:
         self._normaliser = None  # built at the first decision, from the input size
         self._base = None
         first = self.agents[0].base
-        if first is not None and first.name in VECTORISED_BASES:
+        if first is not None and first.name in VECTORISED_BASES and self._vectorised:
             self._base = VECTORISED_BASES[first.name](first, n)
             self._base.reset()
 

@@ -40,7 +40,7 @@ def _episodes(label: str, scenarios, trained_seeds: int = 2) -> list[Episode]:
     ]
 
 
-def _single_and_batched(jobs, agent_options=None, **overrides):
+def _single_and_batched(jobs, agent_options=None, vectorised_base=None, **overrides):
     """Each episode's single rollout, and the batched rollouts of them all (one scenario)."""
     scenario = jobs[0].scenario
 
@@ -53,9 +53,8 @@ def _single_and_batched(jobs, agent_options=None, **overrides):
 
     singles = [rollout(*agent(e), e.seed) for e in jobs]
     env = make_batched_eval_env(scenario, len(jobs), **overrides)
-    batched = batched_rollouts(
-        env, BatchedSB3Agents([agent(e)[1] for e in jobs]), [e.seed for e in jobs], [e.start for e in jobs]
-    )
+    rows = BatchedSB3Agents([agent(e)[1] for e in jobs], vectorised_base)
+    batched = batched_rollouts(env, rows, [e.seed for e in jobs], [e.start for e in jobs])
     return singles, batched
 
 
@@ -83,6 +82,13 @@ def test_batched_rollouts_equal_the_single_rollouts_bit_for_bit(label, scenario)
     assert len(batched) == len(jobs) and singles[0].steps == 150
     assert [_differences(s, b) for s, b in zip(singles, batched)] == [[]] * len(jobs)
     assert not np.array_equal(batched[0].q, batched[-1].q)  # the rows are other episodes (start, seed, policy)
+
+
+@pytest.mark.parametrize("vectorised", [True, False])
+def test_a_smc_dob_base_vectorised_or_looped_gives_each_row_its_bits(vectorised):
+    jobs = _episodes("ppo-residual-smc-dob", ["noisy"])
+    singles, batched = _single_and_batched(jobs, vectorised_base=vectorised, horizon=0.15)
+    assert [_differences(s, b) for s, b in zip(singles, batched)] == [[]] * len(jobs)
 
 
 def test_rows_that_end_at_different_steps_each_get_their_own_end():
