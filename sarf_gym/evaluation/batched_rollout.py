@@ -13,7 +13,7 @@ scenario): the trained seeds x noise seeds x starts of a group step together on 
 Timing: ``compute_time[k]`` of a batched trajectory is the wall time of the rows' one ``act`` call at step k
 divided by the rows still running, a share of a batched call and not the cost of one controller's step;
 its ``compute_time_per_step_us`` metric is that share's mean. The per-agent cost of a single step is
-measured on its own by ``python benchmarks/bench_act.py`` (:mod:`sarf_gym.benchmarks.act_time`).
+measured on its own (:mod:`sarf_gym.evaluation.act_timing`; ``python benchmarks/bench_act.py``).
 """
 
 from __future__ import annotations
