@@ -14,6 +14,7 @@ the RL episodes grouped; the benchmark itself does not batch yet.
 import argparse
 import csv
 import multiprocessing
+import os
 import sys
 import tempfile
 import time
@@ -70,16 +71,22 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--skip-reference", action="store_true", help="run the batched form only")
+    parser.add_argument("--reference-first", action="store_true", help="run the main job as it runs first")
     args = parser.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
     extra = extra or ["--no-figures"]
     with tempfile.TemporaryDirectory() as tmp:
         batched_out, reference_out = Path(tmp) / "batched", Path(tmp) / "reference"
-        batched = evaluate([*extra, "--out", str(batched_out)], args.workers, True)
-        print(f"RL episodes batched by label and scenario, --workers {args.workers}: {batched:.1f} s", flush=True)
+        order = [True] if args.skip_reference else [not args.reference_first, args.reference_first]
+        walls = {}
+        for batched in order:  # the other jobs on the machine change its speed: --reference-first swaps the order
+            before = os.getloadavg()[0]
+            walls[batched] = evaluate([*extra, "--out", str(batched_out if batched else reference_out)], args.workers, batched)
+            name = "RL episodes batched by label and scenario" if batched else "the main job as it runs"
+            load = f"load average {before:.1f} before, {os.getloadavg()[0]:.1f} after"
+            print(f"{name}, --workers {args.workers}: {walls[batched]:.1f} s ({load})", flush=True)
         if args.skip_reference:
             return
-        reference = evaluate([*extra, "--out", str(reference_out)], args.workers, False)
-        print(f"the main job as it runs, --workers {args.workers}: {reference:.1f} s; ratio {reference / batched:.2f}")
+        print(f"ratio as it runs / batched: {walls[False] / walls[True]:.2f}")
         same = untimed_rows(batched_out) == untimed_rows(reference_out)
         print(f"metrics.csv rows equal but for {TIMING}: {same}")
 
