@@ -81,11 +81,13 @@ def env_step_time(actions, horizon: float, repeats: int) -> float:
     return best
 
 
-def act_times(agents, horizon: float = 1.0, repeats: int = 3) -> dict:
+def act_times(agents, horizon: float = 1.0, repeats: int = 3, check: bool = True) -> dict:
     """``{name: seconds a step}`` of :func:`act_time` for ``agents``, pairs ``(name, model)`` (model None for a
-    classical agent, else a trained seed's directory), each recorded on its own episode of ``horizon`` s."""
+    classical agent, else a trained seed's directory), each recorded on its own episode of ``horizon`` s.
+    With ``check=False`` an agent whose replay leaves its recorded episode (one that draws from a generator
+    of its own that ``reset(seed)`` does not reseed) is timed on the replay all the same."""
     out = {}
     for name, model in agents:
         steps, actions = record(name, model, horizon)
-        out[name] = act_time(name, model, steps, repeats, actions)
+        out[name] = act_time(name, model, steps, repeats, actions if check else None)
     return out

@@ -144,12 +144,20 @@ def _groups(jobs) -> dict:
     return groups
 
 
+def batchable(episode) -> bool:
+    """Whether ``episode`` runs in a batch: a trained agent's, on its scenario as it is (the battery's episodes,
+    with env options and a held-out reference of their own, run one by one)."""
+    return episode.model is not None and not episode.options and episode.reference is None
+
+
 def episode_units(jobs) -> list[list[int]]:
     """The indices of a run's episodes ``jobs`` by unit of work: each RL label's episodes of a scenario together
-    (one :func:`run_rl_episodes_batched` call, the longest units, first), then each classical episode alone."""
-    rl = _groups([job for job in jobs if job.model is not None])
-    rl_indices = [i for i, job in enumerate(jobs) if job.model is not None]
-    return [[rl_indices[k] for k in unit] for unit in rl.values()] + [[i] for i, job in enumerate(jobs) if job.model is None]
+    (one :func:`run_rl_episodes_batched` call, the longest units, first), then every other episode alone
+    (the classical ones, and those :func:`batchable` refuses)."""
+    rl_indices = [i for i, job in enumerate(jobs) if batchable(job)]
+    rl = _groups([jobs[i] for i in rl_indices])
+    alone = [[i] for i, job in enumerate(jobs) if not batchable(job)]
+    return [[rl_indices[k] for k in unit] for unit in rl.values()] + alone
 
 
 def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> list[tuple]:

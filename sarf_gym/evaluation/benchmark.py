@@ -229,20 +229,34 @@ def register_factories(factories: dict) -> None:
             agent_registry.register(name, factory)
 
 
+def run_unit(tasks) -> list[tuple]:
+    """The results of one unit of work (:func:`~sarf_gym.evaluation.batched_rollout.episode_units`): an
+    episode alone, or an RL label's episodes of a scenario stepped together on the batched env, each as
+    :func:`run_episode` returns it (the same bits; the timing metric aside, see :mod:`~sarf_gym.evaluation.cli`)."""
+    from sarf_gym.evaluation.batched_rollout import run_rl_episodes_batched
+
+    if len(tasks) == 1:
+        return [run_episode(*tasks[0])]
+    return run_rl_episodes_batched([episode for episode, _ in tasks], [keep for _, keep in tasks], build_agent)
+
+
+def task_units(tasks) -> list[list[int]]:
+    """The indices of ``(episode, keep_trajectory)`` tasks by unit of work."""
+    from sarf_gym.evaluation.batched_rollout import episode_units
+
+    return episode_units([episode for episode, _ in tasks])
+
+
 def serial_runner(tasks):
-    """Run ``(episode, keep_trajectory)`` tasks in this process; yields ``(index, result)``."""
-    for i, (episode, keep) in enumerate(tasks):
-        yield i, run_episode(episode, keep)
+    """Run ``(episode, keep_trajectory)`` tasks in this process, a unit at a time; yields ``(index, result)``."""
+    for unit in task_units(tasks):
+        yield from zip(unit, run_unit([tasks[i] for i in unit]))
 
 
 def _init_worker(pickled_factories: bytes) -> None:
     import cloudpickle
 
     register_factories(cloudpickle.loads(pickled_factories))
-
-
-def _run_task(task):
-    return run_episode(*task)
 
 
 def process_runner(tasks, workers: int):
@@ -265,9 +279,10 @@ def process_runner(tasks, workers: int):
     context.set_forkserver_preload(["sarf_gym.evaluation.benchmark", *rl])
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(pickled,))
     try:
-        futures = {pool.submit(_run_task, task): i for i, task in enumerate(tasks)}
+        # the longest units (an RL label's batched episodes) first, so that no worker ends on one alone
+        futures = {pool.submit(run_unit, [tasks[i] for i in unit]): unit for unit in task_units(tasks)}
         for future in as_completed(futures):
-            yield futures[future], future.result()
+            yield from zip(futures[future], future.result())
     finally:  # on an error (or an interrupted driver) drop the queued episodes instead of running them
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -37,12 +37,13 @@ Where the episodes run (the outputs are the same bytes however they ran, except 
   instance of ``--workers`` CPUs on 127.0.0.1. Workers return rows and trajectories; only the driver
   writes. Trained agents travel with the tasks, so the nodes need sarf-gym installed but not the models.
 
-Timing: ``compute_time_per_step_us`` is the wall time of each ``agent.act`` call (``time.perf_counter``)
-in the process that runs the episode. Workers that share cores, or share them with other jobs, slow
-each other (caches, memory bandwidth, clock boost, and preemption when there are more busy processes
-than cores), so the figure depends on ``--workers``, the machine and its load: compare it only between
-agents of one run, and take it from ``--workers 1`` on an idle machine for a per-step cost. Every other
-output is independent of where and in what order the episodes ran.
+Timing: ``compute_time_per_step_us`` is each agent's single-step ``act`` (``time.perf_counter``), replayed
+in the driver after the episodes, with no worker running, on the observations of its own 1 s episode
+(paper-disturbed from the reference start; the best of 3 replays; an RL label's first trained seed):
+:mod:`sarf_gym.evaluation.act_timing`. The episodes themselves run an RL label's seeds batched
+(:mod:`sarf_gym.evaluation.batched_rollout`), where a per-row time would be a share of one call. The figure
+still depends on the machine and its load: compare it between agents of one run. Every other output is
+independent of where and in what order the episodes ran.
 """
 
 from __future__ import annotations
@@ -62,6 +63,9 @@ from sarf_gym.reporting import report
 from sarf_gym.rl.agent_files import CONVERT_COMMAND, check_agent
 from sarf_gym.rl.cluster import address_argument  # no ray import: the address is checked as text
 from sarf_gym.tasks.heldout import HELDOUT_COUNT
+
+#: the metric of the agents' compute time, the only output that depends on the machine's load
+TIMING_METRIC = "compute_time_per_step_us"
 
 __all__ = ["main", "parse_args", "add_execution_args", "partial_selection", "SELECTION"]
 
@@ -321,6 +325,7 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
     started = time.perf_counter()
     jobs = episodes(args.agents, args.scenarios, args.starts, args.seeds, args.rl_agents, args.trust_pickle)
     rows, kept = run_episodes(jobs, args.seeds[0], workers=args.workers, runner=_runner(args))
+    rows = with_act_times(rows, args)
     episodes_done = time.perf_counter()
     files = output_files(rows, kept, args, provenance)
     report.write_outputs(Path(args.out), files)
@@ -330,6 +335,16 @@ def main(argv=None, *, root: Path | str | None = None, prog: str = "sarf-evaluat
         f"{episodes_done - started:.0f} s, then the files in {done - episodes_done:.0f} s)"
     )
     return 0
+
+
+def with_act_times(rows: list[tuple], args) -> list[tuple]:
+    """``rows`` with every agent's ``compute_time_per_step_us`` its single-step ``act`` replayed apart
+    (:func:`~sarf_gym.evaluation.act_timing.act_times`), the same value on each of its rows."""
+    from sarf_gym.evaluation.act_timing import act_times
+
+    agents = [(name, str(args.rl_agents[name][0]) if name in args.rl_agents else None) for name in args.agents]
+    seconds = act_times(agents, check=False)  # a user's agent need not replay its episode bit for bit
+    return [(*row[:6], 1e6 * seconds[row[0]], row[7]) if row[5] == TIMING_METRIC else row for row in rows]
 
 
 def _runner(args):
