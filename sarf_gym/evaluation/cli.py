@@ -39,7 +39,8 @@ Where the episodes run (the outputs are the same bytes however they ran, except 
 
 Timing: ``compute_time_per_step_us`` is each agent's single-step ``act`` (``time.perf_counter``), replayed
 in the driver after the episodes, with no worker running, on the observations of its own 1 s episode
-(paper-disturbed from the reference start; the best of 3 replays; an RL label's first trained seed):
+(paper-disturbed from the reference start; the best of 3 replays; an RL label's first trained seed; a
+learner's cost then is that of its first second, its networks still small):
 :mod:`sarf_gym.evaluation.act_timing`. The episodes themselves run an RL label's seeds batched
 (:mod:`sarf_gym.evaluation.batched_rollout`), where a per-row time would be a share of one call. The figure
 still depends on the machine and its load: compare it between agents of one run. Every other output is
