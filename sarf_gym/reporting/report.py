@@ -53,7 +53,7 @@ HEADLINE = [
     ("max_error_after_1s", "max abs e after 1 s", ".2e"),
     ("settling_time", "settling (1e-2) [s]", ".3f"),
     ("torque_tv_per_s", "torque TV [/s]", ".3g"),
-    ("torque_reversals_per_s", "reversals [/s]", ".3g"),
+    ("torque_significant_reversals_per_s", "significant reversals [/s]", ".3g"),
     ("max_torque_step_after_50ms", "largest step after 50 ms [N m]", ".3g"),
     ("torque_hf_share", "torque > 5 Hz", ".1e"),
     ("saturation_share", "at limit", ".3f"),
