@@ -117,18 +117,7 @@ def _loader():
         key = (episode.model, episode.trust_pickle)
         if key not in loaded:
             loaded[key] = SB3Agent.load(episode.model, env=make_eval_env(episode.scenario), trust_pickle=episode.trust_pickle)
-        source = loaded[key]
-        agent = SB3Agent(
-            env,
-            source.model,
-            normalizer=source.normalizer,
-            action_repeat=source.action_repeat,
-            residual=source.metadata.get("residual"),
-            label=source.name,
-            metadata=source.metadata,
-            observation=source.metadata.get("observation"),
-            action_map=source.metadata.get("action_map"),
-        )
+        agent = loaded[key].for_env(env)
         return agent, str(agent.metadata["seed"])
 
     return build_agent

@@ -143,26 +143,14 @@ def build_agent(episode: Episode, env):
     """The episode's agent for ``env`` and its trained seed ("" for a classical agent)."""
     if episode.model is None:
         return agent_registry.make(episode.agent, env), ""
-    from sarf_gym.rl.sb3_agent import SB3Agent, use_one_torch_thread
+    from sarf_gym.rl.sb3_agent import use_one_torch_thread
 
     use_one_torch_thread()
     files = Path(episode.model)
     loaded = _load_saved_agent(
         str(files), episode.trust_pickle, *(f.stat().st_mtime_ns for f in sorted(files.iterdir()) if f.is_file())
     )
-    # a fresh agent around the loaded policy: evaluation reads the policy and frozen statistics, never
-    # writes them, so sharing them between episodes changes no number (a test holds this)
-    agent = SB3Agent(
-        env,
-        loaded.model,
-        normalizer=loaded.normalizer,
-        action_repeat=loaded.action_repeat,
-        residual=loaded.metadata.get("residual"),
-        label=loaded.name,
-        metadata=loaded.metadata,
-        observation=loaded.metadata.get("observation"),
-        action_map=loaded.metadata.get("action_map"),
-    )
+    agent = loaded.for_env(env)  # a fresh agent around the loaded policy
     return agent, str(agent.metadata["seed"])
 
 

@@ -182,6 +182,22 @@ class SB3Agent(Agent):
             action_map=meta.get("action_map"),
         )
 
+    def for_env(self, env) -> "SB3Agent":
+        """A fresh agent around this one's policy and frozen statistics, to drive ``env``: evaluation reads
+        them, never writes them, so agents made so share them without changing a number (a test holds this)."""
+        meta = self.metadata
+        return SB3Agent(
+            env,
+            self.model,
+            normalizer=self.normalizer,
+            action_repeat=self.action_repeat,
+            residual=meta.get("residual"),
+            label=self.name,
+            metadata=meta,
+            observation=meta.get("observation"),
+            action_map=meta.get("action_map"),
+        )
+
     #: What the arms of a batch share (:meth:`~sarf_gym.agents.base.Agent.predict` copies the agent per arm):
     #: the policy and the frozen normalisation, which evaluation only reads; the rest is each arm's own state.
     _SHARED = ("model", "normalizer", "metadata", "_policy", "_forward", "_normalize", "_device")
