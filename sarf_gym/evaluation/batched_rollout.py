@@ -23,7 +23,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from sarf_gym.evaluation.metrics import episode_metrics
+from sarf_gym.evaluation.metrics import metric_rows
 from sarf_gym.evaluation.rollout import Trajectory, _recorded_arrays, make_eval_env, rollout
 
 __all__ = ["batched_rollouts", "run_rl_episodes_batched", "make_batched_eval_env", "episode_units"]
@@ -123,20 +123,29 @@ def _loader():
     return build_agent
 
 
+def _group_key(episode) -> tuple:
+    """What the episodes of one batch share: the label and the scenario, and for the battery's episodes their
+    env options and held-out reference (the seed that draws it, its index and speed). The main job's episodes
+    of a scenario (trained seeds x noise seeds x starts) are one batch."""
+    if episode.reference is None and not episode.options:
+        return (episode.agent, episode.scenario)
+    return (episode.agent, episode.scenario, episode.options, episode.seed, episode.reference, episode.reference_speed)
+
+
 def _groups(jobs) -> dict:
-    """The indices of ``jobs`` by (label, scenario), in the order of the jobs."""
+    """The indices of ``jobs`` by :func:`_group_key`, in the order of the jobs."""
     groups = {}
     for i, episode in enumerate(jobs):
         if episode.model is None:
             raise ValueError(f"episode {i} ({episode.agent!r}) is not a trained agent's: run it with run_episode")
-        groups.setdefault((episode.agent, episode.scenario), []).append(i)
+        groups.setdefault(_group_key(episode), []).append(i)
     return groups
 
 
 def batchable(episode) -> bool:
-    """Whether ``episode`` runs in a batch: a trained agent's, on its scenario as it is (the battery's episodes,
-    with env options and a held-out reference of their own, run one by one)."""
-    return episode.model is not None and not episode.options and episode.reference is None
+    """Whether ``episode`` runs in a batch: a trained agent's (the battery's too: a batch shares their env
+    options and reference, :func:`_group_key`)."""
+    return episode.model is not None
 
 
 def episode_units(jobs) -> list[list[int]]:
@@ -163,47 +172,39 @@ def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> lis
         raise ValueError(f"keep_trajectory must be a bool or one per episode ({len(jobs)}), got {len(keep)}")
     build_agent = _loader() if build_agent is None else build_agent
     results = [None] * len(jobs)
-    for (_, scenario), indices in _groups(jobs).items():
+    for indices in _groups(jobs).values():
         group = [jobs[i] for i in indices]
-        for i, episode, (traj, train_seed) in zip(indices, group, _group_trajectories(scenario, group, build_agent)):
-            results[i] = (_rows(episode, traj, train_seed), traj if keep[i] else None)
+        for i, episode, (traj, train_seed) in zip(indices, group, _group_trajectories(group, build_agent)):
+            results[i] = (metric_rows(episode, traj, train_seed), traj if keep[i] else None)
     return results
 
 
-def _group_trajectories(scenario: str, group: list, build_agent) -> list[tuple]:
-    """``[(trajectory, train_seed)]`` of one label's episodes of ``scenario``: batched, or one by one if the
-    agents have no batched form."""
+def _group_trajectories(group: list, build_agent) -> list[tuple]:
+    """``[(trajectory, train_seed)]`` of one batch of a label's episodes (:func:`_group_key`: one scenario and
+    env options): batched, or one by one if the agents have no batched form."""
     from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
 
+    scenario, options = group[0].scenario, group[0].env_options()
     envs, agents, train_seeds = {}, [], []
     for episode in group:  # one single env per (seed, start) to build the rows' agents on, as run_episode's
         key = (episode.seed, episode.start)
         if key not in envs:
-            envs[key] = make_eval_env(scenario, episode.seed, episode.start)
+            envs[key] = make_eval_env(scenario, episode.seed, episode.start, **options)
         agent, train_seed = build_agent(episode, envs[key])
         agents.append(agent)
         train_seeds.append(train_seed)
     try:
         batched = BatchedSB3Agents(agents)
     except ValueError:  # no batched form (checked before any step): the single rollouts
-        return [(_single(scenario, episode, build_agent), seed) for episode, seed in zip(group, train_seeds)]
-    env = make_batched_eval_env(scenario, len(group))
+        return [(_single(episode, build_agent), seed) for episode, seed in zip(group, train_seeds)]
+    env = make_batched_eval_env(scenario, len(group), **options)
     trajectories = batched_rollouts(env, batched, [e.seed for e in group], [e.start for e in group])
     env.close()
     return list(zip(trajectories, train_seeds))
 
 
-def _single(scenario: str, episode, build_agent) -> Trajectory:
-    env = make_eval_env(scenario, episode.seed, episode.start)
+def _single(episode, build_agent) -> Trajectory:
+    env = make_eval_env(episode.scenario, episode.seed, episode.start, **episode.env_options())
     traj = rollout(env, build_agent(episode, env)[0], episode.seed)
     env.close()
     return traj
-
-
-def _rows(episode, traj: Trajectory, train_seed: str) -> list[tuple]:
-    """The metric rows of one episode, as :func:`~sarf_gym.evaluation.benchmark.run_episode` writes them."""
-    return [
-        (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
-        for metric, values in episode_metrics(traj).items()
-        for joint, value in enumerate(values, start=1)
-    ]

@@ -17,10 +17,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
-
 from sarf_gym import agents as agent_registry
-from sarf_gym.evaluation.metrics import episode_metrics
+from sarf_gym.evaluation.metrics import DIVERGED, metric_rows
 from sarf_gym.evaluation.rollout import RANDOM_SCENARIOS, make_eval_env, rollout
 from sarf_gym.tasks.heldout import heldout_reference
 from sarf_gym.tasks.references import time_scaled
@@ -92,7 +90,6 @@ class Episode:
 
 
 #: The metric of an episode on a held-out reference that says whether it diverged (1) or not (0).
-DIVERGED = "diverged"
 
 #: Held-out references are drawn over this horizon (s), whatever an episode's: played up to
 #: ``HELDOUT_DRAW_HORIZON / horizon`` times faster, the same draw still covers the episode, so that a faster
@@ -175,14 +172,7 @@ def run_episode(episode: Episode, keep_trajectory: bool = True):
     agent, train_seed = build_agent(episode, env)
     traj = rollout(env, agent, episode.seed)
     env.close()
-    metrics = episode_metrics(traj)
-    if episode.reference is not None:  # the battery's episodes: its success rule needs the divergence itself
-        metrics[DIVERGED] = np.full(3, float(traj.diverged))
-    rows = [
-        (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
-        for metric, values in metrics.items()
-        for joint, value in enumerate(values, start=1)
-    ]
+    rows = metric_rows(episode, traj, train_seed)
     return rows, (traj if keep_trajectory else None)
 
 

@@ -30,6 +30,8 @@ __all__ = [
     "REVERSAL_TOLERANCE",
     "STEP_WINDOW_START",
     "SIGNIFICANT_INCREMENT_SHARE",
+    "DIVERGED",
+    "metric_rows",
 ]
 
 #: The transient excluded by the "after" metrics, s (the paper: errors converge "after 1 s").
@@ -254,3 +256,22 @@ def episode_metrics(traj) -> dict[str, np.ndarray]:
         "saturation_share": saturation_share(tau, traj.torque_limit),
         "compute_time_per_step_us": np.full(3, 1e6 * float(np.mean(traj.compute_time))),
     }
+
+
+#: The metric of an episode on a held-out reference (the robustness battery's): 1 on every joint if the arm
+#: left its box, else 0; the battery's success rule needs the divergence itself.
+DIVERGED = "diverged"
+
+
+def metric_rows(episode, traj, train_seed: str) -> list[tuple]:
+    """The rows of one episode of the benchmark, ``(agent, scenario, start, seed, joint, metric, value,
+    train_seed)``: :func:`episode_metrics` of its trajectory, and :data:`DIVERGED` for an episode on a
+    held-out reference (``episode.reference`` set)."""
+    metrics = episode_metrics(traj)
+    if episode.reference is not None:
+        metrics[DIVERGED] = np.full(3, float(traj.diverged))
+    return [
+        (episode.agent, episode.scenario, episode.start, episode.seed, joint, metric, float(value), train_seed)
+        for metric, values in metrics.items()
+        for joint, value in enumerate(values, start=1)
+    ]

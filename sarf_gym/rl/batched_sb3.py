@@ -65,6 +65,8 @@ def _check_agents(agents) -> None:
     for i, agent in enumerate(agents):
         if agent.base is not None and agent.base.needs_info:
             raise ValueError(f"agent {i}'s base {agent.base.name!r} reads the env's info: it has no batched form")
+        if agent._torque_gain is not None:
+            raise ValueError(f"agent {i} drives a torque limit it was not trained with: it has no batched form")
 
 
 def _normaliser_arrays(agents, size: int):

@@ -173,3 +173,33 @@ def test_episode_units_group_each_labels_episodes_of_a_scenario_and_leave_the_cl
         ("ppo-tracking", "noisy"),
         ("sac-tracking", "noisy"),
     ]
+
+
+def _battery_episodes(label: str, options: tuple, reference: int, speed: float = 1.0) -> list[Episode]:
+    return [
+        Episode(label, str(path), "paper-disturbed", start, 0, options=options, reference=reference, reference_speed=speed)
+        for path in RL_AGENTS[label][:2]
+        for start in ("rest", "reference")
+    ]
+
+
+@pytest.mark.parametrize(
+    "label, options, reference, speed",
+    [
+        ("ppo-tracking-memory", (("sensor_delay", 0.002), ("position_noise", 1e-3)), 0, 1.0),  # minimum-jerk
+        ("ppo-residual-smc-dob", (("actuator_delay", 0.003), ("friction_scale", 3.0)), 1, 1.5),  # band-limited
+        ("ppo-tracking", (("torque_limit", (60.0, 60.0, 60.0)),), 2, 1.0),  # no batched form: one by one
+    ],
+)
+def test_the_batterys_episodes_batched_equal_run_episode(label, options, reference, speed):
+    """A battery level's episodes of a label (trained seeds x starts on one held-out reference, with the
+    level's env options) in one batch: each row's trajectory and rows (the diverged metric included) as
+    run_episode's; a reduced torque limit, which the single agent meets with its torque gain, runs one by one."""
+    jobs = _battery_episodes(label, options, reference, speed)
+    batched = run_rl_episodes_batched(jobs)
+    for episode, (rows, traj) in zip(jobs, batched):
+        single_rows, single = run_episode(episode)
+        assert _differences(single, traj) == [], episode
+        untimed = [r for r in rows if r[5] != "compute_time_per_step_us"]
+        assert untimed == [r for r in single_rows if r[5] != "compute_time_per_step_us"]
+        assert any(r[5] == "diverged" for r in rows)
