@@ -26,14 +26,14 @@ from sarf_gym.evaluation.rollout import make_eval_env
 __all__ = ["record", "act_time", "env_step_time", "act_times"]
 
 
-def _episode(name: str, model: str | None) -> Episode:
-    return Episode(name, model, "paper-disturbed", "reference", 0)
+def _episode(name: str, model: str | None, trust_pickle: bool = False) -> Episode:
+    return Episode(name, model, "paper-disturbed", "reference", 0, trust_pickle=trust_pickle and model is not None)
 
 
-def record(name: str, model: str | None, horizon: float):
+def record(name: str, model: str | None, horizon: float, trust_pickle: bool = False):
     """``(steps, actions)`` of one episode of the agent: the ``(obs, info)`` it acted on, and its actions."""
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=horizon)
-    agent, _ = build_agent(_episode(name, model), env)
+    agent, _ = build_agent(_episode(name, model, trust_pickle), env)
     obs, info = env.reset(seed=0)
     agent.reset(seed=0)
     steps, actions = [], []
@@ -47,7 +47,7 @@ def record(name: str, model: str | None, horizon: float):
     return steps, actions
 
 
-def act_time(name: str, model: str | None, steps, repeats: int, actions=None) -> float:
+def act_time(name: str, model: str | None, steps, repeats: int, actions=None, trust_pickle: bool = False) -> float:
     """Seconds a step of the agent's ``act`` over the recorded ``steps`` (best of ``repeats`` replays). With the
     recorded ``actions`` each replayed action is checked against its record (outside the timed call): a
     ValueError if the replay left the episode."""
@@ -55,7 +55,7 @@ def act_time(name: str, model: str | None, steps, repeats: int, actions=None) ->
     best = float("inf")
     clock = time.perf_counter
     for _ in range(repeats):
-        agent, _ = build_agent(_episode(name, model), env)
+        agent, _ = build_agent(_episode(name, model, trust_pickle), env)
         agent.reset(seed=0)
         total = 0.0
         for k, (obs, info) in enumerate(steps):
@@ -81,13 +81,14 @@ def env_step_time(actions, horizon: float, repeats: int) -> float:
     return best
 
 
-def act_times(agents, horizon: float = 1.0, repeats: int = 3, check: bool = True) -> dict:
+def act_times(agents, horizon: float = 1.0, repeats: int = 3, check: bool = True, trust_pickle: bool = False) -> dict:
     """``{name: seconds a step}`` of :func:`act_time` for ``agents``, pairs ``(name, model)`` (model None for a
     classical agent, else a trained seed's directory), each recorded on its own episode of ``horizon`` s.
     With ``check=False`` an agent whose replay leaves its recorded episode (one that draws from a generator
-    of its own that ``reset(seed)`` does not reseed) is timed on the replay all the same."""
+    of its own that ``reset(seed)`` does not reseed) is timed on the replay all the same. ``trust_pickle``
+    loads trained agents saved in SB3's pickled files only (the benchmark's ``--trust-pickle``)."""
     out = {}
     for name, model in agents:
-        steps, actions = record(name, model, horizon)
-        out[name] = act_time(name, model, steps, repeats, actions if check else None)
+        steps, actions = record(name, model, horizon, trust_pickle)
+        out[name] = act_time(name, model, steps, repeats, actions if check else None, trust_pickle)
     return out

@@ -344,7 +344,9 @@ def with_act_times(rows: list[tuple], args) -> list[tuple]:
     from sarf_gym.evaluation.act_timing import act_times
 
     agents = [(name, str(args.rl_agents[name][0]) if name in args.rl_agents else None) for name in args.agents]
-    seconds = act_times(agents, check=False)  # a user's agent need not replay its episode bit for bit
+    seconds = act_times(
+        agents, check=False, trust_pickle=args.trust_pickle
+    )  # a user's agent need not replay its episode bit for bit
     return [(*row[:6], 1e6 * seconds[row[0]], row[7]) if row[5] == TIMING_METRIC else row for row in rows]
 
 
