@@ -3,7 +3,8 @@
     results = run_rl_episodes_batched(jobs)      # jobs: Episodes of trained agents; [(rows, trajectory)]
 
 :func:`run_rl_episodes_batched` groups a run's RL episodes by label and scenario (a batched env holds one
-scenario): the trained seeds x noise seeds x starts of a group step together on one
+scenario), and the robustness battery's also by env options and held-out reference (:func:`_group_key`):
+the trained seeds x noise seeds x starts of a group step together on one
 :class:`~sarf_gym.envs.scara_rrp_vector.ScaraRRPVectorEnv`, each row through its own seed's policy
 (:class:`~sarf_gym.rl.batched_sb3.BatchedSB3Agents`), and each episode gets what
 :func:`~sarf_gym.evaluation.benchmark.run_episode` returns for it alone: every array of its
@@ -12,8 +13,8 @@ scenario): the trained seeds x noise seeds x starts of a group step together on 
 
 Timing: ``compute_time[k]`` of a batched trajectory is the wall time of the rows' one ``act`` call at step k
 divided by the rows still running, a share of a batched call and not the cost of one controller's step;
-its ``compute_time_per_step_us`` metric is that share's mean. The per-agent cost of a single step is
-measured on its own (:mod:`sarf_gym.evaluation.act_timing`; ``python benchmarks/bench_act.py``).
+its ``compute_time_per_step_us`` metric is that share's mean, which the benchmark replaces by the per-agent
+cost of a single step, measured on its own (:mod:`sarf_gym.evaluation.act_timing`; ``python benchmarks/bench_act.py``).
 """
 
 from __future__ import annotations
