@@ -21,7 +21,15 @@ from sarf_gym.physics.backends import resolve_backend
 from sarf_gym.physics.integrator import make_scalar_stepper, saturate
 from sarf_gym.physics.plant import ScaraPlant
 from sarf_gym.tasks.cost import inertia_constants, tracking_cost
-from sarf_gym.tasks.features import error_integral_step, feature_bounds, integral_decay, tracking_features, velocity_memory_step
+from sarf_gym.tasks.features import (
+    disturbance_bound,
+    disturbance_estimate,
+    error_integral_step,
+    feature_bounds,
+    integral_decay,
+    tracking_features,
+    velocity_memory_step,
+)
 from sarf_gym.tasks.references import SineFamily, fit_to_torque_limit, make_reference, paper_reference
 from sarf_gym.tasks.scenarios import REWARD_TERMS, START_MODES, ScaraRRPConfig, make_config
 
@@ -342,8 +350,11 @@ class ScaraRRPEnv(gym.Env):
     positions ``q``, ``q_d`` by ``cos q2, sin q2`` (23 entries before the options), what the dynamics depend
     on of them. ``scheduled_errors=True`` puts 6 more after the zoomed errors: ``tanh(e / s_e)`` and
     ``tanh(e' / s_v)`` times ``cos q2``, in which a stiffness that follows the inertia ``M(q)`` is linear.
-    ``observe_velocity_change=True`` appends 3 more, last: the observed ``q'`` minus the previous step's (0
+    ``observe_velocity_change=True`` appends 3 more: the observed ``q'`` minus the previous step's (0
     after a reset), one frame of memory from which, with the previous action, the disturbance can be read.
+    ``observe_disturbance_estimate=True`` (with both of these) appends that reading, last: the held torque
+    minus the nominal arm's ``M^ (q'_k - q'_k-1) / dt + C^ q' + G^ + F^``, over the torque limit
+    (:func:`sarf_gym.tasks.features.disturbance_estimate`).
 
     ## Rewards
 
@@ -511,6 +522,8 @@ class ScaraRRPEnv(gym.Env):
                 cfg.invariant_positions,
                 cfg.scheduled_errors,
                 cfg.observe_velocity_change,
+                cfg.observe_disturbance_estimate
+                and disturbance_bound(self.nominal_plant, self._v_lim, self._torque_limit, cfg.dt),
             )
         return low, high
 
@@ -701,9 +714,13 @@ class ScaraRRPEnv(gym.Env):
             cfg = self.config
             if self._integral is not None:
                 self._integral = error_integral_step(self._integral, obs, self._decay, cfg.feature_scales[0])
-            previous_velocity = None
+            previous_velocity = disturbance = None
             if cfg.observe_velocity_change:
                 previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
+            if cfg.observe_disturbance_estimate:
+                disturbance = disturbance_estimate(
+                    self.nominal_plant, obs, previous_velocity, self._previous, self._torque_limit, self.dt
+                )
             obs = tracking_features(
                 obs,
                 self._previous if cfg.observe_previous_action else None,
@@ -712,6 +729,7 @@ class ScaraRRPEnv(gym.Env):
                 cfg.invariant_positions,
                 cfg.scheduled_errors,
                 previous_velocity,
+                disturbance,
             )
         self._last_reference = ref
         info = {

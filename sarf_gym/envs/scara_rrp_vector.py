@@ -37,7 +37,7 @@ from sarf_gym.envs.signature import with_option_signature
 from sarf_gym.physics.backends import resolve_backend
 from sarf_gym.physics.integrator import advance_arms, advance_arms_compiled, constants_rows, saturate_arrays
 from sarf_gym.tasks.cost import inertia_constants, observe, observe_compiled
-from sarf_gym.tasks.features import error_integral_step, integral_decay, tracking_features
+from sarf_gym.tasks.features import disturbance_estimate, error_integral_step, integral_decay, tracking_features
 from sarf_gym.tasks.references import SineFamily, sine_rows
 from sarf_gym.tasks.scenarios import REWARD_TERMS, make_config
 
@@ -583,6 +583,9 @@ class ScaraRRPVectorEnv(VectorEnv):
             sel = slice(None) if rows is None else rows
             self._observed_velocity[sel] = velocity[sel]
             self._unobserved[sel] = False
+        disturbance = None
+        if cfg.observe_disturbance_estimate:
+            disturbance = disturbance_estimate(self.nominal_plant, obs, previous_velocity, self._previous, self._limit, self.dt)
         return tracking_features(
             obs,
             self._previous if cfg.observe_previous_action else None,
@@ -591,6 +594,7 @@ class ScaraRRPVectorEnv(VectorEnv):
             cfg.invariant_positions,
             cfg.scheduled_errors,
             previous_velocity,
+            disturbance,
         )
 
     def _observe(self, torque, clipped, previous, inside, saturated, diverged, rows=None):

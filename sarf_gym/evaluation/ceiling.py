@@ -14,9 +14,10 @@ reads it, from the torque it held over the last decision and the velocity change
     d^ = Gamma_prev - (M^(q) (q'_k - q'_k-1) / (hold dt) + C^(q, q') q' + G^ + F^(q'))
 
 what a policy that observes its previous action and ``observe_velocity_change`` could compute.
-``python -m sarf_gym.evaluation.ceiling [--scenario S]`` prints the worst-joint RMS error after 1 s on
-paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
-velocity gain on a grid and that law's torque reversals per second (the figures in docs/tried.md#tried-rl).
+``python -m sarf_gym.evaluation.ceiling [--scenario S] [--hold N]`` prints the worst-joint RMS error after 1 s
+on paper-disturbed (or scenario S, e.g. the held-out chirp) for a range of stiffnesses, each with its best
+velocity gain on a grid and that law's torque reversals per second, for a law that decides every ``N`` ms
+(10 by default; the figures in docs/tried.md#tried-floor).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import math
 
 import numpy as np
 
-from sarf_gym._utils.validation import description
+from sarf_gym._utils.validation import description, int_argument
 from sarf_gym.agents.base import Agent, split_observation
 from sarf_gym.agents.classical import nominal_torque
 from sarf_gym.evaluation.metrics import episode_metrics
@@ -97,11 +98,12 @@ class HeldFeedback(Agent):
 
 def ceiling(
     gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0),
-    damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0),
+    damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0, 40.0),
     scenario: str = "paper-disturbed",
     start: str = "reference",
     known_disturbance: bool = False,
     estimated_disturbance: bool = False,
+    hold: int = 10,
     **env_options,
 ) -> dict[float, tuple[float, float, float]]:
     """For each stiffness ``k_p`` of ``gains``, ``(error, k_v, reversals)``: the smallest worst-joint RMS error
@@ -112,7 +114,9 @@ def ceiling(
         best = (math.inf, math.nan, math.nan)
         for k_v in damping:
             env = make_eval_env(scenario, 0, start, **env_options)
-            agent = HeldFeedback(env, k_p, k_v, known_disturbance=known_disturbance, estimated_disturbance=estimated_disturbance)
+            agent = HeldFeedback(
+                env, k_p, k_v, hold, known_disturbance=known_disturbance, estimated_disturbance=estimated_disturbance
+            )
             metrics = episode_metrics(rollout(env, agent, 0))
             best = min(
                 best,
@@ -130,11 +134,17 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--gains", nargs="+", type=float, default=[300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0])
     parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
+    parser.add_argument(
+        "--hold", type=int_argument(1), default=10, help="control periods (1 ms) the law holds its torque (default 10)"
+    )
+    parser.add_argument("--damping", nargs="+", type=float, default=[5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0, 40.0])
+    # the grid of ceiling()'s default: the best k_v of a faster law lies at its stiff end
     args = parser.parse_args(argv)
-    plain = ceiling(args.gains, scenario=args.scenario)
-    known = ceiling(args.gains, scenario=args.scenario, known_disturbance=True)
-    read = ceiling(args.gains, scenario=args.scenario, estimated_disturbance=True)
-    print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, action held 10 ms (best k_v of the grid)")
+    common = {"damping": args.damping, "scenario": args.scenario, "hold": args.hold}
+    plain = ceiling(args.gains, **common)
+    known = ceiling(args.gains, known_disturbance=True, **common)
+    read = ceiling(args.gains, estimated_disturbance=True, **common)
+    print(f"worst-joint RMS e after 1 s, {args.scenario}, reference start, torque held {args.hold} ms (best k_v of the grid)")
     print(
         "k_p [N m/rad]   memoryless (k_v, reversals/s)   told the true disturbance (k_v, reversals/s)   "
         "read from one frame (k_v, reversals/s)"

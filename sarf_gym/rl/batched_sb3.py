@@ -25,7 +25,7 @@ import numpy as np
 from sarf_gym.agents.batched import BatchedSmcDob
 from sarf_gym.rl.stacked_policy import StackedPolicies
 from sarf_gym.rl.wrappers import hold_residuals
-from sarf_gym.tasks.features import error_integral_step, tracking_features
+from sarf_gym.tasks.features import disturbance_estimate, error_integral_step, tracking_features
 
 __all__ = ["BatchedSB3Agents", "VECTORISED_BASES", "VECTORISED_FROM_ROWS"]
 
@@ -62,6 +62,8 @@ def _check_agents(agents) -> None:
     _shared(agents, "residual", _residual)
     _shared(agents, "action map", lambda a: a.action_map is not None)
     _shared(agents, "control period", lambda a: a.dt)
+    _shared(agents, "trained torque limit", lambda a: tuple(a._trained_limit))
+    _shared(agents, "nominal model", lambda a: a._nominal_plant)
     for i, agent in enumerate(agents):
         if agent.base is not None and agent.base.needs_info:
             raise ValueError(f"agent {i}'s base {agent.base.name!r} reads the env's info: it has no batched form")
@@ -151,6 +153,12 @@ class BatchedSB3Agents:
             velocity = np.array(obs[:, 3:6], dtype=np.float32)
             previous_velocity = velocity if self._observed_velocity is None else self._observed_velocity
             self._observed_velocity = velocity
+        disturbance = None
+        if spec["observe_disturbance_estimate"]:
+            first = self.agents[0]
+            disturbance = disturbance_estimate(
+                first._nominal_plant, obs, previous_velocity, self._previous, first._trained_limit, self.action_repeat * first.dt
+            )
         return tracking_features(
             obs,
             self._previous if spec["observe_previous_action"] else None,
@@ -159,6 +167,7 @@ class BatchedSB3Agents:
             spec["invariant_positions"],
             spec["scheduled_errors"],
             previous_velocity,
+            disturbance,
         )
 
     def _normalize(self, x: np.ndarray) -> np.ndarray:

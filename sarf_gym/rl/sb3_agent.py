@@ -38,6 +38,7 @@ from sarf_gym.tasks.features import (
     FEATURE_ONLY_OPTIONS,
     OBSERVATION_DEFAULTS,
     OBSERVATION_OPTIONS,
+    disturbance_estimate,
     error_integral_step,
     integral_decay,
     tracking_features,
@@ -121,6 +122,14 @@ class SB3Agent(Agent):
         # an action map gives torques (normalised by this env's limits); a plain action is a share of the
         # limits the policy was trained with, so it is rescaled where this env's differ
         self._torque_gain = None if self.action_map is not None else torque_gain(self.metadata, env)
+        if self.observation["observe_disturbance_estimate"] and self.action_map is not None:
+            raise ValueError(
+                f"observe_disturbance_estimate reads the torque from the previous action, which action_map "
+                f"{action_map!r} does not command: a trained agent has one or the other"
+            )
+        # the disturbance estimate's units and period: the torque limit and decision period it was trained with
+        self._trained_limit = trained_torque_limit(self.metadata, env)
+        self._nominal_plant = env.unwrapped.nominal_plant
         if residual:
             from sarf_gym import agents
 
@@ -243,9 +252,18 @@ class SB3Agent(Agent):
         integral = None
         if spec["observe_error_integral"]:
             self._integral = integral = error_integral_step(self._integral, obs, self._decay, spec["feature_scales"][0])
-        previous_velocity = None
+        previous_velocity = disturbance = None
         if spec["observe_velocity_change"]:  # the change since the previous decision, as the batched env saw it
             previous_velocity, self._observed_velocity = velocity_memory_step(self._observed_velocity, obs)
+        if spec["observe_disturbance_estimate"]:
+            disturbance = disturbance_estimate(
+                self._nominal_plant,
+                obs,
+                previous_velocity,
+                self._previous,
+                self._trained_limit,
+                self.action_repeat * self.dt,
+            )
         return tracking_features(
             obs,
             self._previous if spec["observe_previous_action"] else None,
@@ -254,6 +272,7 @@ class SB3Agent(Agent):
             spec["invariant_positions"],
             spec["scheduled_errors"],
             previous_velocity,
+            disturbance,
         )
 
     def act(self, obs, info) -> np.ndarray:
@@ -283,16 +302,23 @@ class SB3Agent(Agent):
         return np.minimum(np.maximum(combined, -1.0), 1.0).astype(np.float32, copy=False)
 
 
-def torque_gain(metadata: dict, env) -> np.ndarray | None:
+def trained_torque_limit(metadata: dict, env) -> np.ndarray:
     """Per joint, the torque limit a saved agent was trained with (``train_env_kwargs``, else the env's
-    default) over ``env``'s, as float32; None where they are equal or the agent was not loaded from files.
-    Times it, the policy's action commands the torque it was trained to command, and ``env`` saturates that
-    at its own limit (an action of 1 on an env with a quarter of the limit is a quarter of the torque)."""
+    default), float64; ``env``'s own for an agent not loaded from files."""
+    if "train_env_kwargs" not in metadata:
+        return np.asarray(env.unwrapped.config.torque_limit, dtype=np.float64)
+    limit = metadata["train_env_kwargs"].get("torque_limit", ScaraRRPConfig().torque_limit)
+    return np.asarray(three_positive("torque_limit", limit), dtype=np.float64)
+
+
+def torque_gain(metadata: dict, env) -> np.ndarray | None:
+    """Per joint, :func:`trained_torque_limit` over ``env``'s, as float32; None where they are equal or the
+    agent was not loaded from files. Times it, the policy's action commands the torque it was trained to
+    command, and ``env`` saturates that at its own limit (an action of 1 on an env with a quarter of the limit
+    is a quarter of the torque)."""
     if "train_env_kwargs" not in metadata:
         return None
-    trained = np.asarray(
-        three_positive("torque_limit", metadata["train_env_kwargs"].get("torque_limit", ScaraRRPConfig().torque_limit))
-    )
+    trained = trained_torque_limit(metadata, env)
     here = np.asarray(env.unwrapped.config.torque_limit)
     return None if np.array_equal(trained, here) else (trained / here).astype(np.float32)
 

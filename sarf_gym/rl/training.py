@@ -619,7 +619,11 @@ def _setup(
                 f"{repeat} changes the reward's scale"
             )
         train_env_kwargs, repeat = batched_env_kwargs(env_kwargs, specs)
-    per_step = [name for name in ("observe_error_integral", "observe_velocity_change") if getattr(config, name)]
+    per_step = [
+        name
+        for name in ("observe_error_integral", "observe_velocity_change", "observe_disturbance_estimate")
+        if getattr(config, name)
+    ]
     if per_step and repeat > 1 and not (batched and residual_meta is None):
         # the env advances them once per env step, a trained agent once per decision (SB3Agent)
         raise ValueError(
@@ -674,6 +678,11 @@ def _checked_action_map(hp: dict, batched: bool, residual_meta, config) -> str |
         raise ValueError(f"action_map: {action_map} maps a policy's whole action; a residual adds to a base's")
     if config.invariant_positions:
         raise ValueError(f"action_map: {action_map} reads q from the observation, which invariant_positions hides")
+    if config.observe_disturbance_estimate:
+        raise ValueError(
+            f"action_map: {action_map} commands torques the previous action does not give, from which "
+            "observe_disturbance_estimate reads the disturbance"
+        )
     return action_map
 
 

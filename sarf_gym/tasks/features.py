@@ -50,6 +50,18 @@ one observed at the agent's previous step (0 on an episode's first observation),
 one decision it is the arm's acceleration times the decision period, so with the previous action (the
 torque that caused it) a policy can see the disturbance, as a disturbance observer does, within one step
 instead of through the error it leaves. A trained agent takes its previous decision's observation.
+
+The disturbance estimate (option ``observe_disturbance_estimate``, with the previous action and the velocity
+change) is that reading done with the nominal model, as a disturbance observer does it: the torque held over
+the last decision minus what the nominal arm needed for the motion it made,
+
+    d^ = (u_{k-1} diag(torque_limit) - M^(q) (q'_k - q'_{k-1}) / h - C^(q, q') q' - G^ - F^(q')) / torque_limit
+
+per joint, in units of the torque limit (on an episode's first observation no action was held and the change
+is 0: it is then minus the nominal C, G and F terms). It is a function of what the policy
+observes and of ``env.unwrapped.nominal_plant``, the model every classical agent is given; over a decision
+period ``h`` it lags the true disturbance by about ``h / 2`` (the velocity change averages the
+acceleration). :func:`disturbance_estimate` is its one definition, used by both envs and by trained agents.
 """
 
 from __future__ import annotations
@@ -66,6 +78,8 @@ __all__ = [
     "feature_bounds",
     "observation_options",
     "velocity_memory_step",
+    "disturbance_estimate",
+    "disturbance_bound",
     "OBS_SIZE",
     "OBSERVATION_OPTIONS",
     "OBSERVATION_DEFAULTS",
@@ -86,11 +100,18 @@ OBSERVATION_DEFAULTS = MappingProxyType(
         "invariant_positions": False,
         "scheduled_errors": False,
         "observe_velocity_change": False,
+        "observe_disturbance_estimate": False,
     }
 )
 OBSERVATION_OPTIONS = tuple(OBSERVATION_DEFAULTS)
 #: The options that change the featured observation only: each needs ``tracking_features``.
-FEATURE_ONLY_OPTIONS = ("observe_error_integral", "invariant_positions", "scheduled_errors", "observe_velocity_change")
+FEATURE_ONLY_OPTIONS = (
+    "observe_error_integral",
+    "invariant_positions",
+    "scheduled_errors",
+    "observe_velocity_change",
+    "observe_disturbance_estimate",
+)
 #: Entries of the standard observation that an invariant observation keeps: q', q_d', q_d''.
 _KEPT_BY_INVARIANT = np.r_[3:6, 9:15]
 
@@ -107,9 +128,11 @@ def feature_size(
     invariant_positions: bool = False,
     scheduled_errors: bool = False,
     velocity_change: bool = False,
+    disturbance_estimate: bool = False,
 ) -> int:
     """Length of the observation with the features (27, or 23 with invariant positions; 3 more with the
-    previous action, 3 with the integral, 6 with the scheduled errors, 3 with the velocity change)."""
+    previous action, 3 with the integral, 6 with the scheduled errors, 3 with the velocity change, 3 with
+    the disturbance estimate)."""
     base = OBS_SIZE - 4 if invariant_positions else OBS_SIZE
     return (
         base
@@ -118,6 +141,7 @@ def feature_size(
         + (3 if error_integral else 0)
         + (6 if scheduled_errors else 0)
         + (3 if velocity_change else 0)
+        + (3 if disturbance_estimate else 0)
     )
 
 
@@ -138,6 +162,7 @@ def tracking_features(
     invariant_positions: bool = False,
     scheduled_errors: bool = False,
     previous_velocity=None,
+    disturbance=None,
 ) -> np.ndarray:
     """The featured observation of ``obs`` (shape ``(..., 15)``), float32, shape ``(..., feature_size)``.
 
@@ -146,7 +171,8 @@ def tracking_features(
     on this ``obs``); ``scales`` are ``(s_e, s_v)``. ``invariant_positions`` replaces ``q`` and ``q_d`` by
     ``cos q2, sin q2``; ``scheduled_errors`` adds the zoomed errors times ``cos q2``; with
     ``previous_velocity`` (the float32 q' of the agent's previous observation; this one's before its first)
-    the change ``q' - previous_velocity`` comes last (see the module's docstring).
+    the change ``q' - previous_velocity`` follows, then ``disturbance`` (shape ``(..., 3)``, from
+    :func:`disturbance_estimate`) when given (see the module's docstring).
     """
     x, e, ed = _errors(obs)
     cos_q2 = np.cos(x[..., 1:2]) if invariant_positions or scheduled_errors else None  # per decision: only if used
@@ -159,6 +185,8 @@ def tracking_features(
             parts.append(extra if extra.shape == e.shape else np.broadcast_to(extra, e.shape))
     if previous_velocity is not None:
         parts.append(x[..., 3:6] - np.asarray(previous_velocity, dtype=np.float32).astype(np.float64))
+    if disturbance is not None:
+        parts.append(np.asarray(disturbance, dtype=np.float64))
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
@@ -168,6 +196,33 @@ def velocity_memory_step(last_velocity, obs) -> tuple[np.ndarray, np.ndarray]:
     change starts at 0), and ``obs``'s q' (float32, a copy) to remember."""
     velocity = np.array(obs[3:6], dtype=np.float32)
     return (velocity if last_velocity is None else last_velocity), velocity
+
+
+def _matvec(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``matrix @ vector`` over leading dimensions as three products and two sums in a fixed order: the
+    same bits for one row as for a batch (a matmul or einsum may sum otherwise for another shape)."""
+    return matrix[..., 0] * vector[..., 0:1] + matrix[..., 1] * vector[..., 1:2] + matrix[..., 2] * vector[..., 2:3]
+
+
+def disturbance_estimate(plant, obs, previous_velocity, previous_action, torque_limit, period: float) -> np.ndarray:
+    """The disturbance over the last decision read with the nominal ``plant`` (module docstring), float64,
+    shape ``(..., 3)``, in units of ``torque_limit``.
+
+    ``obs``: the standard float32 observations (shape ``(..., 15)``); ``previous_velocity``: the q' observed
+    at the previous decision (float32, as :func:`velocity_memory_step` gives it); ``previous_action``: the
+    clipped action held over it, in [-1, 1]; ``period``: the decision period h in seconds.
+    """
+    x, _, _ = _errors(obs)
+    q, velocity = x[..., 0:3], x[..., 3:6]
+    acceleration = (velocity - np.asarray(previous_velocity, dtype=np.float32).astype(np.float64)) / float(period)
+    limit = np.asarray(torque_limit, dtype=np.float64)
+    model = (
+        _matvec(plant.mass_matrix(q), acceleration)
+        + _matvec(plant.coriolis_matrix(q, velocity), velocity)
+        + plant.gravity(q)
+        + plant.friction(velocity, 0.0)
+    )
+    return (np.asarray(previous_action, dtype=np.float64) * limit - model) / limit
 
 
 def integral_decay(period: float, time_constant: float) -> float:
@@ -191,8 +246,10 @@ def feature_bounds(
     invariant_positions: bool = False,
     scheduled_errors: bool = False,
     velocity_change: bool = False,
+    disturbance_estimate=False,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,))."""
+    """Bounds of the featured observation from those of the standard one (``low``, ``high`` of shape (15,));
+    ``disturbance_estimate``: False, or the estimate's bound (:func:`disturbance_bound`)."""
     e_high = np.maximum(np.abs(low[0:3] - high[6:9]), np.abs(high[0:3] - low[6:9]))
     ed_high = high[3:6] + high[9:12]
     unit = np.ones(3)
@@ -204,4 +261,18 @@ def feature_bounds(
     if velocity_change:
         hi.append(2.0 * high[3:6])
         lo.append(-2.0 * high[3:6])
+    if disturbance_estimate is not False:  # the bound of disturbance_bound, one per joint
+        hi.append(np.asarray(disturbance_estimate, dtype=np.float64) * unit)
+        lo.append(-hi[-1])
     return np.concatenate(lo), np.concatenate(hi)
+
+
+def disturbance_bound(plant, velocity_limit: float, torque_limit, period: float) -> np.ndarray:
+    """A bound of :func:`disturbance_estimate`'s entries, per joint, for velocities within ``velocity_limit``
+    (so velocity changes within twice it) read over ``period``: 1 for the held action plus the largest
+    ``|M^ a| + |C^ q' q'| + |G^| + |F^|`` over the torque limit. Loose, finite: the observation's box."""
+    v = float(velocity_limit)
+    rows = np.array([plant.a + 2 * plant.b + plant.c + plant.b, 2 * plant.c + plant.b, plant.m3])  # row sums of |M^|
+    model = rows * 2.0 * v / float(period) + np.array([3.0, 1.0, 0.0]) * plant.b * v * v
+    model = model + np.array([0.0, 0.0, plant.m3 * plant.g]) + plant.viscous * v + plant.coulomb
+    return 1.0 + model / np.asarray(torque_limit, dtype=np.float64)

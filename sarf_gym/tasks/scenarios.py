@@ -115,42 +115,46 @@ class ScaraRRPConfig:
     Options of the tracking formulation for learning agents (all off by default; the evaluation envs
     keep the defaults, and a trained agent computes its own features, see :mod:`sarf_gym.tasks.features`):
 
-    =======================  ============  ======================================================
-    option                   default       meaning
-    =======================  ============  ======================================================
-    reference                (see above)   also a family of random references, drawn per episode:
-                                           "random-sines", "random-sines-wide"
-                                           (offsets over -1 to 2) or a SineFamily (and "chirp")
-    start                    (see above)   also "mixed": on the reference (+-0.05 rad, +-0.5
-                                           rad/s) with probability reference_start_share, else
-                                           "random"
-    reference_start_share    0.5           share of "mixed" starts on the reference
-    mass_randomisation       (0, 0)        half-widths (kg) of uniform draws added to m2 and m3 of
-                                           the true plant at every reset
-    reward                   "quadratic"   "quadratic": ``w_position |e|^2``; "log":
-                                           ``w_position sum_i log(1 + |e_i| / reward_sigma)``
-    reward_sigma             0.01          the log reward's error scale (rad, rad, m)
-    reward_tolerance         0.0           either position term prices ``max(|e_i| - tolerance, 0)``:
-                                           precision within it earns nothing more (rad, rad, m)
-    reward_scale             1.0           the reward is multiplied by it (about 1 per step)
-    tracking_features        False         append e, e', tanh(e / s_e), tanh(e' / s_v) to the
-                                           observation (27 entries)
-    feature_scales           (0.02, 0.2)   (s_e, s_v) of the features
-    observe_previous_action  False         append the previous (clipped) action (3 more entries)
-    observe_error_integral   False         append a leaky integral of tanh(e / s_e), in [-1, 1]
-                                           (3 more entries, after the previous action; needs
-                                           tracking_features): a memory of the errors
-    error_integral_time      1.0           the integral's time constant tau (s)
-    invariant_positions      False         replace q and q_d in the features by cos q2, sin q2
-                                           (23 entries; the dynamics depend on nothing else of
-                                           them; needs tracking_features)
-    scheduled_errors         False         append tanh(e / s_e), tanh(e' / s_v) times cos q2 (6
-                                           more entries, after the zoomed errors; needs
-                                           tracking_features): the inertia is affine in cos q2
-    observe_velocity_change  False         append q' minus the q' observed at the previous step (3
-                                           more entries, last; needs tracking_features): one frame
-                                           of memory, the acceleration over a step
-    =======================  ============  ======================================================
+    ============================  ============  ======================================================
+    option                        default       meaning
+    ============================  ============  ======================================================
+    reference                     (see above)   also a family of random references, drawn per episode:
+                                                "random-sines", "random-sines-wide"
+                                                (offsets over -1 to 2) or a SineFamily (and "chirp")
+    start                         (see above)   also "mixed": on the reference (+-0.05 rad, +-0.5
+                                                rad/s) with probability reference_start_share, else
+                                                "random"
+    reference_start_share         0.5           share of "mixed" starts on the reference
+    mass_randomisation            (0, 0)        half-widths (kg) of uniform draws added to m2 and m3 of
+                                                the true plant at every reset
+    reward                        "quadratic"   "quadratic": ``w_position |e|^2``; "log":
+                                                ``w_position sum_i log(1 + |e_i| / reward_sigma)``
+    reward_sigma                  0.01          the log reward's error scale (rad, rad, m)
+    reward_tolerance              0.0           either position term prices ``max(|e_i| - tolerance, 0)``:
+                                                precision within it earns nothing more (rad, rad, m)
+    reward_scale                  1.0           the reward is multiplied by it (about 1 per step)
+    tracking_features             False         append e, e', tanh(e / s_e), tanh(e' / s_v) to the
+                                                observation (27 entries)
+    feature_scales                (0.02, 0.2)   (s_e, s_v) of the features
+    observe_previous_action       False         append the previous (clipped) action (3 more entries)
+    observe_error_integral        False         append a leaky integral of tanh(e / s_e), in [-1, 1]
+                                                (3 more entries, after the previous action; needs
+                                                tracking_features): a memory of the errors
+    error_integral_time           1.0           the integral's time constant tau (s)
+    invariant_positions           False         replace q and q_d in the features by cos q2, sin q2
+                                                (23 entries; the dynamics depend on nothing else of
+                                                them; needs tracking_features)
+    scheduled_errors              False         append tanh(e / s_e), tanh(e' / s_v) times cos q2 (6
+                                                more entries, after the zoomed errors; needs
+                                                tracking_features): the inertia is affine in cos q2
+    observe_velocity_change       False         append q' minus the q' observed at the previous step (3
+                                                more entries; needs tracking_features): one frame
+                                                of memory, the acceleration over a step
+    observe_disturbance_estimate  False         append the disturbance over the last step read with the
+                                                nominal model from the held action and the velocity
+                                                change (3 more entries, last; needs
+                                                observe_previous_action and observe_velocity_change)
+    ============================  ============  ======================================================
 
     ``reward_weights`` may also carry ``"increment"`` (default 0): a cost ``w |u_k - u_{k-1}|^2`` on the
     change of the clipped action from the previous step (0 before the first step), and ``"variation"``
@@ -200,6 +204,7 @@ class ScaraRRPConfig:
     invariant_positions: bool = False
     scheduled_errors: bool = False
     observe_velocity_change: bool = False
+    observe_disturbance_estimate: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, ScaraPlant):
@@ -267,6 +272,7 @@ class ScaraRRPConfig:
             "invariant_positions",
             "scheduled_errors",
             "observe_velocity_change",
+            "observe_disturbance_estimate",
         ):
             object.__setattr__(self, name, flag(name, getattr(self, name)))
         object.__setattr__(self, "error_integral_time", positive("error_integral_time", self.error_integral_time))
@@ -276,6 +282,13 @@ class ScaraRRPConfig:
                     f"{name}=True needs tracking_features=True (it changes the featured "
                     "observation; the standard one stays as it is for every agent)"
                 )
+        if self.observe_disturbance_estimate and not (self.observe_previous_action and self.observe_velocity_change):
+            raise ValueError(
+                "observe_disturbance_estimate=True needs observe_previous_action=True and "
+                "observe_velocity_change=True (it is read from the action held and the velocity change), got "
+                f"observe_previous_action={self.observe_previous_action!r}, "
+                f"observe_velocity_change={self.observe_velocity_change!r}"
+            )
         scales = reals("feature_scales", self.feature_scales, 2, gt=0, what="two finite numbers > 0 (error, velocity error)")
         object.__setattr__(self, "feature_scales", scales)
 

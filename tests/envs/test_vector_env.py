@@ -145,6 +145,14 @@ def assert_same_dicts(a, b):
             "observe_velocity_change": True,
             "observe_error_integral": True,
         },
+        {
+            **FORMULATION,
+            "start": "mixed",
+            "dt": 0.01,
+            "substeps": 10,
+            "observe_velocity_change": True,
+            "observe_disturbance_estimate": True,
+        },
     ],
 )
 def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
@@ -178,6 +186,7 @@ def test_batched_env_is_bit_equal_to_single_envs(kw, backend, autoreset_mode):
         },
         # no noise: the velocity change alone is what the state does not give
         {**FORMULATION, "observe_velocity_change": True},
+        {**FORMULATION, "observe_velocity_change": True, "observe_disturbance_estimate": True},
     ],
 )
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -34,12 +34,24 @@ def test_one_frame_of_memory_reads_most_of_the_disturbance():
         HeldFeedback(make_eval_env("paper-disturbed", 0), 1000.0, known_disturbance=True, estimated_disturbance=True)
 
 
+def test_a_faster_decision_lets_the_read_disturbance_buy_more():
+    """The decision rate bounds what one frame of memory buys: held 5 ms instead of 10, the same stiff law
+    with the disturbance read from one frame tracks at least twice as well (measured: 3.4e-4 at 10 ms,
+    1.7e-4 at 5 ms for k_p = 2500)."""
+    kw = {"horizon": 2.0, "max_episode_steps": 2000, "damping": (30.0,), "estimated_disturbance": True}
+    slow = ceiling((2500.0,), hold=10, **kw)
+    fast = ceiling((2500.0,), hold=5, **kw)
+    assert fast[2500.0][0] < slow[2500.0][0] / 1.8
+
+
 @pytest.mark.integration
 def test_the_cli_measures_the_scenario_it_is_given(capsys):
     assert main(["--gains", "300", "--scenario", "chirp"]) == 0
     out = capsys.readouterr().out
-    assert "chirp, reference start" in out
+    assert "chirp, reference start, torque held 10 ms" in out
     figure = float(out.splitlines()[-1].split()[1])
     assert figure == pytest.approx(ceiling((300.0,), scenario="chirp")[300.0][0], rel=1e-3)  # printed to 4 digits
     with pytest.raises(SystemExit):
         main(["--scenario", "nope"])
+    with pytest.raises(SystemExit):
+        main(["--hold", "0"])

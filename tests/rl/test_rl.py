@@ -489,6 +489,7 @@ def test_training_from_a_formulation_yaml_records_it_and_evaluates_on_the_standa
             "invariant_positions": False,
             "scheduled_errors": False,
             "observe_velocity_change": False,
+            "observe_disturbance_estimate": False,
         }
         assert meta["residual"] == residual_meta and meta["action_repeat"] == 10
         assert meta["train_env_kwargs"].get("dt", 1e-3) == (1e-3 if residual_meta else pytest.approx(0.01))

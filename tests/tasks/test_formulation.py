@@ -39,6 +39,7 @@ def test_check_env_passes_with_every_formulation_option():
         {"tracking_features": True, "observe_error_integral": True, "invariant_positions": True, "scheduled_errors": True},
         {**FORMULATION, "observe_velocity_change": True, "scenario": "noisy"},
         {"tracking_features": True, "observe_error_integral": True, "observe_velocity_change": True},
+        {**FORMULATION, "observe_velocity_change": True, "observe_disturbance_estimate": True, "scenario": "randomised"},
     ):
         env = gym.make("ScaraRRP-v0", **kw)
         check_env(env.unwrapped, skip_render_check=True)
@@ -49,6 +50,7 @@ def test_check_env_passes_with_every_formulation_option():
             kw.get("invariant_positions", False),
             kw.get("scheduled_errors", False),
             kw.get("observe_velocity_change", False),
+            kw.get("observe_disturbance_estimate", False),
         )
         assert obs.shape == (expected if kw.get("tracking_features") else 15,)
 
