@@ -86,7 +86,8 @@ def pickled_agent(tmp_path):
 
     def copy(agent_dir) -> Path:
         agent_dir = Path(agent_dir).resolve()
-        relative = agent_dir.relative_to(root).as_posix()
+        # a retired label (agents/retired/) was under agents/models/ at that commit
+        relative = agent_dir.relative_to(root).as_posix().replace("agents/retired/", "agents/models/", 1)
         dest = tmp_path / f"pickled-{next(count)}" / agent_dir.name
         dest.mkdir(parents=True)
         shutil.copy(agent_dir / "metadata.json", dest / "metadata.json")

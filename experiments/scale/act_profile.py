@@ -3,7 +3,7 @@
     python experiments/scale/act_profile.py NAME [MODEL_DIR] [--top 25]
 
 NAME a classical agent, or an RL label with MODEL_DIR one of its trained seeds (e.g.
-agents/models/ppo-residual-rbf-fuzzy-vsc-measured/randomised/seed0). Prints the mean act time of two
+agents/retired/ppo-residual-rbf-fuzzy-vsc-measured/randomised/seed0). Prints the mean act time of two
 unprofiled episodes (after a warm-up one), then cProfile's top functions by own time over a third."""
 
 import argparse

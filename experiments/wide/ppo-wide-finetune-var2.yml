@@ -1,5 +1,5 @@
 # Probe (docs/tried.md#tried-wide-smoothness): ppo-tracking-smooth.yml as a fine-tune: 300 k agent steps, learning rate lin_1e-4.
-# Seed N. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-finetune-var2.yml --batched --seed N --eval-freq 50000 --trained-agent agents/models/ppo-tracking-wide/randomised/seedN --no-progress-bar --out DIR
+# Seed N. sarf-train --algo ppo --hyperparams experiments/wide/ppo-wide-finetune-var2.yml --batched --seed N --eval-freq 50000 --trained-agent agents/retired/ppo-tracking-wide/randomised/seedN --no-progress-bar --out DIR
 ScaraRRP-v0:
   n_timesteps: 300000
   policy: MlpPolicy

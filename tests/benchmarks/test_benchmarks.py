@@ -82,7 +82,6 @@ def test_the_floor_is_the_learning_agents_episodes_alone(tmp_path, monkeypatch):
         "rbf-fuzzy-vsc-measured",
         "rbf-fuzzy-vsc-ls",
         "rbf-fuzzy-vsc-ls-kd",
-        "ppo-residual-rbf-fuzzy-vsc-measured",
     ]
     commands = []
 

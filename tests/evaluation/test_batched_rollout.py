@@ -16,7 +16,8 @@ from sarf_gym.rl.batched_sb3 import BatchedSB3Agents
 from sarf_gym.rl.sb3_agent import SB3Agent
 
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
-RL_AGENTS = saved_rl_agents(MODELS)
+#: retired labels (agents/retired/) keep their observation kinds and bases under test
+RL_AGENTS = {**saved_rl_agents(MODELS), **saved_rl_agents(MODELS.parent / "retired")}
 #: One label per algorithm and per kind of observation and base: the previous action (PPO, SAC, TD3), the
 #: error integral, the velocity change, a vectorised base (smc-dob) and a looped one (smc-sat).
 SAMPLE = (

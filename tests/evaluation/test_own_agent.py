@@ -105,7 +105,7 @@ def test_an_rl_agent_trained_from_a_copied_yaml_is_found_by_its_label(tmp_path, 
         )
         == 0
     )
-    committed = ROOT / "agents" / "models" / "ppo-tracking-wide" / "randomised" / "seed0"
+    committed = ROOT / "agents" / "retired" / "ppo-tracking-wide" / "randomised" / "seed0"
     shutil.copytree(committed, models / "ppo-tracking-wide" / "randomised" / "seed0")
     assert cli.main(evaluate[2:] + ["--models", str(models), "--no-figures", "--workers", "1"], root=tmp_path) == 0
     assert result_agents(tmp_path / "my-results") == {"my-ppo", "ppo-tracking-wide", "rbf-fuzzy-vsc"}

@@ -175,7 +175,7 @@ def test_a_trained_agent_loaded_once_per_process_acts_as_a_freshly_loaded_one():
     from sarf_gym.evaluation import make_eval_env, rollout
     from sarf_gym.rl.sb3_agent import SB3Agent
 
-    path = MODELS / "ppo-residual-smc-sat" / "randomised" / "seed0"
+    path = MODELS.parent / "retired" / "ppo-residual-smc-sat" / "randomised" / "seed0"
     episode = Episode("ppo-residual-smc-sat", str(path), "noisy", "reference", 1)
     first, _ = run_episode(episode, keep_trajectory=False)
     env = make_eval_env("noisy", 1, "reference")

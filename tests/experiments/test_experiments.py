@@ -16,7 +16,7 @@ pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
 PPO = "agents/models/ppo-tracking/randomised/seed0"
-WIDE = "agents/models/ppo-tracking-wide/randomised/seed0"
+WIDE = "agents/retired/ppo-tracking-wide/randomised/seed0"
 
 #: script -> (arguments of the small run, a line fragment its output must hold: the finding it measures)
 SMOKE = {
@@ -33,7 +33,7 @@ SMOKE = {
     "wide/aims.py": (["results/metrics.csv", "ppo-tracking-64envs"], "missed: none"),
     "wide/acceleration_pd.py": (["--smoke"], "| none | 25.1 | 400 | 40 |"),
     "residual/probe.py": (
-        ["--agents", "smc-sat", "agents/models/ppo-residual-smc-sat/randomised/seed0", "--starts", "reference"],
+        ["--agents", "smc-sat", "agents/retired/ppo-residual-smc-sat/randomised/seed0", "--starts", "reference"],
         "| ppo-residual-smc-sat | 0 | paper-disturbed | reference |",
     ),
     "residual/offset_check.py": (["smc-dob", "smc-sat"], "smc-dob {0.0: '2.89e-06', 0.01: '2.89e-06', 0.05: '2.89e-06'}"),

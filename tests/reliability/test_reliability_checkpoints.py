@@ -33,8 +33,9 @@ from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
 AGENTS = {
     label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"
-    for label in ("ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat")
+    for label in ("ppo-tracking", "sac-tracking", "td3-tracking")
 }
+AGENTS["ppo-residual-smc-sat"] = MODELS.parent / "retired" / "ppo-residual-smc-sat" / "randomised" / "seed0"
 COUNTS = {"truncations refused": 0}
 
 

@@ -40,6 +40,7 @@ from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "agents" / "models"
+RETIRED = ROOT / "agents" / "retired"  # labels no longer scored, kept for the docs and as fixtures
 SAFE = MODELS / "ppo-tracking" / "randomised" / "seed0"  # normalised, with optimisers: every file of the format
 #: One seed per algorithm, a residual, and observation options (velocity memory, error integral).
 SAMPLE = ["ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat", "ppo-tracking-memory", "ppo-tracking-integral"]
@@ -238,13 +239,13 @@ def test_the_policy_file_names_only_allow_listed_classes(agent):
 
 
 def test_every_committed_agent_is_in_the_safe_format_only():
-    dirs = agent_files.agent_dirs([MODELS])
+    dirs = agent_files.agent_dirs([MODELS, RETIRED])
     assert len(dirs) >= 13
     for path in dirs:
         assert set(read_verified(path)) >= {METADATA, POLICY, WEIGHTS}, path
     if shutil.which("git") and (ROOT / ".git").exists():
         tracked = subprocess.run(
-            ["git", "-C", str(ROOT), "ls-files", "agents/models"], capture_output=True, text=True, check=True
+            ["git", "-C", str(ROOT), "ls-files", "agents/models", "agents/retired"], capture_output=True, text=True, check=True
         ).stdout.split()
         assert tracked and not [f for f in tracked if f.endswith(("model.zip", ".pkl"))]
 
@@ -256,7 +257,7 @@ def test_every_committed_agent_is_in_the_safe_format_only():
 @pytest.mark.parametrize("label", SAMPLE)
 def test_a_converted_agent_acts_bit_for_bit_as_the_pickled_one(label, pickled_agent):
     """The same observations through both loaders' agents (the pickled one's episode), actions compared as bytes."""
-    path = MODELS / label / "randomised" / "seed0"
+    path = next(root / label / "randomised" / "seed0" for root in (MODELS, RETIRED) if (root / label).is_dir())
     legacy = pickled_agent(path)
     env = make_eval_env("paper-disturbed", 0, "reference", horizon=0.5, max_episode_steps=500)
     with pytest.warns(UserWarning, match=re.escape(str(legacy / "model.zip"))):

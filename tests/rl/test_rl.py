@@ -542,7 +542,9 @@ def test_learning_curves_are_gathered_per_label_and_drawn(train_module, tmp_path
 
 
 def _committed_models():
-    return [paths[0] for paths in find_saved_agents(Path(__file__).parents[2] / "agents" / "models").values()]
+    """The first seed of every committed label, the retired ones (``agents/retired/``) included."""
+    agents = Path(__file__).parents[2] / "agents"
+    return [paths[0] for root in ("models", "retired") for paths in find_saved_agents(agents / root).values()]
 
 
 @pytest.mark.parametrize("which", ["ppo", "sac", "td3", "residual", "committed"])
