@@ -1,0 +1,36 @@
+# Probe (docs/tried.md#tried-rate): TD3 (td3-tracking.yml's nets and noise) on ppo-tracking-estimate-5ms.yml's formulation with 32 batched arms, 2 M agent steps.
+# Seed 0. sarf-train --algo td3 --hyperparams experiments/rate/td3-rate5-estimate.yml --batched --seed 0 --eval-freq 500000 --no-progress-bar --out DIR
+ScaraRRP-v0:
+  n_timesteps: 2000000
+  policy: MlpPolicy
+  n_envs: 32
+  env_kwargs:
+    scenario: randomised
+    reference: random-sines-wide  # offsets over -1 to 2 instead of 0.3 to 1.3
+    horizon: 3.0  # 3 s episodes instead of 5: 1.7x the starts, and so the reaches, per agent step
+    reference_start_share: 0.25  # instead of 0.5: more reaches per agent step
+    reward: log
+    reward_sigma: 0.003
+    reward_scale: 0.2  # about 1 a step: SAC and TD3 do not normalise rewards
+    reward_weights: {position: 1.0, velocity: 0.0, torque: 0.0, increment: 5.0, variation: 2.0, acceleration_variation: 1.0}
+    tracking_features: true
+    observe_previous_action: true
+    observe_velocity_change: true  # one frame of memory: q' minus the previous decision's observed q'
+    observe_disturbance_estimate: true  # that frame read with the nominal model: the disturbance's estimate
+    feature_scales: [0.005, 0.05]  # the zoomed errors 4x finer
+  env_wrapper:
+    - sarf_gym.rl.wrappers.ActionRepeat:
+        repeat: 5  # a decision every 5 ms (docs/tried.md#tried-rate)
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  buffer_size: 1000000
+  batch_size: 512
+  learning_starts: 10000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 2  # per step of the 32 arms: each transition sampled about 32 times
+  noise_type: normal
+  noise_std: 0.2
+  target_policy_noise: 0.2
+  learning_rate: lin_4.6e-4
+  policy_kwargs: "dict(net_arch=[256, 256])"
