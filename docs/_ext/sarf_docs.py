@@ -280,7 +280,7 @@ def figures(args) -> str:
 
 
 def _agent_steps(n: int) -> str:
-    return f"{n / 1e6:g} M" if n >= 1e6 else f"{n / 1e3:g} k"
+    return f"{n / 1e6:g} M" if n >= 1e6 else f"{n / 1e3:g} k" if n else "0"
 
 
 def trained_agents(_args) -> str:
@@ -310,6 +310,69 @@ def trained_agents(_args) -> str:
     head = (
         "| label | algorithm | agent steps (env steps) per seed | wall time per seed | seeds | arms | commits |\n"
         "|---|---|---|---|---:|---|---|\n"
+    )
+    return head + "\n".join(rows) + "\n"
+
+
+def _probe_runs(header: str) -> int:
+    """The runs a probe YAML's second line names: ``Seed N.`` one, ``Seeds A (and B)`` two, ``Seeds A (to B``
+    B - A + 1; anything else one."""
+    spread = re.search(r"Seeds (\d+) \(to (\d+)", header)
+    if spread:
+        return int(spread[2]) - int(spread[1]) + 1
+    return 2 if re.search(r"Seeds \d+ \(and \d+\)", header) else 1
+
+
+def _label_steps(root: Path) -> dict[str, tuple[int, int]]:
+    """Per algorithm, ``(agents, agent steps)`` of every trained agent below ``root``."""
+    import json
+
+    out = defaultdict(lambda: [0, 0])
+    for path in sorted(root.glob("*/*/seed*/metadata.json")):
+        meta = json.loads(path.read_text())
+        out[meta["algo"]][0] += 1
+        out[meta["algo"]][1] += int(meta["timesteps"])
+    return out
+
+
+def tuning_budget(_args) -> str:
+    """Per algorithm, the agent steps spent choosing and training its configs, from the files that hold them:
+    the hyperparameter searches' summaries (``agents/models/sweeps/``), the probe YAMLs of ``experiments/``
+    (the runs their first lines name, each at the YAML's ``n_timesteps``), and the agents of the scored and
+    the retired labels."""
+    import json
+
+    import yaml
+
+    searches = defaultdict(lambda: [0, 0])
+    for path in sorted((ROOT / "agents" / "models" / "sweeps").glob("*.json")):
+        summary = json.loads(path.read_text())
+        for algo, budget in summary.get("budget", {}).items() if summary.get("kind") == "search" else ():
+            searches[algo][0] += int(budget["trials"])
+            searches[algo][1] += int(budget["agent_steps"])
+    probes = defaultdict(lambda: [0, 0, 0])
+    for path in sorted((ROOT / "experiments").glob("**/*.yml")):
+        algo = path.name.split("-")[0]
+        lines = path.read_text().splitlines()
+        runs = _probe_runs(lines[1] if len(lines) > 1 else "")
+        steps = int(yaml.safe_load(path.read_text())["ScaraRRP-v0"]["n_timesteps"])
+        probes[algo][0] += 1
+        probes[algo][1] += runs
+        probes[algo][2] += runs * steps
+    scored = _label_steps(ROOT / "agents" / "models")
+    retired = _label_steps(ROOT / "agents" / "retired")
+    rows = []
+    for algo in sorted(set(searches) | set(probes) | set(scored)):
+        cells = [searches[algo][1], probes[algo][2], scored[algo][1], retired[algo][1]]
+        rows.append(
+            f"| {algo.upper()} | {searches[algo][0]} trials, {_agent_steps(searches[algo][1])} | "
+            f"{probes[algo][0]} configs, {probes[algo][1]} runs, {_agent_steps(probes[algo][2])} | "
+            f"{scored[algo][0]} agents, {_agent_steps(scored[algo][1])} | "
+            f"{retired[algo][0]} agents, {_agent_steps(retired[algo][1])} | {_agent_steps(sum(cells))} |"
+        )
+    head = (
+        "| algorithm | searches | probes (`experiments/`) | scored labels | retired labels | agent steps in all |\n"
+        "|---|---|---|---|---|---:|\n"
     )
     return head + "\n".join(rows) + "\n"
 
@@ -412,6 +475,7 @@ GENERATORS = {
     "metrics": metrics,
     "figures": figures,
     "trained-agents": trained_agents,
+    "tuning-budget": tuning_budget,
     "battery-axes": battery_axes,
     "battery-rules": battery_rules,
     "robustness-summary": robustness_summary,
@@ -427,6 +491,7 @@ SOURCES = {
     "metrics": ["results/metrics.csv"],
     "figures": [],
     "trained-agents": [],
+    "tuning-budget": [],
     "battery-axes": ["sarf_gym/evaluation/battery.py"],
     "battery-rules": ["sarf_gym/evaluation/battery.py"],
     "robustness-summary": ["results/robustness/summary.md"],
