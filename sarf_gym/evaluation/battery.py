@@ -153,10 +153,10 @@ class BatterySize:
 
 
 #: The default run: 3 references (one of each held-out kind), nine classical agents (the paper's law, its
-#: best variant and its measured-signal learner, the classical references) and the best residual and the
-#: best pure RL label of the main job's ``results/rl_statistics.md`` (IQM over its tasks), with their five
-#: trained seeds each: what fits the aim of 10 minutes on 2 cores (``docs/robustness.md`` gives the measured
-#: time). ``--references 20`` runs the whole held-out draw of a seed, ``--agents`` any other agent.
+#: best variant and its measured-signal learner, the classical references), the best residual, the best pure
+#: RL label acting every 10 ms and the best PPO and SAC labels acting every 5 ms (``results/rl_statistics.md``),
+#: with their five trained seeds each: what fits the aim of 10 minutes on 2 cores (``docs/robustness.md``
+#: gives the measured time). ``--references 20`` runs the whole held-out draw of a seed, ``--agents`` any other agent.
 DEFAULT_SIZE = BatterySize(
     references=3,
     classical=(
@@ -170,7 +170,7 @@ DEFAULT_SIZE = BatterySize(
         "computed-torque",
         "pd",
     ),
-    rl_labels=("ppo-residual-smc-dob", "ppo-tracking-64envs"),
+    rl_labels=("ppo-residual-smc-dob", "ppo-tracking-64envs", "ppo-tracking-estimate-5ms", "sac-tracking-estimate-5ms"),
 )
 #: ``--quick``: one reference (a minimum-jerk one), three cheap classical agents, no RL label: a first look in
 #: well under 90 s.

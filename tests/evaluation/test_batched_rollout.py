@@ -19,13 +19,15 @@ MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
 #: retired labels (agents/retired/) keep their observation kinds and bases under test
 RL_AGENTS = {**saved_rl_agents(MODELS), **saved_rl_agents(MODELS.parent / "retired")}
 #: One label per algorithm and per kind of observation and base: the previous action (PPO, SAC, TD3), the
-#: error integral, the velocity change, a vectorised base (smc-dob) and a looped one (smc-sat).
+#: error integral, the velocity change, the disturbance estimate at a 5 ms decision, a vectorised base
+#: (smc-dob) and a looped one (smc-sat).
 SAMPLE = (
     "ppo-tracking",
     "sac-tracking",
     "td3-tracking",
     "ppo-tracking-integral",
     "ppo-tracking-memory",
+    "ppo-tracking-estimate-5ms",
     "ppo-residual-smc-dob",
     "ppo-residual-smc-sat",
 )
@@ -188,6 +190,7 @@ def _battery_episodes(label: str, options: tuple, reference: int, speed: float =
     "label, options, reference, speed",
     [
         ("ppo-tracking-memory", (("sensor_delay", 0.002), ("position_noise", 1e-3)), 0, 1.0),  # minimum-jerk
+        ("ppo-tracking-estimate-5ms", (("mass_uncertainty", 0.2), ("disturbance_amplitude", 10.0)), 1, 1.0),
         ("ppo-residual-smc-dob", (("actuator_delay", 0.003), ("friction_scale", 3.0)), 1, 1.5),  # band-limited
         ("ppo-tracking", (("torque_limit", (60.0, 60.0, 60.0)),), 2, 1.0),  # no batched form: one by one
     ],
