@@ -26,6 +26,10 @@ SMOKE = {
         "| 0 | rest | 1.22e-05 |",
     ),
     "rl/reach_from_rest.py": ([PPO], "rest max|e| per 0.5 s window"),
+    "rl/heldout_median.py": (
+        ["ppo-tracking", "--references", "1", "--trained-seeds", "1"],
+        "ppo-tracking from rest: held-out median",
+    ),
     "rl/policy_diagnosis.py": (["agents/models/sac-tracking/randomised/seed0"], "loop gain"),
     "wide/where_reversals.py": ([WIDE], "joint 2 rev/s"),
     "wide/swings.py": ([WIDE, "--scenarios", "multi-sine"], "median swing at a reversal"),
