@@ -96,9 +96,15 @@ class HeldFeedback(Agent):
         return applied - np.array(nominal_torque(self.plant, o[0:3], velocity, velocity, acceleration))
 
 
+#: The stiffnesses measured by default, and the velocity gains searched for each (a faster law's best k_v lies
+#: at the grid's stiff end).
+GAINS = (300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0)
+DAMPING = (5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0, 40.0)
+
+
 def ceiling(
-    gains=(300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0),
-    damping=(5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0, 40.0),
+    gains=GAINS,
+    damping=DAMPING,
     scenario: str = "paper-disturbed",
     start: str = "reference",
     known_disturbance: bool = False,
@@ -132,13 +138,12 @@ def ceiling(
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=description(__doc__))
-    parser.add_argument("--gains", nargs="+", type=float, default=[300.0, 1000.0, 2500.0, 3500.0, 4500.0, 6000.0])
+    parser.add_argument("--gains", nargs="+", type=float, default=list(GAINS))
     parser.add_argument("--scenario", default="paper-disturbed", choices=scenario_names())
     parser.add_argument(
         "--hold", type=int_argument(1), default=10, help="control periods (1 ms) the law holds its torque (default 10)"
     )
-    parser.add_argument("--damping", nargs="+", type=float, default=[5.0, 8.0, 12.0, 16.0, 20.0, 25.0, 30.0, 40.0])
-    # the grid of ceiling()'s default: the best k_v of a faster law lies at its stiff end
+    parser.add_argument("--damping", nargs="+", type=float, default=list(DAMPING))
     args = parser.parse_args(argv)
     common = {"damping": args.damping, "scenario": args.scenario, "hold": args.hold}
     plain = ceiling(args.gains, **common)
