@@ -17,6 +17,7 @@ import numpy as np
 
 from sarf_gym._utils.optional import require
 from sarf_gym._utils.validation import description, distinct, int_argument
+from sarf_gym.rl.agent_files import FEEDFORWARD_ALGOS
 from sarf_gym.rl.sb3_agent import ALGOS  # names only: SB3 and torch are imported by main, after the arguments
 
 __all__ = ["fps", "main"]
@@ -56,7 +57,7 @@ def fps(train, algo: str, env_id: str, steps: int) -> float:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=description(__doc__))
     parser.add_argument("--steps", type=int_argument(1), default=3000, help="agent steps per measurement, >= 1")
-    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
+    parser.add_argument("--algos", nargs="+", default=list(FEEDFORWARD_ALGOS), choices=ALGOS)
     args = parser.parse_args(argv)
     try:
         distinct("--algos", args.algos)

@@ -166,7 +166,7 @@ def run_rl_episodes_batched(jobs, keep_trajectory=True, build_agent=None) -> lis
     module docstring). ``keep_trajectory`` is one bool or one per episode (False: None instead of the
     trajectory); ``build_agent(episode, env) -> (agent, train_seed)`` is the benchmark's (each trained seed
     loaded once per call when not given). A label whose agents have no batched form (a policy that is not a
-    plain MLP, a base that reads ``info``) runs one episode at a time, as ``run_episode``."""
+    plain MLP, a recurrent one, a base that reads ``info``) runs one episode at a time, as ``run_episode``."""
     jobs = list(jobs)
     keep = [keep_trajectory] * len(jobs) if isinstance(keep_trajectory, bool) else list(keep_trajectory)
     if len(keep) != len(jobs):

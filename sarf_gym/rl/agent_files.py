@@ -5,7 +5,8 @@ A saved agent is a directory (``agents/models/{label}/{scenario}/seed{N}/``)::
     manifest.json          the sha256 of every file below that a loader reads; checked before any is parsed
     metadata.json          algo, label, seed, scenario, budget, action repeat, residual, observation options,
                            wall time, machine, commit, hyperparameters
-    policy.json            how to rebuild the policy: the algorithm, the policy class by name (``MlpPolicy``),
+    policy.json            how to rebuild the policy: the algorithm, the policy class by name (``MlpPolicy``;
+                           ``MlpLstmPolicy`` for sb3-contrib's RecurrentPPO, algo ``ppo_lstm``),
                            its keyword arguments as plain JSON (activation function and optimiser by name,
                            from the allow-list of the YAML files: ``sarf_gym.rl.zoo_yaml.ALLOWED_NAMES``), and the
                            observation and action spaces as boxes (shape, dtype, low, high)
@@ -64,6 +65,7 @@ from sarf_gym.rl.zoo_yaml import ALLOWED_NAMES
 
 __all__ = [
     "ALGOS",
+    "FEEDFORWARD_ALGOS",
     "FORMAT",
     "MANIFEST",
     "METADATA",
@@ -96,7 +98,10 @@ __all__ = [
     "main",
 ]
 
-ALGOS = ("ppo", "sac", "td3")
+ALGOS = ("ppo", "sac", "td3", "ppo_lstm")
+#: The algorithms whose policies act on the current observation alone (``ppo_lstm``, sb3-contrib's
+#: RecurrentPPO, carries an LSTM state from decision to decision): the sweeps' and benchmarks' defaults.
+FEEDFORWARD_ALGOS = ("ppo", "sac", "td3")
 METADATA_KEYS = ("algo", "label", "seed", "scenario", "timesteps", "action_repeat")
 FORMAT = "sarf-gym-agent"
 VERSION = 1
@@ -116,8 +121,10 @@ PICKLED = (MODEL_ZIP, PICKLED_NORMALIZER)
 CONVERT_COMMAND = "python -m sarf_gym.rl.agent_files convert"
 #: Sizes past which a file is refused unread (the committed agents' largest file is 0.6 MB).
 MAX_BYTES = {".json": 16 << 20, ".safetensors": 1 << 30}
-#: The policy classes a saved agent may name (each algorithm's alias for its MLP policy).
-POLICY_CLASSES = ("MlpPolicy",)
+#: The policy class each algorithm's saved agents name (its alias for its MLP policy; RecurrentPPO's has an
+#: LSTM before the MLP).
+POLICY_CLASS = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "td3": "MlpPolicy", "ppo_lstm": "MlpLstmPolicy"}
+POLICY_CLASSES = tuple(dict.fromkeys(POLICY_CLASS.values()))
 #: ``policy_kwargs`` that hold a class: by name from the YAML files' allow-list (activation functions, optimisers).
 CLASS_KWARGS = {"activation_fn": "torch.nn", "optimizer_class": ("torch.optim", "stable_baselines3")}
 #: ``policy_kwargs`` refused: an extractor is code of its own (the default flattens the observation).
@@ -131,6 +138,7 @@ _ALGO_SIGNATURES = {
     "ppo": ("n_epochs", "stable_baselines3.common.policies"),
     "sac": ("target_entropy", "stable_baselines3.sac.policies"),
     "td3": ("policy_delay", "stable_baselines3.td3.policies"),
+    "ppo_lstm": ("n_epochs", "sb3_contrib.common.recurrent.policies"),
 }
 
 
@@ -179,8 +187,11 @@ class TrainingState(NamedTuple):
 
 
 def algo_class(algo: str):
+    """The SB3 (or sb3-contrib) class of ``algo``, one of :data:`ALGOS`."""
     import stable_baselines3 as sb3
 
+    if algo == "ppo_lstm":
+        return require("sb3_contrib", "rl", "A recurrent agent (algo ppo_lstm)").RecurrentPPO
     try:
         return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
     except KeyError:
@@ -426,6 +437,7 @@ def _class_name(key: str, value) -> str:
 
 #: Bounds on what a policy file may build before its weights are checked (a net's widths and depth, critics).
 MAX_WIDTH, MAX_DEPTH, MAX_CRITICS = 4096, 8, 8
+_LSTM_BOUNDS = {"lstm_hidden_size": MAX_WIDTH, "n_lstm_layers": MAX_DEPTH}
 
 
 def _check_net_arch(net_arch, file: Path) -> None:
@@ -498,6 +510,8 @@ def _decode_policy_kwargs(kwargs, file: Path) -> dict:
             _check_net_arch(value, file)
         elif key == "n_critics" and not (type(value) is int and 1 <= value <= MAX_CRITICS):
             raise AgentFileError(f"policy file {file}: n_critics must be an integer in [1, {MAX_CRITICS}], got {value!r}")
+        elif key in _LSTM_BOUNDS and not (type(value) is int and 1 <= value <= _LSTM_BOUNDS[key]):
+            raise AgentFileError(f"policy file {file}: {key} must be an integer in [1, {_LSTM_BOUNDS[key]}], got {value!r}")
         elif key == "optimizer_kwargs" and isinstance(value, dict):  # Adam's betas are a tuple
             value = {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
         out[key] = value
@@ -564,11 +578,11 @@ def policy_json(algo: str, model) -> dict:
     import torch
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
-    policy_class = algo_class(algo).policy_aliases[POLICY_CLASSES[0]]
+    policy_class = algo_class(algo).policy_aliases[POLICY_CLASS[algo]]
     if type(model.policy) is not policy_class:
         raise ValueError(
             f"the model's policy is a {type(model.policy).__name__}; the safe format saves {algo}'s "
-            f"{POLICY_CLASSES[0]} ({policy_class.__name__}) only"
+            f"{POLICY_CLASS[algo]} ({policy_class.__name__}) only"
         )
     kwargs = dict(model.policy_kwargs or {})
     if isinstance(model, OnPolicyAlgorithm):
@@ -576,7 +590,7 @@ def policy_json(algo: str, model) -> dict:
     return {
         "format": FORMAT,
         "algo": algo,
-        "policy": POLICY_CLASSES[0],
+        "policy": POLICY_CLASS[algo],
         "policy_kwargs": encode_policy_kwargs(kwargs),
         "observation_space": _space_json(model.policy.observation_space),
         "action_space": _space_json(model.policy.action_space),
@@ -591,8 +605,10 @@ def parse_policy(data: bytes, file: Path, algo: str) -> dict:
         raise AgentFileError(f"policy file {file} must be a JSON object of format {FORMAT!r} with keys {list(POLICY_KEYS)}")
     if spec.get("algo") != algo:
         raise AgentFileError(f"policy file {file} holds a {spec.get('algo')!r} policy, but its {METADATA} says algo {algo!r}")
-    if spec.get("policy") not in POLICY_CLASSES:
-        raise AgentFileError(f"policy file {file}: policy must be one of {list(POLICY_CLASSES)}, got {spec.get('policy')!r}")
+    if spec.get("policy") != POLICY_CLASS[algo]:
+        raise AgentFileError(
+            f"policy file {file}: policy must be one of {[POLICY_CLASS[algo]]} (for algo {algo!r}), got {spec.get('policy')!r}"
+        )
     return {
         "algo": algo,
         "policy": spec["policy"],
@@ -822,8 +838,9 @@ def parse_normalizer(data: bytes, file: Path, observation_space, action_space):
 
 
 def save(path, model, normalizer=None, *, algo: str, converted_from: dict | None = None) -> Path:
-    """Write the safe files of ``model`` (an SB3 PPO, SAC or TD3 of ``algo``) and its ``normalizer`` (a
-    ``VecNormalize``, or None) into ``path``, which holds its ``metadata.json``; the manifest last. Returns it."""
+    """Write the safe files of ``model`` (an SB3 PPO, SAC or TD3, or sb3-contrib's RecurrentPPO, of ``algo``)
+    and its ``normalizer`` (a ``VecNormalize``, or None) into ``path``, which holds its ``metadata.json``; the
+    manifest last. Returns it."""
     save_tensors = require("safetensors.torch", "rl", "Saving an agent").save
 
     path = Path(path)

@@ -12,10 +12,10 @@ normaliser, the policies' forward in one stacked call (:class:`~sarf_gym.rl.stac
 the inverse-dynamics action map, and a residual's ramp over a classical base. The base is vectorised where its
 batched form has the single agent's bits (``smc-dob``: :mod:`sarf_gym.agents.batched`) and the batch is large
 enough for it to pay; any other base runs as the rows' own single agents in turn (``smc-sat``'s batched form
-is within 1e-12 only). A base that reads ``info`` has no batched form. Rows that ended (``active`` False) take
-the first active row's observation, so that their arrays stay finite, and their results are not used; a looped
-base skips them. ``tests/evaluation/test_batched_rollout.py`` holds whole rollouts to the single agents' for
-every array.
+is within 1e-12 only). A base that reads ``info``, and a recurrent policy, have no batched form. Rows that
+ended (``active`` False) take the first active row's observation, so that their arrays stay finite, and their
+results are not used; a looped base skips them. ``tests/evaluation/test_batched_rollout.py`` holds whole
+rollouts to the single agents' for every array.
 """
 
 from __future__ import annotations
@@ -65,6 +65,8 @@ def _check_agents(agents) -> None:
     _shared(agents, "trained torque limit", lambda a: tuple(a._trained_limit))
     _shared(agents, "nominal model", lambda a: a._nominal_plant)
     for i, agent in enumerate(agents):
+        if agent.recurrent:
+            raise ValueError(f"agent {i}'s policy is recurrent (its LSTM state is its own): it has no batched form")
         if agent.base is not None and agent.base.needs_info:
             raise ValueError(f"agent {i}'s base {agent.base.name!r} reads the env's info: it has no batched form")
         if agent._torque_gain is not None:

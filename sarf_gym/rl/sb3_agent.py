@@ -16,7 +16,9 @@ from the standard 15-entry observation and, with ``observe_previous_action``, it
 (clipped, as the env clips it): the evaluation env is the same for every agent. A policy trained with
 ``action_map: inverse-dynamics`` commands accelerations: the agent maps its action to torque with the
 nominal model's inverse dynamics at the decision (:mod:`sarf_gym.rl.action_maps`, as the training env did)
-and holds that torque; its previous action is then that torque, what the env was given.
+and holds that torque; its previous action is then that torque, what the env was given. A recurrent policy
+(sb3-contrib's RecurrentPPO, algo ``ppo_lstm``) carries its LSTM state from decision to decision within an
+episode, from zeros at each reset, as its training rollouts did.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ __all__ = [
     "use_one_torch_thread",
     "check_model_file",
     "torque_gain",
+    "is_recurrent",
 ]
 
 
@@ -151,6 +154,9 @@ class SB3Agent(Agent):
         # the normalizer's statistics as they are now, read again at each reset (act before reset: the same bits)
         self._normalize = None if normalizer is None else frozen_normalization(normalizer)
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
+        self.recurrent = is_recurrent(getattr(model, "policy", None))
+        self._recurrent_state = None  # a recurrent policy's LSTM state after its last decision (None: zeros)
+        self._episode_start = np.ones(1, dtype=bool)
 
     @classmethod
     def load(cls, path, env=None, *, trust_pickle: bool = False) -> "SB3Agent":
@@ -230,9 +236,12 @@ class SB3Agent(Agent):
         self._observed_velocity = None
         self._ramp_from = np.zeros(3, dtype=np.float32)
         self._k = 0
-        # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is
+        self._recurrent_state = None
+        self._episode_start = np.ones(1, dtype=bool)
+        # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is (a
+        # recurrent policy too: its predict carries the state)
         self._policy = getattr(self.model, "policy", None)
-        if not hasattr(self._policy, "_predict"):
+        if not hasattr(self._policy, "_predict") or self.recurrent:
             self._policy = None
         else:  # once per episode, not per action as predict does (it walks every module to set the mode)
             self._policy.set_training_mode(False)
@@ -283,7 +292,12 @@ class SB3Agent(Agent):
                 self._ramp_from = self.scale * self._held
             x = self.policy_input(obs)
             x = x if self._normalize is None else self._normalize(x)
-            if self._policy is None:
+            if self.recurrent:
+                action, self._recurrent_state = self.model.predict(
+                    x, state=self._recurrent_state, episode_start=self._episode_start, deterministic=True
+                )
+                self._episode_start = np.zeros(1, dtype=bool)
+            elif self._policy is None:
                 action, _ = self.model.predict(x, deterministic=True)
             else:
                 action = deterministic_action(self._policy, x, self._device, self._forward)
@@ -300,6 +314,12 @@ class SB3Agent(Agent):
         combined = self.base.act(obs, info) + (self._residuals[k] if gain is None else self._residuals[k] * gain)
         # np.clip's bits (float32 in, float32 out, NaN kept) without its Python wrapper
         return np.minimum(np.maximum(combined, -1.0), 1.0).astype(np.float32, copy=False)
+
+
+def is_recurrent(policy) -> bool:
+    """Whether ``policy`` keeps a state between decisions (sb3-contrib's ``RecurrentActorCriticPolicy``, told
+    by its LSTM without importing sb3-contrib): its action is not a function of the observation alone."""
+    return hasattr(policy, "lstm_actor")
 
 
 def trained_torque_limit(metadata: dict, env) -> np.ndarray:
@@ -355,6 +375,11 @@ def mean_action_forward(policy):
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
 
+    if is_recurrent(policy):
+        raise ValueError(
+            f"{type(policy).__name__} is recurrent: its action depends on its LSTM state, so it acts through "
+            "predict(observation, state, episode_start)"
+        )
     if isinstance(policy, ActorCriticPolicy) and type(policy.action_dist) is DiagGaussianDistribution:
         if type(policy.mlp_extractor) is MlpExtractor:
             mlp = _plain_mlp(policy, policy.pi_features_extractor, [*policy.mlp_extractor.policy_net, policy.action_net])
@@ -421,7 +446,10 @@ def _plain_mlp(policy, extractor, layers):
 def mean_action_layers(policy) -> list | None:
     """The steps :func:`mean_action_forward` runs as functional ops where the decision path is a plain MLP: each
     a ``(weight, bias)`` of a linear layer or an activation (``torch.tanh``, ``torch.relu``), in order; None
-    where it runs the policy's modules. :class:`sarf_gym.rl.stacked_policy.StackedPolicies` stacks them."""
+    where it runs the policy's modules or is recurrent. :class:`sarf_gym.rl.stacked_policy.StackedPolicies`
+    stacks them."""
+    if is_recurrent(policy):
+        return None
     return getattr(mean_action_forward(policy), "steps", None)
 
 

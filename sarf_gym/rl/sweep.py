@@ -70,6 +70,7 @@ from pathlib import Path
 
 import sarf_gym
 from sarf_gym._utils.validation import choice, distinct, flag, int_argument, integer, positive
+from sarf_gym.rl.agent_files import FEEDFORWARD_ALGOS
 from sarf_gym.rl.cluster import LOCAL, address_argument, connect
 from sarf_gym.rl.sb3_agent import ALGOS
 from sarf_gym.tasks.scenarios import SCENARIOS
@@ -899,7 +900,7 @@ def run_sweep(
 def _add_grid(sub) -> argparse.ArgumentParser:
     """The ``grid`` subcommand: algorithm x seed x scenario x label."""
     grid = sub.add_parser("grid", help="algorithm x seed x scenario x label")
-    grid.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS)
+    grid.add_argument("--algos", nargs="+", default=list(FEEDFORWARD_ALGOS), choices=ALGOS)
     grid.add_argument(
         "--seeds",
         nargs="+",

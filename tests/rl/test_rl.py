@@ -51,7 +51,7 @@ def trained(train_module, tmp_path_factory):
     return out, paths
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "ppo_lstm"])
 def test_hyperparams_are_rl_zoo_format(algo, train_module):
     data = yaml.safe_load((ROOT / "sarf_gym" / "rl" / "hyperparams" / f"{algo}.yml").read_text())
     entry = data["ScaraRRP-v0"]
