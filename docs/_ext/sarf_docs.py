@@ -335,6 +335,10 @@ def _label_steps(root: Path) -> dict[str, tuple[int, int]]:
     return out
 
 
+#: The tables' names of the algorithms (``ppo_lstm`` is sb3-contrib's RecurrentPPO).
+ALGO_NAMES = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "ppo_lstm": "RecurrentPPO"}
+
+
 def tuning_budget(_args) -> str:
     """Per algorithm, the agent steps spent choosing and training its configs, from the files that hold them:
     the hyperparameter searches' summaries (``agents/models/sweeps/``), the probe YAMLs of ``experiments/``
@@ -365,7 +369,7 @@ def tuning_budget(_args) -> str:
     for algo in sorted(set(searches) | set(probes) | set(scored)):
         cells = [searches[algo][1], probes[algo][2], scored[algo][1], retired[algo][1]]
         rows.append(
-            f"| {algo.upper()} | {searches[algo][0]} trials, {_agent_steps(searches[algo][1])} | "
+            f"| {ALGO_NAMES.get(algo, algo.upper())} | {searches[algo][0]} trials, {_agent_steps(searches[algo][1])} | "
             f"{probes[algo][0]} configs, {probes[algo][1]} runs, {_agent_steps(probes[algo][2])} | "
             f"{scored[algo][0]} agents, {_agent_steps(scored[algo][1])} | "
             f"{retired[algo][0]} agents, {_agent_steps(retired[algo][1])} | {_agent_steps(sum(cells))} |"

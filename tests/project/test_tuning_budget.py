@@ -27,7 +27,7 @@ def test_a_probe_yaml_counts_the_runs_its_header_names(header, runs):
 
 def test_the_table_sums_searches_probes_and_labels_per_algorithm():
     rows = {line.split(" | ")[0].strip("| "): line for line in sarf_docs.tuning_budget([]).splitlines()[2:]}
-    assert set(rows) == {"PPO", "SAC", "TD3"}
+    assert set(rows) == {"PPO", "RecurrentPPO", "SAC", "TD3"}
     sac_probes = [p for p in (ROOT / "experiments").glob("**/sac-*.yml")]
     steps = sum(yaml.safe_load(p.read_text())["ScaraRRP-v0"]["n_timesteps"] for p in sac_probes)
     assert f"{len(sac_probes)} configs" in rows["SAC"] and sarf_docs._agent_steps(steps) in rows["SAC"]

@@ -508,7 +508,7 @@ def copy_agent(src: Path, dst: Path, **meta_changes) -> Path:
 
 LOAD_CASES = [
     ("algo 'sac' for a PPO policy", "ppo", {"algo": "sac"}, None, "holds a 'ppo' policy, but its metadata.json says algo 'sac'"),
-    ("algo 'a2c'", "ppo", {"algo": "a2c"}, None, "algo must be one of ['ppo', 'sac', 'td3'], got 'a2c'"),
+    ("algo 'a2c'", "ppo", {"algo": "a2c"}, None, "algo must be one of ['ppo', 'sac', 'td3', 'ppo_lstm'], got 'a2c'"),
     ("action_repeat 0", "ppo", {"action_repeat": 0}, None, "action_repeat must be an integer >= 1, got 0"),
     ("action_repeat -1", "sac", {"action_repeat": -1}, None, "got -1"),
     ("action_repeat 'ten'", "td3", {"action_repeat": "ten"}, None, "got 'ten'"),
@@ -883,7 +883,7 @@ BENCHMARKS = [
     ("run_all", ["--out", "/"], "--out '/': a file to write (or - for stdout), not a directory"),
     ("run_all", ["--out", "README.md/table.md"], "not below a file"),
     ("sb3_fps", ["--steps", "0"], "argument --steps: must be an integer >= 1, got 0"),
-    ("sb3_fps", ["--algos", "a2c"], "argument --algos: invalid choice: 'a2c' (choose from 'ppo', 'sac', 'td3')"),
+    ("sb3_fps", ["--algos", "a2c"], "argument --algos: invalid choice: 'a2c' (choose from 'ppo', 'sac', 'td3', 'ppo_lstm')"),
     ("sweep", ["--timesteps", "1"], "argument --timesteps: must be an integer >= 2, got 1"),
     ("sweep", ["--machines", "0"], "argument --machines: must be an integer >= 1, got 0"),
     ("sweep", ["--no-measure", "--machines", "8", "8"], "--machines names 8 more than once"),
