@@ -92,7 +92,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     rows = args.rows
     torch.set_num_threads(1)
-    for label, paths in find_saved_agents("agents/models").items():
+    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
         if args.labels and label not in args.labels:
             continue
         model = str(paths[0])

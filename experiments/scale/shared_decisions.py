@@ -124,7 +124,7 @@ def main(argv=None) -> None:
     parser.add_argument("--episodes", type=int, default=None, help="the first N episodes of each label (default 20)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    saved = find_saved_agents("agents/models")
+    saved = {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}
     for label in args.labels or list(saved):
         jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})][: args.episodes]
         probe = build_agent(jobs[0], make_eval_env("paper-nominal"))[0]

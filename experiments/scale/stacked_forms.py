@@ -112,7 +112,7 @@ def main(argv=None) -> None:
     parser.add_argument("--rows", type=int, default=60, help="policy inputs per trained seed (default 60)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    for label, paths in find_saved_agents("agents/models").items():
+    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
         if args.labels and label not in args.labels:
             continue
         x, owner, policies = label_inputs(label, paths, args.rows)

@@ -53,7 +53,7 @@ def policies(labels=None, seeds_per_label=None):
     """``{architecture: [(label, seed path, policy, layers)]}`` over the committed trained seeds (of ``labels``,
     the first ``seeds_per_label`` of each; default all)."""
     groups = {}
-    for label, paths in find_saved_agents("agents/models").items():
+    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
         if labels and label not in labels:
             continue
         for path in paths[:seeds_per_label]:

@@ -14,7 +14,7 @@ replays alternate, so that both see the load of the moment): ``ratio`` is act / 
 per-agent compute cost that a batched RL episode cannot give (a batched step's time is shared by its
 rows), and the figure a per-agent ``compute_time_per_step_us`` column takes.
 
-**batched episodes.** For each of ``--batched-labels`` (default ``ppo-tracking`` and ``ppo-residual-smc-dob``),
+**batched episodes.** For each of ``--batched-labels`` (default ``ppo-tracking-64envs`` and ``ppo-residual-smc-dob``),
 all its episodes of the main job (every trained seed, scenario, start, and the noisy scenario's three seeds)
 run one by one (``run_episode``, as ``--workers 1`` runs them) and then batched
 (:func:`~sarf_gym.evaluation.batched_rollout.run_rl_episodes_batched`, one batched env a scenario), both in
@@ -36,7 +36,7 @@ from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, STARTS
 __all__ = ["batched_speedup", "main", "BATCHED_LABELS"]
 
 #: The labels whose main-job episodes are timed one by one and batched: a pure policy and a vectorised base.
-BATCHED_LABELS = ("ppo-tracking", "ppo-residual-smc-dob")
+BATCHED_LABELS = ("ppo-tracking-64envs", "ppo-residual-smc-dob")
 TIMING = "compute_time_per_step_us"
 
 

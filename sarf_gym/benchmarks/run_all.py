@@ -34,8 +34,8 @@ BENCHMARKS = (
     ("evaluate", ["--args", "--agents", "pd", "--scenarios", "paper-nominal", "--starts", "reference", "--no-figures"]),
     (
         "act_time",
-        ["--agents", "pd", "--labels", "ppo-tracking", "--horizon", "0.05", "--repeats", "1"]
-        + ["--batched-labels", "ppo-tracking", "--batched-scenarios", "paper-nominal"],
+        ["--agents", "pd", "--labels", "ppo-tracking-64envs", "--horizon", "0.05", "--repeats", "1"]
+        + ["--batched-labels", "ppo-tracking-64envs", "--batched-scenarios", "paper-nominal"],
     ),
 )
 #: The benchmarks that run commands in ``root`` (the others need none).

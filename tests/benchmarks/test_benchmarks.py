@@ -38,11 +38,11 @@ def test_baseline_benchmark_times_an_agent_that_keeps_no_samples(capsys):
 def test_act_time_benchmark_times_each_agent_and_the_batched_episodes(capsys):
     result = load("act_time").main(
         ["--agents", "pd", "--labels", "td3-tracking", "--horizon", "0.05", "--repeats", "1"]
-        + ["--batched-labels", "ppo-tracking", "--batched-scenarios", "paper-nominal"],
+        + ["--batched-labels", "ppo-tracking-64envs", "--batched-scenarios", "paper-nominal"],
         root=ROOT,
     )
     assert set(result["act"]) == {"pd", "td3-tracking"} and all(a > 0 and e > 0 for a, e in result["act"].values())
-    batched = result["batched"]["ppo-tracking"]
+    batched = result["batched"]["ppo-tracking-64envs"]
     assert batched["episodes"] == 10 and batched["rows_equal"] and batched["batched"] > 0
     assert "speed-up" in capsys.readouterr().out
 
@@ -68,7 +68,7 @@ def test_run_all_writes_the_benchmark_table(tmp_path, monkeypatch):
     assert "| `python baselines/evaluate.py --agents pd" in text  # the checkout's command, timed in a fresh process
     assert (
         "| `act` per step on recorded observations, pd |" in text
-        and "| ppo-tracking: its 10 episodes of the run batched |" in text
+        and "| ppo-tracking-64envs: its 10 episodes of the run batched |" in text
     )
 
 

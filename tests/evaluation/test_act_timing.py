@@ -9,7 +9,7 @@ import pytest
 
 from sarf_gym.evaluation.act_timing import act_time, act_times, env_step_time, record
 
-PPO = str(Path(__file__).resolve().parents[2] / "agents" / "models" / "ppo-tracking" / "randomised" / "seed0")
+PPO = str(Path(__file__).resolve().parents[2] / "agents" / "retired" / "ppo-tracking" / "randomised" / "seed0")
 
 
 @pytest.mark.parametrize("name, model", [("smc-dob", None), ("rbf-fuzzy-vsc", None), ("ppo-tracking", PPO)])

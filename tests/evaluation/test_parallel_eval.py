@@ -50,7 +50,7 @@ def test_workers_write_the_same_files_as_a_serial_run_but_for_the_timing_metric(
         "--agents",
         "rbf-fuzzy-vsc",
         "pd",
-        "ppo-tracking",
+        "ppo-tracking-64envs",
         "--scenarios",
         "paper-disturbed",
         "noisy",

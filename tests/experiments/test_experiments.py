@@ -15,7 +15,7 @@ pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
-PPO = "agents/models/ppo-tracking/randomised/seed0"
+PPO = "agents/retired/ppo-tracking/randomised/seed0"
 WIDE = "agents/retired/ppo-tracking-wide/randomised/seed0"
 
 #: script -> (arguments of the small run, a line fragment its output must hold: the finding it measures)
@@ -27,10 +27,10 @@ SMOKE = {
     ),
     "rl/reach_from_rest.py": ([PPO], "rest max|e| per 0.5 s window"),
     "rl/heldout_median.py": (
-        ["ppo-tracking", "--references", "1", "--trained-seeds", "1"],
+        ["ppo-tracking", "--references", "1", "--trained-seeds", "1", "--models", "agents/retired"],
         "ppo-tracking from rest: held-out median",
     ),
-    "rl/policy_diagnosis.py": (["agents/models/sac-tracking/randomised/seed0"], "loop gain"),
+    "rl/policy_diagnosis.py": (["agents/retired/sac-tracking/randomised/seed0"], "loop gain"),
     "wide/where_reversals.py": ([WIDE], "joint 2 rev/s"),
     "wide/swings.py": ([WIDE, "--scenarios", "multi-sine"], "median swing at a reversal"),
     "wide/loop_gain.py": ([WIDE], "median spectral radius of M^-1 J"),
@@ -52,7 +52,7 @@ SMOKE = {
     "scale/batched_decisions.py": (["2", "--labels", "ppo-tracking"], "differing   0%"),
     "scale/stacked_policies.py": (["--labels", "ppo-tracking", "--seeds-per-label", "2"], "rows differing 0%"),
     "scale/batched_main_job.py": (
-        ["--workers", "1", "--", "--agents", "pd", "ppo-tracking", "--scenarios", "paper-nominal", "--no-figures"],
+        ["--workers", "1", "--", "--agents", "pd", "ppo-tracking", "--models", "agents/retired", "--scenarios", "paper-nominal", "--no-figures"],
         "rows equal but for compute_time_per_step_us: True",
     ),
     "scale/stacked_forms.py": (["--labels", "ppo-tracking", "--rows", "4"], "bmm+addmv 0%"),

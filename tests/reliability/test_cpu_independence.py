@@ -29,7 +29,7 @@ AGENTS = [
     "computed-torque",
 ]
 #: one trained seed of each algorithm and a residual
-MODELS = ["ppo-tracking-64envs", "sac-tracking", "td3-tracking", "ppo-residual-smc-dob"]
+MODELS = ["ppo-tracking-64envs", "sac-tracking-estimate-5ms", "td3-tracking", "ppo-residual-smc-dob"]
 EPISODES = [("paper-disturbed", "reference"), ("heavy-payload", "rest")]
 
 RUN = r"""

@@ -32,7 +32,8 @@ from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
 AGENTS = {
-    label.removesuffix("-tracking"): MODELS / label / "randomised" / "seed0"
+    # the small-batch label of each algorithm (ppo's and sac's retired to agents/retired/)
+    label.removesuffix("-tracking"): next(MODELS.parent.glob(f"*/{label}/randomised/seed0"))
     for label in ("ppo-tracking", "sac-tracking", "td3-tracking")
 }
 AGENTS["ppo-residual-smc-sat"] = MODELS.parent / "retired" / "ppo-residual-smc-sat" / "randomised" / "seed0"

@@ -490,7 +490,8 @@ MODELS = ROOT / "agents" / "models"
 @pytest.fixture(scope="module")
 def saved():
     pytest.importorskip("stable_baselines3")
-    return {algo: MODELS / f"{algo}-tracking" / "randomised" / "seed0" for algo in ("ppo", "sac", "td3")}
+    # the small-batch labels of each algorithm (ppo's and sac's retired to agents/retired/)
+    return {algo: next(MODELS.parent.glob(f"*/{algo}-tracking/randomised/seed0")) for algo in ("ppo", "sac", "td3")}
 
 
 def copy_agent(src: Path, dst: Path, **meta_changes) -> Path:
@@ -653,7 +654,7 @@ TRAIN = [
     ),
     (["--algo", "sac", "--label", "pd"], "label 'pd' is a classical agent's name"),
     (["--algo", "sac", "--label", "../x"], "got '../x'"),
-    (["--algo", "sac", "--label", "ppo-tracking"], "label 'ppo-tracking' already holds ppo agents"),
+    (["--algo", "sac", "--label", "ppo-tracking-64envs"], "label 'ppo-tracking-64envs' already holds ppo agents"),
     (["--algo", "ppo", "--out", "README.md"], "--out 'README.md' exists and is not a directory"),
     (["--algo", "a2c"], "invalid choice: 'a2c'"),
     (["--algo", "ppo", "--scenario", "moon"], "invalid choice: 'moon'"),
@@ -803,8 +804,8 @@ SWEEP = [
     (["grid", "--storage", README], f"storage {README!r} exists and is not a directory"),
     (["grid", "--out", README], f"out {README!r} exists and is not a directory"),
     (
-        ["grid", "--algos", "sac", "--labels", "ppo-tracking", "--out", MODELS_DIR],
-        "sac label 'ppo-tracking' on paper-disturbed: sac.yml: label 'ppo-tracking' already holds ppo agents",
+        ["grid", "--algos", "sac", "--labels", "ppo-tracking-64envs", "--out", MODELS_DIR],
+        "sac label 'ppo-tracking-64envs' on paper-disturbed: sac.yml: label 'ppo-tracking-64envs' already holds ppo agents",
     ),
     (
         ["record-tuning", "/nonexistent-sarf.json", MODELS_DIR + "/td3-tracking"],

@@ -103,7 +103,7 @@ def evaluate(out: Path) -> dict:
         "--agents",
         "pd",
         "smc-sat",
-        "ppo-tracking",
+        "ppo-tracking-64envs",
         "--scenarios",
         "paper-disturbed",
         "noisy",

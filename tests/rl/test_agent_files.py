@@ -41,7 +41,7 @@ from sarf_gym.rl.sb3_agent import SB3Agent  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "agents" / "models"
 RETIRED = ROOT / "agents" / "retired"  # labels no longer scored, kept for the docs and as fixtures
-SAFE = MODELS / "ppo-tracking" / "randomised" / "seed0"  # normalised, with optimisers: every file of the format
+SAFE = RETIRED / "ppo-tracking" / "randomised" / "seed0"  # normalised, with optimisers: every file of the format
 #: One seed per algorithm, a residual, and observation options (velocity memory, error integral).
 SAMPLE = ["ppo-tracking", "sac-tracking", "td3-tracking", "ppo-residual-smc-sat", "ppo-tracking-memory", "ppo-tracking-integral"]
 
@@ -277,12 +277,12 @@ def test_a_converted_agent_acts_bit_for_bit_as_the_pickled_one(label, pickled_ag
 
 @pytest.mark.integration
 def test_convert_writes_the_safe_files_beside_sb3s_and_verify_loads_them(pickled_agent, tmp_path, capsys):
-    legacy = pickled_agent(MODELS / "sac-tracking" / "randomised" / "seed1")
+    legacy = pickled_agent(RETIRED / "sac-tracking" / "randomised" / "seed1")
     assert agent_files.main(["convert", str(legacy.parent)]) == 0
     assert "converted" in capsys.readouterr().out
     assert {MANIFEST, POLICY, WEIGHTS, NORMALIZER, OPTIMIZER} <= {p.name for p in legacy.iterdir()}
     manifest = json.loads((legacy / MANIFEST).read_text())
-    committed = json.loads((MODELS / "sac-tracking" / "randomised" / "seed1" / MANIFEST).read_text())
+    committed = json.loads((RETIRED / "sac-tracking" / "randomised" / "seed1" / MANIFEST).read_text())
     assert manifest == committed  # the same bytes as the committed conversion
     assert agent_files.main(["verify", str(legacy)]) == 0
     (legacy / WEIGHTS).write_bytes(b"")

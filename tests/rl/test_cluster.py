@@ -243,7 +243,7 @@ def test_an_evaluation_on_ray_equals_the_local_one(tmp_path):
     assert seen["ray_modules_in_driver"]
     ray_rows, local_rows = read_rows(tmp_path / "ray" / "metrics.csv"), read_rows(tmp_path / "local" / "metrics.csv")
     assert len(ray_rows) == len(local_rows) > 0
-    assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo-tracking"}
+    assert {r["agent"] for r in ray_rows} == {"pd", "smc-sat", "ppo-tracking-64envs"}
     for a, b in zip(ray_rows, local_rows):
         if a["metric"] == "compute_time_per_step_us":
             assert float(a["value"]) > 0 and {**a, "value": ""} == {**b, "value": ""}
@@ -316,7 +316,7 @@ def test_the_sweep_projection_schedules_the_committed_trials(capsys):
     assert bench.makespan([5, 4, 3, 3, 3], 8) == 5
     result = bench.main(["--no-measure"])
     costs, walls = result["costs"], result["walls"]
-    assert set(costs) >= {"ppo-tracking", "sac-tracking", "td3-tracking"} and all(c > 0 for c in costs.values())
+    assert set(costs) >= {"ppo-tracking-64envs", "sac-tracking-estimate-5ms", "td3-tracking"} and all(c > 0 for c in costs.values())
     trials = [c + bench.LAST_MEASURED["trial_overhead_s"] for c in costs.values()]
     assert walls[1] > walls[8] > walls[64] >= max(trials)  # never below the longest trial
     assert walls[1] >= 10 * 6 * sum(trials) / 2  # 10 seeds x 6 scenarios on 2 cores

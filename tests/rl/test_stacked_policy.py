@@ -13,13 +13,15 @@ from sarf_gym.rl.sb3_agent import deterministic_action
 from sarf_gym.rl.stacked_policy import StackedPolicies
 
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
+RETIRED = MODELS.parent / "retired"  # ppo-tracking and sac-tracking, retired from the tables
 #: One label per algorithm and per architecture: PPO [64, 64] tanh, SAC [64, 64] relu + tanh, TD3 [256, 256].
 LABELS = ("ppo-tracking", "sac-tracking", "td3-tracking")
 
 
 def _policies(label: str) -> list:
     policies = []
-    for path in sorted((MODELS / label).glob("*/seed*"))[:3]:
+    root = MODELS if (MODELS / label).is_dir() else RETIRED
+    for path in sorted((root / label).glob("*/seed*"))[:3]:
         env = make_eval_env("paper-nominal")
         agent, _ = build_agent(Episode(label, str(path), "paper-nominal", "rest", 0), env)
         agent.reset(0)
