@@ -316,7 +316,9 @@ def test_the_sweep_projection_schedules_the_committed_trials(capsys):
     assert bench.makespan([5, 4, 3, 3, 3], 8) == 5
     result = bench.main(["--no-measure"])
     costs, walls = result["costs"], result["walls"]
-    assert set(costs) >= {"ppo-tracking-64envs", "sac-tracking-estimate-5ms", "td3-tracking"} and all(c > 0 for c in costs.values())
+    assert set(costs) >= {"ppo-tracking-64envs", "sac-tracking-estimate-5ms", "td3-tracking"} and all(
+        c > 0 for c in costs.values()
+    )
     trials = [c + bench.LAST_MEASURED["trial_overhead_s"] for c in costs.values()]
     assert walls[1] > walls[8] > walls[64] >= max(trials)  # never below the longest trial
     assert walls[1] >= 10 * 6 * sum(trials) / 2  # 10 seeds x 6 scenarios on 2 cores
