@@ -19,9 +19,9 @@ import time
 import numpy as np
 import torch
 
-from sarf_gym.evaluation.benchmark import Episode, build_agent
+from sarf_gym.evaluation.benchmark import Episode, build_agent, saved_rl_agents
 from sarf_gym.evaluation.rollout import make_eval_env
-from sarf_gym.rl.sb3_agent import _plain_mlp, find_saved_agents, mean_action_forward
+from sarf_gym.rl.sb3_agent import _plain_mlp, mean_action_forward
 
 
 def policy_inputs(label, model, rows):
@@ -92,7 +92,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     rows = args.rows
     torch.set_num_threads(1)
-    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
+    for label, paths in saved_rl_agents("agents/models", "agents/retired").items():
         if args.labels and label not in args.labels:
             continue
         model = str(paths[0])

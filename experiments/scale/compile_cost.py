@@ -25,7 +25,7 @@ def main(argv=None) -> None:
     started = time.perf_counter()
     runs = [(name, None) for name in args.agents]
     if args.label:
-        runs.append((args.label, str({**saved_rl_agents("agents/models"), **saved_rl_agents("agents/retired")}[args.label][0])))
+        runs.append((args.label, str(saved_rl_agents("agents/models", "agents/retired")[args.label][0])))
     for name, model in runs:
         times = []
         for _ in range(2):

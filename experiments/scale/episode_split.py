@@ -39,7 +39,7 @@ def main(argv=None) -> None:
     parser.add_argument("--agents", nargs="*", default=None, help="classical agents (default: every registered one)")
     parser.add_argument("--labels", nargs="*", default=None, help="RL labels (default: every committed one)")
     args = parser.parse_args(argv)
-    saved = {**saved_rl_agents("agents/models"), **saved_rl_agents("agents/retired")}
+    saved = saved_rl_agents("agents/models", "agents/retired")
     chosen = args.agents is not None or args.labels is not None
     labels = [(name, None) for name in (args.agents or [] if chosen else registry.names())]
     labels += [(label, str(saved[label][0])) for label in (args.labels or [] if chosen else saved)]

@@ -199,7 +199,7 @@ def main(argv=None) -> None:
     parser.add_argument("--agents", nargs="*", help="default: every classical agent and every RL label")
     parser.add_argument("--reps", type=int, default=3)
     args = parser.parse_args(argv)
-    rl = {**saved_rl_agents("agents/models"), **saved_rl_agents("agents/retired")}
+    rl = saved_rl_agents("agents/models", "agents/retired")
     names = args.agents or [*CLASSICAL_AGENTS, *sorted(rl)]
     jobs = [
         Episode(name, None if name not in rl else str(path), args.scenario, args.start, args.seed)

@@ -51,7 +51,7 @@ def main(argv=None) -> None:
     parser.add_argument("--labels", nargs="+", default=list(LABELS))
     parser.add_argument("--reps", type=int, default=3, help="rollouts and replays timed (the best is printed)")
     args = parser.parse_args(argv)
-    models = {**saved_rl_agents("agents/models"), **saved_rl_agents("agents/retired")}
+    models = saved_rl_agents("agents/models", "agents/retired")
     for label in args.labels:
         episode = Episode(label, str(models[label][0]), "paper-disturbed", "reference", 0)
         env = make_eval_env(episode.scenario, episode.seed, episode.start)

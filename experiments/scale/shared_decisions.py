@@ -25,9 +25,8 @@ import torch
 from batched_decisions import batched_forward, mlp_layers
 
 from sarf_gym.agents.base import split_observation
-from sarf_gym.evaluation.benchmark import build_agent, episodes
+from sarf_gym.evaluation.benchmark import build_agent, episodes, saved_rl_agents
 from sarf_gym.evaluation.rollout import EVAL_SCENARIOS, STARTS, make_eval_env, rollout
-from sarf_gym.rl.sb3_agent import find_saved_agents
 from sarf_gym.rl.wrappers import hold_residuals
 
 FIELDS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "torque", "action", "reward")
@@ -124,7 +123,7 @@ def main(argv=None) -> None:
     parser.add_argument("--episodes", type=int, default=None, help="the first N episodes of each label (default 20)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    saved = {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}
+    saved = saved_rl_agents("agents/models", "agents/retired")
     for label in args.labels or list(saved):
         jobs = [e for e in episodes([label], EVAL_SCENARIOS, STARTS, [0, 1, 2], {label: saved[label][:1]})][: args.episodes]
         probe = build_agent(jobs[0], make_eval_env("paper-nominal"))[0]

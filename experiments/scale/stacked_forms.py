@@ -27,9 +27,9 @@ import numpy as np
 import torch
 from batched_decisions import policy_inputs
 
-from sarf_gym.evaluation.benchmark import Episode, build_agent
+from sarf_gym.evaluation.benchmark import Episode, build_agent, saved_rl_agents
 from sarf_gym.evaluation.rollout import make_eval_env
-from sarf_gym.rl.sb3_agent import find_saved_agents, mean_action_forward, mean_action_layers
+from sarf_gym.rl.sb3_agent import mean_action_forward, mean_action_layers
 from sarf_gym.rl.stacked_policy import StackedPolicies
 
 linear = torch.nn.functional.linear
@@ -112,7 +112,7 @@ def main(argv=None) -> None:
     parser.add_argument("--rows", type=int, default=60, help="policy inputs per trained seed (default 60)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
+    for label, paths in saved_rl_agents("agents/models", "agents/retired").items():
         if args.labels and label not in args.labels:
             continue
         x, owner, policies = label_inputs(label, paths, args.rows)

@@ -26,9 +26,9 @@ import numpy as np
 import torch
 from batched_decisions import mlp_layers, policy_inputs
 
-from sarf_gym.evaluation.benchmark import Episode, build_agent
+from sarf_gym.evaluation.benchmark import Episode, build_agent, saved_rl_agents
 from sarf_gym.evaluation.rollout import make_eval_env
-from sarf_gym.rl.sb3_agent import find_saved_agents, mean_action_forward
+from sarf_gym.rl.sb3_agent import mean_action_forward
 from sarf_gym.tasks.features import tracking_features
 
 
@@ -53,7 +53,7 @@ def policies(labels=None, seeds_per_label=None):
     """``{architecture: [(label, seed path, policy, layers)]}`` over the committed trained seeds (of ``labels``,
     the first ``seeds_per_label`` of each; default all)."""
     groups = {}
-    for label, paths in {**find_saved_agents("agents/models"), **find_saved_agents("agents/retired")}.items():
+    for label, paths in saved_rl_agents("agents/models", "agents/retired").items():
         if labels and label not in labels:
             continue
         for path in paths[:seeds_per_label]:

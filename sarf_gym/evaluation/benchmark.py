@@ -106,11 +106,15 @@ def episode_reference(seed: int, index: int, speed: float = 1.0):
     return reference if speed == 1.0 else time_scaled(reference, speed)
 
 
-def saved_rl_agents(models_dir) -> dict[str, list[Path]]:
-    """Trained agents under ``models_dir`` by label (nothing if the directory does not exist)."""
+def saved_rl_agents(*models_dirs) -> dict[str, list[Path]]:
+    """Trained agents under ``models_dirs`` by label, in their order (nothing from a directory that does not
+    exist; a label in several is the last one's)."""
     from sarf_gym.rl.sb3_agent import find_saved_agents
 
-    return find_saved_agents(models_dir) if Path(models_dir).is_dir() else {}
+    found = {}
+    for models_dir in models_dirs:
+        found.update(find_saved_agents(models_dir) if Path(models_dir).is_dir() else {})
+    return found
 
 
 def episodes(agents, scenarios, starts, seeds, rl_agents: dict, trust_pickle: bool = False) -> list[Episode]:

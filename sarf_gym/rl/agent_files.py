@@ -124,7 +124,6 @@ MAX_BYTES = {".json": 16 << 20, ".safetensors": 1 << 30}
 #: The policy class each algorithm's saved agents name (its alias for its MLP policy; RecurrentPPO's has an
 #: LSTM before the MLP).
 POLICY_CLASS = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "td3": "MlpPolicy", "ppo_lstm": "MlpLstmPolicy"}
-POLICY_CLASSES = tuple(dict.fromkeys(POLICY_CLASS.values()))
 #: ``policy_kwargs`` that hold a class: by name from the YAML files' allow-list (activation functions, optimisers).
 CLASS_KWARGS = {"activation_fn": "torch.nn", "optimizer_class": ("torch.optim", "stable_baselines3")}
 #: ``policy_kwargs`` refused: an extractor is code of its own (the default flattens the observation).

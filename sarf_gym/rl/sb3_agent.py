@@ -156,7 +156,6 @@ class SB3Agent(Agent):
         self._policy = None  # set by reset (act before reset calls predict: the same bits)
         self.recurrent = is_recurrent(getattr(model, "policy", None))
         self._recurrent_state = None  # a recurrent policy's LSTM state after its last decision (None: zeros)
-        self._episode_start = np.ones(1, dtype=bool)
 
     @classmethod
     def load(cls, path, env=None, *, trust_pickle: bool = False) -> "SB3Agent":
@@ -237,7 +236,6 @@ class SB3Agent(Agent):
         self._ramp_from = np.zeros(3, dtype=np.float32)
         self._k = 0
         self._recurrent_state = None
-        self._episode_start = np.ones(1, dtype=bool)
         # an SB3 policy takes the shortcut past predict; any other model with SB3's predict is called as is (a
         # recurrent policy too: its predict carries the state)
         self._policy = getattr(self.model, "policy", None)
@@ -293,10 +291,10 @@ class SB3Agent(Agent):
             x = self.policy_input(obs)
             x = x if self._normalize is None else self._normalize(x)
             if self.recurrent:
+                start = np.array([self._recurrent_state is None])  # the episode's first decision
                 action, self._recurrent_state = self.model.predict(
-                    x, state=self._recurrent_state, episode_start=self._episode_start, deterministic=True
+                    x, state=self._recurrent_state, episode_start=start, deterministic=True
                 )
-                self._episode_start = np.zeros(1, dtype=bool)
             elif self._policy is None:
                 action, _ = self.model.predict(x, deterministic=True)
             else:

@@ -17,7 +17,7 @@ from sarf_gym.rl.sb3_agent import SB3Agent
 
 MODELS = Path(__file__).resolve().parents[2] / "agents" / "models"
 #: retired labels (agents/retired/) keep their observation kinds and bases under test
-RL_AGENTS = {**saved_rl_agents(MODELS), **saved_rl_agents(MODELS.parent / "retired")}
+RL_AGENTS = saved_rl_agents(MODELS, MODELS.parent / "retired")
 #: One label per algorithm and per kind of observation and base: the previous action (PPO, SAC, TD3), the
 #: error integral, the velocity change, the disturbance estimate at a 5 ms decision, a vectorised base
 #: (smc-dob) and a looped one (smc-sat).
